@@ -1,0 +1,242 @@
+//! Gearbox, final drives and the integrated transfer case (thesis 2.2.2.1, 2.2.2.5; eqs.
+//! 2.12-2.20, 2.29-2.30), and the shift schedule (thesis 2.3.2.5).
+//!
+//! Torque path: engine + motor (one shaft, ratio 1) -> gearbox (ratio G, constant loss torque
+//! at its input) -> transfer case (front share K = TSF, rear 1 - K) -> front and rear final
+//! drives (ratio g_f, constant loss torque at the wheel side) -> axles. Loss torques oppose the
+//! rotation, so the same equations hold for traction and for regeneration while the vehicle
+//! moves forward.
+
+use crate::params::Vehicle;
+
+/// Angular speed scale below which the constant loss torques fade out (`tanh(w / this)`), rad/s,
+/// so that a shaft at rest has no loss torque and the plant needs no stick-slip logic.
+pub const LOSS_ONSET_SPEED_RAD_S: f64 = 0.5;
+
+/// Gearbox loss torque at the input shaft, N*m, at shaft speed `w` (eq. 2.29; neutral: the
+/// freewheel loss of thesis 2.3.2.5).
+#[inline]
+pub fn gearbox_loss_torque_nm(veh: &Vehicle, gear: u8, shaft_speed_rad_s: f64) -> f64 {
+    let g = &veh.params.gearbox;
+    let t = if gear == 0 {
+        g.neutral_loss_torque_nm
+    } else {
+        g.loss_torque_nm
+    };
+    t * (shaft_speed_rad_s / LOSS_ONSET_SPEED_RAD_S).tanh()
+}
+
+/// Final-drive loss torque of one axle at the wheel side, N*m (eq. 2.30).
+#[inline]
+pub fn final_drive_loss_torque_nm(veh: &Vehicle, axle_speed_rad_s: f64) -> f64 {
+    veh.params.final_drive.loss_torque_nm * (axle_speed_rad_s / LOSS_ONSET_SPEED_RAD_S).tanh()
+}
+
+/// Front and rear axle (wheel-side) torques, N*m, that a shaft torque `shaft_torque_nm` (engine +
+/// motor, after inertia) delivers through gearbox, transfer case (front share `split_front`)
+/// and final drives (eqs. 2.12-2.14, 2.29-2.30), at the given shaft and axle speeds.
+#[inline]
+pub fn axle_torques_from_shaft_nm(
+    veh: &Vehicle,
+    gear: u8,
+    split_front: f64,
+    shaft_torque_nm: f64,
+    shaft_speed_rad_s: f64,
+    axle_speeds_rad_s: (f64, f64),
+) -> (f64, f64) {
+    let fd = veh.params.final_drive.ratio;
+    let transfer_case_in = veh.gear_ratio(gear)
+        * (shaft_torque_nm - gearbox_loss_torque_nm(veh, gear, shaft_speed_rad_s));
+    (
+        fd * split_front * transfer_case_in - final_drive_loss_torque_nm(veh, axle_speeds_rad_s.0),
+        fd * (1.0 - split_front) * transfer_case_in
+            - final_drive_loss_torque_nm(veh, axle_speeds_rad_s.1),
+    )
+}
+
+/// Shaft torque, N*m, that delivers a total axle torque `axle_torque_total_nm` (the inverse of
+/// [`axle_torques_from_shaft_nm`] summed over both axles), in gear.
+#[inline]
+pub fn shaft_torque_for_axles_nm(
+    veh: &Vehicle,
+    gear: u8,
+    axle_torque_total_nm: f64,
+    shaft_speed_rad_s: f64,
+    axle_speeds_rad_s: (f64, f64),
+) -> f64 {
+    let fd_loss = final_drive_loss_torque_nm(veh, axle_speeds_rad_s.0)
+        + final_drive_loss_torque_nm(veh, axle_speeds_rad_s.1);
+    (axle_torque_total_nm + fd_loss) / veh.overall_ratio(gear)
+        + gearbox_loss_torque_nm(veh, gear, shaft_speed_rad_s)
+}
+
+/// Transfer-case input speed per axle speeds, rad/s at the final-drive input side divided by
+/// g_f: the torque-weighted mean `K w_f + (1 - K) w_r`.
+///
+/// The thesis's eq. 2.20 uses the plain mean, which is this for K = 0.5; for other splits only
+/// the torque-weighted mean conserves power in a lossless torque-splitting device
+/// (`T w_in = K T w_f + (1 - K) T w_r`).
+#[inline]
+pub fn transfer_case_speed_rad_s(split_front: f64, front_rad_s: f64, rear_rad_s: f64) -> f64 {
+    split_front * front_rad_s + (1.0 - split_front) * rear_rad_s
+}
+
+/// Rear rotational speed ratio (RRSR), thesis eq. 2.15:
+/// `0.5 + (w_r - w_f) / (0.5 (w_r + w_f))`; 0.5 when both axles turn alike (and at rest).
+#[inline]
+pub fn rear_rotational_speed_ratio(front_rad_s: f64, rear_rad_s: f64) -> f64 {
+    let mean = 0.5 * (front_rad_s + rear_rad_s);
+    if mean.abs() < 1e-9 {
+        0.5
+    } else {
+        0.5 + (rear_rad_s - front_rad_s) / mean
+    }
+}
+
+/// The thesis's wheel slip from RRSR (eq. 2.16): `RRSR - 0.5`.
+#[inline]
+pub fn wheel_slip_from_rrsr(rrsr: f64) -> f64 {
+    rrsr - 0.5
+}
+
+/// RRSR of two axles with longitudinal slips `s_f`, `s_r` (`w r = v (1 + s)`), independent of speed.
+#[inline]
+pub fn rrsr_from_slips(slip_front: f64, slip_rear: f64) -> f64 {
+    0.5 + (slip_rear - slip_front) / (1.0 + 0.5 * (slip_front + slip_rear))
+}
+
+/// Exact step of the transfer-case clutch's first-order response over `dt`: returns
+/// (split at the end, mean split over the step) from the split `from` towards the command `to`.
+#[inline]
+pub fn clutch_response(veh: &Vehicle, from: f64, to: f64, dt_s: f64) -> (f64, f64) {
+    let tau = veh.params.transfer_case.response_time_s;
+    let decay = (-dt_s / tau).exp();
+    let mean_weight = tau / dt_s * (1.0 - decay);
+    (to + (from - to) * decay, to + (from - to) * mean_weight)
+}
+
+/// Share of the engine's full-load wheel torque above which the schedule shifts down (kickdown).
+pub const KICKDOWN_LOAD_SHARE: f64 = 0.95;
+/// Share of the next gear's full-load wheel torque above which an upshift is held back.
+pub const UPSHIFT_HOLD_LOAD_SHARE: f64 = 0.85;
+/// Share of the engine's maximum speed at which the schedule shifts up whatever the load.
+pub const UPSHIFT_SPEED_SHARE: f64 = 0.95;
+/// Share of the engine's maximum speed a kickdown may reach.
+pub const KICKDOWN_SPEED_SHARE: f64 = 0.9;
+
+/// Engine full-load torque at the wheels in `gear` at vehicle speed `v`, N*m.
+fn full_load_wheel_torque_nm(veh: &Vehicle, gear: u8, speed_m_per_s: f64) -> f64 {
+    let ratio = veh.overall_ratio(gear);
+    let shaft = ratio * speed_m_per_s / veh.params.chassis.wheel_radius_m;
+    crate::engine::max_torque_nm(veh, crate::engine::running_speed_rad_s(veh, shaft)) * ratio
+}
+
+/// Gear for the next instant from the current gear, the vehicle speed and the wheel torque
+/// demand: neutral at standstill without traction demand, first gear to move off, then speed
+/// thresholds with hysteresis, one gear at a time; a demand near the engine's full load in the
+/// current gear shifts down (kickdown) and holds back an upshift that could not carry it.
+///
+/// ```
+/// let veh = hev_physics::Vehicle::default_vehicle();
+/// use hev_physics::driveline::next_gear;
+/// assert_eq!(next_gear(&veh, 0, 0.0, 0.0), 0);
+/// assert_eq!(next_gear(&veh, 0, 0.0, 100.0), 1);
+/// assert_eq!(next_gear(&veh, 1, 8.0, 100.0), 2);
+/// assert_eq!(next_gear(&veh, 2, 6.0, 100.0), 2); // hysteresis: no downshift yet
+/// assert_eq!(next_gear(&veh, 4, 19.0, 4000.0), 3); // kickdown
+/// ```
+pub fn next_gear(veh: &Vehicle, gear: u8, speed_m_per_s: f64, wheel_torque_demand_nm: f64) -> u8 {
+    let g = &veh.params.gearbox;
+    if speed_m_per_s < g.standstill_speed_m_per_s {
+        return if wheel_torque_demand_nm > 0.0 { 1 } else { 0 };
+    }
+    let gear = gear.max(1);
+    let top = veh.gear_count();
+    let max_shaft = KICKDOWN_SPEED_SHARE * veh.params.engine.max_speed_rad_s;
+    let shaft_in =
+        |gr: u8| veh.overall_ratio(gr) * speed_m_per_s / veh.params.chassis.wheel_radius_m;
+    if gear < top && shaft_in(gear) > UPSHIFT_SPEED_SHARE * veh.params.engine.max_speed_rad_s {
+        return gear + 1;
+    }
+    if gear > 1
+        && wheel_torque_demand_nm
+            > KICKDOWN_LOAD_SHARE * full_load_wheel_torque_nm(veh, gear, speed_m_per_s)
+        && shaft_in(gear - 1) < max_shaft
+    {
+        return gear - 1;
+    }
+    if gear < top
+        && speed_m_per_s > g.upshift_speed_m_per_s[gear as usize - 1]
+        && wheel_torque_demand_nm
+            <= UPSHIFT_HOLD_LOAD_SHARE * full_load_wheel_torque_nm(veh, gear + 1, speed_m_per_s)
+    {
+        gear + 1
+    } else if gear > 1 && speed_m_per_s < g.downshift_speed_m_per_s[gear as usize - 2] {
+        gear - 1
+    } else {
+        gear
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shaft_and_axle_torques_are_inverse() {
+        let veh = Vehicle::default_vehicle();
+        for gear in 1..=5 {
+            for &t in &[-800.0, -10.0, 0.0, 35.0, 1500.0] {
+                let (ws, wa) = (200.0, (30.0, 30.3));
+                let ts = shaft_torque_for_axles_nm(&veh, gear, t, ws, wa);
+                let (f, r) = axle_torques_from_shaft_nm(&veh, gear, 0.3, ts, ws, wa);
+                assert!((f + r - t).abs() < 1e-9);
+            }
+        }
+    }
+
+    #[test]
+    fn rrsr_is_half_without_slip_difference() {
+        assert_eq!(rear_rotational_speed_ratio(50.0, 50.0), 0.5);
+        assert!(rear_rotational_speed_ratio(50.0, 51.0) > 0.5);
+        let (sf, sr) = (0.01, 0.03);
+        let v = 20.0;
+        let r = 0.31;
+        let direct = rear_rotational_speed_ratio(v * (1.0 + sf) / r, v * (1.0 + sr) / r);
+        assert!((direct - rrsr_from_slips(sf, sr)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn clutch_response_is_exact_first_order() {
+        let veh = Vehicle::default_vehicle();
+        let (end, mean) = clutch_response(&veh, 0.0, 1.0, 1.0);
+        let tau = veh.params.transfer_case.response_time_s;
+        assert!((end - (1.0 - (-1.0 / tau).exp())).abs() < 1e-12);
+        assert!(mean > 0.0 && mean < end);
+        // two half steps = one full step
+        let (h1, _) = clutch_response(&veh, 0.2, 0.9, 0.5);
+        let (h2, _) = clutch_response(&veh, h1, 0.9, 0.5);
+        let (full, _) = clutch_response(&veh, 0.2, 0.9, 1.0);
+        assert!((h2 - full).abs() < 1e-12);
+    }
+
+    #[test]
+    fn shift_schedule_walks_up_and_down() {
+        let veh = Vehicle::default_vehicle();
+        let mut gear = 0;
+        let mut ups = vec![];
+        for i in 0..300 {
+            let v = i as f64 * 0.1;
+            let g = next_gear(&veh, gear, v, 50.0);
+            if g != gear {
+                ups.push(g);
+            }
+            gear = g;
+        }
+        assert_eq!(ups, vec![1, 2, 3, 4, 5]);
+        for i in (0..300).rev() {
+            gear = next_gear(&veh, gear, i as f64 * 0.1, -10.0);
+        }
+        assert_eq!(gear, 0);
+    }
+}

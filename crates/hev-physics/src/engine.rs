@@ -1,0 +1,135 @@
+//! Spark-ignition engine: full-load torque, fuel map, idle and fuel cut-off, motored drag,
+//! and the coolant thermal state (thesis 2.2.2.2 eq. 2.21, 2.3.2.2).
+//!
+//! The fuel map is over brake (output) torque, so the friction loss `P_loss,eng` of eq. 2.21 is
+//! inside the map; the drag curve is that loss when the engine is dragged with fuel cut.
+
+use crate::params::Vehicle;
+
+/// Reference temperature of the cold-start fuel penalty (the FTP-75 start), K.
+pub const COLD_REFERENCE_TEMPERATURE_K: f64 = 293.15;
+
+/// Full-load (maximum brake) torque at `speed`, N*m; zero above the maximum speed.
+#[inline]
+pub fn max_torque_nm(veh: &Vehicle, speed_rad_s: f64) -> f64 {
+    if speed_rad_s > veh.params.engine.max_speed_rad_s * (1.0 + 1e-9) {
+        0.0
+    } else {
+        veh.engine_max_torque.eval(speed_rad_s)
+    }
+}
+
+/// Drag torque (a magnitude) of the engine dragged at `speed` with fuel cut, N*m.
+#[inline]
+pub fn drag_torque_nm(veh: &Vehicle, speed_rad_s: f64) -> f64 {
+    veh.engine_drag_torque.eval(speed_rad_s)
+}
+
+/// Fuel rate of the hot engine at `speed` and brake torque `torque >= 0`, g/s (the map;
+/// at zero torque and idle speed it is the idle rate).
+#[inline]
+pub fn hot_fuel_rate_g_per_s(veh: &Vehicle, speed_rad_s: f64, torque_nm: f64) -> f64 {
+    veh.fuel_map.eval(speed_rad_s, torque_nm.max(0.0))
+}
+
+/// Constant fuel rate while idling declutched (thesis 2.2.2.2), g/s.
+#[inline]
+pub fn idle_fuel_rate_g_per_s(veh: &Vehicle) -> f64 {
+    veh.params.engine.idle_fuel_rate_g_per_s
+}
+
+/// Fuel multiplier of a cold engine (higher friction and enrichment while the coolant is below
+/// the thermostat temperature), linear in the temperature deficit, 1 when warm.
+#[inline]
+pub fn cold_fuel_factor(veh: &Vehicle, coolant_k: f64) -> f64 {
+    let th = &veh.params.engine.thermal;
+    let deficit = (th.thermostat_temperature_k - coolant_k)
+        / (th.thermostat_temperature_k - COLD_REFERENCE_TEMPERATURE_K);
+    1.0 + th.cold_fuel_penalty * deficit.max(0.0)
+}
+
+/// Engine speed when it runs and the shaft turns at `shaft_speed`: the clutch between engine and
+/// shaft slips below idle speed (launch), so the engine never runs slower than idle.
+#[inline]
+pub fn running_speed_rad_s(veh: &Vehicle, shaft_speed_rad_s: f64) -> f64 {
+    shaft_speed_rad_s.max(veh.params.engine.idle_speed_rad_s)
+}
+
+/// Whether the engine may stay coupled with fuel cut while braking at this shaft speed.
+#[inline]
+pub fn fuel_cut_possible(veh: &Vehicle, shaft_speed_rad_s: f64) -> bool {
+    shaft_speed_rad_s >= veh.params.engine.fuel_cutoff_speed_rad_s
+}
+
+/// Fuel chemical power, W, of a fuel rate in g/s.
+#[inline]
+pub fn fuel_power_w(veh: &Vehicle, fuel_rate_g_per_s: f64) -> f64 {
+    fuel_rate_g_per_s * 1e-3 * veh.params.engine.fuel_lower_heating_value_j_per_kg
+}
+
+/// Rate of change of the coolant temperature, K/s, given the fuel power and the brake power:
+/// a share of the engine's heat goes to the coolant; the radiator opens above the thermostat
+/// temperature; the block loses a little heat to ambient air at all times.
+pub fn coolant_temperature_rate_k_per_s(
+    veh: &Vehicle,
+    coolant_k: f64,
+    fuel_power_w: f64,
+    brake_power_w: f64,
+    ambient_k: f64,
+) -> f64 {
+    let th = &veh.params.engine.thermal;
+    let heat_in = th.loss_share_to_coolant * (fuel_power_w - brake_power_w).max(0.0);
+    let radiator =
+        th.radiator_conductance_w_per_k * (coolant_k - th.thermostat_temperature_k).max(0.0);
+    let ambient = th.ambient_conductance_w_per_k * (coolant_k - ambient_k);
+    (heat_in - radiator - ambient) / th.coolant_heat_capacity_j_per_k
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn peak_power_matches_the_rating() {
+        let veh = Vehicle::default_vehicle();
+        let peak = (0..=600)
+            .map(|i| {
+                let w = 80.0 + i as f64;
+                w * max_torque_nm(&veh, w)
+            })
+            .fold(0.0, f64::max);
+        assert!(
+            (peak - veh.params.engine.peak_power_w).abs() / veh.params.engine.peak_power_w < 0.02,
+            "{peak}"
+        );
+        assert_eq!(max_torque_nm(&veh, 800.0), 0.0);
+    }
+
+    #[test]
+    fn bsfc_minimum_is_realistic_and_idle_rate_is_the_map() {
+        let veh = Vehicle::default_vehicle();
+        let mut best = f64::INFINITY;
+        for i in 0..120 {
+            let w = 90.0 + 5.0 * i as f64;
+            for j in 1..40 {
+                let t = 5.0 * j as f64;
+                if t <= max_torque_nm(&veh, w) {
+                    let bsfc = hot_fuel_rate_g_per_s(&veh, w, t) / (w * t) * 3.6e6;
+                    best = best.min(bsfc);
+                }
+            }
+        }
+        assert!((225.0..=250.0).contains(&best), "{best}");
+        let idle = hot_fuel_rate_g_per_s(&veh, veh.params.engine.idle_speed_rad_s, 0.0);
+        assert!((idle - idle_fuel_rate_g_per_s(&veh)).abs() < 1e-3);
+    }
+
+    #[test]
+    fn cold_engine_burns_more_and_warms_up() {
+        let veh = Vehicle::default_vehicle();
+        assert!(cold_fuel_factor(&veh, 293.15) > 1.2);
+        assert_eq!(cold_fuel_factor(&veh, 363.15), 1.0);
+        assert!(coolant_temperature_rate_k_per_s(&veh, 293.15, 40_000.0, 10_000.0, 293.15) > 0.0);
+        assert!(coolant_temperature_rate_k_per_s(&veh, 380.0, 40_000.0, 10_000.0, 293.15) < 0.0);
+    }
+}

@@ -1,0 +1,141 @@
+//! Permanent-magnet motor with inverter: peak and continuous torque, heat index, loss map and
+//! electrical limit (thesis 2.2.2.4, eqs. 2.25-2.28; 2.3.2.4).
+
+use crate::maps::solve_monotone;
+use crate::params::Vehicle;
+
+/// Peak torque at `speed`, N*m: constant to the base speed, then constant power; 0 above the
+/// maximum speed.
+#[inline]
+pub fn peak_torque_nm(veh: &Vehicle, speed_rad_s: f64) -> f64 {
+    let m = &veh.params.motor;
+    if speed_rad_s.abs() > m.max_speed_rad_s * (1.0 + 1e-9) {
+        return 0.0;
+    }
+    m.peak_torque_nm
+        .min(m.peak_power_w / speed_rad_s.abs().max(1e-9))
+}
+
+/// Continuous (thermally sustainable) torque at `speed`, N*m.
+#[inline]
+pub fn continuous_torque_nm(veh: &Vehicle, speed_rad_s: f64) -> f64 {
+    let m = &veh.params.motor;
+    if speed_rad_s.abs() > m.max_speed_rad_s * (1.0 + 1e-9) {
+        return 0.0;
+    }
+    m.continuous_torque_nm
+        .min(m.continuous_power_w / speed_rad_s.abs().max(1e-9))
+}
+
+/// Mechanical torque limit with heat index `hi` in [0, 1] (eq. 2.27):
+/// `T_peak - HI (T_peak - T_cont)`.
+#[inline]
+pub fn mechanical_torque_limit_nm(veh: &Vehicle, speed_rad_s: f64, heat_index: f64) -> f64 {
+    let peak = peak_torque_nm(veh, speed_rad_s);
+    peak - heat_index.clamp(0.0, 1.0) * (peak - continuous_torque_nm(veh, speed_rad_s))
+}
+
+/// Motor and inverter loss, W (the loss map).
+#[inline]
+pub fn loss_w(veh: &Vehicle, speed_rad_s: f64, torque_nm: f64) -> f64 {
+    veh.motor_loss.eval(speed_rad_s.abs(), torque_nm)
+}
+
+/// Electric power drawn at the DC terminals, W (eq. 2.25): mechanical power plus loss; negative
+/// when generating.
+#[inline]
+pub fn electric_power_w(veh: &Vehicle, speed_rad_s: f64, torque_nm: f64) -> f64 {
+    torque_nm * speed_rad_s + loss_w(veh, speed_rad_s, torque_nm)
+}
+
+/// Motoring torque limit from an electric power limit `p_max_w` (eq. 2.28: the inverse map),
+/// within the mechanical limit `t_mech_nm`.
+pub fn motoring_torque_limit_nm(
+    veh: &Vehicle,
+    speed_rad_s: f64,
+    p_max_w: f64,
+    t_mech_nm: f64,
+) -> f64 {
+    if t_mech_nm <= 0.0 || electric_power_w(veh, speed_rad_s, 0.0) >= p_max_w {
+        return 0.0;
+    }
+    if electric_power_w(veh, speed_rad_s, t_mech_nm) <= p_max_w {
+        return t_mech_nm;
+    }
+    solve_monotone(
+        |t| electric_power_w(veh, speed_rad_s, t),
+        p_max_w,
+        0.0,
+        t_mech_nm,
+        1e-9,
+    )
+}
+
+/// Generating torque limit (a magnitude) from the charge power the battery accepts,
+/// `p_charge_max_w > 0`, within the mechanical limit `t_mech_nm`: the largest braking torque
+/// whose electric power does not exceed the charge limit.
+pub fn generating_torque_limit_nm(
+    veh: &Vehicle,
+    speed_rad_s: f64,
+    p_charge_max_w: f64,
+    t_mech_nm: f64,
+) -> f64 {
+    if t_mech_nm <= 0.0 {
+        return 0.0;
+    }
+    if electric_power_w(veh, speed_rad_s, -t_mech_nm) >= -p_charge_max_w {
+        return t_mech_nm;
+    }
+    -solve_monotone(
+        |t| electric_power_w(veh, speed_rad_s, t),
+        -p_charge_max_w,
+        -t_mech_nm,
+        0.0,
+        1e-9,
+    )
+}
+
+/// Rate of change of the heat index, 1/s: rises while the torque exceeds the continuous torque,
+/// falls below it (the caller keeps HI in [0, 1]).
+#[inline]
+pub fn heat_index_rate_per_s(veh: &Vehicle, speed_rad_s: f64, torque_nm: f64) -> f64 {
+    let cont = continuous_torque_nm(veh, speed_rad_s).max(1e-6);
+    let ratio = torque_nm / cont;
+    (ratio * ratio - 1.0) / veh.params.motor.heat_index_time_constant_s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn torque_curves_match_the_ratings() {
+        let veh = Vehicle::default_vehicle();
+        assert_eq!(peak_torque_nm(&veh, 100.0), 248.0);
+        assert!((peak_torque_nm(&veh, 800.0) * 800.0 - 53_000.0).abs() < 1e-6);
+        assert_eq!(peak_torque_nm(&veh, 900.0), 0.0);
+        assert_eq!(mechanical_torque_limit_nm(&veh, 100.0, 0.0), 248.0);
+        assert_eq!(mechanical_torque_limit_nm(&veh, 100.0, 1.0), 135.0);
+    }
+
+    #[test]
+    fn efficiency_is_realistic() {
+        let veh = Vehicle::default_vehicle();
+        let eta = |w: f64, t: f64| t * w / electric_power_w(&veh, w, t);
+        assert!(eta(300.0, 100.0) > 0.92 && eta(300.0, 100.0) < 0.96);
+        assert!(eta(50.0, 100.0) < 0.85);
+        // generating: electric power out is less than mechanical power in
+        let p = electric_power_w(&veh, 300.0, -100.0);
+        assert!(p < 0.0 && -p < 30_000.0);
+    }
+
+    #[test]
+    fn electrical_limits_invert_the_map() {
+        let veh = Vehicle::default_vehicle();
+        let t = motoring_torque_limit_nm(&veh, 400.0, 20_000.0, 130.0);
+        assert!((electric_power_w(&veh, 400.0, t) - 20_000.0).abs() < 1e-3);
+        let g = generating_torque_limit_nm(&veh, 400.0, 10_000.0, 130.0);
+        assert!((electric_power_w(&veh, 400.0, -g) + 10_000.0).abs() < 1e-3);
+        assert_eq!(generating_torque_limit_nm(&veh, 100.0, 1e6, 200.0), 200.0);
+    }
+}

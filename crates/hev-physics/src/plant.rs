@@ -1,0 +1,857 @@
+//! The dynamic plant model of the plant FMU (SPEC 4 and 8, thesis 2.3), stepped at <= 1 ms.
+//!
+//! Degrees of freedom: vehicle speed and the front and rear axle speeds (quarter-car per axle,
+//! thesis 4.1), coupled through the tyres (Magic Formula with slip relative to the vehicle
+//! speed) and through the powertrain's shaft inertia, whose speed is the transfer case's
+//! torque-weighted axle speed times the overall ratio. They are integrated with a linearly
+//! implicit Euler step, so the stiff tyre-wheel mode is stable at any speed, including the
+//! start from rest. Slower states: transfer-case split (first-order clutch), SOC and pack
+//! temperature, coolant temperature, motor heat index, gear (shift schedule), engine state
+//! (off, idling declutched, coupled), driver PI integral.
+//!
+//! Every energy flow is booked in an [`EnergyLedger`] from the forces the integrator actually
+//! used and the mean speeds over the step, so that fuel energy = road work + every loss +
+//! change of stored battery and kinetic energy holds to rounding; events that change the
+//! constraint between shaft and wheels (gear shifts, split changes) are plastic and book their
+//! loss.
+
+use serde::{Deserialize, Serialize};
+
+use crate::battery;
+use crate::brakes::friction_brake_forces_n;
+use crate::chassis;
+use crate::driveline::{self, final_drive_loss_torque_nm, gearbox_loss_torque_nm};
+use crate::driver::{self, DriverState};
+use crate::engine;
+use crate::motor;
+use crate::params::Vehicle;
+use crate::simplified::Mode;
+
+/// Largest internal step the plant accepts, s (wheel dynamics).
+pub const MAX_STEP_S: f64 = 1e-3;
+
+/// Time over which the motor supplies an engine start's energy (cranking), s.
+pub const CRANK_TIME_S: f64 = 0.3;
+
+/// Efficiency with which the engine's own fuel raises its speed to the shaft's before the
+/// clutch closes (rev matching after idling declutched).
+pub const REV_MATCH_EFFICIENCY: f64 = 0.25;
+
+/// Speed above which samples count for the mean slip (SPEC 9), m/s.
+pub const SLIP_METRIC_MIN_SPEED_M_PER_S: f64 = 1.0;
+
+/// What the plant is told each step: the controller's outputs and the road.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PlantInput {
+    /// Torque split ratio, [0, 2] (thesis 3.29); > 0 runs the engine.
+    pub tsr: f64,
+    /// Torque split factor, front share, [0, 1] (thesis 3.38).
+    pub tsf: f64,
+    /// Whether the motor may regenerate when braking.
+    pub regen_enabled: bool,
+    /// Share of the driver's traction demand removed by the stability controller, [0, 1].
+    pub torque_reduction: f64,
+    /// Drive-cycle speed now, m/s.
+    pub reference_speed_m_per_s: f64,
+    /// Drive-cycle acceleration now, m/s^2 (driver feed-forward).
+    pub reference_accel_m_per_s2: f64,
+    /// Road friction coefficient.
+    pub mu: f64,
+}
+
+/// Engine state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum EngineState {
+    /// Stopped.
+    Off,
+    /// Running at idle speed with the clutch open (or slipping at launch).
+    Idling,
+    /// Clutch closed: engine turns with the shaft.
+    Coupled,
+}
+
+/// Energy ledger, J, accumulated since the start.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[allow(missing_docs)]
+pub struct EnergyLedger {
+    pub fuel_j: f64,
+    pub engine_loss_j: f64,
+    pub clutch_loss_j: f64,
+    pub motor_loss_j: f64,
+    pub battery_loss_j: f64,
+    pub aux_j: f64,
+    pub gearbox_loss_j: f64,
+    pub final_drive_loss_j: f64,
+    pub brake_loss_j: f64,
+    pub tyre_slip_loss_j: f64,
+    pub aero_j: f64,
+    pub rolling_j: f64,
+    /// Plastic events: gear shifts, split changes, engine stops and declutching.
+    pub event_loss_j: f64,
+    /// Motor energy recovered by braking (electrical, at the motor terminals).
+    pub regen_j: f64,
+    /// Kinetic energy of the vehicle and every rotating part at the start.
+    pub kinetic_start_j: f64,
+    /// Stored battery energy at the start.
+    pub battery_stored_start_j: f64,
+}
+
+/// The plant's state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[allow(missing_docs)]
+pub struct PlantState {
+    pub time_s: f64,
+    pub speed_m_per_s: f64,
+    pub distance_m: f64,
+    pub axle_speed_rad_s: (f64, f64),
+    /// Shaft (motor) speed, rad/s: follows the axles in gear, 0 in neutral.
+    pub shaft_speed_rad_s: f64,
+    /// Realised transfer-case front share.
+    pub split_front: f64,
+    pub soc: f64,
+    pub battery_temperature_k: f64,
+    pub coolant_temperature_k: f64,
+    pub heat_index: f64,
+    pub gear: u8,
+    pub engine: EngineState,
+    pub engine_starts: u32,
+    /// Start energy the motor still owes the engine (drawn over [`CRANK_TIME_S`]), J.
+    pub crank_energy_pending_j: f64,
+    pub driver: DriverState,
+    pub accel_m_per_s2: f64,
+    pub fuel_mass_kg: f64,
+    pub ledger: EnergyLedger,
+    /// Time over which the mean-slip metric has been accumulated (speed > 1 m/s), s.
+    pub slip_time_s: f64,
+    /// Integral of (|s_f| + |s_r|) / 2 over that time, s.
+    pub slip_integral_s: f64,
+    /// Integral of the squared speed error, m^2/s.
+    pub speed_error_sq_integral: f64,
+    /// Last outputs (what the FMU reports between steps).
+    pub last: PlantOutputs,
+}
+
+/// Signals the plant reports.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[allow(missing_docs)]
+pub struct PlantOutputs {
+    pub speed_m_per_s: f64,
+    pub reference_speed_m_per_s: f64,
+    /// Driver's wheel torque demand before any reduction, N*m.
+    pub torque_demand_nm: f64,
+    /// Demand after the stability controller's reduction, N*m.
+    pub torque_applied_nm: f64,
+    pub soc: f64,
+    pub wheel_speed_front_rad_s: f64,
+    pub wheel_speed_rear_rad_s: f64,
+    pub slip_front: f64,
+    pub slip_rear: f64,
+    pub rrsr: f64,
+    pub fuel_rate_g_per_s: f64,
+    pub fuel_mass_kg: f64,
+    pub distance_m: f64,
+    pub engine_torque_nm: f64,
+    pub engine_speed_rad_s: f64,
+    pub motor_torque_nm: f64,
+    pub motor_speed_rad_s: f64,
+    pub gear: u8,
+    pub battery_current_a: f64,
+    pub battery_voltage_v: f64,
+    pub battery_power_w: f64,
+    pub battery_temperature_k: f64,
+    pub coolant_temperature_k: f64,
+    pub brake_torque_front_nm: f64,
+    pub brake_torque_rear_nm: f64,
+    pub split_front: f64,
+    pub heat_index: f64,
+    pub engine_on: bool,
+    pub mode: u8,
+    pub accel_m_per_s2: f64,
+}
+
+/// Initial conditions of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PlantInit {
+    /// SOC at the start.
+    pub soc: f64,
+    /// Initial front share of the transfer case.
+    pub split_front: f64,
+    /// Coolant temperature at the start, K.
+    pub coolant_temperature_k: f64,
+    /// Pack temperature at the start, K.
+    pub battery_temperature_k: f64,
+}
+
+impl PlantInit {
+    /// The vehicle's parameter-file initial conditions with the given SOC.
+    pub fn from_vehicle(veh: &Vehicle, soc: f64) -> Self {
+        Self {
+            soc,
+            split_front: veh.default_tsf,
+            coolant_temperature_k: veh.params.engine.thermal.initial_coolant_temperature_k,
+            battery_temperature_k: veh.params.battery.thermal.initial_temperature_k,
+        }
+    }
+}
+
+impl PlantState {
+    /// The vehicle at rest.
+    pub fn at_rest(veh: &Vehicle, init: &PlantInit) -> Self {
+        let mut s = Self {
+            time_s: 0.0,
+            speed_m_per_s: 0.0,
+            distance_m: 0.0,
+            axle_speed_rad_s: (0.0, 0.0),
+            shaft_speed_rad_s: 0.0,
+            split_front: init.split_front.clamp(0.0, 1.0),
+            soc: init.soc,
+            battery_temperature_k: init.battery_temperature_k,
+            coolant_temperature_k: init.coolant_temperature_k,
+            heat_index: 0.0,
+            gear: 0,
+            engine: EngineState::Off,
+            engine_starts: 0,
+            crank_energy_pending_j: 0.0,
+            driver: DriverState::default(),
+            accel_m_per_s2: 0.0,
+            fuel_mass_kg: 0.0,
+            ledger: EnergyLedger::default(),
+            slip_time_s: 0.0,
+            slip_integral_s: 0.0,
+            speed_error_sq_integral: 0.0,
+            last: PlantOutputs::default(),
+        };
+        s.ledger.battery_stored_start_j = battery::stored_energy_j(veh, s.soc);
+        s.ledger.kinetic_start_j = kinetic_energy_j(veh, &s);
+        s.last.soc = s.soc;
+        s.last.rrsr = 0.5;
+        s.last.battery_temperature_k = s.battery_temperature_k;
+        s.last.coolant_temperature_k = s.coolant_temperature_k;
+        s.last.split_front = s.split_front;
+        s.last.battery_voltage_v = battery::open_circuit_voltage_v(veh, s.soc);
+        s
+    }
+
+    /// Mean absolute wheel slip so far (SPEC 9 definition), %.
+    pub fn mean_slip_pct(&self) -> f64 {
+        if self.slip_time_s > 0.0 {
+            100.0 * self.slip_integral_s / self.slip_time_s
+        } else {
+            0.0
+        }
+    }
+
+    /// RMS of the speed error so far, km/h.
+    pub fn speed_rms_error_kmh(&self) -> f64 {
+        if self.time_s > 0.0 {
+            3.6 * (self.speed_error_sq_integral / self.time_s).sqrt()
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Shaft inertia now, kg m^2 (the engine's only while coupled).
+fn shaft_inertia(veh: &Vehicle, s: &PlantState) -> f64 {
+    if s.gear == 0 {
+        0.0
+    } else {
+        veh.shaft_inertia_kg_m2(s.engine == EngineState::Coupled)
+    }
+}
+
+/// Kinetic energy of the vehicle and all rotating parts, J.
+pub fn kinetic_energy_j(veh: &Vehicle, s: &PlantState) -> f64 {
+    let ja = veh.axle_inertia_kg_m2();
+    let (wf, wr) = s.axle_speed_rad_s;
+    let mut e = chassis::kinetic_energy_j(veh, s.speed_m_per_s) + 0.5 * ja * (wf * wf + wr * wr);
+    e += 0.5 * shaft_inertia(veh, s) * s.shaft_speed_rad_s * s.shaft_speed_rad_s;
+    if s.engine == EngineState::Idling {
+        let w = veh.params.engine.idle_speed_rad_s;
+        e += 0.5 * veh.params.engine.inertia_kg_m2 * w * w;
+    }
+    e
+}
+
+/// Energy-balance error so far, % of the energy supplied (fuel plus net battery discharge):
+/// supplied - (road work + losses + kinetic energy change).
+pub fn energy_balance_error_pct(veh: &Vehicle, s: &PlantState) -> f64 {
+    let l = &s.ledger;
+    let battery_release = l.battery_stored_start_j - battery::stored_energy_j(veh, s.soc);
+    let supplied = l.fuel_j + battery_release;
+    let used = l.engine_loss_j
+        + l.clutch_loss_j
+        + l.motor_loss_j
+        + l.battery_loss_j
+        + l.aux_j
+        + l.gearbox_loss_j
+        + l.final_drive_loss_j
+        + l.brake_loss_j
+        + l.tyre_slip_loss_j
+        + l.aero_j
+        + l.rolling_j
+        + l.event_loss_j
+        + (kinetic_energy_j(veh, s) - l.kinetic_start_j)
+        // start energy still owed by the motor has already appeared as engine kinetic energy
+        - s.crank_energy_pending_j;
+    let scale = l.fuel_j + battery_release.max(0.0);
+    if scale <= 0.0 {
+        0.0
+    } else {
+        100.0 * (supplied - used) / scale
+    }
+}
+
+/// Imposes a new shaft constraint `w_s = c . w` (after a gear or split change) on the axle speeds
+/// as a plastic impact that conserves angular momentum, returning the new axle and shaft speeds.
+fn impose_shaft_constraint(
+    ja: f64,
+    js: f64,
+    axle: (f64, f64),
+    shaft_old: f64,
+    c: (f64, f64),
+) -> ((f64, f64), f64) {
+    if js <= 0.0 {
+        return (axle, c.0 * axle.0 + c.1 * axle.1);
+    }
+    let cw = c.0 * axle.0 + c.1 * axle.1;
+    let lambda = (shaft_old - cw) / ((c.0 * c.0 + c.1 * c.1) / ja + 1.0 / js);
+    let wf = axle.0 + lambda * c.0 / ja;
+    let wr = axle.1 + lambda * c.1 / ja;
+    ((wf, wr), c.0 * wf + c.1 * wr)
+}
+
+fn solve3(a: [[f64; 3]; 3], b: [f64; 3]) -> [f64; 3] {
+    let mut m = [
+        [a[0][0], a[0][1], a[0][2], b[0]],
+        [a[1][0], a[1][1], a[1][2], b[1]],
+        [a[2][0], a[2][1], a[2][2], b[2]],
+    ];
+    for col in 0..3 {
+        let piv = (col..3)
+            .max_by(|&i, &j| m[i][col].abs().total_cmp(&m[j][col].abs()))
+            .unwrap_or(col);
+        m.swap(col, piv);
+        let d = m[col][col];
+        if d.abs() < 1e-300 {
+            continue;
+        }
+        for row in 0..3 {
+            if row != col {
+                let f = m[row][col] / d;
+                let pivot_row = m[col];
+                for (x, p) in m[row].iter_mut().zip(pivot_row).skip(col) {
+                    *x -= f * p;
+                }
+            }
+        }
+    }
+    [m[0][3] / m[0][0], m[1][3] / m[1][1], m[2][3] / m[2][2]]
+}
+
+/// Slip of an axle turning at `w` on a vehicle at `v`, with the denominator floored at low speed.
+#[inline]
+fn slip(veh: &Vehicle, w: f64, v: f64) -> (f64, f64, f64) {
+    let r = veh.params.chassis.wheel_radius_m;
+    let floor = veh.params.tyre.slip_speed_floor_m_per_s;
+    let d = v.max(floor);
+    let s = (w * r - v) / d;
+    // ds/dw and ds/dv
+    let ds_dv = if v > floor {
+        -w * r / (v * v)
+    } else {
+        -1.0 / floor
+    };
+    (s, r / d, ds_dv)
+}
+
+/// One step of the plant of length `dt_s` (<= [`MAX_STEP_S`]). Inputs are sanitised (clamped to
+/// their ranges; non-finite values replaced by safe defaults): the FMU rejects bad inputs
+/// before they get here.
+pub fn plant_step(veh: &Vehicle, state: &PlantState, input: &PlantInput, dt_s: f64) -> PlantState {
+    let p = &veh.params;
+    let r = p.chassis.wheel_radius_m;
+    let ja = veh.axle_inertia_kg_m2();
+    let je = p.engine.inertia_kg_m2;
+    let idle = p.engine.idle_speed_rad_s;
+    let mut s = state.clone();
+    let dt = dt_s.clamp(1e-9, MAX_STEP_S);
+    let sane = |x: f64, lo: f64, hi: f64, default: f64| {
+        if x.is_finite() {
+            x.clamp(lo, hi)
+        } else {
+            default
+        }
+    };
+    let tsr = sane(input.tsr, 0.0, 2.0, 1.0);
+    let tsf = sane(input.tsf, 0.0, 1.0, veh.default_tsf);
+    let reduction = sane(input.torque_reduction, 0.0, 1.0, 0.0);
+    let mu = sane(input.mu, 0.05, 1.5, 0.9);
+    let v_ref = sane(input.reference_speed_m_per_s, 0.0, 100.0, 0.0);
+    let a_ref = sane(input.reference_accel_m_per_s2, -20.0, 20.0, 0.0);
+
+    // --- driver -----------------------------------------------------------------------------
+    let (drv, demand) =
+        driver::driver_step(veh, &s.driver, v_ref, a_ref, s.speed_m_per_s, s.gear, dt);
+    s.driver = drv;
+    let applied = if demand > 0.0 {
+        demand * (1.0 - reduction)
+    } else {
+        demand
+    };
+    let traction = applied > 0.0;
+
+    // --- gear, split and engine state: constraint changes are plastic events ----------------
+    let ke_before_events = kinetic_energy_j(veh, &s);
+    let new_gear = driveline::next_gear(veh, s.gear, s.speed_m_per_s, applied);
+    let (new_split, split_mean) = driveline::clutch_response(veh, s.split_front, tsf, dt);
+    let _ = split_mean;
+    let shaft_old = s.shaft_speed_rad_s;
+    let js_old = shaft_inertia(veh, &s);
+    s.gear = new_gear;
+    s.split_front = new_split;
+    let g = veh.overall_ratio(s.gear);
+    let c = (g * s.split_front, g * (1.0 - s.split_front));
+    if s.gear == 0 {
+        s.shaft_speed_rad_s = 0.0;
+    } else {
+        let js = shaft_inertia(veh, &s);
+        // the shaft carries the momentum it had (none if it was in neutral)
+        let shaft_momentum_speed = if js_old > 0.0 {
+            shaft_old * js_old / js
+        } else {
+            c.0 * s.axle_speed_rad_s.0 + c.1 * s.axle_speed_rad_s.1
+        };
+        let (axle, shaft) =
+            impose_shaft_constraint(ja, js, s.axle_speed_rad_s, shaft_momentum_speed, c);
+        s.axle_speed_rad_s = (axle.0.max(0.0), axle.1.max(0.0));
+        s.shaft_speed_rad_s = shaft.max(0.0);
+    }
+    s.ledger.event_loss_j += ke_before_events - kinetic_energy_j(veh, &s);
+
+    let shaft = s.shaft_speed_rad_s;
+    let engine_wanted = tsr > 0.0;
+    let ke_before_engine = kinetic_energy_j(veh, &s);
+    let mut rev_match_fuel_j = 0.0;
+    match (s.engine, engine_wanted) {
+        (EngineState::Off, true) => {
+            s.engine_starts += 1;
+            s.engine = if traction && s.gear > 0 && shaft >= idle {
+                EngineState::Coupled
+            } else {
+                EngineState::Idling
+            };
+            let w = if s.engine == EngineState::Coupled {
+                shaft
+            } else {
+                idle
+            };
+            s.crank_energy_pending_j += 0.5 * je * w * w;
+        }
+        (EngineState::Idling, true) if traction && s.gear > 0 && shaft >= idle => {
+            s.engine = EngineState::Coupled;
+            rev_match_fuel_j =
+                (0.5 * je * (shaft * shaft - idle * idle)).max(0.0) / REV_MATCH_EFFICIENCY;
+        }
+        (EngineState::Coupled, true) => {
+            let too_slow = if traction {
+                shaft < idle
+            } else {
+                !engine::fuel_cut_possible(veh, shaft)
+            };
+            if too_slow || s.gear == 0 {
+                s.engine = EngineState::Idling;
+            }
+        }
+        (_, false) => s.engine = EngineState::Off,
+        _ => {}
+    }
+    let ke_after_engine = kinetic_energy_j(veh, &s);
+    // Starting (crank) and rev-matching put energy into the engine's inertia; stopping and
+    // declutching above idle take it out (a loss).
+    let crank_now = if s.engine_starts > state.engine_starts {
+        s.crank_energy_pending_j - state.crank_energy_pending_j
+    } else {
+        0.0
+    };
+    let engine_event =
+        ke_before_engine - ke_after_engine + crank_now + rev_match_fuel_j * REV_MATCH_EFFICIENCY;
+    s.ledger.event_loss_j += engine_event;
+    if rev_match_fuel_j > 0.0 {
+        s.ledger.fuel_j += rev_match_fuel_j;
+        s.ledger.engine_loss_j += rev_match_fuel_j * (1.0 - REV_MATCH_EFFICIENCY);
+        s.fuel_mass_kg += rev_match_fuel_j / p.engine.fuel_lower_heating_value_j_per_kg;
+    }
+
+    // --- axle loads and tyre forces ---------------------------------------------------------
+    let v = s.speed_m_per_s;
+    let (wf, wr) = s.axle_speed_rad_s;
+    let (load_f, load_r) = chassis::axle_loads_n(veh, s.accel_m_per_s2);
+    let (load_f, load_r) = (load_f.max(1.0), load_r.max(1.0));
+    let (sf, dsf_dw, dsf_dv) = slip(veh, wf, v);
+    let (sr, dsr_dw, dsr_dv) = slip(veh, wr, v);
+    let ff = mu * load_f * veh.tyre.force_ratio(sf);
+    let fr = mu * load_r * veh.tyre.force_ratio(sr);
+    let kf = mu * load_f * veh.tyre.force_ratio_slope(sf);
+    let kr = mu * load_r * veh.tyre.force_ratio_slope(sr);
+
+    // --- battery limits -----------------------------------------------------------------------
+    let voc = battery::open_circuit_voltage_v(veh, s.soc);
+    let (p_dis_lim, p_chg_lim) = battery::power_limits_w(veh, s.soc, s.battery_temperature_k);
+    let crank_power = if s.crank_energy_pending_j > 0.0 {
+        (0.5 * je * idle * idle / CRANK_TIME_S)
+            .max(s.crank_energy_pending_j / CRANK_TIME_S)
+            .min(s.crank_energy_pending_j / dt)
+    } else {
+        0.0
+    };
+    let aux = p.battery.aux_power_w;
+    let r_dis = battery::resistance_ohm(veh, s.soc, false, s.battery_temperature_k);
+    let v_out_est = (voc - r_dis * p.motor.max_current_a * 0.5).max(0.5 * voc);
+    let motor_p_max = (p_dis_lim - aux - crank_power)
+        .min(p.motor.max_current_a * v_out_est)
+        .max(0.0);
+    let motor_p_charge = (p_chg_lim + aux + crank_power).max(0.0);
+    let t_mech = motor::mechanical_torque_limit_nm(veh, shaft, s.heat_index);
+    let t_mot_max = if s.gear == 0 {
+        0.0
+    } else {
+        motor::motoring_torque_limit_nm(veh, shaft, motor_p_max, t_mech)
+    };
+    let t_gen_max = if s.gear == 0 {
+        0.0
+    } else {
+        motor::generating_torque_limit_nm(veh, shaft, motor_p_charge, t_mech)
+    };
+
+    // --- powertrain torques ---------------------------------------------------------------------
+    let axle_speeds = (wf, wr);
+    let mut engine_torque = 0.0; // delivered to the shaft (clutch torque when slipping)
+    let mut motor_torque = 0.0;
+    let engine_speed = match s.engine {
+        EngineState::Off => 0.0,
+        EngineState::Idling => idle,
+        EngineState::Coupled => shaft,
+    };
+    let pt_axle_target;
+    if s.gear > 0 && traction {
+        let shaft_req =
+            driveline::shaft_torque_for_axles_nm(veh, s.gear, applied, shaft, axle_speeds);
+        if s.engine != EngineState::Off {
+            engine_torque = (tsr * shaft_req).clamp(0.0, engine::max_torque_nm(veh, engine_speed));
+        }
+        motor_torque = ((1.0 - tsr) * shaft_req).clamp(-t_gen_max, t_mot_max);
+        pt_axle_target = applied;
+    } else if s.gear > 0 {
+        // Braking: regeneration up to the motor's and the battery's limits and each axle's
+        // regeneration adhesion margin; the coupled engine adds its drag.
+        let lambda = p.tyre.regen_adhesion_fraction * mu;
+        let cap_f = if s.split_front > 1e-12 {
+            lambda * load_f * r / s.split_front
+        } else {
+            f64::INFINITY
+        };
+        let cap_r = if s.split_front < 1.0 - 1e-12 {
+            lambda * load_r * r / (1.0 - s.split_front)
+        } else {
+            f64::INFINITY
+        };
+        let target = applied.max(-cap_f.min(cap_r));
+        let shaft_target =
+            driveline::shaft_torque_for_axles_nm(veh, s.gear, target, shaft, axle_speeds);
+        if s.engine == EngineState::Coupled {
+            engine_torque = -engine::drag_torque_nm(veh, shaft);
+        }
+        let generating = if input.regen_enabled { t_gen_max } else { 0.0 };
+        motor_torque = (shaft_target - engine_torque).clamp(-generating, 0.0);
+        pt_axle_target = target;
+    } else {
+        pt_axle_target = 0.0;
+    }
+    let gb_loss = if s.gear > 0 {
+        gearbox_loss_torque_nm(veh, s.gear, shaft)
+    } else {
+        0.0
+    };
+    let shaft_net = engine_torque + motor_torque - gb_loss;
+    let fd_f = final_drive_loss_torque_nm(veh, wf);
+    let fd_r = final_drive_loss_torque_nm(veh, wr);
+    let pt_axle_f = if s.gear > 0 {
+        c.0 * shaft_net - fd_f
+    } else {
+        -fd_f
+    };
+    let pt_axle_r = if s.gear > 0 {
+        c.1 * shaft_net - fd_r
+    } else {
+        -fd_r
+    };
+
+    // --- friction brakes (EBD) ----------------------------------------------------------------
+    let (mut brake_f, mut brake_r) = (0.0, 0.0);
+    if !traction {
+        let pt_now = pt_axle_f + pt_axle_r;
+        let _ = pt_axle_target;
+        let (bf, br) = friction_brake_forces_n(
+            applied / r,
+            pt_now.min(0.0) / r * s.split_front,
+            pt_now.min(0.0) / r * (1.0 - s.split_front),
+            load_f,
+            load_r,
+        );
+        brake_f = (-bf * r).min(p.brakes.max_torque_per_axle_nm);
+        brake_r = (-br * r).min(p.brakes.max_torque_per_axle_nm);
+    }
+
+    // --- dynamics: linearly implicit Euler on (v, w_f, w_r) -------------------------------------
+    let js = shaft_inertia(veh, &s);
+    let m11 = ja + js * c.0 * c.0;
+    let m12 = js * c.0 * c.1;
+    let m22 = ja + js * c.1 * c.1;
+    let det = m11 * m22 - m12 * m12;
+    let inv = [[m22 / det, -m12 / det], [-m12 / det, m11 / det]];
+    let aero = chassis::aero_force_n(veh, v);
+    let rolling = chassis::rolling_force_n(veh, v);
+    let daero_dv = p.chassis.air_density_kg_per_m3 * p.chassis.drag_area_m2 * v.abs();
+    let mass = veh.mass_kg;
+    // brakes act against the rotation; at rest they hold (handled after the step)
+    let q_f = pt_axle_f - brake_f - ff * r;
+    let q_r = pt_axle_r - brake_r - fr * r;
+    let f = [
+        (ff + fr - aero - rolling) / mass,
+        inv[0][0] * q_f + inv[0][1] * q_r,
+        inv[1][0] * q_f + inv[1][1] * q_r,
+    ];
+    // Jacobian of the tyre and aero terms
+    let dff = (kf * dsf_dv, kf * dsf_dw); // dF_f/dv, dF_f/dw_f
+    let dfr = (kr * dsr_dv, kr * dsr_dw);
+    let jv = [
+        (dff.0 + dfr.0 - daero_dv) / mass,
+        dff.1 / mass,
+        dfr.1 / mass,
+    ];
+    let dq_f = [-r * dff.0, -r * dff.1, 0.0];
+    let dq_r = [-r * dfr.0, 0.0, -r * dfr.1];
+    let jf = [0, 1, 2].map(|k| inv[0][0] * dq_f[k] + inv[0][1] * dq_r[k]);
+    let jr = [0, 1, 2].map(|k| inv[1][0] * dq_f[k] + inv[1][1] * dq_r[k]);
+    let a = [
+        [1.0 - dt * jv[0], -dt * jv[1], -dt * jv[2]],
+        [-dt * jf[0], 1.0 - dt * jf[1], -dt * jf[2]],
+        [-dt * jr[0], -dt * jr[1], 1.0 - dt * jr[2]],
+    ];
+    let dy = solve3(a, [dt * f[0], dt * f[1], dt * f[2]]);
+    let (v_new_raw, wf_new_raw, wr_new_raw) = (v + dy[0], wf + dy[1], wr + dy[2]);
+    // effective (linearised) tyre forces the step used
+    let ff_eff = ff + dff.0 * dy[0] + dff.1 * dy[1];
+    let fr_eff = fr + dfr.0 * dy[0] + dfr.1 * dy[2];
+    let aero_eff = aero + daero_dv * dy[0];
+    let v_mid = 0.5 * (v + v_new_raw);
+    let wf_mid = 0.5 * (wf + wf_new_raw);
+    let wr_mid = 0.5 * (wr + wr_new_raw);
+    let shaft_mid = if s.gear > 0 {
+        c.0 * wf_mid + c.1 * wr_mid
+    } else {
+        0.0
+    };
+
+    // --- ledger (from the forces used and the mean speeds) ---------------------------------------
+    let l = &mut s.ledger;
+    l.aero_j += aero_eff * v_mid * dt;
+    l.rolling_j += rolling * v_mid * dt;
+    l.tyre_slip_loss_j += (ff_eff * (wf_mid * r - v_mid) + fr_eff * (wr_mid * r - v_mid)) * dt;
+    l.final_drive_loss_j += (fd_f * wf_mid + fd_r * wr_mid) * dt;
+    l.gearbox_loss_j += gb_loss * shaft_mid * dt;
+    l.brake_loss_j += (brake_f * wf_mid + brake_r * wr_mid) * dt;
+    // engine: fuel in, brake work out through the clutch
+    let hot_fuel = match s.engine {
+        EngineState::Off => 0.0,
+        EngineState::Idling if engine_torque <= 0.0 => engine::idle_fuel_rate_g_per_s(veh),
+        EngineState::Idling => engine::hot_fuel_rate_g_per_s(veh, idle, engine_torque),
+        EngineState::Coupled if engine_torque < 0.0 => 0.0,
+        EngineState::Coupled => {
+            engine::hot_fuel_rate_g_per_s(veh, shaft_mid.max(idle), engine_torque)
+        }
+    };
+    let fuel_rate = hot_fuel * engine::cold_fuel_factor(veh, s.coolant_temperature_k);
+    let fuel_power = engine::fuel_power_w(veh, fuel_rate);
+    let engine_speed_mid = match s.engine {
+        EngineState::Off => 0.0,
+        EngineState::Idling => idle,
+        EngineState::Coupled => shaft_mid,
+    };
+    let engine_brake_power = engine_torque * engine_speed_mid;
+    l.fuel_j += fuel_power * dt;
+    l.engine_loss_j += (fuel_power - engine_brake_power) * dt;
+    l.clutch_loss_j += engine_torque * (engine_speed_mid - shaft_mid) * dt;
+    // motor and battery
+    let motor_electric = if s.gear > 0 {
+        motor::electric_power_w(veh, shaft_mid, motor_torque)
+    } else {
+        0.0
+    };
+    l.motor_loss_j += (motor_electric - motor_torque * shaft_mid) * dt;
+    if motor_torque < 0.0 && !traction {
+        l.regen_j += -motor_electric.min(0.0) * dt;
+    }
+    let crank_j = (crank_power * dt).min(s.crank_energy_pending_j);
+    s.crank_energy_pending_j -= crank_j;
+    let terminal_power = motor_electric + aux + crank_j / dt;
+    let r_batt = battery::resistance_ohm(veh, s.soc, terminal_power < 0.0, s.battery_temperature_k);
+    // Beyond Voc^2/4R no current can deliver the power: the pack sags to its maximum power
+    // transfer; the shortfall never happens within the power limits but is guarded for safety.
+    let current =
+        battery::current_for_power_a(voc, r_batt, terminal_power).unwrap_or(voc / (2.0 * r_batt));
+    let soc_new = battery::soc_after(veh, s.soc, current, dt);
+    let stored_release =
+        battery::stored_energy_j(veh, s.soc) - battery::stored_energy_j(veh, soc_new);
+    let delivered = (voc - current * r_batt) * current * dt;
+    l.battery_loss_j += stored_release - delivered;
+    l.aux_j += aux * dt;
+    let battery_heat = (stored_release - delivered) / dt;
+    s.soc = soc_new;
+
+    // --- commit the mechanical state -------------------------------------------------------------
+    let v_new = v_new_raw.max(0.0);
+    let mut wf_new = wf_new_raw;
+    let mut wr_new = wr_new_raw;
+    let held = brake_f > 0.0 || brake_r > 0.0 || !traction;
+    if held && wf_new < 0.0 {
+        wf_new = 0.0;
+    }
+    if held && wr_new < 0.0 {
+        wr_new = 0.0;
+    }
+    let ke_unclamped = {
+        let js = shaft_inertia(veh, &s);
+        let sh = if s.gear > 0 {
+            c.0 * wf_new_raw + c.1 * wr_new_raw
+        } else {
+            0.0
+        };
+        0.5 * mass * v_new_raw * v_new_raw
+            + 0.5 * ja * (wf_new_raw * wf_new_raw + wr_new_raw * wr_new_raw)
+            + 0.5 * js * sh * sh
+    };
+    s.speed_m_per_s = v_new;
+    s.axle_speed_rad_s = (wf_new, wr_new);
+    s.shaft_speed_rad_s = if s.gear > 0 {
+        c.0 * wf_new + c.1 * wr_new
+    } else {
+        0.0
+    };
+    let ke_clamped = {
+        let js = shaft_inertia(veh, &s);
+        0.5 * mass * v_new * v_new
+            + 0.5 * ja * (wf_new * wf_new + wr_new * wr_new)
+            + 0.5 * js * s.shaft_speed_rad_s * s.shaft_speed_rad_s
+    };
+    // holding at rest: the brakes (and the road) absorb what the clamp removes
+    s.ledger.brake_loss_j += ke_unclamped - ke_clamped;
+    s.accel_m_per_s2 = (v_new - v) / dt;
+    s.distance_m += v_mid.max(0.0) * dt;
+    s.time_s += dt_s;
+
+    // --- slower states ---------------------------------------------------------------------------
+    s.fuel_mass_kg += fuel_rate * 1e-3 * dt;
+    s.coolant_temperature_k += dt
+        * engine::coolant_temperature_rate_k_per_s(
+            veh,
+            s.coolant_temperature_k,
+            fuel_power,
+            engine_brake_power.max(0.0),
+            p.battery.thermal.ambient_temperature_k,
+        );
+    s.battery_temperature_k +=
+        dt * battery::temperature_rate_k_per_s(veh, s.battery_temperature_k, battery_heat);
+    s.heat_index = (s.heat_index + dt * motor::heat_index_rate_per_s(veh, shaft_mid, motor_torque))
+        .clamp(0.0, 1.0);
+
+    // --- metrics and outputs -----------------------------------------------------------------------
+    let (slip_f, _, _) = slip(veh, wf_new, v_new);
+    let (slip_r, _, _) = slip(veh, wr_new, v_new);
+    if v_new > SLIP_METRIC_MIN_SPEED_M_PER_S {
+        s.slip_time_s += dt;
+        s.slip_integral_s += 0.5 * (slip_f.abs() + slip_r.abs()) * dt;
+    }
+    let err = v_ref - v_new;
+    s.speed_error_sq_integral += err * err * dt;
+    let mode = if v_new < 0.05 && !traction {
+        Mode::Standstill
+    } else if traction {
+        if s.engine == EngineState::Off {
+            Mode::MotorOnly
+        } else {
+            Mode::from_tsr(tsr)
+        }
+    } else if motor_torque < 0.0 {
+        Mode::RegenerativeBraking
+    } else {
+        Mode::FrictionBraking
+    };
+    s.last = PlantOutputs {
+        speed_m_per_s: v_new,
+        reference_speed_m_per_s: v_ref,
+        torque_demand_nm: demand,
+        torque_applied_nm: applied,
+        soc: s.soc,
+        wheel_speed_front_rad_s: wf_new,
+        wheel_speed_rear_rad_s: wr_new,
+        slip_front: slip_f,
+        slip_rear: slip_r,
+        rrsr: driveline::rear_rotational_speed_ratio(wf_new, wr_new),
+        fuel_rate_g_per_s: fuel_rate
+            + rev_match_fuel_j / p.engine.fuel_lower_heating_value_j_per_kg * 1e3 / dt_s,
+        fuel_mass_kg: s.fuel_mass_kg,
+        distance_m: s.distance_m,
+        engine_torque_nm: engine_torque,
+        engine_speed_rad_s: engine_speed_mid,
+        motor_torque_nm: motor_torque,
+        motor_speed_rad_s: shaft_mid,
+        gear: s.gear,
+        battery_current_a: current,
+        battery_voltage_v: voc - current * r_batt,
+        battery_power_w: terminal_power,
+        battery_temperature_k: s.battery_temperature_k,
+        coolant_temperature_k: s.coolant_temperature_k,
+        brake_torque_front_nm: brake_f,
+        brake_torque_rear_nm: brake_r,
+        split_front: s.split_front,
+        heat_index: s.heat_index,
+        engine_on: s.engine != EngineState::Off,
+        mode: mode as u8,
+        accel_m_per_s2: s.accel_m_per_s2,
+    };
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn solve3_solves() {
+        let a = [[2.0, 1.0, 0.0], [1.0, 3.0, 1.0], [0.0, 1.0, 4.0]];
+        let x = [1.0, -2.0, 0.5];
+        let b = [0, 1, 2].map(|i| a[i][0] * x[0] + a[i][1] * x[1] + a[i][2] * x[2]);
+        let y = solve3(a, b);
+        for i in 0..3 {
+            assert!((y[i] - x[i]).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn plastic_constraint_conserves_momentum_and_loses_energy() {
+        let (ja, js) = (2.0, 0.2);
+        let axle = (30.0, 30.5);
+        let c = (10.0, 5.0);
+        let shaft_old = 300.0; // slower than the new constraint's 452.5
+        let (w, sh) = impose_shaft_constraint(ja, js, axle, shaft_old, c);
+        assert!((sh - (c.0 * w.0 + c.1 * w.1)).abs() < 1e-9);
+        let ke = |w: (f64, f64), s: f64| 0.5 * ja * (w.0 * w.0 + w.1 * w.1) + 0.5 * js * s * s;
+        assert!(ke(w, sh) <= ke(axle, shaft_old) + 1e-9);
+        // angular momentum about the shaft direction: J_s w_s + sum J_a w_i / c_i weighting
+        let before = js * shaft_old + ja * (axle.0 * c.0 + axle.1 * c.1) / (c.0 * c.0 + c.1 * c.1);
+        let after = js * sh + ja * (w.0 * c.0 + w.1 * c.1) / (c.0 * c.0 + c.1 * c.1);
+        assert!((before - after).abs() < 1e-9);
+    }
+}
