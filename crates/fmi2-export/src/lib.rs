@@ -1,1 +1,561 @@
-//! placeholder
+//! FMI 2.0 Co-Simulation export glue.
+//!
+//! An FMU crate describes its interface once, as a [`ModelInfo`] table, implements the safe
+//! [`FmuModel`] trait, and calls [`export_fmu!`] in its `cdylib`. The glue then provides all 34
+//! FMI 2.0 common and Co-Simulation functions with:
+//!
+//! - NULL and tag checks on every handle and pointer argument, and `catch_unwind` around all model
+//!   code (a panic becomes `fmi2Fatal`, the instance enters the Fatal state);
+//! - the Co-Simulation state machine as a bitmask of allowed states per function
+//!   ([`FmiFunction::allowed_states`]);
+//! - value-reference, type and set-permission checks derived from the table;
+//! - the GUID check, the resource-URI conversion, communication-point and step-size checks;
+//! - FMU-state copy, restore and versioned serialization; `fmi2Reset` from a snapshot taken right
+//!   after instantiation;
+//! - logging through the importer's callback with categories.
+//!
+//! From the same table it generates the model description ([`model_description_xml`]), a
+//! documentation page ([`documentation_html`]) and the GUID ([`guid_of`]).
+//!
+//! This is the only crate of the workspace with `unsafe` code; it is confined to the pointer
+//! shims in `exports`, the logger call in `logging` and the `extern "C"` items of the macro. See
+//! `docs/fmi2-glue.md` for the design.
+//!
+//! ```
+//! use fmi2_export::*;
+//! use serde::{Deserialize, Serialize};
+//!
+//! static VARIABLES: &[Variable] = &[
+//!     Variable::real("u", 0).input().start_real(0.0),
+//!     Variable::real("y", 1).output(),
+//! ];
+//! static INFO: ModelInfo = ModelInfo::new("Echo", "Echo", "y follows u with one step delay", VARIABLES);
+//!
+//! #[derive(Clone, Serialize, Deserialize)]
+//! struct Echo { u: f64, y: f64 }
+//!
+//! impl FmuModel for Echo {
+//!     fn model_info() -> &'static ModelInfo { &INFO }
+//!     fn instantiate(_: &InstantiateContext<'_>) -> Result<Self, FmuError> { Ok(Echo { u: 0.0, y: 0.0 }) }
+//!     fn do_step(&mut self, _: &Context<'_>, _t: f64, _h: f64) -> Result<StepOutcome, FmuError> {
+//!         self.y = self.u;
+//!         Ok(StepOutcome::Complete)
+//!     }
+//!     fn get_real(&self, vr: u32) -> Result<f64, FmuError> {
+//!         match vr { 0 => Ok(self.u), 1 => Ok(self.y), _ => Err(FmuError::unknown_value_reference("Real", vr)) }
+//!     }
+//!     fn set_real(&mut self, vr: u32, value: f64) -> Result<(), FmuError> {
+//!         match vr { 0 => { self.u = value; Ok(()) } _ => Err(FmuError::unknown_value_reference("Real", vr)) }
+//!     }
+//! }
+//!
+//! // At the root of the FMU's cdylib:
+//! fmi2_export::export_fmu!(Echo);
+//!
+//! assert!(model_description_xml(&INFO).contains(&INFO.guid()));
+//! assert_eq!(unsafe { std::ffi::CStr::from_ptr(fmi2GetVersion()) }, c"2.0");
+//! ```
+#![warn(missing_docs)]
+#![deny(unsafe_op_in_unsafe_fn)]
+
+mod error;
+#[doc(hidden)]
+pub mod exports;
+pub mod ffi;
+mod fmu;
+mod fmu_state;
+mod guid;
+mod html;
+mod instance;
+mod logging;
+mod model;
+mod permissions;
+mod state_machine;
+mod sync_files;
+pub mod units;
+mod uri;
+mod validate;
+mod xml;
+
+pub use error::{FmuError, StepOutcome, check_integer_value, check_real_value};
+pub use fmu::FmuModel;
+pub use fmu_state::{
+    GlueState, STATE_FORMAT_VERSION, STATE_HEADER_LEN, STATE_MAGIC, Snapshot, deserialize_snapshot,
+    serialize_snapshot,
+};
+pub use guid::{canonical_rendering, guid_of};
+pub use html::{documentation_html, html_escape};
+pub use instance::{TIME_ABSOLUTE_TOLERANCE, TIME_RELATIVE_TOLERANCE, times_match};
+pub use logging::{
+    Context, InstantiateContext, STANDARD_LOG_CATEGORIES, category_for_status, log_category,
+};
+pub use model::{
+    BaseType, Capabilities, Causality, DefaultExperiment, Initial, LogCategory, ModelInfo,
+    NamingConvention, StartValue, UnitDefinition, Variability, Variable, VariableType,
+};
+pub use permissions::check_set_allowed;
+pub use state_machine::{FmiFunction, Phase, StateMask};
+pub use sync_files::{
+    BLESS_ENV_VAR, bless_requested, check_or_write_file, check_or_write_model_description,
+};
+pub use uri::{ResourceUriError, resource_path_from_uri};
+pub use xml::{GENERATION_TOOL, initial_unknown_indices, model_description_xml, output_indices};
+
+/// The names of the 34 functions [`export_fmu!`] exports, in the order of the FMI 2.0 headers.
+pub const EXPORTED_FUNCTIONS: [&str; 34] = [
+    "fmi2GetTypesPlatform",
+    "fmi2GetVersion",
+    "fmi2SetDebugLogging",
+    "fmi2Instantiate",
+    "fmi2FreeInstance",
+    "fmi2SetupExperiment",
+    "fmi2EnterInitializationMode",
+    "fmi2ExitInitializationMode",
+    "fmi2Terminate",
+    "fmi2Reset",
+    "fmi2GetReal",
+    "fmi2GetInteger",
+    "fmi2GetBoolean",
+    "fmi2GetString",
+    "fmi2SetReal",
+    "fmi2SetInteger",
+    "fmi2SetBoolean",
+    "fmi2SetString",
+    "fmi2GetFMUstate",
+    "fmi2SetFMUstate",
+    "fmi2FreeFMUstate",
+    "fmi2SerializedFMUstateSize",
+    "fmi2SerializeFMUstate",
+    "fmi2DeSerializeFMUstate",
+    "fmi2GetDirectionalDerivative",
+    "fmi2SetRealInputDerivatives",
+    "fmi2GetRealOutputDerivatives",
+    "fmi2DoStep",
+    "fmi2CancelStep",
+    "fmi2GetStatus",
+    "fmi2GetRealStatus",
+    "fmi2GetIntegerStatus",
+    "fmi2GetBooleanStatus",
+    "fmi2GetStringStatus",
+];
+
+/// Exports the 34 FMI 2.0 Co-Simulation functions for a model type implementing [`FmuModel`].
+///
+/// Use it once, at the root of the FMU's `cdylib` crate (the functions are `#[no_mangle]`, so a
+/// second use in one binary is a link error): `fmi2_export::export_fmu!(my_crate::MyModel);`
+/// (see the crate example).
+///
+/// The generated functions only forward to `fmi2_export::exports`; they carry the C names and
+/// signatures of `fmi2FunctionTypes.h`, so Rust code (tests) can call them directly. The
+/// expansion contains the crate's only `unsafe` outside this crate's sources, and since it comes
+/// from an external macro an FMU crate can keep `#![forbid(unsafe_code)]`.
+#[macro_export]
+macro_rules! export_fmu {
+    ($model:ty) => {
+        /// FMI 2.0 `fmi2GetTypesPlatform`.
+        #[unsafe(no_mangle)]
+        #[allow(non_snake_case)]
+        pub extern "C" fn fmi2GetTypesPlatform() -> *const ::std::ffi::c_char {
+            $crate::exports::get_types_platform()
+        }
+
+        /// FMI 2.0 `fmi2GetVersion`.
+        #[unsafe(no_mangle)]
+        #[allow(non_snake_case)]
+        pub extern "C" fn fmi2GetVersion() -> *const ::std::ffi::c_char {
+            $crate::exports::get_version()
+        }
+
+        /// FMI 2.0 `fmi2SetDebugLogging`.
+        ///
+        /// # Safety
+        /// The FMI 2.0 calling conventions (valid handle and arrays).
+        #[unsafe(no_mangle)]
+        #[allow(non_snake_case)]
+        pub unsafe extern "C" fn fmi2SetDebugLogging(
+            c: $crate::ffi::fmi2Component,
+            loggingOn: $crate::ffi::fmi2Boolean,
+            nCategories: usize,
+            categories: *const $crate::ffi::fmi2String,
+        ) -> $crate::ffi::fmi2Status {
+            // SAFETY: forwarded unchanged; the shim checks every pointer.
+            unsafe {
+                $crate::exports::set_debug_logging::<$model>(c, loggingOn, nCategories, categories)
+            }
+        }
+
+        /// FMI 2.0 `fmi2Instantiate`.
+        ///
+        /// # Safety
+        /// The FMI 2.0 calling conventions (NUL-terminated strings, valid callback struct).
+        #[unsafe(no_mangle)]
+        #[allow(non_snake_case)]
+        pub unsafe extern "C" fn fmi2Instantiate(
+            instanceName: $crate::ffi::fmi2String,
+            fmuType: $crate::ffi::fmi2Type,
+            fmuGUID: $crate::ffi::fmi2String,
+            fmuResourceLocation: $crate::ffi::fmi2String,
+            functions: *const $crate::ffi::fmi2CallbackFunctions,
+            visible: $crate::ffi::fmi2Boolean,
+            loggingOn: $crate::ffi::fmi2Boolean,
+        ) -> $crate::ffi::fmi2Component {
+            // SAFETY: forwarded unchanged; the shim checks every pointer.
+            unsafe {
+                $crate::exports::instantiate::<$model>(
+                    instanceName,
+                    fmuType,
+                    fmuGUID,
+                    fmuResourceLocation,
+                    functions,
+                    visible,
+                    loggingOn,
+                )
+            }
+        }
+
+        /// FMI 2.0 `fmi2FreeInstance`.
+        ///
+        /// # Safety
+        /// The FMI 2.0 calling conventions.
+        #[unsafe(no_mangle)]
+        #[allow(non_snake_case)]
+        pub unsafe extern "C" fn fmi2FreeInstance(c: $crate::ffi::fmi2Component) {
+            // SAFETY: forwarded unchanged; the shim checks the handle.
+            unsafe { $crate::exports::free_instance::<$model>(c) }
+        }
+
+        /// FMI 2.0 `fmi2SetupExperiment`.
+        ///
+        /// # Safety
+        /// The FMI 2.0 calling conventions.
+        #[unsafe(no_mangle)]
+        #[allow(non_snake_case)]
+        pub unsafe extern "C" fn fmi2SetupExperiment(
+            c: $crate::ffi::fmi2Component,
+            toleranceDefined: $crate::ffi::fmi2Boolean,
+            tolerance: $crate::ffi::fmi2Real,
+            startTime: $crate::ffi::fmi2Real,
+            stopTimeDefined: $crate::ffi::fmi2Boolean,
+            stopTime: $crate::ffi::fmi2Real,
+        ) -> $crate::ffi::fmi2Status {
+            // SAFETY: forwarded unchanged; the shim checks the handle.
+            unsafe {
+                $crate::exports::setup_experiment::<$model>(
+                    c,
+                    toleranceDefined,
+                    tolerance,
+                    startTime,
+                    stopTimeDefined,
+                    stopTime,
+                )
+            }
+        }
+
+        $crate::__export_simple!(
+            $model,
+            fmi2EnterInitializationMode,
+            enter_initialization_mode
+        );
+        $crate::__export_simple!($model, fmi2ExitInitializationMode, exit_initialization_mode);
+        $crate::__export_simple!($model, fmi2Terminate, terminate);
+        $crate::__export_simple!($model, fmi2Reset, reset);
+        $crate::__export_simple!($model, fmi2CancelStep, cancel_step);
+
+        $crate::__export_array!($model, fmi2GetReal, get_real, *mut $crate::ffi::fmi2Real);
+        $crate::__export_array!(
+            $model,
+            fmi2GetInteger,
+            get_integer,
+            *mut $crate::ffi::fmi2Integer
+        );
+        $crate::__export_array!(
+            $model,
+            fmi2GetBoolean,
+            get_boolean,
+            *mut $crate::ffi::fmi2Boolean
+        );
+        $crate::__export_array!(
+            $model,
+            fmi2GetString,
+            get_string,
+            *mut $crate::ffi::fmi2String
+        );
+        $crate::__export_array!($model, fmi2SetReal, set_real, *const $crate::ffi::fmi2Real);
+        $crate::__export_array!(
+            $model,
+            fmi2SetInteger,
+            set_integer,
+            *const $crate::ffi::fmi2Integer
+        );
+        $crate::__export_array!(
+            $model,
+            fmi2SetBoolean,
+            set_boolean,
+            *const $crate::ffi::fmi2Boolean
+        );
+        $crate::__export_array!(
+            $model,
+            fmi2SetString,
+            set_string,
+            *const $crate::ffi::fmi2String
+        );
+
+        /// FMI 2.0 `fmi2GetFMUstate`.
+        ///
+        /// # Safety
+        /// The FMI 2.0 calling conventions.
+        #[unsafe(no_mangle)]
+        #[allow(non_snake_case)]
+        pub unsafe extern "C" fn fmi2GetFMUstate(
+            c: $crate::ffi::fmi2Component,
+            FMUstate: *mut $crate::ffi::fmi2FMUstate,
+        ) -> $crate::ffi::fmi2Status {
+            // SAFETY: forwarded unchanged; the shim checks every pointer.
+            unsafe { $crate::exports::get_fmu_state::<$model>(c, FMUstate) }
+        }
+
+        /// FMI 2.0 `fmi2SetFMUstate`.
+        ///
+        /// # Safety
+        /// The FMI 2.0 calling conventions.
+        #[unsafe(no_mangle)]
+        #[allow(non_snake_case)]
+        pub unsafe extern "C" fn fmi2SetFMUstate(
+            c: $crate::ffi::fmi2Component,
+            FMUstate: $crate::ffi::fmi2FMUstate,
+        ) -> $crate::ffi::fmi2Status {
+            // SAFETY: forwarded unchanged; the shim checks every pointer.
+            unsafe { $crate::exports::set_fmu_state::<$model>(c, FMUstate) }
+        }
+
+        /// FMI 2.0 `fmi2FreeFMUstate`.
+        ///
+        /// # Safety
+        /// The FMI 2.0 calling conventions.
+        #[unsafe(no_mangle)]
+        #[allow(non_snake_case)]
+        pub unsafe extern "C" fn fmi2FreeFMUstate(
+            c: $crate::ffi::fmi2Component,
+            FMUstate: *mut $crate::ffi::fmi2FMUstate,
+        ) -> $crate::ffi::fmi2Status {
+            // SAFETY: forwarded unchanged; the shim checks every pointer.
+            unsafe { $crate::exports::free_fmu_state::<$model>(c, FMUstate) }
+        }
+
+        /// FMI 2.0 `fmi2SerializedFMUstateSize`.
+        ///
+        /// # Safety
+        /// The FMI 2.0 calling conventions.
+        #[unsafe(no_mangle)]
+        #[allow(non_snake_case)]
+        pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
+            c: $crate::ffi::fmi2Component,
+            FMUstate: $crate::ffi::fmi2FMUstate,
+            size: *mut usize,
+        ) -> $crate::ffi::fmi2Status {
+            // SAFETY: forwarded unchanged; the shim checks every pointer.
+            unsafe { $crate::exports::serialized_fmu_state_size::<$model>(c, FMUstate, size) }
+        }
+
+        /// FMI 2.0 `fmi2SerializeFMUstate`.
+        ///
+        /// # Safety
+        /// The FMI 2.0 calling conventions.
+        #[unsafe(no_mangle)]
+        #[allow(non_snake_case)]
+        pub unsafe extern "C" fn fmi2SerializeFMUstate(
+            c: $crate::ffi::fmi2Component,
+            FMUstate: $crate::ffi::fmi2FMUstate,
+            serializedState: *mut $crate::ffi::fmi2Byte,
+            size: usize,
+        ) -> $crate::ffi::fmi2Status {
+            // SAFETY: forwarded unchanged; the shim checks every pointer.
+            unsafe {
+                $crate::exports::serialize_fmu_state::<$model>(c, FMUstate, serializedState, size)
+            }
+        }
+
+        /// FMI 2.0 `fmi2DeSerializeFMUstate`.
+        ///
+        /// # Safety
+        /// The FMI 2.0 calling conventions.
+        #[unsafe(no_mangle)]
+        #[allow(non_snake_case)]
+        pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
+            c: $crate::ffi::fmi2Component,
+            serializedState: *const $crate::ffi::fmi2Byte,
+            size: usize,
+            FMUstate: *mut $crate::ffi::fmi2FMUstate,
+        ) -> $crate::ffi::fmi2Status {
+            // SAFETY: forwarded unchanged; the shim checks every pointer.
+            unsafe {
+                $crate::exports::deserialize_fmu_state::<$model>(c, serializedState, size, FMUstate)
+            }
+        }
+
+        /// FMI 2.0 `fmi2GetDirectionalDerivative` (not provided: returns `fmi2Error`).
+        ///
+        /// # Safety
+        /// The FMI 2.0 calling conventions.
+        #[unsafe(no_mangle)]
+        #[allow(non_snake_case)]
+        pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
+            c: $crate::ffi::fmi2Component,
+            _vUnknown_ref: *const $crate::ffi::fmi2ValueReference,
+            _nUnknown: usize,
+            _vKnown_ref: *const $crate::ffi::fmi2ValueReference,
+            _nKnown: usize,
+            _dvKnown: *const $crate::ffi::fmi2Real,
+            _dvUnknown: *mut $crate::ffi::fmi2Real,
+        ) -> $crate::ffi::fmi2Status {
+            // SAFETY: only the handle is used, and checked.
+            unsafe { $crate::exports::get_directional_derivative::<$model>(c) }
+        }
+
+        /// FMI 2.0 `fmi2SetRealInputDerivatives` (not provided: returns `fmi2Error`).
+        ///
+        /// # Safety
+        /// The FMI 2.0 calling conventions.
+        #[unsafe(no_mangle)]
+        #[allow(non_snake_case)]
+        pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
+            c: $crate::ffi::fmi2Component,
+            _vr: *const $crate::ffi::fmi2ValueReference,
+            _nvr: usize,
+            _order: *const $crate::ffi::fmi2Integer,
+            _value: *const $crate::ffi::fmi2Real,
+        ) -> $crate::ffi::fmi2Status {
+            // SAFETY: only the handle is used, and checked.
+            unsafe { $crate::exports::set_real_input_derivatives::<$model>(c) }
+        }
+
+        /// FMI 2.0 `fmi2GetRealOutputDerivatives` (not provided: returns `fmi2Error`).
+        ///
+        /// # Safety
+        /// The FMI 2.0 calling conventions.
+        #[unsafe(no_mangle)]
+        #[allow(non_snake_case)]
+        pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
+            c: $crate::ffi::fmi2Component,
+            _vr: *const $crate::ffi::fmi2ValueReference,
+            _nvr: usize,
+            _order: *const $crate::ffi::fmi2Integer,
+            _value: *mut $crate::ffi::fmi2Real,
+        ) -> $crate::ffi::fmi2Status {
+            // SAFETY: only the handle is used, and checked.
+            unsafe { $crate::exports::get_real_output_derivatives::<$model>(c) }
+        }
+
+        /// FMI 2.0 `fmi2DoStep`.
+        ///
+        /// # Safety
+        /// The FMI 2.0 calling conventions.
+        #[unsafe(no_mangle)]
+        #[allow(non_snake_case)]
+        pub unsafe extern "C" fn fmi2DoStep(
+            c: $crate::ffi::fmi2Component,
+            currentCommunicationPoint: $crate::ffi::fmi2Real,
+            communicationStepSize: $crate::ffi::fmi2Real,
+            noSetFMUStatePriorToCurrentPoint: $crate::ffi::fmi2Boolean,
+        ) -> $crate::ffi::fmi2Status {
+            // SAFETY: forwarded unchanged; the shim checks the handle.
+            unsafe {
+                $crate::exports::do_step::<$model>(
+                    c,
+                    currentCommunicationPoint,
+                    communicationStepSize,
+                    noSetFMUStatePriorToCurrentPoint,
+                )
+            }
+        }
+
+        $crate::__export_status!($model, fmi2GetStatus, get_status, $crate::ffi::fmi2Status);
+        $crate::__export_status!(
+            $model,
+            fmi2GetRealStatus,
+            get_real_status,
+            $crate::ffi::fmi2Real
+        );
+        $crate::__export_status!(
+            $model,
+            fmi2GetIntegerStatus,
+            get_integer_status,
+            $crate::ffi::fmi2Integer
+        );
+        $crate::__export_status!(
+            $model,
+            fmi2GetBooleanStatus,
+            get_boolean_status,
+            $crate::ffi::fmi2Boolean
+        );
+        $crate::__export_status!(
+            $model,
+            fmi2GetStringStatus,
+            get_string_status,
+            $crate::ffi::fmi2String
+        );
+    };
+}
+
+/// Helper of [`export_fmu!`]: a function taking only the instance.
+#[doc(hidden)]
+#[macro_export]
+macro_rules! __export_simple {
+    ($model:ty, $c_name:ident, $shim:ident) => {
+        #[doc = concat!("FMI 2.0 `", stringify!($c_name), "`.")]
+        ///
+        /// # Safety
+        /// The FMI 2.0 calling conventions.
+        #[unsafe(no_mangle)]
+        #[allow(non_snake_case)]
+        pub unsafe extern "C" fn $c_name(c: $crate::ffi::fmi2Component) -> $crate::ffi::fmi2Status {
+            // SAFETY: forwarded unchanged; the shim checks the handle.
+            unsafe { $crate::exports::$shim::<$model>(c) }
+        }
+    };
+}
+
+/// Helper of [`export_fmu!`]: `fmi2Get*` / `fmi2Set*`.
+#[doc(hidden)]
+#[macro_export]
+macro_rules! __export_array {
+    ($model:ty, $c_name:ident, $shim:ident, $value:ty) => {
+        #[doc = concat!("FMI 2.0 `", stringify!($c_name), "`.")]
+        ///
+        /// # Safety
+        /// The FMI 2.0 calling conventions (`vr` and `value` hold `nvr` elements).
+        #[unsafe(no_mangle)]
+        #[allow(non_snake_case)]
+        pub unsafe extern "C" fn $c_name(
+            c: $crate::ffi::fmi2Component,
+            vr: *const $crate::ffi::fmi2ValueReference,
+            nvr: usize,
+            value: $value,
+        ) -> $crate::ffi::fmi2Status {
+            // SAFETY: forwarded unchanged; the shim checks every pointer.
+            unsafe { $crate::exports::$shim::<$model>(c, vr, nvr, value) }
+        }
+    };
+}
+
+/// Helper of [`export_fmu!`]: `fmi2Get*Status`.
+#[doc(hidden)]
+#[macro_export]
+macro_rules! __export_status {
+    ($model:ty, $c_name:ident, $shim:ident, $value:ty) => {
+        #[doc = concat!("FMI 2.0 `", stringify!($c_name), "`.")]
+        ///
+        /// # Safety
+        /// The FMI 2.0 calling conventions.
+        #[unsafe(no_mangle)]
+        #[allow(non_snake_case)]
+        pub unsafe extern "C" fn $c_name(
+            c: $crate::ffi::fmi2Component,
+            s: $crate::ffi::fmi2StatusKind,
+            value: *mut $value,
+        ) -> $crate::ffi::fmi2Status {
+            // SAFETY: forwarded unchanged; the shim checks every pointer.
+            unsafe { $crate::exports::$shim::<$model>(c, s, value) }
+        }
+    };
+}
