@@ -1,1 +1,392 @@
-//! placeholder
+//! `HevController`: the supervisory controller of the parallel HEV as an FMI 2.0 Co-Simulation
+//! FMU (SPEC 7). The strategies live in `hev-control`; this crate is the variable table and its
+//! mapping onto them. The DP-derived tables come from `resources/tables.json` (or the file the
+//! `tables_file` parameter names) and are loaded at instantiation; the provenance of the loaded
+//! file is the String `tables_provenance`.
+#![forbid(unsafe_code)]
+
+use std::path::{Path, PathBuf};
+
+use fmi2_export::{
+    BaseType, Context, DefaultExperiment, FmuError, FmuModel, InstantiateContext, LogCategory,
+    ModelInfo, StepOutcome, Variability, Variable, check_integer_value, check_real_value,
+};
+use hev_control::{
+    ControllerInputs, ControllerOutputs, ControllerParams, ControllerState, ControllerTables,
+    EmMode, Strategy, controller_step,
+};
+use hev_tables::TableSet;
+use serde::{Deserialize, Serialize};
+
+/// Default table file, relative to the FMU's resources folder.
+pub const DEFAULT_TABLES_FILE: &str = "tables.json";
+
+/// Value references of the variables that are not tunable parameters.
+pub mod vr {
+    // Real inputs
+    pub const TORQUE_DEMAND: u32 = 100;
+    pub const SOC: u32 = 101;
+    pub const VEHICLE_SPEED: u32 = 102;
+    pub const WHEEL_SPEED_FRONT: u32 = 103;
+    pub const WHEEL_SPEED_REAR: u32 = 104;
+    pub const SLIP_FRONT: u32 = 105;
+    pub const SLIP_REAR: u32 = 106;
+    // Real outputs
+    pub const TSR: u32 = 200;
+    pub const TSF: u32 = 201;
+    pub const TORQUE_REDUCTION: u32 = 202;
+    pub const SOC_DESIRED: u32 = 203;
+    pub const SLIP_DESIRED: u32 = 204;
+    pub const TIME: u32 = 999;
+    // Integer
+    pub const STRATEGY: u32 = 0;
+    pub const MODE: u32 = 1;
+    pub const EM_MODE: u32 = 2;
+    // Boolean
+    pub const REGEN_ENABLE: u32 = 0;
+    // String
+    pub const TABLES_FILE: u32 = 0;
+    pub const TABLES_PROVENANCE: u32 = 1;
+}
+
+/// Declares the Real parameters once: their variables (start values from
+/// `ControllerParams::DEFAULT`) and their mapping onto `ControllerParams`.
+macro_rules! controller_table {
+    (
+        parameters { $($pvr:literal $name:ident $var:ident $unit:literal [$min:expr, $max:expr] $desc:literal;)* }
+        others [ $($other:expr,)* ]
+    ) => {
+        /// The variable table: the one source of the model description.
+        pub static VARIABLES: &[Variable] = &[
+            $(
+                Variable::real(stringify!($name), $pvr)
+                    .parameter(Variability::$var)
+                    .start_real(ControllerParams::DEFAULT.$name)
+                    .unit($unit)
+                    .range($min, $max)
+                    .describe($desc),
+            )*
+            $($other,)*
+        ];
+
+        fn parameter_value(p: &ControllerParams, vr: u32) -> Option<f64> {
+            match vr {
+                $($pvr => Some(p.$name),)*
+                _ => None,
+            }
+        }
+
+        fn set_parameter(p: &mut ControllerParams, vr: u32, value: f64) -> bool {
+            match vr {
+                $($pvr => { p.$name = value; true })*
+                _ => false,
+            }
+        }
+    };
+}
+
+controller_table! {
+    parameters {
+        0 soc_diff_cr Tunable "1" [0.0, 1.0] "EM-only threshold on |SOC - SOC_desired| (thesis Table 4.2)";
+        1 soc_diff_cr1 Tunable "1" [0.0, 1.0] "concurrent threshold while the wheel slip is above slip_cr (thesis Table 4.2)";
+        2 soc_diff_cr2 Tunable "1" [0.0, 1.0] "concurrent threshold while the wheel slip is at or below slip_cr (thesis Table 4.2)";
+        3 slip_cr Tunable "1" [0.0, 1.0] "critical wheel slip (thesis Table 4.2)";
+        4 em_period_s Fixed "s" [1e-3, 3600.0] "period of the energy-management task (slower than the stability controller)";
+        5 vsc_kp Tunable "1" [0.0, 1e4] "stability controller: TSF shift per unit slip error";
+        6 vsc_ki Tunable "1/s" [0.0, 1e5] "stability controller: TSF shift per unit slip error and second";
+        7 vsc_max_shift Tunable "1" [0.0, 1.0] "largest TSF shift away from the static split";
+        8 torque_reduction_gain Tunable "1" [0.0, 1e4] "traction torque reduction per unit slip above slip_cr";
+        9 torque_reduction_max Tunable "1" [0.0, 1.0] "largest traction torque reduction (share of the demand)";
+        10 static_tsf Tunable "1" [0.0, 1.0] "front share when no stability control acts (static axle load share)";
+        11 soc_target Tunable "1" [0.0, 1.0] "SOC the baseline sustains";
+        12 soc_min Tunable "1" [0.0, 1.0] "lowest SOC the baseline discharges to";
+        13 regen_soc_max Tunable "1" [0.0, 1.0] "SOC above which regeneration stops";
+        14 engine_off_power_w Tunable "W" [0.0, 1e6] "wheel power below which the engine may stop";
+        15 engine_on_power_w Tunable "W" [0.0, 1e6] "wheel power above which the engine starts";
+        16 ev_speed_max_m_per_s Tunable "m/s" [0.0, 100.0] "speed above which the engine always runs";
+        17 assist_power_w Tunable "W" [0.0, 1e6] "wheel power above which the motor assists";
+        18 assist_tsr Tunable "1" [0.0, 1.0] "TSR while the motor assists";
+        19 charge_gain Tunable "1" [0.0, 100.0] "load-point shift: TSR = 1 + gain (soc_target - SOC)";
+        20 tsr_shift_min Tunable "1" [0.0, 1.0] "smallest TSR of the load-point shift";
+        21 tsr_shift_max Tunable "1" [1.0, 2.0] "largest TSR of the load-point shift";
+        22 charging_mode_tsr Tunable "1" [1.0, 2.0] "TSR in the energy manager's charging mode";
+        23 discharge_ev_power_w Tunable "W" [0.0, 1e6] "wheel power the motor alone covers in the discharging mode";
+    }
+    others [
+        Variable::real("time", vr::TIME).independent().unit("s").describe("simulation time"),
+        Variable::integer("strategy", vr::STRATEGY)
+            .parameter(Variability::Fixed)
+            .start_integer(0)
+            .integer_range(0, 3)
+            .describe("0 baseline, 1 EM only, 2 VSC only, 3 concurrent"),
+        Variable::string("tables_file", vr::TABLES_FILE)
+            .parameter(Variability::Fixed)
+            .start_string(DEFAULT_TABLES_FILE)
+            .describe("DP-derived table file: absolute, or relative to the FMU's resources folder"),
+        Variable::string("tables_provenance", vr::TABLES_PROVENANCE)
+            .calculated_parameter(Variability::Fixed)
+            .describe("where the loaded tables came from (cycle, problem, tool)"),
+        Variable::real("torque_demand", vr::TORQUE_DEMAND).input().start_real(0.0).unit("N.m").describe("driver's wheel torque demand (negative: braking)"),
+        Variable::real("soc", vr::SOC).input().start_real(0.55).unit("1").range(0.0, 1.0).describe("battery state of charge"),
+        Variable::real("vehicle_speed", vr::VEHICLE_SPEED).input().start_real(0.0).unit("m/s").display_unit("km/h").range(0.0, 100.0).describe("vehicle speed"),
+        Variable::real("wheel_speed_front", vr::WHEEL_SPEED_FRONT).input().start_real(0.0).unit("rad/s").range(-50.0, 1000.0).describe("front axle speed"),
+        Variable::real("wheel_speed_rear", vr::WHEEL_SPEED_REAR).input().start_real(0.0).unit("rad/s").range(-50.0, 1000.0).describe("rear axle speed"),
+        Variable::real("slip_front", vr::SLIP_FRONT).input().start_real(0.0).unit("1").range(-1.0, 10.0).describe("front axle longitudinal slip"),
+        Variable::real("slip_rear", vr::SLIP_REAR).input().start_real(0.0).unit("1").range(-1.0, 10.0).describe("rear axle longitudinal slip"),
+        Variable::real("tsr", vr::TSR).output().unit("1").describe("torque split ratio: engine torque / total torque at the wheels (thesis 3.29)"),
+        Variable::real("tsf", vr::TSF).output().unit("1").describe("torque split factor: front axle torque / total axle torque (thesis 3.38)"),
+        Variable::boolean("regen_enable", vr::REGEN_ENABLE).output().describe("regenerative braking allowed"),
+        Variable::real("torque_reduction", vr::TORQUE_REDUCTION).output().unit("1").describe("share of the traction demand removed by the stability controller"),
+        Variable::real("soc_desired", vr::SOC_DESIRED).output().unit("1").describe("desired SOC from the DP tables"),
+        Variable::real("slip_desired", vr::SLIP_DESIRED).output().unit("1").describe("desired wheel slip from the DP tables"),
+        Variable::integer("mode", vr::MODE).output().describe("0 standstill, 1 motor only, 2 torque assist, 3 engine only, 4 charging, 5 regenerative braking, 6 mechanical braking"),
+        Variable::integer("em_mode", vr::EM_MODE).output().describe("energy manager's mode (thesis Table 4.1): 0 normal, 1 charging, 2 discharging"),
+    ]
+}
+
+static LOG_CATEGORIES: &[LogCategory] = &[LogCategory {
+    name: "logController",
+    description: "Table loading and strategy messages of the controller",
+}];
+
+/// The model description data.
+pub static INFO: ModelInfo = ModelInfo {
+    version: Some(env!("CARGO_PKG_VERSION")),
+    log_categories: LOG_CATEGORIES,
+    default_experiment: Some(DefaultExperiment {
+        start_time: Some(0.0),
+        stop_time: Some(10.0),
+        tolerance: None,
+        step_size: Some(0.01),
+    }),
+    requires_resources: true,
+    ..ModelInfo::new(
+        "HevController",
+        "HevController",
+        "Supervisory controller of a parallel hybrid vehicle: baseline, energy management, stability control and their concurrent design (DP-derived rules)",
+        VARIABLES,
+    )
+};
+
+/// The controller FMU's state: parameters, tables, the strategy state and the last signals.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct HevController {
+    params: ControllerParams,
+    strategy_code: i32,
+    resource_dir: Option<PathBuf>,
+    tables_file: String,
+    tables: Option<ControllerTables>,
+    tables_error: Option<String>,
+    state: ControllerState,
+    inputs: ControllerInputs,
+    outputs: ControllerOutputs,
+}
+
+fn load_tables(path: &Path) -> Result<ControllerTables, String> {
+    let set = TableSet::load(path).map_err(|e| e.to_string())?;
+    ControllerTables::from_set(&set).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+impl HevController {
+    fn tables_path(&self, name: &str) -> Result<PathBuf, FmuError> {
+        let p = Path::new(name);
+        if p.is_absolute() {
+            return Ok(p.to_path_buf());
+        }
+        match &self.resource_dir {
+            Some(dir) => Ok(dir.join(p)),
+            None => Err(FmuError::error(format!(
+                "tables_file {name:?} is relative but the FMU was instantiated without a resource location"
+            ))),
+        }
+    }
+
+    fn compute(&mut self, dt_s: f64) {
+        let (s, o) = controller_step(
+            &self.params,
+            self.tables.as_ref(),
+            &self.state,
+            &self.inputs,
+            dt_s,
+        );
+        self.state = s;
+        self.outputs = o;
+    }
+
+    fn real_variable(vr: u32) -> Result<&'static Variable, FmuError> {
+        INFO.variable(BaseType::Real, vr)
+            .ok_or_else(|| FmuError::unknown_value_reference("Real", vr))
+    }
+}
+
+impl FmuModel for HevController {
+    fn model_info() -> &'static ModelInfo {
+        &INFO
+    }
+
+    fn instantiate(ctx: &InstantiateContext<'_>) -> Result<Self, FmuError> {
+        let params = ControllerParams::DEFAULT;
+        let mut model = Self {
+            params,
+            strategy_code: Strategy::Baseline as i32,
+            resource_dir: ctx.resource_dir().map(Path::to_path_buf),
+            tables_file: DEFAULT_TABLES_FILE.to_string(),
+            tables: None,
+            tables_error: None,
+            state: ControllerState::new(&params),
+            inputs: ControllerInputs {
+                soc: 0.55,
+                ..Default::default()
+            },
+            outputs: ControllerOutputs {
+                tsr: 0.0,
+                tsf: params.static_tsf,
+                regen_enabled: true,
+                torque_reduction: 0.0,
+                soc_desired: params.soc_target,
+                slip_desired: 0.0,
+                mode: 0,
+                em_mode: EmMode::Normal,
+            },
+        };
+        let path = model.tables_path(DEFAULT_TABLES_FILE)?;
+        let tables = load_tables(&path)
+            .map_err(|e| FmuError::error(format!("cannot load the controller tables: {e}")))?;
+        ctx.log(
+            "logController",
+            &format!("loaded {}: {}", path.display(), tables.provenance),
+        );
+        model.tables = Some(tables);
+        Ok(model)
+    }
+
+    fn exit_initialization_mode(&mut self, ctx: &Context<'_>) -> Result<(), FmuError> {
+        let strategy =
+            Strategy::try_from(self.strategy_code).map_err(|e| FmuError::error(e.to_string()))?;
+        self.params.strategy = strategy;
+        self.params
+            .validate()
+            .map_err(|e| FmuError::error(format!("controller parameters: {e}")))?;
+        if self.tables_file != DEFAULT_TABLES_FILE {
+            let path = self.tables_path(&self.tables_file)?;
+            let tables = load_tables(&path)
+                .map_err(|e| FmuError::error(format!("tables_file {:?}: {e}", self.tables_file)))?;
+            ctx.log(
+                "logController",
+                &format!("loaded {}: {}", path.display(), tables.provenance),
+            );
+            self.tables = Some(tables);
+        }
+        self.state = ControllerState::new(&self.params);
+        // Outputs at the start, from the initial inputs, so the first plant step is commanded.
+        self.compute(0.0);
+        Ok(())
+    }
+
+    fn do_step(&mut self, ctx: &Context<'_>, _t: f64, h: f64) -> Result<StepOutcome, FmuError> {
+        if let Err(e) = self.params.validate() {
+            return Err(FmuError::error(format!("controller parameters: {e}")));
+        }
+        let _ = ctx;
+        self.compute(h);
+        Ok(StepOutcome::Complete)
+    }
+
+    fn get_real(&self, vr: u32) -> Result<f64, FmuError> {
+        if let Some(v) = parameter_value(&self.params, vr) {
+            return Ok(v);
+        }
+        let i = &self.inputs;
+        let o = &self.outputs;
+        Ok(match vr {
+            vr::TORQUE_DEMAND => i.torque_demand_nm,
+            vr::SOC => i.soc,
+            vr::VEHICLE_SPEED => i.vehicle_speed_m_per_s,
+            vr::WHEEL_SPEED_FRONT => i.wheel_speed_front_rad_s,
+            vr::WHEEL_SPEED_REAR => i.wheel_speed_rear_rad_s,
+            vr::SLIP_FRONT => i.slip_front,
+            vr::SLIP_REAR => i.slip_rear,
+            vr::TSR => o.tsr,
+            vr::TSF => o.tsf,
+            vr::TORQUE_REDUCTION => o.torque_reduction,
+            vr::SOC_DESIRED => o.soc_desired,
+            vr::SLIP_DESIRED => o.slip_desired,
+            _ => return Err(FmuError::unknown_value_reference("Real", vr)),
+        })
+    }
+
+    fn set_real(&mut self, vr: u32, value: f64) -> Result<(), FmuError> {
+        let value = check_real_value(Self::real_variable(vr)?, value)?;
+        if set_parameter(&mut self.params, vr, value) {
+            return Ok(());
+        }
+        let i = &mut self.inputs;
+        match vr {
+            vr::TORQUE_DEMAND => i.torque_demand_nm = value,
+            vr::SOC => i.soc = value,
+            vr::VEHICLE_SPEED => i.vehicle_speed_m_per_s = value,
+            vr::WHEEL_SPEED_FRONT => i.wheel_speed_front_rad_s = value,
+            vr::WHEEL_SPEED_REAR => i.wheel_speed_rear_rad_s = value,
+            vr::SLIP_FRONT => i.slip_front = value,
+            vr::SLIP_REAR => i.slip_rear = value,
+            _ => return Err(FmuError::unknown_value_reference("Real", vr)),
+        }
+        Ok(())
+    }
+
+    fn get_integer(&self, vr: u32) -> Result<i32, FmuError> {
+        match vr {
+            vr::STRATEGY => Ok(self.strategy_code),
+            vr::MODE => Ok(self.outputs.mode),
+            vr::EM_MODE => Ok(self.outputs.em_mode as i32),
+            _ => Err(FmuError::unknown_value_reference("Integer", vr)),
+        }
+    }
+
+    fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), FmuError> {
+        match vr {
+            vr::STRATEGY => {
+                let v = INFO
+                    .variable(BaseType::Integer, vr)
+                    .ok_or_else(|| FmuError::unknown_value_reference("Integer", vr))?;
+                self.strategy_code = check_integer_value(v, value)?;
+                Ok(())
+            }
+            _ => Err(FmuError::unknown_value_reference("Integer", vr)),
+        }
+    }
+
+    fn get_boolean(&self, vr: u32) -> Result<bool, FmuError> {
+        match vr {
+            vr::REGEN_ENABLE => Ok(self.outputs.regen_enabled),
+            _ => Err(FmuError::unknown_value_reference("Boolean", vr)),
+        }
+    }
+
+    fn get_string(&self, vr: u32) -> Result<String, FmuError> {
+        match vr {
+            vr::TABLES_FILE => Ok(self.tables_file.clone()),
+            vr::TABLES_PROVENANCE => Ok(self
+                .tables
+                .as_ref()
+                .map(|t| t.provenance.clone())
+                .unwrap_or_default()),
+            _ => Err(FmuError::unknown_value_reference("String", vr)),
+        }
+    }
+
+    fn set_string(&mut self, vr: u32, value: &str) -> Result<(), FmuError> {
+        match vr {
+            vr::TABLES_FILE => {
+                if value.trim().is_empty() {
+                    return Err(FmuError::error("tables_file must not be empty"));
+                }
+                self.tables_file = value.to_string();
+                Ok(())
+            }
+            _ => Err(FmuError::unknown_value_reference("String", vr)),
+        }
+    }
+}
+
+fmi2_export::export_fmu!(HevController);

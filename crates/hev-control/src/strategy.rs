@@ -123,37 +123,40 @@ pub struct ControllerParams {
 
 impl Default for ControllerParams {
     fn default() -> Self {
-        Self {
-            strategy: Strategy::Baseline,
-            soc_diff_cr: 0.15,
-            soc_diff_cr1: 0.15,
-            soc_diff_cr2: 0.13,
-            slip_cr: 0.03,
-            em_period_s: 1.0,
-            vsc_kp: 20.0,
-            vsc_ki: 40.0,
-            vsc_max_shift: 0.5,
-            torque_reduction_gain: 5.0,
-            torque_reduction_max: 0.5,
-            static_tsf: 1.6 / 2.7,
-            soc_target: 0.55,
-            soc_min: 0.42,
-            regen_soc_max: 0.69,
-            engine_off_power_w: 6_000.0,
-            engine_on_power_w: 10_000.0,
-            ev_speed_max_m_per_s: 15.0,
-            assist_power_w: 40_000.0,
-            assist_tsr: 0.7,
-            charge_gain: 4.0,
-            tsr_shift_min: 0.7,
-            tsr_shift_max: 1.5,
-            charging_mode_tsr: 1.5,
-            discharge_ev_power_w: 25_000.0,
-        }
+        Self::DEFAULT
     }
 }
 
 impl ControllerParams {
+    /// The defaults: the thesis's thresholds (Table 4.2) and tuned gains (docs/controller.md).
+    pub const DEFAULT: Self = Self {
+        strategy: Strategy::Baseline,
+        soc_diff_cr: 0.15,
+        soc_diff_cr1: 0.15,
+        soc_diff_cr2: 0.13,
+        slip_cr: 0.03,
+        em_period_s: 1.0,
+        vsc_kp: 20.0,
+        vsc_ki: 40.0,
+        vsc_max_shift: 0.5,
+        torque_reduction_gain: 5.0,
+        torque_reduction_max: 0.5,
+        static_tsf: 1.6 / 2.7,
+        soc_target: 0.55,
+        soc_min: 0.42,
+        regen_soc_max: 0.69,
+        engine_off_power_w: 6_000.0,
+        engine_on_power_w: 10_000.0,
+        ev_speed_max_m_per_s: 15.0,
+        assist_power_w: 40_000.0,
+        assist_tsr: 0.7,
+        charge_gain: 4.0,
+        tsr_shift_min: 0.7,
+        tsr_shift_max: 1.5,
+        charging_mode_tsr: 1.5,
+        discharge_ev_power_w: 25_000.0,
+    };
+
     /// Checks every parameter, naming the first one out of range.
     pub fn validate(&self) -> Result<(), ParamsError> {
         let check = |name: &str, v: f64, lo: f64, hi: f64| {

@@ -15,7 +15,7 @@ pub const AXIS_SLIP: &str = "slip";
 pub struct TablesError(pub String);
 
 /// The four tables of the rule-based controllers.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct ControllerTables {
     /// Desired SOC by torque demand (EM only, thesis Fig. 4.7).
     pub soc_by_torque: Table,
