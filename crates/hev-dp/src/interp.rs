@@ -1,0 +1,428 @@
+//! Cost-to-go and level-set interpolation used in the hot loops.
+//!
+//! The value field of stage `k + 1` is re-laid out once per stage as *cells*: for every grid cell
+//! the `2^NX` corner values are stored contiguously, so one lookup costs one bounds check and the
+//! corner reads are statically in range.
+
+use crate::grid::{BOX_TOLERANCE_STEPS, Grid, StateSpace};
+use crate::problem::Window;
+
+/// Location of a point in the cell layout: cell index and per-dimension weights in `[0, 1]`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Location<const NX: usize> {
+    pub cell: usize,
+    pub weight: [f64; NX],
+}
+
+/// Geometry shared by all cell fields of one state space.
+#[derive(Debug, Clone)]
+pub(crate) struct CellGeometry<const NX: usize> {
+    lo: [f64; NX],
+    hi: [f64; NX],
+    inv_step: [f64; NX],
+    last: [f64; NX],
+    max_cell: [i32; NX],
+    cell_stride: [usize; NX],
+    state_stride: [usize; NX],
+    dims: [usize; NX],
+    cells: usize,
+}
+
+impl<const NX: usize> CellGeometry<NX> {
+    pub fn new(space: &StateSpace<NX>) -> Self {
+        let grids = space.grids();
+        let mut cell_stride = [0usize; NX];
+        let mut state_stride = [0usize; NX];
+        let mut cells = 1usize;
+        let mut states = 1usize;
+        for d in 0..NX {
+            cell_stride[d] = cells;
+            state_stride[d] = states;
+            cells *= grids[d].len() - 1;
+            states *= grids[d].len();
+        }
+        Self {
+            lo: std::array::from_fn(|d| grids[d].lo()),
+            hi: std::array::from_fn(|d| grids[d].hi()),
+            inv_step: std::array::from_fn(|d| 1.0 / grids[d].step()),
+            last: std::array::from_fn(|d| (grids[d].len() - 1) as f64),
+            max_cell: std::array::from_fn(|d| (grids[d].len() - 2) as i32),
+            cell_stride,
+            state_stride,
+            dims: std::array::from_fn(|d| grids[d].len()),
+            cells,
+        }
+    }
+
+    /// Number of `f64` a cell field needs.
+    pub fn field_len(&self) -> usize {
+        self.cells << NX
+    }
+
+    /// Re-lays a per-state value field out as cells.
+    pub fn fill(&self, values: &[f64], cells: &mut Vec<f64>) {
+        cells.clear();
+        cells.reserve(self.field_len());
+        let mut index = [0usize; NX];
+        for _ in 0..self.cells {
+            let base: usize = (0..NX).map(|d| index[d] * self.state_stride[d]).sum();
+            for corner in 0..(1usize << NX) {
+                let offset: usize = (0..NX)
+                    .filter(|d| corner >> d & 1 == 1)
+                    .map(|d| self.state_stride[d])
+                    .sum();
+                cells.push(values[base + offset]);
+            }
+            // Advance the cell multi-index, dimension 0 fastest.
+            for (slot, dim) in index.iter_mut().zip(&self.dims) {
+                *slot += 1;
+                if *slot < dim - 1 {
+                    break;
+                }
+                *slot = 0;
+            }
+        }
+    }
+
+    /// Dimension-0 lookup table of `values` at fixed coordinates `rest[1..]`: entry `j` holds
+    /// `[S_j, S_{j+1} - S_j]` where `S_j` interpolates `values` at (grid point `j` of dimension 0,
+    /// `rest[1..]`), and the last entry is `[S_last, 0]`, so `S(t) = a + (t - j) b` for
+    /// `j <= t < j + 1` and `t = last` needs no clamp. With `sentinels`, `[INF, 0]` entries are
+    /// added before and after (index shifted by one) for points outside the box.
+    /// Returns `false` if `rest` lies outside the box in some dimension `>= 1`.
+    pub fn slice(
+        &self,
+        values: &[f64],
+        rest: &[f64; NX],
+        sentinels: bool,
+        table: &mut Vec<[f64; 2]>,
+    ) -> bool {
+        let mut base = 0usize;
+        let mut weight = [0.0; NX];
+        let mut index = [0usize; NX];
+        for d in 1..NX {
+            let t = (rest[d] - self.lo[d]) * self.inv_step[d];
+            if !(t >= -BOX_TOLERANCE_STEPS && t <= self.last[d] + BOX_TOLERANCE_STEPS) {
+                return false;
+            }
+            let t = t.max(0.0).min(self.last[d]);
+            let i = (t as i32).min(self.max_cell[d]);
+            weight[d] = t - f64::from(i);
+            index[d] = i as usize;
+            base += index[d] * self.state_stride[d];
+        }
+        let n0 = self.dims[0];
+        let at = |j: usize| -> f64 {
+            if NX == 1 {
+                return values[j];
+            }
+            let mut sum = 0.0;
+            for corner in 0..(1usize << (NX - 1)) {
+                let mut p = 1.0;
+                let mut offset = 0usize;
+                let dims = weight.iter().zip(&self.state_stride).skip(1);
+                for (bit, (wd, stride)) in dims.enumerate() {
+                    if corner >> bit & 1 == 1 {
+                        p *= wd;
+                        offset += stride;
+                    } else {
+                        p *= 1.0 - wd;
+                    }
+                }
+                if p != 0.0 {
+                    sum += p * values[base + offset + j];
+                }
+            }
+            sum
+        };
+        table.clear();
+        table.reserve(n0 + 2);
+        if sentinels {
+            table.push([f64::INFINITY, 0.0]);
+        }
+        let mut previous = at(0);
+        for j in 1..n0 {
+            let current = at(j);
+            table.push([previous, current - previous]);
+            previous = current;
+        }
+        table.push([previous, 0.0]);
+        if sentinels {
+            table.push([f64::INFINITY, 0.0]);
+        }
+        true
+    }
+
+    /// Grid parameters of dimension 0: (lo, hi, 1/step, last index).
+    pub fn axis0(&self) -> (f64, f64, f64, f64) {
+        (self.lo[0], self.hi[0], self.inv_step[0], self.last[0])
+    }
+
+    /// Locates `y` after clamping it into the box and reports whether it lay inside the box (up
+    /// to the box tolerance) and whether a coordinate was NaN. Branch-free, for the hot loop.
+    #[inline(always)]
+    pub fn locate(&self, y: &[f64; NX]) -> (Location<NX>, bool, bool) {
+        let mut cell = 0usize;
+        let mut weight = [0.0; NX];
+        let mut inside = true;
+        let mut nan = false;
+        for d in 0..NX {
+            let t = (y[d] - self.lo[d]) * self.inv_step[d];
+            inside &= (t >= -BOX_TOLERANCE_STEPS) & (t <= self.last[d] + BOX_TOLERANCE_STEPS);
+            nan |= t.is_nan();
+            // `max` maps NaN to 0, so the index stays valid; the flags carry the verdict.
+            let t = t.max(0.0).min(self.last[d]);
+            // `t` is in [0, last]: truncation is a floor. The i32 round trip is much cheaper
+            // than a usize one on x86-64 (no native unsigned 64-bit conversion).
+            let i = (t as i32).min(self.max_cell[d]);
+            weight[d] = t - f64::from(i);
+            cell += i as usize * self.cell_stride[d];
+        }
+        (Location { cell, weight }, inside, nan)
+    }
+
+    /// Locates `y` after clamping it into the box; also returns the max-norm distance by which
+    /// `y` lies outside the box (0 inside). `y` must not be NaN.
+    #[inline(always)]
+    pub fn locate_clamped(&self, y: &[f64; NX]) -> (Location<NX>, f64) {
+        let mut cell = 0usize;
+        let mut weight = [0.0; NX];
+        let mut outside = 0.0f64;
+        for d in 0..NX {
+            outside = outside.max(self.lo[d] - y[d]).max(y[d] - self.hi[d]);
+            let t = ((y[d] - self.lo[d]) * self.inv_step[d])
+                .max(0.0)
+                .min(self.last[d]);
+            let i = (t as i32).min(self.max_cell[d]);
+            weight[d] = t - f64::from(i);
+            cell += i as usize * self.cell_stride[d];
+        }
+        (Location { cell, weight }, outside)
+    }
+}
+
+/// Multilinear interpolation of one cell field at a location.
+#[inline(always)]
+pub(crate) fn cell_value<const NX: usize>(cells: &[f64], at: &Location<NX>) -> f64 {
+    let corners = &cells[at.cell << NX..][..1 << NX];
+    let w = &at.weight;
+    match NX {
+        1 => corners[0] + w[0] * (corners[1] - corners[0]),
+        2 => {
+            let low = corners[0] + w[0] * (corners[1] - corners[0]);
+            let high = corners[2] + w[0] * (corners[3] - corners[2]);
+            low + w[1] * (high - low)
+        }
+        _ => {
+            let mut sum = 0.0;
+            for (corner, value) in corners.iter().enumerate() {
+                let mut p = 1.0;
+                for (d, wd) in w.iter().enumerate() {
+                    p *= if corner >> d & 1 == 1 { *wd } else { 1.0 - *wd };
+                }
+                sum += p * value;
+            }
+            sum
+        }
+    }
+}
+
+/// Result of asking a field for a dimension-0 lookup table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum SliceOutcome {
+    /// The table was built.
+    Built,
+    /// The fixed coordinates lie outside the grid box: every such next state is infeasible.
+    Outside,
+    /// The field offers no table; evaluate point by point.
+    Unsupported,
+}
+
+/// The cost-to-go of stage `k + 1` as seen from stage `k`: `INFINITY` for an infeasible next
+/// state, `NaN` for a NaN next state.
+pub(crate) trait NextCost<const NX: usize>: Sync {
+    fn eval(&self, y: &[f64; NX]) -> f64;
+
+    /// Builds the dimension-0 lookup table of next states whose dimensions `1..NX` equal `rest`
+    /// (see [`CellGeometry::slice`], with sentinels).
+    fn slice(&self, _rest: &[f64; NX], _table: &mut Vec<[f64; 2]>) -> SliceOutcome {
+        SliceOutcome::Unsupported
+    }
+}
+
+/// Plain multilinear interpolation on the grid; next states outside the box are infeasible.
+pub(crate) struct CellCost<'a, const NX: usize> {
+    pub geometry: &'a CellGeometry<NX>,
+    pub cells: &'a [f64],
+    /// The same field per state (for row slices).
+    pub values: &'a [f64],
+}
+
+impl<const NX: usize> NextCost<NX> for CellCost<'_, NX> {
+    #[inline(always)]
+    fn eval(&self, y: &[f64; NX]) -> f64 {
+        let (at, inside, nan) = self.geometry.locate(y);
+        let value = cell_value(self.cells, &at);
+        if inside {
+            value
+        } else if nan {
+            f64::NAN
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    fn slice(&self, rest: &[f64; NX], table: &mut Vec<[f64; 2]>) -> SliceOutcome {
+        if self.geometry.slice(self.values, rest, true, table) {
+            SliceOutcome::Built
+        } else {
+            SliceOutcome::Outside
+        }
+    }
+}
+
+/// One point of a boundary line: state, cost-to-go along the line, and the optimal input there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct LinePoint {
+    pub x: f64,
+    pub cost: f64,
+}
+
+/// Cost-to-go of stage `k + 1` for the boundary-line method (one state): infeasible outside the
+/// lines; between a line and the nearest grid point strictly inside, linear between the line value
+/// and that grid value; elsewhere the usual grid interpolation.
+pub(crate) struct LineCost<'a> {
+    values: &'a [f64],
+    grid: Grid,
+    inv_step: f64,
+    lower: LinePoint,
+    upper: LinePoint,
+    /// First grid index strictly above the lower line and last strictly below the upper line,
+    /// if any grid point lies strictly between the lines.
+    inner: Option<(usize, usize)>,
+    tolerance: f64,
+}
+
+impl<'a> LineCost<'a> {
+    pub fn new(values: &'a [f64], grid: Grid, lower: LinePoint, upper: LinePoint) -> Self {
+        let n = grid.len();
+        let first = (0..n).find(|&i| grid.value(i) > lower.x);
+        let last = (0..n).rev().find(|&i| grid.value(i) < upper.x);
+        let inner = match (first, last) {
+            (Some(a), Some(b)) if a <= b => Some((a, b)),
+            _ => None,
+        };
+        Self {
+            values,
+            grid,
+            inv_step: 1.0 / grid.step(),
+            lower,
+            upper,
+            inner,
+            tolerance: BOX_TOLERANCE_STEPS * grid.step(),
+        }
+    }
+
+    fn grid_x(&self, i: usize) -> f64 {
+        self.grid.value(i)
+    }
+
+    /// Linear interpolation between the line points and the nearest inner grid values of any
+    /// per-state field that has values at the line points (cost-to-go, or an input map).
+    pub fn interpolate_field(
+        &self,
+        field: &[f64],
+        lower_value: f64,
+        upper_value: f64,
+        y: f64,
+    ) -> f64 {
+        let (a, b) = (self.lower.x, self.upper.x);
+        let y = y.max(a).min(b);
+        match self.inner {
+            None => {
+                if b > a {
+                    lower_value + (y - a) / (b - a) * (upper_value - lower_value)
+                } else {
+                    lower_value
+                }
+            }
+            Some((first, last)) => {
+                let x_first = self.grid_x(first);
+                let x_last = self.grid_x(last);
+                if y < x_first {
+                    let span = x_first - a;
+                    if span > 0.0 {
+                        lower_value + (y - a) / span * (field[first] - lower_value)
+                    } else {
+                        field[first]
+                    }
+                } else if y > x_last {
+                    let span = b - x_last;
+                    if span > 0.0 {
+                        field[last] + (y - x_last) / span * (upper_value - field[last])
+                    } else {
+                        field[last]
+                    }
+                } else {
+                    let t = ((y - self.grid.lo()) * self.inv_step)
+                        .max(first as f64)
+                        .min(last as f64);
+                    let i = (t as usize).min(last);
+                    if i == last {
+                        field[last]
+                    } else {
+                        let w = t - i as f64;
+                        field[i] + w * (field[i + 1] - field[i])
+                    }
+                }
+            }
+        }
+    }
+
+    /// Whether `y` lies between the lines (up to the tolerance).
+    pub fn inside(&self, y: f64) -> bool {
+        y >= self.lower.x - self.tolerance && y <= self.upper.x + self.tolerance
+    }
+}
+
+/// Only dimension 0 is read: the boundary-line method is validated to have one state.
+impl<const NX: usize> NextCost<NX> for LineCost<'_> {
+    #[inline(always)]
+    fn eval(&self, y: &[f64; NX]) -> f64 {
+        let y = y[0];
+        if !self.inside(y) {
+            return if y.is_nan() { f64::NAN } else { f64::INFINITY };
+        }
+        self.interpolate_field(self.values, self.lower.cost, self.upper.cost, y)
+    }
+}
+
+/// The level-set function of stage `k + 1`.
+pub(crate) enum LevelSource<'a, const NX: usize> {
+    /// The final window itself (exact max-norm signed distance), used at the last stage.
+    Window([Window; NX]),
+    /// A level set stored on the grid, extended outside the box by the distance to it.
+    Grid {
+        /// Cell layout of the field.
+        cells: &'a [f64],
+        /// The same field per state (for row slices).
+        values: &'a [f64],
+    },
+}
+
+impl<const NX: usize> LevelSource<'_, NX> {
+    /// Level at `y`, given its clamped location and its distance outside the box.
+    #[inline(always)]
+    pub fn level(&self, y: &[f64; NX], at: &Location<NX>, outside: f64) -> f64 {
+        match self {
+            LevelSource::Window(window) => {
+                let mut level = f64::NEG_INFINITY;
+                for d in 0..NX {
+                    level = level.max(window[d].level(y[d]));
+                }
+                level
+            }
+            LevelSource::Grid { cells, .. } => cell_value(cells, at) + outside,
+        }
+    }
+}

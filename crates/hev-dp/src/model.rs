@@ -1,0 +1,82 @@
+//! The model interface the solver calls.
+
+use crate::input::{InputRef, InputSet};
+
+/// A discrete-time model `x_{k+1} = f_k(x_k, u_k)` with stage cost `h_k(x_k, u_k)`.
+///
+/// The solver evaluates one input combination at a time for a *row* of states (all states that
+/// share every coordinate except dimension 0), so a model can hoist work that depends only on the
+/// input and the other dimensions out of the loop over dimension 0. Work that depends only on the
+/// stage and the input (the "split model") belongs in [`Model::prepare`], which the solver calls
+/// once per stage and input set.
+///
+/// Exogenous data (drive-cycle speed, acceleration, ...) are the model's own business: it looks
+/// them up by the stage index `k`.
+///
+/// Performance: when the next values of dimensions `1..NX` come out bitwise identical for every
+/// state of a row (they do not depend on dimension 0), the solver reduces the cost-to-go to a
+/// one-dimensional lookup table per input, cached while consecutive inputs share those values,
+/// which roughly halves its cost per evaluation. So order the states such that dimension 0 is
+/// the one whose update depends on the others (in the concurrent HEV problem: SOC as dimension 0,
+/// RRSR as dimension 1), and write the row-constant values from one expression.
+///
+/// ```
+/// use hev_dp::{InputRef, InputSet, Model, Row, RowOut};
+///
+/// /// x_{k+1} = x_k + u, cost u^2: a random walk steered at a quadratic price.
+/// struct Walk;
+/// impl Model<1, 1> for Walk {
+///     type Stage = Vec<f64>; // u^2 per input, computed once per stage
+///     fn prepare(&self, _k: usize, inputs: &InputSet<1>) -> Vec<f64> {
+///         inputs.iter().map(|u| u.value[0] * u.value[0]).collect()
+///     }
+///     fn eval_row(&self, stage: &Vec<f64>, _k: usize, u: InputRef<'_, 1>, row: Row<'_, 1>, out: &mut RowOut<'_, 1>) {
+///         for (i, x) in row.x0.iter().enumerate() {
+///             out.next[0][i] = x + u.value[0];
+///             out.cost[i] = stage[u.flat];
+///         }
+///     }
+/// }
+/// # let _ = Walk;
+/// ```
+pub trait Model<const NX: usize, const NU: usize>: Sync {
+    /// Everything of stage `k` that does not depend on the state, computed once per stage.
+    type Stage: Send + Sync;
+
+    /// Computes the state-independent part of stage `k` for every combination in `inputs`
+    /// (index it by [`InputRef::flat`] in [`Model::eval_row`]).
+    fn prepare(&self, k: usize, inputs: &InputSet<NU>) -> Self::Stage;
+
+    /// Evaluates input `u` of stage `k` for a row of states.
+    ///
+    /// `row.x0[i]` is the value of dimension 0 of state `i` (the whole grid of dimension 0 in the
+    /// backward pass, a single continuous value in the forward pass); `row.rest[d]` for `d >= 1` are
+    /// the other coordinates. Write `out.next[d][i]` (next state) and `out.cost[i]` (stage cost;
+    /// `f64::INFINITY` marks the pair infeasible) for every `i < row.x0.len()`.
+    fn eval_row(
+        &self,
+        stage: &Self::Stage,
+        k: usize,
+        u: InputRef<'_, NU>,
+        row: Row<'_, NX>,
+        out: &mut RowOut<'_, NX>,
+    );
+}
+
+/// A row of states: dimension 0 varies, the others are fixed.
+#[derive(Debug, Clone, Copy)]
+pub struct Row<'a, const NX: usize> {
+    /// Values of dimension 0.
+    pub x0: &'a [f64],
+    /// Values of dimensions `1..NX` (entry 0 is unused).
+    pub rest: [f64; NX],
+}
+
+/// Output buffers of [`Model::eval_row`], structure-of-arrays, each as long as `row.x0`.
+#[derive(Debug)]
+pub struct RowOut<'a, const NX: usize> {
+    /// `next[d][i]`: dimension `d` of the next state of row state `i`.
+    pub next: [&'a mut [f64]; NX],
+    /// Stage cost of row state `i` (`f64::INFINITY` = infeasible).
+    pub cost: &'a mut [f64],
+}

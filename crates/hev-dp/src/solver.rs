@@ -1,0 +1,1405 @@
+//! Backward recursion, boundary lines, level sets and the forward pass.
+
+use std::time::Instant;
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rayon::prelude::*;
+
+use crate::error::DpError;
+use crate::grid::{BOX_TOLERANCE_STEPS, Grid, StateSpace};
+use crate::input::{InputRef, InputSet};
+use crate::interp::{
+    CellCost, CellGeometry, LevelSource, LineCost, LinePoint, NextCost, SliceOutcome, cell_value,
+};
+use crate::model::{Model, Row, RowOut};
+use crate::problem::{BoundaryMethod, ForwardMode, Problem};
+use crate::solution::{BoundaryLines, Solution, SolveStats, ValueMaps};
+
+/// Per-thread buffers of the row kernels, sized for one row; allocated once per worker job,
+/// never inside the loops over inputs and states. Input indices are kept as `f64` inside the
+/// kernels so that the argmin update compiles to SSE selects rather than branches.
+struct Scratch<const NX: usize> {
+    next: [Vec<f64>; NX],
+    cost: Vec<f64>,
+    best: Vec<f64>,
+    arg: Vec<f64>,
+    best_level: Vec<f64>,
+    arg_level: Vec<f64>,
+    cost_at_level: Vec<f64>,
+    reach_max: Vec<f64>,
+    reach_min: Vec<f64>,
+    /// Dimension-0 lookup tables of the cost-to-go (and level set) for the current
+    /// `(stage, next values of dimensions 1..)`, reused while consecutive inputs share them.
+    cost_table: Vec<[f64; 2]>,
+    level_table: Vec<[f64; 2]>,
+    table_key: Option<(usize, [u64; NX])>,
+    table_outcome: SliceOutcome,
+    /// Per-state table index and weight of the fast path.
+    index: Vec<u32>,
+    weight: Vec<f64>,
+}
+
+impl<const NX: usize> Scratch<NX> {
+    fn new(n: usize) -> Self {
+        Self {
+            next: std::array::from_fn(|_| vec![0.0; n]),
+            cost: vec![0.0; n],
+            best: vec![0.0; n],
+            arg: vec![0.0; n],
+            best_level: vec![0.0; n],
+            arg_level: vec![0.0; n],
+            cost_at_level: vec![0.0; n],
+            reach_max: vec![0.0; n],
+            reach_min: vec![0.0; n],
+            cost_table: Vec::new(),
+            level_table: Vec::new(),
+            table_key: None,
+            table_outcome: SliceOutcome::Unsupported,
+            index: vec![0; n],
+            weight: vec![0.0; n],
+        }
+    }
+
+    /// The input chosen for row state `i` by the last kernel run.
+    fn arg(&self, i: usize) -> usize {
+        self.arg[i] as usize
+    }
+}
+
+/// Adding 1.5 * 2^52 rounds a small non-negative `f64` to an integer that then sits in the low
+/// mantissa bits: a float-to-index conversion without the saturating scalar `as` cast, so the
+/// loop around it vectorises.
+const ROUND_MAGIC: f64 = 6_755_399_441_055_744.0;
+
+/// Splits a table position `s >= 0` into `floor(s)` as an entry index and the weight
+/// `s - floor(s)` in `[0, 1)`. Rounding `s - 0.5` to nearest gives the floor except at exact
+/// integers rounded down by ties-to-even, which the carry corrects.
+#[inline(always)]
+fn split_position(s: f64) -> (u32, f64) {
+    let rounded = (s - 0.5) + ROUND_MAGIC;
+    let entry = rounded - ROUND_MAGIC;
+    let carry = s - entry >= 1.0;
+    let entry = if carry { entry + 1.0 } else { entry };
+    (
+        (rounded.to_bits() as u32).wrapping_add(u32::from(carry)),
+        s - entry,
+    )
+}
+
+/// Everything a row kernel needs about the current stage.
+struct StageCtx<'a, const NX: usize, const NU: usize, M: Model<NX, NU>> {
+    model: &'a M,
+    stage: &'a M::Stage,
+    k: usize,
+    inputs: &'a InputSet<NU>,
+    geometry: &'a CellGeometry<NX>,
+}
+
+fn nan_error<const NU: usize>(k: usize, u: InputRef<'_, NU>, cost: f64) -> DpError {
+    DpError::ModelNaN {
+        stage: k,
+        input_flat: u.flat,
+        input: u.value.to_vec(),
+        quantity: if cost.is_nan() {
+            "stage cost"
+        } else {
+            "next state"
+        },
+    }
+}
+
+/// After a loop flagged a NaN: an error only if the model produced it (NaN cost, or NaN next
+/// state of a pair it called feasible).
+fn check_nan<const NX: usize, const NU: usize>(
+    k: usize,
+    u: InputRef<'_, NU>,
+    cost: &[f64],
+    next: &[&[f64]; NX],
+) -> Result<(), DpError> {
+    for (i, &c) in cost.iter().enumerate() {
+        let next_nan = (0..NX).any(|d| next[d][i].is_nan());
+        if c.is_nan() || (next_nan && c != f64::INFINITY) {
+            return Err(nan_error(k, u, c));
+        }
+    }
+    Ok(())
+}
+
+/// The next values of dimensions `1..NX` if they are the same (bitwise, not NaN) for every
+/// state of the row: then the cost-to-go reduces to a dimension-0 lookup table.
+fn constant_rest<const NX: usize>(next: &[&[f64]; NX]) -> Option<[f64; NX]> {
+    let mut rest = [0.0; NX];
+    for d in 1..NX {
+        let first = *next[d].first()?;
+        if first.is_nan() || next[d].iter().any(|v| v.to_bits() != first.to_bits()) {
+            return None;
+        }
+        rest[d] = first;
+    }
+    Some(rest)
+}
+
+/// Row kernel of the penalty and boundary-line methods: for every state of a row, the minimum
+/// over inputs of stage cost plus next cost-to-go, and the minimising input. With `TRACK`, also
+/// the highest and lowest next value of dimension 0 reached by a feasible input inside
+/// `reach_box` (boundary-line method).
+fn min_over_inputs<const NX: usize, const NU: usize, M, C, const TRACK: bool>(
+    ctx: &StageCtx<'_, NX, NU, M>,
+    x0: &[f64],
+    rest: [f64; NX],
+    next_cost: &C,
+    reach_box: (f64, f64),
+    scratch: &mut Scratch<NX>,
+) -> Result<(), DpError>
+where
+    M: Model<NX, NU>,
+    C: NextCost<NX>,
+{
+    let n = x0.len();
+    let Scratch {
+        next: next_buffers,
+        cost: cost_buffer,
+        best,
+        arg,
+        reach_max,
+        reach_min,
+        cost_table,
+        table_key,
+        table_outcome,
+        index: index_buffer,
+        weight: weight_buffer,
+        ..
+    } = scratch;
+    let best = &mut best[..n];
+    let arg = &mut arg[..n];
+    let reach_max = &mut reach_max[..n];
+    let reach_min = &mut reach_min[..n];
+    best.fill(f64::INFINITY);
+    arg.fill(0.0);
+    if TRACK {
+        reach_max.fill(f64::NEG_INFINITY);
+        reach_min.fill(f64::INFINITY);
+    }
+    let (lo, _hi, inv_step, last) = ctx.geometry.axis0();
+    let (lower, upper) = (-BOX_TOLERANCE_STEPS, last + BOX_TOLERANCE_STEPS);
+    for u in ctx.inputs.iter() {
+        {
+            let mut out = RowOut {
+                next: next_buffers.each_mut().map(|v| &mut v[..n]),
+                cost: &mut cost_buffer[..n],
+            };
+            ctx.model
+                .eval_row(ctx.stage, ctx.k, u, Row { x0, rest }, &mut out);
+        }
+        let cost = &cost_buffer[..n];
+        let next: [&[f64]; NX] = std::array::from_fn(|d| &next_buffers[d][..n]);
+        let flat = u.flat as f64;
+        let mut nan_seen = false;
+        let rest_next = if TRACK { None } else { constant_rest(&next) };
+        if let Some(rest_next) = rest_next {
+            let key = (ctx.k, rest_next.map(f64::to_bits));
+            if *table_key != Some(key) {
+                *table_outcome = next_cost.slice(&rest_next, cost_table);
+                *table_key = Some(key);
+            }
+        }
+        let outcome = if rest_next.is_some() {
+            *table_outcome
+        } else {
+            SliceOutcome::Unsupported
+        };
+        if outcome == SliceOutcome::Built {
+            // Fast path: dimension-0 lookup with sentinels outside the box, in two passes so
+            // that the index/weight pass (no memory gather) vectorises.
+            let table = &cost_table[..];
+            let top = table.len() - 1;
+            let next0 = next[0];
+            let index = &mut index_buffer[..n];
+            let weight = &mut weight_buffer[..n];
+            for i in 0..n {
+                let y = next0[i];
+                let t = (y - lo) * inv_step;
+                // Table position: shifted by the lower sentinel; outside the box a quarter step
+                // into a sentinel entry.
+                let s = if t < lower { 0.25 } else { t.max(0.0) + 1.0 };
+                let s = if t > upper {
+                    last + 2.25
+                } else {
+                    s.min(last + 1.0)
+                };
+                let (entry, w) = split_position(s);
+                weight[i] = w;
+                index[i] = entry;
+                nan_seen |= y.is_nan();
+            }
+            for i in 0..n {
+                let [a, b] = table[(index[i] as usize).min(top)];
+                let total = cost[i] + (a + weight[i] * b);
+                if total < best[i] {
+                    best[i] = total;
+                    arg[i] = flat;
+                }
+                nan_seen |= total.is_nan();
+            }
+        } else if outcome == SliceOutcome::Outside {
+            // Dimensions 1.. leave the box: no state of the row can use this input.
+            nan_seen = cost.iter().any(|c| c.is_nan());
+        } else {
+            for i in 0..n {
+                let c = cost[i];
+                let y: [f64; NX] = std::array::from_fn(|d| next[d][i]);
+                let total = c + next_cost.eval(&y);
+                let better = total < best[i];
+                arg[i] = if better { flat } else { arg[i] };
+                best[i] = if better { total } else { best[i] };
+                nan_seen |= total.is_nan();
+                if TRACK && c < f64::INFINITY && y[0] >= reach_box.0 && y[0] <= reach_box.1 {
+                    reach_max[i] = reach_max[i].max(y[0]);
+                    reach_min[i] = reach_min[i].min(y[0]);
+                }
+            }
+        }
+        if nan_seen {
+            check_nan(ctx.k, u, cost, &next)?;
+        }
+    }
+    Ok(())
+}
+/// Level-set kernel: for every state of a row, the cheapest input among those that are feasible,
+/// stay in the grid box and keep the final window reachable (`L_{k+1}(f) <= level_tolerance`);
+/// if there is none, the input minimising `L_{k+1}(f)`. Leaves the cost in `best`, the input in
+/// `arg` and the minimum level in `best_level` (all `INFINITY` when no input is feasible).
+#[allow(clippy::too_many_arguments)]
+fn level_over_inputs<const NX: usize, const NU: usize, M>(
+    ctx: &StageCtx<'_, NX, NU, M>,
+    x0: &[f64],
+    rest: [f64; NX],
+    cost_cells: &[f64],
+    cost_values: &[f64],
+    level: &LevelSource<'_, NX>,
+    tolerances: (f64, f64),
+    scratch: &mut Scratch<NX>,
+) -> Result<(), DpError>
+where
+    M: Model<NX, NU>,
+{
+    let (box_tolerance, level_tolerance) = tolerances;
+    let geometry = ctx.geometry;
+    let n = x0.len();
+    let Scratch {
+        next: next_buffers,
+        cost: cost_buffer,
+        best,
+        arg,
+        best_level,
+        arg_level,
+        cost_at_level,
+        cost_table,
+        level_table,
+        table_key,
+        table_outcome,
+        index: index_buffer,
+        weight: weight_buffer,
+        ..
+    } = scratch;
+    let best = &mut best[..n];
+    let arg = &mut arg[..n];
+    let best_level = &mut best_level[..n];
+    let arg_level = &mut arg_level[..n];
+    let cost_at_level = &mut cost_at_level[..n];
+    best.fill(f64::INFINITY);
+    arg.fill(0.0);
+    best_level.fill(f64::INFINITY);
+    arg_level.fill(0.0);
+    cost_at_level.fill(f64::INFINITY);
+    let (lo, hi, inv_step, last) = geometry.axis0();
+    for u in ctx.inputs.iter() {
+        {
+            let mut out = RowOut {
+                next: next_buffers.each_mut().map(|v| &mut v[..n]),
+                cost: &mut cost_buffer[..n],
+            };
+            ctx.model
+                .eval_row(ctx.stage, ctx.k, u, Row { x0, rest }, &mut out);
+        }
+        let cost = &cost_buffer[..n];
+        let next: [&[f64]; NX] = std::array::from_fn(|d| &next_buffers[d][..n]);
+        let flat = u.flat as f64;
+        let mut nan_seen = false;
+        let rest_next = constant_rest(&next);
+        if let Some(rest_next) = rest_next {
+            let key = (ctx.k, rest_next.map(f64::to_bits));
+            if *table_key != Some(key) {
+                let built = geometry.slice(cost_values, &rest_next, false, cost_table)
+                    && match level {
+                        LevelSource::Window(_) => true,
+                        LevelSource::Grid { values, .. } => {
+                            geometry.slice(values, &rest_next, false, level_table)
+                        }
+                    };
+                // Outside the box in dimensions 1.. the general path handles the clamping.
+                *table_outcome = if built {
+                    SliceOutcome::Built
+                } else {
+                    SliceOutcome::Unsupported
+                };
+                *table_key = Some(key);
+            }
+        }
+        let fast = rest_next.filter(|_| *table_outcome == SliceOutcome::Built);
+        if let Some(rest_next) = fast {
+            let tables = LevelTables {
+                cost: &cost_table[..],
+                level: &level_table[..],
+            };
+            let axis = (lo, hi, inv_step, last);
+            let limits = (box_tolerance, level_tolerance);
+            let mut best_state = LevelBest {
+                index: &mut index_buffer[..],
+                weight: &mut weight_buffer[..],
+                best: &mut *best,
+                arg: &mut *arg,
+                best_level: &mut *best_level,
+                arg_level: &mut *arg_level,
+                cost_at_level: &mut *cost_at_level,
+            };
+            nan_seen = match level {
+                LevelSource::Window(window) => {
+                    let rest_level = (1..NX)
+                        .map(|d| window[d].level(rest_next[d]))
+                        .fold(f64::NEG_INFINITY, f64::max);
+                    level_row_fast::<true>(
+                        cost,
+                        next[0],
+                        flat,
+                        axis,
+                        limits,
+                        &tables,
+                        (window[0], rest_level),
+                        &mut best_state,
+                    )
+                }
+                LevelSource::Grid { .. } => level_row_fast::<false>(
+                    cost,
+                    next[0],
+                    flat,
+                    axis,
+                    limits,
+                    &tables,
+                    (crate::problem::Window::new(0.0, 0.0), 0.0),
+                    &mut best_state,
+                ),
+            };
+        } else {
+            for i in 0..n {
+                let c = cost[i];
+                let y: [f64; NX] = std::array::from_fn(|d| next[d][i]);
+                nan_seen |= c.is_nan() | y.iter().any(|v| v.is_nan());
+                let feasible = c < f64::INFINITY;
+                let (at, outside) = geometry.locate_clamped(&y);
+                let total = c + cell_value(cost_cells, &at);
+                let lv = level.level(&y, &at, outside);
+                let better_level = feasible & (lv < best_level[i]);
+                arg_level[i] = if better_level { flat } else { arg_level[i] };
+                cost_at_level[i] = if better_level {
+                    total
+                } else {
+                    cost_at_level[i]
+                };
+                best_level[i] = if better_level { lv } else { best_level[i] };
+                let admissible = feasible
+                    & (outside <= box_tolerance)
+                    & (lv <= level_tolerance)
+                    & (total < best[i]);
+                arg[i] = if admissible { flat } else { arg[i] };
+                best[i] = if admissible { total } else { best[i] };
+            }
+        }
+        if nan_seen {
+            check_nan(ctx.k, u, cost, &next)?;
+        }
+    }
+    for i in 0..n {
+        if best[i] == f64::INFINITY && best_level[i] < f64::INFINITY {
+            best[i] = cost_at_level[i];
+            arg[i] = arg_level[i];
+        }
+    }
+    Ok(())
+}
+
+/// Dimension-0 tables of the level-set fast path.
+struct LevelTables<'a> {
+    cost: &'a [[f64; 2]],
+    level: &'a [[f64; 2]],
+}
+
+/// Running optima of the level-set kernel for one row.
+struct LevelBest<'a> {
+    index: &'a mut [u32],
+    weight: &'a mut [f64],
+    best: &'a mut [f64],
+    arg: &'a mut [f64],
+    best_level: &'a mut [f64],
+    arg_level: &'a mut [f64],
+    cost_at_level: &'a mut [f64],
+}
+
+/// Level-set fast path for one input over a row whose next values in dimensions 1.. are fixed
+/// and inside the box. `WINDOW`: the level is the exact final-window distance (`window0` for
+/// dimension 0, `rest_level` for the others); otherwise it comes from `tables.level`, extended
+/// outside the box by the distance to it. Returns whether a NaN was seen.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn level_row_fast<const WINDOW: bool>(
+    cost: &[f64],
+    next0: &[f64],
+    flat: f64,
+    axis: (f64, f64, f64, f64),
+    limits: (f64, f64),
+    tables: &LevelTables<'_>,
+    window: (crate::problem::Window, f64),
+    state: &mut LevelBest<'_>,
+) -> bool {
+    let (lo, hi, inv_step, last) = axis;
+    let (box_tolerance, level_tolerance) = limits;
+    let (window0, rest_level) = window;
+    let n = cost.len();
+    let next0 = &next0[..n];
+    let best = &mut state.best[..n];
+    let arg = &mut state.arg[..n];
+    let best_level = &mut state.best_level[..n];
+    let arg_level = &mut state.arg_level[..n];
+    let cost_at_level = &mut state.cost_at_level[..n];
+    let top = tables.cost.len() - 1;
+    let level_top = tables.level.len().max(1) - 1;
+    let mut nan_seen = false;
+    let index = &mut state.index[..n];
+    let weight = &mut state.weight[..n];
+    // Pass 1 (vectorises): table positions.
+    for i in 0..n {
+        let y = next0[i];
+        let (entry, w) = split_position(((y - lo) * inv_step).max(0.0).min(last));
+        index[i] = entry;
+        weight[i] = w;
+        nan_seen |= y.is_nan();
+    }
+    // Pass 2: lookups and running optima.
+    for i in 0..n {
+        let c = cost[i];
+        let y = next0[i];
+        nan_seen |= c.is_nan();
+        let feasible = c < f64::INFINITY;
+        let entry = index[i] as usize;
+        let w = weight[i];
+        let [a, b] = tables.cost[entry.min(top)];
+        let total = c + (a + w * b);
+        let outside = (lo - y).max(y - hi).max(0.0);
+        let lv = if WINDOW {
+            window0.level(y).max(rest_level)
+        } else {
+            let [la, lb] = tables.level[entry.min(level_top)];
+            la + w * lb + outside
+        };
+        if feasible & (lv < best_level[i]) {
+            arg_level[i] = flat;
+            cost_at_level[i] = total;
+            best_level[i] = lv;
+        }
+        if feasible & (outside <= box_tolerance) & (lv <= level_tolerance) & (total < best[i]) {
+            arg[i] = flat;
+            best[i] = total;
+        }
+    }
+    nan_seen
+}
+
+/// Refines a boundary point between a grid point where `g >= 0` (feasible side) and one where
+/// `g < 0`, with Illinois-modified regula falsi (bisection while a side has no finite value), and
+/// returns the last point found with `g >= 0`.
+fn refine_boundary(
+    feasible: (f64, f64),
+    infeasible: (f64, f64),
+    iterations: usize,
+    mut g: impl FnMut(f64) -> Result<f64, DpError>,
+) -> Result<f64, DpError> {
+    let (mut xf, mut gf) = feasible;
+    let (mut xi, mut gi) = infeasible;
+    // Which side moved last: +1 feasible, -1 infeasible; Illinois halves the stale side.
+    let mut last_side = 0i8;
+    for _ in 0..iterations {
+        let mut x = if gf.is_finite() && gi.is_finite() && gf != gi {
+            (xi * gf - xf * gi) / (gf - gi)
+        } else {
+            0.5 * (xf + xi)
+        };
+        let (lo, hi) = if xf < xi { (xf, xi) } else { (xi, xf) };
+        if !(x > lo && x < hi) {
+            x = 0.5 * (xf + xi);
+        }
+        let gx = g(x)?;
+        if gx >= 0.0 {
+            xf = x;
+            gf = gx;
+            if last_side == 1 && gi.is_finite() {
+                gi *= 0.5;
+            }
+            last_side = 1;
+            if gx == 0.0 {
+                break;
+            }
+        } else {
+            xi = x;
+            gi = gx;
+            if last_side == -1 && gf.is_finite() {
+                gf *= 0.5;
+            }
+            last_side = -1;
+        }
+    }
+    Ok(xf)
+}
+
+fn progress_bar(on: bool, stages: usize) -> ProgressBar {
+    if !on {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::with_draw_target(Some(stages as u64), ProgressDrawTarget::stderr());
+    if let Ok(style) =
+        ProgressStyle::with_template("DP backward [{bar:40}] {pos}/{len} stages, eta {eta}")
+    {
+        bar.set_style(style);
+    }
+    bar
+}
+
+/// Owned per-solve state shared by the phases.
+struct Solver<'a, const NX: usize, const NU: usize, M: Model<NX, NU>> {
+    problem: &'a Problem<NX, NU>,
+    model: &'a M,
+    geometry: CellGeometry<NX>,
+    grid_x0: Vec<f64>,
+    cost_to_go: Vec<f64>,
+    level_set: Option<Vec<f64>>,
+    input_map: Option<Vec<f32>>,
+    lines: BoundaryLines,
+    stats: SolveStats,
+    box_tolerance: f64,
+    level_tolerance: f64,
+}
+
+pub(crate) fn solve<const NX: usize, const NU: usize, M: Model<NX, NU>>(
+    problem: &Problem<NX, NU>,
+    model: &M,
+) -> Result<Solution<NX, NU>, DpError> {
+    let started = Instant::now();
+    let space = &problem.space;
+    let len = space.len();
+    let stages = problem.stages;
+    let min_step = space
+        .grids()
+        .iter()
+        .map(Grid::step)
+        .fold(f64::INFINITY, f64::min);
+    let is_line = problem.options.boundary == BoundaryMethod::Line;
+    let mut solver = Solver {
+        problem,
+        model,
+        geometry: CellGeometry::new(space),
+        grid_x0: space.grids()[0].values(),
+        cost_to_go: vec![0.0; (stages + 1) * len],
+        level_set: (problem.options.boundary == BoundaryMethod::LevelSet)
+            .then(|| vec![0.0; (stages + 1) * len]),
+        input_map: problem
+            .options
+            .store_input_map
+            .then(|| vec![0.0f32; stages * len * NU]),
+        lines: BoundaryLines {
+            lower: vec![0.0; if is_line { stages + 1 } else { 0 }],
+            upper: vec![0.0; if is_line { stages + 1 } else { 0 }],
+            lower_cost: vec![0.0; if is_line { stages + 1 } else { 0 }],
+            upper_cost: vec![0.0; if is_line { stages + 1 } else { 0 }],
+            lower_input: vec![None; if is_line { stages + 1 } else { 0 }],
+            upper_input: vec![None; if is_line { stages + 1 } else { 0 }],
+        },
+        stats: SolveStats::default(),
+        box_tolerance: BOX_TOLERANCE_STEPS * min_step,
+        level_tolerance: BOX_TOLERANCE_STEPS * min_step,
+    };
+    let backward_started = Instant::now();
+    solver.terminal();
+    solver.backward()?;
+    solver.stats.backward_s = backward_started.elapsed().as_secs_f64();
+    let cost_to_go_at_start = solver.check_start()?;
+    let forward_started = Instant::now();
+    let trace = solver.forward()?;
+    solver.stats.forward_s = forward_started.elapsed().as_secs_f64();
+    solver.stats.total_s = started.elapsed().as_secs_f64();
+    let Solver {
+        cost_to_go,
+        level_set,
+        input_map,
+        lines,
+        stats,
+        ..
+    } = solver;
+    let final_state = trace.states[stages];
+    let final_state_in_window = (0..NX).all(|d| {
+        let w = problem.final_window[d];
+        let tolerance = BOX_TOLERANCE_STEPS * space.grids()[d].step();
+        final_state[d] >= w.lo - tolerance && final_state[d] <= w.hi + tolerance
+    });
+    Ok(Solution {
+        cost: trace.stage_costs.iter().sum(),
+        cost_to_go_at_start,
+        states: trace.states,
+        inputs: trace.inputs,
+        stage_costs: trace.stage_costs,
+        final_state_in_window,
+        maps: ValueMaps {
+            space: space.clone(),
+            stages,
+            cost_to_go,
+            level_set,
+            input_map,
+            lines: is_line.then_some(lines),
+        },
+        stats,
+    })
+}
+
+struct Trace<const NX: usize, const NU: usize> {
+    states: Vec<[f64; NX]>,
+    inputs: Vec<[f64; NU]>,
+    stage_costs: Vec<f64>,
+}
+
+impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
+    fn space(&self) -> &StateSpace<NX> {
+        &self.problem.space
+    }
+
+    fn penalty(&self) -> f64 {
+        self.problem.options.penalty
+    }
+
+    fn grid0(&self) -> Grid {
+        self.space().grids()[0]
+    }
+
+    /// `J_N` (and `L_N`, and the lines at `N`).
+    fn terminal(&mut self) {
+        let len = self.space().len();
+        let stages = self.problem.stages;
+        let window = self.problem.final_window;
+        let penalty = self.penalty();
+        let method = self.problem.options.boundary;
+        let tolerances: [f64; NX] =
+            std::array::from_fn(|d| BOX_TOLERANCE_STEPS * self.space().grids()[d].step());
+        for flat in 0..len {
+            let x = self.space().state(flat);
+            let inside = (0..NX).all(|d| {
+                x[d] >= window[d].lo - tolerances[d] && x[d] <= window[d].hi + tolerances[d]
+            });
+            self.cost_to_go[stages * len + flat] = match method {
+                BoundaryMethod::LevelSet => 0.0,
+                _ if inside => 0.0,
+                _ => penalty,
+            };
+            if let Some(levels) = self.level_set.as_mut() {
+                levels[stages * len + flat] = (0..NX)
+                    .map(|d| window[d].level(x[d]))
+                    .fold(f64::NEG_INFINITY, f64::max);
+            }
+        }
+        if method == BoundaryMethod::Line {
+            self.lines.lower[stages] = window[0].lo;
+            self.lines.upper[stages] = window[0].hi;
+        }
+    }
+
+    fn backward(&mut self) -> Result<(), DpError> {
+        let stages = self.problem.stages;
+        let len = self.space().len();
+        let n_inputs = self.problem.inputs.len() as u64;
+        let bar = progress_bar(self.problem.options.progress, stages);
+        let mut cost_cells = Vec::new();
+        let mut level_cells = Vec::new();
+        let mut args = vec![0u32; len];
+        for k in (0..stages).rev() {
+            let stage = self.model.prepare(k, &self.problem.inputs);
+            match self.problem.options.boundary {
+                BoundaryMethod::None => {
+                    self.stage_penalty(k, &stage, &mut cost_cells, &mut args)?
+                }
+                BoundaryMethod::LevelSet => {
+                    self.stage_level_set(k, &stage, &mut cost_cells, &mut level_cells, &mut args)?
+                }
+                BoundaryMethod::Line => self.stage_line(k, &stage)?,
+            }
+            self.stats.backward_evaluations += len as u64 * n_inputs;
+            if self.problem.options.boundary != BoundaryMethod::Line {
+                self.store_inputs(k, &args);
+            }
+            bar.inc(1);
+        }
+        bar.finish_and_clear();
+        Ok(())
+    }
+
+    fn store_inputs(&mut self, k: usize, args: &[u32]) {
+        let len = self.space().len();
+        let inputs = &self.problem.inputs;
+        if let Some(map) = self.input_map.as_mut() {
+            let stage_map = &mut map[k * len * NU..(k + 1) * len * NU];
+            for (values, &flat) in stage_map.chunks_exact_mut(NU).zip(args) {
+                let u = inputs.value(flat as usize);
+                for d in 0..NU {
+                    values[d] = u[d] as f32;
+                }
+            }
+        }
+    }
+
+    /// One backward stage of the penalty method, in parallel over rows.
+    fn stage_penalty(
+        &mut self,
+        k: usize,
+        stage: &M::Stage,
+        cost_cells: &mut Vec<f64>,
+        args: &mut [u32],
+    ) -> Result<(), DpError> {
+        let len = self.space().len();
+        let n0 = self.grid0().len();
+        let penalty = self.penalty();
+        let (head, tail) = self.cost_to_go.split_at_mut((k + 1) * len);
+        let cost_now = &mut head[k * len..];
+        let next_values = &tail[..len];
+        self.geometry.fill(next_values, cost_cells);
+        let next_cost = CellCost {
+            geometry: &self.geometry,
+            cells: cost_cells,
+            values: next_values,
+        };
+        let ctx = StageCtx {
+            model: self.model,
+            stage,
+            k,
+            inputs: &self.problem.inputs,
+            geometry: &self.geometry,
+        };
+        let space = &self.problem.space;
+        let x0 = &self.grid_x0;
+        cost_now
+            .par_chunks_mut(n0)
+            .zip(args.par_chunks_mut(n0))
+            .enumerate()
+            .try_for_each_init(
+                || Scratch::new(n0),
+                |scratch, (row, (cost_row, arg_row))| {
+                    min_over_inputs::<NX, NU, M, _, false>(
+                        &ctx,
+                        x0,
+                        space.row_rest(row),
+                        &next_cost,
+                        (0.0, 0.0),
+                        scratch,
+                    )?;
+                    for i in 0..n0 {
+                        cost_row[i] = scratch.best[i].min(penalty);
+                        arg_row[i] = scratch.arg(i) as u32;
+                    }
+                    Ok(())
+                },
+            )?;
+        if cost_now.iter().all(|&j| j >= penalty) {
+            return Err(DpError::Infeasible {
+                stage: k,
+                reason: format!("no grid state of stage {k} can reach the final window"),
+            });
+        }
+        Ok(())
+    }
+
+    /// One backward stage of the level-set method, in parallel over rows.
+    fn stage_level_set(
+        &mut self,
+        k: usize,
+        stage: &M::Stage,
+        cost_cells: &mut Vec<f64>,
+        level_cells: &mut Vec<f64>,
+        args: &mut [u32],
+    ) -> Result<(), DpError> {
+        let len = self.space().len();
+        let n0 = self.grid0().len();
+        let penalty = self.penalty();
+        let stages = self.problem.stages;
+        let (head, tail) = self.cost_to_go.split_at_mut((k + 1) * len);
+        let cost_now = &mut head[k * len..];
+        let next_values = &tail[..len];
+        self.geometry.fill(next_values, cost_cells);
+        let Some(levels) = self.level_set.as_mut() else {
+            return Err(DpError::InvalidOption("level-set storage missing"));
+        };
+        let (level_head, level_tail) = levels.split_at_mut((k + 1) * len);
+        let level_now = &mut level_head[k * len..];
+        let level_next = &level_tail[..len];
+        self.geometry.fill(level_next, level_cells);
+        let ctx = StageCtx {
+            model: self.model,
+            stage,
+            k,
+            inputs: &self.problem.inputs,
+            geometry: &self.geometry,
+        };
+        let space = &self.problem.space;
+        let x0 = &self.grid_x0;
+        let tolerances = (self.box_tolerance, self.level_tolerance);
+        // The last stage checks the window exactly rather than through the grid.
+        let level = if k + 1 == stages {
+            LevelSource::Window(self.problem.final_window)
+        } else {
+            LevelSource::Grid {
+                cells: level_cells,
+                values: level_next,
+            }
+        };
+        let cost_cells: &[f64] = cost_cells;
+        cost_now
+            .par_chunks_mut(n0)
+            .zip(level_now.par_chunks_mut(n0))
+            .zip(args.par_chunks_mut(n0))
+            .enumerate()
+            .try_for_each_init(
+                || Scratch::new(n0),
+                |scratch, (row, ((cost_row, level_row), arg_row))| {
+                    level_over_inputs(
+                        &ctx,
+                        x0,
+                        space.row_rest(row),
+                        cost_cells,
+                        next_values,
+                        &level,
+                        tolerances,
+                        scratch,
+                    )?;
+                    for i in 0..n0 {
+                        cost_row[i] = scratch.best[i].min(penalty);
+                        level_row[i] = scratch.best_level[i].min(penalty);
+                        arg_row[i] = scratch.arg(i) as u32;
+                    }
+                    Ok(())
+                },
+            )?;
+        if level_now.iter().all(|&l| l > self.level_tolerance) {
+            return Err(DpError::Infeasible {
+                stage: k,
+                reason: format!(
+                    "the final window is reachable from no grid state of stage {k} (level set > 0 everywhere)"
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    fn line_cost<'s>(&self, values: &'s [f64], k: usize) -> LineCost<'s> {
+        LineCost::new(
+            values,
+            self.grid0(),
+            LinePoint {
+                x: self.lines.lower[k],
+                cost: self.lines.lower_cost[k],
+            },
+            LinePoint {
+                x: self.lines.upper[k],
+                cost: self.lines.upper_cost[k],
+            },
+        )
+    }
+
+    /// One backward stage of the boundary-line method (one state, one row, serial): the grid
+    /// evaluation gives the cost-to-go and the reachable range of every grid state; the lines of
+    /// stage `k` are then located between grid points and refined by single-state evaluations.
+    fn stage_line(&mut self, k: usize, stage: &M::Stage) -> Result<(), DpError> {
+        let len = self.space().len();
+        let grid = self.grid0();
+        let n = grid.len();
+        let penalty = self.penalty();
+        let tolerance = BOX_TOLERANCE_STEPS * grid.step();
+        let reach_box = (grid.lo() - tolerance, grid.hi() + tolerance);
+        let n_inputs = self.problem.inputs.len() as u64;
+        let ctx = StageCtx {
+            model: self.model,
+            stage,
+            k,
+            inputs: &self.problem.inputs,
+            geometry: &self.geometry,
+        };
+        let rest = [0.0; NX];
+        let next_values = self.cost_to_go[(k + 1) * len..(k + 2) * len].to_vec();
+        let next_cost = self.line_cost(&next_values, k + 1);
+        let mut scratch = Scratch::new(n);
+        min_over_inputs::<NX, NU, M, _, true>(
+            &ctx,
+            &self.grid_x0,
+            rest,
+            &next_cost,
+            reach_box,
+            &mut scratch,
+        )?;
+
+        let boundary_started = Instant::now();
+        let mut probe_scratch = Scratch::<NX>::new(1);
+        let mut probe_evaluations = 0u64;
+        let mut probe = |x: f64| -> Result<(f64, u32, f64, f64), DpError> {
+            probe_evaluations += n_inputs;
+            min_over_inputs::<NX, NU, M, _, true>(
+                &ctx,
+                &[x],
+                rest,
+                &next_cost,
+                reach_box,
+                &mut probe_scratch,
+            )?;
+            Ok((
+                probe_scratch.best[0],
+                probe_scratch.arg(0) as u32,
+                probe_scratch.reach_max[0],
+                probe_scratch.reach_min[0],
+            ))
+        };
+        let iterations = self.problem.options.line_iterations;
+        let target_lower = self.lines.lower[k + 1];
+        let target_upper = self.lines.upper[k + 1];
+        let vanished = |which: &str| DpError::Infeasible {
+            stage: k,
+            reason: format!(
+                "no state of stage {k} reaches the {which} boundary of stage {}",
+                k + 1
+            ),
+        };
+        // Lower line: the smallest state whose highest reachable next state is on or above the
+        // lower line of the next stage.
+        let first = (0..n)
+            .find(|&i| scratch.reach_max[i] >= target_lower - tolerance)
+            .ok_or_else(|| vanished("lower"))?;
+        let lower_x = if first == 0 {
+            grid.lo()
+        } else {
+            refine_boundary(
+                (grid.value(first), scratch.reach_max[first] - target_lower),
+                (
+                    grid.value(first - 1),
+                    scratch.reach_max[first - 1] - target_lower,
+                ),
+                iterations,
+                |x| Ok(probe(x)?.2 - target_lower),
+            )?
+        };
+        // Upper line, mirrored.
+        let last = (0..n)
+            .rev()
+            .find(|&i| scratch.reach_min[i] <= target_upper + tolerance)
+            .ok_or_else(|| vanished("upper"))?;
+        let upper_x = if last + 1 == n {
+            grid.hi()
+        } else {
+            refine_boundary(
+                (grid.value(last), target_upper - scratch.reach_min[last]),
+                (
+                    grid.value(last + 1),
+                    target_upper - scratch.reach_min[last + 1],
+                ),
+                iterations,
+                |x| Ok(target_upper - probe(x)?.3),
+            )?
+        };
+        if lower_x > upper_x + tolerance {
+            return Err(DpError::Infeasible {
+                stage: k,
+                reason: format!(
+                    "the boundary lines cross at stage {k} (lower {lower_x}, upper {upper_x})"
+                ),
+            });
+        }
+        let (lower_best, lower_arg, _, _) = probe(lower_x)?;
+        let (upper_best, upper_arg, _, _) = probe(upper_x)?;
+        let line_value = |best: f64| if best < penalty { best } else { penalty };
+        let lower_cost = line_value(lower_best);
+        let upper_cost = line_value(upper_best);
+        let lower_input = (lower_best < f64::INFINITY).then_some(lower_arg as usize);
+        let upper_input = (upper_best < f64::INFINITY).then_some(upper_arg as usize);
+        self.stats.boundary_evaluations += probe_evaluations;
+        self.stats.boundary_s += boundary_started.elapsed().as_secs_f64();
+        self.lines.lower[k] = lower_x;
+        self.lines.upper[k] = upper_x;
+        self.lines.lower_cost[k] = lower_cost;
+        self.lines.upper_cost[k] = upper_cost;
+        self.lines.lower_input[k] = lower_input;
+        self.lines.upper_input[k] = upper_input;
+
+        // Cost-to-go and inputs on the grid: infeasible outside the lines; inside, the grid
+        // minimum, or (no discrete input lands between the next lines) the value on the segment
+        // joining the two line points.
+        let inputs = &self.problem.inputs;
+        let input_of =
+            |flat: Option<usize>, fallback: usize| inputs.value(flat.unwrap_or(fallback));
+        let lower_u = input_of(lower_input, 0);
+        let upper_u = input_of(upper_input, inputs.len() - 1);
+        let span = upper_x - lower_x;
+        let cost_now = &mut self.cost_to_go[k * len..(k + 1) * len];
+        let mut stage_map = self
+            .input_map
+            .as_mut()
+            .map(|map| &mut map[k * len * NU..(k + 1) * len * NU]);
+        for i in 0..n {
+            let x = grid.value(i);
+            let (cost, u) = if x < lower_x - tolerance {
+                (penalty, lower_u)
+            } else if x > upper_x + tolerance {
+                (penalty, upper_u)
+            } else if scratch.best[i] < penalty {
+                (scratch.best[i], inputs.value(scratch.arg(i)))
+            } else {
+                let w = if span > 0.0 {
+                    ((x - lower_x) / span).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                let u: [f64; NU] =
+                    std::array::from_fn(|d| lower_u[d] + w * (upper_u[d] - lower_u[d]));
+                (lower_cost + w * (upper_cost - lower_cost), u)
+            };
+            cost_now[i] = cost;
+            if let Some(map) = stage_map.as_mut() {
+                for d in 0..NU {
+                    map[i * NU + d] = u[d] as f32;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Cost-to-go at the initial state; an error if the initial state is infeasible.
+    fn check_start(&self) -> Result<f64, DpError> {
+        let x0 = self.problem.initial_state;
+        let len = self.space().len();
+        let penalty = self.penalty();
+        let costs = &self.cost_to_go[..len];
+        match self.problem.options.boundary {
+            BoundaryMethod::None => {
+                let j = self.space().interpolate(costs, &x0);
+                if j >= penalty {
+                    return Err(DpError::Infeasible {
+                        stage: 0,
+                        reason: format!(
+                            "the cost-to-go at the initial state reaches the penalty ({j})"
+                        ),
+                    });
+                }
+                Ok(j)
+            }
+            BoundaryMethod::LevelSet => {
+                let levels = self
+                    .level_set
+                    .as_ref()
+                    .ok_or(DpError::InvalidOption("level-set storage missing"))?;
+                let level = self.space().interpolate(&levels[..len], &x0);
+                if level > self.level_tolerance {
+                    return Err(DpError::Infeasible {
+                        stage: 0,
+                        reason: format!(
+                            "the final window cannot be reached from the initial state (level {level})"
+                        ),
+                    });
+                }
+                Ok(self.space().interpolate(costs, &x0))
+            }
+            BoundaryMethod::Line => {
+                let line = self.line_cost(costs, 0);
+                let j = line.eval(&[x0[0]]);
+                if !j.is_finite() {
+                    return Err(DpError::Infeasible {
+                        stage: 0,
+                        reason: format!(
+                            "the initial state {} lies outside the boundary lines [{}, {}]",
+                            x0[0], self.lines.lower[0], self.lines.upper[0]
+                        ),
+                    });
+                }
+                Ok(j)
+            }
+        }
+    }
+
+    /// Evaluates input `u` at the continuous state `x`: (next state, stage cost).
+    fn evaluate_at(
+        &self,
+        stage: &M::Stage,
+        k: usize,
+        u: InputRef<'_, NU>,
+        x: &[f64; NX],
+    ) -> ([f64; NX], f64) {
+        let mut next_values = [[0.0f64; 1]; NX];
+        let mut cost = [0.0f64; 1];
+        {
+            let mut out = RowOut {
+                next: next_values.each_mut().map(|v| &mut v[..]),
+                cost: &mut cost[..],
+            };
+            self.model.eval_row(
+                stage,
+                k,
+                u,
+                Row {
+                    x0: &x[..1],
+                    rest: *x,
+                },
+                &mut out,
+            );
+        }
+        (std::array::from_fn(|d| next_values[d][0]), cost[0])
+    }
+
+    /// Interpolates the stored input map of stage `k` at `x`.
+    fn interpolated_input(&self, k: usize, x: &[f64; NX]) -> Option<[f64; NU]> {
+        let map = self.input_map.as_ref()?;
+        let len = self.space().len();
+        let stage_map = &map[k * len * NU..(k + 1) * len * NU];
+        let mut u = [0.0; NU];
+        for (d, value) in u.iter_mut().enumerate() {
+            let field: Vec<f64> = stage_map
+                .iter()
+                .skip(d)
+                .step_by(NU)
+                .map(|&v| f64::from(v))
+                .collect();
+            *value = if self.problem.options.boundary == BoundaryMethod::Line {
+                let inputs = &self.problem.inputs;
+                let lower = inputs.value(self.lines.lower_input[k].unwrap_or(0))[d];
+                let upper = inputs.value(self.lines.upper_input[k].unwrap_or(inputs.len() - 1))[d];
+                self.line_cost(&field, k)
+                    .interpolate_field(&field, lower, upper, x[0])
+            } else {
+                self.space().interpolate(&field, x)
+            };
+        }
+        Some(u)
+    }
+
+    /// Whether an input that led from stage `k` to `next` with `cost` is acceptable for the
+    /// interpolated-map forward pass.
+    fn acceptable(&self, k: usize, next: &[f64; NX], cost: f64) -> bool {
+        if !cost.is_finite() || !self.space().contains(next) {
+            return false;
+        }
+        let len = self.space().len();
+        match self.problem.options.boundary {
+            BoundaryMethod::None => true,
+            BoundaryMethod::Line => {
+                let values = &self.cost_to_go[(k + 1) * len..(k + 2) * len];
+                self.line_cost(values, k + 1).inside(next[0])
+            }
+            BoundaryMethod::LevelSet => {
+                let level = if k + 1 == self.problem.stages {
+                    (0..NX)
+                        .map(|d| self.problem.final_window[d].level(next[d]))
+                        .fold(f64::NEG_INFINITY, f64::max)
+                } else {
+                    match self.level_set.as_ref() {
+                        Some(levels) => self
+                            .space()
+                            .interpolate(&levels[(k + 1) * len..(k + 2) * len], next),
+                        None => f64::INFINITY,
+                    }
+                };
+                level <= self.level_tolerance
+            }
+        }
+    }
+
+    /// Picks the best grid input at the continuous state `x` of stage `k`.
+    fn best_input_at(
+        &mut self,
+        k: usize,
+        stage: &M::Stage,
+        x: &[f64; NX],
+        scratch: &mut Scratch<NX>,
+        cells: (&mut Vec<f64>, &mut Vec<f64>),
+    ) -> Result<usize, DpError> {
+        let len = self.space().len();
+        let n_inputs = self.problem.inputs.len() as u64;
+        let ctx = StageCtx {
+            model: self.model,
+            stage,
+            k,
+            inputs: &self.problem.inputs,
+            geometry: &self.geometry,
+        };
+        let next_values = &self.cost_to_go[(k + 1) * len..(k + 2) * len];
+        let no_input = || DpError::Infeasible {
+            stage: k,
+            reason: format!("no feasible input at the state {x:?} reached at stage {k}"),
+        };
+        let (cost_cells, level_cells) = cells;
+        match self.problem.options.boundary {
+            BoundaryMethod::None => {
+                self.geometry.fill(next_values, cost_cells);
+                let next_cost = CellCost {
+                    geometry: &self.geometry,
+                    cells: cost_cells,
+                    values: next_values,
+                };
+                min_over_inputs::<NX, NU, M, _, false>(
+                    &ctx,
+                    &x[..1],
+                    *x,
+                    &next_cost,
+                    (0.0, 0.0),
+                    scratch,
+                )?;
+            }
+            BoundaryMethod::Line => {
+                let next_cost = self.line_cost(next_values, k + 1);
+                min_over_inputs::<NX, NU, M, _, false>(
+                    &ctx,
+                    &x[..1],
+                    *x,
+                    &next_cost,
+                    (0.0, 0.0),
+                    scratch,
+                )?;
+            }
+            BoundaryMethod::LevelSet => {
+                self.geometry.fill(next_values, cost_cells);
+                let tolerances = (self.box_tolerance, self.level_tolerance);
+                let levels = self
+                    .level_set
+                    .as_ref()
+                    .ok_or(DpError::InvalidOption("level-set storage missing"))?;
+                let level_next = &levels[(k + 1) * len..(k + 2) * len];
+                let level = if k + 1 == self.problem.stages {
+                    LevelSource::Window(self.problem.final_window)
+                } else {
+                    self.geometry.fill(level_next, level_cells);
+                    LevelSource::Grid {
+                        cells: level_cells,
+                        values: level_next,
+                    }
+                };
+                level_over_inputs(
+                    &ctx,
+                    &x[..1],
+                    *x,
+                    cost_cells,
+                    next_values,
+                    &level,
+                    tolerances,
+                    scratch,
+                )?;
+            }
+        }
+        self.stats.forward_evaluations += n_inputs;
+        if scratch.best[0] == f64::INFINITY {
+            return Err(no_input());
+        }
+        Ok(scratch.arg(0))
+    }
+
+    fn forward(&mut self) -> Result<Trace<NX, NU>, DpError> {
+        let stages = self.problem.stages;
+        let mut x = self.problem.initial_state;
+        let mut trace = Trace {
+            states: Vec::with_capacity(stages + 1),
+            inputs: Vec::with_capacity(stages),
+            stage_costs: Vec::with_capacity(stages),
+        };
+        trace.states.push(x);
+        let mut scratch = Scratch::<NX>::new(1);
+        let mut cost_cells = Vec::new();
+        let mut level_cells = Vec::new();
+        for k in 0..stages {
+            let mut chosen = None;
+            if self.problem.options.forward == ForwardMode::InterpolateMap
+                && let Some(u) = self.interpolated_input(k, &x)
+            {
+                let single = InputSet::single(u);
+                let stage = self.model.prepare(k, &single);
+                let (next, cost) = self.evaluate_at(&stage, k, single.get(0), &x);
+                self.stats.forward_evaluations += 1;
+                if self.acceptable(k, &next, cost) {
+                    chosen = Some((u, next, cost));
+                } else {
+                    self.stats.forward_fallbacks += 1;
+                }
+            }
+            let (u, next, cost) = match chosen {
+                Some(choice) => choice,
+                None => {
+                    let stage = self.model.prepare(k, &self.problem.inputs);
+                    let flat = self.best_input_at(
+                        k,
+                        &stage,
+                        &x,
+                        &mut scratch,
+                        (&mut cost_cells, &mut level_cells),
+                    )?;
+                    let u = self.problem.inputs.get(flat);
+                    let (next, cost) = self.evaluate_at(&stage, k, u, &x);
+                    (*u.value, next, cost)
+                }
+            };
+            if cost.is_nan() || next.iter().any(|v| v.is_nan()) {
+                return Err(DpError::ModelNaN {
+                    stage: k,
+                    input_flat: 0,
+                    input: u.to_vec(),
+                    quantity: if cost.is_nan() {
+                        "stage cost"
+                    } else {
+                        "next state"
+                    },
+                });
+            }
+            trace.inputs.push(u);
+            trace.stage_costs.push(cost);
+            x = next;
+            trace.states.push(x);
+        }
+        Ok(trace)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn split_position_is_floor_and_fraction() {
+        for s in [
+            0.0, 0.25, 0.5, 0.999, 1.0, 1.5, 2.0, 2.5, 3.0, 59.0, 60.0, 60.75, 62.25,
+        ] {
+            let (entry, weight) = split_position(s);
+            assert_eq!(f64::from(entry), s.floor(), "s = {s}");
+            assert!((weight - (s - s.floor())).abs() < 1e-15, "s = {s}");
+        }
+    }
+
+    #[test]
+    fn refine_boundary_converges_to_the_feasible_side() {
+        // g(x) = x^2 - 2 on [1, 2]: root sqrt(2), feasible where g >= 0.
+        let root = 2f64.sqrt();
+        let x = refine_boundary((2.0, 2.0), (1.0, -1.0), 8, |x| Ok(x * x - 2.0)).unwrap();
+        assert!(x >= root && x - root < 1e-9, "{x}");
+        // Without finite values on the infeasible side it bisects.
+        let x = refine_boundary((2.0, 2.0), (1.0, f64::NEG_INFINITY), 20, |x| {
+            Ok(if x < root {
+                f64::NEG_INFINITY
+            } else {
+                x - root
+            })
+        })
+        .unwrap();
+        assert!(x >= root && x - root < 1e-5, "{x}");
+    }
+}

@@ -1,0 +1,324 @@
+//! Property tests on random problems: the forward trace respects the bounds and is consistent
+//! with the model, its cost is the sum of its stage costs (and equals the backward cost-to-go
+//! when the dynamics land on grid points), and monotone problems have monotone cost-to-go.
+
+use hev_dp::{
+    BoundaryMethod, DpError, ForwardMode, Grid, InputRef, InputSet, Model, Problem, Row, RowOut,
+    Solution, Window,
+};
+use proptest::prelude::*;
+
+const METHODS: [BoundaryMethod; 3] = [
+    BoundaryMethod::None,
+    BoundaryMethod::LevelSet,
+    BoundaryMethod::Line,
+];
+const FORWARDS: [ForwardMode; 2] = [ForwardMode::Reevaluate, ForwardMode::InterpolateMap];
+
+/// Random one-state model: x' = x + gain_k u + drift_k, cost price_k (u - target)^2 + slope x,
+/// infeasible when u > limit_k and x > 0.8.
+#[derive(Debug, Clone)]
+struct Random1 {
+    gain: Vec<f64>,
+    drift: Vec<f64>,
+    price: Vec<f64>,
+    limit: Vec<f64>,
+    target: f64,
+    slope: f64,
+}
+
+impl Random1 {
+    fn step(&self, k: usize, x: f64, u: f64) -> (f64, f64) {
+        let next = x + self.gain[k] * u + self.drift[k];
+        let cost = if u > self.limit[k] && x > 0.8 {
+            f64::INFINITY
+        } else {
+            self.price[k] * (u - self.target).powi(2) + self.slope * x
+        };
+        (next, cost)
+    }
+}
+
+impl Model<1, 1> for Random1 {
+    type Stage = ();
+    fn prepare(&self, _k: usize, _inputs: &InputSet<1>) {}
+    fn eval_row(
+        &self,
+        _: &(),
+        k: usize,
+        u: InputRef<'_, 1>,
+        row: Row<'_, 1>,
+        out: &mut RowOut<'_, 1>,
+    ) {
+        for (i, &x) in row.x0.iter().enumerate() {
+            let (next, cost) = self.step(k, x, u.value[0]);
+            out.next[0][i] = next;
+            out.cost[i] = cost;
+        }
+    }
+}
+
+/// Random models with per-stage data for up to `stages` stages.
+fn random1(stages: usize) -> impl Strategy<Value = Random1> {
+    (
+        prop::collection::vec(0.02f64..0.2, stages),
+        prop::collection::vec(-0.05f64..0.05, stages),
+        prop::collection::vec(0.0f64..2.0, stages),
+        prop::collection::vec(-1.0f64..1.5, stages),
+        -1.0f64..1.0,
+        0.0f64..1.0,
+    )
+        .prop_map(|(gain, drift, price, limit, target, slope)| Random1 {
+            gain,
+            drift,
+            price,
+            limit,
+            target,
+            slope,
+        })
+}
+
+/// Checks that hold for every solution.
+fn check_trace<const NX: usize, const NU: usize>(
+    problem: &Problem<NX, NU>,
+    solution: &Solution<NX, NU>,
+    step: impl Fn(usize, [f64; NX], [f64; NU]) -> ([f64; NX], f64),
+) {
+    let n = problem.stages();
+    assert_eq!(solution.states.len(), n + 1);
+    assert_eq!(solution.inputs.len(), n);
+    assert_eq!(solution.stage_costs.len(), n);
+    assert_eq!(solution.states[0], problem.initial_state());
+    for (k, x) in solution.states.iter().enumerate() {
+        for d in 0..NX {
+            let g = problem.state_grids()[d];
+            let tolerance = 1e-9 * g.step();
+            assert!(
+                x[d] >= g.lo() - tolerance && x[d] <= g.hi() + tolerance,
+                "stage {k}: state {x:?} outside the grid"
+            );
+        }
+    }
+    for (k, u) in solution.inputs.iter().enumerate() {
+        for d in 0..NU {
+            let g = problem.input_grids()[d];
+            assert!(
+                u[d] >= g.lo() - 1e-12 && u[d] <= g.hi() + 1e-12,
+                "stage {k}: input {u:?} out of bounds"
+            );
+            if problem.options().forward == ForwardMode::Reevaluate {
+                assert!(
+                    (0..g.len()).any(|j| (g.value(j) - u[d]).abs() < 1e-12),
+                    "stage {k}: re-evaluated input {u:?} is not a grid value"
+                );
+            }
+        }
+        // The trace is what the model does with these inputs.
+        let (next, cost) = step(k, solution.states[k], *u);
+        assert!(cost.is_finite(), "stage {k}: infeasible input in the trace");
+        assert_eq!(cost, solution.stage_costs[k], "stage {k}: stage cost");
+        assert_eq!(next, solution.states[k + 1], "stage {k}: next state");
+    }
+    let sum: f64 = solution.stage_costs.iter().sum();
+    assert!((sum - solution.cost).abs() <= 1e-9 * sum.abs().max(1.0));
+    assert!(solution.cost < problem.options().penalty);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    #[test]
+    fn one_state_traces_are_consistent(
+        stages in 1usize..12,
+        n in 5usize..40,
+        m in 2usize..9,
+        x0 in 0.1f64..0.9,
+        window_lo in 0.2f64..0.7,
+        width_steps in 1usize..6,
+        model in random1(12),
+    ) {
+        let step = 1.0 / (n - 1) as f64;
+        let window = Window::new(window_lo, (window_lo + width_steps as f64 * step).min(1.0));
+        for method in METHODS {
+            for forward in FORWARDS {
+                let problem = Problem::<1, 1>::builder()
+                    .state_grids([Grid::new(0.0, 1.0, n).unwrap()])
+                    .input_grids([Grid::new(-1.0, 1.0, m).unwrap()])
+                    .stages(stages)
+                    .initial_state([x0])
+                    .final_window([window])
+                    .boundary(method)
+                    .forward(forward)
+                    .build()
+                    .unwrap();
+                match problem.solve(&model) {
+                    Ok(solution) => check_trace(&problem, &solution, |k, x, u| {
+                        let (next, cost) = model.step(k, x[0], u[0]);
+                        ([next], cost)
+                    }),
+                    Err(DpError::Infeasible { .. }) => {}
+                    Err(other) => panic!("{method:?}: unexpected error {other}"),
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn grid_landing_cost_equals_cost_to_go(
+        stages in 1usize..10,
+        n in 4usize..15,
+        x0_index in 0usize..15,
+        prices in prop::collection::vec(0.0f64..3.0, 10),
+        window_lo in 0usize..10,
+        window_width in 0usize..4,
+    ) {
+        // x' = x + u on an integer grid, u in {-2, -1, 0, 1, 2}.
+        struct Steps { prices: Vec<f64> }
+        impl Model<1, 1> for Steps {
+            type Stage = ();
+            fn prepare(&self, _k: usize, _inputs: &InputSet<1>) {}
+            fn eval_row(&self, _: &(), k: usize, u: InputRef<'_, 1>, row: Row<'_, 1>, out: &mut RowOut<'_, 1>) {
+                for (i, &x) in row.x0.iter().enumerate() {
+                    out.next[0][i] = x + u.value[0];
+                    out.cost[i] = self.prices[k] * u.value[0].abs() + 0.1 * (x - 3.0).abs();
+                }
+            }
+        }
+        let last = (n - 1) as f64;
+        let lo = (window_lo as f64).min(last);
+        let window = Window::new(lo, (lo + window_width as f64).min(last));
+        let x0 = (x0_index as f64).min(last);
+        let model = Steps { prices };
+        let mut costs = Vec::new();
+        for method in METHODS {
+            let problem = Problem::<1, 1>::builder()
+                .state_grids([Grid::new(0.0, last, n).unwrap()])
+                .input_grids([Grid::new(-2.0, 2.0, 5).unwrap()])
+                .stages(stages)
+                .initial_state([x0])
+                .final_window([window])
+                .boundary(method)
+                .build()
+                .unwrap();
+            match problem.solve(&model) {
+                Ok(solution) => {
+                    prop_assert!((solution.cost - solution.cost_to_go_at_start).abs() < 1e-9,
+                        "{method:?}: forward {} vs backward {}", solution.cost, solution.cost_to_go_at_start);
+                    prop_assert!(solution.final_state_in_window);
+                    costs.push(Some(solution.cost));
+                }
+                Err(DpError::Infeasible { .. }) => costs.push(None),
+                Err(other) => panic!("{method:?}: unexpected error {other}"),
+            }
+        }
+        // All methods agree on feasibility and on the optimum.
+        for c in &costs[1..] {
+            match (costs[0], *c) {
+                (Some(a), Some(b)) => prop_assert!((a - b).abs() < 1e-9, "{costs:?}"),
+                (None, None) => {}
+                _ => prop_assert!(false, "methods disagree on feasibility: {costs:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn cost_to_go_is_non_increasing_when_stage_cost_decreases_in_x(
+        stages in 1usize..10,
+        n in 3usize..30,
+        m in 2usize..7,
+        gains in prop::collection::vec(0.0f64..0.3, 10),
+        prices in prop::collection::vec(0.0f64..2.0, 10),
+        slopes in prop::collection::vec(0.0f64..1.0, 10),
+    ) {
+        // x' = clamp(x + gain u, 0, 1) is non-decreasing in x; cost price u^2 + slope (1 - x)
+        // decreases in x; the window is the whole grid.
+        struct Monotone { gains: Vec<f64>, prices: Vec<f64>, slopes: Vec<f64> }
+        impl Model<1, 1> for Monotone {
+            type Stage = ();
+            fn prepare(&self, _k: usize, _inputs: &InputSet<1>) {}
+            fn eval_row(&self, _: &(), k: usize, u: InputRef<'_, 1>, row: Row<'_, 1>, out: &mut RowOut<'_, 1>) {
+                let u = u.value[0];
+                for (i, &x) in row.x0.iter().enumerate() {
+                    out.next[0][i] = (x + self.gains[k] * u).clamp(0.0, 1.0);
+                    out.cost[i] = self.prices[k] * u * u + self.slopes[k] * (1.0 - x);
+                }
+            }
+        }
+        let model = Monotone { gains, prices, slopes };
+        for method in METHODS {
+            let problem = Problem::<1, 1>::builder()
+                .state_grids([Grid::new(0.0, 1.0, n).unwrap()])
+                .input_grids([Grid::new(-1.0, 1.0, m).unwrap()])
+                .stages(stages)
+                .initial_state([0.5])
+                .final_window([Window::new(0.0, 1.0)])
+                .boundary(method)
+                .build()
+                .unwrap();
+            let solution = problem.solve(&model).unwrap();
+            for k in 0..=stages {
+                let j = solution.maps.cost_to_go(k);
+                for i in 1..n {
+                    prop_assert!(j[i] <= j[i - 1] + 1e-12,
+                        "{method:?} stage {k}: J[{i}] = {} > J[{}] = {}", j[i], i - 1, j[i - 1]);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn two_state_traces_are_consistent(
+        stages in 1usize..8,
+        n0 in 3usize..12,
+        n1 in 3usize..9,
+        coupling in prop::sample::select(vec![0.0, 0.0, 0.3]),
+        gain in 0.05f64..0.3,
+        x0 in (0.2f64..0.8, 0.2f64..0.8),
+        window0 in 0.3f64..0.6,
+    ) {
+        // x0' = x0 + gain u0 - 0.02 u1, x1' = (x1 + u1) / 2 + coupling (x0 - 0.5):
+        // with coupling 0 the second state's update is the same along a row.
+        struct Two { gain: f64, coupling: f64 }
+        impl Two {
+            fn step(&self, x: [f64; 2], u: [f64; 2]) -> ([f64; 2], f64) {
+                (
+                    [x[0] + self.gain * u[0] - 0.02 * u[1], 0.5 * (x[1] + u[1]) + self.coupling * (x[0] - 0.5)],
+                    u[0] * u[0] + 0.3 * u[1] + 0.1 * x[1],
+                )
+            }
+        }
+        impl Model<2, 2> for Two {
+            type Stage = ();
+            fn prepare(&self, _k: usize, _inputs: &InputSet<2>) {}
+            fn eval_row(&self, _: &(), _k: usize, u: InputRef<'_, 2>, row: Row<'_, 2>, out: &mut RowOut<'_, 2>) {
+                for (i, &x) in row.x0.iter().enumerate() {
+                    let (next, cost) = self.step([x, row.rest[1]], *u.value);
+                    out.next[0][i] = next[0];
+                    out.next[1][i] = next[1];
+                    out.cost[i] = cost;
+                }
+            }
+        }
+        let model = Two { gain, coupling };
+        let step0 = 1.0 / (n0 - 1) as f64;
+        for method in [BoundaryMethod::None, BoundaryMethod::LevelSet] {
+            for forward in FORWARDS {
+                let problem = Problem::<2, 2>::builder()
+                    .state_grids([Grid::new(0.0, 1.0, n0).unwrap(), Grid::new(0.0, 1.0, n1).unwrap()])
+                    .input_grids([Grid::new(-1.0, 1.0, 5).unwrap(), Grid::new(0.0, 1.0, 3).unwrap()])
+                    .stages(stages)
+                    .initial_state([x0.0, x0.1])
+                    .final_window([Window::new(window0, (window0 + 2.0 * step0).min(1.0)), Window::new(0.0, 1.0)])
+                    .boundary(method)
+                    .forward(forward)
+                    .build()
+                    .unwrap();
+                match problem.solve(&model) {
+                    Ok(solution) => check_trace(&problem, &solution, |_k, x, u| model.step(x, u)),
+                    Err(DpError::Infeasible { .. }) => {}
+                    Err(other) => panic!("{method:?}: unexpected error {other}"),
+                }
+            }
+        }
+    }
+}
