@@ -32,6 +32,23 @@ pub fn hot_fuel_rate_g_per_s(veh: &Vehicle, speed_rad_s: f64, torque_nm: f64) ->
     veh.fuel_map.eval(speed_rad_s, torque_nm.max(0.0))
 }
 
+/// Fuel rate of the hot engine coupled to the shaft at any brake torque, g/s: the map for
+/// `torque >= 0`; with fuel cut at the full motored drag (`torque <= -drag`); in between, the
+/// throttled engine brakes less than its drag and burns fuel in proportion, falling linearly from
+/// the map's zero-torque rate to nothing at the drag.
+#[inline]
+pub fn coupled_fuel_rate_g_per_s(veh: &Vehicle, speed_rad_s: f64, torque_nm: f64) -> f64 {
+    if torque_nm >= 0.0 {
+        return hot_fuel_rate_g_per_s(veh, speed_rad_s, torque_nm);
+    }
+    let drag = drag_torque_nm(veh, speed_rad_s);
+    if torque_nm <= -drag || drag <= 0.0 {
+        0.0
+    } else {
+        hot_fuel_rate_g_per_s(veh, speed_rad_s, 0.0) * (torque_nm + drag) / drag
+    }
+}
+
 /// Constant fuel rate while idling declutched (thesis 2.2.2.2), g/s.
 #[inline]
 pub fn idle_fuel_rate_g_per_s(veh: &Vehicle) -> f64 {

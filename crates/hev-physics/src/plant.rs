@@ -560,7 +560,10 @@ pub fn plant_step(veh: &Vehicle, state: &PlantState, input: &PlantInput, dt_s: f
         let shaft_target =
             driveline::shaft_torque_for_axles_nm(veh, s.gear, target, shaft, axle_speeds);
         if s.engine == EngineState::Coupled {
-            engine_torque = -engine::drag_torque_nm(veh, shaft);
+            // drag with fuel cut, or throttled to brake less when less is needed
+            engine_torque = shaft_target
+                .max(-engine::drag_torque_nm(veh, shaft))
+                .min(0.0);
         }
         let generating = if input.regen_enabled { t_gen_max } else { 0.0 };
         motor_torque = (shaft_target - engine_torque).clamp(-generating, 0.0);
@@ -667,9 +670,8 @@ pub fn plant_step(veh: &Vehicle, state: &PlantState, input: &PlantInput, dt_s: f
         EngineState::Off => 0.0,
         EngineState::Idling if engine_torque <= 0.0 => engine::idle_fuel_rate_g_per_s(veh),
         EngineState::Idling => engine::hot_fuel_rate_g_per_s(veh, idle, engine_torque),
-        EngineState::Coupled if engine_torque < 0.0 => 0.0,
         EngineState::Coupled => {
-            engine::hot_fuel_rate_g_per_s(veh, shaft_mid.max(idle), engine_torque)
+            engine::coupled_fuel_rate_g_per_s(veh, shaft_mid.max(idle), engine_torque)
         }
     };
     let fuel_rate = hot_fuel * engine::cold_fuel_factor(veh, s.coolant_temperature_k);

@@ -153,6 +153,9 @@ pub struct WheelSide {
     pub axle_speed_rad_s: (f64, f64),
     /// Engine/motor shaft speed, rad/s.
     pub shaft_speed_rad_s: f64,
+    /// Shaft speed without slip (from the vehicle speed), rad/s: the speed the braking
+    /// capacity and the engine's coupling decision are based on.
+    pub reference_shaft_speed_rad_s: f64,
     /// Shaft acceleration, rad/s^2.
     pub shaft_accel_rad_s2: f64,
     /// Torque the powertrain delivers into the gearbox input, after its own inertia, N*m.
@@ -181,16 +184,20 @@ pub fn shaft_kinematics(veh: &Vehicle, exo: &Exogenous) -> (f64, f64) {
     (k * exo.speed_m_per_s, k * exo.accel_m_per_s2)
 }
 
-/// Whether the step is a traction step: the powertrain must deliver positive torque into the
-/// gearbox, i.e. the need exceeds the driveline's own drag. Independent of the split and TSR.
+/// Whether the step is a traction step: engine and motor must deliver positive torque.
+/// Independent of the split and TSR.
 pub fn is_traction(veh: &Vehicle, exo: &Exogenous) -> bool {
     if exo.gear == 0 || exo.speed_m_per_s < STANDSTILL_SPEED_M_PER_S {
         return false;
     }
-    let (ws, _) = shaft_kinematics(veh, exo);
+    let (ws, dws) = shaft_kinematics(veh, exo);
     let wa = exo.speed_m_per_s / veh.params.chassis.wheel_radius_m;
-    let drag = axle_torque_from_shaft_total(veh, exo.gear, 0.0, ws, wa);
-    axle_torque_need_nm(veh, exo) >= drag
+    let need = axle_torque_need_nm(veh, exo);
+    // Traction when engine and motor must deliver torque: the need exceeds the driveline's drag
+    // even after the shaft's own inertia (without the engine's) has given what it releases.
+    let shaft = shaft_torque_for_axles_nm(veh, exo.gear, need, ws, (wa, wa));
+    need >= axle_torque_from_shaft_total(veh, exo.gear, 0.0, ws, wa)
+        && shaft + veh.shaft_inertia_kg_m2(false) * dws > 0.0
 }
 
 fn axle_torque_from_shaft_total(
@@ -211,7 +218,7 @@ fn axle_torque_from_shaft_total(
     f + r
 }
 
-/// The wheel side of a step at realised front share `split_front`. `min_shaft_torque_nm` (<= 0)
+/// The wheel side of a step at realised front share `split_front`. `min_shaft_torque_nm`
 /// is the most negative torque the powertrain can put into the gearbox when braking (motor
 /// generating limit, engine drag when coupled, shaft inertia); it is not used in traction.
 pub fn wheel_side(
@@ -237,6 +244,7 @@ pub fn wheel_side(
         rrsr: 0.5,
         axle_speed_rad_s: (v / r, v / r),
         shaft_speed_rad_s: 0.0,
+        reference_shaft_speed_rad_s: 0.0,
         shaft_accel_rad_s2: 0.0,
         shaft_torque_nm: 0.0,
         powertrain_axle_torque_nm: 0.0,
@@ -261,13 +269,16 @@ pub fn wheel_side(
     let drag = axle_torque_from_shaft_total(veh, exo.gear, 0.0, ws0, wa0);
     out.tyre_force_n = chassis::tyre_force_demand_n(veh, v, exo.accel_m_per_s2);
     out.shaft_accel_rad_s2 = dws;
+    out.reference_shaft_speed_rad_s = ws0;
     let shaft_torque;
     if need >= drag {
         out.traction = true;
         shaft_torque = shaft_torque_for_axles_nm(veh, exo.gear, need, ws0, (wa0, wa0));
     } else {
         // Braking: the powertrain brakes as much as its capacity and the regeneration adhesion
-        // margin of each axle allow; friction brakes take the rest.
+        // margin of each axle allow; friction brakes take the rest. The capacity includes the
+        // torque the decelerating shaft inertia releases, which may even drive the axles (the
+        // brakes then absorb it).
         let lambda = veh.params.tyre.regen_adhesion_fraction * exo.mu;
         let cap_f = if split_front > 1e-12 {
             lambda * load_f * r / split_front
@@ -280,9 +291,8 @@ pub fn wheel_side(
             f64::INFINITY
         };
         let adhesion_limit = cap_f.min(cap_r);
-        let capacity =
-            axle_torque_from_shaft_total(veh, exo.gear, min_shaft_torque_nm.min(0.0), ws0, wa0);
-        let pt_total = need.max(capacity).max(-adhesion_limit).min(drag);
+        let capacity = axle_torque_from_shaft_total(veh, exo.gear, min_shaft_torque_nm, ws0, wa0);
+        let pt_total = need.max(capacity).max(-adhesion_limit);
         shaft_torque = shaft_torque_for_axles_nm(veh, exo.gear, pt_total, ws0, (wa0, wa0));
     }
     let (tf, tr) =
@@ -399,14 +409,23 @@ pub fn powertrain_side(veh: &Vehicle, ws: &WheelSide, tsr: f64) -> PowertrainSid
         let clutch_closed = out.engine_on && shaft >= idle;
         let total =
             ws.shaft_torque_nm + veh.shaft_inertia_kg_m2(clutch_closed) * ws.shaft_accel_rad_s2;
-        let engine_torque = tsr * total.max(0.0);
+        // When the shaft's own inertia more than covers the need (a gentle deceleration that
+        // still counts as traction), a running engine takes the surplus down to its drag with
+        // fuel cut, as a conventional car's engine braking does; the motor takes the rest.
+        let engine_torque = if total >= 0.0 {
+            tsr * total
+        } else if clutch_closed {
+            total.max(-engine::drag_torque_nm(veh, shaft))
+        } else {
+            0.0
+        };
         out.engine_torque_nm = engine_torque;
         out.motor_torque_nm = total - engine_torque;
         out.mode = Mode::from_tsr(tsr);
         if out.engine_on {
             out.engine_speed_rad_s = engine::running_speed_rad_s(veh, shaft);
             out.fuel_rate_g_per_s =
-                engine::hot_fuel_rate_g_per_s(veh, out.engine_speed_rad_s, engine_torque);
+                engine::coupled_fuel_rate_g_per_s(veh, out.engine_speed_rad_s, engine_torque);
             if engine_torque > engine::max_torque_nm(veh, out.engine_speed_rad_s) + 1e-9 {
                 out.infeasible = Some(Infeasibility::EngineTorque);
             }
@@ -415,11 +434,21 @@ pub fn powertrain_side(veh: &Vehicle, ws: &WheelSide, tsr: f64) -> PowertrainSid
             }
         }
     } else {
-        let coupled = out.engine_on && engine::fuel_cut_possible(veh, shaft);
+        let coupled =
+            out.engine_on && engine::fuel_cut_possible(veh, ws.reference_shaft_speed_rad_s);
         let total = ws.shaft_torque_nm + veh.shaft_inertia_kg_m2(coupled) * ws.shaft_accel_rad_s2;
         if coupled {
+            // The coupled engine brakes with its drag (fuel cut); where the step needs less
+            // braking than that, it is throttled open to brake less and burns some fuel. The
+            // drag is taken at the reference speed, as the braking capacity assumed.
+            let drag = engine::drag_torque_nm(veh, ws.reference_shaft_speed_rad_s);
             out.engine_speed_rad_s = shaft;
-            out.engine_torque_nm = -engine::drag_torque_nm(veh, shaft);
+            out.engine_torque_nm = total.max(-drag);
+            out.fuel_rate_g_per_s = engine::coupled_fuel_rate_g_per_s(
+                veh,
+                ws.reference_shaft_speed_rad_s,
+                out.engine_torque_nm,
+            );
         } else if out.engine_on {
             out.engine_speed_rad_s = idle;
             out.fuel_rate_g_per_s = engine::idle_fuel_rate_g_per_s(veh);

@@ -22,7 +22,12 @@ fn run(cycle: &str, cmd: SplitCommand, mu: f64, seconds: Option<f64>) -> PlantRu
 #[test]
 fn engine_never_exceeds_its_torque_curve_and_motor_its_limit() {
     let veh = Vehicle::default_vehicle();
-    let cmd = SplitCommand { tsr: 1.0, tsf: 0.6, regen_enabled: true, torque_reduction: 0.0 };
+    let cmd = SplitCommand {
+        tsr: 1.0,
+        tsf: 0.6,
+        regen_enabled: true,
+        torque_reduction: 0.0,
+    };
     let cyc = Cycle::builtin("us06").unwrap();
     let mut r = PlantRun::new(veh.clone(), cyc, 0.9, PlantInit::from_vehicle(&veh, 0.55));
     let mut at_full_load = 0;
@@ -32,7 +37,13 @@ fn engine_never_exceeds_its_torque_curve_and_motor_its_limit() {
         // The limit is applied at the speed at the start of each 1 ms step; the reported speed
         // is the step's mean, a fraction of a rad/s away: allow that much of the curve's slope.
         let limit = engine::max_torque_nm(&veh, o.engine_speed_rad_s);
-        assert!(o.engine_torque_nm <= limit * 1.003 + 1e-9, "{} > {} at {} rad/s", o.engine_torque_nm, limit, o.engine_speed_rad_s);
+        assert!(
+            o.engine_torque_nm <= limit * 1.003 + 1e-9,
+            "{} > {} at {} rad/s",
+            o.engine_torque_nm,
+            limit,
+            o.engine_speed_rad_s
+        );
         assert!(o.engine_speed_rad_s <= veh.params.engine.max_speed_rad_s + 1e-6);
         assert!(o.motor_torque_nm.abs() <= veh.params.motor.peak_torque_nm + 1e-9);
         if o.engine_torque_nm > 0.98 * limit {
@@ -60,7 +71,9 @@ fn starts_from_rest_smoothly_on_every_cycle() {
             r.advance(0.01, &cmd);
             accel.push(r.state.last.accel_m_per_s2);
             if r.state.last.speed_m_per_s > 1.0 {
-                max_slip = max_slip.max(r.state.last.slip_front.abs()).max(r.state.last.slip_rear.abs());
+                max_slip = max_slip
+                    .max(r.state.last.slip_front.abs())
+                    .max(r.state.last.slip_rear.abs());
             }
             assert!(r.state.speed_m_per_s.is_finite() && r.state.speed_m_per_s >= 0.0);
         }
@@ -78,18 +91,50 @@ fn starts_from_rest_smoothly_on_every_cycle() {
 
 #[test]
 fn energy_balance_closes_for_hybrid_splits() {
-    for (cycle, tsr, tsf, mu) in [("udds", 0.0, 0.3, 0.9), ("udds", 1.4, 0.7, 0.5), ("hwfet", 0.7, 0.5, 0.9)] {
-        let r = run(cycle, SplitCommand { tsr, tsf, regen_enabled: true, torque_reduction: 0.0 }, mu, None);
+    for (cycle, tsr, tsf, mu) in [
+        ("udds", 0.0, 0.3, 0.9),
+        ("udds", 1.4, 0.7, 0.5),
+        ("hwfet", 0.7, 0.5, 0.9),
+    ] {
+        let r = run(
+            cycle,
+            SplitCommand {
+                tsr,
+                tsf,
+                regen_enabled: true,
+                torque_reduction: 0.0,
+            },
+            mu,
+            None,
+        );
         let s = r.summary();
-        assert!(s.energy_balance_error_pct.abs() < 1.0, "{cycle} tsr {tsr}: {}", s.energy_balance_error_pct);
-        assert!(s.speed_rms_error_kmh < 1.0, "{cycle} tsr {tsr}: {}", s.speed_rms_error_kmh);
+        assert!(
+            s.energy_balance_error_pct.abs() < 1.0,
+            "{cycle} tsr {tsr}: {}",
+            s.energy_balance_error_pct
+        );
+        assert!(
+            s.speed_rms_error_kmh < 1.0,
+            "{cycle} tsr {tsr}: {}",
+            s.speed_rms_error_kmh
+        );
         assert!((0.0..=1.0).contains(&s.soc_end));
     }
 }
 
 #[test]
 fn electric_drive_uses_no_fuel_and_regeneration_never_exceeds_braking_energy() {
-    let r = run("udds", SplitCommand { tsr: 0.0, tsf: 0.5, regen_enabled: true, torque_reduction: 0.0 }, 0.9, Some(300.0));
+    let r = run(
+        "udds",
+        SplitCommand {
+            tsr: 0.0,
+            tsf: 0.5,
+            regen_enabled: true,
+            torque_reduction: 0.0,
+        },
+        0.9,
+        Some(300.0),
+    );
     let s = r.summary();
     assert_eq!(s.fuel_kg, 0.0);
     assert!(s.soc_end < s.soc_start);
@@ -97,24 +142,64 @@ fn electric_drive_uses_no_fuel_and_regeneration_never_exceeds_braking_energy() {
     // kinetic energy the brakes had to remove is an upper bound of what the motor recovers
     let l = &r.state.ledger;
     assert!(s.regen_energy_j < s.regen_energy_j + l.brake_loss_j + l.motor_loss_j);
-    let r2 = run("udds", SplitCommand { tsr: 0.0, tsf: 0.5, regen_enabled: false, torque_reduction: 0.0 }, 0.9, Some(300.0));
+    let r2 = run(
+        "udds",
+        SplitCommand {
+            tsr: 0.0,
+            tsf: 0.5,
+            regen_enabled: false,
+            torque_reduction: 0.0,
+        },
+        0.9,
+        Some(300.0),
+    );
     assert_eq!(r2.summary().regen_energy_j, 0.0);
     assert!(r2.summary().friction_brake_energy_j > s.friction_brake_energy_j);
 }
 
 #[test]
 fn slip_is_small_on_dry_road_and_grows_on_snow() {
-    let cmd = SplitCommand { tsr: 1.0, tsf: 0.6, regen_enabled: true, torque_reduction: 0.0 };
+    let cmd = SplitCommand {
+        tsr: 1.0,
+        tsf: 0.6,
+        regen_enabled: true,
+        torque_reduction: 0.0,
+    };
     let dry = run("udds", cmd, 0.9, Some(400.0)).summary();
     let snow = run("udds", cmd, 0.3, Some(400.0)).summary();
     assert!(dry.mean_slip_pct < 1.0, "{}", dry.mean_slip_pct);
-    assert!(snow.mean_slip_pct > 2.0 * dry.mean_slip_pct, "{} vs {}", snow.mean_slip_pct, dry.mean_slip_pct);
+    assert!(
+        snow.mean_slip_pct > 2.0 * dry.mean_slip_pct,
+        "{} vs {}",
+        snow.mean_slip_pct,
+        dry.mean_slip_pct
+    );
 }
 
 #[test]
 fn torque_reduction_slows_the_car() {
-    let full = run("udds", SplitCommand { tsr: 1.0, tsf: 0.6, regen_enabled: true, torque_reduction: 0.0 }, 0.9, Some(60.0));
-    let reduced = run("udds", SplitCommand { tsr: 1.0, tsf: 0.6, regen_enabled: true, torque_reduction: 0.5 }, 0.9, Some(60.0));
+    let full = run(
+        "udds",
+        SplitCommand {
+            tsr: 1.0,
+            tsf: 0.6,
+            regen_enabled: true,
+            torque_reduction: 0.0,
+        },
+        0.9,
+        Some(60.0),
+    );
+    let reduced = run(
+        "udds",
+        SplitCommand {
+            tsr: 1.0,
+            tsf: 0.6,
+            regen_enabled: true,
+            torque_reduction: 0.5,
+        },
+        0.9,
+        Some(60.0),
+    );
     assert!(reduced.summary().speed_rms_error_kmh > full.summary().speed_rms_error_kmh);
 }
 
@@ -133,6 +218,9 @@ fn cold_start_burns_more_than_hot() {
     };
     let (cold, t_end) = fuel(293.15);
     let (hot, _) = fuel(363.15);
-    assert!(cold > 1.05 * hot && cold < 1.3 * hot, "cold {cold} hot {hot}");
+    assert!(
+        cold > 1.05 * hot && cold < 1.3 * hot,
+        "cold {cold} hot {hot}"
+    );
     assert!(t_end > 330.0, "coolant only reached {t_end} K in bag 1");
 }
