@@ -1,1 +1,271 @@
-fn main() {}
+//! `hevdp`: dynamic programming for the parallel-HEV energy-management and stability problems.
+//!
+//! Each subcommand is a thin wrapper: argument parsing here, logic in the library modules.
+
+use std::process::ExitCode;
+
+use std::path::PathBuf;
+
+use anyhow::Context as _;
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use hev_dp::{BoundaryMethod, ForwardMode};
+use hevdp::dpm_bench;
+use hevdp::problems::{self, GridSizes, SolveConfig};
+use hevdp::thesis::ProblemKind;
+
+#[derive(Parser)]
+#[command(
+    name = "hevdp",
+    version,
+    about = "Dynamic programming for the parallel HEV (thesis ch. 3) and its benchmark"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Solve the dpm example HEV (shared/bench/dpm-hev-benchmark.md) and print one JSON object.
+    BenchDpm(BenchDpmArgs),
+    /// Solve one of the thesis problems and write summary.json, trace.csv and plots.
+    Solve(SolveArgs),
+    /// Solve the three problems and print the thesis Table 3.3 analogue.
+    Compare(CompareArgs),
+}
+
+#[derive(Args, Clone)]
+struct CaseArgs {
+    /// Built-in cycle name (ftp75, udds, hwfet, us06, wltc3b, nedc), a CSV in shared/cycles, or a CSV path.
+    #[arg(long, default_value = "ftp75")]
+    cycle: String,
+    /// Road friction where the cycle has no mu column.
+    #[arg(long, default_value_t = 0.9)]
+    mu: f64,
+    /// Slip weight of the concurrent cost: grams of fuel per unit mean slip and second.
+    #[arg(long, default_value_t = problems::DEFAULT_SLIP_WEIGHT_G)]
+    slip_weight: f64,
+    /// Vehicle parameter file (TOML); default: the compiled-in default vehicle.
+    #[arg(long)]
+    params: Option<PathBuf>,
+    /// SOC grid points.
+    #[arg(long, default_value_t = GridSizes::default().soc)]
+    soc_points: usize,
+    /// RRSR grid points.
+    #[arg(long, default_value_t = GridSizes::default().rrsr)]
+    rrsr_points: usize,
+    /// TSR grid points.
+    #[arg(long, default_value_t = GridSizes::default().tsr)]
+    tsr_points: usize,
+    /// TSF grid points.
+    #[arg(long, default_value_t = GridSizes::default().tsf)]
+    tsf_points: usize,
+    /// Boundary method (default: line for one state, level set for two).
+    #[arg(long, value_enum)]
+    boundary: Option<BoundaryArg>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(Args)]
+struct SolveArgs {
+    /// Which problem.
+    #[arg(long, value_enum)]
+    problem: ProblemKind,
+    #[command(flatten)]
+    case: CaseArgs,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+    /// Skip the PNG plots.
+    #[arg(long)]
+    no_plots: bool,
+}
+
+#[derive(Args)]
+struct CompareArgs {
+    #[command(flatten)]
+    case: CaseArgs,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+    /// Also write each problem's outputs under this folder.
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum BoundaryArg {
+    /// Boundary-line method (one state).
+    Line,
+    /// Penalty only.
+    None,
+    /// Level-set method.
+    Levelset,
+}
+
+impl From<BoundaryArg> for BoundaryMethod {
+    fn from(arg: BoundaryArg) -> Self {
+        match arg {
+            BoundaryArg::Line => BoundaryMethod::Line,
+            BoundaryArg::None => BoundaryMethod::None,
+            BoundaryArg::Levelset => BoundaryMethod::LevelSet,
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ForwardArg {
+    /// Re-evaluate all inputs at the actual state.
+    Reevaluate,
+    /// Interpolate the stored input map (dpm's default).
+    Map,
+}
+
+impl From<ForwardArg> for ForwardMode {
+    fn from(arg: ForwardArg) -> Self {
+        match arg {
+            ForwardArg::Reevaluate => ForwardMode::Reevaluate,
+            ForwardArg::Map => ForwardMode::InterpolateMap,
+        }
+    }
+}
+
+#[derive(Args)]
+struct BenchDpmArgs {
+    /// Cycle name (udds, hwfet, ...) looked up in data/cycles or shared/cycles, or a CSV path
+    /// with header `time_s,speed_mps`.
+    #[arg(long)]
+    cycle: String,
+    /// SOC grid points on [0.4, 0.7].
+    #[arg(long, default_value_t = 61)]
+    nx: usize,
+    /// Input grid points on [-1, 1].
+    #[arg(long, default_value_t = 21)]
+    nu: usize,
+    /// Boundary method.
+    #[arg(long, value_enum, default_value_t = BoundaryArg::Line)]
+    boundary: BoundaryArg,
+    /// Forward pass (default: interpolate the input map, as dpm does).
+    #[arg(long, value_enum, default_value_t = ForwardArg::Map)]
+    forward: ForwardArg,
+    /// Print the JSON object on one line (default: pretty-printed).
+    #[arg(long)]
+    json: bool,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+fn bench_dpm(args: &BenchDpmArgs) -> anyhow::Result<()> {
+    let config = dpm_bench::BenchConfig {
+        cycle: args.cycle.clone(),
+        soc_points: args.nx,
+        input_points: args.nu,
+        boundary: args.boundary.into(),
+        forward: args.forward.into(),
+        progress: !args.quiet,
+    };
+    let report = dpm_bench::run(&config)?;
+    let text = if args.json {
+        serde_json::to_string(&report)?
+    } else {
+        serde_json::to_string_pretty(&report)?
+    };
+    println!("{text}");
+    Ok(())
+}
+
+fn solve_config(problem: ProblemKind, case: &CaseArgs) -> anyhow::Result<SolveConfig> {
+    anyhow::ensure!(
+        case.mu > 0.0 && case.mu <= 1.5,
+        "--mu {}: must be in (0, 1.5]",
+        case.mu
+    );
+    anyhow::ensure!(
+        case.slip_weight.is_finite() && case.slip_weight >= 0.0,
+        "--slip-weight {}: must be finite and >= 0",
+        case.slip_weight
+    );
+    let vehicle = match &case.params {
+        Some(p) => hev_physics::Vehicle::from_toml_path(p)?,
+        None => hev_physics::Vehicle::default_vehicle(),
+    };
+    let cycle = dpm_bench::load_cycle(&case.cycle)?;
+    let exo = hev_physics::simplified::exogenous_from_cycle(&vehicle, &cycle, 1.0, case.mu)?;
+    Ok(SolveConfig {
+        problem,
+        vehicle,
+        cycle_name: cycle.name.clone(),
+        exo,
+        slip_weight_g: case.slip_weight,
+        grid: GridSizes {
+            soc: case.soc_points,
+            rrsr: case.rrsr_points,
+            tsr: case.tsr_points,
+            tsf: case.tsf_points,
+        },
+        boundary: case.boundary.map(Into::into),
+        progress: !case.quiet,
+    })
+}
+
+fn write_outputs(
+    dir: &std::path::Path,
+    result: &problems::SolveResult,
+    plots: bool,
+) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let summary = serde_json::to_string_pretty(&result.summary)?;
+    std::fs::write(dir.join("summary.json"), summary + "\n")
+        .with_context(|| format!("cannot write into {}", dir.display()))?;
+    std::fs::write(dir.join("trace.csv"), problems::trace_csv(&result.trace))?;
+    if plots {
+        hevdp::plots::solve_plots(dir, &result.summary, &result.trace)?;
+    }
+    Ok(())
+}
+
+fn solve(args: &SolveArgs) -> anyhow::Result<()> {
+    let cfg = solve_config(args.problem, &args.case)?;
+    let result = problems::solve(&cfg)?;
+    write_outputs(&args.out, &result, !args.no_plots)?;
+    println!("{}", serde_json::to_string(&result.summary)?);
+    Ok(())
+}
+
+fn compare(args: &CompareArgs) -> anyhow::Result<()> {
+    let mut results = Vec::new();
+    for problem in [ProblemKind::Em, ProblemKind::Vsc, ProblemKind::Concurrent] {
+        let cfg = solve_config(problem, &args.case)?;
+        let result = problems::solve(&cfg)?;
+        if let Some(dir) = &args.out {
+            write_outputs(&dir.join(problem.name()), &result, true)?;
+        }
+        results.push(result.summary);
+    }
+    let table = hevdp::compare::table_3_3(&results[0], &results[1], &results[2]);
+    if args.json {
+        println!("{}", serde_json::to_string(&table)?);
+    } else {
+        println!("{}", hevdp::compare::markdown(&table));
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::BenchDpm(args) => bench_dpm(args),
+        Command::Solve(args) => solve(args),
+        Command::Compare(args) => compare(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("hevdp: {error:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

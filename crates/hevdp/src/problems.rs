@@ -1,0 +1,377 @@
+//! Solving the thesis problems on a cycle: grids, the problem, the solve, the optimal trace and
+//! its summary (the `hevdp solve` and `hevdp compare` outputs).
+
+use std::time::Instant;
+
+use hev_dp::{BoundaryMethod, Grid, Problem, Window};
+use hev_physics::Vehicle;
+use hev_physics::simplified::{self, Exogenous, SimplifiedState, SplitInput};
+use serde::{Deserialize, Serialize};
+
+use crate::thesis::{
+    ConcurrentModel, EmModel, ProblemKind, SocGridBattery, SplitModel, VscModel, trace_mode,
+};
+
+/// State and input ranges of the thesis's DP (eqs. 3.20, 3.24, 3.33; TSR as in SPEC 3).
+pub const SOC_RANGE: (f64, f64) = (0.4, 0.7);
+/// RRSR range.
+pub const RRSR_RANGE: (f64, f64) = (0.3, 0.7);
+/// Initial SOC and final-SOC window (thesis 3.4.2: start at 0.5, end in [0.5, 0.51]).
+pub const SOC_START: f64 = 0.5;
+/// Final SOC window.
+pub const SOC_FINAL: (f64, f64) = (0.5, 0.51);
+/// Initial RRSR (thesis 3.4.3: 0.5).
+pub const RRSR_START: f64 = 0.5;
+/// Final RRSR window. The thesis asks for [0.5, 0.51]; a cycle ends at rest, where RRSR is
+/// exactly 0.5, the window's lower edge, which leaves the level-set method no margin (the level
+/// is 0 on the whole final stage, and the slightest interpolation error reads as infeasible).
+/// The window is therefore widened symmetrically to [0.49, 0.51]; the final RRSR is 0.5 either way.
+pub const RRSR_FINAL: (f64, f64) = (0.49, 0.51);
+/// Default weight of slip in the concurrent cost: grams of fuel per unit mean slip and second.
+pub const DEFAULT_SLIP_WEIGHT_G: f64 = 20.0;
+/// Samples above this speed count for the mean slip (SPEC 9), m/s.
+pub const SLIP_METRIC_MIN_SPEED_M_PER_S: f64 = 1.0;
+
+/// Grid sizes.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GridSizes {
+    /// SOC points.
+    pub soc: usize,
+    /// RRSR points.
+    pub rrsr: usize,
+    /// TSR points on [0, 2].
+    pub tsr: usize,
+    /// TSF points on [0, 1].
+    pub tsf: usize,
+}
+
+impl Default for GridSizes {
+    /// The thesis grids of SPEC 5: SOC 61 x RRSR 41, TSR 21 x TSF 11.
+    fn default() -> Self {
+        Self {
+            soc: 61,
+            rrsr: 41,
+            tsr: 21,
+            tsf: 11,
+        }
+    }
+}
+
+/// What to solve.
+#[derive(Debug, Clone)]
+pub struct SolveConfig {
+    /// Which problem.
+    pub problem: ProblemKind,
+    /// Vehicle.
+    pub vehicle: Vehicle,
+    /// Cycle label for the outputs.
+    pub cycle_name: String,
+    /// Exogenous data per stage.
+    pub exo: Vec<Exogenous>,
+    /// Slip weight of the concurrent cost, g per unit mean slip and second.
+    pub slip_weight_g: f64,
+    /// Grid sizes.
+    pub grid: GridSizes,
+    /// Boundary method; `None` = the default (line for one state, level set for two).
+    pub boundary: Option<BoundaryMethod>,
+    /// Progress bar on stderr.
+    pub progress: bool,
+}
+
+/// One step of the optimal trace.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[allow(missing_docs)]
+pub struct TraceRow {
+    pub time_s: f64,
+    pub speed_mps: f64,
+    pub accel_mps2: f64,
+    pub gear: u8,
+    pub mu: f64,
+    pub torque_demand_nm: f64,
+    pub soc: f64,
+    pub rrsr: f64,
+    /// Mean absolute slip of both axles over the step.
+    pub slip: f64,
+    pub slip_front: f64,
+    pub slip_rear: f64,
+    pub tsr: f64,
+    pub tsf: f64,
+    /// Mean realised split over the step.
+    pub split_mean: f64,
+    pub fuel_rate_g_per_s: f64,
+    pub mode: u8,
+    pub shaft_speed_rad_s: f64,
+    pub engine_torque_nm: f64,
+    pub motor_torque_nm: f64,
+    pub battery_power_w: f64,
+}
+
+/// The figures of a solve (`summary.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[allow(missing_docs)]
+pub struct Summary {
+    pub problem: String,
+    pub cycle: String,
+    pub mu_mean: f64,
+    pub grid: serde_json::Value,
+    pub boundary: String,
+    pub slip_weight_g_per_s: Option<f64>,
+    /// Optimal cost: g of fuel (EM), unit-slip seconds (VSC), g-equivalent (concurrent).
+    pub cost: f64,
+    pub cost_unit: String,
+    pub fuel_g: f64,
+    pub fuel_l_per_100km: f64,
+    pub mean_slip_pct: f64,
+    pub soc_start: f64,
+    pub soc_end: f64,
+    pub rrsr_end: f64,
+    pub distance_km: f64,
+    pub solve_s: f64,
+    pub evaluations: u64,
+}
+
+/// A solve's outputs.
+#[derive(Debug, Clone)]
+pub struct SolveResult {
+    /// The figures.
+    pub summary: Summary,
+    /// The optimal trace, one row per stage.
+    pub trace: Vec<TraceRow>,
+}
+
+fn grid(lo: f64, hi: f64, n: usize) -> anyhow::Result<Grid> {
+    Ok(Grid::new(lo, hi, n)?)
+}
+
+/// Solves one of the thesis's problems.
+pub fn solve(cfg: &SolveConfig) -> anyhow::Result<SolveResult> {
+    let started = Instant::now();
+    let veh = &cfg.vehicle;
+    let g = cfg.grid;
+    let dt = 1.0;
+    let n = cfg.exo.len();
+    anyhow::ensure!(n >= 2, "the cycle has {n} steps; the DP needs at least 2");
+    let soc_grid = grid(SOC_RANGE.0, SOC_RANGE.1, g.soc)?;
+    let rrsr_grid = grid(RRSR_RANGE.0, RRSR_RANGE.1, g.rrsr)?;
+    let tsr_grid = grid(simplified::TSR_RANGE.0, simplified::TSR_RANGE.1, g.tsr)?;
+    let tsf_grid = grid(simplified::TSF_RANGE.0, simplified::TSF_RANGE.1, g.tsf)?;
+    let tsf_static = veh.default_tsf;
+    let (inputs, states, stage_costs, boundary, evaluations, split);
+    match cfg.problem {
+        ProblemKind::Em => {
+            let m = SplitModel::new(veh, cfg.exo.clone(), tsr_grid.values(), true, dt);
+            let boundary_m = cfg.boundary.unwrap_or(BoundaryMethod::Line);
+            let problem = Problem::<1, 1>::builder()
+                .state_grids([soc_grid])
+                .input_grids([tsr_grid])
+                .stages(n)
+                .initial_state([SOC_START])
+                .final_window([Window::new(SOC_FINAL.0, SOC_FINAL.1)])
+                .boundary(boundary_m)
+                .progress(cfg.progress)
+                .build()?;
+            let sol = problem.solve(&EmModel {
+                split: &m,
+                tsf: tsf_static,
+            })?;
+            inputs = sol
+                .inputs
+                .iter()
+                .map(|u| [u[0], tsf_static])
+                .collect::<Vec<_>>();
+            states = sol
+                .states
+                .iter()
+                .map(|x| [x[0], f64::NAN])
+                .collect::<Vec<_>>();
+            stage_costs = sol.stage_costs.clone();
+            evaluations = sol.stats.evaluations();
+            boundary = boundary_m;
+            split = m;
+        }
+        ProblemKind::Vsc => {
+            // The non-hybrid vehicle of thesis 3.4.3: engine only, no regeneration.
+            let m = SplitModel::new(veh, cfg.exo.clone(), vec![1.0], false, dt);
+            let boundary_m = cfg.boundary.unwrap_or(BoundaryMethod::Line);
+            let problem = Problem::<1, 1>::builder()
+                .state_grids([rrsr_grid])
+                .input_grids([tsf_grid])
+                .stages(n)
+                .initial_state([RRSR_START])
+                .final_window([Window::new(RRSR_FINAL.0, RRSR_FINAL.1)])
+                .boundary(boundary_m)
+                .progress(cfg.progress)
+                .build()?;
+            let sol = problem.solve(&VscModel { split: &m })?;
+            inputs = sol.inputs.iter().map(|u| [1.0, u[0]]).collect::<Vec<_>>();
+            states = sol
+                .states
+                .iter()
+                .map(|x| [f64::NAN, x[0]])
+                .collect::<Vec<_>>();
+            stage_costs = sol.stage_costs.clone();
+            evaluations = sol.stats.evaluations();
+            boundary = boundary_m;
+            split = m;
+        }
+        ProblemKind::Concurrent => {
+            let m = SplitModel::new(veh, cfg.exo.clone(), tsr_grid.values(), true, dt);
+            let boundary_m = cfg.boundary.unwrap_or(BoundaryMethod::LevelSet);
+            let problem = Problem::<2, 2>::builder()
+                .state_grids([soc_grid, rrsr_grid])
+                .input_grids([tsr_grid, tsf_grid])
+                .stages(n)
+                .initial_state([SOC_START, RRSR_START])
+                .final_window([
+                    Window::new(SOC_FINAL.0, SOC_FINAL.1),
+                    Window::new(RRSR_FINAL.0, RRSR_FINAL.1),
+                ])
+                .boundary(boundary_m)
+                .progress(cfg.progress)
+                .build()?;
+            let model = ConcurrentModel {
+                split: &m,
+                slip_weight_g: cfg.slip_weight_g,
+                soc_grid: SocGridBattery::new(veh, soc_grid.values()),
+            };
+            let sol = problem.solve(&model)?;
+            inputs = sol.inputs.iter().map(|u| [u[0], u[1]]).collect::<Vec<_>>();
+            states = sol.states.iter().map(|x| [x[0], x[1]]).collect::<Vec<_>>();
+            stage_costs = sol.stage_costs.clone();
+            evaluations = sol.stats.evaluations();
+            boundary = boundary_m;
+            split = m;
+        }
+    }
+    let solve_s = started.elapsed().as_secs_f64();
+    let trace = build_trace(cfg, &split, &states, &inputs);
+    let fuel_g: f64 = trace.iter().map(|r| r.fuel_rate_g_per_s * dt).sum();
+    let distance_m: f64 = cfg.exo.iter().map(|e| e.speed_m_per_s * dt).sum();
+    let moving: Vec<&TraceRow> = trace
+        .iter()
+        .filter(|r| r.speed_mps > SLIP_METRIC_MIN_SPEED_M_PER_S)
+        .collect();
+    let mean_slip = moving.iter().map(|r| r.slip).sum::<f64>() / moving.len().max(1) as f64;
+    let (cost_unit, slip_weight) = match cfg.problem {
+        ProblemKind::Em => ("g", None),
+        ProblemKind::Vsc => ("s", None),
+        ProblemKind::Concurrent => ("g-equivalent", Some(cfg.slip_weight_g)),
+    };
+    let last = states.last().copied().unwrap_or([f64::NAN; 2]);
+    let summary = Summary {
+        problem: cfg.problem.name().to_string(),
+        cycle: cfg.cycle_name.clone(),
+        mu_mean: cfg.exo.iter().map(|e| e.mu).sum::<f64>() / n as f64,
+        grid: serde_json::json!({
+            "soc": {"min": SOC_RANGE.0, "max": SOC_RANGE.1, "points": g.soc},
+            "rrsr": {"min": RRSR_RANGE.0, "max": RRSR_RANGE.1, "points": g.rrsr},
+            "tsr": {"min": simplified::TSR_RANGE.0, "max": simplified::TSR_RANGE.1, "points": g.tsr},
+            "tsf": {"min": simplified::TSF_RANGE.0, "max": simplified::TSF_RANGE.1, "points": g.tsf},
+        }),
+        boundary: format!("{boundary:?}").to_lowercase(),
+        slip_weight_g_per_s: slip_weight,
+        cost: stage_costs.iter().sum(),
+        cost_unit: cost_unit.to_string(),
+        fuel_g,
+        fuel_l_per_100km: fuel_g / 1000.0 * veh.litres_per_kg() / (distance_m / 1e5),
+        mean_slip_pct: 100.0 * mean_slip,
+        soc_start: trace.first().map(|r| r.soc).unwrap_or(f64::NAN),
+        soc_end: if last[0].is_nan() { SOC_START } else { last[0] },
+        rrsr_end: last[1],
+        distance_km: distance_m / 1000.0,
+        solve_s,
+        evaluations,
+    };
+    Ok(SolveResult { summary, trace })
+}
+
+/// The optimal trace: the DP's states and inputs per stage, its tabulated fuel and slip, and the
+/// operating point of the exact simplified step at those states and inputs.
+fn build_trace(
+    cfg: &SolveConfig,
+    split: &SplitModel,
+    states: &[[f64; 2]],
+    inputs: &[[f64; 2]],
+) -> Vec<TraceRow> {
+    let veh = &cfg.vehicle;
+    let n = cfg.exo.len();
+    let tsr_values = &split.tsr_values;
+    (0..n)
+        .map(|k| {
+            let exo = &cfg.exo[k];
+            let [tsr, tsf] = inputs[k];
+            let [soc_state, rrsr_state] = states[k];
+            let soc = if soc_state.is_nan() {
+                SOC_START
+            } else {
+                soc_state
+            };
+            // EM only: the split is fixed, RRSR follows from it.
+            let rrsr = if rrsr_state.is_nan() {
+                split.rrsr_at(k, tsf)
+            } else {
+                rrsr_state
+            };
+            let t = tsr_values
+                .iter()
+                .position(|&v| (v - tsr).abs() < 1e-9)
+                .unwrap_or(0);
+            let (_, split_mean) = split.split_response(k, tsf, rrsr);
+            let table = split.lookup(k, t, split_mean);
+            let next = cfg.exo.get(k + 1).unwrap_or(exo);
+            let exact = simplified::simplified_step(
+                veh,
+                &SimplifiedState { soc, rrsr },
+                &SplitInput { tsr, tsf },
+                exo,
+                next,
+                split.dt_s,
+            );
+            let (fuel_g, battery_power, slip) = match table {
+                Some((f, p, _, s)) => (f, p, s),
+                None => (
+                    exact.fuel_g,
+                    exact.powertrain.battery_power_w,
+                    exact.mean_abs_slip,
+                ),
+            };
+            TraceRow {
+                time_s: k as f64 * split.dt_s,
+                speed_mps: exo.speed_m_per_s,
+                accel_mps2: exo.accel_m_per_s2,
+                gear: exo.gear,
+                mu: exo.mu,
+                torque_demand_nm: exact.torque_demand_nm,
+                soc,
+                rrsr,
+                slip,
+                slip_front: exact.wheel.slip.0,
+                slip_rear: exact.wheel.slip.1,
+                tsr,
+                tsf,
+                split_mean,
+                fuel_rate_g_per_s: fuel_g / split.dt_s,
+                mode: trace_mode(split, k, tsr, exact.powertrain.motor_electric_power_w) as u8,
+                shaft_speed_rad_s: exact.wheel.shaft_speed_rad_s,
+                engine_torque_nm: exact.powertrain.engine_torque_nm,
+                motor_torque_nm: exact.powertrain.motor_torque_nm,
+                battery_power_w: battery_power,
+            }
+        })
+        .collect()
+}
+
+/// Writes the trace as CSV.
+pub fn trace_csv(trace: &[TraceRow]) -> String {
+    let mut s = String::from(
+        "time_s,speed_mps,accel_mps2,gear,mu,torque_demand_nm,soc,rrsr,slip,slip_front,slip_rear,tsr,tsf,split_mean,fuel_rate_g_per_s,mode,shaft_speed_rad_s,engine_torque_nm,motor_torque_nm,battery_power_w\n",
+    );
+    for r in trace {
+        s.push_str(&format!(
+            "{},{:.4},{:.4},{},{:.3},{:.3},{:.6},{:.6},{:.7},{:.7},{:.7},{:.3},{:.3},{:.5},{:.6},{},{:.3},{:.3},{:.3},{:.1}\n",
+            r.time_s, r.speed_mps, r.accel_mps2, r.gear, r.mu, r.torque_demand_nm, r.soc, r.rrsr, r.slip, r.slip_front, r.slip_rear, r.tsr,
+            r.tsf, r.split_mean, r.fuel_rate_g_per_s, r.mode, r.shaft_speed_rad_s, r.engine_torque_nm, r.motor_torque_nm, r.battery_power_w
+        ));
+    }
+    s
+}

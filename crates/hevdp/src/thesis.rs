@@ -1,0 +1,539 @@
+//! The thesis's three DP problems (SPEC 5; thesis 3.4) on the physics crate's simplified model,
+//! as models of the generic solver:
+//!
+//! - EM only (eqs. 3.25-3.28): state SOC, input TSR, TSF fixed at the static load split, cost fuel;
+//! - VSC only (eqs. 3.34-3.37): engine-only vehicle (no regeneration), state RRSR, input TSF,
+//!   cost the mean absolute wheel slip;
+//! - concurrent (eqs. 3.18-3.20): states (SOC, RRSR), inputs (TSR, TSF), cost fuel plus
+//!   `slip_weight_g` grams per unit of mean slip and second.
+//!
+//! Everything that depends only on the stage and the inputs (the split model) is computed once,
+//! for all stages in parallel, on a grid of realised front shares K: the wheel side (per K) and the
+//! powertrain side (per TSR and K). A state-input evaluation then recovers the split in effect
+//! at the start of the step from the RRSR state, moves it with the clutch response, interpolates
+//! the tables at the mean split, and runs the battery for the SOC.
+
+use hev_dp::{InputRef, InputSet, Model, Row, RowOut};
+use hev_physics::Vehicle;
+use hev_physics::battery;
+use hev_physics::driveline;
+use hev_physics::simplified::{self, Exogenous, Mode, STANDSTILL_SPEED_M_PER_S};
+use rayon::prelude::*;
+
+/// Shaft torque the engine-only vehicle of the VSC problem may leave unbalanced, N*m.
+pub const NON_HYBRID_SHAFT_BALANCE_NM: f64 = 1.0;
+
+/// Points of the realised-split grid the split model is tabulated on (spacing 1/32).
+pub const SPLIT_POINTS: usize = 33;
+
+/// Which of the thesis's problems.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum ProblemKind {
+    /// Energy management only.
+    Em,
+    /// Vehicle stability only.
+    Vsc,
+    /// Both, concurrently.
+    Concurrent,
+}
+
+impl ProblemKind {
+    /// Name as in file names and JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Em => "em",
+            Self::Vsc => "vsc",
+            Self::Concurrent => "concurrent",
+        }
+    }
+}
+
+/// Tabulated split model of one stage.
+#[derive(Debug, Clone)]
+pub struct StageTables {
+    /// The step needs traction (RRSR depends on the split).
+    pub traction: bool,
+    /// RRSR per split grid point (traction steps; 0.5 otherwise), NaN where infeasible.
+    pub rrsr: Vec<f64>,
+    /// Lowest and highest feasible split grid index (traction), `None` if no split is feasible.
+    pub feasible_range: Option<(usize, usize)>,
+    /// Per TSR (row) and split (column): fuel, g.
+    pub fuel_g: Vec<f64>,
+    /// Battery terminal power, W.
+    pub battery_power_w: Vec<f64>,
+    /// Motor electric power, W.
+    pub motor_power_w: Vec<f64>,
+    /// Mean absolute slip.
+    pub slip: Vec<f64>,
+    /// Feasible (wheel and powertrain side).
+    pub feasible: Vec<bool>,
+}
+
+/// The exogenous data and the tabulated split model of a whole cycle.
+#[derive(Debug, Clone)]
+pub struct SplitModel {
+    /// The vehicle.
+    pub veh: Vehicle,
+    /// Exogenous data per stage.
+    pub exo: Vec<Exogenous>,
+    /// TSR values the powertrain side is tabulated for (the input grid).
+    pub tsr_values: Vec<f64>,
+    /// Regeneration allowed (false for the VSC-only problem's non-hybrid vehicle).
+    pub regen_enabled: bool,
+    /// Tables per stage.
+    pub stages: Vec<StageTables>,
+    /// Step length, s.
+    pub dt_s: f64,
+}
+
+/// Split value of grid point `j`.
+#[inline]
+pub fn split_value(j: usize) -> f64 {
+    j as f64 / (SPLIT_POINTS - 1) as f64
+}
+
+impl SplitModel {
+    /// Tabulates every stage (in parallel).
+    pub fn new(
+        veh: &Vehicle,
+        exo: Vec<Exogenous>,
+        tsr_values: Vec<f64>,
+        regen_enabled: bool,
+        dt_s: f64,
+    ) -> Self {
+        let stages = (0..exo.len())
+            .into_par_iter()
+            .map(|k| tabulate_stage(veh, &exo[k], &tsr_values, regen_enabled, dt_s))
+            .collect();
+        Self {
+            veh: veh.clone(),
+            exo,
+            tsr_values,
+            regen_enabled,
+            stages,
+            dt_s,
+        }
+    }
+
+    /// Number of stages.
+    pub fn len(&self) -> usize {
+        self.exo.len()
+    }
+
+    /// Whether the cycle has no stage.
+    pub fn is_empty(&self) -> bool {
+        self.exo.is_empty()
+    }
+
+    /// The split in effect at the start of stage `k` given RRSR (inverse of the stage's RRSR(K)
+    /// table; the command `tsf` where RRSR does not depend on the split).
+    #[inline]
+    pub fn split_from_rrsr(&self, k: usize, rrsr: f64, tsf: f64) -> f64 {
+        let st = &self.stages[k];
+        let Some((lo, hi)) = st.feasible_range.filter(|_| st.traction) else {
+            return tsf;
+        };
+        let r = &st.rrsr;
+        if (r[lo] - r[hi]).abs() < 1e-9 {
+            return tsf;
+        }
+        // RRSR falls with the front share on traction steps.
+        if rrsr >= r[lo] {
+            return split_value(lo);
+        }
+        if rrsr <= r[hi] {
+            return split_value(hi);
+        }
+        let mut a = lo;
+        let mut b = hi;
+        while b - a > 1 {
+            let m = (a + b) / 2;
+            if r[m] >= rrsr { a = m } else { b = m }
+        }
+        let w = (r[a] - rrsr) / (r[a] - r[b]);
+        split_value(a) + w * (split_value(b) - split_value(a))
+    }
+
+    /// RRSR at stage `k` for a realised split (0.5 where RRSR does not depend on it).
+    #[inline]
+    pub fn rrsr_at(&self, k: usize, split: f64) -> f64 {
+        let st = &self.stages[k];
+        let Some((lo, hi)) = st.feasible_range.filter(|_| st.traction) else {
+            return 0.5;
+        };
+        let x = (split.clamp(split_value(lo), split_value(hi))) * (SPLIT_POINTS - 1) as f64;
+        let j = (x.floor() as usize).min(hi.saturating_sub(1)).max(lo);
+        if hi == lo {
+            return st.rrsr[lo];
+        }
+        let w = x - j as f64;
+        st.rrsr[j] + w * (st.rrsr[j + 1] - st.rrsr[j])
+    }
+
+    /// Interpolated split-model values of stage `k`, TSR index `t`, at realised split `split`:
+    /// (fuel g, battery power W, motor power W, mean slip), or `None` when infeasible.
+    #[inline]
+    pub fn lookup(&self, k: usize, t: usize, split: f64) -> Option<(f64, f64, f64, f64)> {
+        let st = &self.stages[k];
+        let x = split.clamp(0.0, 1.0) * (SPLIT_POINTS - 1) as f64;
+        let j = (x.floor() as usize).min(SPLIT_POINTS - 2);
+        let w = x - j as f64;
+        let a = t * SPLIT_POINTS + j;
+        let b = a + 1;
+        let need_b = w > 1e-12;
+        if !st.feasible[a] || (need_b && !st.feasible[b]) {
+            return None;
+        }
+        let lerp = |v: &[f64]| {
+            if need_b {
+                v[a] + w * (v[b] - v[a])
+            } else {
+                v[a]
+            }
+        };
+        Some((
+            lerp(&st.fuel_g),
+            lerp(&st.battery_power_w),
+            lerp(&st.motor_power_w),
+            lerp(&st.slip),
+        ))
+    }
+
+    /// One transition of the tabulated model: `(next soc, next rrsr, fuel g, mean slip)` or `None`.
+    pub fn transition(
+        &self,
+        k: usize,
+        t: usize,
+        tsf: f64,
+        soc: f64,
+        rrsr: f64,
+    ) -> Option<(f64, f64, f64, f64)> {
+        let (split_end, split_mean) = self.split_response(k, tsf, rrsr);
+        let (fuel, p_batt, p_motor, slip) = self.lookup(k, t, split_mean)?;
+        let soc_next = battery_soc_next(&self.veh, soc, p_batt, p_motor, self.dt_s)?;
+        Some((soc_next, self.rrsr_next(k, split_end), fuel, slip))
+    }
+
+    /// Split at the end and mean split of stage `k` for command `tsf` from state `rrsr`.
+    #[inline]
+    pub fn split_response(&self, k: usize, tsf: f64, rrsr: f64) -> (f64, f64) {
+        let start = self.split_from_rrsr(k, rrsr, tsf);
+        driveline::clutch_response(&self.veh, start, tsf, self.dt_s)
+    }
+
+    /// RRSR at the start of stage `k + 1` for the split at the end of stage `k`.
+    #[inline]
+    pub fn rrsr_next(&self, k: usize, split_end: f64) -> f64 {
+        self.rrsr_at((k + 1).min(self.len() - 1), split_end)
+    }
+}
+
+/// The battery side of the simplified model: next SOC for terminal power `p_batt_w` (motor power
+/// `p_motor_w` for the motor's current limit), or `None` when infeasible.
+#[inline]
+pub fn battery_soc_next(
+    veh: &Vehicle,
+    soc: f64,
+    p_batt_w: f64,
+    p_motor_w: f64,
+    dt_s: f64,
+) -> Option<f64> {
+    let b = simplified::battery_side(veh, soc, p_batt_w, p_motor_w, dt_s);
+    if b.infeasible.is_some() {
+        None
+    } else {
+        Some(b.soc_next)
+    }
+}
+
+fn tabulate_stage(
+    veh: &Vehicle,
+    exo: &Exogenous,
+    tsr_values: &[f64],
+    regen: bool,
+    dt_s: f64,
+) -> StageTables {
+    let n = tsr_values.len() * SPLIT_POINTS;
+    let mut st = StageTables {
+        traction: simplified::is_traction(veh, exo),
+        rrsr: vec![0.5; SPLIT_POINTS],
+        feasible_range: None,
+        fuel_g: vec![0.0; n],
+        battery_power_w: vec![0.0; n],
+        motor_power_w: vec![0.0; n],
+        slip: vec![0.0; n],
+        feasible: vec![false; n],
+    };
+    let charge_max = veh.params.battery.charge_power_max_w;
+    // Wheel sides do not depend on TSR on traction steps, and only on whether the engine stays
+    // coupled (TSR > 0) when braking.
+    let wheel = |split: f64, tsr: f64| {
+        let min_shaft = simplified::braking_min_shaft_torque_nm(veh, exo, tsr, regen, charge_max);
+        simplified::wheel_side(veh, exo, split, min_shaft)
+    };
+    let wheels_engine_off: Vec<_> = (0..SPLIT_POINTS)
+        .map(|j| wheel(split_value(j), 0.0))
+        .collect();
+    let wheels_engine_on: Vec<_> = if st.traction {
+        wheels_engine_off.clone()
+    } else {
+        (0..SPLIT_POINTS)
+            .map(|j| wheel(split_value(j), 1.0))
+            .collect()
+    };
+    if st.traction {
+        let ok: Vec<bool> = wheels_engine_off.iter().map(wheel_ok).collect();
+        let lo = ok.iter().position(|&o| o);
+        let hi = ok.iter().rposition(|&o| o);
+        if let (Some(lo), Some(hi)) = (lo, hi) {
+            st.feasible_range = Some((lo, hi));
+        }
+        for (j, w) in wheels_engine_off.iter().enumerate() {
+            st.rrsr[j] = if ok[j] { w.rrsr } else { f64::NAN };
+        }
+    }
+    for (t, &tsr) in tsr_values.iter().enumerate() {
+        for j in 0..SPLIT_POINTS {
+            let ws = if tsr > 0.0 {
+                &wheels_engine_on[j]
+            } else {
+                &wheels_engine_off[j]
+            };
+            let i = t * SPLIT_POINTS + j;
+            let pt = simplified::powertrain_side(veh, ws, tsr);
+            // The VSC problem's engine-only vehicle has no motor: a step that needs one to brake
+            // is infeasible. The few N*m the quasi-static balance leaves at the shaft when the
+            // car creeps in first gear (inertia against driveline drag) go to the clutch and
+            // brakes instead.
+            let regen_blocked = !regen && pt.motor_torque_nm.abs() > NON_HYBRID_SHAFT_BALANCE_NM;
+            st.feasible[i] = wheel_ok(ws) && pt.infeasible.is_none() && !regen_blocked;
+            st.fuel_g[i] = pt.fuel_rate_g_per_s * dt_s;
+            st.battery_power_w[i] = pt.battery_power_w;
+            st.motor_power_w[i] = pt.motor_electric_power_w;
+            st.slip[i] = ws.mean_abs_slip();
+        }
+    }
+    st
+}
+
+fn wheel_ok(w: &simplified::WheelSide) -> bool {
+    w.infeasible.is_none()
+}
+
+/// The EM-only problem: x = SOC, u = TSR, TSF fixed.
+pub struct EmModel<'a> {
+    /// Tabulated split model (TSR grid = the input grid).
+    pub split: &'a SplitModel,
+    /// The fixed front share.
+    pub tsf: f64,
+}
+
+impl Model<1, 1> for EmModel<'_> {
+    type Stage = ();
+    fn prepare(&self, _k: usize, _inputs: &InputSet<1>) {}
+    fn eval_row(
+        &self,
+        _: &(),
+        k: usize,
+        u: InputRef<'_, 1>,
+        row: Row<'_, 1>,
+        out: &mut RowOut<'_, 1>,
+    ) {
+        let t = u.index[0];
+        let Some((fuel, p_batt, p_motor, _slip)) = self.split.lookup(k, t, self.tsf) else {
+            out.cost.fill(f64::INFINITY);
+            out.next[0].fill(0.0);
+            return;
+        };
+        let veh = &self.split.veh;
+        for (i, &soc) in row.x0.iter().enumerate() {
+            match battery_soc_next(veh, soc, p_batt, p_motor, self.split.dt_s) {
+                Some(next) => {
+                    out.next[0][i] = next;
+                    out.cost[i] = fuel;
+                }
+                None => {
+                    out.next[0][i] = soc;
+                    out.cost[i] = f64::INFINITY;
+                }
+            }
+        }
+    }
+}
+
+/// The VSC-only problem: x = RRSR, u = TSF, engine-only vehicle (TSR = 1, no regeneration).
+pub struct VscModel<'a> {
+    /// Tabulated split model with the single TSR 1 and regeneration off.
+    pub split: &'a SplitModel,
+}
+
+impl Model<1, 1> for VscModel<'_> {
+    type Stage = ();
+    fn prepare(&self, _k: usize, _inputs: &InputSet<1>) {}
+    fn eval_row(
+        &self,
+        _: &(),
+        k: usize,
+        u: InputRef<'_, 1>,
+        row: Row<'_, 1>,
+        out: &mut RowOut<'_, 1>,
+    ) {
+        let tsf = u.value[0];
+        for (i, &rrsr) in row.x0.iter().enumerate() {
+            let (split_end, split_mean) = self.split.split_response(k, tsf, rrsr);
+            match self.split.lookup(k, 0, split_mean) {
+                Some((_, _, _, slip)) => {
+                    out.next[0][i] = self.split.rrsr_next(k, split_end);
+                    out.cost[i] = slip * self.split.dt_s;
+                }
+                None => {
+                    out.next[0][i] = rrsr;
+                    out.cost[i] = f64::INFINITY;
+                }
+            }
+        }
+    }
+}
+
+/// The concurrent problem: x = (SOC, RRSR), u = (TSR, TSF), cost fuel + weight x slip.
+pub struct ConcurrentModel<'a> {
+    /// Tabulated split model (TSR grid = input dimension 0).
+    pub split: &'a SplitModel,
+    /// Grams of fuel one unit of mean slip for one second costs.
+    pub slip_weight_g: f64,
+    /// Battery open-circuit voltage and resistances on the SOC grid (the backward pass's rows).
+    pub soc_grid: SocGridBattery,
+}
+
+/// Battery quantities precomputed on the SOC grid, so the backward pass's inner loop is a square
+/// root and a few multiplications.
+#[derive(Debug, Clone)]
+pub struct SocGridBattery {
+    /// SOC grid values.
+    pub soc: Vec<f64>,
+    /// Open-circuit voltage, V.
+    pub voc_v: Vec<f64>,
+    /// Discharge resistance, ohm.
+    pub r_discharge_ohm: Vec<f64>,
+    /// Charge resistance, ohm.
+    pub r_charge_ohm: Vec<f64>,
+}
+
+impl SocGridBattery {
+    /// Precomputes on `soc` (pack at 25 degC, as the simplified model).
+    pub fn new(veh: &Vehicle, soc: Vec<f64>) -> Self {
+        let t = battery::RESISTANCE_REFERENCE_K;
+        Self {
+            voc_v: soc
+                .iter()
+                .map(|&s| battery::open_circuit_voltage_v(veh, s))
+                .collect(),
+            r_discharge_ohm: soc
+                .iter()
+                .map(|&s| battery::resistance_ohm(veh, s, false, t))
+                .collect(),
+            r_charge_ohm: soc
+                .iter()
+                .map(|&s| battery::resistance_ohm(veh, s, true, t))
+                .collect(),
+            soc,
+        }
+    }
+}
+
+impl Model<2, 2> for ConcurrentModel<'_> {
+    type Stage = ();
+    fn prepare(&self, _k: usize, _inputs: &InputSet<2>) {}
+    fn eval_row(
+        &self,
+        _: &(),
+        k: usize,
+        u: InputRef<'_, 2>,
+        row: Row<'_, 2>,
+        out: &mut RowOut<'_, 2>,
+    ) {
+        let t = u.index[0];
+        let tsf = u.value[1];
+        let rrsr = row.rest[1];
+        let (split_end, split_mean) = self.split.split_response(k, tsf, rrsr);
+        let rrsr_next = self.split.rrsr_next(k, split_end);
+        let Some((fuel, p_batt, p_motor, slip)) = self.split.lookup(k, t, split_mean) else {
+            out.cost.fill(f64::INFINITY);
+            out.next[0].fill(0.0);
+            out.next[1].fill(rrsr_next);
+            return;
+        };
+        let cost = fuel + self.slip_weight_g * slip * self.split.dt_s;
+        out.next[1].fill(rrsr_next);
+        let veh = &self.split.veh;
+        let b = &veh.params.battery;
+        let dt = self.split.dt_s;
+        let q = veh.capacity_c;
+        let eta = b.charge_coulombic_efficiency;
+        let charging = p_batt < 0.0;
+        let g = &self.soc_grid;
+        // Rows of the backward pass are the SOC grid: use the precomputed battery values.
+        if row.x0.len() == g.soc.len() && row.x0.first() == g.soc.first() {
+            let r = if charging {
+                &g.r_charge_ohm
+            } else {
+                &g.r_discharge_ohm
+            };
+            let i_max_motor = veh.params.motor.max_current_a;
+            let rows = g
+                .voc_v
+                .iter()
+                .zip(r)
+                .zip(&g.soc)
+                .zip(out.next[0].iter_mut())
+                .zip(out.cost.iter_mut());
+            for ((((&voc, &r), &soc), next), cost_out) in rows {
+                let disc = voc * voc - 4.0 * r * p_batt;
+                let current = 2.0 * p_batt / (voc + disc.max(0.0).sqrt());
+                let v_out = voc - current * r;
+                let ok = disc >= 0.0
+                    && current <= b.discharge_current_max_a
+                    && -current <= b.charge_current_max_a
+                    && p_motor.abs() <= i_max_motor * v_out;
+                let eff = if charging { current * eta } else { current };
+                *next = soc - eff * dt / q;
+                *cost_out = if ok { cost } else { f64::INFINITY };
+            }
+        } else {
+            for (i, &soc) in row.x0.iter().enumerate() {
+                match battery_soc_next(veh, soc, p_batt, p_motor, dt) {
+                    Some(next) => {
+                        out.next[0][i] = next;
+                        out.cost[i] = cost;
+                    }
+                    None => {
+                        out.next[0][i] = soc;
+                        out.cost[i] = f64::INFINITY;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Whether stage `k` of the exogenous data is a stop (the vehicle at rest).
+pub fn at_rest(exo: &Exogenous) -> bool {
+    exo.gear == 0 || exo.speed_m_per_s < STANDSTILL_SPEED_M_PER_S
+}
+
+/// Mode code of a stage for the trace (thesis Table 3.1 plus braking and rest).
+pub fn trace_mode(split: &SplitModel, k: usize, tsr: f64, motor_power_w: f64) -> Mode {
+    let exo = &split.exo[k];
+    if at_rest(exo) {
+        Mode::Standstill
+    } else if split.stages[k].traction {
+        Mode::from_tsr(tsr)
+    } else if motor_power_w < -1.0 {
+        Mode::RegenerativeBraking
+    } else {
+        Mode::FrictionBraking
+    }
+}
