@@ -41,3 +41,27 @@ def run_json(cmd, **kw):
 
 
 os.environ.setdefault("PYTHONHASHSEED", "0")
+
+
+# --- FMUs ---------------------------------------------------------------------------------------
+DIST = pathlib.Path(os.environ.get("DIST_DIR", ROOT / "dist"))
+
+
+@pytest.fixture(scope="session")
+def plant_fmu() -> pathlib.Path:
+    """dist/HevPlant.fmu, built once per session by scripts/build-fmus (which honours
+    CARGO_TARGET_DIR and DIST_DIR), so the tests always see the current sources."""
+    subprocess.run([str(ROOT / "scripts" / "build-fmus"), "HevPlant"], cwd=ROOT, check=True)
+    path = DIST / "HevPlant.fmu"
+    assert path.is_file(), f"scripts/build-fmus did not write {path}"
+    return path
+
+
+@pytest.fixture(scope="session")
+def plant_dir(plant_fmu, tmp_path_factory) -> pathlib.Path:
+    """The plant FMU extracted once, for tests that drive it through fmpy's FMU2Slave."""
+    import fmpy
+
+    directory = tmp_path_factory.mktemp("HevPlant")
+    fmpy.extract(str(plant_fmu), str(directory))
+    return directory

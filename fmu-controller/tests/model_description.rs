@@ -12,7 +12,8 @@ fn repo() -> PathBuf {
 #[test]
 fn model_description_matches_the_variable_table() {
     let path = repo().join("modelDescription").join("HevController.xml");
-    fmi2_export::check_or_write_model_description(&INFO, &path, fmi2_export::bless_requested()).unwrap();
+    fmi2_export::check_or_write_model_description(&INFO, &path, fmi2_export::bless_requested())
+        .unwrap();
 }
 
 #[test]

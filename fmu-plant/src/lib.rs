@@ -1,1 +1,29 @@
-//! placeholder
+//! `HevPlant`: the dynamic parallel-hybrid vehicle plant of `hev-physics` as an FMI 2.0
+//! Co-Simulation FMU (SPEC 8, thesis 2.3).
+//!
+//! The crate is deliberately thin:
+//! - [`variables`] holds the one variable table ([`variables::INFO`]) from which the glue derives
+//!   the model description, the GUID, the set checks and the documentation;
+//! - [`model`] maps that table onto [`hev_physics::run::PlantRun`]: parameters build the vehicle
+//!   and the drive cycle at `fmi2ExitInitializationMode`, inputs become the
+//!   [`hev_physics::run::SplitCommand`] held over a communication step, outputs read the plant's
+//!   last signals and the run's summary figures;
+//! - [`setup`] resolves the `cycle` and `vehicle_file` parameters against the FMU's resources and
+//!   applies the vehicle overrides;
+//! - [`docs`] writes `documentation/index.html` and the variable table of
+//!   `docs/fmu-interface.md` from the table.
+//!
+//! The exported C functions come from [`fmi2_export::export_fmu!`]; this crate itself contains
+//! no `unsafe` code.
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+pub mod docs;
+pub mod model;
+pub mod setup;
+pub mod variables;
+
+pub use model::HevPlant;
+pub use variables::INFO;
+
+fmi2_export::export_fmu!(crate::model::HevPlant);

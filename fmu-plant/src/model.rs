@@ -1,0 +1,535 @@
+//! The mapping of the variable table onto [`PlantRun`]: the FMU model value the glue exports.
+
+use std::path::Path;
+
+use fmi2_export::{
+    BaseType, Context, FmuError, FmuModel, InstantiateContext, ModelInfo, StepOutcome,
+    check_real_value, times_match,
+};
+use hev_physics::cycle::Cycle;
+use hev_physics::params::{Vehicle, VehicleParams};
+use hev_physics::plant::{PlantInit, PlantOutputs, PlantState};
+use hev_physics::run::{PlantRun, SplitCommand};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+use crate::setup::{self, Overrides};
+use crate::variables::vr::{boolean, integer, real, string};
+use crate::variables::{INFO, LOG_PLANT, TSF_START};
+
+/// The FMU's parameters as set by the importer (start values until then).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Parameters {
+    /// `cycle`.
+    pub cycle: String,
+    /// `vehicle_file`.
+    pub vehicle_file: String,
+    /// `mu`.
+    pub mu: f64,
+    /// `soc_init`.
+    pub soc_init: f64,
+    /// The vehicle overrides (0 = the vehicle file's value).
+    pub overrides: Overrides,
+}
+
+impl Parameters {
+    /// The start values of the table.
+    fn start() -> Self {
+        Parameters {
+            cycle: start_string(string::CYCLE).to_owned(),
+            vehicle_file: start_string(string::VEHICLE_FILE).to_owned(),
+            mu: start_real(real::MU),
+            soc_init: start_real(real::SOC_INIT),
+            overrides: Overrides {
+                values_si: setup::VEHICLE_OVERRIDES
+                    .each_ref()
+                    .map(|o| start_real(o.value_reference)),
+            },
+        }
+    }
+}
+
+/// Start value of a Real variable of the table (0 when it has none).
+fn start_real(value_reference: u32) -> f64 {
+    match INFO
+        .variable(BaseType::Real, value_reference)
+        .and_then(|v| v.start())
+    {
+        Some(fmi2_export::StartValue::Real(x)) => x,
+        _ => 0.0,
+    }
+}
+
+/// Start value of a String variable of the table ("" when it has none).
+fn start_string(value_reference: u32) -> &'static str {
+    match INFO
+        .variable(BaseType::String, value_reference)
+        .and_then(|v| v.start())
+    {
+        Some(fmi2_export::StartValue::String(s)) => s,
+        _ => "",
+    }
+}
+
+/// A plant run in progress.
+///
+/// `hev_physics::Vehicle` (the validated parameters plus the tables derived from them) has no
+/// serde form, so the FMU state stores the vehicle's [`VehicleParams`] (overrides already
+/// applied) and deserialization derives the `Vehicle` again with [`Vehicle::new`]. That is a
+/// pure function of the parameters, so a restored state continues bit for bit like the run it
+/// was saved from, without reading any file again. The cycle is stored whole for the same
+/// reason: the state does not depend on files that may have changed since.
+#[derive(Debug, Clone)]
+pub struct Sim {
+    /// The run.
+    pub run: PlantRun,
+}
+
+/// The serialized form of [`Sim`] (field order matters: the FMU state format is positional).
+#[derive(Serialize)]
+struct SimRef<'a> {
+    vehicle_params: &'a VehicleParams,
+    cycle: &'a Cycle,
+    default_mu: f64,
+    max_step_s: f64,
+    soc_start: f64,
+    state: &'a PlantState,
+}
+
+/// Owned twin of [`SimRef`], for deserialization.
+#[derive(Deserialize)]
+struct SimOwned {
+    vehicle_params: VehicleParams,
+    cycle: Cycle,
+    default_mu: f64,
+    max_step_s: f64,
+    soc_start: f64,
+    state: PlantState,
+}
+
+impl Serialize for Sim {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let r = &self.run;
+        SimRef {
+            vehicle_params: &r.veh.params,
+            cycle: &r.cycle,
+            default_mu: r.default_mu,
+            max_step_s: r.max_step_s,
+            soc_start: r.soc_start,
+            state: &r.state,
+        }
+        .serialize(serializer)
+    }
+}
+
+impl<'de> Deserialize<'de> for Sim {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let o = SimOwned::deserialize(deserializer)?;
+        let veh = Vehicle::new(o.vehicle_params).map_err(|e| {
+            serde::de::Error::custom(format!("the saved vehicle is not valid: {e}"))
+        })?;
+        Ok(Sim {
+            run: PlantRun {
+                veh,
+                cycle: o.cycle,
+                default_mu: o.default_mu,
+                max_step_s: o.max_step_s,
+                soc_start: o.soc_start,
+                state: o.state,
+            },
+        })
+    }
+}
+
+impl Sim {
+    /// A run at rest built from the parameters and the initial inputs.
+    fn build(
+        params: &Parameters,
+        inputs: &SplitCommand,
+        resources: Option<&Path>,
+    ) -> Result<(Self, setup::Resolved), String> {
+        let resolved = setup::resolve(
+            &params.cycle,
+            &params.vehicle_file,
+            &params.overrides,
+            resources,
+        )?;
+        let mut init = PlantInit::from_vehicle(&resolved.vehicle, params.soc_init);
+        // The transfer case starts where the controller commands it at initialization.
+        init.split_front = inputs.tsf;
+        let run = PlantRun::new(
+            resolved.vehicle.clone(),
+            resolved.cycle.clone(),
+            params.mu,
+            init,
+        );
+        Ok((Sim { run }, resolved))
+    }
+}
+
+/// Where the model is in its life cycle, as far as it matters to the model (the glue keeps the
+/// full FMI state machine).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Stage {
+    /// Instantiated: parameters are only stored.
+    Instantiated,
+    /// In initialization mode: a provisional run answers the initial unknowns.
+    Initializing,
+    /// Initialized: the run is the plant.
+    Running,
+}
+
+/// The `HevPlant` model value: parameters, inputs and the run. It is the FMU state.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct HevPlant {
+    /// The FMU's resources folder (UTF-8, checked at instantiation).
+    resources: Option<String>,
+    /// Parameters.
+    params: Parameters,
+    /// Inputs, held over each communication step.
+    inputs: SplitCommand,
+    /// Life-cycle stage.
+    stage: Stage,
+    /// Experiment start time: the drive cycle's t = 0.
+    start_time_s: f64,
+    /// The run; `None` before initialization or while the parameters are not usable.
+    sim: Option<Sim>,
+}
+
+impl HevPlant {
+    fn resources(&self) -> Option<&Path> {
+        self.resources.as_deref().map(Path::new)
+    }
+
+    /// In initialization mode the initial unknowns must already reflect the parameters: rebuild
+    /// the provisional run after each change. A failure is kept quiet here (the parameters may be
+    /// half set) and reported by `fmi2ExitInitializationMode`.
+    fn refresh_provisional(&mut self) {
+        if self.stage == Stage::Initializing {
+            self.sim = Sim::build(&self.params, &self.inputs, self.resources())
+                .ok()
+                .map(|(sim, _)| sim);
+        }
+    }
+
+    /// The plant's last signals; at rest with the initial SOC when there is no run.
+    fn outputs(&self) -> PlantOutputs {
+        match &self.sim {
+            Some(sim) => sim.run.state.last,
+            None => PlantOutputs {
+                soc: self.params.soc_init,
+                rrsr: 0.5,
+                split_front: self.inputs.tsf,
+                ..PlantOutputs::default()
+            },
+        }
+    }
+
+    fn real_variable(value_reference: u32) -> Result<&'static fmi2_export::Variable, FmuError> {
+        INFO.variable(BaseType::Real, value_reference)
+            .ok_or_else(|| FmuError::unknown_value_reference("Real", value_reference))
+    }
+}
+
+impl FmuModel for HevPlant {
+    fn model_info() -> &'static ModelInfo {
+        &INFO
+    }
+
+    fn instantiate(ctx: &InstantiateContext<'_>) -> Result<Self, FmuError> {
+        let resources = match ctx.resource_dir() {
+            Some(dir) => Some(
+                dir.to_str()
+                    .ok_or_else(|| {
+                        FmuError::error(format!(
+                            "the resource folder {} is not valid UTF-8",
+                            dir.display()
+                        ))
+                    })?
+                    .to_owned(),
+            ),
+            None => None,
+        };
+        ctx.log(LOG_PLANT, &format!("resources at {resources:?}"));
+        Ok(HevPlant {
+            resources,
+            params: Parameters::start(),
+            inputs: SplitCommand {
+                tsr: start_real(real::TSR),
+                tsf: TSF_START,
+                regen_enabled: true,
+                torque_reduction: start_real(real::TORQUE_REDUCTION),
+            },
+            stage: Stage::Instantiated,
+            start_time_s: 0.0,
+            sim: None,
+        })
+    }
+
+    fn setup_experiment(
+        &mut self,
+        _ctx: &Context<'_>,
+        start_time: f64,
+        _stop_time: Option<f64>,
+        _tolerance: Option<f64>,
+    ) -> Result<(), FmuError> {
+        self.start_time_s = start_time;
+        Ok(())
+    }
+
+    fn enter_initialization_mode(&mut self, _ctx: &Context<'_>) -> Result<(), FmuError> {
+        self.stage = Stage::Initializing;
+        self.refresh_provisional();
+        Ok(())
+    }
+
+    fn exit_initialization_mode(&mut self, ctx: &Context<'_>) -> Result<(), FmuError> {
+        // Always from the parameters as they are now: the one authoritative read of the files.
+        let (sim, resolved) = Sim::build(&self.params, &self.inputs, self.resources())
+            .map_err(|e| FmuError::error(format!("cannot initialize: {e}")))?;
+        ctx.log(
+            LOG_PLANT,
+            &format!(
+                "cycle '{}' from {} ({} s, {} samples{}); vehicle '{}' from {}, test mass {} kg",
+                resolved.cycle.name,
+                resolved.cycle_source,
+                resolved.cycle.duration_s(),
+                resolved.cycle.time_s.len(),
+                if resolved.cycle.mu.is_some() {
+                    ", with mu"
+                } else {
+                    ""
+                },
+                resolved.vehicle.params.name,
+                resolved.vehicle_source,
+                resolved.vehicle.mass_kg
+            ),
+        );
+        self.sim = Some(sim);
+        self.stage = Stage::Running;
+        Ok(())
+    }
+
+    fn do_step(&mut self, ctx: &Context<'_>, t: f64, h: f64) -> Result<StepOutcome, FmuError> {
+        let sim = self
+            .sim
+            .as_mut()
+            .ok_or_else(|| FmuError::error("the plant was not initialized"))?;
+        let run = &mut sim.run;
+        // Plant time follows the master's clock exactly (no drift from summed steps).
+        let t_plant = t - self.start_time_s;
+        run.state.time_s = t_plant;
+        let end = run.cycle.duration_s();
+        if t_plant + h <= end || times_match(t_plant + h, end) {
+            run.advance(h, &self.inputs);
+            return Ok(StepOutcome::Complete);
+        }
+        // The step reaches past the end of the drive cycle: drive to its end and ask to stop.
+        let remaining = end - t_plant;
+        if remaining > 0.0 && !times_match(t_plant, end) {
+            run.advance(remaining, &self.inputs);
+        }
+        let reached = self.start_time_s + t_plant.max(end);
+        let reason = format!(
+            "end of the drive cycle '{}' at {end} s (simulation time {reached} s)",
+            run.cycle.name
+        );
+        ctx.log(LOG_PLANT, &reason);
+        Ok(StepOutcome::terminate_at(reached, reason))
+    }
+
+    fn get_real(&self, vr: u32) -> Result<f64, FmuError> {
+        let p = &self.params;
+        if let Some(i) = setup::override_index(vr) {
+            return Ok(p.overrides.values_si[i]);
+        }
+        let o = self.outputs();
+        let summary = self.sim.as_ref().map(|s| s.run.summary());
+        let figure = |f: fn(&hev_physics::run::RunSummary) -> f64| summary.as_ref().map_or(0.0, f);
+        Ok(match vr {
+            real::MU => p.mu,
+            real::SOC_INIT => p.soc_init,
+            real::VEHICLE_MASS => self.sim.as_ref().map_or(0.0, |s| s.run.veh.mass_kg),
+            real::CYCLE_DURATION => self.sim.as_ref().map_or(0.0, |s| s.run.cycle.duration_s()),
+            real::TSR => self.inputs.tsr,
+            real::TSF => self.inputs.tsf,
+            real::TORQUE_REDUCTION => self.inputs.torque_reduction,
+            real::VEHICLE_SPEED => o.speed_m_per_s,
+            real::REFERENCE_SPEED => o.reference_speed_m_per_s,
+            real::ACCELERATION => o.accel_m_per_s2,
+            real::TORQUE_DEMAND => o.torque_demand_nm,
+            real::TORQUE_APPLIED => o.torque_applied_nm,
+            real::SOC => o.soc,
+            real::WHEEL_SPEED_FRONT => o.wheel_speed_front_rad_s,
+            real::WHEEL_SPEED_REAR => o.wheel_speed_rear_rad_s,
+            real::SLIP_FRONT => o.slip_front,
+            real::SLIP_REAR => o.slip_rear,
+            real::RRSR => o.rrsr,
+            real::SPLIT_FRONT => o.split_front,
+            real::FUEL_RATE => o.fuel_rate_g_per_s * 1e-3,
+            real::FUEL_MASS => o.fuel_mass_kg,
+            real::DISTANCE => o.distance_m,
+            real::ENGINE_TORQUE => o.engine_torque_nm,
+            real::ENGINE_SPEED => o.engine_speed_rad_s,
+            real::MOTOR_TORQUE => o.motor_torque_nm,
+            real::MOTOR_SPEED => o.motor_speed_rad_s,
+            real::BATTERY_CURRENT => o.battery_current_a,
+            real::BATTERY_VOLTAGE => o.battery_voltage_v,
+            real::BATTERY_POWER => o.battery_power_w,
+            real::BATTERY_TEMPERATURE => o.battery_temperature_k,
+            real::COOLANT_TEMPERATURE => o.coolant_temperature_k,
+            real::BRAKE_TORQUE_FRONT => o.brake_torque_front_nm,
+            real::BRAKE_TORQUE_REAR => o.brake_torque_rear_nm,
+            real::HEAT_INDEX => o.heat_index,
+            real::MEAN_SLIP => figure(|s| s.mean_slip_pct) / 100.0,
+            real::SPEED_RMS_ERROR => figure(|s| s.speed_rms_error_kmh) / 3.6,
+            real::ENERGY_BALANCE_ERROR => figure(|s| s.energy_balance_error_pct) / 100.0,
+            real::FUEL_CONSUMPTION => figure(|s| s.fuel_l_per_100km),
+            real::REGEN_ENERGY => figure(|s| s.regen_energy_j),
+            real::BATTERY_ENERGY_CHANGE => figure(|s| s.battery_energy_change_j),
+            _ => return Err(FmuError::unknown_value_reference("Real", vr)),
+        })
+    }
+
+    fn set_real(&mut self, vr: u32, value: f64) -> Result<(), FmuError> {
+        let value = check_real_value(Self::real_variable(vr)?, value)?;
+        if let Some(i) = setup::override_index(vr) {
+            self.params.overrides.values_si[i] = value;
+        } else {
+            match vr {
+                real::MU => self.params.mu = value,
+                real::SOC_INIT => self.params.soc_init = value,
+                real::TSR => self.inputs.tsr = value,
+                real::TSF => self.inputs.tsf = value,
+                real::TORQUE_REDUCTION => self.inputs.torque_reduction = value,
+                _ => return Err(FmuError::unknown_value_reference("Real", vr)),
+            }
+        }
+        self.refresh_provisional();
+        Ok(())
+    }
+
+    fn get_integer(&self, vr: u32) -> Result<i32, FmuError> {
+        let o = self.outputs();
+        match vr {
+            integer::GEAR => Ok(i32::from(o.gear)),
+            integer::MODE => Ok(i32::from(o.mode)),
+            integer::ENGINE_STARTS => Ok(self.sim.as_ref().map_or(0, |s| {
+                i32::try_from(s.run.state.engine_starts).unwrap_or(i32::MAX)
+            })),
+            _ => Err(FmuError::unknown_value_reference("Integer", vr)),
+        }
+    }
+
+    fn get_boolean(&self, vr: u32) -> Result<bool, FmuError> {
+        match vr {
+            boolean::REGEN_ENABLE => Ok(self.inputs.regen_enabled),
+            boolean::ENGINE_ON => Ok(self.outputs().engine_on),
+            _ => Err(FmuError::unknown_value_reference("Boolean", vr)),
+        }
+    }
+
+    fn set_boolean(&mut self, vr: u32, value: bool) -> Result<(), FmuError> {
+        match vr {
+            boolean::REGEN_ENABLE => self.inputs.regen_enabled = value,
+            _ => return Err(FmuError::unknown_value_reference("Boolean", vr)),
+        }
+        self.refresh_provisional();
+        Ok(())
+    }
+
+    fn get_string(&self, vr: u32) -> Result<String, FmuError> {
+        match vr {
+            string::CYCLE => Ok(self.params.cycle.clone()),
+            string::VEHICLE_FILE => Ok(self.params.vehicle_file.clone()),
+            _ => Err(FmuError::unknown_value_reference("String", vr)),
+        }
+    }
+
+    fn set_string(&mut self, vr: u32, value: &str) -> Result<(), FmuError> {
+        match vr {
+            string::CYCLE => self.params.cycle = value.to_owned(),
+            string::VEHICLE_FILE => self.params.vehicle_file = value.to_owned(),
+            _ => return Err(FmuError::unknown_value_reference("String", vr)),
+        }
+        self.refresh_provisional();
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fmi2_export::{GlueState, Snapshot, deserialize_snapshot, serialize_snapshot};
+
+    fn plant_on_udds() -> HevPlant {
+        let veh = Vehicle::default_vehicle();
+        let init = PlantInit::from_vehicle(&veh, 0.55);
+        let cycle = Cycle::builtin("udds").expect("built-in udds");
+        HevPlant {
+            resources: Some("/nowhere".to_owned()),
+            params: Parameters::start(),
+            inputs: SplitCommand {
+                tsr: 0.7,
+                tsf: TSF_START,
+                regen_enabled: true,
+                torque_reduction: 0.0,
+            },
+            stage: Stage::Running,
+            start_time_s: 0.0,
+            sim: Some(Sim {
+                run: PlantRun::new(veh, cycle, 0.9, init),
+            }),
+        }
+    }
+
+    fn advance(p: &mut HevPlant, seconds: usize) {
+        let inputs = p.inputs;
+        let run = &mut p.sim.as_mut().expect("running").run;
+        for _ in 0..seconds {
+            run.advance(1.0, &inputs);
+        }
+    }
+
+    #[test]
+    fn the_serialized_state_rebuilds_the_vehicle_and_continues_bit_for_bit() {
+        let mut plant = plant_on_udds();
+        advance(&mut plant, 40);
+        let snapshot = Snapshot {
+            glue: GlueState::instantiated(),
+            model: plant.clone(),
+        };
+        let blob = serialize_snapshot(&snapshot, &INFO.guid()).expect("serialize");
+        let mut restored: HevPlant = deserialize_snapshot(&blob, &INFO.guid())
+            .expect("deserialize")
+            .model;
+        advance(&mut plant, 20);
+        advance(&mut restored, 20);
+        let (a, b) = (
+            &plant.sim.as_ref().expect("sim").run,
+            &restored.sim.as_ref().expect("sim").run,
+        );
+        assert!(a.state.speed_m_per_s > 1.0, "the comparison covers driving");
+        assert_eq!(a.state, b.state);
+        assert_eq!(a.veh.params, b.veh.params);
+        assert_eq!(a.veh.mass_kg.to_bits(), b.veh.mass_kg.to_bits());
+        assert_eq!(a.cycle, b.cycle);
+        assert_eq!(plant.params, restored.params);
+    }
+
+    #[test]
+    fn a_state_with_an_invalid_vehicle_is_refused() {
+        let mut plant = plant_on_udds();
+        if let Some(sim) = plant.sim.as_mut() {
+            sim.run.veh.params.final_drive.ratio = -1.0;
+        }
+        let snapshot = Snapshot {
+            glue: GlueState::instantiated(),
+            model: plant,
+        };
+        let blob = serialize_snapshot(&snapshot, &INFO.guid()).expect("serialize");
+        // postcard reports custom deserialization errors without their text, so only the
+        // refusal itself can be checked here.
+        let e = deserialize_snapshot::<HevPlant>(&blob, &INFO.guid()).unwrap_err();
+        assert!(e.contains("cannot be decoded"), "{e}");
+    }
+}
