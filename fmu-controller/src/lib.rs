@@ -5,6 +5,8 @@
 //! file is the String `tables_provenance`.
 #![forbid(unsafe_code)]
 
+pub mod docs;
+
 use std::path::{Path, PathBuf};
 
 use fmi2_export::{

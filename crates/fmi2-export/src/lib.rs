@@ -58,6 +58,7 @@
 #![warn(missing_docs)]
 #![deny(unsafe_op_in_unsafe_fn)]
 
+mod doc_tool;
 mod error;
 #[doc(hidden)]
 pub mod exports;
@@ -77,6 +78,10 @@ mod uri;
 mod validate;
 mod xml;
 
+pub use doc_tool::{
+    doc_tool_main, markdown_begin_marker, markdown_end_marker, markdown_variable_table,
+    run_doc_tool, splice_markdown_table,
+};
 pub use error::{FmuError, StepOutcome, check_integer_value, check_real_value};
 pub use fmu::FmuModel;
 pub use fmu_state::{

@@ -3,6 +3,7 @@
 
 pub mod compare;
 pub mod dpm_bench;
+pub mod extract;
 pub mod plots;
 pub mod problems;
 pub mod rules;

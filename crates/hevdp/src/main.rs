@@ -32,6 +32,17 @@ enum Command {
     Solve(SolveArgs),
     /// Solve the three problems and print the thesis Table 3.3 analogue.
     Compare(CompareArgs),
+    /// Derive the controller's lookup tables from the optimal traces (rule extraction).
+    Tables(TablesArgs),
+}
+
+#[derive(Args)]
+struct TablesArgs {
+    #[command(flatten)]
+    case: CaseArgs,
+    /// Table file to write (the controller FMU reads fmu-controller/resources/tables.json).
+    #[arg(long)]
+    out: PathBuf,
 }
 
 #[derive(Args, Clone)]
@@ -254,12 +265,33 @@ fn compare(args: &CompareArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn tables(args: &TablesArgs) -> anyhow::Result<()> {
+    let mut results = Vec::new();
+    for problem in [ProblemKind::Em, ProblemKind::Vsc, ProblemKind::Concurrent] {
+        results.push(problems::solve(&solve_config(problem, &args.case)?)?);
+    }
+    let (set, report) =
+        hevdp::extract::derive_tables(&results[0], &results[1], &results[2], args.case.mu)?;
+    if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    set.save(&args.out)?;
+    println!(
+        "{}",
+        serde_json::to_string(
+            &serde_json::json!({"out": args.out, "empty_bins_filled": report.empty_bins})
+        )?
+    );
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::BenchDpm(args) => bench_dpm(args),
         Command::Solve(args) => solve(args),
         Command::Compare(args) => compare(args),
+        Command::Tables(args) => tables(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

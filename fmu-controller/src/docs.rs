@@ -1,0 +1,38 @@
+//! Prose of HevController's generated `documentation/index.html`.
+
+/// What the FMU is and how it decides, appended to the glue's generated variable list.
+pub const PROSE_HTML: &str = r#"<h2>What it is</h2>
+<p>HevController is the supervisory controller of a parallel hybrid vehicle (thesis chapters 4
+and 5.2.1). Every communication step it reads the plant's torque demand, SOC, vehicle and wheel
+speeds and wheel slips, and commands the torque split ratio <code>tsr</code> (engine share of the
+wheel torque, 0 motor only, 1 engine only, above 1 the engine also charges), the torque split
+factor <code>tsf</code> (front axle share), <code>regen_enable</code> and a traction
+<code>torque_reduction</code>. The commands computed at a communication point are held over the
+following step.</p>
+<h2>Strategies (parameter <code>strategy</code>)</h2>
+<ul>
+<li><b>0 baseline</b>: a rule-based, charge-sustaining controller: electric drive at low wheel
+power (engine start/stop with hysteresis), engine load-point shift towards <code>soc_target</code>,
+motor assist at high power, engine off and regeneration when braking, static front share.</li>
+<li><b>1 EM only</b>: thesis Table 4.1 on SOC<sub>diff</sub> = SOC - SOC<sub>desired</sub>(T<sub>dem</sub>)
+from the 1-D table: normal mode within <code>soc_diff_cr</code>, charging mode below it,
+discharging mode and mechanical braking above it. The energy manager runs every
+<code>em_period_s</code>, slower than the stability controller (thesis 5.2.1).</li>
+<li><b>2 VSC only</b>: a PI controller on the slip error against slip<sub>desired</sub>(T<sub>dem</sub>)
+from the 1-D table moves the front share towards the axle that slips less, and above
+<code>slip_cr</code> reduces the traction torque.</li>
+<li><b>3 concurrent</b>: the 2-D tables (desired slip by torque demand and SOC, desired SOC by
+torque demand and slip), the thresholds <code>soc_diff_cr1</code> (slip above <code>slip_cr</code>)
+and <code>soc_diff_cr2</code> (slip below) (thesis Figs. 4.9, 4.10), and the cross rules of thesis
+4.3: a torque reduction while the engine drives alone switches to electric drive, and high slip
+while braking enables regeneration even in mechanical-braking mode.</li>
+</ul>
+<h2>Tables</h2>
+<p>The DP-derived tables are read at <code>fmi2Instantiate</code> from
+<code>resources/tables.json</code> (written by <code>hevdp tables</code>); a missing or malformed
+file makes instantiation fail with a log line naming the file and the problem. The parameter
+<code>tables_file</code> may name another file, absolute or relative to the resources folder, read
+at <code>fmi2ExitInitializationMode</code>. <code>tables_provenance</code> tells where the loaded
+tables came from. The format is described in the project's <code>docs/tables.md</code>.</p>
+<p>Thresholds and gains are tunable: they may be changed between communication steps. NaN,
+infinite and out-of-range values are rejected with fmi2Error and a log line.</p>"#;
