@@ -323,6 +323,11 @@ where
                 .eval_row(ctx.stage, ctx.k, u, Row { x0, rest }, &mut out);
         }
         let cost = &cost_buffer[..n];
+        // A model marks an input it does not offer at this stage by an infeasible row: nothing
+        // of it can enter the optimum, so skip the interpolation.
+        if cost.iter().all(|&c| c == f64::INFINITY) {
+            continue;
+        }
         let next: [&[f64]; NX] = std::array::from_fn(|d| &next_buffers[d][..n]);
         let flat = u.flat as f64;
         let mut nan_seen = false;
@@ -895,11 +900,34 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
             return Err(DpError::Infeasible {
                 stage: k,
                 reason: format!(
-                    "the final window is reachable from no grid state of stage {k} (level set > 0 everywhere)"
+                    "the final window is reachable from no grid state of stage {k} (level set > 0 everywhere){}",
+                    self.narrow_window_hint()
                 ),
             });
         }
         Ok(())
+    }
+
+    /// A hint for an infeasible level-set solve whose window is narrower than two grid steps in
+    /// some dimension: the level set is interpolated linearly, such a window has no grid point
+    /// of negative level, and interpolation errors then read as "unreachable".
+    fn narrow_window_hint(&self) -> String {
+        let grids = self.space().grids();
+        let narrow: Vec<String> = (0..NX)
+            .filter(|&d| {
+                let w = self.problem.final_window[d];
+                w.hi - w.lo < 2.0 * grids[d].step() * (1.0 - 1e-9)
+            })
+            .map(|d| format!("state {d}"))
+            .collect();
+        if narrow.is_empty() {
+            String::new()
+        } else {
+            format!(
+                "; note: the final window of {} spans less than two grid steps, which the level-set method cannot resolve: refine that grid or widen the window",
+                narrow.join(", ")
+            )
+        }
     }
 
     fn line_cost<'s>(&self, values: &'s [f64], k: usize) -> LineCost<'s> {
@@ -1109,7 +1137,8 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
                     return Err(DpError::Infeasible {
                         stage: 0,
                         reason: format!(
-                            "the final window cannot be reached from the initial state (level {level})"
+                            "the final window cannot be reached from the initial state (level {level}){}",
+                            self.narrow_window_hint()
                         ),
                     });
                 }

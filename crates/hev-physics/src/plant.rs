@@ -86,8 +86,11 @@ pub struct EnergyLedger {
     pub tyre_slip_loss_j: f64,
     pub aero_j: f64,
     pub rolling_j: f64,
-    /// Plastic events: gear shifts, split changes, engine stops and declutching.
+    /// Plastic events: synchroniser losses of upshifts, split changes, engine stops and
+    /// declutching (net of the energy the motor put into rev matching, booked below).
     pub event_loss_j: f64,
+    /// Energy the motor supplied to synchronise the shaft on downshifts.
+    pub synchronisation_j: f64,
     /// Motor energy recovered by braking (electrical, at the motor terminals).
     pub regen_j: f64,
     /// Kinetic energy of the vehicle and every rotating part at the start.
@@ -401,38 +404,46 @@ pub fn plant_step(veh: &Vehicle, state: &PlantState, input: &PlantInput, dt_s: f
     };
     let traction = applied > 0.0;
 
-    // --- gear, split and engine state: constraint changes are plastic events ----------------
+    // --- gear, split and engine state ------------------------------------------------------------
+    // A gear shift synchronises the shaft to the new gear's speed with the clutch open: the
+    // wheels do not feel it. An upshift's surplus shaft energy is dissipated in the synchroniser;
+    // a downshift's deficit is supplied by the motor (rev matching), drawn from the battery like
+    // an engine start. A split change moves the shaft constraint a little every step; it is
+    // imposed as a plastic impact that conserves angular momentum.
     let ke_before_events = kinetic_energy_j(veh, &s);
     let new_gear = driveline::next_gear(veh, s.gear, s.speed_m_per_s, applied);
-    let (new_split, split_mean) = driveline::clutch_response(veh, s.split_front, tsf, dt);
-    let _ = split_mean;
+    let (new_split, _) = driveline::clutch_response(veh, s.split_front, tsf, dt);
     let shaft_old = s.shaft_speed_rad_s;
     let js_old = shaft_inertia(veh, &s);
+    let shifted = new_gear != s.gear;
     s.gear = new_gear;
     s.split_front = new_split;
     let g = veh.overall_ratio(s.gear);
     let c = (g * s.split_front, g * (1.0 - s.split_front));
     if s.gear == 0 {
         s.shaft_speed_rad_s = 0.0;
+    } else if shifted || js_old <= 0.0 {
+        s.shaft_speed_rad_s = (c.0 * s.axle_speed_rad_s.0 + c.1 * s.axle_speed_rad_s.1).max(0.0);
     } else {
         let js = shaft_inertia(veh, &s);
-        // the shaft carries the momentum it had (none if it was in neutral)
-        let shaft_momentum_speed = if js_old > 0.0 {
-            shaft_old * js_old / js
-        } else {
-            c.0 * s.axle_speed_rad_s.0 + c.1 * s.axle_speed_rad_s.1
-        };
         let (axle, shaft) =
-            impose_shaft_constraint(ja, js, s.axle_speed_rad_s, shaft_momentum_speed, c);
+            impose_shaft_constraint(ja, js, s.axle_speed_rad_s, shaft_old * js_old / js, c);
         s.axle_speed_rad_s = (axle.0.max(0.0), axle.1.max(0.0));
         s.shaft_speed_rad_s = shaft.max(0.0);
     }
-    s.ledger.event_loss_j += ke_before_events - kinetic_energy_j(veh, &s);
+    let event_energy = ke_before_events - kinetic_energy_j(veh, &s);
+    if event_energy >= 0.0 {
+        s.ledger.event_loss_j += event_energy;
+    } else {
+        s.crank_energy_pending_j += -event_energy;
+        s.ledger.synchronisation_j += -event_energy;
+    }
 
     let shaft = s.shaft_speed_rad_s;
     let engine_wanted = tsr > 0.0;
     let ke_before_engine = kinetic_energy_j(veh, &s);
     let mut rev_match_fuel_j = 0.0;
+    let mut crank_added_j = 0.0;
     match (s.engine, engine_wanted) {
         (EngineState::Off, true) => {
             s.engine_starts += 1;
@@ -446,7 +457,8 @@ pub fn plant_step(veh: &Vehicle, state: &PlantState, input: &PlantInput, dt_s: f
             } else {
                 idle
             };
-            s.crank_energy_pending_j += 0.5 * je * w * w;
+            crank_added_j = 0.5 * je * w * w;
+            s.crank_energy_pending_j += crank_added_j;
         }
         (EngineState::Idling, true) if traction && s.gear > 0 && shaft >= idle => {
             s.engine = EngineState::Coupled;
@@ -469,13 +481,9 @@ pub fn plant_step(veh: &Vehicle, state: &PlantState, input: &PlantInput, dt_s: f
     let ke_after_engine = kinetic_energy_j(veh, &s);
     // Starting (crank) and rev-matching put energy into the engine's inertia; stopping and
     // declutching above idle take it out (a loss).
-    let crank_now = if s.engine_starts > state.engine_starts {
-        s.crank_energy_pending_j - state.crank_energy_pending_j
-    } else {
-        0.0
-    };
-    let engine_event =
-        ke_before_engine - ke_after_engine + crank_now + rev_match_fuel_j * REV_MATCH_EFFICIENCY;
+    let engine_event = ke_before_engine - ke_after_engine
+        + crank_added_j
+        + rev_match_fuel_j * REV_MATCH_EFFICIENCY;
     s.ledger.event_loss_j += engine_event;
     if rev_match_fuel_j > 0.0 {
         s.ledger.fuel_j += rev_match_fuel_j;

@@ -316,6 +316,17 @@ fn tabulate_stage(
             st.slip[i] = ws.mean_abs_slip();
         }
     }
+    // Off traction, TSR only says whether the engine runs: every positive TSR gives the same
+    // step. Offer the first positive one only, so the solver does not evaluate duplicates.
+    if !st.traction
+        && let Some(first_on) = tsr_values.iter().position(|&v| v > 0.0)
+    {
+        for (t, &tsr) in tsr_values.iter().enumerate().skip(first_on + 1) {
+            if tsr > 0.0 {
+                st.feasible[t * SPLIT_POINTS..(t + 1) * SPLIT_POINTS].fill(false);
+            }
+        }
+    }
     st
 }
 

@@ -1,0 +1,285 @@
+//! Invariants of the thesis problems on the simplified model (SPEC 5, issue tests).
+
+use hev_dp::{BoundaryMethod, Grid, Problem, Window};
+use hev_physics::Vehicle;
+use hev_physics::cycle::Cycle;
+use hev_physics::simplified::{SimplifiedState, SplitInput, exogenous_from_cycle, simplified_step};
+use hevdp::problems::{self, GridSizes, SolveConfig};
+use hevdp::thesis::{EmModel, ProblemKind, SplitModel};
+
+fn short_cycle(seconds: usize) -> Cycle {
+    let c = Cycle::builtin("udds").unwrap();
+    Cycle {
+        name: format!("udds-{seconds}s"),
+        time_s: c.time_s[..=seconds].to_vec(),
+        speed_mps: c.speed_mps[..=seconds].to_vec(),
+        mu: None,
+    }
+}
+
+fn config(
+    problem: ProblemKind,
+    cycle: &Cycle,
+    grid: GridSizes,
+    boundary: Option<BoundaryMethod>,
+) -> SolveConfig {
+    let vehicle = Vehicle::default_vehicle();
+    let exo = exogenous_from_cycle(&vehicle, cycle, 1.0, 0.9).unwrap();
+    SolveConfig {
+        problem,
+        vehicle,
+        cycle_name: cycle.name.clone(),
+        exo,
+        slip_weight_g: problems::DEFAULT_SLIP_WEIGHT_G,
+        grid,
+        boundary,
+        progress: false,
+    }
+}
+
+#[test]
+fn em_cost_to_go_does_not_rise_with_soc() {
+    // More charge never costs more fuel to finish the cycle in the window: J_0 is non-increasing
+    // in SOC wherever it is feasible.
+    let veh = Vehicle::default_vehicle();
+    let cycle = short_cycle(300);
+    let exo = exogenous_from_cycle(&veh, &cycle, 1.0, 0.9).unwrap();
+    let tsr = Grid::new(0.0, 2.0, 21).unwrap();
+    let split = SplitModel::new(&veh, exo.clone(), tsr.values(), true, 1.0);
+    let problem = Problem::<1, 1>::builder()
+        .state_grids([Grid::new(0.4, 0.7, 61).unwrap()])
+        .input_grids([tsr])
+        .stages(exo.len())
+        .initial_state([0.5])
+        .final_window([Window::new(0.5, 0.51)])
+        .boundary(BoundaryMethod::Line)
+        .build()
+        .unwrap();
+    let sol = problem
+        .solve(&EmModel {
+            split: &split,
+            tsf: veh.default_tsf,
+        })
+        .unwrap();
+    let j0 = sol.maps.cost_to_go(0);
+    let feasible: Vec<f64> = j0.iter().copied().filter(|&j| j < 999.0).collect();
+    assert!(
+        feasible.len() > 10,
+        "too few feasible states: {}",
+        feasible.len()
+    );
+    for w in feasible.windows(2) {
+        assert!(
+            w[1] <= w[0] + 1e-6,
+            "cost-to-go rises with SOC: {} -> {}",
+            w[0],
+            w[1]
+        );
+    }
+    // and the spread is real: charge is worth fuel
+    assert!(feasible.first().unwrap() > feasible.last().unwrap());
+}
+
+#[test]
+fn forward_traces_respect_every_bound() {
+    let cycle = short_cycle(400);
+    for problem in [ProblemKind::Em, ProblemKind::Vsc, ProblemKind::Concurrent] {
+        let grid = GridSizes {
+            soc: 61,
+            rrsr: 41,
+            tsr: 11,
+            tsf: 6,
+        };
+        let r = problems::solve(&config(problem, &cycle, grid, None)).unwrap();
+        for row in &r.trace {
+            assert!(
+                (0.4..=0.7).contains(&row.soc),
+                "{problem:?} soc {}",
+                row.soc
+            );
+            assert!(
+                (0.3..=0.7).contains(&row.rrsr),
+                "{problem:?} rrsr {}",
+                row.rrsr
+            );
+            assert!((0.0..=2.0).contains(&row.tsr) && (0.0..=1.0).contains(&row.tsf));
+            assert!(row.fuel_rate_g_per_s >= 0.0 && row.slip >= 0.0);
+        }
+        let s = &r.summary;
+        assert!(s.cost.is_finite() && s.fuel_g > 0.0);
+        if problem != ProblemKind::Vsc {
+            assert!(
+                (problems::SOC_FINAL.0 - 1e-6..=problems::SOC_FINAL.1 + 1e-6).contains(&s.soc_end),
+                "{problem:?} {}",
+                s.soc_end
+            );
+        }
+    }
+}
+
+#[test]
+fn infeasible_cycle_is_a_clear_error_not_nan() {
+    // 0 -> 20 m/s in 2 s on snow: |a| > mu g.
+    let cycle = Cycle {
+        name: "too-hard".into(),
+        time_s: (0..6).map(f64::from).collect(),
+        speed_mps: vec![0.0, 10.0, 20.0, 20.0, 10.0, 0.0],
+        mu: None,
+    };
+    let vehicle = Vehicle::default_vehicle();
+    let exo = exogenous_from_cycle(&vehicle, &cycle, 1.0, 0.3).unwrap();
+    for problem in [ProblemKind::Em, ProblemKind::Vsc, ProblemKind::Concurrent] {
+        let cfg = SolveConfig {
+            problem,
+            vehicle: vehicle.clone(),
+            cycle_name: cycle.name.clone(),
+            exo: exo.clone(),
+            slip_weight_g: 20.0,
+            grid: GridSizes {
+                soc: 61,
+                rrsr: 41,
+                tsr: 11,
+                tsf: 6,
+            },
+            boundary: None,
+            progress: false,
+        };
+        let e = problems::solve(&cfg).unwrap_err().to_string();
+        assert!(e.contains("no feasible path"), "{problem:?}: {e}");
+        assert!(!e.contains("NaN"), "{e}");
+    }
+}
+
+#[test]
+fn boundary_line_at_61_points_agrees_with_241_points() {
+    // The solver's claim, on the dpm benchmark: 61 SOC points with the boundary line are within
+    // 0.2 % of 241 points.
+    let fuel = |soc_points: usize| {
+        let cfg = hevdp::dpm_bench::BenchConfig {
+            soc_points,
+            ..Default::default()
+        };
+        hevdp::dpm_bench::run(&cfg).unwrap().fuel_kg
+    };
+    let (coarse, fine) = (fuel(61), fuel(241));
+    let rel = (coarse - fine).abs() / fine;
+    eprintln!(
+        "dpm benchmark on UDDS with the boundary line: 61 points {coarse:.6} kg, 241 points {fine:.6} kg ({:.3} %)",
+        100.0 * rel
+    );
+    assert!(rel < 0.002, "{coarse} vs {fine}");
+    // The thesis EM problem converges more slowly (its cost-to-go bends more, with the idle and
+    // fuel-cut operating points): measured 0.29 % at 61 points; keep it within 0.5 %.
+    let cycle = Cycle::builtin("udds").unwrap();
+    let em = |soc: usize| {
+        let grid = GridSizes {
+            soc,
+            ..Default::default()
+        };
+        problems::solve(&config(
+            ProblemKind::Em,
+            &cycle,
+            grid,
+            Some(BoundaryMethod::Line),
+        ))
+        .unwrap()
+        .summary
+        .fuel_g
+    };
+    let (coarse, fine) = (em(61), em(241));
+    let rel = (coarse - fine).abs() / fine;
+    eprintln!(
+        "EM problem on UDDS with the boundary line: 61 points {coarse:.3} g, 241 points {fine:.3} g ({:.3} %)",
+        100.0 * rel
+    );
+    assert!(rel < 0.005, "{coarse} vs {fine}");
+}
+
+#[test]
+fn tabulated_transitions_match_the_exact_simplified_step() {
+    // The DP interpolates the split model on a grid of realised splits; at grid states it must
+    // agree with the exact step.
+    let veh = Vehicle::default_vehicle();
+    let cycle = Cycle::builtin("ftp75").unwrap();
+    let exo = exogenous_from_cycle(&veh, &cycle, 1.0, 0.5).unwrap();
+    let tsr: Vec<f64> = (0..21).map(|i| 0.1 * i as f64).collect();
+    let split = SplitModel::new(&veh, exo.clone(), tsr.clone(), true, 1.0);
+    let (mut compared, mut fuel_err, mut soc_err, mut slip_err) = (0, 0.0f64, 0.0f64, 0.0f64);
+    for k in (0..exo.len() - 1).step_by(7) {
+        for (t, &tsr_v) in tsr.iter().enumerate().step_by(4) {
+            for &tsf in &[0.0, 0.3, 0.6, 1.0] {
+                for &rrsr in &[0.49, 0.5, 0.51] {
+                    let Some((soc_next, _, fuel, slip)) = split.transition(k, t, tsf, 0.55, rrsr)
+                    else {
+                        continue;
+                    };
+                    let exact = simplified_step(
+                        &veh,
+                        &SimplifiedState { soc: 0.55, rrsr },
+                        &SplitInput { tsr: tsr_v, tsf },
+                        &exo[k],
+                        &exo[k + 1],
+                        1.0,
+                    );
+                    if exact.infeasible.is_some() {
+                        continue;
+                    }
+                    compared += 1;
+                    fuel_err = fuel_err.max((fuel - exact.fuel_g).abs() / exact.fuel_g.max(0.05));
+                    soc_err = soc_err.max((soc_next - exact.next.soc).abs());
+                    slip_err = slip_err.max((slip - exact.mean_abs_slip).abs());
+                }
+            }
+        }
+    }
+    eprintln!(
+        "{compared} pairs: fuel {fuel_err:.2e} (relative), soc {soc_err:.2e}, slip {slip_err:.2e}"
+    );
+    assert!(compared > 1000);
+    assert!(fuel_err < 0.02, "fuel {fuel_err}");
+    assert!(soc_err < 2e-5, "soc {soc_err}");
+    assert!(slip_err < 5e-4, "slip {slip_err}");
+}
+
+#[test]
+fn committed_controller_tables_are_what_hevdp_tables_produces() {
+    if cfg!(debug_assertions) {
+        eprintln!(
+            "skipped in a debug build (three full FTP-75 solves): run the tests with --release"
+        );
+        return;
+    }
+    let cycle = Cycle::builtin("ftp75").unwrap();
+    let results: Vec<_> = [ProblemKind::Em, ProblemKind::Vsc, ProblemKind::Concurrent]
+        .into_iter()
+        .map(|p| problems::solve(&config(p, &cycle, GridSizes::default(), None)).unwrap())
+        .collect();
+    let (set, _) =
+        hevdp::extract::derive_tables(&results[0], &results[1], &results[2], 0.9).unwrap();
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fmu-controller/resources/tables.json");
+    let committed = hev_tables::TableSet::load(&path).unwrap();
+    assert_eq!(
+        committed.tables.keys().collect::<Vec<_>>(),
+        set.tables.keys().collect::<Vec<_>>()
+    );
+    for (name, table) in &set.tables {
+        let old = &committed.tables[name];
+        assert_eq!(old.axes.len(), table.axes.len(), "{name}");
+        for (a, b) in old.axes.iter().zip(&table.axes) {
+            for (x, y) in a.breakpoints.iter().zip(&b.breakpoints) {
+                assert!(
+                    (x - y).abs() <= 1e-9 * (1.0 + y.abs()),
+                    "{name} axis {}: {x} vs {y}; regenerate with `hevdp tables --cycle ftp75 --out fmu-controller/resources/tables.json`",
+                    a.name
+                );
+            }
+        }
+        for (x, y) in old.values.iter().zip(&table.values) {
+            assert!(
+                (x - y).abs() <= 1e-9 * (1.0 + y.abs()),
+                "{name}: {x} vs {y}; regenerate with `hevdp tables --cycle ftp75 --out fmu-controller/resources/tables.json`"
+            );
+        }
+    }
+}
