@@ -641,14 +641,34 @@ pub fn simplified_step(
     exo_next: &Exogenous,
     dt_s: f64,
 ) -> SimplifiedOutput {
+    simplified_step_with_regen(veh, state, input, exo, exo_next, dt_s, true)
+}
+
+/// [`simplified_step`] of a vehicle that may (`regen_enabled`) or may not regenerate: without,
+/// the motor does not brake and the friction brakes (and a coupled engine's drag) take it all,
+/// as in the non-hybrid vehicle of the VSC-only problem.
+pub fn simplified_step_with_regen(
+    veh: &Vehicle,
+    state: &SimplifiedState,
+    input: &SplitInput,
+    exo: &Exogenous,
+    exo_next: &Exogenous,
+    dt_s: f64,
+    regen_enabled: bool,
+) -> SimplifiedOutput {
     let tsr_ok = input.tsr.is_finite() && (TSR_RANGE.0..=TSR_RANGE.1).contains(&input.tsr);
     let tsf_ok = input.tsf.is_finite() && (TSF_RANGE.0..=TSF_RANGE.1).contains(&input.tsf);
     let tsf = input.tsf.clamp(TSF_RANGE.0, TSF_RANGE.1);
     let tsr = input.tsr.clamp(TSR_RANGE.0, TSR_RANGE.1);
     let split_start = split_for_rrsr(veh, exo, state.rrsr, tsf);
     let (split_end, split_mean) = driveline::clutch_response(veh, split_start, tsf, dt_s);
-    let min_shaft =
-        braking_min_shaft_torque_nm(veh, exo, tsr, true, veh.params.battery.charge_power_max_w);
+    let min_shaft = braking_min_shaft_torque_nm(
+        veh,
+        exo,
+        tsr,
+        regen_enabled,
+        veh.params.battery.charge_power_max_w,
+    );
     let wheel = wheel_side(veh, exo, split_mean, min_shaft);
     let powertrain = powertrain_side(veh, &wheel, tsr);
     let battery = battery_side(

@@ -26,12 +26,18 @@ pub mod thesis {
 #[allow(missing_docs)]
 pub struct Table33 {
     pub cycle: String,
+    /// EM only with its own (most accurate) boundary method.
     pub em_fuel_l_per_100km: f64,
+    /// EM only with the concurrent problem's boundary method (equal discretization).
+    pub em_same_method_fuel_l_per_100km: f64,
+    pub em_same_method_boundary: String,
     pub vsc_mean_slip_pct: f64,
     pub concurrent_fuel_l_per_100km: f64,
     pub concurrent_mean_slip_pct: f64,
-    /// (EM - concurrent) / EM, %.
+    /// (EM - concurrent) / EM at equal discretization, %.
     pub fuel_improvement_pct: f64,
+    /// (EM - concurrent) / EM with EM at its own boundary method, %.
+    pub fuel_improvement_vs_best_em_pct: f64,
     /// (VSC - concurrent) / VSC, %.
     pub slip_improvement_pct: f64,
     pub em_soc_end: f64,
@@ -55,15 +61,21 @@ pub struct ThesisTable33 {
     pub slip_improvement_pct: f64,
 }
 
-/// Builds the comparison from the three solves.
-pub fn table_3_3(em: &Summary, vsc: &Summary, concurrent: &Summary) -> Table33 {
+/// Builds the comparison from the solves: EM with its own method, EM with the concurrent's
+/// method, VSC, concurrent.
+pub fn table_3_3(em: &Summary, em_same: &Summary, vsc: &Summary, concurrent: &Summary) -> Table33 {
     Table33 {
         cycle: em.cycle.clone(),
         em_fuel_l_per_100km: em.fuel_l_per_100km,
+        em_same_method_fuel_l_per_100km: em_same.fuel_l_per_100km,
+        em_same_method_boundary: em_same.boundary.clone(),
         vsc_mean_slip_pct: vsc.mean_slip_pct,
         concurrent_fuel_l_per_100km: concurrent.fuel_l_per_100km,
         concurrent_mean_slip_pct: concurrent.mean_slip_pct,
-        fuel_improvement_pct: 100.0 * (em.fuel_l_per_100km - concurrent.fuel_l_per_100km)
+        fuel_improvement_pct: 100.0 * (em_same.fuel_l_per_100km - concurrent.fuel_l_per_100km)
+            / em_same.fuel_l_per_100km,
+        fuel_improvement_vs_best_em_pct: 100.0
+            * (em.fuel_l_per_100km - concurrent.fuel_l_per_100km)
             / em.fuel_l_per_100km,
         slip_improvement_pct: 100.0 * (vsc.mean_slip_pct - concurrent.mean_slip_pct)
             / vsc.mean_slip_pct,
@@ -89,13 +101,17 @@ pub fn markdown(t: &Table33) -> String {
         "DP on {} (thesis Table 3.3 analogue)\n\n\
          | case | fuel l/100 km (ours) | fuel (thesis) | avg wheel slip % (ours) | slip (thesis) |\n\
          |---|---|---|---|---|\n\
-         | EM only | {:.2} | {:.1} | ({:.3}) | - |\n\
+         | EM only (boundary line) | {:.3} | {:.1} | ({:.3}) | - |\n\
+         | EM only ({}, as concurrent) | {:.3} | - | - | - |\n\
          | VSC only | - | - | {:.3} | {:.1} |\n\
-         | concurrent | {:.2} ({:+.2} %) | {:.1} (-{:.2} %) | {:.3} ({:+.2} %) | {:.2} (-{:.1} %) |\n",
+         | concurrent | {:.3} ({:+.2} %) | {:.1} (-{:.2} %) | {:.3} ({:+.2} %) | {:.2} (-{:.1} %) |\n\n\
+         Fuel change of concurrent against EM at equal discretization; against the boundary-line EM {:+.2} %.\n",
         t.cycle,
         t.em_fuel_l_per_100km,
         t.thesis.em_fuel_l_per_100km,
         t.em_mean_slip_pct,
+        t.em_same_method_boundary,
+        t.em_same_method_fuel_l_per_100km,
         t.vsc_mean_slip_pct,
         t.thesis.vsc_mean_slip_pct,
         t.concurrent_fuel_l_per_100km,
@@ -106,5 +122,6 @@ pub fn markdown(t: &Table33) -> String {
         -t.slip_improvement_pct,
         t.thesis.concurrent_mean_slip_pct,
         t.thesis.slip_improvement_pct,
+        -t.fuel_improvement_vs_best_em_pct,
     )
 }

@@ -101,9 +101,12 @@ struct CompareArgs {
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
-    /// Also write each problem's outputs under this folder.
+    /// Also write each problem's outputs under this folder, and the comparison plots.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Skip the PNG plots (with --out).
+    #[arg(long)]
+    no_plots: bool,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -247,16 +250,42 @@ fn solve(args: &SolveArgs) -> anyhow::Result<()> {
 }
 
 fn compare(args: &CompareArgs) -> anyhow::Result<()> {
+    let plots = args.out.is_some() && !args.no_plots;
+    if plots {
+        // Before the solves, not after them: a missing font is reported at once.
+        hevdp::plots::ensure_font()?;
+    }
     let mut results = Vec::new();
     for problem in [ProblemKind::Em, ProblemKind::Vsc, ProblemKind::Concurrent] {
         let cfg = solve_config(problem, &args.case)?;
         let result = problems::solve(&cfg)?;
         if let Some(dir) = &args.out {
-            write_outputs(&dir.join(problem.name()), &result, true)?;
+            write_outputs(&dir.join(problem.name()), &result, plots)?;
         }
-        results.push(result.summary);
+        results.push(result);
     }
-    let table = hevdp::compare::table_3_3(&results[0], &results[1], &results[2]);
+    if let (Some(dir), true) = (&args.out, plots) {
+        let [em, vsc, concurrent] =
+            [&results[0], &results[1], &results[2]].map(|r| (&r.summary, r.trace.as_slice()));
+        hevdp::plots::compare_plots(dir, em, vsc, concurrent)?;
+    }
+    // EM once more with the concurrent problem's boundary method, so the fuel comparison is at
+    // equal discretization (the boundary line is more accurate than the level set on the same
+    // grid, which would otherwise hide or fake the effect of concurrency).
+    let mut em_same = solve_config(ProblemKind::Em, &args.case)?;
+    em_same.boundary = Some(
+        args.case
+            .boundary
+            .map(Into::into)
+            .unwrap_or(hev_dp::BoundaryMethod::LevelSet),
+    );
+    let em_same = problems::solve(&em_same)?;
+    let table = hevdp::compare::table_3_3(
+        &results[0].summary,
+        &em_same.summary,
+        &results[1].summary,
+        &results[2].summary,
+    );
     if args.json {
         println!("{}", serde_json::to_string(&table)?);
     } else {

@@ -124,7 +124,8 @@ pub struct Summary {
     pub mean_slip_pct: f64,
     pub soc_start: f64,
     pub soc_end: f64,
-    pub rrsr_end: f64,
+    /// RRSR at the end (`None` for the EM problem, which has no RRSR state).
+    pub rrsr_end: Option<f64>,
     pub distance_km: f64,
     pub solve_s: f64,
     pub evaluations: u64,
@@ -277,7 +278,11 @@ pub fn solve(cfg: &SolveConfig) -> anyhow::Result<SolveResult> {
         mean_slip_pct: 100.0 * mean_slip,
         soc_start: trace.first().map(|r| r.soc).unwrap_or(f64::NAN),
         soc_end: if last[0].is_nan() { SOC_START } else { last[0] },
-        rrsr_end: last[1],
+        rrsr_end: if last[1].is_nan() {
+            None
+        } else {
+            Some(last[1])
+        },
         distance_km: distance_m / 1000.0,
         solve_s,
         evaluations,
@@ -319,13 +324,14 @@ fn build_trace(
             let (_, split_mean) = split.split_response(k, tsf, rrsr);
             let table = split.lookup(k, t, split_mean);
             let next = cfg.exo.get(k + 1).unwrap_or(exo);
-            let exact = simplified::simplified_step(
+            let exact = simplified::simplified_step_with_regen(
                 veh,
                 &SimplifiedState { soc, rrsr },
                 &SplitInput { tsr, tsf },
                 exo,
                 next,
                 split.dt_s,
+                split.regen_enabled,
             );
             let (fuel_g, battery_power, slip) = match table {
                 Some((f, p, _, s)) => (f, p, s),
