@@ -21,7 +21,7 @@ pub fn rolling_force_n(veh: &Vehicle, speed_m_per_s: f64) -> f64 {
     c.rolling_resistance_coeff
         * veh.mass_kg
         * c.gravity_m_per_s2
-        * (speed_m_per_s / ROLLING_ONSET_SPEED_M_PER_S).tanh()
+        * crate::driveline::fade_in(speed_m_per_s / ROLLING_ONSET_SPEED_M_PER_S)
 }
 
 /// Sum of the tyre forces needed to move at `speed` with acceleration `accel` on level road, N

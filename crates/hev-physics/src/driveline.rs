@@ -13,6 +13,13 @@ use crate::params::Vehicle;
 /// so that a shaft at rest has no loss torque and the plant needs no stick-slip logic.
 pub const LOSS_ONSET_SPEED_RAD_S: f64 = 0.5;
 
+/// `tanh(x)`, returning the limit +-1 where it equals it in double precision (|x| > 20) without
+/// the library call: the loss and rolling-resistance fade-ins sit there whenever the car moves.
+#[inline]
+pub fn fade_in(x: f64) -> f64 {
+    if x.abs() > 20.0 { x.signum() } else { x.tanh() }
+}
+
 /// Gearbox loss torque at the input shaft, N*m, at shaft speed `w` (eq. 2.29; neutral: the
 /// freewheel loss of thesis 2.3.2.5).
 #[inline]
@@ -23,13 +30,13 @@ pub fn gearbox_loss_torque_nm(veh: &Vehicle, gear: u8, shaft_speed_rad_s: f64) -
     } else {
         g.loss_torque_nm
     };
-    t * (shaft_speed_rad_s / LOSS_ONSET_SPEED_RAD_S).tanh()
+    t * fade_in(shaft_speed_rad_s / LOSS_ONSET_SPEED_RAD_S)
 }
 
 /// Final-drive loss torque of one axle at the wheel side, N*m (eq. 2.30).
 #[inline]
 pub fn final_drive_loss_torque_nm(veh: &Vehicle, axle_speed_rad_s: f64) -> f64 {
-    veh.params.final_drive.loss_torque_nm * (axle_speed_rad_s / LOSS_ONSET_SPEED_RAD_S).tanh()
+    veh.params.final_drive.loss_torque_nm * fade_in(axle_speed_rad_s / LOSS_ONSET_SPEED_RAD_S)
 }
 
 /// Front and rear axle (wheel-side) torques, N*m, that a shaft torque `shaft_torque_nm` (engine +
@@ -158,7 +165,13 @@ pub fn next_gear(veh: &Vehicle, gear: u8, speed_m_per_s: f64, wheel_torque_deman
     if gear < top && shaft_in(gear) > UPSHIFT_SPEED_SHARE * veh.params.engine.max_speed_rad_s {
         return gear + 1;
     }
+    // The lowest point of the full-load curve bounds every gear's full load from below: a demand
+    // under it needs no look-up of the curve (the schedule runs every internal plant step).
+    let surely_below = |share: f64, gr: u8| {
+        wheel_torque_demand_nm <= share * veh.engine_min_full_load_torque_nm * veh.overall_ratio(gr)
+    };
     if gear > 1
+        && !surely_below(KICKDOWN_LOAD_SHARE, gear)
         && wheel_torque_demand_nm
             > KICKDOWN_LOAD_SHARE * full_load_wheel_torque_nm(veh, gear, speed_m_per_s)
         && shaft_in(gear - 1) < max_shaft
@@ -167,8 +180,10 @@ pub fn next_gear(veh: &Vehicle, gear: u8, speed_m_per_s: f64, wheel_torque_deman
     }
     if gear < top
         && speed_m_per_s > g.upshift_speed_m_per_s[gear as usize - 1]
-        && wheel_torque_demand_nm
-            <= UPSHIFT_HOLD_LOAD_SHARE * full_load_wheel_torque_nm(veh, gear + 1, speed_m_per_s)
+        && (surely_below(UPSHIFT_HOLD_LOAD_SHARE, gear + 1)
+            || wheel_torque_demand_nm
+                <= UPSHIFT_HOLD_LOAD_SHARE
+                    * full_load_wheel_torque_nm(veh, gear + 1, speed_m_per_s))
     {
         gear + 1
     } else if gear > 1 && speed_m_per_s < g.downshift_speed_m_per_s[gear as usize - 2] {

@@ -11,6 +11,27 @@ use crate::params::ParamError;
 pub struct Table1 {
     xs: Vec<f64>,
     ys: Vec<f64>,
+    uniform: Option<Uniform>,
+}
+
+/// Equally spaced breakpoints (as generated maps have): the interval is found by arithmetic
+/// instead of a search; the interpolation itself is the same.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Uniform {
+    first: f64,
+    inverse_step: f64,
+}
+
+fn uniform_spacing(xs: &[f64]) -> Option<Uniform> {
+    let step = (xs[xs.len() - 1] - xs[0]) / (xs.len() - 1) as f64;
+    let tolerance = 1e-9 * step;
+    xs.iter()
+        .enumerate()
+        .all(|(i, &x)| (x - (xs[0] + step * i as f64)).abs() <= tolerance)
+        .then_some(Uniform {
+            first: xs[0],
+            inverse_step: 1.0 / step,
+        })
 }
 
 /// A 2-D table `z(x, y)` on a rectangular grid (`z[i][j]` at `(xs[i], ys[j])`), bilinear, clamped.
@@ -18,6 +39,8 @@ pub struct Table1 {
 pub struct Table2 {
     xs: Vec<f64>,
     ys: Vec<f64>,
+    uniform_x: Option<Uniform>,
+    uniform_y: Option<Uniform>,
     /// Row-major: `zs[i * ys.len() + j]`.
     zs: Vec<f64>,
 }
@@ -52,7 +75,7 @@ fn check_axis(field: &str, xs: &[f64]) -> Result<(), ParamError> {
 
 /// Index `i` and weight `w` such that `x` lies in `[xs[i], xs[i+1]]` at fraction `w` (clamped).
 #[inline]
-fn locate(xs: &[f64], x: f64) -> (usize, f64) {
+fn locate(xs: &[f64], uniform: Option<Uniform>, x: f64) -> (usize, f64) {
     let last = xs.len() - 1;
     if x.is_nan() || x <= xs[0] {
         return (0, 0.0);
@@ -60,8 +83,20 @@ fn locate(xs: &[f64], x: f64) -> (usize, f64) {
     if x >= xs[last] {
         return (last - 1, 1.0);
     }
-    // partition_point: first index with xs[i] > x, so the interval is [i-1, i].
-    let i = xs.partition_point(|&b| b <= x).clamp(1, last) - 1;
+    let i = match uniform {
+        Some(u) => {
+            // the arithmetic guess can be one off at a breakpoint: step to the right interval
+            let mut i = (((x - u.first) * u.inverse_step) as usize).min(last - 1);
+            if x < xs[i] {
+                i -= 1;
+            } else if x >= xs[i + 1] && i + 1 < last {
+                i += 1;
+            }
+            i
+        }
+        // partition_point: first index with xs[i] > x, so the interval is [i-1, i].
+        None => xs.partition_point(|&b| b <= x).clamp(1, last) - 1,
+    };
     (i, (x - xs[i]) / (xs[i + 1] - xs[i]))
 }
 
@@ -81,13 +116,14 @@ impl Table1 {
                 format!("value {} is not finite", i + 1),
             ));
         }
-        Ok(Self { xs, ys })
+        let uniform = uniform_spacing(&xs);
+        Ok(Self { xs, ys, uniform })
     }
 
     /// Linear interpolation, clamped at both ends.
     #[inline]
     pub fn eval(&self, x: f64) -> f64 {
-        let (i, w) = locate(&self.xs, x);
+        let (i, w) = locate(&self.xs, self.uniform, x);
         self.ys[i] + w * (self.ys[i + 1] - self.ys[i])
     }
 
@@ -139,14 +175,21 @@ impl Table2 {
             }
             zs.extend_from_slice(row);
         }
-        Ok(Self { xs, ys, zs })
+        let (uniform_x, uniform_y) = (uniform_spacing(&xs), uniform_spacing(&ys));
+        Ok(Self {
+            xs,
+            ys,
+            uniform_x,
+            uniform_y,
+            zs,
+        })
     }
 
     /// Bilinear interpolation, clamped on both axes.
     #[inline]
     pub fn eval(&self, x: f64, y: f64) -> f64 {
-        let (i, wx) = locate(&self.xs, x);
-        let (j, wy) = locate(&self.ys, y);
+        let (i, wx) = locate(&self.xs, self.uniform_x, x);
+        let (j, wy) = locate(&self.ys, self.uniform_y, y);
         let n = self.ys.len();
         let z00 = self.zs[i * n + j];
         let z01 = self.zs[i * n + j + 1];
@@ -252,6 +295,27 @@ mod tests {
             assert!((t.eval(x, y) - f(x, y)).abs() < 1e-12);
         }
         assert!((t.eval(10.0, 10.0) - f(2.5, 4.0)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn uniform_and_searched_breakpoints_interpolate_alike() {
+        let xs: Vec<f64> = (0..18).map(|i| 50.0 * i as f64).collect();
+        let ys: Vec<f64> = xs.iter().map(|x| (x / 90.0).sin()).collect();
+        let fast = Table1::new("t", xs.clone(), ys.clone()).unwrap();
+        assert!(fast.uniform.is_some());
+        let slow = Table1 {
+            uniform: None,
+            ..fast.clone()
+        };
+        for i in -20..1000 {
+            let x = i as f64 * 0.87;
+            assert_eq!(fast.eval(x), slow.eval(x), "x = {x}");
+        }
+        for &x in &xs {
+            assert_eq!(fast.eval(x), slow.eval(x), "breakpoint {x}");
+        }
+        let irregular = Table1::new("t", vec![0.0, 1.0, 3.0], vec![0.0, 1.0, 2.0]).unwrap();
+        assert!(irregular.uniform.is_none());
     }
 
     #[test]

@@ -286,6 +286,8 @@ pub struct Vehicle {
     pub tyre: MagicFormula,
     /// Engine full-load torque over speed.
     pub engine_max_torque: Table1,
+    /// Lowest value of the engine's full-load curve, N*m.
+    pub engine_min_full_load_torque_nm: f64,
     /// Engine motored drag torque over speed.
     pub engine_drag_torque: Table1,
     /// Hot-engine fuel rate over (speed, brake torque), g/s.
@@ -786,6 +788,11 @@ impl Vehicle {
             discharge_power_max_w: b.power_density_w_per_kg * battery_mass_kg,
             capacity_c: b.capacity_ah * 3600.0,
             tyre,
+            engine_min_full_load_torque_nm: engine_max_torque
+                .ys()
+                .iter()
+                .copied()
+                .fold(f64::INFINITY, f64::min),
             engine_max_torque,
             engine_drag_torque,
             fuel_map,

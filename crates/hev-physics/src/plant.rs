@@ -263,6 +263,21 @@ fn shaft_inertia(veh: &Vehicle, s: &PlantState) -> f64 {
     }
 }
 
+/// Realised split within this of the command counts as settled (the clutch has converged).
+const SPLIT_SETTLED: f64 = 1e-12;
+
+/// Kinetic energy of the engine alone, J: its share of the shaft's while coupled, at idle speed
+/// while idling declutched, none when off.
+fn engine_kinetic_energy_j(veh: &Vehicle, engine: EngineState, gear: u8, shaft_rad_s: f64) -> f64 {
+    let je = veh.params.engine.inertia_kg_m2;
+    match engine {
+        EngineState::Off => 0.0,
+        EngineState::Idling => 0.5 * je * veh.params.engine.idle_speed_rad_s.powi(2),
+        EngineState::Coupled if gear > 0 => 0.5 * je * shaft_rad_s * shaft_rad_s,
+        EngineState::Coupled => 0.0,
+    }
+}
+
 /// Kinetic energy of the vehicle and all rotating parts, J.
 pub fn kinetic_energy_j(veh: &Vehicle, s: &PlantState) -> f64 {
     let ja = veh.axle_inertia_kg_m2();
@@ -372,12 +387,19 @@ fn slip(veh: &Vehicle, w: f64, v: f64) -> (f64, f64, f64) {
 /// their ranges; non-finite values replaced by safe defaults): the FMU rejects bad inputs
 /// before they get here.
 pub fn plant_step(veh: &Vehicle, state: &PlantState, input: &PlantInput, dt_s: f64) -> PlantState {
+    let mut next = state.clone();
+    plant_step_in_place(veh, &mut next, input, dt_s);
+    next
+}
+
+/// [`plant_step`] updating the state where it is (the same computation, without copying the
+/// state twice per internal step: the run loop's form).
+pub fn plant_step_in_place(veh: &Vehicle, s: &mut PlantState, input: &PlantInput, dt_s: f64) {
     let p = &veh.params;
     let r = p.chassis.wheel_radius_m;
     let ja = veh.axle_inertia_kg_m2();
     let je = p.engine.inertia_kg_m2;
     let idle = p.engine.idle_speed_rad_s;
-    let mut s = state.clone();
     let dt = dt_s.clamp(1e-9, MAX_STEP_S);
     let sane = |x: f64, lo: f64, hi: f64, default: f64| {
         if x.is_finite() {
@@ -410,38 +432,49 @@ pub fn plant_step(veh: &Vehicle, state: &PlantState, input: &PlantInput, dt_s: f
     // a downshift's deficit is supplied by the motor (rev matching), drawn from the battery like
     // an engine start. A split change moves the shaft constraint a little every step; it is
     // imposed as a plastic impact that conserves angular momentum.
-    let ke_before_events = kinetic_energy_j(veh, &s);
     let new_gear = driveline::next_gear(veh, s.gear, s.speed_m_per_s, applied);
-    let (new_split, _) = driveline::clutch_response(veh, s.split_front, tsf, dt);
-    let shaft_old = s.shaft_speed_rad_s;
-    let js_old = shaft_inertia(veh, &s);
-    let shifted = new_gear != s.gear;
-    s.gear = new_gear;
-    s.split_front = new_split;
-    let g = veh.overall_ratio(s.gear);
-    let c = (g * s.split_front, g * (1.0 - s.split_front));
-    if s.gear == 0 {
-        s.shaft_speed_rad_s = 0.0;
-    } else if shifted || js_old <= 0.0 {
-        s.shaft_speed_rad_s = (c.0 * s.axle_speed_rad_s.0 + c.1 * s.axle_speed_rad_s.1).max(0.0);
+    let (mut new_split, _) = if (s.split_front - tsf).abs() < SPLIT_SETTLED {
+        (tsf, tsf)
     } else {
-        let js = shaft_inertia(veh, &s);
-        let (axle, shaft) =
-            impose_shaft_constraint(ja, js, s.axle_speed_rad_s, shaft_old * js_old / js, c);
-        s.axle_speed_rad_s = (axle.0.max(0.0), axle.1.max(0.0));
-        s.shaft_speed_rad_s = shaft.max(0.0);
+        driveline::clutch_response(veh, s.split_front, tsf, dt)
+    };
+    if (new_split - tsf).abs() < SPLIT_SETTLED {
+        new_split = tsf;
     }
-    let event_energy = ke_before_events - kinetic_energy_j(veh, &s);
-    if event_energy >= 0.0 {
-        s.ledger.event_loss_j += event_energy;
-    } else {
-        s.crank_energy_pending_j += -event_energy;
-        s.ledger.synchronisation_j += -event_energy;
+    let shifted = new_gear != s.gear;
+    let g = veh.overall_ratio(new_gear);
+    let c = (g * new_split, g * (1.0 - new_split));
+    if shifted || new_split != s.split_front {
+        let ke_before_events = kinetic_energy_j(veh, s);
+        let shaft_old = s.shaft_speed_rad_s;
+        let js_old = shaft_inertia(veh, s);
+        s.gear = new_gear;
+        s.split_front = new_split;
+        if s.gear == 0 {
+            s.shaft_speed_rad_s = 0.0;
+        } else if shifted || js_old <= 0.0 {
+            s.shaft_speed_rad_s =
+                (c.0 * s.axle_speed_rad_s.0 + c.1 * s.axle_speed_rad_s.1).max(0.0);
+        } else {
+            let js = shaft_inertia(veh, s);
+            let (axle, shaft) =
+                impose_shaft_constraint(ja, js, s.axle_speed_rad_s, shaft_old * js_old / js, c);
+            s.axle_speed_rad_s = (axle.0.max(0.0), axle.1.max(0.0));
+            s.shaft_speed_rad_s = shaft.max(0.0);
+        }
+        let event_energy = ke_before_events - kinetic_energy_j(veh, s);
+        if event_energy >= 0.0 {
+            s.ledger.event_loss_j += event_energy;
+        } else {
+            s.crank_energy_pending_j += -event_energy;
+            s.ledger.synchronisation_j += -event_energy;
+        }
     }
 
     let shaft = s.shaft_speed_rad_s;
     let engine_wanted = tsr > 0.0;
-    let ke_before_engine = kinetic_energy_j(veh, &s);
+    let engine_before = s.engine;
+    let ke_before_engine = engine_kinetic_energy_j(veh, s.engine, s.gear, s.shaft_speed_rad_s);
     let mut rev_match_fuel_j = 0.0;
     let mut crank_added_j = 0.0;
     match (s.engine, engine_wanted) {
@@ -478,7 +511,8 @@ pub fn plant_step(veh: &Vehicle, state: &PlantState, input: &PlantInput, dt_s: f
         (_, false) => s.engine = EngineState::Off,
         _ => {}
     }
-    let ke_after_engine = kinetic_energy_j(veh, &s);
+    let ke_after_engine = engine_kinetic_energy_j(veh, s.engine, s.gear, s.shaft_speed_rad_s);
+    let _ = engine_before;
     // Starting (crank) and rev-matching put energy into the engine's inertia; stopping and
     // declutching above idle take it out (a loss).
     let engine_event = ke_before_engine - ke_after_engine
@@ -498,10 +532,10 @@ pub fn plant_step(veh: &Vehicle, state: &PlantState, input: &PlantInput, dt_s: f
     let (load_f, load_r) = (load_f.max(1.0), load_r.max(1.0));
     let (sf, dsf_dw, dsf_dv) = slip(veh, wf, v);
     let (sr, dsr_dw, dsr_dv) = slip(veh, wr, v);
-    let ff = mu * load_f * veh.tyre.force_ratio(sf);
-    let fr = mu * load_r * veh.tyre.force_ratio(sr);
-    let kf = mu * load_f * veh.tyre.force_ratio_slope(sf);
-    let kr = mu * load_r * veh.tyre.force_ratio_slope(sr);
+    let (ratio_f, slope_f) = veh.tyre.force_ratio_and_slope(sf);
+    let (ratio_r, slope_r) = veh.tyre.force_ratio_and_slope(sr);
+    let (ff, kf) = (mu * load_f * ratio_f, mu * load_f * slope_f);
+    let (fr, kr) = (mu * load_r * ratio_r, mu * load_r * slope_r);
 
     // --- battery limits -----------------------------------------------------------------------
     let voc = battery::open_circuit_voltage_v(veh, s.soc);
@@ -521,15 +555,20 @@ pub fn plant_step(veh: &Vehicle, state: &PlantState, input: &PlantInput, dt_s: f
         .max(0.0);
     let motor_p_charge = (p_chg_lim + aux + crank_power).max(0.0);
     let t_mech = motor::mechanical_torque_limit_nm(veh, shaft, s.heat_index);
-    let t_mot_max = if s.gear == 0 {
-        0.0
-    } else {
-        motor::motoring_torque_limit_nm(veh, shaft, motor_p_max, t_mech)
+    // The electrical limits invert the loss map: evaluate only the one a request can reach.
+    let motoring_limit = || {
+        if s.gear == 0 {
+            0.0
+        } else {
+            motor::motoring_torque_limit_nm(veh, shaft, motor_p_max, t_mech)
+        }
     };
-    let t_gen_max = if s.gear == 0 {
-        0.0
-    } else {
-        motor::generating_torque_limit_nm(veh, shaft, motor_p_charge, t_mech)
+    let generating_limit = || {
+        if s.gear == 0 {
+            0.0
+        } else {
+            motor::generating_torque_limit_nm(veh, shaft, motor_p_charge, t_mech)
+        }
     };
 
     // --- powertrain torques ---------------------------------------------------------------------
@@ -548,7 +587,12 @@ pub fn plant_step(veh: &Vehicle, state: &PlantState, input: &PlantInput, dt_s: f
         if s.engine != EngineState::Off {
             engine_torque = (tsr * shaft_req).clamp(0.0, engine::max_torque_nm(veh, engine_speed));
         }
-        motor_torque = ((1.0 - tsr) * shaft_req).clamp(-t_gen_max, t_mot_max);
+        let request = (1.0 - tsr) * shaft_req;
+        motor_torque = if request >= 0.0 {
+            request.min(motoring_limit())
+        } else {
+            request.max(-generating_limit())
+        };
         pt_axle_target = applied;
     } else if s.gear > 0 {
         // Braking: regeneration up to the motor's and the battery's limits and each axle's
@@ -573,7 +617,11 @@ pub fn plant_step(veh: &Vehicle, state: &PlantState, input: &PlantInput, dt_s: f
                 .max(-engine::drag_torque_nm(veh, shaft))
                 .min(0.0);
         }
-        let generating = if input.regen_enabled { t_gen_max } else { 0.0 };
+        let generating = if input.regen_enabled {
+            generating_limit()
+        } else {
+            0.0
+        };
         motor_torque = (shaft_target - engine_torque).clamp(-generating, 0.0);
         pt_axle_target = target;
     } else {
@@ -615,7 +663,7 @@ pub fn plant_step(veh: &Vehicle, state: &PlantState, input: &PlantInput, dt_s: f
     }
 
     // --- dynamics: linearly implicit Euler on (v, w_f, w_r) -------------------------------------
-    let js = shaft_inertia(veh, &s);
+    let js = shaft_inertia(veh, s);
     let m11 = ja + js * c.0 * c.0;
     let m12 = js * c.0 * c.1;
     let m22 = ja + js * c.1 * c.1;
@@ -732,7 +780,7 @@ pub fn plant_step(veh: &Vehicle, state: &PlantState, input: &PlantInput, dt_s: f
         wr_new = 0.0;
     }
     let ke_unclamped = {
-        let js = shaft_inertia(veh, &s);
+        let js = shaft_inertia(veh, s);
         let sh = if s.gear > 0 {
             c.0 * wf_new_raw + c.1 * wr_new_raw
         } else {
@@ -750,7 +798,7 @@ pub fn plant_step(veh: &Vehicle, state: &PlantState, input: &PlantInput, dt_s: f
         0.0
     };
     let ke_clamped = {
-        let js = shaft_inertia(veh, &s);
+        let js = shaft_inertia(veh, s);
         0.5 * mass * v_new * v_new
             + 0.5 * ja * (wf_new * wf_new + wr_new * wr_new)
             + 0.5 * js * s.shaft_speed_rad_s * s.shaft_speed_rad_s
@@ -831,7 +879,6 @@ pub fn plant_step(veh: &Vehicle, state: &PlantState, input: &PlantInput, dt_s: f
         mode: mode as u8,
         accel_m_per_s2: s.accel_m_per_s2,
     };
-    s
 }
 
 #[cfg(test)]

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::cycle::Cycle;
 use crate::params::Vehicle;
-use crate::plant::{self, MAX_STEP_S, PlantInit, PlantInput, PlantState, plant_step};
+use crate::plant::{self, MAX_STEP_S, PlantInit, PlantInput, PlantState, plant_step_in_place};
 
 /// The controller's command held over a communication step.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -125,7 +125,7 @@ impl PlantRun {
                 reference_accel_m_per_s2: a_ref,
                 mu,
             };
-            self.state = plant_step(&self.veh, &self.state, &input, dt);
+            plant_step_in_place(&self.veh, &mut self.state, &input, dt);
         }
         self.state.time_s = t0 + h_s;
     }

@@ -94,6 +94,17 @@ impl MagicFormula {
         (self.c * phi.atan()).cos() * self.c * dphi / (1.0 + phi * phi)
     }
 
+    /// `f(s)` and `df/ds` together, sharing the transcendental functions (the plant needs both
+    /// every step): the same values as [`Self::force_ratio`] and [`Self::force_ratio_slope`].
+    #[inline]
+    pub fn force_ratio_and_slope(&self, s: f64) -> (f64, f64) {
+        let bs = self.b * s;
+        let phi = bs - self.e * (bs - bs.atan());
+        let dphi = self.b * ((1.0 - self.e) + self.e / (1.0 + bs * bs));
+        let (sin, cos) = (self.c * phi.atan()).sin_cos();
+        (sin, cos * self.c * dphi / (1.0 + phi * phi))
+    }
+
     /// Slip at the force peak, `s* > 0`.
     pub fn peak_slip(&self) -> f64 {
         self.peak_slip
@@ -165,6 +176,17 @@ mod tests {
             let h = 1e-7;
             let fd = (mf.force_ratio(s + h) - mf.force_ratio(s - h)) / (2.0 * h);
             assert!((fd - mf.force_ratio_slope(s)).abs() < 1e-5, "s={s}");
+        }
+    }
+
+    #[test]
+    fn combined_evaluation_matches_the_separate_ones() {
+        let mf = dry();
+        for i in -50..50 {
+            let s = i as f64 * 0.011;
+            let (f, df) = mf.force_ratio_and_slope(s);
+            assert!((f - mf.force_ratio(s)).abs() < 1e-15);
+            assert!((df - mf.force_ratio_slope(s)).abs() < 1e-12);
         }
     }
 
