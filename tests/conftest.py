@@ -65,3 +65,71 @@ def plant_dir(plant_fmu, tmp_path_factory) -> pathlib.Path:
     directory = tmp_path_factory.mktemp("HevPlant")
     fmpy.extract(str(plant_fmu), str(directory))
     return directory
+
+
+# --- the coupled system: both FMUs, the SSP, the co-simulation scripts ---------------------------
+SCRIPTS = ROOT / "scripts"
+
+
+@pytest.fixture(scope="session")
+def controller_fmu() -> pathlib.Path:
+    """dist/HevController.fmu, built once per session by scripts/build-fmus."""
+    subprocess.run([str(ROOT / "scripts" / "build-fmus"), "HevController"], cwd=ROOT, check=True)
+    path = DIST / "HevController.fmu"
+    assert path.is_file(), f"scripts/build-fmus did not write {path}"
+    return path
+
+
+@pytest.fixture(scope="session")
+def system_fmus(plant_fmu, controller_fmu) -> tuple[pathlib.Path, pathlib.Path]:
+    """(plant, controller) FMUs, both current."""
+    return plant_fmu, controller_fmu
+
+
+@pytest.fixture(scope="session")
+def system_ssp(system_fmus) -> pathlib.Path:
+    """dist/HevSystem.ssp, written by the SSP step of scripts/build-fmus from the current FMUs
+    (the controller fixture's build ran last, with both FMUs in place)."""
+    path = DIST / "HevSystem.ssp"
+    assert path.is_file(), f"scripts/build-fmus did not write {path}"
+    return path
+
+
+def _import_script(name: str):
+    import importlib
+    import sys
+
+    if str(SCRIPTS) not in sys.path:
+        sys.path.insert(0, str(SCRIPTS))
+    return importlib.import_module(name)
+
+
+@pytest.fixture(scope="session")
+def cosim():
+    """scripts/cosim.py as a module."""
+    return _import_script("cosim")
+
+
+@pytest.fixture(scope="session")
+def compare():
+    """scripts/compare.py as a module."""
+    return _import_script("compare")
+
+
+@pytest.fixture(scope="session")
+def fmu_dirs(tmp_path_factory) -> dict:
+    """Both FMUs of dist/ extracted, {"plant": dir, "controller": dir}; scripts/build-fmus runs
+    only when one is missing (the test step of scripts/test builds them before pytest)."""
+    import zipfile
+
+    dirs = {}
+    for key, ident in (("plant", "HevPlant"), ("controller", "HevController")):
+        fmu = DIST / f"{ident}.fmu"
+        if not fmu.is_file():
+            subprocess.run([str(ROOT / "scripts" / "build-fmus"), ident], cwd=ROOT, check=True)
+        directory = tmp_path_factory.mktemp(ident)
+        with zipfile.ZipFile(fmu) as z:
+            z.extractall(directory)
+        (directory / "binaries" / "linux64" / f"{ident}.so").chmod(0o755)
+        dirs[key] = directory
+    return dirs

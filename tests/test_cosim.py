@@ -1,0 +1,258 @@
+"""scripts/cosim.py: the coupled co-simulation of HevPlant.fmu and HevController.fmu.
+
+Short horizons (60 s of FTP-75: the 20 s idle, the first hill with a 1-2 shift) for every
+strategy; the command line and its error messages; an FMU error during the run; one full FTP-75
+of the concurrent strategy (about 10 s at 10 ms)."""
+import csv
+import functools
+import json
+import math
+import pathlib
+import subprocess
+import sys
+import tempfile
+import types
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+
+COSIM = ROOT / "scripts" / "cosim.py"
+PYTHON = ROOT / ".venv" / "bin" / "python"
+STRATEGIES = ("baseline", "em_only", "vsc_only", "concurrent")
+KMH = 3.6
+
+
+def leftover_workdirs() -> set[str]:
+    return {p.name for p in pathlib.Path(tempfile.gettempdir()).glob("hev-cosim-*")}
+
+
+@pytest.fixture(scope="module")
+def short_runs(cosim, system_fmus, tmp_path_factory):
+    """Every strategy over the first 60 s of FTP-75, written to disk."""
+    runs = {}
+    for strategy in STRATEGIES:
+        result = cosim.run(cosim.RunConfig(strategy=strategy, stop_time=60.0))
+        out = tmp_path_factory.mktemp(strategy)
+        cosim.write_outputs(result, out)
+        runs[strategy] = (result, out)
+    return runs
+
+
+@pytest.mark.parametrize("strategy", STRATEGIES)
+def test_short_run_is_physical(short_runs, cosim, strategy):
+    result, _ = short_runs[strategy]
+    s = result.summary
+    assert set(cosim.SUMMARY_KEYS) <= set(s), set(cosim.SUMMARY_KEYS) - set(s)
+    assert s["strategy"] == strategy and s["strategy_code"] == STRATEGIES.index(strategy)
+    assert s["cycle"] == "ftp75" and s["stop_time_s"] == 60.0 and s["n_steps"] == 6000
+    assert s["speed_rms_error_kmh"] < 1.0
+    assert s["speed_rms_error_kmh_plant"] == pytest.approx(s["speed_rms_error_kmh"], rel=0.02)
+    assert 0.4 <= s["soc_min"] <= s["soc_max"] <= 0.7
+    assert s["soc_start"] == pytest.approx(0.55) and 0.5 < s["soc_end"] < 0.6
+    assert s["distance_km"] == pytest.approx(0.3186, rel=0.01), "first 60 s of FTP-75"
+    assert 0.0 < s["mean_slip_pct"] < 3.0
+    # SPEC 9 from the 10 ms samples against the plant's integral over its 1 ms steps.
+    assert s["mean_slip_pct"] == pytest.approx(s["mean_slip_pct_plant"], rel=0.02)
+    assert s["fuel_l_per_100km_raw"] == pytest.approx(s["fuel_l_per_100km_raw_plant"], rel=1e-9)
+    assert s["fuel_kg_corrected"] == pytest.approx(
+        s["fuel_kg"] - cosim.SOC_CORRECTION_KG_PER_J * s["battery_energy_change_j"])
+    assert abs(s["energy_balance_error_pct"]) < 1.0
+    assert s["realtime_factor"] > 0 and s["wall_s"] > 0
+    assert sum(s["controller_mode_time_s"].values()) == pytest.approx(60.0)
+    assert sum(s["em_mode_time_s"].values()) == pytest.approx(60.0)
+    if strategy in ("baseline", "em_only"):
+        assert np.all(result.table["tsf"] == result.table["tsf"][0]), "no stability control"
+    else:
+        assert np.ptp(result.table["tsf"]) > 0.0, "the stability controller moves the split"
+
+
+@pytest.mark.parametrize("strategy", STRATEGIES)
+def test_result_csv_has_time_every_plant_output_and_controller_output(short_runs, strategy,
+                                                                      system_fmus):
+    from fmpy import read_model_description
+
+    _, out = short_runs[strategy]
+    with (out / "result.csv").open() as f:
+        rows = list(csv.reader(f))
+    header, body = rows[0], rows[1:]
+    plant, controller = (read_model_description(str(p)) for p in system_fmus)
+    plant_outputs = [v.name for v in plant.modelVariables if v.causality == "output"]
+    controller_outputs = [v.name if v.name not in plant_outputs else f"controller_{v.name}"
+                          for v in controller.modelVariables if v.causality == "output"]
+    assert header == ["time"] + plant_outputs + controller_outputs
+    assert {"tsr", "tsf", "regen_enable", "torque_reduction", "soc_desired", "slip_desired",
+            "controller_mode", "em_mode", "mode", "mean_slip", "fuel_consumption"} <= set(header)
+    assert len(body) == 601, "0 .. 60 s every 0.1 s"
+    times = [float(r[0]) for r in body]
+    assert times[0] == 0.0 and times[-1] == pytest.approx(60.0)
+    assert np.allclose(np.diff(times), 0.1)
+    summary = json.loads((out / "summary.json").read_text())
+    last = dict(zip(header, body[-1]))
+    assert float(last["soc"]) == pytest.approx(summary["soc_end"], rel=1e-9)
+    assert float(last["fuel_mass"]) == pytest.approx(summary["fuel_kg"], rel=1e-9)
+
+
+def test_strategies_are_consistent_with_each_other(short_runs):
+    """Same cycle, same driver: the distance hardly depends on the strategy; the strategies
+    without stability control command the static split."""
+    distances = [short_runs[s][0].summary["distance_km"] for s in STRATEGIES]
+    assert max(distances) - min(distances) < 1e-3 * distances[0]
+    for s in ("baseline", "em_only"):
+        assert short_runs[s][0].summary["torque_reduction_time_s"] == 0.0
+
+
+def test_output_interval_and_samples(cosim, system_fmus):
+    result = cosim.run(cosim.RunConfig(strategy="concurrent", stop_time=5.0, step=0.01,
+                                       output_interval=0.05))
+    assert len(result.table["time"]) == 101
+    assert len(result.samples["time"]) == 501
+    # The rows are the samples at every fifth communication point.
+    np.testing.assert_array_equal(result.table["vehicle_speed"], result.samples["vehicle_speed"][::5])
+    np.testing.assert_array_equal(result.table["tsf"], result.samples["tsf"][::5])
+
+
+def test_cli_writes_result_and_summary(system_fmus, tmp_path):
+    out = tmp_path / "run"
+    proc = subprocess.run([str(PYTHON), str(COSIM), "--strategy", "3", "--stop-time", "30",
+                           "--out", str(out), "--start-values", "slip_cr=0.02", "body_mass=820",
+                           "--quiet"], cwd=ROOT, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    printed = json.loads(proc.stdout)
+    summary = json.loads((out / "summary.json").read_text())
+    assert printed["strategy"] == summary["strategy"] == "concurrent"
+    assert summary["start_values"]["controller.slip_cr"] == 0.02
+    assert summary["start_values"]["plant.body_mass"] == 820.0
+    assert summary["vehicle_mass_kg"] == pytest.approx(1547.84 + 20.0, abs=0.1)
+    assert (out / "result.csv").is_file()
+
+
+@pytest.mark.parametrize("argv, fragments", [
+    (["--strategy", "turbo"], ["unknown strategy 'turbo'", "baseline", "concurrent"]),
+    (["--strategy", "7"], ["unknown strategy '7'"]),
+    (["--start-values", "no_such_variable=1"], ["no_such_variable", "neither HevPlant nor HevController"]),
+    (["--start-values", "mu=abc"], ["mu", "is a Real", "'abc' is not a number"]),
+    (["--start-values", "strategy=2.5"], ["strategy", "Integer"]),
+    (["--start-values", "regen_enable=maybe"], ["regen_enable", "Boolean"]),
+    (["--start-values", "vehicle_speed=3"], ["vehicle_speed is an input of HevController driven by the HevPlant output"]),
+    (["--start-values", "tsf=0.3"], ["tsf is an input of HevPlant driven by the HevController output"]),
+    (["--start-values", "time=3"], ["time", "independent"]),
+    (["--start-values", "plant.soc=0.5"], ["soc", "output of the plant"]),
+    (["--start-values", "controller.cycle=udds"], ["controller has no variable 'cycle'"]),
+    (["--start-values", "mu"], ["expected NAME=VALUE"]),
+    (["--mu", "0.5", "--start-values", "mu=0.6"], ["mu is given twice"]),
+    (["--mu", "5"], ["HevPlant rejected mu = 5.0"]),
+    (["--stop-time", "5000"], ["past the end of the cycle (1874 s)"]),
+    (["--stop-time", "-1"], ["must be after the start time"]),
+    (["--output-interval", "0.015"], ["whole multiple of --step"]),
+    (["--cycle", "no/such/cycle.csv"], ["cycle file 'no/such/cycle.csv' does not exist"]),
+    (["--plant", "no-such.fmu"], ["no-such.fmu does not exist"]),
+])
+def test_bad_input_exits_2_with_a_clear_message(cosim, system_fmus, capsys, argv, fragments):
+    before = leftover_workdirs()
+    code = cosim.main(argv + ["--stop-time", "1"] * ("--stop-time" not in argv) + ["--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.startswith("cosim.py: error: ")
+    for fragment in fragments:
+        assert fragment in err, err
+    assert leftover_workdirs() <= before, "the FMUs' temporary folder is removed"
+
+
+@pytest.mark.parametrize("argv", [["--step", "0"], ["--step", "x"], ["--mu", "nan"], ["--bogus"]])
+def test_malformed_options_are_argparse_errors(cosim, argv, capsys):
+    with pytest.raises(SystemExit) as e:
+        cosim.main(argv)
+    assert e.value.code == 2
+    assert "error:" in capsys.readouterr().err
+
+
+def test_strategy_names_and_codes(cosim):
+    assert [cosim.strategy_code(s) for s in STRATEGIES] == [0, 1, 2, 3]
+    assert cosim.strategy_code("EM-only") == 1 and cosim.strategy_code(3) == 3
+    with pytest.raises(cosim.UsageError):
+        cosim.strategy_code("4")
+
+
+def test_start_values_are_routed_by_the_fmu_that_has_them(cosim, system_fmus):
+    from fmpy import read_model_description
+
+    plant, controller = ({v.name: v for v in read_model_description(str(p)).modelVariables}
+                         for p in system_fmus)
+    p, c = cosim.route_start_values(
+        {"cycle": "udds", "mu": "0.5", "regen_enable": "false", "strategy": "2", "soc": "0.6",
+         "controller.slip_cr": "0.02"}, plant, controller)
+    assert p == {"cycle": "udds", "mu": 0.5, "regen_enable": False}
+    assert c == {"strategy": 2, "soc": 0.6, "slip_cr": 0.02}
+    # A name both FMUs accept must be qualified.
+    both = types.SimpleNamespace(name="x", type="Real", causality="parameter")
+    with pytest.raises(cosim.UsageError, match="both FMUs have 'x'"):
+        cosim.route_start_values({"x": "1"}, {"x": both}, {"x": both})
+    assert cosim.route_start_values({"plant.x": "1"}, {"x": both}, {"x": both}) == ({"x": 1.0}, {})
+
+
+def test_bad_cycle_file_is_reported_with_the_plants_message(cosim, system_fmus, tmp_path, capsys):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("time_s,speed_mps\n0,0\n1,x\n")
+    code = cosim.main(["--cycle", str(bad), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "HevPlant" in err and "initialization" in err and "bad.csv" in err, err
+
+
+def test_cycle_csv_path_runs(cosim, system_fmus, tmp_path):
+    cycle = tmp_path / "ramp.csv"
+    cycle.write_text("time_s,speed_mps\n" + "".join(f"{t},{min(t, 10) * 1.0}\n" for t in range(21)))
+    result = cosim.run(cosim.RunConfig(cycle=str(cycle), strategy="concurrent"))
+    assert result.summary["cycle"] == "ramp" and result.summary["stop_time_s"] == 20.0
+    assert result.summary["speed_rms_error_kmh"] < 1.0
+
+
+def test_an_fmu_error_during_the_run_names_the_fmu_the_time_and_the_function(
+        cosim, system_fmus, monkeypatch):
+    """The plant is handed a wrong communication point from t = 1 s on: it returns fmi2Error
+    with a log line, fmpy raises, and the run ends with a message naming all of it."""
+    from fmpy.fmi2 import FMU2Slave
+
+    original = FMU2Slave.fmi2DoStep
+
+    @functools.wraps(original)  # fmpy reads the ctypes argument types from the signature
+    def do_step(self, component, t, h, flag):
+        if self.modelIdentifier == "HevPlant" and t >= 1.0 - 1e-9:
+            t += 0.5
+        return original(self, component, t, h, flag)
+
+    monkeypatch.setattr(FMU2Slave, "fmi2DoStep", do_step)
+    before = leftover_workdirs()
+    with pytest.raises(cosim.CosimError) as e:
+        cosim.run(cosim.RunConfig(strategy="concurrent", stop_time=5.0))
+    message = str(e.value)
+    assert message.startswith("HevPlant: fmi2DoStep returned status 3"), message
+    assert "t = 1 s" in message and "currentCommunicationPoint" in message, message
+    assert leftover_workdirs() <= before
+    monkeypatch.undo()
+    # The process can run again afterwards: the instances were freed.
+    again = cosim.run(cosim.RunConfig(strategy="concurrent", stop_time=2.0))
+    assert again.summary["n_steps"] == 200
+
+
+def test_full_ftp75_concurrent(cosim, system_fmus, tmp_path):
+    """The whole FTP-75 at 10 ms with the concurrent controller: tracking, charge window, energy
+    balance, the two slip figures, and the speed of the Python loop (>= 50x real time)."""
+    result = cosim.run(cosim.RunConfig(strategy="concurrent"))
+    cosim.write_outputs(result, tmp_path)
+    s = result.summary
+    assert s["stop_time_s"] == 1874.0 and s["n_steps"] == 187400
+    assert s["distance_km"] == pytest.approx(17.77, rel=0.01)
+    assert s["speed_rms_error_kmh"] < 1.0
+    assert 0.4 <= s["soc_min"] and s["soc_max"] <= 0.7
+    assert abs(s["soc_end"] - s["soc_start"]) < 0.05, "charge-sustaining"
+    assert abs(s["energy_balance_error_pct"]) < 1.0
+    assert 3.0 < s["fuel_l_per_100km_raw"] < 10.0 and 3.0 < s["fuel_l_per_100km"] < 10.0
+    assert s["mean_slip_pct"] == pytest.approx(s["mean_slip_pct_plant"], rel=0.01)
+    loop_factor = (s["stop_time_s"] - s["start_time_s"]) / s["loop_wall_s"]
+    assert loop_factor >= 50.0, f"the coupled loop runs at {loop_factor:.0f}x real time"
+    print(f"\nFTP-75 concurrent: {s['wall_s']:.1f} s wall, {s['realtime_factor']:.0f}x real time "
+          f"(loop {loop_factor:.0f}x)", file=sys.stderr)
+    assert math.isfinite(s["fuel_l_per_100km"])
