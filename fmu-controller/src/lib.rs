@@ -106,6 +106,8 @@ controller_table! {
         14 engine_off_power_w Tunable "W" [0.0, 1e6] "wheel power below which the engine may stop";
         15 engine_on_power_w Tunable "W" [0.0, 1e6] "wheel power above which the engine starts";
         16 ev_speed_max_m_per_s Tunable "m/s" [0.0, 100.0] "speed above which the engine always runs";
+        24 engine_min_on_s Tunable "s" [0.0, 600.0] "shortest time the engine runs once started, unless the car stops or brakes hard";
+        25 coast_torque_nm Tunable "N.m" [0.0, 1e5] "braking demand below which a running engine stays on (coasting)";
         17 assist_power_w Tunable "W" [0.0, 1e6] "wheel power above which the motor assists";
         18 assist_tsr Tunable "1" [0.0, 1.0] "TSR while the motor assists";
         19 charge_gain Tunable "1" [0.0, 100.0] "load-point shift: TSR = 1 + gain (soc_target - SOC)";

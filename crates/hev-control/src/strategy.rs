@@ -105,6 +105,12 @@ pub struct ControllerParams {
     pub engine_on_power_w: f64,
     /// Speed above which the engine always runs, m/s.
     pub ev_speed_max_m_per_s: f64,
+    /// Shortest time the engine runs once started (unless the car stops or brakes hard), s.
+    pub engine_min_on_s: f64,
+    /// Braking demand (a magnitude, wheel torque) below which the car coasts: a running engine
+    /// stays on (coupled with fuel cut), so a demand hovering around zero does not stop and
+    /// start it, N*m.
+    pub coast_torque_nm: f64,
     /// Wheel power above which the motor assists the engine, W.
     pub assist_power_w: f64,
     /// TSR while the motor assists.
@@ -148,6 +154,8 @@ impl ControllerParams {
         engine_off_power_w: 6_000.0,
         engine_on_power_w: 10_000.0,
         ev_speed_max_m_per_s: 15.0,
+        engine_min_on_s: 2.0,
+        coast_torque_nm: 150.0,
         assist_power_w: 40_000.0,
         assist_tsr: 0.7,
         charge_gain: 4.0,
@@ -200,6 +208,8 @@ impl ControllerParams {
             0.0,
             100.0,
         )?;
+        check("engine_min_on_s", self.engine_min_on_s, 0.0, 600.0)?;
+        check("coast_torque_nm", self.coast_torque_nm, 0.0, 1e5)?;
         check("assist_power_w", self.assist_power_w, 0.0, 1e6)?;
         check("assist_tsr", self.assist_tsr, 0.0, 1.0)?;
         check("charge_gain", self.charge_gain, 0.0, 100.0)?;
@@ -276,6 +286,8 @@ pub struct ControllerState {
     pub soc_desired: f64,
     /// Engine running (with hysteresis on the power demand).
     pub engine_on: bool,
+    /// Time since the engine last started, s.
+    pub engine_on_s: f64,
     /// VSC integral action, TSF shift.
     pub vsc_integral: f64,
 }
@@ -289,6 +301,7 @@ impl ControllerState {
             mechanical_braking: false,
             soc_desired: params.soc_target,
             engine_on: false,
+            engine_on_s: 0.0,
             vsc_integral: 0.0,
         }
     }
@@ -373,13 +386,16 @@ pub fn controller_step(
 
     // --- baseline rules -------------------------------------------------------------------------
     let traction = t_dem > 0.0;
+    let coasting = !traction && moving && t_dem > -p.coast_torque_nm;
+    let was_on = s.engine_on;
+    let min_on_elapsed = s.engine_on_s >= p.engine_min_on_s;
     let mut tsr;
     let mut regen_enabled = inputs.soc < p.regen_soc_max;
     if traction {
         let must_run = v > p.ev_speed_max_m_per_s || inputs.soc < p.soc_min;
         if !s.engine_on && (power > p.engine_on_power_w || must_run) {
             s.engine_on = true;
-        } else if s.engine_on && power < p.engine_off_power_w && !must_run {
+        } else if s.engine_on && power < p.engine_off_power_w && !must_run && min_on_elapsed {
             s.engine_on = false;
         }
         tsr = if !s.engine_on {
@@ -404,6 +420,12 @@ pub fn controller_step(
                     p.assist_tsr
                 };
             }
+        }
+    } else if coasting && s.engine_on && (!min_on_elapsed || v > p.ev_speed_max_m_per_s) {
+        // Coasting with the engine running: keep it on (the plant couples it with fuel cut).
+        tsr = 1.0;
+        if s.mechanical_braking {
+            regen_enabled = false;
         }
     } else {
         // Braking or at rest: engine off so the motor recovers what it can.
@@ -454,6 +476,16 @@ pub fn controller_step(
             regen_enabled = true;
         }
     }
+
+    // The engine runs exactly when the command says so (a rule above may have switched it off).
+    s.engine_on = tsr > 0.0;
+    s.engine_on_s = if !s.engine_on {
+        0.0
+    } else if was_on {
+        s.engine_on_s + dt_s
+    } else {
+        0.0
+    };
 
     let mode = if !traction {
         if !moving && t_dem >= -1e-9 || v < 0.05 {

@@ -106,7 +106,10 @@ fn baseline_drives_electrically_at_low_power_and_charges_when_low() {
 
 #[test]
 fn engine_start_has_hysteresis() {
-    let p = params(Strategy::Baseline);
+    let p = ControllerParams {
+        engine_min_on_s: 0.0,
+        ..params(Strategy::Baseline)
+    };
     let mut s = ControllerState::new(&p);
     let w = 10.0 / 0.31;
     let at = |power: f64| inputs(power / w, 0.55, 10.0, 0.0, 0.0);
@@ -118,6 +121,48 @@ fn engine_start_has_hysteresis() {
     assert!(o2.tsr > 0.0);
     let (_, o3) = controller_step(&p, None, &s2, &at(4_000.0), 0.01);
     assert_eq!(o3.tsr, 0.0);
+}
+
+#[test]
+fn engine_keeps_running_its_minimum_time_and_through_coasting() {
+    let p = params(Strategy::Baseline);
+    let mut s = ControllerState::new(&p);
+    // cruising at 20 m/s: the demand hovers around zero, as on a motorway
+    let mut starts = 0;
+    let mut was_on = false;
+    for i in 0..1000 {
+        let torque = if i % 2 == 0 { 0.5 } else { -0.5 };
+        let (s2, o) = controller_step(&p, None, &s, &inputs(torque, 0.55, 20.0, 0.0, 0.0), 0.01);
+        let on = o.tsr > 0.0;
+        starts += (on && !was_on) as u32;
+        was_on = on;
+        s = s2;
+    }
+    assert_eq!(starts, 1, "the engine chattered");
+    // a start at low speed is kept for engine_min_on_s even when the power drops at once
+    let mut s = ControllerState::new(&p);
+    let (s1, o) = controller_step(
+        &p,
+        None,
+        &s,
+        &inputs(12_000.0 / (8.0 / 0.31), 0.55, 8.0, 0.0, 0.0),
+        0.01,
+    );
+    assert!(o.tsr > 0.0);
+    s = s1;
+    let low = inputs(2_000.0 / (8.0 / 0.31), 0.55, 8.0, 0.0, 0.0);
+    for _ in 0..150 {
+        let (s2, o) = controller_step(&p, None, &s, &low, 0.01);
+        assert!(o.tsr > 0.0, "stopped before engine_min_on_s");
+        s = s2;
+    }
+    for _ in 0..100 {
+        s = controller_step(&p, None, &s, &low, 0.01).0;
+    }
+    assert!(controller_step(&p, None, &s, &low, 0.01).1.tsr == 0.0);
+    // hard braking stops it at once
+    let (_, o) = controller_step(&p, None, &s1, &inputs(-800.0, 0.55, 8.0, 0.0, 0.0), 0.01);
+    assert_eq!(o.tsr, 0.0);
 }
 
 #[test]
