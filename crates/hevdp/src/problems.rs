@@ -16,10 +16,13 @@ use crate::thesis::{
 pub const SOC_RANGE: (f64, f64) = (0.4, 0.7);
 /// RRSR range.
 pub const RRSR_RANGE: (f64, f64) = (0.3, 0.7);
-/// Initial SOC and final-SOC window (thesis 3.4.2: start at 0.5, end in [0.5, 0.51]).
-pub const SOC_START: f64 = 0.5;
-/// Final SOC window.
-pub const SOC_FINAL: (f64, f64) = (0.5, 0.51);
+/// Initial SOC. The thesis starts at 0.5 and ends in [0.5, 0.51] (3.4.2); the DP here is solved
+/// around 0.55 instead, the plant's and the co-simulation's default initial SOC (and the dpm
+/// example's), so the desired SOC the tables derive from the optimal traces is the one the
+/// vehicle actually runs at.
+pub const SOC_START: f64 = 0.55;
+/// Final SOC window (0.01 wide, as the thesis's).
+pub const SOC_FINAL: (f64, f64) = (0.55, 0.56);
 /// Initial RRSR (thesis 3.4.3: 0.5).
 pub const RRSR_START: f64 = 0.5;
 /// Final RRSR window. The thesis asks for [0.5, 0.51]; a cycle ends at rest, where RRSR is
