@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="HevPlant" guid="2668fcfd-49a8-814b-a44a-d0b3602a5ed0" description="Parallel hybrid electric vehicle with a transfer case to both axles, driven along a drive cycle by a PI driver: dynamic plant of the concurrent energy-management and stability control study (thesis 2.3)" version="0.1.0" license="Apache-2.0" generationTool="fmi2-export 0.1.0 (Rust)" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="HevPlant" guid="42b4a5af-bcf0-8e0b-ac76-1d5d2258bae2" description="Parallel hybrid electric vehicle with a transfer case to both axles, driven along a drive cycle by a PI driver: dynamic plant of the concurrent energy-management and stability control study (thesis 2.3)" version="0.1.0" license="Apache-2.0" generationTool="fmi2-export 0.1.0 (Rust)" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="HevPlant" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="s">
@@ -285,18 +285,22 @@
       <Real unit="J" displayUnit="kWh"/>
     </ScalarVariable>
     <!-- index 54 -->
+    <ScalarVariable name="braking_energy" valueReference="53" description="energy the tyres took out of the car&apos;s motion while braking so far (bounds regen_energy)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <!-- index 55 -->
     <ScalarVariable name="gear" valueReference="0" description="engaged gear, 0 = neutral" causality="output" variability="discrete" initial="calculated">
       <Integer min="0" max="10"/>
     </ScalarVariable>
-    <!-- index 55 -->
+    <!-- index 56 -->
     <ScalarVariable name="mode" valueReference="1" description="operating mode: 0 standstill, 1 motor only, 2 torque assist, 3 engine only, 4 engine charging, 5 regenerative braking, 6 friction braking (thesis Tables 3.1, 3.2)" causality="output" variability="discrete" initial="calculated">
       <Integer min="0" max="6"/>
     </ScalarVariable>
-    <!-- index 56 -->
+    <!-- index 57 -->
     <ScalarVariable name="engine_starts" valueReference="2" description="engine starts so far" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
-    <!-- index 57 -->
+    <!-- index 58 -->
     <ScalarVariable name="engine_on" valueReference="1" description="engine running (idling or coupled)" causality="output" variability="discrete" initial="calculated">
       <Boolean/>
     </ScalarVariable>
@@ -340,6 +344,7 @@
       <Unknown index="55"/>
       <Unknown index="56"/>
       <Unknown index="57"/>
+      <Unknown index="58"/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="15"/>
@@ -381,6 +386,7 @@
       <Unknown index="55"/>
       <Unknown index="56"/>
       <Unknown index="57"/>
+      <Unknown index="58"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

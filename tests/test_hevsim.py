@@ -18,12 +18,15 @@ KEYS = {
 }
 
 
+# Engine-only figures against the EPA class of a 2.2 l mid-size car (unadjusted dynamometer
+# values): FTP-75 6-9 l/100 km, HWFET 4.5-7 l/100 km; UDDS (hot bags only) and US06 (aggressive)
+# in the wider 6-11 band of such cars.
 @pytest.mark.parametrize(
     "cycle, fuel_range, distance_km",
     [
-        ("ftp75", (6.0, 11.0), 17.77),
+        ("ftp75", (6.0, 9.0), 17.77),
         ("udds", (6.0, 11.0), 11.99),
-        ("hwfet", (4.5, 7.5), 16.51),
+        ("hwfet", (4.5, 7.0), 16.51),
         ("us06", (6.0, 11.0), 12.89),
     ],
 )
@@ -36,6 +39,9 @@ def test_engine_only_run_is_physical(cycle, fuel_range, distance_km):
     assert abs(r["distance_km"] - distance_km) / distance_km < 0.01
     assert 0.0 < r["mean_slip_pct"] < 2.0
     assert r["soc_start"] == 0.55
+    # an engine-only car does not regenerate; its brakes take what the tyres take from the motion
+    assert r["regen_energy_j"] == 0.0
+    assert r["braking_energy_j"] > 0.0
 
 
 def test_hybrid_split_charges_and_low_friction_slips_more():
@@ -46,6 +52,8 @@ def test_hybrid_split_charges_and_low_friction_slips_more():
     for r in (dry, wet):
         assert r["speed_rms_error_kmh"] < 1.0
         assert abs(r["energy_balance_error_pct"]) < 1.0
+        # regeneration never exceeds the braking energy the tyres took from the car's motion
+        assert 0.0 < r["regen_energy_j"] < r["braking_energy_j"]
 
 
 @pytest.mark.parametrize(

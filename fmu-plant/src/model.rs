@@ -385,6 +385,7 @@ impl FmuModel for HevPlant {
             real::ENERGY_BALANCE_ERROR => figure(|s| s.energy_balance_error_pct) / 100.0,
             real::FUEL_CONSUMPTION => figure(|s| s.fuel_l_per_100km),
             real::REGEN_ENERGY => figure(|s| s.regen_energy_j),
+            real::BRAKING_ENERGY => figure(|s| s.braking_energy_j),
             real::BATTERY_ENERGY_CHANGE => figure(|s| s.battery_energy_change_j),
             _ => return Err(FmuError::unknown_value_reference("Real", vr)),
         })

@@ -118,6 +118,8 @@ pub mod vr {
         pub const REGEN_ENERGY: u32 = 51;
         /// Net change of the battery's stored energy so far.
         pub const BATTERY_ENERGY_CHANGE: u32 = 52;
+        /// Energy the tyres took out of the car's motion while braking so far.
+        pub const BRAKING_ENERGY: u32 = 53;
     }
 
     /// `fmi2Integer` value references.
@@ -491,6 +493,11 @@ pub static VARIABLES: &[Variable] = &[
         .unit("J")
         .display_unit("kWh")
         .describe("stored battery energy now minus at the start"),
+    Variable::real("braking_energy", real::BRAKING_ENERGY)
+        .output()
+        .unit("J")
+        .display_unit("kWh")
+        .describe("energy the tyres took out of the car's motion while braking so far (bounds regen_energy)"),
     Variable::integer("gear", integer::GEAR)
         .output()
         .integer_range(0, 10)

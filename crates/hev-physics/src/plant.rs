@@ -93,6 +93,9 @@ pub struct EnergyLedger {
     pub synchronisation_j: f64,
     /// Motor energy recovered by braking (electrical, at the motor terminals).
     pub regen_j: f64,
+    /// Energy the tyres took out of the car's motion while braking (the negative part of the
+    /// tyre forces' power on the vehicle): what regeneration and the brakes could share.
+    pub braking_energy_j: f64,
     /// Kinetic energy of the vehicle and every rotating part at the start.
     pub kinetic_start_j: f64,
     /// Stored battery energy at the start.
@@ -718,6 +721,7 @@ pub fn plant_step_in_place(veh: &Vehicle, s: &mut PlantState, input: &PlantInput
     l.aero_j += aero_eff * v_mid * dt;
     l.rolling_j += rolling * v_mid * dt;
     l.tyre_slip_loss_j += (ff_eff * (wf_mid * r - v_mid) + fr_eff * (wr_mid * r - v_mid)) * dt;
+    l.braking_energy_j += (-(ff_eff + fr_eff) * v_mid).max(0.0) * dt;
     l.final_drive_loss_j += (fd_f * wf_mid + fd_r * wr_mid) * dt;
     l.gearbox_loss_j += gb_loss * shaft_mid * dt;
     l.brake_loss_j += (brake_f * wf_mid + brake_r * wr_mid) * dt;

@@ -139,9 +139,9 @@ fn electric_drive_uses_no_fuel_and_regeneration_never_exceeds_braking_energy() {
     assert_eq!(s.fuel_kg, 0.0);
     assert!(s.soc_end < s.soc_start);
     assert!(s.regen_energy_j > 0.0);
-    // kinetic energy the brakes had to remove is an upper bound of what the motor recovers
-    let l = &r.state.ledger;
-    assert!(s.regen_energy_j < s.regen_energy_j + l.brake_loss_j + l.motor_loss_j);
+    // what the tyres took out of the car's motion while braking bounds what the motor recovers
+    assert!(s.braking_energy_j > 0.0);
+    assert!(s.regen_energy_j < s.braking_energy_j, "{} >= {}", s.regen_energy_j, s.braking_energy_j);
     let r2 = run(
         "udds",
         SplitCommand {

@@ -168,6 +168,7 @@ fn main() -> Result<()> {
             "fuel_kg": s.fuel_kg,
             "engine_starts": s.engine_starts,
             "regen_energy_j": s.regen_energy_j,
+            "braking_energy_j": s.braking_energy_j,
             "friction_brake_energy_j": s.friction_brake_energy_j,
         });
         println!("{obj}");
