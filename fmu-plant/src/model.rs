@@ -16,6 +16,10 @@ use crate::setup::{self, Overrides};
 use crate::variables::vr::{boolean, integer, real, string};
 use crate::variables::{INFO, LOG_PLANT, TSF_START};
 
+/// Most internal steps one `fmi2DoStep` may take (at 1 ms: 10^5 s of simulated time, a few
+/// minutes of computing).
+pub const MAX_INTERNAL_STEPS_PER_CALL: f64 = 1e8;
+
 /// The FMU's parameters as set by the importer (start values until then).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Parameters {
@@ -127,6 +131,17 @@ impl<'de> Deserialize<'de> for Sim {
         let veh = Vehicle::new(o.vehicle_params).map_err(|e| {
             serde::de::Error::custom(format!("the saved vehicle is not valid: {e}"))
         })?;
+        // A state is foreign input: check what the step loop relies on before accepting it.
+        if !(o.max_step_s > 0.0 && o.max_step_s <= hev_physics::plant::MAX_STEP_S) {
+            return Err(serde::de::Error::custom(format!(
+                "the saved internal step {} s is outside (0, {}] s",
+                o.max_step_s,
+                hev_physics::plant::MAX_STEP_S
+            )));
+        }
+        if !(o.default_mu > 0.0 && o.default_mu <= 1.5 && (0.0..=1.0).contains(&o.soc_start)) {
+            return Err(serde::de::Error::custom("the saved road friction or initial SOC is out of range"));
+        }
         Ok(Sim {
             run: PlantRun {
                 veh,
@@ -315,6 +330,17 @@ impl FmuModel for HevPlant {
             .as_mut()
             .ok_or_else(|| FmuError::error("the plant was not initialized"))?;
         let run = &mut sim.run;
+        // The host waits for the step: refuse one that would take it hours (no step can be
+        // cancelled in FMI 2.0 co-simulation without asynchronous support).
+        let internal_steps = (h / run.max_step_s).ceil();
+        if internal_steps > MAX_INTERNAL_STEPS_PER_CALL {
+            return Err(FmuError::error(format!(
+                "a communication step of {h} s needs {internal_steps:e} internal steps of {} s; \
+                 split it into steps of at most {} s",
+                run.max_step_s,
+                MAX_INTERNAL_STEPS_PER_CALL * run.max_step_s
+            )));
+        }
         // Plant time follows the master's clock exactly (no drift from summed steps).
         let t_plant = t - self.start_time_s;
         run.state.time_s = t_plant;

@@ -106,7 +106,9 @@ impl PlantRun {
     /// Number of internal steps a communication step `h_s` takes: the fewest of at most
     /// `max_step_s` each (equal steps; a multiple of the internal step gives exactly that step).
     pub fn substeps(&self, h_s: f64) -> usize {
-        ((h_s / self.max_step_s) - 1e-9).ceil().max(1.0) as usize
+        // a non-positive or non-finite step size falls back to the largest allowed one
+        let dt = if self.max_step_s > 0.0 && self.max_step_s <= MAX_STEP_S { self.max_step_s } else { MAX_STEP_S };
+        ((h_s / dt) - 1e-9).ceil().max(1.0) as usize
     }
 
     /// Advances by `h_s` with the command held.
