@@ -140,7 +140,9 @@ impl<'de> Deserialize<'de> for Sim {
             )));
         }
         if !(o.default_mu > 0.0 && o.default_mu <= 1.5 && (0.0..=1.0).contains(&o.soc_start)) {
-            return Err(serde::de::Error::custom("the saved road friction or initial SOC is out of range"));
+            return Err(serde::de::Error::custom(
+                "the saved road friction or initial SOC is out of range",
+            ));
         }
         Ok(Sim {
             run: PlantRun {

@@ -107,7 +107,11 @@ impl PlantRun {
     /// `max_step_s` each (equal steps; a multiple of the internal step gives exactly that step).
     pub fn substeps(&self, h_s: f64) -> usize {
         // a non-positive or non-finite step size falls back to the largest allowed one
-        let dt = if self.max_step_s > 0.0 && self.max_step_s <= MAX_STEP_S { self.max_step_s } else { MAX_STEP_S };
+        let dt = if self.max_step_s > 0.0 && self.max_step_s <= MAX_STEP_S {
+            self.max_step_s
+        } else {
+            MAX_STEP_S
+        };
         ((h_s / dt) - 1e-9).ceil().max(1.0) as usize
     }
 

@@ -141,7 +141,12 @@ fn electric_drive_uses_no_fuel_and_regeneration_never_exceeds_braking_energy() {
     assert!(s.regen_energy_j > 0.0);
     // what the tyres took out of the car's motion while braking bounds what the motor recovers
     assert!(s.braking_energy_j > 0.0);
-    assert!(s.regen_energy_j < s.braking_energy_j, "{} >= {}", s.regen_energy_j, s.braking_energy_j);
+    assert!(
+        s.regen_energy_j < s.braking_energy_j,
+        "{} >= {}",
+        s.regen_energy_j,
+        s.braking_energy_j
+    );
     let r2 = run(
         "udds",
         SplitCommand {
