@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="HevController" guid="d08e3658-8f11-8e96-9271-6a257f614812" description="Supervisory controller of a parallel hybrid vehicle: baseline, energy management, stability control and their concurrent design (DP-derived rules)" version="0.1.0" generationTool="fmi2-export 0.1.0 (Rust)" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="HevController" guid="684a752a-bcb9-8f01-a025-c3f9ddf2424f" description="Supervisory controller of a parallel hybrid vehicle: baseline, energy management, stability control and their concurrent design (DP-derived rules)" version="0.1.0" generationTool="fmi2-export 0.1.0 (Rust)" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="HevController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -114,131 +114,144 @@
       <Real unit="N.m" min="0.0" max="100000.0" start="150.0"/>
     </ScalarVariable>
     <!-- index 20 -->
+    <ScalarVariable name="sdp_hysteresis" valueReference="26" description="stochastic-DP policy: the engine starts where the policy&apos;s interpolated engine-on share reaches 0.5 + this and stops at 0.5 - this" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="1" min="0.0" max="0.45" start="0.1"/>
+    </ScalarVariable>
+    <!-- index 21 -->
     <ScalarVariable name="assist_power_w" valueReference="17" description="wheel power above which the motor assists" causality="parameter" variability="tunable" initial="exact">
       <Real unit="W" min="0.0" max="1000000.0" start="40000.0"/>
     </ScalarVariable>
-    <!-- index 21 -->
+    <!-- index 22 -->
     <ScalarVariable name="assist_tsr" valueReference="18" description="TSR while the motor assists" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" min="0.0" max="1.0" start="0.7"/>
     </ScalarVariable>
-    <!-- index 22 -->
+    <!-- index 23 -->
     <ScalarVariable name="charge_gain" valueReference="19" description="load-point shift: TSR = 1 + gain (soc_target - SOC)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" min="0.0" max="100.0" start="4.0"/>
     </ScalarVariable>
-    <!-- index 23 -->
+    <!-- index 24 -->
     <ScalarVariable name="tsr_shift_min" valueReference="20" description="smallest TSR of the load-point shift" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" min="0.0" max="1.0" start="0.7"/>
     </ScalarVariable>
-    <!-- index 24 -->
+    <!-- index 25 -->
     <ScalarVariable name="tsr_shift_max" valueReference="21" description="largest TSR of the load-point shift" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" min="1.0" max="2.0" start="1.5"/>
     </ScalarVariable>
-    <!-- index 25 -->
+    <!-- index 26 -->
     <ScalarVariable name="charging_mode_tsr" valueReference="22" description="TSR in the energy manager&apos;s charging mode" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" min="1.0" max="2.0" start="1.5"/>
     </ScalarVariable>
-    <!-- index 26 -->
+    <!-- index 27 -->
     <ScalarVariable name="discharge_ev_power_w" valueReference="23" description="wheel power the motor alone covers in the discharging mode" causality="parameter" variability="tunable" initial="exact">
       <Real unit="W" min="0.0" max="1000000.0" start="25000.0"/>
     </ScalarVariable>
-    <!-- index 27 -->
+    <!-- index 28 -->
     <ScalarVariable name="time" valueReference="999" description="simulation time" causality="independent" variability="continuous">
       <Real unit="s"/>
     </ScalarVariable>
-    <!-- index 28 -->
-    <ScalarVariable name="strategy" valueReference="0" description="0 baseline, 1 EM only, 2 VSC only, 3 concurrent" causality="parameter" variability="fixed" initial="exact">
-      <Integer min="0" max="3" start="0"/>
-    </ScalarVariable>
     <!-- index 29 -->
+    <ScalarVariable name="strategy" valueReference="0" description="0 baseline, 1 EM only, 2 VSC only, 3 concurrent, 4 stochastic-DP policy" causality="parameter" variability="fixed" initial="exact">
+      <Integer min="0" max="4" start="0"/>
+    </ScalarVariable>
+    <!-- index 30 -->
     <ScalarVariable name="tables_file" valueReference="0" description="DP-derived table file: absolute, or relative to the FMU&apos;s resources folder" causality="parameter" variability="fixed" initial="exact">
       <String start="tables.json"/>
     </ScalarVariable>
-    <!-- index 30 -->
+    <!-- index 31 -->
     <ScalarVariable name="tables_provenance" valueReference="1" description="where the loaded tables came from (cycle, problem, tool)" causality="calculatedParameter" variability="fixed" initial="calculated">
       <String/>
     </ScalarVariable>
-    <!-- index 31 -->
+    <!-- index 32 -->
+    <ScalarVariable name="sdp_policy_file" valueReference="2" description="stochastic-DP policy file (strategy 4): absolute, or relative to the FMU&apos;s resources folder" causality="parameter" variability="fixed" initial="exact">
+      <String start="sdp_policy.json"/>
+    </ScalarVariable>
+    <!-- index 33 -->
+    <ScalarVariable name="sdp_policy_provenance" valueReference="3" description="where the loaded stochastic-DP policy came from (training cycles, tool)" causality="calculatedParameter" variability="fixed" initial="calculated">
+      <String/>
+    </ScalarVariable>
+    <!-- index 34 -->
     <ScalarVariable name="torque_demand" valueReference="100" description="driver&apos;s wheel torque demand (negative: braking)" causality="input" variability="continuous">
       <Real unit="N.m" start="0.0"/>
     </ScalarVariable>
-    <!-- index 32 -->
+    <!-- index 35 -->
     <ScalarVariable name="soc" valueReference="101" description="battery state of charge" causality="input" variability="continuous">
       <Real unit="1" min="0.0" max="1.0" start="0.55"/>
     </ScalarVariable>
-    <!-- index 33 -->
+    <!-- index 36 -->
     <ScalarVariable name="vehicle_speed" valueReference="102" description="vehicle speed" causality="input" variability="continuous">
       <Real unit="m/s" displayUnit="km/h" min="0.0" max="100.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 34 -->
+    <!-- index 37 -->
     <ScalarVariable name="wheel_speed_front" valueReference="103" description="front axle speed" causality="input" variability="continuous">
       <Real unit="rad/s" min="-50.0" max="1000.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 35 -->
+    <!-- index 38 -->
     <ScalarVariable name="wheel_speed_rear" valueReference="104" description="rear axle speed" causality="input" variability="continuous">
       <Real unit="rad/s" min="-50.0" max="1000.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 36 -->
+    <!-- index 39 -->
     <ScalarVariable name="slip_front" valueReference="105" description="front axle longitudinal slip" causality="input" variability="continuous">
       <Real unit="1" min="-1.0" max="10.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 37 -->
+    <!-- index 40 -->
     <ScalarVariable name="slip_rear" valueReference="106" description="rear axle longitudinal slip" causality="input" variability="continuous">
       <Real unit="1" min="-1.0" max="10.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 38 -->
+    <!-- index 41 -->
     <ScalarVariable name="tsr" valueReference="200" description="torque split ratio: engine torque / total torque at the wheels (thesis 3.29)" causality="output" variability="continuous" initial="calculated">
       <Real unit="1"/>
     </ScalarVariable>
-    <!-- index 39 -->
+    <!-- index 42 -->
     <ScalarVariable name="tsf" valueReference="201" description="torque split factor: front axle torque / total axle torque (thesis 3.38)" causality="output" variability="continuous" initial="calculated">
       <Real unit="1"/>
     </ScalarVariable>
-    <!-- index 40 -->
+    <!-- index 43 -->
     <ScalarVariable name="regen_enable" valueReference="0" description="regenerative braking allowed" causality="output" variability="discrete" initial="calculated">
       <Boolean/>
     </ScalarVariable>
-    <!-- index 41 -->
+    <!-- index 44 -->
     <ScalarVariable name="torque_reduction" valueReference="202" description="share of the traction demand removed by the stability controller" causality="output" variability="continuous" initial="calculated">
       <Real unit="1"/>
     </ScalarVariable>
-    <!-- index 42 -->
+    <!-- index 45 -->
     <ScalarVariable name="soc_desired" valueReference="203" description="desired SOC from the DP tables" causality="output" variability="continuous" initial="calculated">
       <Real unit="1"/>
     </ScalarVariable>
-    <!-- index 43 -->
+    <!-- index 46 -->
     <ScalarVariable name="slip_desired" valueReference="204" description="desired wheel slip from the DP tables" causality="output" variability="continuous" initial="calculated">
       <Real unit="1"/>
     </ScalarVariable>
-    <!-- index 44 -->
+    <!-- index 47 -->
     <ScalarVariable name="mode" valueReference="1" description="0 standstill, 1 motor only, 2 torque assist, 3 engine only, 4 charging, 5 regenerative braking, 6 mechanical braking" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
-    <!-- index 45 -->
+    <!-- index 48 -->
     <ScalarVariable name="em_mode" valueReference="2" description="energy manager&apos;s mode (thesis Table 4.1): 0 normal, 1 charging, 2 discharging" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="38"/>
-      <Unknown index="39"/>
-      <Unknown index="40"/>
       <Unknown index="41"/>
       <Unknown index="42"/>
       <Unknown index="43"/>
       <Unknown index="44"/>
       <Unknown index="45"/>
+      <Unknown index="46"/>
+      <Unknown index="47"/>
+      <Unknown index="48"/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="30"/>
-      <Unknown index="38"/>
-      <Unknown index="39"/>
-      <Unknown index="40"/>
+      <Unknown index="31"/>
+      <Unknown index="33"/>
       <Unknown index="41"/>
       <Unknown index="42"/>
       <Unknown index="43"/>
       <Unknown index="44"/>
       <Unknown index="45"/>
+      <Unknown index="46"/>
+      <Unknown index="47"/>
+      <Unknown index="48"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -2,7 +2,9 @@
 //! FMU (SPEC 7). The strategies live in `hev-control`; this crate is the variable table and its
 //! mapping onto them. The DP-derived tables come from `resources/tables.json` (or the file the
 //! `tables_file` parameter names) and are loaded at instantiation; the provenance of the loaded
-//! file is the String `tables_provenance`.
+//! file is the String `tables_provenance`. The stochastic-DP policy of strategy 4 comes from
+//! `resources/sdp_policy.json` (or the file `sdp_policy_file` names), loaded the same way; its
+//! provenance is `sdp_policy_provenance`.
 #![forbid(unsafe_code)]
 
 pub mod docs;
@@ -15,13 +17,15 @@ use fmi2_export::{
 };
 use hev_control::{
     ControllerInputs, ControllerOutputs, ControllerParams, ControllerState, ControllerTables,
-    EmMode, Strategy, controller_step,
+    EmMode, SdpPolicy, Strategy, controller_step,
 };
 use hev_tables::TableSet;
 use serde::{Deserialize, Serialize};
 
 /// Default table file, relative to the FMU's resources folder.
 pub const DEFAULT_TABLES_FILE: &str = "tables.json";
+/// Default stochastic-DP policy file, relative to the FMU's resources folder.
+pub const DEFAULT_SDP_POLICY_FILE: &str = "sdp_policy.json";
 
 /// Value references of the variables that are not tunable parameters.
 pub mod vr {
@@ -49,6 +53,8 @@ pub mod vr {
     // String
     pub const TABLES_FILE: u32 = 0;
     pub const TABLES_PROVENANCE: u32 = 1;
+    pub const SDP_POLICY_FILE: u32 = 2;
+    pub const SDP_POLICY_PROVENANCE: u32 = 3;
 }
 
 /// Declares the Real parameters once: their variables (start values from
@@ -108,6 +114,7 @@ controller_table! {
         16 ev_speed_max_m_per_s Tunable "m/s" [0.0, 100.0] "speed above which the engine always runs";
         24 engine_min_on_s Tunable "s" [0.0, 600.0] "shortest time the engine runs once started, unless the car stops or brakes hard";
         25 coast_torque_nm Tunable "N.m" [0.0, 1e5] "braking demand below which a running engine stays on (coasting)";
+        26 sdp_hysteresis Tunable "1" [0.0, 0.45] "stochastic-DP policy: the engine starts where the policy's interpolated engine-on share reaches 0.5 + this and stops at 0.5 - this";
         17 assist_power_w Tunable "W" [0.0, 1e6] "wheel power above which the motor assists";
         18 assist_tsr Tunable "1" [0.0, 1.0] "TSR while the motor assists";
         19 charge_gain Tunable "1" [0.0, 100.0] "load-point shift: TSR = 1 + gain (soc_target - SOC)";
@@ -121,8 +128,8 @@ controller_table! {
         Variable::integer("strategy", vr::STRATEGY)
             .parameter(Variability::Fixed)
             .start_integer(0)
-            .integer_range(0, 3)
-            .describe("0 baseline, 1 EM only, 2 VSC only, 3 concurrent"),
+            .integer_range(0, 4)
+            .describe("0 baseline, 1 EM only, 2 VSC only, 3 concurrent, 4 stochastic-DP policy"),
         Variable::string("tables_file", vr::TABLES_FILE)
             .parameter(Variability::Fixed)
             .start_string(DEFAULT_TABLES_FILE)
@@ -130,6 +137,13 @@ controller_table! {
         Variable::string("tables_provenance", vr::TABLES_PROVENANCE)
             .calculated_parameter(Variability::Fixed)
             .describe("where the loaded tables came from (cycle, problem, tool)"),
+        Variable::string("sdp_policy_file", vr::SDP_POLICY_FILE)
+            .parameter(Variability::Fixed)
+            .start_string(DEFAULT_SDP_POLICY_FILE)
+            .describe("stochastic-DP policy file (strategy 4): absolute, or relative to the FMU's resources folder"),
+        Variable::string("sdp_policy_provenance", vr::SDP_POLICY_PROVENANCE)
+            .calculated_parameter(Variability::Fixed)
+            .describe("where the loaded stochastic-DP policy came from (training cycles, tool)"),
         Variable::real("torque_demand", vr::TORQUE_DEMAND).input().start_real(0.0).unit("N.m").describe("driver's wheel torque demand (negative: braking)"),
         Variable::real("soc", vr::SOC).input().start_real(0.55).unit("1").range(0.0, 1.0).describe("battery state of charge"),
         Variable::real("vehicle_speed", vr::VEHICLE_SPEED).input().start_real(0.0).unit("m/s").display_unit("km/h").range(0.0, 100.0).describe("vehicle speed"),
@@ -179,6 +193,7 @@ pub struct HevController {
     strategy_code: i32,
     resource_dir: Option<PathBuf>,
     tables_file: String,
+    sdp_policy_file: String,
     tables: Option<ControllerTables>,
     tables_error: Option<String>,
     state: ControllerState,
@@ -191,8 +206,17 @@ fn load_tables(path: &Path) -> Result<ControllerTables, String> {
     ControllerTables::from_set(&set).map_err(|e| format!("{}: {e}", path.display()))
 }
 
+fn load_sdp_policy(path: &Path) -> Result<SdpPolicy, String> {
+    let set = TableSet::load(path).map_err(|e| e.to_string())?;
+    SdpPolicy::from_set(&set).map_err(|e| format!("{}: {e}", path.display()))
+}
+
 impl HevController {
     fn tables_path(&self, name: &str) -> Result<PathBuf, FmuError> {
+        self.resource_path("tables_file", name)
+    }
+
+    fn resource_path(&self, parameter: &str, name: &str) -> Result<PathBuf, FmuError> {
         let p = Path::new(name);
         if p.is_absolute() {
             return Ok(p.to_path_buf());
@@ -200,9 +224,23 @@ impl HevController {
         match &self.resource_dir {
             Some(dir) => Ok(dir.join(p)),
             None => Err(FmuError::error(format!(
-                "tables_file {name:?} is relative but the FMU was instantiated without a resource location"
+                "{parameter} {name:?} is relative but the FMU was instantiated without a resource location"
             ))),
         }
+    }
+
+    /// Loads the policy file `name` and attaches it to the loaded tables, logging where it
+    /// came from.
+    fn attach_sdp_policy(&mut self, ctx_log: impl Fn(&str), name: &str) -> Result<(), String> {
+        let path = self
+            .resource_path("sdp_policy_file", name)
+            .map_err(|e| e.to_string())?;
+        let policy = load_sdp_policy(&path)?;
+        ctx_log(&format!("loaded {}: {}", path.display(), policy.provenance));
+        if let Some(t) = self.tables.take() {
+            self.tables = Some(t.with_sdp_policy(policy));
+        }
+        Ok(())
     }
 
     fn compute(&mut self, dt_s: f64) {
@@ -235,6 +273,7 @@ impl FmuModel for HevController {
             strategy_code: Strategy::Baseline as i32,
             resource_dir: ctx.resource_dir().map(Path::to_path_buf),
             tables_file: DEFAULT_TABLES_FILE.to_string(),
+            sdp_policy_file: DEFAULT_SDP_POLICY_FILE.to_string(),
             tables: None,
             tables_error: None,
             state: ControllerState::new(&params),
@@ -261,6 +300,9 @@ impl FmuModel for HevController {
             &format!("loaded {}: {}", path.display(), tables.provenance),
         );
         model.tables = Some(tables);
+        model
+            .attach_sdp_policy(|m| ctx.log("logController", m), DEFAULT_SDP_POLICY_FILE)
+            .map_err(|e| FmuError::error(format!("cannot load the stochastic-DP policy: {e}")))?;
         Ok(model)
     }
 
@@ -279,7 +321,17 @@ impl FmuModel for HevController {
                 "logController",
                 &format!("loaded {}: {}", path.display(), tables.provenance),
             );
-            self.tables = Some(tables);
+            // The policy travels with the tables: keep the one loaded so far.
+            let policy = self.tables.take().and_then(|t| t.sdp);
+            self.tables = Some(match policy {
+                Some(p) => tables.with_sdp_policy(p),
+                None => tables,
+            });
+        }
+        if self.sdp_policy_file != DEFAULT_SDP_POLICY_FILE {
+            let name = self.sdp_policy_file.clone();
+            self.attach_sdp_policy(|m| ctx.log("logController", m), &name)
+                .map_err(|e| FmuError::error(format!("sdp_policy_file {name:?}: {e}")))?;
         }
         self.state = ControllerState::new(&self.params);
         // Outputs at the start, from the initial inputs, so the first plant step is commanded.
@@ -375,6 +427,13 @@ impl FmuModel for HevController {
                 .as_ref()
                 .map(|t| t.provenance.clone())
                 .unwrap_or_default()),
+            vr::SDP_POLICY_FILE => Ok(self.sdp_policy_file.clone()),
+            vr::SDP_POLICY_PROVENANCE => Ok(self
+                .tables
+                .as_ref()
+                .and_then(|t| t.sdp.as_ref())
+                .map(|p| p.provenance.clone())
+                .unwrap_or_default()),
             _ => Err(FmuError::unknown_value_reference("String", vr)),
         }
     }
@@ -386,6 +445,13 @@ impl FmuModel for HevController {
                     return Err(FmuError::error("tables_file must not be empty"));
                 }
                 self.tables_file = value.to_string();
+                Ok(())
+            }
+            vr::SDP_POLICY_FILE => {
+                if value.trim().is_empty() {
+                    return Err(FmuError::error("sdp_policy_file must not be empty"));
+                }
+                self.sdp_policy_file = value.to_string();
                 Ok(())
             }
             _ => Err(FmuError::unknown_value_reference("String", vr)),

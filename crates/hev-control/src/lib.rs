@@ -10,12 +10,18 @@
 //!   acting on TSF and on a traction torque reduction.
 //! - [`Strategy::Concurrent`]: the 2-D tables, the thresholds cr1/cr2 switched by slip against
 //!   slip_cr (thesis Figs. 4.9, 4.10) and the cross rules of thesis 4.3.
+//! - [`Strategy::Sdp`]: the time-invariant policy of a stochastic DP (thesis 5.2.2), TSR and
+//!   engine state from tables over (wheel power demand, SOC, speed) ([`SdpPolicy`]); braking and
+//!   TSF as the baseline.
 //!
 //! The energy-management task runs at its own, slower period (thesis 5.2.1); the stability
 //! controller runs every call.
 
+mod sdp;
 mod strategy;
 mod tables;
+
+pub use sdp::{AXIS_VEHICLE_SPEED, AXIS_WHEEL_POWER, SDP_AXES, SDP_TSR_TABLE, SdpPolicy};
 
 pub use strategy::{
     ControllerInputs, ControllerOutputs, ControllerParams, ControllerState, EmMode, ParamsError,

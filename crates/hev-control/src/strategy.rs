@@ -35,6 +35,8 @@ pub enum Strategy {
     VscOnly = 2,
     /// Concurrent EM and VSC (thesis 4.3).
     Concurrent = 3,
+    /// The stochastic-DP policy (thesis 5.2.2).
+    Sdp = 4,
 }
 
 impl TryFrom<i32> for Strategy {
@@ -45,8 +47,9 @@ impl TryFrom<i32> for Strategy {
             1 => Ok(Self::EmOnly),
             2 => Ok(Self::VscOnly),
             3 => Ok(Self::Concurrent),
+            4 => Ok(Self::Sdp),
             _ => Err(ParamsError(format!(
-                "strategy {v}: must be 0 (baseline), 1 (EM only), 2 (VSC only) or 3 (concurrent)"
+                "strategy {v}: must be 0 (baseline), 1 (EM only), 2 (VSC only), 3 (concurrent) or 4 (stochastic DP)"
             ))),
         }
     }
@@ -125,6 +128,9 @@ pub struct ControllerParams {
     pub charging_mode_tsr: f64,
     /// Wheel power the motor alone covers in the EM's discharging mode, W.
     pub discharge_ev_power_w: f64,
+    /// Stochastic-DP policy: hysteresis of the engine start/stop on the interpolated engine-on
+    /// share of the policy (start at 0.5 + this, stop at 0.5 - this).
+    pub sdp_hysteresis: f64,
 }
 
 impl Default for ControllerParams {
@@ -156,6 +162,7 @@ impl ControllerParams {
         ev_speed_max_m_per_s: 15.0,
         engine_min_on_s: 2.0,
         coast_torque_nm: 150.0,
+        sdp_hysteresis: 0.1,
         assist_power_w: 40_000.0,
         assist_tsr: 0.7,
         charge_gain: 4.0,
@@ -196,12 +203,10 @@ impl ControllerParams {
         check("soc_min", self.soc_min, 0.0, 1.0)?;
         check("regen_soc_max", self.regen_soc_max, 0.0, 1.0)?;
         check("engine_off_power_w", self.engine_off_power_w, 0.0, 1e6)?;
-        check(
-            "engine_on_power_w",
-            self.engine_on_power_w,
-            self.engine_off_power_w,
-            1e6,
-        )?;
+        // Independent ranges only: an importer sets parameters one at a time, in any order, so a
+        // cross-check would refuse a legal sequence half-way. A stop threshold above the start
+        // threshold is clipped to it (no hysteresis) where it is used.
+        check("engine_on_power_w", self.engine_on_power_w, 0.0, 1e6)?;
         check(
             "ev_speed_max_m_per_s",
             self.ev_speed_max_m_per_s,
@@ -210,6 +215,7 @@ impl ControllerParams {
         )?;
         check("engine_min_on_s", self.engine_min_on_s, 0.0, 600.0)?;
         check("coast_torque_nm", self.coast_torque_nm, 0.0, 1e5)?;
+        check("sdp_hysteresis", self.sdp_hysteresis, 0.0, 0.45)?;
         check("assist_power_w", self.assist_power_w, 0.0, 1e6)?;
         check("assist_tsr", self.assist_tsr, 0.0, 1.0)?;
         check("charge_gain", self.charge_gain, 0.0, 100.0)?;
@@ -330,7 +336,9 @@ fn tsr_mode(tsr: f64) -> i32 {
 }
 
 /// One controller call over `dt_s`: the new state and the commands. `tables` is needed by every
-/// strategy but the baseline (pass `None` for the baseline alone).
+/// strategy but the baseline (pass `None` for the baseline alone); the stochastic-DP strategy
+/// reads the policy attached to them ([`ControllerTables::with_sdp_policy`]) and follows the
+/// baseline rules while none is attached.
 pub fn controller_step(
     params: &ControllerParams,
     tables: Option<&ControllerTables>,
@@ -391,11 +399,29 @@ pub fn controller_step(
     let min_on_elapsed = s.engine_on_s >= p.engine_min_on_s;
     let mut tsr;
     let mut regen_enabled = inputs.soc < p.regen_soc_max;
-    if traction {
+    let sdp_policy = match (p.strategy, tables) {
+        (Strategy::Sdp, Some(t)) => t.sdp.as_ref(),
+        _ => None,
+    };
+    if let (true, Some(policy)) = (traction, sdp_policy) {
+        // --- stochastic-DP policy (strategy 4): TSR and engine state from its tables ---------
+        let (policy_tsr, on) = policy.decide(power, inputs.soc, v, s.engine_on, p.sdp_hysteresis);
+        tsr = if !on && s.engine_on && !min_on_elapsed {
+            // The minimum run time holds the engine on, at the policy's running share.
+            policy.running_tsr(power, inputs.soc, v)
+        } else {
+            policy_tsr
+        };
+        s.engine_on = tsr > 0.0;
+    } else if traction {
         let must_run = v > p.ev_speed_max_m_per_s || inputs.soc < p.soc_min;
         if !s.engine_on && (power > p.engine_on_power_w || must_run) {
             s.engine_on = true;
-        } else if s.engine_on && power < p.engine_off_power_w && !must_run && min_on_elapsed {
+        } else if s.engine_on
+            && power < p.engine_off_power_w.min(p.engine_on_power_w)
+            && !must_run
+            && min_on_elapsed
+        {
             s.engine_on = false;
         }
         tsr = if !s.engine_on {

@@ -27,6 +27,9 @@ pub struct ControllerTables {
     pub soc_by_torque_slip: Table,
     /// One line on where the tables came from (cycle, problem, tool).
     pub provenance: String,
+    /// The stochastic-DP policy of strategy 4 (a file of its own; `None` until attached).
+    #[serde(default)]
+    pub sdp: Option<crate::sdp::SdpPolicy>,
 }
 
 impl ControllerTables {
@@ -53,6 +56,13 @@ impl ControllerTables {
                 "{} problem on {} by {} {} (DP cost {} {})",
                 p.problem, p.cycle, p.tool, p.tool_version, p.dp_cost, p.dp_cost_unit
             ),
+            sdp: None,
         })
+    }
+
+    /// The same tables with the stochastic-DP policy attached (strategy 4 reads it).
+    pub fn with_sdp_policy(mut self, policy: crate::sdp::SdpPolicy) -> Self {
+        self.sdp = Some(policy);
+        self
     }
 }

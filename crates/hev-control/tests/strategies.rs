@@ -275,7 +275,7 @@ fn strategy_codes_and_parameter_validation() {
     };
     assert!(p.validate().unwrap_err().to_string().contains("slip_cr"));
     let p = ControllerParams {
-        engine_on_power_w: 1.0,
+        engine_on_power_w: -1.0,
         ..Default::default()
     };
     assert!(
@@ -284,6 +284,13 @@ fn strategy_codes_and_parameter_validation() {
             .to_string()
             .contains("engine_on_power_w")
     );
+    // thresholds in either order are valid: an importer sets them one at a time
+    let p = ControllerParams {
+        engine_on_power_w: 1.0,
+        engine_off_power_w: 5.0,
+        ..Default::default()
+    };
+    p.validate().unwrap();
     ControllerParams::default().validate().unwrap();
 }
 

@@ -22,6 +22,10 @@
 //! The forward pass starts from the initial state and, at each stage, re-evaluates all inputs at
 //! the actual continuous state (default) or interpolates the stored input map ([`ForwardMode`]).
 //!
+//! Beside it, [`stochastic`] solves discounted infinite-horizon problems whose exogenous input is
+//! a finite Markov chain (value iteration, policy iteration, modified policy iteration) on the
+//! same grids, interpolation and [`Model`] trait.
+//!
 //! ```
 //! use hev_dp::{BoundaryMethod, Grid, InputRef, InputSet, Model, Problem, Row, RowOut, Window};
 //!
@@ -63,6 +67,7 @@ mod model;
 mod problem;
 mod solution;
 mod solver;
+pub mod stochastic;
 
 pub use error::DpError;
 pub use grid::{Grid, StateSpace};
@@ -72,6 +77,10 @@ pub use problem::{
     BoundaryMethod, ForwardMode, MAX_STATES, Options, Problem, ProblemBuilder, Window,
 };
 pub use solution::{BoundaryLines, Solution, SolveStats, ValueMaps};
+pub use stochastic::{
+    Algorithm, Evaluation, MarkovChain, OutsideBox, StochasticError, StochasticOptions,
+    StochasticProblem, StochasticSolution, StochasticStats,
+};
 
 impl<const NX: usize, const NU: usize> Problem<NX, NU> {
     /// Runs the backward recursion and the forward pass from the initial state.

@@ -11,6 +11,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use hev_dp::{BoundaryMethod, ForwardMode};
 use hevdp::dpm_bench;
 use hevdp::problems::{self, GridSizes, SolveConfig};
+use hevdp::sdp;
 use hevdp::thesis::ProblemKind;
 
 #[derive(Parser)]
@@ -34,6 +35,83 @@ enum Command {
     Compare(CompareArgs),
     /// Derive the controller's lookup tables from the optimal traces (rule extraction).
     Tables(TablesArgs),
+    /// Stochastic DP (thesis 5.2.2): a time-invariant TSR policy from a Markov model of the
+    /// driver trained on cycles; optionally evaluated against the deterministic DP on others.
+    Sdp(SdpArgs),
+}
+
+#[derive(Args)]
+struct SdpArgs {
+    /// Training cycles, comma-separated (built-in names, CSVs in shared/cycles, or CSV paths).
+    #[arg(long, value_delimiter = ',', default_value = "ftp75,hwfet,us06")]
+    train: Vec<String>,
+    /// Policy file to write (the controller FMU reads fmu-controller/resources/sdp_policy.json).
+    #[arg(long, required_unless_present = "policy")]
+    out: Option<PathBuf>,
+    /// Use this policy file instead of solving (for --evaluate).
+    #[arg(long, conflicts_with = "out")]
+    policy: Option<PathBuf>,
+    /// Road friction.
+    #[arg(long, default_value_t = sdp::defaults::MU)]
+    mu: f64,
+    /// Vehicle parameter file (TOML); default: the compiled-in default vehicle.
+    #[arg(long)]
+    params: Option<PathBuf>,
+    /// Discount factor gamma (eq. 5.1).
+    #[arg(long, default_value_t = sdp::defaults::DISCOUNT)]
+    discount: f64,
+    /// SOC penalty weight, g per unit SOC squared and step, outside the band.
+    #[arg(long, default_value_t = sdp::defaults::PENALTY.weight_g)]
+    penalty_weight: f64,
+    /// Half width of the SOC band without penalty.
+    #[arg(long, default_value_t = sdp::defaults::PENALTY.half_band)]
+    penalty_band: f64,
+    /// Centre of the SOC band.
+    #[arg(long, default_value_t = sdp::defaults::PENALTY.target)]
+    soc_target: f64,
+    /// Step of the wheel power demand grid, kW.
+    #[arg(long, default_value_t = sdp::defaults::DEMAND_STEP_W / 1000.0)]
+    demand_step_kw: f64,
+    /// Speed grid points on [0, 40] m/s (21: every 2 m/s).
+    #[arg(long, default_value_t = sdp::defaults::SPEED_POINTS)]
+    speed_points: usize,
+    /// Lowest SOC of the grid.
+    #[arg(long, default_value_t = sdp::defaults::SOC_RANGE.0)]
+    soc_min: f64,
+    /// Highest SOC of the grid.
+    #[arg(long, default_value_t = sdp::defaults::SOC_RANGE.1)]
+    soc_max: f64,
+    /// SOC grid points.
+    #[arg(long, default_value_t = sdp::defaults::SOC_POINTS)]
+    soc_points: usize,
+    /// TSR grid points on [0, 2].
+    #[arg(long, default_value_t = sdp::defaults::TSR_POINTS)]
+    tsr_points: usize,
+    /// Pseudo-counts of the Markov model's prior per row.
+    #[arg(long, default_value_t = hevdp::markov::MarkovOptions::default().smoothing)]
+    smoothing: f64,
+    /// Bound on the value error at convergence, g.
+    #[arg(long, default_value_t = sdp::defaults::TOLERANCE)]
+    tolerance: f64,
+    /// Skip the value-iteration and modified-policy-iteration solves reported for comparison.
+    #[arg(long)]
+    no_comparison: bool,
+    /// Folder for the PNG slices of the policy.
+    #[arg(long, default_value = "out/sdp/policy")]
+    plots: PathBuf,
+    /// Skip the PNG plots.
+    #[arg(long)]
+    no_plots: bool,
+    /// Also write the report (convergence, grids, Markov model) to this JSON file.
+    #[arg(long)]
+    report: Option<PathBuf>,
+    /// Cycles to evaluate on after the solve, comma-separated: the policy run on the simplified
+    /// model from SOC 0.55, and the deterministic EM-only DP optimum (as `hevdp solve --problem em`).
+    #[arg(long, value_delimiter = ',')]
+    evaluate: Vec<String>,
+    /// SOC correction of the evaluation, kg of fuel per J of stored battery energy.
+    #[arg(long, default_value_t = 5.47e-8)]
+    soc_correction_kg_per_j: f64,
 }
 
 #[derive(Args)]
@@ -314,6 +392,116 @@ fn tables(args: &TablesArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn sdp(args: &SdpArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        args.mu > 0.0 && args.mu <= 1.5,
+        "--mu {}: must be in (0, 1.5]",
+        args.mu
+    );
+    let vehicle = match &args.params {
+        Some(p) => hev_physics::Vehicle::from_toml_path(p)?,
+        None => hev_physics::Vehicle::default_vehicle(),
+    };
+    if !args.no_plots {
+        // Before the solve: a missing font is reported at once.
+        hevdp::plots::ensure_font()?;
+    }
+    let mut printed = serde_json::Map::new();
+    let set = match &args.policy {
+        Some(path) => hev_tables::TableSet::load(path)?,
+        None => {
+            let out = args
+                .out
+                .as_ref()
+                .expect("clap requires --out without --policy");
+            let train = args
+                .train
+                .iter()
+                .map(|c| dpm_bench::load_cycle(c).with_context(|| format!("--train {c}")))
+                .collect::<anyhow::Result<Vec<_>>>()?;
+            let mut cfg = sdp::SdpConfig::new(vehicle.clone(), train);
+            cfg.mu = args.mu;
+            cfg.discount = args.discount;
+            cfg.penalty = sdp::SocPenalty {
+                target: args.soc_target,
+                half_band: args.penalty_band,
+                weight_g: args.penalty_weight,
+            };
+            cfg.demand_step_w = args.demand_step_kw * 1000.0;
+            cfg.speed_points = args.speed_points;
+            cfg.soc_range = (args.soc_min, args.soc_max);
+            cfg.soc_points = args.soc_points;
+            cfg.tsr_points = args.tsr_points;
+            cfg.markov.smoothing = args.smoothing;
+            cfg.tolerance = args.tolerance;
+            let data = sdp::build(cfg)?;
+            let result = sdp::solve(data, !args.no_comparison)?;
+            let set = sdp::policy_tables(&result)?;
+            if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir)
+                    .with_context(|| format!("cannot create {}", dir.display()))?;
+            }
+            sdp::save_policy(&set, out)?;
+            printed.insert("out".into(), serde_json::json!(out));
+            let report = serde_json::to_value(&result.report)?;
+            if let Some(path) = &args.report {
+                if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                    std::fs::create_dir_all(dir)
+                        .with_context(|| format!("cannot create {}", dir.display()))?;
+                }
+                std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")
+                    .with_context(|| format!("cannot write {}", path.display()))?;
+            }
+            printed.insert("report".into(), report);
+            set
+        }
+    };
+    if !args.no_plots {
+        let files = hevdp::sdp_plots::policy_plots(&args.plots, &set)?;
+        printed.insert(
+            "plots".into(),
+            serde_json::json!(files.iter().map(|f| &f.path).collect::<Vec<_>>()),
+        );
+    }
+    let mut evaluation = Vec::new();
+    for name in &args.evaluate {
+        let cycle = dpm_bench::load_cycle(name).with_context(|| format!("--evaluate {name}"))?;
+        let sim = sdp::simulate(
+            &vehicle,
+            &set,
+            &cycle,
+            args.mu,
+            0.55,
+            args.soc_correction_kg_per_j,
+        )?;
+        let dp = sdp::dp_bound(&vehicle, &cycle, args.mu, args.soc_correction_kg_per_j)?;
+        // The DP's fuel against its final SOC (for comparisons at equal battery energy change),
+        // and the DP ending where the policy ended.
+        // (A final SOC the cycle cannot reach, e.g. much charge on a short gentle cycle, is left out.)
+        let curve: Vec<_> = [0.45, 0.5, 0.55, 0.6, 0.65]
+            .into_iter()
+            .filter_map(|t| sdp::dp_em_window(&vehicle, &cycle, args.mu, 0.55, (t, t + 0.01)).ok())
+            .collect();
+        let end = sim.soc_end.clamp(0.4005, 0.6995);
+        let same_end = sdp::dp_em_window(
+            &vehicle,
+            &cycle,
+            args.mu,
+            0.55,
+            (end - 0.0005, end + 0.0005),
+        )?;
+        evaluation.push(serde_json::json!({
+            "cycle": cycle.name, "sdp_simplified": sim, "dp": dp, "dp_curve": curve,
+            "dp_same_end_as_sdp": same_end,
+        }));
+    }
+    if !args.evaluate.is_empty() {
+        printed.insert("evaluation".into(), serde_json::json!(evaluation));
+    }
+    println!("{}", serde_json::to_string(&printed)?);
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
@@ -321,6 +509,7 @@ fn main() -> ExitCode {
         Command::Solve(args) => solve(args),
         Command::Compare(args) => compare(args),
         Command::Tables(args) => tables(args),
+        Command::Sdp(args) => sdp(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,267 @@
+//! Strategy 4: the stochastic-DP policy read from its two tables.
+
+use std::collections::BTreeMap;
+
+use hev_control::{
+    AXIS_SLIP, AXIS_SOC, AXIS_TORQUE_DEMAND, AXIS_VEHICLE_SPEED, AXIS_WHEEL_POWER,
+    ControllerInputs, ControllerParams, ControllerState, ControllerTables, SDP_TSR_TABLE,
+    SdpPolicy, Strategy, controller_step, modes,
+};
+use hev_tables::{Axis, Provenance, Table, TableSet, names};
+
+fn provenance() -> Provenance {
+    Provenance {
+        cycle: "synthetic".into(),
+        problem: "sdp".into(),
+        grid: BTreeMap::new(),
+        dp_cost: 0.0,
+        dp_cost_unit: "g".into(),
+        tool: "test".into(),
+        tool_version: "0".into(),
+        notes: None,
+    }
+}
+
+/// Power breakpoints every 5 kW from -20 to 40 kW; the policy drives electrically below 10 kW,
+/// charges (TSR 1.5) between 10 and 20 kW when SOC < 0.5, and runs the engine alone otherwise.
+fn policy_set() -> TableSet {
+    let power: Vec<f64> = (0..=12)
+        .map(|i| -20_000.0 + 5_000.0 * f64::from(i))
+        .collect();
+    let soc = vec![0.3, 0.5, 0.8];
+    let speed = vec![0.0, 20.0, 40.0];
+    let mut tsr = Vec::new();
+    for &p in &power {
+        for &s in &soc {
+            for &v in &speed {
+                tsr.push(if p < 10_000.0 || v == 0.0 {
+                    0.0
+                } else if p < 20_000.0 && s < 0.5 {
+                    1.5
+                } else {
+                    1.0
+                });
+            }
+        }
+    }
+    let axes = vec![
+        Axis::new(AXIS_WHEEL_POWER, "W", power),
+        Axis::new(AXIS_SOC, "1", soc),
+        Axis::new(AXIS_VEHICLE_SPEED, "m/s", speed),
+    ];
+    let mut set = TableSet::new(provenance());
+    set.insert(
+        SDP_TSR_TABLE,
+        Table::new("tsr", "1", "test", axes, tsr).unwrap(),
+    );
+    set
+}
+
+fn tables() -> ControllerTables {
+    let mut set = TableSet::new(provenance());
+    let t = || Axis::new(AXIS_TORQUE_DEMAND, "N*m", vec![-2000.0, 2000.0]);
+    let one = |q: &str| Table::new(q, "1", "test", vec![t()], vec![0.55; 2]).unwrap();
+    let two = |q: &str, a: &str| {
+        Table::new(
+            q,
+            "1",
+            "test",
+            vec![t(), Axis::new(a, "1", vec![0.0, 1.0])],
+            vec![0.55; 4],
+        )
+        .unwrap()
+    };
+    set.insert(names::SOC_DESIRED_BY_TORQUE, one("soc_desired"));
+    set.insert(names::SLIP_DESIRED_BY_TORQUE, one("slip_desired"));
+    set.insert(
+        names::SLIP_DESIRED_BY_TORQUE_SOC,
+        two("slip_desired", AXIS_SOC),
+    );
+    set.insert(
+        names::SOC_DESIRED_BY_TORQUE_SLIP,
+        two("soc_desired", AXIS_SLIP),
+    );
+    ControllerTables::from_set(&set)
+        .unwrap()
+        .with_sdp_policy(SdpPolicy::from_set(&policy_set()).unwrap())
+}
+
+/// Inputs for a wheel power `power` at 10 m/s.
+fn at_power(power: f64, soc: f64) -> ControllerInputs {
+    let v = 10.0;
+    let w = v / 0.31;
+    ControllerInputs {
+        torque_demand_nm: power / w,
+        soc,
+        vehicle_speed_m_per_s: v,
+        wheel_speed_front_rad_s: w,
+        wheel_speed_rear_rad_s: w,
+        slip_front: 0.0,
+        slip_rear: 0.0,
+    }
+}
+
+fn params() -> ControllerParams {
+    ControllerParams {
+        strategy: Strategy::Sdp,
+        engine_min_on_s: 0.0,
+        ..ControllerParams::default()
+    }
+}
+
+#[test]
+fn strategy_code_4_is_the_stochastic_dp() {
+    assert_eq!(Strategy::try_from(4).unwrap(), Strategy::Sdp);
+    assert_eq!(Strategy::Sdp as i32, 4);
+    let e = Strategy::try_from(5).unwrap_err().to_string();
+    assert!(e.contains("4 (stochastic DP)"), "{e}");
+    let bad = ControllerParams {
+        sdp_hysteresis: 0.5,
+        ..params()
+    };
+    assert!(
+        bad.validate()
+            .unwrap_err()
+            .to_string()
+            .contains("sdp_hysteresis")
+    );
+    params().validate().unwrap();
+}
+
+#[test]
+fn engine_start_and_stop_follow_the_engine_share_with_hysteresis() {
+    let p = params();
+    let t = tables();
+    let step = |s: &ControllerState, power: f64| {
+        controller_step(&p, Some(&t), s, &at_power(power, 0.6), 0.01)
+    };
+    let s0 = ControllerState::new(&p);
+    // At 10 m/s the speed axis interpolates 0 m/s (always off) and 20 m/s: the engine-on share
+    // at full power is 0.5, so the speed point of 20 m/s is used below.
+    let run = |power: f64, on: bool| {
+        let mut s = s0;
+        s.engine_on = on;
+        s.engine_on_s = 10.0;
+        let mut i = at_power(power, 0.6);
+        i.vehicle_speed_m_per_s = 20.0;
+        controller_step(&p, Some(&t), &s, &i, 0.01)
+    };
+    // Share = (P - 5 kW) / 5 kW between 5 and 10 kW: starts at 0.6 (8 kW), stops at 0.4 (7 kW).
+    assert_eq!(run(7_900.0, false).1.tsr, 0.0);
+    let (s, o) = run(8_100.0, false);
+    assert!(s.engine_on && (o.tsr - 1.0).abs() < 1e-12, "{o:?}");
+    // Running at a share of 0.5: the TSR is the engine-on points' TSR, not half of it.
+    let (s, o) = run(7_500.0, true);
+    assert!(s.engine_on && (o.tsr - 1.0).abs() < 1e-12, "{o:?}");
+    assert_eq!(o.mode, modes::ENGINE_ONLY);
+    let (s, o) = run(6_900.0, true);
+    assert!(!s.engine_on && o.tsr == 0.0 && o.mode == modes::MOTOR_ONLY);
+    // Low SOC between 10 and 20 kW: the policy charges.
+    let mut i = at_power(15_000.0, 0.3);
+    i.vehicle_speed_m_per_s = 20.0;
+    let (_, o) = controller_step(&p, Some(&t), &s0, &i, 0.01);
+    assert!(
+        (o.tsr - 1.5).abs() < 1e-12 && o.mode == modes::CHARGING,
+        "{o:?}"
+    );
+    // Braking: engine off, regeneration as the baseline.
+    let (s, o) = step(&s0, -20_000.0);
+    assert!(!s.engine_on && o.tsr == 0.0 && o.regen_enabled);
+    assert!((o.tsf - p.static_tsf).abs() < 1e-12 && o.torque_reduction == 0.0);
+}
+
+#[test]
+fn the_minimum_run_time_holds_a_started_engine() {
+    let p = ControllerParams {
+        engine_min_on_s: 2.0,
+        ..params()
+    };
+    let t = tables();
+    let mut i = at_power(30_000.0, 0.6);
+    i.vehicle_speed_m_per_s = 20.0;
+    let (s, o) = controller_step(&p, Some(&t), &ControllerState::new(&p), &i, 0.01);
+    assert!(s.engine_on && o.tsr > 0.0);
+    let mut low = i;
+    low.torque_demand_nm = 2_000.0 / i.wheel_speed_front_rad_s;
+    let (s1, o1) = controller_step(&p, Some(&t), &s, &low, 0.01);
+    assert!(
+        s1.engine_on && (o1.tsr - 1.0).abs() < 1e-12,
+        "held on: {o1:?}"
+    );
+    let mut later = s1;
+    later.engine_on_s = 2.5;
+    let (s2, o2) = controller_step(&p, Some(&t), &later, &low, 0.01);
+    assert!(!s2.engine_on && o2.tsr == 0.0);
+}
+
+#[test]
+fn without_a_policy_strategy_4_follows_the_baseline() {
+    let p = params();
+    let base = ControllerParams {
+        strategy: Strategy::Baseline,
+        ..p
+    };
+    let t = ControllerTables {
+        sdp: None,
+        ..tables()
+    };
+    let mut s_sdp = ControllerState::new(&p);
+    let mut s_base = ControllerState::new(&base);
+    for k in 0..500 {
+        let x = f64::from(k);
+        let i = at_power(40_000.0 * (x * 0.05).sin(), 0.5 + 0.1 * (x * 0.01).cos());
+        let (a, oa) = controller_step(&p, Some(&t), &s_sdp, &i, 0.1);
+        let (b, ob) = controller_step(&base, None, &s_base, &i, 0.1);
+        assert_eq!(oa, ob, "step {k}");
+        s_sdp = a;
+        s_base = b;
+    }
+}
+
+#[test]
+fn policy_tables_are_checked() {
+    let mut set = policy_set();
+    set.tables.remove(SDP_TSR_TABLE);
+    let e = SdpPolicy::from_set(&set).unwrap_err().to_string();
+    assert!(e.contains(SDP_TSR_TABLE), "{e}");
+
+    let mut set = policy_set();
+    let t = set.tables.get_mut(SDP_TSR_TABLE).unwrap();
+    t.axes.swap(1, 2);
+    assert!(SdpPolicy::from_set(&set).is_err());
+
+    let mut set = policy_set();
+    set.tables.get_mut(SDP_TSR_TABLE).unwrap().values[3] = 2.5;
+    let e = SdpPolicy::from_set(&set).unwrap_err().to_string();
+    assert!(e.contains("outside [0, 2]"), "{e}");
+
+    let p = SdpPolicy::from_set(&policy_set()).unwrap();
+    assert!(p.provenance.contains("sdp policy trained on synthetic"));
+    assert_eq!(p.engine_on.axes, p.tsr.axes);
+    assert!(p.engine_on.values.iter().all(|&v| v == 0.0 || v == 1.0));
+}
+
+#[test]
+fn outputs_stay_in_range_for_any_inputs() {
+    let p = params();
+    let t = tables();
+    let mut s = ControllerState::new(&p);
+    for k in 0..3000 {
+        let x = f64::from(k);
+        let v = 45.0 * (x * 0.013).sin().abs();
+        let w = v / 0.31;
+        let i = ControllerInputs {
+            torque_demand_nm: 3000.0 * (x * 0.37).sin(),
+            soc: 0.2 + 0.7 * (x * 0.011).sin().abs(),
+            vehicle_speed_m_per_s: v,
+            wheel_speed_front_rad_s: w,
+            wheel_speed_rear_rad_s: w,
+            slip_front: 0.0,
+            slip_rear: 0.0,
+        };
+        let (s2, o) = controller_step(&p, Some(&t), &s, &i, 0.01);
+        assert!((0.0..=2.0).contains(&o.tsr), "{o:?}");
+        assert_eq!(s2.engine_on, o.tsr > 0.0);
+        s = s2;
+    }
+}
