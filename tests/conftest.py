@@ -133,3 +133,30 @@ def fmu_dirs(tmp_path_factory) -> dict:
         (directory / "binaries" / "linux64" / f"{ident}.so").chmod(0o755)
         dirs[key] = directory
     return dirs
+
+
+# --- the native co-simulation master -------------------------------------------------------------
+@pytest.fixture(scope="session")
+def hevcosim_bin() -> pathlib.Path:
+    """target/release/hevcosim, brought up to date once per session (a no-op after scripts/setup);
+    always in the workspace's target/, whatever CARGO_TARGET_DIR says."""
+    env = {k: v for k, v in os.environ.items() if k != "CARGO_TARGET_DIR"}
+    subprocess.run(["cargo", "build", "--release", "--quiet", "-p", "hevcosim"], cwd=ROOT, check=True,
+                   env=env)
+    path = RELEASE / "hevcosim"
+    assert path.is_file(), f"cargo did not build {path}"
+    return path
+
+
+@pytest.fixture(scope="session")
+def dist_fmus() -> tuple[pathlib.Path, pathlib.Path]:
+    """(plant, controller) FMUs of dist/ as they are; scripts/build-fmus runs only when one is
+    missing (the test step of scripts/test builds them before pytest). For tests that compare
+    two masters on the same FMUs rather than test the FMUs' sources."""
+    paths = []
+    for ident in ("HevPlant", "HevController"):
+        fmu = DIST / f"{ident}.fmu"
+        if not fmu.is_file():
+            subprocess.run([str(ROOT / "scripts" / "build-fmus"), ident], cwd=ROOT, check=True)
+        paths.append(fmu)
+    return paths[0], paths[1]

@@ -1,0 +1,117 @@
+//! The constants of the coupled run, the same as in `scripts/cosim.py`.
+//!
+//! They are written down twice (here and in cosim.py); `hevcosim constants` prints them as JSON
+//! and `tests/test_hevcosim.py` fails when the two disagree, so a change to one is a change to
+//! both.
+
+use crate::format::Json;
+
+/// Strategy names in the order of the controller's `strategy` parameter (0 .. 3).
+pub const STRATEGIES: [&str; 4] = ["baseline", "em_only", "vsc_only", "concurrent"];
+
+/// Plant outputs read by the controller, in the order of the controller's inputs of the same
+/// names.
+pub const PLANT_TO_CONTROLLER: [&str; 7] = [
+    "vehicle_speed",
+    "slip_front",
+    "slip_rear",
+    "torque_demand",
+    "soc",
+    "wheel_speed_front",
+    "wheel_speed_rear",
+];
+
+/// Controller Real outputs: the first three drive the plant inputs of the same names.
+pub const CONTROLLER_REAL_OUTPUTS: [&str; 5] = [
+    "tsr",
+    "tsf",
+    "torque_reduction",
+    "soc_desired",
+    "slip_desired",
+];
+
+/// Controller outputs that are plant inputs (Real, then Boolean).
+pub const CONTROLLER_TO_PLANT_REAL: [&str; 3] = ["tsr", "tsf", "torque_reduction"];
+pub const CONTROLLER_TO_PLANT_BOOLEAN: [&str; 1] = ["regen_enable"];
+pub const CONTROLLER_INTEGER_OUTPUTS: [&str; 2] = ["mode", "em_mode"];
+
+/// Fuel density, kg/l (gasoline; the plant's `fuel_consumption` uses the same value).
+pub const FUEL_DENSITY_KG_PER_L: f64 = 0.745;
+/// Speed above which a sample counts for the mean slip (SPEC 9), m/s.
+pub const SLIP_SPEED_MIN_M_PER_S: f64 = 1.0;
+pub const KMH_PER_MPS: f64 = 3.6;
+
+/// SOC-correction equivalence factor k, kg of fuel per J of net battery energy change (the
+/// J1711-style fit of the baseline on FTP-75; see cosim.py and docs/results.md).
+pub const SOC_CORRECTION_KG_PER_J: f64 = 5.47e-8;
+
+/// Names of the controller's `mode` and `em_mode` codes (for the time-in-mode figures).
+pub const CONTROLLER_MODES: [&str; 7] = [
+    "standstill",
+    "motor_only",
+    "torque_assist",
+    "engine_only",
+    "charging",
+    "regenerative_braking",
+    "mechanical_braking",
+];
+pub const EM_MODES: [&str; 3] = ["normal", "charging", "discharging"];
+
+/// The summary's keys that every run has, printed on stdout at the end of a run.
+pub const SUMMARY_KEYS: [&str; 11] = [
+    "cycle",
+    "strategy",
+    "distance_km",
+    "fuel_l_per_100km",
+    "fuel_l_per_100km_raw",
+    "mean_slip_pct",
+    "soc_start",
+    "soc_end",
+    "speed_rms_error_kmh",
+    "wall_s",
+    "realtime_factor",
+];
+
+fn names(list: &[&str]) -> Json {
+    Json::Array(list.iter().map(|s| Json::Str((*s).to_owned())).collect())
+}
+
+/// All of them as one JSON object, keyed by cosim.py's names.
+pub fn to_json() -> Json {
+    Json::Object(vec![
+        ("STRATEGIES".into(), names(&STRATEGIES)),
+        ("PLANT_TO_CONTROLLER".into(), names(&PLANT_TO_CONTROLLER)),
+        (
+            "CONTROLLER_REAL_OUTPUTS".into(),
+            names(&CONTROLLER_REAL_OUTPUTS),
+        ),
+        (
+            "CONTROLLER_TO_PLANT_REAL".into(),
+            names(&CONTROLLER_TO_PLANT_REAL),
+        ),
+        (
+            "CONTROLLER_TO_PLANT_BOOLEAN".into(),
+            names(&CONTROLLER_TO_PLANT_BOOLEAN),
+        ),
+        (
+            "CONTROLLER_INTEGER_OUTPUTS".into(),
+            names(&CONTROLLER_INTEGER_OUTPUTS),
+        ),
+        (
+            "FUEL_DENSITY_KG_PER_L".into(),
+            Json::Float(FUEL_DENSITY_KG_PER_L),
+        ),
+        (
+            "SLIP_SPEED_MIN_M_PER_S".into(),
+            Json::Float(SLIP_SPEED_MIN_M_PER_S),
+        ),
+        ("KMH_PER_MPS".into(), Json::Float(KMH_PER_MPS)),
+        (
+            "SOC_CORRECTION_KG_PER_J".into(),
+            Json::Float(SOC_CORRECTION_KG_PER_J),
+        ),
+        ("CONTROLLER_MODES".into(), names(&CONTROLLER_MODES)),
+        ("EM_MODES".into(), names(&EM_MODES)),
+        ("SUMMARY_KEYS".into(), names(&SUMMARY_KEYS)),
+    ])
+}

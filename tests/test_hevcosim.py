@@ -1,0 +1,259 @@
+"""hevcosim, the native co-simulation master, against the Python reference (scripts/cosim.py)
+and against fmpy.
+
+- the constants it shares with cosim.py agree;
+- the coupled run equals cosim.py's on every column of result.csv and every numeric key of
+  summary.json (60 s of FTP-75, two strategies), to 1e-9 relative;
+- `hevcosim run X.fmu` equals fmpy.simulate_fmu on each of our FMUs, and ends cleanly when the
+  plant terminates at the end of its cycle (fmi2Discard with fmi2Terminated);
+- bad input exits 2, an FMU error exits 1 with the FMU, the function, the time and its log;
+  no temporary folder is left behind."""
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from conftest import ROOT
+
+#: Summary keys that measure the machine, not the run.
+TIMING_KEYS = {"wall_s", "realtime_factor", "loop_wall_s"}
+REL = 1e-9
+
+
+def run_hevcosim(binary, args, tmp_path, check=True):
+    """Runs hevcosim with TMPDIR in a fresh folder (to see what it leaves behind)."""
+    tmp = tmp_path / "tmpdir"
+    tmp.mkdir(exist_ok=True)
+    env = {**os.environ, "TMPDIR": str(tmp)}
+    proc = subprocess.run([str(binary), *map(str, args)], cwd=ROOT, capture_output=True, text=True,
+                          env=env, timeout=300)
+    if check:
+        assert proc.returncode == 0, proc.stderr
+    assert list(tmp.iterdir()) == [], f"hevcosim left {list(tmp.iterdir())} in its TMPDIR"
+    return proc
+
+
+def max_rel_diff(x: np.ndarray, y: np.ndarray) -> tuple[float, bool]:
+    """(largest relative difference, within tolerance): |x - y| <= 1e-9 max(|x|, |y|) + atol,
+    atol = 1e-12 times the signal's largest magnitude, so that values at the noise floor of a
+    signal (e.g. -1.7e-15 N.m against 0) compare on the signal's scale, not on their own."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    both_nan = np.isnan(x) & np.isnan(y)
+    x, y = x[~both_nan], y[~both_nan]
+    if x.size == 0:
+        return 0.0, True
+    scale = float(max(np.abs(x).max(), np.abs(y).max()))
+    atol = 1e-12 * scale
+    diff = np.abs(x - y)
+    ok = bool(np.all(diff <= REL * np.maximum(np.abs(x), np.abs(y)) + atol))
+    big = np.maximum(np.abs(x), np.abs(y)) > atol
+    rel = float((diff[big] / np.maximum(np.abs(x[big]), np.abs(y[big]))).max()) if big.any() else 0.0
+    return rel, ok
+
+
+def flatten(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def test_constants_agree_with_cosim_py(hevcosim_bin, cosim):
+    """One source in effect: the constants are written twice and this test holds them equal."""
+    proc = subprocess.run([str(hevcosim_bin), "constants"], capture_output=True, text=True, check=True)
+    constants = json.loads(proc.stdout)
+    for name, value in constants.items():
+        ours = getattr(cosim, name)
+        assert (list(ours) if isinstance(ours, tuple) else ours) == value, name
+
+
+CASES = {
+    "em_only": ["--strategy", "em_only"],
+    "concurrent-mu0.5": ["--strategy", "concurrent", "--mu", "0.5", "--start-values", "slip_cr=0.02"],
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_equals_cosim_py_on_every_signal(case, hevcosim_bin, cosim, dist_fmus, tmp_path):
+    plant, controller = dist_fmus
+    argv = CASES[case] + ["--stop-time", "60", "--plant", str(plant), "--controller", str(controller)]
+    py_out, rs_out = tmp_path / "cosim", tmp_path / "hevcosim"
+    assert cosim.main(argv + ["--quiet", "--out", str(py_out)]) == 0
+    proc = run_hevcosim(hevcosim_bin, argv + ["--quiet", "--out", rs_out], tmp_path)
+    printed = json.loads(proc.stdout)
+    assert list(printed) == list(cosim.SUMMARY_KEYS)
+
+    py = pd.read_csv(py_out / "result.csv")
+    rs = pd.read_csv(rs_out / "result.csv")
+    assert list(rs.columns) == list(py.columns), "same columns in the same order"
+    assert len(rs) == len(py) == 601
+    report = {}
+    for column in py.columns:
+        rel, ok = max_rel_diff(py[column].to_numpy(), rs[column].to_numpy())
+        report[column] = rel
+        assert ok, f"result.csv column {column}: max relative difference {rel:.3g}"
+    same_text = (py_out / "result.csv").read_bytes() == (rs_out / "result.csv").read_bytes()
+
+    py_s = flatten(json.loads((py_out / "summary.json").read_text()))
+    rs_s = flatten(json.loads((rs_out / "summary.json").read_text()))
+    assert list(rs_s) == list(py_s), "same summary keys in the same order"
+    compared = 0
+    for key, a in py_s.items():
+        b = rs_s[key]
+        if key in TIMING_KEYS:
+            assert isinstance(b, float) and b > 0, key
+            continue
+        if isinstance(a, bool) or a is None or isinstance(a, str):
+            assert a == b, f"summary {key}: {a!r} != {b!r}"
+            continue
+        assert type(a) is type(b), f"summary {key}: {type(a).__name__} != {type(b).__name__}"
+        tol = REL * max(abs(a), abs(b)) + 1e-12
+        assert abs(a - b) <= tol, f"summary {key}: {a!r} != {b!r}"
+        rel = abs(a - b) / max(abs(a), abs(b)) if max(abs(a), abs(b)) > 0 else 0.0
+        report[f"summary.{key}"] = rel
+        compared += 1
+    assert compared >= 40
+    worst = max(report, key=report.get)
+    print(f"\n[{case}] {len(py.columns)} columns x {len(py)} rows and {compared} summary numbers: "
+          f"max relative difference {report[worst]:.3g} ({worst}); result.csv byte-identical: "
+          f"{same_text}", file=sys.stderr)
+
+
+def test_summary_only_gives_the_same_summary(hevcosim_bin, dist_fmus, tmp_path):
+    full, lean = tmp_path / "full", tmp_path / "lean"
+    args = ["--strategy", "vsc_only", "--stop-time", "30", "--quiet", "--plant", dist_fmus[0],
+            "--controller", dist_fmus[1]]
+    run_hevcosim(hevcosim_bin, args + ["--out", full], tmp_path)
+    run_hevcosim(hevcosim_bin, args + ["--out", lean], tmp_path)
+    assert (lean / "result.csv").is_file()
+    run_hevcosim(hevcosim_bin, args + ["--out", lean, "--summary-only"], tmp_path)
+    assert not (lean / "result.csv").exists(), "no result.csv of an earlier run beside the summary"
+    a = flatten(json.loads((full / "summary.json").read_text()))
+    b = flatten(json.loads((lean / "summary.json").read_text()))
+    for key in set(a) - TIMING_KEYS:
+        assert a[key] == b[key], key
+
+
+@pytest.mark.parametrize("argv, fragments", [
+    (["--strategy", "turbo"], ["unknown strategy 'turbo'", "baseline", "concurrent"]),
+    (["--start-values", "no_such_variable=1"], ["neither HevPlant nor HevController"]),
+    (["--start-values", "mu=abc"], ["mu", "is a Real", "'abc' is not a number"]),
+    (["--start-values", "tsf=0.3"], ["tsf is an input of HevPlant driven by the HevController output"]),
+    (["--start-values", "plant.soc=0.5"], ["soc", "output of the plant"]),
+    (["--mu", "0.5", "--start-values", "mu=0.6"], ["mu is given twice"]),
+    (["--mu", "5"], ["HevPlant rejected mu = 5.0"]),
+    (["--stop-time", "5000"], ["past the end of the cycle (1874 s)"]),
+    (["--output-interval", "0.015"], ["whole multiple of --step"]),
+    (["--cycle", "no/such/cycle.csv"], ["cycle file 'no/such/cycle.csv' does not exist"]),
+    (["--plant", "no-such.fmu"], ["no-such.fmu does not exist"]),
+])
+def test_bad_input_exits_2_like_cosim_py(hevcosim_bin, dist_fmus, tmp_path, argv, fragments):
+    stop = ["--stop-time", "1"] * ("--stop-time" not in argv)
+    fmus = ["--controller", dist_fmus[1]] + ["--plant", dist_fmus[0]] * ("--plant" not in argv)
+    proc = run_hevcosim(hevcosim_bin, argv + stop + fmus + ["--quiet", "--out", tmp_path / "o"],
+                        tmp_path, check=False)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.startswith("hevcosim: error: "), proc.stderr
+    for fragment in fragments:
+        assert fragment in proc.stderr, proc.stderr
+    assert not (tmp_path / "o" / "summary.json").exists()
+
+
+def test_an_fmu_error_names_the_fmu_the_function_the_time_and_its_log(hevcosim_bin, dist_fmus,
+                                                                      tmp_path):
+    """From t = 1 s the plant is handed a wrong communication point (a hidden test switch): it
+    returns fmi2Error with a log line, and the run ends with exit code 1 and all of it."""
+    proc = run_hevcosim(hevcosim_bin, ["--strategy", "concurrent", "--stop-time", "5", "--quiet",
+                                       "--plant", dist_fmus[0], "--controller", dist_fmus[1],
+                                       "--out", tmp_path / "o", "--inject-plant-time-skew-from", "1"],
+                        tmp_path, check=False)
+    assert proc.returncode == 1, proc.stderr
+    message = proc.stderr
+    assert message.startswith("hevcosim: co-simulation failed: HevPlant: fmi2DoStep returned "
+                              "status 3 in the step from t = 1 s (step 100): "), message
+    assert "[error]" in message and "currentCommunicationPoint" in message, message
+
+
+def test_bad_cycle_file_reports_the_plants_message(hevcosim_bin, dist_fmus, tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("time_s,speed_mps\n0,0\n1,x\n")
+    proc = run_hevcosim(hevcosim_bin, ["--cycle", bad, "--quiet", "--out", tmp_path / "o", "--plant",
+                                       dist_fmus[0], "--controller", dist_fmus[1]], tmp_path,
+                        check=False)
+    assert proc.returncode == 2
+    assert "HevPlant" in proc.stderr and "initialization" in proc.stderr and "bad.csv" in proc.stderr
+
+
+# --- one FMU alone ------------------------------------------------------------------------------
+
+
+def compare_with_fmpy(fmu, csv_path, start_values, stop_time, step):
+    from fmpy import simulate_fmu
+
+    ref = simulate_fmu(str(fmu), stop_time=stop_time, output_interval=step,
+                       start_values=start_values)
+    ours = pd.read_csv(csv_path)
+    names = [n for n in ref.dtype.names]
+    assert sorted(ours.columns) == sorted(names), "time and every output"
+    assert len(ours) == len(ref)
+    exact = 0
+    for name in names:
+        x = np.asarray(ref[name], dtype=float)
+        y = ours[name].to_numpy(dtype=float)
+        rel, ok = max_rel_diff(x, y)
+        assert ok, f"{fmu.name} {name}: max relative difference {rel:.3g}"
+        exact += int(np.array_equal(x, y))
+    return len(names), exact, len(ref)
+
+
+@pytest.mark.parametrize("which", ["plant", "controller"])
+def test_run_one_fmu_like_fmpy_simulate(which, hevcosim_bin, dist_fmus, tmp_path):
+    plant, controller = dist_fmus
+    if which == "plant":
+        fmu, start_values, stop, step = plant, {"cycle": "udds", "mu": 0.6}, 30.0, 0.01
+    else:
+        fmu, start_values, stop, step = controller, {"strategy": 3, "soc": 0.5}, 10.0, 0.01
+    out = tmp_path / "run"
+    sv = [f"{k}={v}" for k, v in start_values.items()]
+    proc = run_hevcosim(hevcosim_bin, ["run", fmu, "--stop-time", stop, "--step", step,
+                                       "--start-values", *sv, "--out", out], tmp_path)
+    summary = json.loads(proc.stdout)
+    assert summary["stop_time_s"] == stop and summary["rows"] == round(stop / step) + 1
+    columns, exact, rows = compare_with_fmpy(fmu, out / "result.csv", start_values, stop, step)
+    print(f"\n[run {fmu.name}] {columns} columns x {rows} rows equal to fmpy.simulate_fmu "
+          f"({exact} bit for bit)", file=sys.stderr)
+
+
+def test_run_ends_cleanly_when_the_plant_terminates(hevcosim_bin, dist_fmus, tmp_path):
+    """A 6 s cycle and a stop time of 10 s: the plant drives to the cycle's end, returns
+    fmi2Discard with fmi2Terminated; the run stops there, as fmpy does."""
+    plant, _ = dist_fmus
+    cycle = tmp_path / "short.csv"
+    cycle.write_text("time_s,speed_mps\n0,0\n2,0\n4,3\n6,3\n")
+    out = tmp_path / "run"
+    proc = run_hevcosim(hevcosim_bin, ["run", plant, "--stop-time", 10, "--step", 0.1,
+                                       "--start-values", f"cycle={cycle}", "--out", out], tmp_path)
+    summary = json.loads(proc.stdout)
+    assert summary["stop_time_s"] == pytest.approx(6.0)
+    assert "ended the simulation at t = 6" in proc.stderr, proc.stderr
+    ours = pd.read_csv(out / "result.csv")
+    # 0 .. 6 s every 0.1 s, then the end point again from fmi2LastSuccessfulTime, as fmpy does.
+    assert len(ours) == 62 and ours["time"].iloc[-1] == ours["time"].iloc[-2] == pytest.approx(6.0)
+    compare_with_fmpy(plant, out / "result.csv", {"cycle": str(cycle)}, 10.0, 0.1)
+
+
+def test_run_rejects_unknown_start_values(hevcosim_bin, dist_fmus, tmp_path):
+    plant, _ = dist_fmus
+    proc = run_hevcosim(hevcosim_bin, ["run", plant, "--stop-time", 1, "--start-values", "nope=1",
+                                       "--out", tmp_path / "o"], tmp_path, check=False)
+    assert proc.returncode == 2 and "HevPlant has no variable 'nope'" in proc.stderr, proc.stderr
+    proc = run_hevcosim(hevcosim_bin, ["run", ROOT / "no-such.fmu"], tmp_path, check=False)
+    assert proc.returncode == 2 and "does not exist" in proc.stderr
