@@ -332,9 +332,18 @@ impl FmuModel for HevPlant {
             .as_mut()
             .ok_or_else(|| FmuError::error("the plant was not initialized"))?;
         let run = &mut sim.run;
-        // The host waits for the step: refuse one that would take it hours (no step can be
-        // cancelled in FMI 2.0 co-simulation without asynchronous support).
-        let internal_steps = (h / run.max_step_s).ceil();
+        // Plant time follows the master's clock exactly (no drift from summed steps).
+        let t_plant = t - self.start_time_s;
+        let end = run.cycle.duration_s();
+        let within_cycle = t_plant + h <= end || times_match(t_plant + h, end);
+        // The host waits for the step: refuse one whose simulated span (up to the end of the
+        // cycle) would take it hours; FMI 2.0 co-simulation cannot cancel a synchronous step.
+        let span_s = if within_cycle {
+            h
+        } else {
+            (end - t_plant).max(0.0)
+        };
+        let internal_steps = (span_s / run.max_step_s).ceil();
         if internal_steps > MAX_INTERNAL_STEPS_PER_CALL {
             return Err(FmuError::error(format!(
                 "a communication step of {h} s needs {internal_steps:e} internal steps of {} s; \
@@ -343,11 +352,8 @@ impl FmuModel for HevPlant {
                 MAX_INTERNAL_STEPS_PER_CALL * run.max_step_s
             )));
         }
-        // Plant time follows the master's clock exactly (no drift from summed steps).
-        let t_plant = t - self.start_time_s;
         run.state.time_s = t_plant;
-        let end = run.cycle.duration_s();
-        if t_plant + h <= end || times_match(t_plant + h, end) {
+        if within_cycle {
             run.advance(h, &self.inputs);
             return Ok(StepOutcome::Complete);
         }
