@@ -210,7 +210,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--plant", type=pathlib.Path, default=DIST / "HevPlant.fmu")
     p.add_argument("--controller", type=pathlib.Path, default=DIST / "HevController.fmu")
     p.add_argument("--out", type=pathlib.Path, default=DIST / "HevSystem.ssp")
-    p.add_argument("--strategy", default="3", help="default controller strategy (0-3)")
+    p.add_argument("--strategy", default="3", help="default controller strategy (0-4)")
     p.add_argument("--cycle", default=None, help="default plant cycle (default: the plant's start value)")
     p.add_argument("--mu", default=None, help="default road friction (default: the plant's start value)")
     p.add_argument("--soc-init", default=None, help="default initial SOC (default: the plant's start value)")

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Compares the four controller strategies on one or more drive cycles (thesis Table 4.3).
+"""Compares the five controller strategies on one or more drive cycles (thesis Table 4.3).
 
 For every cycle, runs baseline, EM only, VSC only and concurrent through the coupled
 co-simulation of ``cosim.py`` (in this process, or in ``--jobs`` worker processes) and writes
@@ -44,12 +44,14 @@ STRATEGY_LABELS = {
     "em_only": "EM only",
     "vsc_only": "VSC only",
     "concurrent": "concurrent",
+    "sdp": "SDP",
 }
 STRATEGY_COLORS = {
     "baseline": "tab:gray",
     "em_only": "tab:blue",
     "vsc_only": "tab:orange",
     "concurrent": "tab:green",
+    "sdp": "tab:purple",
 }
 
 

@@ -89,7 +89,7 @@ DEFAULT_PLANT = DIST / "HevPlant.fmu"
 DEFAULT_CONTROLLER = DIST / "HevController.fmu"
 
 #: Strategy names in the order of the controller's ``strategy`` parameter (0 .. 3).
-STRATEGIES: tuple[str, ...] = ("baseline", "em_only", "vsc_only", "concurrent")
+STRATEGIES: tuple[str, ...] = ("baseline", "em_only", "vsc_only", "concurrent", "sdp")
 
 #: Plant outputs read by the controller, in the order of the controller's inputs of the same names.
 PLANT_TO_CONTROLLER: tuple[str, ...] = (
@@ -172,8 +172,8 @@ class RunResult:
 
 
 def strategy_code(value: int | str) -> int:
-    """The controller's ``strategy`` code of a name (baseline, em_only, vsc_only, concurrent;
-    hyphens and case are ignored) or of a number 0-3."""
+    """The controller's ``strategy`` code of a name (baseline, em_only, vsc_only, concurrent, sdp;
+    hyphens and case are ignored) or of a number 0-4."""
     text = str(value).strip().lower().replace("-", "_")
     if text in STRATEGIES:
         return STRATEGIES.index(text)
@@ -737,6 +737,7 @@ def summarize(samples: Mapping[str, np.ndarray], final: Mapping[str, float], *, 
         "soc_correction_kg_per_j": k,
         "battery_energy_change_j": d_energy,
         "regen_energy_j": final["regen_energy"],
+        "braking_energy_j": final["braking_energy"],
         "mean_slip_pct": 100.0 * mean_slip,
         "mean_slip_pct_plant": 100.0 * final["mean_slip"],
         "max_slip_pct": 100.0 * float(slip.max()) if slip.size else 0.0,
@@ -849,7 +850,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cycle", help="plant `cycle`: a built-in name (ftp75, udds, hwfet, us06, "
                    "wltc3b, nedc) or a CSV path (time_s,speed_mps[,mu]); default: the plant's start "
                    "value (ftp75)")
-    p.add_argument("--strategy", help=f"controller strategy: {', '.join(STRATEGIES)} or 0-3 "
+    p.add_argument("--strategy", help=f"controller strategy: {', '.join(STRATEGIES)} or "
+                   f"0-{len(STRATEGIES) - 1} "
                    "(default: the controller's start value, 0 baseline)")
     p.add_argument("--mu", type=_float, help="road friction where the cycle has no mu column "
                    "(default: the plant's start value, 0.9)")

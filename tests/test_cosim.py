@@ -20,7 +20,7 @@ from conftest import ROOT
 
 COSIM = ROOT / "scripts" / "cosim.py"
 PYTHON = ROOT / ".venv" / "bin" / "python"
-STRATEGIES = ("baseline", "em_only", "vsc_only", "concurrent")
+STRATEGIES = ("baseline", "em_only", "vsc_only", "concurrent", "sdp")
 KMH = 3.6
 
 
@@ -62,7 +62,8 @@ def test_short_run_is_physical(short_runs, cosim, strategy):
     assert s["realtime_factor"] > 0 and s["wall_s"] > 0
     assert sum(s["controller_mode_time_s"].values()) == pytest.approx(60.0)
     assert sum(s["em_mode_time_s"].values()) == pytest.approx(60.0)
-    if strategy in ("baseline", "em_only"):
+    assert 0.0 <= s["regen_energy_j"] <= s["braking_energy_j"]
+    if strategy in ("baseline", "em_only", "sdp"):
         assert np.all(result.table["tsf"] == result.table["tsf"][0]), "no stability control"
     else:
         assert np.ptp(result.table["tsf"]) > 0.0, "the stability controller moves the split"
@@ -99,7 +100,7 @@ def test_strategies_are_consistent_with_each_other(short_runs):
     without stability control command the static split."""
     distances = [short_runs[s][0].summary["distance_km"] for s in STRATEGIES]
     assert max(distances) - min(distances) < 1e-3 * distances[0]
-    for s in ("baseline", "em_only"):
+    for s in ("baseline", "em_only", "sdp"):
         assert short_runs[s][0].summary["torque_reduction_time_s"] == 0.0
 
 
@@ -169,10 +170,10 @@ def test_malformed_options_are_argparse_errors(cosim, argv, capsys):
 
 
 def test_strategy_names_and_codes(cosim):
-    assert [cosim.strategy_code(s) for s in STRATEGIES] == [0, 1, 2, 3]
+    assert [cosim.strategy_code(s) for s in STRATEGIES] == [0, 1, 2, 3, 4]
     assert cosim.strategy_code("EM-only") == 1 and cosim.strategy_code(3) == 3
     with pytest.raises(cosim.UsageError):
-        cosim.strategy_code("4")
+        cosim.strategy_code("5")
 
 
 def test_start_values_are_routed_by_the_fmu_that_has_them(cosim, system_fmus):

@@ -7,7 +7,7 @@
 use crate::format::Json;
 
 /// Strategy names in the order of the controller's `strategy` parameter (0 .. 3).
-pub const STRATEGIES: [&str; 4] = ["baseline", "em_only", "vsc_only", "concurrent"];
+pub const STRATEGIES: [&str; 5] = ["baseline", "em_only", "vsc_only", "concurrent", "sdp"];
 
 /// Plant outputs read by the controller, in the order of the controller's inputs of the same
 /// names.

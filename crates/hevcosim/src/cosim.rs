@@ -805,6 +805,7 @@ fn run_instances(
         ("soc_correction_kg_per_j".into(), f(k_corr)),
         ("battery_energy_change_j".into(), f(d_energy)),
         ("regen_energy_j".into(), f(real("regen_energy"))),
+        ("braking_energy_j".into(), f(real("braking_energy"))),
         ("mean_slip_pct".into(), f(100.0 * mean_slip)),
         ("mean_slip_pct_plant".into(), f(100.0 * real("mean_slip"))),
         (

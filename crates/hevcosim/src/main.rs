@@ -6,6 +6,8 @@
 //! hevcosim run X.fmu [--start-time T0] [--stop-time T] [--step H] [--output-interval I]
 //!          [--start-values NAME=VALUE ...] [--out DIR]
 //! hevcosim constants        # the coupling constants as JSON (checked against cosim.py)
+//! hevcosim soak [--runs N] [--cycle C] [--strategy S] [--plant P] [--controller C]
+//!                           # N co-simulations in this process, resident memory after each
 //! ```
 //!
 //! The coupled run is `scripts/cosim.py`'s (same options, result.csv, summary.json and the
@@ -68,6 +70,34 @@ enum Command {
     Run(RunArgs),
     /// Print the coupling constants (strategies, signal names, SOC correction) as JSON.
     Constants,
+    /// Run the co-simulation N times back to back in this process (load, instantiate, run,
+    /// free, unload) and print the resident memory after each run and its growth, as JSON.
+    Soak(SoakArgs),
+}
+
+#[derive(Args, Debug)]
+struct SoakArgs {
+    /// Number of co-simulations.
+    #[arg(long, default_value_t = 50)]
+    runs: usize,
+    /// Plant `cycle` (default: the plant's start value, ftp75).
+    #[arg(long)]
+    cycle: Option<String>,
+    /// Controller strategy (default: baseline).
+    #[arg(long)]
+    strategy: Option<String>,
+    /// End of each run, s (default: the cycle's duration).
+    #[arg(long, value_parser = finite, allow_hyphen_values = true)]
+    stop_time: Option<f64>,
+    /// Plant FMU [default: <workspace>/dist/HevPlant.fmu].
+    #[arg(long)]
+    plant: Option<PathBuf>,
+    /// Controller FMU [default: <workspace>/dist/HevController.fmu].
+    #[arg(long)]
+    controller: Option<PathBuf>,
+    /// No line per run on stderr.
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(Args, Debug)]
@@ -76,7 +106,7 @@ struct CosimArgs {
     /// (time_s,speed_mps[,mu]); default: the plant's start value (ftp75).
     #[arg(long)]
     cycle: Option<String>,
-    /// Controller strategy: baseline, em_only, vsc_only, concurrent or 0-3 (default: the
+    /// Controller strategy: baseline, em_only, vsc_only, concurrent, sdp or 0-4 (default: the
     /// controller's start value, 0 baseline).
     #[arg(long)]
     strategy: Option<String>,
@@ -223,6 +253,34 @@ fn run_solo(args: RunArgs) -> Result<(), Error> {
     Ok(())
 }
 
+fn run_soak(args: SoakArgs) -> Result<(), Error> {
+    let root = workspace();
+    let mut config = RunConfig::new(
+        args.plant.unwrap_or_else(|| root.join("dist/HevPlant.fmu")),
+        args.controller
+            .unwrap_or_else(|| root.join("dist/HevController.fmu")),
+    );
+    config.cycle = args.cycle;
+    if let Some(s) = &args.strategy {
+        config.strategy = Some(values::strategy_code(s)?.to_string());
+    }
+    config.stop_time = args.stop_time;
+    let total = args.runs;
+    let mut report = |i: usize, run: &hevcosim::soak::SoakRun| {
+        eprintln!(
+            "[hevcosim] soak {i:3} / {total}: {:8} KiB resident, {:.3} l/100 km, {:.2} s",
+            run.rss_kib, run.fuel_l_per_100km, run.wall_s
+        );
+    };
+    let result = hevcosim::soak::soak(
+        &config,
+        args.runs,
+        if args.quiet { None } else { Some(&mut report) },
+    )?;
+    println!("{}", result.to_json().pretty());
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     hevcosim::log::install();
@@ -232,6 +290,7 @@ fn main() -> ExitCode {
             println!("{}", hevcosim::constants::to_json().pretty());
             Ok(())
         }
+        Some(Command::Soak(args)) => run_soak(args),
         None => run_cosim(cli.cosim),
     };
     match result {

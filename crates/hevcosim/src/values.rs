@@ -109,8 +109,8 @@ pub fn parse_value(variable: &Variable, text: &str, origin: &str) -> Result<Valu
     }
 }
 
-/// The controller's `strategy` code of a name (baseline, em_only, vsc_only, concurrent; hyphens
-/// and case ignored) or of a number 0-3.
+/// The controller's `strategy` code of a name (baseline, em_only, vsc_only, concurrent, sdp;
+/// hyphens and case ignored) or of a number 0-4.
 pub fn strategy_code(value: &str) -> Result<i32, Error> {
     let text = value.trim().to_lowercase().replace('-', "_");
     if let Some(i) = STRATEGIES.iter().position(|s| *s == text) {
@@ -292,7 +292,8 @@ mod tests {
         assert_eq!(strategy_code("concurrent").unwrap(), 3);
         assert_eq!(strategy_code("EM-only").unwrap(), 1);
         assert_eq!(strategy_code("2").unwrap(), 2);
-        assert!(strategy_code("4").is_err());
+        assert_eq!(strategy_code("SDP").unwrap(), 4);
+        assert!(strategy_code("5").is_err());
         assert!(strategy_code("fast").is_err());
         assert!(looks_numeric("3") && looks_numeric("+1.0") && !looks_numeric("em_only"));
     }
