@@ -23,6 +23,7 @@ pub mod cosim;
 pub mod fmu;
 pub mod format;
 pub mod log;
+pub mod soak;
 pub mod standalone;
 pub mod table;
 pub mod values;
