@@ -25,11 +25,13 @@ import argparse
 import pathlib
 import sys
 
-STRATEGY_ORDER = ("baseline", "em_only", "vsc_only", "concurrent")
-COLORS = {"baseline": "#4d4d4d", "em_only": "#1f77b4", "vsc_only": "#2ca02c", "concurrent": "#d62728"}
+STRATEGY_ORDER = ("baseline", "em_only", "vsc_only", "concurrent", "sdp")
+COLORS = {"baseline": "#4d4d4d", "em_only": "#1f77b4", "vsc_only": "#2ca02c", "concurrent": "#d62728",
+          "sdp": "#9467bd"}
 #: Marker and size per strategy, hollow and of decreasing size, so that coinciding points of
 #: several strategies stay visible.
-MARKERS = {"baseline": ("o", 110), "em_only": ("s", 70), "vsc_only": ("^", 55), "concurrent": ("D", 30)}
+MARKERS = {"baseline": ("o", 110), "em_only": ("s", 70), "vsc_only": ("^", 55), "concurrent": ("D", 30),
+           "sdp": ("v", 22)}
 
 
 def pareto_front(points):
