@@ -210,9 +210,14 @@ def plot_cycle(cycle: str, cycle_dir: pathlib.Path) -> list[pathlib.Path]:
                              squeeze=False)
     for ax, (name, d) in zip(axes[:, 0], data.items()):
         ax.plot(d["time"], d["soc"], color=STRATEGY_COLORS[name], lw=1.0, label="SOC")
-        uses_table = name in ("em_only", "concurrent")
-        ax.plot(d["time"], d["soc_desired"], color="black", lw=0.8, ls="--",
-                label="desired SOC (DP table)" if uses_table else "SOC target (baseline rules)")
+        if name == "sdp":
+            # The policy has no SOC target of its own: its SOC window comes from the DP's cost.
+            label = "soc_target (not used by the policy)"
+        elif name in ("em_only", "concurrent"):
+            label = "desired SOC (DP table)"
+        else:
+            label = "SOC target (baseline rules)"
+        ax.plot(d["time"], d["soc_desired"], color="black", lw=0.8, ls="--", label=label)
         ax.set_ylabel("SOC (-)")
         ax.set_title(f"{STRATEGY_LABELS[name]}", fontsize=10)
         ax.legend(loc="upper right", fontsize=8)
