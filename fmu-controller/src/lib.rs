@@ -9,11 +9,13 @@
 
 pub mod docs;
 
+use std::cell::OnceCell;
 use std::path::{Path, PathBuf};
 
 use fmi2_export::{
     BaseType, Context, DefaultExperiment, FmuError, FmuModel, InstantiateContext, LogCategory,
-    ModelInfo, StepOutcome, Variability, Variable, check_integer_value, check_real_value,
+    ModelInfo, StepOutcome, Variability, Variable, VariableIndex, check_integer_value,
+    check_real_value,
 };
 use hev_control::{
     ControllerInputs, ControllerOutputs, ControllerParams, ControllerState, ControllerTables,
@@ -199,6 +201,15 @@ pub struct HevController {
     state: ControllerState,
     inputs: ControllerInputs,
     outputs: ControllerOutputs,
+    /// `params` passed `ControllerParams::validate` and have not been set since, so a step
+    /// need not check them again. Not part of the FMU state: a restored state checks again.
+    #[serde(skip)]
+    params_valid: bool,
+    /// Real variables by value reference, built on the first set (`INFO.variable` scans the
+    /// table, and inputs are set at every step). Per instance, not a static: a static would
+    /// outlive the library when the host unloads it.
+    #[serde(skip)]
+    real_index: OnceCell<VariableIndex>,
 }
 
 fn load_tables(path: &Path) -> Result<ControllerTables, String> {
@@ -255,8 +266,10 @@ impl HevController {
         self.outputs = o;
     }
 
-    fn real_variable(vr: u32) -> Result<&'static Variable, FmuError> {
-        INFO.variable(BaseType::Real, vr)
+    fn real_variable(&self, vr: u32) -> Result<&'static Variable, FmuError> {
+        self.real_index
+            .get_or_init(|| VariableIndex::new(&INFO))
+            .get(BaseType::Real, vr)
             .ok_or_else(|| FmuError::unknown_value_reference("Real", vr))
     }
 }
@@ -291,6 +304,8 @@ impl FmuModel for HevController {
                 mode: 0,
                 em_mode: EmMode::Normal,
             },
+            params_valid: false,
+            real_index: OnceCell::new(),
         };
         let path = model.tables_path(DEFAULT_TABLES_FILE)?;
         let tables = load_tables(&path)
@@ -310,9 +325,11 @@ impl FmuModel for HevController {
         let strategy =
             Strategy::try_from(self.strategy_code).map_err(|e| FmuError::error(e.to_string()))?;
         self.params.strategy = strategy;
+        self.params_valid = false;
         self.params
             .validate()
             .map_err(|e| FmuError::error(format!("controller parameters: {e}")))?;
+        self.params_valid = true;
         if self.tables_file != DEFAULT_TABLES_FILE {
             let path = self.tables_path(&self.tables_file)?;
             let tables = load_tables(&path)
@@ -340,8 +357,11 @@ impl FmuModel for HevController {
     }
 
     fn do_step(&mut self, ctx: &Context<'_>, _t: f64, h: f64) -> Result<StepOutcome, FmuError> {
-        if let Err(e) = self.params.validate() {
-            return Err(FmuError::error(format!("controller parameters: {e}")));
+        if !self.params_valid {
+            if let Err(e) = self.params.validate() {
+                return Err(FmuError::error(format!("controller parameters: {e}")));
+            }
+            self.params_valid = true;
         }
         let _ = ctx;
         self.compute(h);
@@ -372,8 +392,9 @@ impl FmuModel for HevController {
     }
 
     fn set_real(&mut self, vr: u32, value: f64) -> Result<(), FmuError> {
-        let value = check_real_value(Self::real_variable(vr)?, value)?;
+        let value = check_real_value(self.real_variable(vr)?, value)?;
         if set_parameter(&mut self.params, vr, value) {
+            self.params_valid = false;
             return Ok(());
         }
         let i = &mut self.inputs;

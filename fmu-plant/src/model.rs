@@ -1,15 +1,17 @@
 //! The mapping of the variable table onto [`PlantRun`]: the FMU model value the glue exports.
 
+use std::borrow::Cow;
+use std::cell::OnceCell;
 use std::path::Path;
 
 use fmi2_export::{
     BaseType, Context, FmuError, FmuModel, InstantiateContext, ModelInfo, StepOutcome,
-    check_real_value, times_match,
+    VariableIndex, check_real_value, times_match,
 };
 use hev_physics::cycle::Cycle;
 use hev_physics::params::{Vehicle, VehicleParams};
 use hev_physics::plant::{PlantInit, PlantOutputs, PlantState};
-use hev_physics::run::{PlantRun, SplitCommand};
+use hev_physics::run::{PlantRun, RunSummary, SplitCommand};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::setup::{self, Overrides};
@@ -210,6 +212,11 @@ pub struct HevPlant {
     start_time_s: f64,
     /// The run; `None` before initialization or while the parameters are not usable.
     sim: Option<Sim>,
+    /// Real variables by value reference, built on the first set (`INFO.variable` scans the
+    /// table, and inputs are set at every step). Per instance, not a static: a static would
+    /// outlive the library when the host unloads it.
+    #[serde(skip)]
+    real_index: OnceCell<VariableIndex>,
 }
 
 impl HevPlant {
@@ -229,21 +236,90 @@ impl HevPlant {
     }
 
     /// The plant's last signals; at rest with the initial SOC when there is no run.
-    fn outputs(&self) -> PlantOutputs {
+    fn outputs(&self) -> Cow<'_, PlantOutputs> {
         match &self.sim {
-            Some(sim) => sim.run.state.last,
-            None => PlantOutputs {
+            Some(sim) => Cow::Borrowed(&sim.run.state.last),
+            None => Cow::Owned(PlantOutputs {
                 soc: self.params.soc_init,
                 rrsr: 0.5,
                 split_front: self.inputs.tsf,
                 ..PlantOutputs::default()
-            },
+            }),
         }
     }
 
-    fn real_variable(value_reference: u32) -> Result<&'static fmi2_export::Variable, FmuError> {
-        INFO.variable(BaseType::Real, value_reference)
+    fn real_variable(
+        &self,
+        value_reference: u32,
+    ) -> Result<&'static fmi2_export::Variable, FmuError> {
+        self.real_index
+            .get_or_init(|| VariableIndex::new(&INFO))
+            .get(BaseType::Real, value_reference)
             .ok_or_else(|| FmuError::unknown_value_reference("Real", value_reference))
+    }
+
+    /// One Real value; `o` and `summary` are shared by the value references of a call (the
+    /// summary is computed when the first running figure is asked for).
+    fn real_value(
+        &self,
+        vr: u32,
+        o: &PlantOutputs,
+        summary: &OnceCell<Option<RunSummary>>,
+    ) -> Result<f64, FmuError> {
+        let p = &self.params;
+        if let Some(i) = setup::override_index(vr) {
+            return Ok(p.overrides.values_si[i]);
+        }
+        let figure = |f: fn(&RunSummary) -> f64| {
+            summary
+                .get_or_init(|| self.sim.as_ref().map(|s| s.run.summary()))
+                .as_ref()
+                .map_or(0.0, f)
+        };
+        Ok(match vr {
+            real::MU => p.mu,
+            real::SOC_INIT => p.soc_init,
+            real::VEHICLE_MASS => self.sim.as_ref().map_or(0.0, |s| s.run.veh.mass_kg),
+            real::CYCLE_DURATION => self.sim.as_ref().map_or(0.0, |s| s.run.cycle.duration_s()),
+            real::TSR => self.inputs.tsr,
+            real::TSF => self.inputs.tsf,
+            real::TORQUE_REDUCTION => self.inputs.torque_reduction,
+            real::VEHICLE_SPEED => o.speed_m_per_s,
+            real::REFERENCE_SPEED => o.reference_speed_m_per_s,
+            real::ACCELERATION => o.accel_m_per_s2,
+            real::TORQUE_DEMAND => o.torque_demand_nm,
+            real::TORQUE_APPLIED => o.torque_applied_nm,
+            real::SOC => o.soc,
+            real::WHEEL_SPEED_FRONT => o.wheel_speed_front_rad_s,
+            real::WHEEL_SPEED_REAR => o.wheel_speed_rear_rad_s,
+            real::SLIP_FRONT => o.slip_front,
+            real::SLIP_REAR => o.slip_rear,
+            real::RRSR => o.rrsr,
+            real::SPLIT_FRONT => o.split_front,
+            real::FUEL_RATE => o.fuel_rate_g_per_s * 1e-3,
+            real::FUEL_MASS => o.fuel_mass_kg,
+            real::DISTANCE => o.distance_m,
+            real::ENGINE_TORQUE => o.engine_torque_nm,
+            real::ENGINE_SPEED => o.engine_speed_rad_s,
+            real::MOTOR_TORQUE => o.motor_torque_nm,
+            real::MOTOR_SPEED => o.motor_speed_rad_s,
+            real::BATTERY_CURRENT => o.battery_current_a,
+            real::BATTERY_VOLTAGE => o.battery_voltage_v,
+            real::BATTERY_POWER => o.battery_power_w,
+            real::BATTERY_TEMPERATURE => o.battery_temperature_k,
+            real::COOLANT_TEMPERATURE => o.coolant_temperature_k,
+            real::BRAKE_TORQUE_FRONT => o.brake_torque_front_nm,
+            real::BRAKE_TORQUE_REAR => o.brake_torque_rear_nm,
+            real::HEAT_INDEX => o.heat_index,
+            real::MEAN_SLIP => figure(|s| s.mean_slip_pct) / 100.0,
+            real::SPEED_RMS_ERROR => figure(|s| s.speed_rms_error_kmh) / 3.6,
+            real::ENERGY_BALANCE_ERROR => figure(|s| s.energy_balance_error_pct) / 100.0,
+            real::FUEL_CONSUMPTION => figure(|s| s.fuel_l_per_100km),
+            real::REGEN_ENERGY => figure(|s| s.regen_energy_j),
+            real::BRAKING_ENERGY => figure(|s| s.braking_energy_j),
+            real::BATTERY_ENERGY_CHANGE => figure(|s| s.battery_energy_change_j),
+            _ => return Err(FmuError::unknown_value_reference("Real", vr)),
+        })
     }
 }
 
@@ -279,6 +355,7 @@ impl FmuModel for HevPlant {
             stage: Stage::Instantiated,
             start_time_s: 0.0,
             sim: None,
+            real_index: OnceCell::new(),
         })
     }
 
@@ -372,61 +449,20 @@ impl FmuModel for HevPlant {
     }
 
     fn get_real(&self, vr: u32) -> Result<f64, FmuError> {
-        let p = &self.params;
-        if let Some(i) = setup::override_index(vr) {
-            return Ok(p.overrides.values_si[i]);
-        }
+        self.with_real_reader(|read| read(vr))
+    }
+
+    fn with_real_reader<R>(
+        &self,
+        read_all: impl FnOnce(&mut dyn FnMut(u32) -> Result<f64, FmuError>) -> R,
+    ) -> R {
         let o = self.outputs();
-        let summary = self.sim.as_ref().map(|s| s.run.summary());
-        let figure = |f: fn(&hev_physics::run::RunSummary) -> f64| summary.as_ref().map_or(0.0, f);
-        Ok(match vr {
-            real::MU => p.mu,
-            real::SOC_INIT => p.soc_init,
-            real::VEHICLE_MASS => self.sim.as_ref().map_or(0.0, |s| s.run.veh.mass_kg),
-            real::CYCLE_DURATION => self.sim.as_ref().map_or(0.0, |s| s.run.cycle.duration_s()),
-            real::TSR => self.inputs.tsr,
-            real::TSF => self.inputs.tsf,
-            real::TORQUE_REDUCTION => self.inputs.torque_reduction,
-            real::VEHICLE_SPEED => o.speed_m_per_s,
-            real::REFERENCE_SPEED => o.reference_speed_m_per_s,
-            real::ACCELERATION => o.accel_m_per_s2,
-            real::TORQUE_DEMAND => o.torque_demand_nm,
-            real::TORQUE_APPLIED => o.torque_applied_nm,
-            real::SOC => o.soc,
-            real::WHEEL_SPEED_FRONT => o.wheel_speed_front_rad_s,
-            real::WHEEL_SPEED_REAR => o.wheel_speed_rear_rad_s,
-            real::SLIP_FRONT => o.slip_front,
-            real::SLIP_REAR => o.slip_rear,
-            real::RRSR => o.rrsr,
-            real::SPLIT_FRONT => o.split_front,
-            real::FUEL_RATE => o.fuel_rate_g_per_s * 1e-3,
-            real::FUEL_MASS => o.fuel_mass_kg,
-            real::DISTANCE => o.distance_m,
-            real::ENGINE_TORQUE => o.engine_torque_nm,
-            real::ENGINE_SPEED => o.engine_speed_rad_s,
-            real::MOTOR_TORQUE => o.motor_torque_nm,
-            real::MOTOR_SPEED => o.motor_speed_rad_s,
-            real::BATTERY_CURRENT => o.battery_current_a,
-            real::BATTERY_VOLTAGE => o.battery_voltage_v,
-            real::BATTERY_POWER => o.battery_power_w,
-            real::BATTERY_TEMPERATURE => o.battery_temperature_k,
-            real::COOLANT_TEMPERATURE => o.coolant_temperature_k,
-            real::BRAKE_TORQUE_FRONT => o.brake_torque_front_nm,
-            real::BRAKE_TORQUE_REAR => o.brake_torque_rear_nm,
-            real::HEAT_INDEX => o.heat_index,
-            real::MEAN_SLIP => figure(|s| s.mean_slip_pct) / 100.0,
-            real::SPEED_RMS_ERROR => figure(|s| s.speed_rms_error_kmh) / 3.6,
-            real::ENERGY_BALANCE_ERROR => figure(|s| s.energy_balance_error_pct) / 100.0,
-            real::FUEL_CONSUMPTION => figure(|s| s.fuel_l_per_100km),
-            real::REGEN_ENERGY => figure(|s| s.regen_energy_j),
-            real::BRAKING_ENERGY => figure(|s| s.braking_energy_j),
-            real::BATTERY_ENERGY_CHANGE => figure(|s| s.battery_energy_change_j),
-            _ => return Err(FmuError::unknown_value_reference("Real", vr)),
-        })
+        let summary = OnceCell::new();
+        read_all(&mut |vr| self.real_value(vr, &o, &summary))
     }
 
     fn set_real(&mut self, vr: u32, value: f64) -> Result<(), FmuError> {
-        let value = check_real_value(Self::real_variable(vr)?, value)?;
+        let value = check_real_value(self.real_variable(vr)?, value)?;
         if let Some(i) = setup::override_index(vr) {
             self.params.overrides.values_si[i] = value;
         } else {
@@ -514,6 +550,7 @@ mod tests {
             sim: Some(Sim {
                 run: PlantRun::new(veh, cycle, 0.9, init),
             }),
+            real_index: OnceCell::new(),
         }
     }
 

@@ -70,6 +70,17 @@ pub trait FmuModel: Sized + Send + Clone + Serialize + DeserializeOwned + 'stati
     /// Value of a Real variable.
     fn get_real(&self, value_reference: u32) -> Result<f64, FmuError>;
 
+    /// Reads the values of one `fmi2GetReal` call: calls `read_all` once with a reader that
+    /// [`FmuModel::get_real`] would answer alike, element by element (the glue has checked
+    /// each value reference before it reads it). A model whose values share work, figures
+    /// derived from the whole state say, overrides this to do that work once per call.
+    fn with_real_reader<R>(
+        &self,
+        read_all: impl FnOnce(&mut dyn FnMut(u32) -> Result<f64, FmuError>) -> R,
+    ) -> R {
+        read_all(&mut |vr| self.get_real(vr))
+    }
+
     /// Sets a Real variable. NaN and infinities arrive here unfiltered; see
     /// [`crate::check_real_value`].
     fn set_real(&mut self, value_reference: u32, value: f64) -> Result<(), FmuError>;

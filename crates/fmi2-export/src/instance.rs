@@ -11,12 +11,11 @@ use crate::fmu_state::{GlueState, Snapshot, deserialize_snapshot, serialize_snap
 use crate::logging::{
     Context, InstantiateContext, LogSettings, Logger, category_for_status, log_category,
 };
-use crate::model::{BaseType, Causality, ModelInfo, Variable};
+use crate::model::{BaseType, Causality, IndexEntry, ModelInfo, VariableIndex};
 use crate::permissions::check_set_allowed;
 use crate::state_machine::{FmiFunction, Phase};
 use crate::uri::resource_path_from_uri;
 use std::any::Any;
-use std::collections::HashMap;
 use std::ffi::{CStr, CString};
 use std::hash::{Hash, Hasher};
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -78,7 +77,7 @@ pub(crate) struct Instance<M: FmuModel> {
     logger: Logger,
     settings_at_instantiate: LogSettings,
     info: &'static ModelInfo,
-    index: HashMap<(BaseType, u32), &'static Variable>,
+    index: VariableIndex,
     current: Snapshot<M>,
     reset_point: Snapshot<M>,
     /// Strings returned by the last `fmi2GetString`, kept alive until the next call.
@@ -202,11 +201,7 @@ impl<M: FmuModel> Instance<M> {
                 }
             }
         };
-        let index = info
-            .variables
-            .iter()
-            .map(|v| ((v.base_type(), v.value_reference), v))
-            .collect();
+        let index = VariableIndex::new(info);
         let snapshot = Snapshot {
             glue: GlueState::instantiated(),
             model,
@@ -308,12 +303,7 @@ impl<M: FmuModel> Instance<M> {
         error: &FmuError,
         lifecycle: bool,
     ) -> fmi2Status {
-        let status = error.status();
-        self.logger.log(
-            status,
-            category_for_status(status),
-            &format!("{}: {}", function.name(), error.message()),
-        );
+        let status = self.log_model_error(function, error);
         match status {
             fmi2Status::fmi2Fatal => self.current.glue.phase = Phase::Fatal,
             fmi2Status::fmi2Error if lifecycle => self.current.glue.phase = Phase::Error,
@@ -322,8 +312,19 @@ impl<M: FmuModel> Instance<M> {
         status
     }
 
+    /// Logs a model error; returns its status.
+    fn log_model_error(&self, function: FmiFunction, error: &FmuError) -> fmi2Status {
+        let status = error.status();
+        self.logger.log(
+            status,
+            category_for_status(status),
+            &format!("{}: {}", function.name(), error.message()),
+        );
+        status
+    }
+
     fn trace(&self, message: impl FnOnce() -> String) {
-        if self.logger.wants(fmi2Status::fmi2OK, log_category::CALLS) {
+        if self.logger.wants_calls() {
             self.logger
                 .log(fmi2Status::fmi2OK, log_category::CALLS, &message());
         }
@@ -477,15 +478,22 @@ impl<M: FmuModel> Instance<M> {
     // ---- get / set ----------------------------------------------------------------------------
 
     /// The variable of `base_type` with this value reference, or the logged rejection.
+    #[inline]
     fn lookup(
         &self,
         function: FmiFunction,
         base_type: BaseType,
         vr: u32,
-    ) -> Result<&'static Variable, Rejected> {
-        if let Some(v) = self.index.get(&(base_type, vr)) {
-            return Ok(v);
+    ) -> Result<IndexEntry, Rejected> {
+        match self.index.entry(base_type, vr) {
+            Some(entry) => Ok(entry),
+            None => Err(self.unknown_reference(function, base_type, vr)),
         }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn unknown_reference(&self, function: FmiFunction, base_type: BaseType, vr: u32) -> Rejected {
         let others: Vec<String> = [
             BaseType::Real,
             BaseType::Integer,
@@ -495,7 +503,7 @@ impl<M: FmuModel> Instance<M> {
         .into_iter()
         .filter_map(|t| {
             self.index
-                .get(&(t, vr))
+                .get(t, vr)
                 .map(|v| format!("{t} variable '{}'", v.name))
         })
         .collect();
@@ -507,40 +515,40 @@ impl<M: FmuModel> Instance<M> {
                 others.join(", ")
             )
         };
-        Err(self.error(
+        self.error(
             function,
             &format!("unknown {base_type} value reference {vr}{hint}"),
-        ))
+        )
     }
 
-    /// Reads values: `read` is called for each model variable, the glue answers the independent
-    /// variable itself.
-    fn get_values<T>(
-        &mut self,
+    /// Reads values: `read` answers the model's variables, the glue answers the independent
+    /// variable itself. A model error is logged as by [`Self::model_error`]; the caller applies
+    /// the Fatal state of an `fmi2Fatal` (`read` may borrow the model, so this cannot).
+    fn read_values<T>(
+        &self,
         function: FmiFunction,
         base_type: BaseType,
         vrs: &[u32],
         out: &mut [T],
         time_value: impl Fn(f64) -> Option<T>,
-        read: impl Fn(&M, u32) -> Result<T, FmuError>,
+        mut read: impl FnMut(u32) -> Result<T, FmuError>,
     ) -> fmi2Status {
-        self.trace(|| format!("{}(vr={vrs:?})", function.name()));
         let mut status = fmi2Status::fmi2OK;
         for (vr, slot) in vrs.iter().zip(out.iter_mut()) {
             let variable = match self.lookup(function, base_type, *vr) {
-                Ok(v) => v,
+                Ok(entry) => entry.variable,
                 Err(rejected) => return rejected,
             };
             let value = if variable.causality == Causality::Independent {
                 time_value(self.current.glue.time)
                     .ok_or_else(|| FmuError::error("independent variable of wrong type"))
             } else {
-                read(&self.current.model, *vr)
+                read(*vr)
             };
             match value {
                 Ok(v) => *slot = v,
                 Err(e) => {
-                    let s = self.model_error(function, &e, false);
+                    let s = self.log_model_error(function, &e);
                     if s > fmi2Status::fmi2Warning {
                         return s;
                     }
@@ -551,15 +559,40 @@ impl<M: FmuModel> Instance<M> {
         status
     }
 
+    /// [`Self::read_values`] with the model's per-element reader, then the Fatal state.
+    fn get_values<T>(
+        &mut self,
+        function: FmiFunction,
+        base_type: BaseType,
+        vrs: &[u32],
+        out: &mut [T],
+        time_value: impl Fn(f64) -> Option<T>,
+        read: impl Fn(&M, u32) -> Result<T, FmuError>,
+    ) -> fmi2Status {
+        self.trace(|| format!("{}(vr={vrs:?})", function.name()));
+        let model = &self.current.model;
+        let status = self.read_values(function, base_type, vrs, out, time_value, |vr| {
+            read(model, vr)
+        });
+        self.enter_fatal_on(status)
+    }
+
+    /// A getter's model error with `fmi2Fatal` puts the instance into the Fatal state.
+    fn enter_fatal_on(&mut self, status: fmi2Status) -> fmi2Status {
+        if status == fmi2Status::fmi2Fatal {
+            self.current.glue.phase = Phase::Fatal;
+        }
+        status
+    }
+
     pub(crate) fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> fmi2Status {
-        self.get_values(
-            FmiFunction::GetReal,
-            BaseType::Real,
-            vrs,
-            out,
-            Some,
-            |m, vr| m.get_real(vr),
-        )
+        let function = FmiFunction::GetReal;
+        self.trace(|| format!("{}(vr={vrs:?})", function.name()));
+        // One reader for the whole call: the model prepares what the values share once.
+        let status = self.current.model.with_real_reader(|read| {
+            self.read_values(function, BaseType::Real, vrs, out, Some, read)
+        });
+        self.enter_fatal_on(status)
     }
 
     pub(crate) fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> fmi2Status {
@@ -634,12 +667,17 @@ impl<M: FmuModel> Instance<M> {
         write: impl Fn(&mut M, u32, T) -> Result<(), FmuError>,
     ) -> fmi2Status {
         self.trace(|| format!("{}(vr={vrs:?}, value={values:?})", function.name()));
+        let phase = self.phase();
+        let phase_bit = phase.bit();
         for vr in vrs {
-            let variable = match self.lookup(function, base_type, *vr) {
-                Ok(v) => v,
+            let entry = match self.lookup(function, base_type, *vr) {
+                Ok(entry) => entry,
                 Err(rejected) => return rejected,
             };
-            if let Err(message) = check_set_allowed(variable, self.phase()) {
+            // The mask is `check_set_allowed`'s verdict per phase; it builds the message.
+            if entry.settable & phase_bit == 0
+                && let Err(message) = check_set_allowed(entry.variable, phase)
+            {
                 return self.error(function, &message);
             }
         }

@@ -96,7 +96,8 @@ pub use logging::{
 };
 pub use model::{
     BaseType, Capabilities, Causality, DefaultExperiment, Initial, LogCategory, ModelInfo,
-    NamingConvention, StartValue, UnitDefinition, Variability, Variable, VariableType,
+    NamingConvention, StartValue, UnitDefinition, Variability, Variable, VariableIndex,
+    VariableType,
 };
 pub use permissions::check_set_allowed;
 pub use state_machine::{FmiFunction, Phase, StateMask};

@@ -79,6 +79,8 @@ pub fn category_for_status(status: fmi2Status) -> &'static str {
 pub(crate) struct LogSettings {
     names: Vec<&'static str>,
     enabled: Vec<bool>,
+    /// `is_enabled(log_category::CALLS)`, kept for the per-call trace check.
+    calls: bool,
 }
 
 impl LogSettings {
@@ -87,6 +89,7 @@ impl LogSettings {
         let mut settings = LogSettings {
             enabled: vec![false; names.len()],
             names,
+            calls: false,
         };
         settings
             .set_debug_logging(logging_on, &[])
@@ -118,6 +121,7 @@ impl LogSettings {
                 all || categories.iter().any(|c| c == name)
             };
         }
+        self.calls = self.is_enabled(log_category::CALLS);
         Ok(())
     }
 
@@ -167,6 +171,12 @@ impl Logger {
         self.callback.is_some()
             && (matches!(status, fmi2Status::fmi2Error | fmi2Status::fmi2Fatal)
                 || self.settings.is_enabled(category))
+    }
+
+    /// `wants(fmi2OK, log_category::CALLS)`, without the category lookup: checked on every call.
+    #[inline]
+    pub(crate) fn wants_calls(&self) -> bool {
+        self.callback.is_some() && self.settings.calls
     }
 
     /// Sends one message, if it passes the filter.
@@ -335,6 +345,24 @@ mod tests {
         assert!(s.is_enabled("logCalls"));
         s.set_debug_logging(false, &[]).unwrap();
         assert!(!s.is_enabled("logCalls"));
+    }
+
+    #[test]
+    fn the_kept_calls_flag_follows_the_settings() {
+        let mut s = settings(false);
+        let cases: [(bool, &[&str]); 6] = [
+            (true, &[]),
+            (true, &["logEvents"]),
+            (true, &["logCalls"]),
+            (false, &["logCalls"]),
+            (true, &["logAll"]),
+            (false, &[]),
+        ];
+        for (on, names) in cases {
+            let names: Vec<String> = names.iter().map(|n| (*n).to_owned()).collect();
+            s.set_debug_logging(on, &names).unwrap();
+            assert_eq!(s.calls, s.is_enabled(log_category::CALLS), "{on} {names:?}");
+        }
     }
 
     #[test]

@@ -35,21 +35,7 @@ pub fn check_set_allowed(variable: &Variable, phase: Phase) -> Result<(), String
             what()
         ));
     }
-    let is_input = variable.causality == Causality::Input;
-    let initial = variable.effective_initial();
-    let allowed = match phase {
-        Phase::Instantiated => {
-            is_input || matches!(initial, Some(Initial::Exact | Initial::Approx))
-        }
-        Phase::InitializationMode => is_input || initial == Some(Initial::Exact),
-        Phase::StepComplete => {
-            is_input
-                || (variable.causality == Causality::Parameter
-                    && variable.variability == Variability::Tunable)
-        }
-        _ => false,
-    };
-    if allowed {
+    if set_allowed(variable, phase) {
         Ok(())
     } else {
         let rule = match phase {
@@ -66,6 +52,36 @@ pub fn check_set_allowed(variable: &Variable, phase: Phase) -> Result<(), String
         };
         Err(format!("{} cannot be set in state {phase}: {rule}", what()))
     }
+}
+
+/// Whether [`check_set_allowed`] accepts the set, without building a message.
+pub(crate) fn set_allowed(variable: &Variable, phase: Phase) -> bool {
+    if variable.variability == Variability::Constant || variable.causality == Causality::Independent
+    {
+        return false;
+    }
+    let is_input = variable.causality == Causality::Input;
+    let initial = variable.effective_initial();
+    match phase {
+        Phase::Instantiated => {
+            is_input || matches!(initial, Some(Initial::Exact | Initial::Approx))
+        }
+        Phase::InitializationMode => is_input || initial == Some(Initial::Exact),
+        Phase::StepComplete => {
+            is_input
+                || (variable.causality == Causality::Parameter
+                    && variable.variability == Variability::Tunable)
+        }
+        _ => false,
+    }
+}
+
+/// The phases in which [`check_set_allowed`] accepts a set of `variable`, as a phase bitmask.
+pub(crate) fn settable_phases(variable: &Variable) -> u16 {
+    Phase::ALL
+        .iter()
+        .filter(|p| set_allowed(variable, **p))
+        .fold(0, |mask, p| mask | p.bit())
 }
 
 #[cfg(test)]
@@ -123,6 +139,25 @@ mod tests {
         assert!(ok(&OUTPUT_EXACT, Instantiated) && ok(&OUTPUT_EXACT, InitializationMode));
         assert!(!ok(&OUTPUT_EXACT, StepComplete));
         assert!(ok(&CALC_APPROX, Instantiated) && !ok(&CALC_APPROX, InitializationMode));
+        for v in [
+            &FIXED,
+            &TUNABLE,
+            &INPUT,
+            &OUTPUT,
+            &OUTPUT_EXACT,
+            &CONSTANT,
+            &CALC_APPROX,
+            &TIME,
+        ] {
+            for p in Phase::ALL {
+                assert_eq!(
+                    settable_phases(v) & p.bit() != 0,
+                    ok(v, p),
+                    "{} in {p}",
+                    v.name
+                );
+            }
+        }
         let message = check_set_allowed(&FIXED, StepComplete).unwrap_err();
         assert!(
             message.contains("'k'") && message.contains("stepComplete"),

@@ -434,6 +434,38 @@ fn bracket(time_s: &[f64], t_s: f64) -> Option<(usize, f64)> {
     Some((lower, weight))
 }
 
+/// [`bracket`] for times that do not go back from one call to the next: `hint` holds the last
+/// lower index, and a lookup checks that segment and the next few before falling back to the
+/// binary search. The same result as [`bracket`] on increasing times (every constructor of a
+/// [`Cycle`] ensures them).
+fn bracket_from(time_s: &[f64], t_s: f64, hint: &mut usize) -> Option<(usize, f64)> {
+    let last = time_s.len().checked_sub(1)?;
+    if last == 0 || t_s <= time_s[0] || t_s >= time_s[last] {
+        return bracket(time_s, t_s);
+    }
+    let mut lower = *hint;
+    if lower >= last || t_s < time_s[lower] {
+        return bracket(time_s, t_s).inspect(|(found, _)| *hint = *found);
+    }
+    // A few segments forward at most (t_s < time_s[last] bounds the walk), else search.
+    let mut steps = 0;
+    while t_s >= time_s[lower + 1] {
+        lower += 1;
+        steps += 1;
+        if steps > 4 {
+            return bracket(time_s, t_s).inspect(|(found, _)| *hint = *found);
+        }
+    }
+    *hint = lower;
+    let span_s = time_s[lower + 1] - time_s[lower];
+    let weight = if span_s > 0.0 {
+        (t_s - time_s[lower]) / span_s
+    } else {
+        0.0
+    };
+    Some((lower, weight))
+}
+
 /// Linear interpolation of `values` (sampled at `time_s`) at `t_s`, clamped at the ends.
 fn interpolate(time_s: &[f64], values: &[f64], t_s: f64) -> f64 {
     if t_s.is_nan() {
@@ -779,6 +811,13 @@ impl Cycle {
     /// ```
     pub fn speed_at(&self, t_s: f64) -> f64 {
         interpolate(&self.time_s, &self.speed_mps, t_s)
+    }
+
+    /// The segment of `t_s` and its interpolation weight, as [`Cycle::speed_at`] finds them,
+    /// for times that do not go back from one call to the next: `hint` carries the segment
+    /// from the previous call (start with `usize::MAX`). `None` for an empty cycle.
+    pub(crate) fn segment_from(&self, t_s: f64, hint: &mut usize) -> Option<(usize, f64)> {
+        bracket_from(&self.time_s, t_s, hint)
     }
 
     /// Road friction at `t_s` (interpolated and clamped like [`Cycle::speed_at`]), or `None` when

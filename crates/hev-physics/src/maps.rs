@@ -11,27 +11,76 @@ use crate::params::ParamError;
 pub struct Table1 {
     xs: Vec<f64>,
     ys: Vec<f64>,
-    uniform: Option<Uniform>,
+    finder: Finder,
 }
 
-/// Equally spaced breakpoints (as generated maps have): the interval is found by arithmetic
-/// instead of a search; the interpolation itself is the same.
+/// How [`locate`] guesses the interval of `x` in O(1); the guess is then corrected against the
+/// breakpoints, so the interval (and the interpolation) is exactly the one a search would find.
+#[derive(Debug, Clone, PartialEq)]
+enum Finder {
+    /// Equally spaced breakpoints (as generated maps have): the interval by arithmetic.
+    Uniform(Buckets),
+    /// Other breakpoints: uniform buckets no wider than the narrowest interval (up to a
+    /// limit), each with the interval its lower edge lies in.
+    Bucketed(Buckets, Box<[u32]>),
+}
+
+/// Uniform buckets over the breakpoint range.
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct Uniform {
+struct Buckets {
     first: f64,
-    inverse_step: f64,
+    inverse_width: f64,
+    /// Largest bucket index.
+    last: usize,
 }
 
-fn uniform_spacing(xs: &[f64]) -> Option<Uniform> {
-    let step = (xs[xs.len() - 1] - xs[0]) / (xs.len() - 1) as f64;
+impl Buckets {
+    /// The bucket of `x`, for `x` above the first breakpoint.
+    #[inline]
+    fn of(self, x: f64) -> usize {
+        // x > first, so the product is positive; `as u32` saturates, cheaper than `as usize`.
+        (((x - self.first) * self.inverse_width) as u32 as usize).min(self.last)
+    }
+}
+
+/// Most buckets of a [`Finder::Bucketed`] axis (a few KiB); beyond it a bucket may span several
+/// intervals, which the correction steps through.
+const MAX_BUCKETS: usize = 1024;
+
+fn finder(xs: &[f64]) -> Finder {
+    let intervals = xs.len() - 1;
+    let step = (xs[intervals] - xs[0]) / intervals as f64;
     let tolerance = 1e-9 * step;
-    xs.iter()
+    let uniform = xs
+        .iter()
         .enumerate()
-        .all(|(i, &x)| (x - (xs[0] + step * i as f64)).abs() <= tolerance)
-        .then_some(Uniform {
+        .all(|(i, &x)| (x - (xs[0] + step * i as f64)).abs() <= tolerance);
+    if uniform {
+        return Finder::Uniform(Buckets {
             first: xs[0],
-            inverse_step: 1.0 / step,
+            inverse_width: 1.0 / step,
+            last: intervals - 1,
+        });
+    }
+    let span = xs[intervals] - xs[0];
+    let narrowest = xs.windows(2).map(|w| w[1] - w[0]).fold(span, f64::min);
+    let count = ((span / narrowest).ceil() as usize).clamp(1, MAX_BUCKETS);
+    let width = span / count as f64;
+    let starts = (0..count)
+        .map(|b| {
+            let edge = xs[0] + width * b as f64;
+            let i = xs.partition_point(|&p| p <= edge).clamp(1, intervals) - 1;
+            u32::try_from(i).unwrap_or(u32::MAX)
         })
+        .collect();
+    Finder::Bucketed(
+        Buckets {
+            first: xs[0],
+            inverse_width: 1.0 / width,
+            last: count - 1,
+        },
+        starts,
+    )
 }
 
 /// A 2-D table `z(x, y)` on a rectangular grid (`z[i][j]` at `(xs[i], ys[j])`), bilinear, clamped.
@@ -39,8 +88,8 @@ fn uniform_spacing(xs: &[f64]) -> Option<Uniform> {
 pub struct Table2 {
     xs: Vec<f64>,
     ys: Vec<f64>,
-    uniform_x: Option<Uniform>,
-    uniform_y: Option<Uniform>,
+    finder_x: Finder,
+    finder_y: Finder,
     /// Row-major: `zs[i * ys.len() + j]`.
     zs: Vec<f64>,
 }
@@ -74,8 +123,9 @@ fn check_axis(field: &str, xs: &[f64]) -> Result<(), ParamError> {
 }
 
 /// Index `i` and weight `w` such that `x` lies in `[xs[i], xs[i+1]]` at fraction `w` (clamped).
-#[inline]
-fn locate(xs: &[f64], uniform: Option<Uniform>, x: f64) -> (usize, f64) {
+// Always inlined: about 14 calls per internal step, where a call costs a fifth of the body.
+#[inline(always)]
+fn locate(xs: &[f64], finder: &Finder, x: f64) -> (usize, f64) {
     let last = xs.len() - 1;
     if x.is_nan() || x <= xs[0] {
         return (0, 0.0);
@@ -83,20 +133,20 @@ fn locate(xs: &[f64], uniform: Option<Uniform>, x: f64) -> (usize, f64) {
     if x >= xs[last] {
         return (last - 1, 1.0);
     }
-    let i = match uniform {
-        Some(u) => {
-            // the arithmetic guess can be one off at a breakpoint: step to the right interval
-            let mut i = (((x - u.first) * u.inverse_step) as usize).min(last - 1);
-            if x < xs[i] {
-                i -= 1;
-            } else if x >= xs[i + 1] && i + 1 < last {
-                i += 1;
-            }
-            i
-        }
-        // partition_point: first index with xs[i] > x, so the interval is [i-1, i].
-        None => xs.partition_point(|&b| b <= x).clamp(1, last) - 1,
-    };
+    let mut i = match finder {
+        Finder::Uniform(buckets) => buckets.of(x),
+        Finder::Bucketed(buckets, starts) => starts[buckets.of(x)] as usize,
+    }
+    .min(last - 1);
+    // The guess can be off (rounding at a breakpoint, a bucket spanning a breakpoint): step to
+    // the one interval with xs[i] <= x < xs[i + 1]. Both loops end inside the range because
+    // xs[0] < x < xs[last].
+    while x < xs[i] {
+        i -= 1;
+    }
+    while x >= xs[i + 1] {
+        i += 1;
+    }
     (i, (x - xs[i]) / (xs[i + 1] - xs[i]))
 }
 
@@ -116,14 +166,14 @@ impl Table1 {
                 format!("value {} is not finite", i + 1),
             ));
         }
-        let uniform = uniform_spacing(&xs);
-        Ok(Self { xs, ys, uniform })
+        let finder = finder(&xs);
+        Ok(Self { xs, ys, finder })
     }
 
     /// Linear interpolation, clamped at both ends.
     #[inline]
     pub fn eval(&self, x: f64) -> f64 {
-        let (i, w) = locate(&self.xs, self.uniform, x);
+        let (i, w) = locate(&self.xs, &self.finder, x);
         self.ys[i] + w * (self.ys[i + 1] - self.ys[i])
     }
 
@@ -175,12 +225,12 @@ impl Table2 {
             }
             zs.extend_from_slice(row);
         }
-        let (uniform_x, uniform_y) = (uniform_spacing(&xs), uniform_spacing(&ys));
+        let (finder_x, finder_y) = (finder(&xs), finder(&ys));
         Ok(Self {
             xs,
             ys,
-            uniform_x,
-            uniform_y,
+            finder_x,
+            finder_y,
             zs,
         })
     }
@@ -188,8 +238,8 @@ impl Table2 {
     /// Bilinear interpolation, clamped on both axes.
     #[inline]
     pub fn eval(&self, x: f64, y: f64) -> f64 {
-        let (i, wx) = locate(&self.xs, self.uniform_x, x);
-        let (j, wy) = locate(&self.ys, self.uniform_y, y);
+        let (i, wx) = locate(&self.xs, &self.finder_x, x);
+        let (j, wy) = locate(&self.ys, &self.finder_y, y);
         let n = self.ys.len();
         let z00 = self.zs[i * n + j];
         let z01 = self.zs[i * n + j + 1];
@@ -297,25 +347,62 @@ mod tests {
         assert!((t.eval(10.0, 10.0) - f(2.5, 4.0)).abs() < 1e-12);
     }
 
+    /// The interval a binary search finds (the lookup before the O(1) finders).
+    fn searched(xs: &[f64], x: f64) -> (usize, f64) {
+        let last = xs.len() - 1;
+        if x.is_nan() || x <= xs[0] {
+            return (0, 0.0);
+        }
+        if x >= xs[last] {
+            return (last - 1, 1.0);
+        }
+        let i = xs.partition_point(|&b| b <= x).clamp(1, last) - 1;
+        (i, (x - xs[i]) / (xs[i + 1] - xs[i]))
+    }
+
+    fn assert_finds_as_search(xs: &[f64]) {
+        let f = finder(xs);
+        let (lo, hi) = (xs[0], xs[xs.len() - 1]);
+        let mut probes: Vec<f64> = xs.to_vec();
+        for &x in xs {
+            probes.extend([x.next_down(), x.next_up()]);
+        }
+        probes.extend((-50..=1050).map(|k| lo + (hi - lo) * k as f64 / 1000.0));
+        probes.extend([f64::NAN, f64::INFINITY, f64::NEG_INFINITY]);
+        for x in probes {
+            let (a, b) = (locate(xs, &f, x), searched(xs, x));
+            assert!(
+                a.0 == b.0 && a.1.to_bits() == b.1.to_bits(),
+                "x = {x}: {a:?} against {b:?}"
+            );
+        }
+    }
+
     #[test]
-    fn uniform_and_searched_breakpoints_interpolate_alike() {
+    fn uniform_and_bucketed_breakpoints_locate_as_a_search() {
         let xs: Vec<f64> = (0..18).map(|i| 50.0 * i as f64).collect();
-        let ys: Vec<f64> = xs.iter().map(|x| (x / 90.0).sin()).collect();
-        let fast = Table1::new("t", xs.clone(), ys.clone()).unwrap();
-        assert!(fast.uniform.is_some());
-        let slow = Table1 {
-            uniform: None,
-            ..fast.clone()
-        };
-        for i in -20..1000 {
-            let x = i as f64 * 0.87;
-            assert_eq!(fast.eval(x), slow.eval(x), "x = {x}");
-        }
-        for &x in &xs {
-            assert_eq!(fast.eval(x), slow.eval(x), "breakpoint {x}");
-        }
-        let irregular = Table1::new("t", vec![0.0, 1.0, 3.0], vec![0.0, 1.0, 2.0]).unwrap();
-        assert!(irregular.uniform.is_none());
+        assert!(matches!(finder(&xs), Finder::Uniform(_)));
+        assert_finds_as_search(&xs);
+        let fine: Vec<f64> = (0..21).map(|i| -250.0 + 25.0 * i as f64).collect();
+        assert_finds_as_search(&fine);
+        let irregular = [0.0, 1.0, 3.0];
+        assert!(matches!(finder(&irregular), Finder::Bucketed(..)));
+        assert_finds_as_search(&irregular);
+        // the default vehicle's torque curve and battery temperatures
+        let torque_speeds = [
+            83.8, 104.7, 157.1, 209.4, 261.8, 314.2, 366.5, 418.9, 471.2, 523.6, 586.4, 628.3,
+            670.2,
+        ];
+        assert_finds_as_search(&torque_speeds);
+        assert_finds_as_search(&[243.15, 263.15, 273.15, 288.15, 318.15, 328.15, 338.15]);
+        // more buckets than the limit: a bucket spans several intervals
+        let clustered: Vec<f64> = (0..40)
+            .map(|i| i as f64 * 1e-6)
+            .chain([1.0, 2.0, 1e4])
+            .collect();
+        assert_finds_as_search(&clustered);
+        let t = Table1::new("t", irregular.to_vec(), vec![0.0, 1.0, 2.0]).unwrap();
+        assert_eq!(t.eval(2.0), 1.5);
     }
 
     #[test]

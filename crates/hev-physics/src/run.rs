@@ -47,6 +47,43 @@ pub fn reference_at(cycle: &Cycle, default_mu: f64, t_s: f64) -> (f64, f64, f64)
     (v, a, mu)
 }
 
+/// [`reference_at`] for times that do not go back from one call to the next (the internal
+/// steps of [`PlantRun::advance`]): one segment lookup from `hint` (see `Cycle::segment_from`)
+/// serves the speed, the slope and mu, instead of three binary searches. Same results.
+fn reference_from(cycle: &Cycle, default_mu: f64, t_s: f64, hint: &mut usize) -> (f64, f64, f64) {
+    let t = &cycle.time_s;
+    let n = t.len();
+    // The shared segment needs every column as long as the time axis (as parsed cycles are).
+    if t_s.is_nan()
+        || n < 2
+        || cycle.speed_mps.len() != n
+        || cycle.mu.as_ref().is_some_and(|mu| mu.len() != n)
+    {
+        return reference_at(cycle, default_mu, t_s);
+    }
+    let Some((lower, weight)) = cycle.segment_from(t_s, hint) else {
+        return reference_at(cycle, default_mu, t_s);
+    };
+    // As `cycle::interpolate` at that segment.
+    let at = |values: &[f64]| {
+        let start = values[lower];
+        if weight > 0.0 && lower + 1 < n {
+            start + weight * (values[lower + 1] - start)
+        } else {
+            start
+        }
+    };
+    let v = at(&cycle.speed_mps);
+    let mu = cycle.mu.as_deref().map_or(default_mu, at);
+    if t_s < t[0] || t_s >= t[n - 1] {
+        return (v, 0.0, mu);
+    }
+    // t[0] <= t_s < t[n - 1]: `lower` is the segment `reference_at`'s search finds.
+    let i = lower;
+    let a = (cycle.speed_mps[i + 1] - cycle.speed_mps[i]) / (t[i + 1] - t[i]);
+    (v, a, mu)
+}
+
 /// Figures of a run (the `hevsim --json` keys and more).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[allow(missing_docs)]
@@ -120,10 +157,11 @@ impl PlantRun {
         let n = self.substeps(h_s);
         let dt = h_s / n as f64;
         let t0 = self.state.time_s;
+        let mut segment = usize::MAX;
         for i in 0..n {
             // reference at the start of the internal step, from the exact time grid
             let t = t0 + dt * i as f64;
-            let (v_ref, a_ref, mu) = reference_at(&self.cycle, self.default_mu, t);
+            let (v_ref, a_ref, mu) = reference_from(&self.cycle, self.default_mu, t, &mut segment);
             let input = PlantInput {
                 tsr: command.tsr,
                 tsf: command.tsf,

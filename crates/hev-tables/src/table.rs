@@ -260,14 +260,24 @@ impl Table {
         if x.len() != self.axes.len() || x.iter().any(|c| c.is_nan()) || self.axes.is_empty() {
             return f64::NAN;
         }
-        let mut cells = Vec::with_capacity(self.axes.len());
-        for (axis, &coordinate) in self.axes.iter().zip(x) {
+        // On the stack for every checked table (`eval` runs at every control step); only a
+        // hand-built table with more than MAX_AXES axes needs the heap.
+        let n = self.axes.len();
+        let mut stack = [(0usize, 0.0f64); MAX_AXES];
+        let mut heap = Vec::new();
+        let cells: &mut [(usize, f64)] = if n <= MAX_AXES {
+            &mut stack[..n]
+        } else {
+            heap.resize(n, (0, 0.0));
+            &mut heap
+        };
+        for ((axis, &coordinate), cell) in self.axes.iter().zip(x).zip(cells.iter_mut()) {
             match axis.cell(coordinate) {
-                Some(cell) => cells.push(cell),
+                Some(found) => *cell = found,
                 None => return f64::NAN,
             }
         }
-        self.blend(&cells, 0, 0)
+        self.blend(cells, 0, 0)
     }
 
     /// Interpolates along axes `axis..` inside the block of `values` starting at `offset`,
