@@ -1,5 +1,6 @@
-//! `modelDescription/HevController.xml` is generated from the variable table and committed; this
-//! test fails when they drift (regenerate with `HEV_BLESS=1 cargo test -p fmu-controller`).
+//! `modelDescription/HevController.xml` and the controller's variable table in
+//! `docs/fmu-interface.md` are generated from the variable table and committed; these tests fail
+//! when they drift (regenerate with `HEV_BLESS=1 cargo test -p fmu-controller`).
 
 use std::path::PathBuf;
 
@@ -14,6 +15,16 @@ fn model_description_matches_the_variable_table() {
     let path = repo().join("modelDescription").join("HevController.xml");
     fmi2_export::check_or_write_model_description(&INFO, &path, fmi2_export::bless_requested())
         .unwrap();
+}
+
+#[test]
+fn interface_doc_table_matches_the_variable_table() {
+    let path = repo().join("docs").join("fmu-interface.md");
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    let expected = fmi2_export::splice_markdown_table(&INFO, &text)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    fmi2_export::check_or_write_file(&path, &expected, fmi2_export::bless_requested()).unwrap();
 }
 
 #[test]
