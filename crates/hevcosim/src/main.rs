@@ -190,17 +190,33 @@ fn stderr_progress(label: String) -> impl FnMut(f64, f64) {
     }
 }
 
-fn run_cosim(args: CosimArgs) -> Result<(), Error> {
+/// The co-simulation of the given (or the workspace's) FMUs, cycle and strategy.
+fn base_config(
+    plant: Option<PathBuf>,
+    controller: Option<PathBuf>,
+    cycle: Option<String>,
+    strategy: Option<&str>,
+) -> Result<RunConfig, Error> {
     let root = workspace();
     let mut config = RunConfig::new(
-        args.plant.unwrap_or_else(|| root.join("dist/HevPlant.fmu")),
-        args.controller
-            .unwrap_or_else(|| root.join("dist/HevController.fmu")),
+        plant.unwrap_or_else(|| root.join("dist/HevPlant.fmu")),
+        controller.unwrap_or_else(|| root.join("dist/HevController.fmu")),
     );
-    config.cycle = args.cycle;
-    if let Some(s) = &args.strategy {
+    config.cycle = cycle;
+    if let Some(s) = strategy {
         config.strategy = Some(values::strategy_code(s)?.to_string());
     }
+    Ok(config)
+}
+
+fn run_cosim(args: CosimArgs) -> Result<(), Error> {
+    let root = workspace();
+    let mut config = base_config(
+        args.plant,
+        args.controller,
+        args.cycle,
+        args.strategy.as_deref(),
+    )?;
     config.mu = args.mu;
     config.soc_init = args.soc_init;
     config.step = args.step;
@@ -254,16 +270,12 @@ fn run_solo(args: RunArgs) -> Result<(), Error> {
 }
 
 fn run_soak(args: SoakArgs) -> Result<(), Error> {
-    let root = workspace();
-    let mut config = RunConfig::new(
-        args.plant.unwrap_or_else(|| root.join("dist/HevPlant.fmu")),
-        args.controller
-            .unwrap_or_else(|| root.join("dist/HevController.fmu")),
-    );
-    config.cycle = args.cycle;
-    if let Some(s) = &args.strategy {
-        config.strategy = Some(values::strategy_code(s)?.to_string());
-    }
+    let mut config = base_config(
+        args.plant,
+        args.controller,
+        args.cycle,
+        args.strategy.as_deref(),
+    )?;
     config.stop_time = args.stop_time;
     let total = args.runs;
     let mut report = |i: usize, run: &hevcosim::soak::SoakRun| {
