@@ -68,6 +68,7 @@ def plot_pareto(ok, out: pathlib.Path) -> pathlib.Path:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     has_mu = "mu" in ok.columns and ok["mu"].nunique() > 1
     cycles = sorted(ok["cycle"].unique())
@@ -96,6 +97,8 @@ def plot_pareto(ok, out: pathlib.Path) -> pathlib.Path:
             ax.set_xlabel("mean wheel slip, %")
             ax.set_ylabel("fuel (SOC-corrected), l/100 km")
             ax.ticklabel_format(useOffset=False)
+            # Few ticks: spreads in the 5th significant digit would otherwise overlap.
+            ax.xaxis.set_major_locator(MaxNLocator(4))
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7)
     fig.suptitle("Fuel against wheel slip across the swept parameters (lines: each strategy's "
