@@ -11,6 +11,7 @@ pub mod docs;
 
 use std::cell::OnceCell;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use fmi2_export::{
     BaseType, Context, DefaultExperiment, FmuError, FmuModel, InstantiateContext, LogCategory,
@@ -196,7 +197,9 @@ pub struct HevController {
     resource_dir: Option<PathBuf>,
     tables_file: String,
     sdp_policy_file: String,
-    tables: Option<ControllerTables>,
+    /// Shared, not copied, by the FMU states taken of this instance (the SDP policy makes
+    /// them about 1 MB); serialized as the tables themselves.
+    tables: Option<Arc<ControllerTables>>,
     tables_error: Option<String>,
     state: ControllerState,
     inputs: ControllerInputs,
@@ -249,7 +252,7 @@ impl HevController {
         let policy = load_sdp_policy(&path)?;
         ctx_log(&format!("loaded {}: {}", path.display(), policy.provenance));
         if let Some(t) = self.tables.take() {
-            self.tables = Some(t.with_sdp_policy(policy));
+            self.tables = Some(Arc::new(Arc::unwrap_or_clone(t).with_sdp_policy(policy)));
         }
         Ok(())
     }
@@ -257,7 +260,7 @@ impl HevController {
     fn compute(&mut self, dt_s: f64) {
         let (s, o) = controller_step(
             &self.params,
-            self.tables.as_ref(),
+            self.tables.as_deref(),
             &self.state,
             &self.inputs,
             dt_s,
@@ -314,7 +317,7 @@ impl FmuModel for HevController {
             "logController",
             &format!("loaded {}: {}", path.display(), tables.provenance),
         );
-        model.tables = Some(tables);
+        model.tables = Some(Arc::new(tables));
         model
             .attach_sdp_policy(|m| ctx.log("logController", m), DEFAULT_SDP_POLICY_FILE)
             .map_err(|e| FmuError::error(format!("cannot load the stochastic-DP policy: {e}")))?;
@@ -339,11 +342,11 @@ impl FmuModel for HevController {
                 &format!("loaded {}: {}", path.display(), tables.provenance),
             );
             // The policy travels with the tables: keep the one loaded so far.
-            let policy = self.tables.take().and_then(|t| t.sdp);
-            self.tables = Some(match policy {
+            let policy = self.tables.take().and_then(|t| Arc::unwrap_or_clone(t).sdp);
+            self.tables = Some(Arc::new(match policy {
                 Some(p) => tables.with_sdp_policy(p),
                 None => tables,
-            });
+            }));
         }
         if self.sdp_policy_file != DEFAULT_SDP_POLICY_FILE {
             let name = self.sdp_policy_file.clone();
