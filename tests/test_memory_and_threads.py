@@ -22,7 +22,7 @@ import threading
 
 import pytest
 
-from test_determinism import H, Sim, digest, first_difference
+from test_determinism import Sim, digest, first_difference
 
 SOAK_RUNS = 50
 SOAK_GROWTH_LIMIT_KIB = 5 * 1024
@@ -109,4 +109,3 @@ def test_eight_instances_in_eight_threads_equal_sequential_runs(key, fmu_dirs):
     assert not errors, errors
     for i in range(THREADS):
         assert concurrent[i] == sequential[i], f"instance {i}: {first_difference(concurrent[i], sequential[i])}"
-    assert THREAD_STEPS * H == pytest.approx(20.0)
