@@ -179,10 +179,9 @@ def main(argv=None) -> int:
     p.add_argument("--only", choices=["dp", "cosim"], help="regenerate one kind of block")
     p.add_argument("--check", action="store_true", help="print the tables only")
     args = p.parse_args(argv)
-    for tool in ("hevdp",):
-        if not (RELEASE / tool).is_file():
-            print(f"results: error: {RELEASE / tool} is missing (run scripts/setup)", file=sys.stderr)
-            return 2
+    if not (RELEASE / "hevdp").is_file():
+        print(f"results: error: {RELEASE / 'hevdp'} is missing (run scripts/setup)", file=sys.stderr)
+        return 2
     for fmu in ("HevPlant", "HevController"):
         if not (ROOT / "dist" / f"{fmu}.fmu").is_file():
             print(f"results: error: dist/{fmu}.fmu is missing (run scripts/build-fmus)",
