@@ -43,14 +43,16 @@ use hev_physics::simplified::{
 use hev_tables::{Axis, Provenance, Table, TableSet};
 use serde::{Deserialize, Serialize};
 
+use hev_control::SdpPolicy;
+
 use crate::markov::{DriverModel, MarkovOptions, Transition, neighbours};
 use crate::problems::{self, GridSizes, SolveConfig};
 use crate::thesis::{EmModel, ProblemKind, SPLIT_POINTS, SplitModel, split_value};
 
-/// Name of the table of the optimal TSR.
-pub const TSR_TABLE: &str = "tsr_policy_by_power_soc_speed";
+/// Name of the table of the optimal TSR (the name the controller looks it up by).
+pub const TSR_TABLE: &str = hev_control::SDP_TSR_TABLE;
 /// Axis names of the table, in order.
-pub const AXES: [&str; 3] = ["wheel_power_demand", "soc", "vehicle_speed"];
+pub const AXES: [&str; 3] = hev_control::SDP_AXES;
 
 /// Speed at which a demand at the standstill speed point is read (a launch), m/s.
 pub const LAUNCH_SPEED_M_PER_S: f64 = 1.0;
@@ -784,49 +786,6 @@ pub fn save_policy(set: &TableSet, path: &std::path::Path) -> anyhow::Result<()>
     Ok(())
 }
 
-/// The engine-on share table of a TSR table: 1 where the TSR is positive, else 0, on the same
-/// axes (interpolated, the share of the surrounding grid points that run the engine).
-pub fn engine_on_table(tsr: &Table) -> anyhow::Result<Table> {
-    Ok(Table::new(
-        "engine_on",
-        "1",
-        "1 where the policy's TSR is positive",
-        tsr.axes.clone(),
-        tsr.values
-            .iter()
-            .map(|&t| if t > 0.0 { 1.0 } else { 0.0 })
-            .collect(),
-    )?)
-}
-
-/// The policy's decision rule, as the controller applies it (hev-control, strategy 4, without
-/// its minimum engine run time): `f` = interpolated engine-on share ([`engine_on_table`]); the
-/// engine starts at `f >= 0.5 + h` and stops at `f <= 0.5 - h`; while it runs, TSR =
-/// interpolated TSR / f, the interpolation over the engine-on grid points around.
-pub fn policy_decision(
-    tsr_table: &Table,
-    on_table: &Table,
-    demand_w: f64,
-    soc: f64,
-    speed: f64,
-    engine_on: bool,
-    hysteresis: f64,
-) -> (f64, bool) {
-    let x = [demand_w, soc, speed];
-    let f = on_table.eval(&x);
-    let on = if engine_on {
-        f > 0.5 - hysteresis
-    } else {
-        f >= 0.5 + hysteresis
-    };
-    if !on {
-        return (0.0, false);
-    }
-    let t = tsr_table.eval(&x);
-    let tsr = if f > 1e-9 { t / f } else { 1.0 };
-    (tsr.clamp(0.0, 2.0), true)
-}
-
 /// A simulation of the policy on the simplified model.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SimSummary {
@@ -856,7 +815,8 @@ pub struct SimSummary {
     pub fallbacks: usize,
 }
 
-/// Runs the policy (with [`policy_decision`], no hysteresis at the 1 s step) along a cycle on
+/// Runs the policy (the controller's decision rule, [`SdpPolicy::decide`], without its minimum
+/// engine run time and with no hysteresis at the 1 s step) along a cycle on
 /// the simplified model from `soc0`; fuel SOC-corrected by `k_kg_per_j` (kg of fuel per J of
 /// stored battery energy, the co-simulation's factor).
 pub fn simulate(
@@ -867,8 +827,7 @@ pub fn simulate(
     soc0: f64,
     k_kg_per_j: f64,
 ) -> anyhow::Result<SimSummary> {
-    let tsr_table = set.get_with_axes(TSR_TABLE, &AXES)?;
-    let on_table = &engine_on_table(tsr_table)?;
+    let policy = SdpPolicy::from_set(set)?;
     let exo = simplified::exogenous_from_cycle(veh, cycle, DT_S, mu)?;
     let tsf = veh.default_tsf;
     let candidates = Grid::new(0.0, 2.0, 21)?.values();
@@ -884,15 +843,7 @@ pub fn simulate(
         let demand = wheel_power_demand_w(veh, e);
         let traction = demand > 0.0 && e.gear > 0;
         let (tsr, on) = if traction {
-            policy_decision(
-                tsr_table,
-                on_table,
-                demand,
-                soc,
-                e.speed_m_per_s,
-                engine_on,
-                0.0,
-            )
+            policy.decide(demand, soc, e.speed_m_per_s, engine_on, 0.0)
         } else {
             (0.0, false)
         };
