@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, _import_script
 
 #: Summary keys that measure the machine, not the run.
 TIMING_KEYS = {"wall_s", "realtime_factor", "loop_wall_s"}
@@ -56,14 +56,8 @@ def max_rel_diff(x: np.ndarray, y: np.ndarray) -> tuple[float, bool]:
     return rel, ok
 
 
-def flatten(d: dict, prefix: str = "") -> dict:
-    out = {}
-    for k, v in d.items():
-        if isinstance(v, dict):
-            out.update(flatten(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
+#: Nested summary keys joined with '.', as the sweep table has them.
+flatten = _import_script("sweep").flatten
 
 
 def test_constants_agree_with_cosim_py(hevcosim_bin, cosim):
