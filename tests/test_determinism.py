@@ -57,7 +57,9 @@ PARAMETERS = {"plant": {}, "controller": {"strategy": 3}}
 class Sim:
     """One FMU2Slave instance with the outputs recorded as bytes after each step."""
 
-    def __init__(self, directory, key, initialize=True):
+    def __init__(self, directory, key, initialize=True, parameters=None):
+        """`parameters` (name -> int or float; default PARAMETERS[key]) are set before
+        initialization."""
         from fmpy import read_model_description
         from fmpy.fmi2 import FMU2Slave
 
@@ -72,8 +74,11 @@ class Sim:
         self.fmu.instantiate()
         if initialize:
             self.fmu.setupExperiment(startTime=0.0)
-            for name, value in PARAMETERS[key].items():
-                self.fmu.setInteger([self.vr[name]], [value])
+            for name, value in (PARAMETERS[key] if parameters is None else parameters).items():
+                if isinstance(value, int):
+                    self.fmu.setInteger([self.vr[name]], [value])
+                else:
+                    self.fmu.setReal([self.vr[name]], [value])
             self._set_inputs(0.0)
             self.fmu.enterInitializationMode()
             self.fmu.exitInitializationMode()

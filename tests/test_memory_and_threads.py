@@ -64,17 +64,11 @@ def test_fifty_ftp75_cosimulations_in_one_process_do_not_grow(hevcosim_bin, dist
 
 def _thread_case(key, directory, i):
     """Instance i of `key`: its own parameter value, so that cross-talk would show."""
-    sim = Sim(directory, key, initialize=False)
-    sim.fmu.setupExperiment(startTime=0.0)
     if key == "plant":
-        sim.fmu.setReal([sim.vr["soc_init"]], [0.45 + 0.02 * i])
+        parameters = {"soc_init": 0.45 + 0.02 * i}
     else:
-        sim.fmu.setInteger([sim.vr["strategy"]], [i % 5])
-        sim.fmu.setReal([sim.vr["static_tsf"]], [0.55 + 0.01 * i])
-    sim._set_inputs(0.0)
-    sim.fmu.enterInitializationMode()
-    sim.fmu.exitInitializationMode()
-    return sim
+        parameters = {"strategy": i % 5, "static_tsf": 0.55 + 0.01 * i}
+    return Sim(directory, key, parameters=parameters)
 
 
 @pytest.mark.parametrize("key", ["plant", "controller"])
