@@ -24,6 +24,9 @@ import pathlib
 import subprocess
 import sys
 
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+import docblock  # noqa: E402  (the sibling module)
+
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 RELEASE = pathlib.Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target")) / "release"
 SHARED = ROOT.parent / "shared" / "cycles"
@@ -166,12 +169,8 @@ def cosim_block(name: str, cycle: str, thesis: dict | None) -> str:
 
 
 def replace_block(text: str, name: str, body: str) -> str:
-    begin, end = f"<!-- BEGIN results:{name} -->", f"<!-- END results:{name} -->"
-    if begin not in text or end not in text:
-        raise ValueError(f"{DOC} has no block {begin} ... {end}")
-    head, rest = text.split(begin, 1)
-    _, tail = rest.split(end, 1)
-    return f"{head}{begin}\n{body}\n{end}{tail}"
+    return docblock.replace_block(text, f"<!-- BEGIN results:{name} -->",
+                                  f"<!-- END results:{name} -->", body, str(DOC))
 
 
 def main(argv=None) -> int:

@@ -26,6 +26,9 @@ import subprocess
 import sys
 import time
 
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+import docblock  # noqa: E402  (the sibling module)
+
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 SHARED = ROOT.parent / "shared" / "cycles"
 RELEASE = pathlib.Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target")) / "release"
@@ -136,15 +139,6 @@ def markdown(result: dict) -> str:
     return "\n".join(lines)
 
 
-def write_doc(table: str) -> None:
-    text = DOC.read_text()
-    if DOC_BEGIN not in text or DOC_END not in text:
-        raise ValueError(f"{DOC} has no block {DOC_BEGIN!r} ... {DOC_END!r}")
-    head, rest = text.split(DOC_BEGIN, 1)
-    _, tail = rest.split(DOC_END, 1)
-    DOC.write_text(f"{head}{DOC_BEGIN}\n{table}\n{DOC_END}{tail}")
-
-
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="parallel runs")
@@ -170,7 +164,7 @@ def main(argv=None) -> int:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(result, indent=2))
     if args.write_doc:
-        write_doc(table)
+        docblock.write_block(DOC, DOC_BEGIN, DOC_END, table)
     for r in result["coupled"]:
         if not r["ok"]:
             failed = [k for k, ok in r["checks"].items() if not ok]
