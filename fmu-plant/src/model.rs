@@ -141,6 +141,11 @@ impl<'de> Deserialize<'de> for Sim {
                 hev_physics::plant::MAX_STEP_S
             )));
         }
+        if !o.state.hold.is_sane() {
+            return Err(serde::de::Error::custom(
+                "the saved powertrain terms are not finite or out of range",
+            ));
+        }
         if !(o.default_mu > 0.0 && o.default_mu <= 1.5 && (0.0..=1.0).contains(&o.soc_start)) {
             return Err(serde::de::Error::custom(
                 "the saved road friction or initial SOC is out of range",

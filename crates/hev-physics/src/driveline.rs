@@ -17,7 +17,14 @@ pub const LOSS_ONSET_SPEED_RAD_S: f64 = 0.5;
 /// the library call: the loss and rolling-resistance fade-ins sit there whenever the car moves.
 #[inline]
 pub fn fade_in(x: f64) -> f64 {
-    if x.abs() > 20.0 { x.signum() } else { x.tanh() }
+    // at rest (x = 0, tanh(0) = 0) and at speed the value needs no tanh
+    if x == 0.0 {
+        0.0
+    } else if x.abs() > 20.0 {
+        x.signum()
+    } else {
+        x.tanh()
+    }
 }
 
 /// Gearbox loss torque at the input shaft, N*m, at shaft speed `w` (eq. 2.29; neutral: the
@@ -117,9 +124,25 @@ pub fn rrsr_from_slips(slip_front: f64, slip_rear: f64) -> f64 {
 #[inline]
 pub fn clutch_response(veh: &Vehicle, from: f64, to: f64, dt_s: f64) -> (f64, f64) {
     let tau = veh.params.transfer_case.response_time_s;
-    let decay = (-dt_s / tau).exp();
+    let decay = clutch_decay(veh, dt_s);
     let mean_weight = tau / dt_s * (1.0 - decay);
-    (to + (from - to) * decay, to + (from - to) * mean_weight)
+    (
+        clutch_response_with_decay(from, to, decay),
+        to + (from - to) * mean_weight,
+    )
+}
+
+/// The clutch's decay factor over `dt_s`, exp(-dt / tau): a constant of the step size, which
+/// the plant computes once for its internal step.
+#[inline]
+pub fn clutch_decay(veh: &Vehicle, dt_s: f64) -> f64 {
+    (-dt_s / veh.params.transfer_case.response_time_s).exp()
+}
+
+/// The split at the end of a step of [`clutch_response`] with its decay factor given.
+#[inline]
+pub fn clutch_response_with_decay(from: f64, to: f64, decay: f64) -> f64 {
+    to + (from - to) * decay
 }
 
 /// Share of the engine's full-load wheel torque above which the schedule shifts down (kickdown).

@@ -10,7 +10,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::maps::{Table1, Table2};
-use crate::tyre::MagicFormula;
+use crate::tyre::{MagicFormula, TyreTable};
 
 /// The default vehicle's parameter file, compiled in.
 pub const DEFAULT_VEHICLE_TOML: &str = include_str!("../../../data/vehicle/default.toml");
@@ -284,6 +284,8 @@ pub struct Vehicle {
     pub capacity_c: f64,
     /// Tyre curve.
     pub tyre: MagicFormula,
+    /// The tyre curve tabulated for the plant's internal steps.
+    pub tyre_table: TyreTable,
     /// Engine full-load torque over speed.
     pub engine_max_torque: Table1,
     /// Lowest value of the engine's full-load curve, N*m.
@@ -788,6 +790,7 @@ impl Vehicle {
             discharge_power_max_w: b.power_density_w_per_kg * battery_mass_kg,
             capacity_c: b.capacity_ah * 3600.0,
             tyre,
+            tyre_table: TyreTable::new(tyre),
             engine_min_full_load_torque_nm: engine_max_torque
                 .ys()
                 .iter()

@@ -30,6 +30,14 @@ use crate::simplified::Mode;
 /// Largest internal step the plant accepts, s (wheel dynamics).
 pub const MAX_STEP_S: f64 = 1e-3;
 
+/// Period of the powertrain's sampled part, s: the driver, the shift schedule, the engine's
+/// state, the battery's and the motor's limits, the torque split and the fuel and motor-loss
+/// maps are evaluated at this rate (a powertrain controller's 10 ms task), and their torques,
+/// fuel rate and losses are held in between; the wheel dynamics, the tyres, the transfer-case
+/// clutch, the brakes and the energy ledger run at every internal step. A new command from the
+/// controller is taken at the next internal step, not at the next period.
+pub const POWERTRAIN_PERIOD_S: f64 = 0.01;
+
 /// Time over which the motor supplies an engine start's energy (cranking), s.
 pub const CRANK_TIME_S: f64 = 0.3;
 
@@ -102,6 +110,69 @@ pub struct EnergyLedger {
     pub battery_stored_start_j: f64,
 }
 
+/// What the powertrain's sampled part decided at its last update ([`POWERTRAIN_PERIOD_S`]),
+/// held by the internal steps until the next one.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct PowertrainHold {
+    /// Whether the terms below are set (false at the start: the first step updates).
+    pub valid: bool,
+    /// Time since the last update, s.
+    pub elapsed_s: f64,
+    /// The command they were computed for: a different one updates at once.
+    pub tsr: f64,
+    pub tsf: f64,
+    pub regen_enabled: bool,
+    pub torque_reduction: f64,
+    /// Driver's wheel torque demand, and after the stability controller's reduction, N*m.
+    pub demand_nm: f64,
+    pub applied_nm: f64,
+    /// Engine torque delivered to the shaft and motor torque, N*m.
+    pub engine_torque_nm: f64,
+    pub motor_torque_nm: f64,
+    /// Fuel rate including the cold-engine factor, g/s.
+    pub fuel_rate_g_per_s: f64,
+    /// Motor loss at the held torque, W.
+    pub motor_loss_w: f64,
+    /// Pack resistance discharging and charging at the SOC and temperature of the update, ohm.
+    pub discharge_resistance_ohm: f64,
+    pub charge_resistance_ohm: f64,
+    /// Internal step the clutch's decay factor below was computed for, s, and the factor.
+    pub clutch_step_s: f64,
+    pub clutch_decay: f64,
+}
+
+impl PowertrainHold {
+    /// Whether every held value is a finite number in its range (a restored state is foreign
+    /// input).
+    pub fn is_sane(&self) -> bool {
+        let finite = [
+            self.elapsed_s,
+            self.tsr,
+            self.tsf,
+            self.torque_reduction,
+            self.demand_nm,
+            self.applied_nm,
+            self.engine_torque_nm,
+            self.motor_torque_nm,
+            self.fuel_rate_g_per_s,
+            self.motor_loss_w,
+            self.discharge_resistance_ohm,
+            self.charge_resistance_ohm,
+            self.clutch_step_s,
+            self.clutch_decay,
+        ]
+        .iter()
+        .all(|x| x.is_finite());
+        !self.valid
+            || (finite
+                && self.elapsed_s >= 0.0
+                && self.fuel_rate_g_per_s >= 0.0
+                && self.discharge_resistance_ohm > 0.0
+                && self.charge_resistance_ohm > 0.0
+                && (0.0..=1.0).contains(&self.clutch_decay))
+    }
+}
+
 /// The plant's state.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[allow(missing_docs)]
@@ -135,6 +206,8 @@ pub struct PlantState {
     pub speed_error_sq_integral: f64,
     /// Last outputs (what the FMU reports between steps).
     pub last: PlantOutputs,
+    /// The powertrain's sampled part.
+    pub hold: PowertrainHold,
 }
 
 /// Signals the plant reports.
@@ -226,6 +299,7 @@ impl PlantState {
             slip_integral_s: 0.0,
             speed_error_sq_integral: 0.0,
             last: PlantOutputs::default(),
+            hold: PowertrainHold::default(),
         };
         s.ledger.battery_stored_start_j = battery::stored_energy_j(veh, s.soc);
         s.ledger.kinetic_start_j = kinetic_energy_j(veh, &s);
@@ -281,12 +355,18 @@ fn engine_kinetic_energy_j(veh: &Vehicle, engine: EngineState, gear: u8, shaft_r
     }
 }
 
-/// Kinetic energy of the vehicle and all rotating parts, J.
-pub fn kinetic_energy_j(veh: &Vehicle, s: &PlantState) -> f64 {
+/// Kinetic energy of the axles and the shaft, J: the part a gear or split change moves.
+fn driveline_kinetic_energy_j(veh: &Vehicle, s: &PlantState) -> f64 {
     let ja = veh.axle_inertia_kg_m2();
     let (wf, wr) = s.axle_speed_rad_s;
-    let mut e = chassis::kinetic_energy_j(veh, s.speed_m_per_s) + 0.5 * ja * (wf * wf + wr * wr);
-    e += 0.5 * shaft_inertia(veh, s) * s.shaft_speed_rad_s * s.shaft_speed_rad_s;
+    0.5 * ja * (wf * wf + wr * wr)
+        + 0.5 * shaft_inertia(veh, s) * s.shaft_speed_rad_s * s.shaft_speed_rad_s
+}
+
+/// Kinetic energy of the vehicle and all rotating parts, J.
+pub fn kinetic_energy_j(veh: &Vehicle, s: &PlantState) -> f64 {
+    let mut e =
+        chassis::kinetic_energy_j(veh, s.speed_m_per_s) + driveline_kinetic_energy_j(veh, s);
     if s.engine == EngineState::Idling {
         let w = veh.params.engine.idle_speed_rad_s;
         e += 0.5 * veh.params.engine.inertia_kg_m2 * w * w;
@@ -342,32 +422,26 @@ fn impose_shaft_constraint(
     ((wf, wr), c.0 * wf + c.1 * wr)
 }
 
+/// Solves `a x = b` for the step's 3x3 system by Cramer's rule (cofactors): no pivoting or
+/// branches. The matrix is `I - dt J` with `dt` at most 1 ms, far from singular; a singular one
+/// gives a non-finite `x`, which the step's checks of its state would expose.
 fn solve3(a: [[f64; 3]; 3], b: [f64; 3]) -> [f64; 3] {
-    let mut m = [
-        [a[0][0], a[0][1], a[0][2], b[0]],
-        [a[1][0], a[1][1], a[1][2], b[1]],
-        [a[2][0], a[2][1], a[2][2], b[2]],
-    ];
-    for col in 0..3 {
-        let piv = (col..3)
-            .max_by(|&i, &j| m[i][col].abs().total_cmp(&m[j][col].abs()))
-            .unwrap_or(col);
-        m.swap(col, piv);
-        let d = m[col][col];
-        if d.abs() < 1e-300 {
-            continue;
-        }
-        for row in 0..3 {
-            if row != col {
-                let f = m[row][col] / d;
-                let pivot_row = m[col];
-                for (x, p) in m[row].iter_mut().zip(pivot_row).skip(col) {
-                    *x -= f * p;
-                }
-            }
-        }
-    }
-    [m[0][3] / m[0][0], m[1][3] / m[1][1], m[2][3] / m[2][2]]
+    let c00 = a[1][1] * a[2][2] - a[1][2] * a[2][1];
+    let c01 = a[1][2] * a[2][0] - a[1][0] * a[2][2];
+    let c02 = a[1][0] * a[2][1] - a[1][1] * a[2][0];
+    let det = a[0][0] * c00 + a[0][1] * c01 + a[0][2] * c02;
+    let inv_det = 1.0 / det;
+    // x_k = det(a with column k replaced by b) / det
+    let x0 = b[0] * c00
+        + a[0][1] * (a[1][2] * b[2] - b[1] * a[2][2])
+        + a[0][2] * (b[1] * a[2][1] - a[1][1] * b[2]);
+    let x1 = a[0][0] * (b[1] * a[2][2] - a[1][2] * b[2])
+        + b[0] * c01
+        + a[0][2] * (a[1][0] * b[2] - b[1] * a[2][0]);
+    let x2 = a[0][0] * (a[1][1] * b[2] - b[1] * a[2][1])
+        + a[0][1] * (b[1] * a[2][0] - a[1][0] * b[2])
+        + b[0] * c02;
+    [x0 * inv_det, x1 * inv_det, x2 * inv_det]
 }
 
 /// Slip of an axle turning at `w` on a vehicle at `v`, with the denominator floored at low speed.
@@ -386,6 +460,98 @@ fn slip(veh: &Vehicle, w: f64, v: f64) -> (f64, f64, f64) {
     (s, r / d, ds_dv)
 }
 
+/// The sampled part's command: what the torque split acts on.
+#[derive(Clone, Copy)]
+struct SampledCommand {
+    tsr: f64,
+    applied_nm: f64,
+    regen_enabled: bool,
+    mu: f64,
+}
+
+/// Engine and motor torques for the driver's applied demand, N*m (engine: delivered to the
+/// shaft, clutch torque when slipping), within the engine's curve, the motor's mechanical and
+/// electrical limits (`motor_p_max_w` motoring, `motor_p_charge_w` generating) and, braking,
+/// each axle's regeneration adhesion margin.
+fn powertrain_torques(
+    veh: &Vehicle,
+    s: &PlantState,
+    command: SampledCommand,
+    loads_n: (f64, f64),
+    motor_p_max_w: f64,
+    motor_p_charge_w: f64,
+) -> (f64, f64) {
+    let p = &veh.params;
+    let r = p.chassis.wheel_radius_m;
+    let shaft = s.shaft_speed_rad_s;
+    let applied = command.applied_nm;
+    let tsr = command.tsr;
+    if s.gear == 0 {
+        return (0.0, 0.0);
+    }
+    let t_mech = motor::mechanical_torque_limit_nm(veh, shaft, s.heat_index);
+    // The electrical limits invert the loss map: evaluate only the one a request can reach.
+    let generating_limit =
+        || motor::generating_torque_limit_nm(veh, shaft, motor_p_charge_w, t_mech);
+    let engine_speed = match s.engine {
+        EngineState::Off => 0.0,
+        EngineState::Idling => p.engine.idle_speed_rad_s,
+        EngineState::Coupled => shaft,
+    };
+    let mut engine_torque = 0.0;
+    if applied > 0.0 {
+        let shaft_req =
+            driveline::shaft_torque_for_axles_nm(veh, s.gear, applied, shaft, s.axle_speed_rad_s);
+        if s.engine != EngineState::Off {
+            engine_torque = (tsr * shaft_req).clamp(0.0, engine::max_torque_nm(veh, engine_speed));
+        }
+        let request = (1.0 - tsr) * shaft_req;
+        let motor_torque = if request >= 0.0 {
+            request.min(motor::motoring_torque_limit_nm(
+                veh,
+                shaft,
+                motor_p_max_w,
+                t_mech,
+            ))
+        } else {
+            request.max(-generating_limit())
+        };
+        (engine_torque, motor_torque)
+    } else {
+        // Braking: regeneration up to the motor's and the battery's limits and each axle's
+        // regeneration adhesion margin; the coupled engine adds its drag.
+        let lambda = p.tyre.regen_adhesion_fraction * command.mu;
+        let cap_f = if s.split_front > 1e-12 {
+            lambda * loads_n.0 * r / s.split_front
+        } else {
+            f64::INFINITY
+        };
+        let cap_r = if s.split_front < 1.0 - 1e-12 {
+            lambda * loads_n.1 * r / (1.0 - s.split_front)
+        } else {
+            f64::INFINITY
+        };
+        let target = applied.max(-cap_f.min(cap_r));
+        let shaft_target =
+            driveline::shaft_torque_for_axles_nm(veh, s.gear, target, shaft, s.axle_speed_rad_s);
+        if s.engine == EngineState::Coupled {
+            // drag with fuel cut, or throttled to brake less when less is needed
+            engine_torque = shaft_target
+                .max(-engine::drag_torque_nm(veh, shaft))
+                .min(0.0);
+        }
+        let generating = if command.regen_enabled {
+            generating_limit()
+        } else {
+            0.0
+        };
+        (
+            engine_torque,
+            (shaft_target - engine_torque).clamp(-generating, 0.0),
+        )
+    }
+}
+
 /// One step of the plant of length `dt_s` (<= [`MAX_STEP_S`]). Inputs are sanitised (clamped to
 /// their ranges; non-finite values replaced by safe defaults): the FMU rejects bad inputs
 /// before they get here.
@@ -398,6 +564,24 @@ pub fn plant_step(veh: &Vehicle, state: &PlantState, input: &PlantInput, dt_s: f
 /// [`plant_step`] updating the state where it is (the same computation, without copying the
 /// state twice per internal step: the run loop's form).
 pub fn plant_step_in_place(veh: &Vehicle, s: &mut PlantState, input: &PlantInput, dt_s: f64) {
+    step(veh, s, input, dt_s, true);
+}
+
+/// [`plant_step_in_place`] that reports its outputs in `s.last` only when `report` is set: a
+/// run reports after the last internal step of a communication step, and the others' outputs
+/// would be overwritten unread. Everything else, the metrics included, is the same.
+pub(crate) fn plant_step_in_place_reporting(
+    veh: &Vehicle,
+    s: &mut PlantState,
+    input: &PlantInput,
+    dt_s: f64,
+    report: bool,
+) {
+    step(veh, s, input, dt_s, report);
+}
+
+#[inline(always)]
+fn step(veh: &Vehicle, s: &mut PlantState, input: &PlantInput, dt_s: f64, report: bool) {
     let p = &veh.params;
     let r = p.chassis.wheel_radius_m;
     let ja = veh.axle_inertia_kg_m2();
@@ -418,14 +602,42 @@ pub fn plant_step_in_place(veh: &Vehicle, s: &mut PlantState, input: &PlantInput
     let v_ref = sane(input.reference_speed_m_per_s, 0.0, 100.0, 0.0);
     let a_ref = sane(input.reference_accel_m_per_s2, -20.0, 20.0, 0.0);
 
-    // --- driver -----------------------------------------------------------------------------
-    let (drv, demand) =
-        driver::driver_step(veh, &s.driver, v_ref, a_ref, s.speed_m_per_s, s.gear, dt);
-    s.driver = drv;
-    let applied = if demand > 0.0 {
-        demand * (1.0 - reduction)
+    // --- sampled part due? ----------------------------------------------------------------------
+    // At the period (the internal step nearest to it), at the first step and when the command
+    // changes; `update` guards every evaluation of the sampled part below.
+    let hold = s.hold;
+    let command_changed = hold.tsr != tsr
+        || hold.tsf != tsf
+        || hold.regen_enabled != input.regen_enabled
+        || hold.torque_reduction != reduction;
+    let update = !hold.valid || command_changed || hold.elapsed_s + 0.5 * dt >= POWERTRAIN_PERIOD_S;
+    // time the driver's integral covers: since the last update (the first: this step)
+    let sample_dt = if hold.valid {
+        hold.elapsed_s.max(dt)
     } else {
-        demand
+        dt
+    };
+
+    // --- driver -----------------------------------------------------------------------------
+    let (demand, applied) = if update {
+        let (drv, demand) = driver::driver_step(
+            veh,
+            &s.driver,
+            v_ref,
+            a_ref,
+            s.speed_m_per_s,
+            s.gear,
+            sample_dt,
+        );
+        s.driver = drv;
+        let applied = if demand > 0.0 {
+            demand * (1.0 - reduction)
+        } else {
+            demand
+        };
+        (demand, applied)
+    } else {
+        (hold.demand_nm, hold.applied_nm)
     };
     let traction = applied > 0.0;
 
@@ -435,11 +647,20 @@ pub fn plant_step_in_place(veh: &Vehicle, s: &mut PlantState, input: &PlantInput
     // a downshift's deficit is supplied by the motor (rev matching), drawn from the battery like
     // an engine start. A split change moves the shaft constraint a little every step; it is
     // imposed as a plastic impact that conserves angular momentum.
-    let new_gear = driveline::next_gear(veh, s.gear, s.speed_m_per_s, applied);
-    let (mut new_split, _) = if (s.split_front - tsf).abs() < SPLIT_SETTLED {
-        (tsf, tsf)
+    let new_gear = if update {
+        driveline::next_gear(veh, s.gear, s.speed_m_per_s, applied)
     } else {
-        driveline::clutch_response(veh, s.split_front, tsf, dt)
+        s.gear
+    };
+    let (clutch_step_s, clutch_decay) = if hold.valid && hold.clutch_step_s == dt {
+        (hold.clutch_step_s, hold.clutch_decay)
+    } else {
+        (dt, driveline::clutch_decay(veh, dt))
+    };
+    let mut new_split = if (s.split_front - tsf).abs() < SPLIT_SETTLED {
+        tsf
+    } else {
+        driveline::clutch_response_with_decay(s.split_front, tsf, clutch_decay)
     };
     if (new_split - tsf).abs() < SPLIT_SETTLED {
         new_split = tsf;
@@ -448,7 +669,8 @@ pub fn plant_step_in_place(veh: &Vehicle, s: &mut PlantState, input: &PlantInput
     let g = veh.overall_ratio(new_gear);
     let c = (g * new_split, g * (1.0 - new_split));
     if shifted || new_split != s.split_front {
-        let ke_before_events = kinetic_energy_j(veh, s);
+        // the vehicle's speed and the engine's state do not change here
+        let ke_before_events = driveline_kinetic_energy_j(veh, s);
         let shaft_old = s.shaft_speed_rad_s;
         let js_old = shaft_inertia(veh, s);
         s.gear = new_gear;
@@ -465,7 +687,7 @@ pub fn plant_step_in_place(veh: &Vehicle, s: &mut PlantState, input: &PlantInput
             s.axle_speed_rad_s = (axle.0.max(0.0), axle.1.max(0.0));
             s.shaft_speed_rad_s = shaft.max(0.0);
         }
-        let event_energy = ke_before_events - kinetic_energy_j(veh, s);
+        let event_energy = ke_before_events - driveline_kinetic_energy_j(veh, s);
         if event_energy >= 0.0 {
             s.ledger.event_loss_j += event_energy;
         } else {
@@ -476,52 +698,52 @@ pub fn plant_step_in_place(veh: &Vehicle, s: &mut PlantState, input: &PlantInput
 
     let shaft = s.shaft_speed_rad_s;
     let engine_wanted = tsr > 0.0;
-    let engine_before = s.engine;
-    let ke_before_engine = engine_kinetic_energy_j(veh, s.engine, s.gear, s.shaft_speed_rad_s);
     let mut rev_match_fuel_j = 0.0;
-    let mut crank_added_j = 0.0;
-    match (s.engine, engine_wanted) {
-        (EngineState::Off, true) => {
-            s.engine_starts += 1;
-            s.engine = if traction && s.gear > 0 && shaft >= idle {
-                EngineState::Coupled
-            } else {
-                EngineState::Idling
-            };
-            let w = if s.engine == EngineState::Coupled {
-                shaft
-            } else {
-                idle
-            };
-            crank_added_j = 0.5 * je * w * w;
-            s.crank_energy_pending_j += crank_added_j;
-        }
-        (EngineState::Idling, true) if traction && s.gear > 0 && shaft >= idle => {
-            s.engine = EngineState::Coupled;
-            rev_match_fuel_j =
-                (0.5 * je * (shaft * shaft - idle * idle)).max(0.0) / REV_MATCH_EFFICIENCY;
-        }
-        (EngineState::Coupled, true) => {
-            let too_slow = if traction {
-                shaft < idle
-            } else {
-                !engine::fuel_cut_possible(veh, shaft)
-            };
-            if too_slow || s.gear == 0 {
-                s.engine = EngineState::Idling;
+    // the engine changes state only at the sampled part's updates
+    if update {
+        let ke_before_engine = engine_kinetic_energy_j(veh, s.engine, s.gear, s.shaft_speed_rad_s);
+        let mut crank_added_j = 0.0;
+        match (s.engine, engine_wanted) {
+            (EngineState::Off, true) => {
+                s.engine_starts += 1;
+                s.engine = if traction && s.gear > 0 && shaft >= idle {
+                    EngineState::Coupled
+                } else {
+                    EngineState::Idling
+                };
+                let w = if s.engine == EngineState::Coupled {
+                    shaft
+                } else {
+                    idle
+                };
+                crank_added_j = 0.5 * je * w * w;
+                s.crank_energy_pending_j += crank_added_j;
             }
+            (EngineState::Idling, true) if traction && s.gear > 0 && shaft >= idle => {
+                s.engine = EngineState::Coupled;
+                rev_match_fuel_j =
+                    (0.5 * je * (shaft * shaft - idle * idle)).max(0.0) / REV_MATCH_EFFICIENCY;
+            }
+            (EngineState::Coupled, true) => {
+                let too_slow = if traction {
+                    shaft < idle
+                } else {
+                    !engine::fuel_cut_possible(veh, shaft)
+                };
+                if too_slow || s.gear == 0 {
+                    s.engine = EngineState::Idling;
+                }
+            }
+            (_, false) => s.engine = EngineState::Off,
+            _ => {}
         }
-        (_, false) => s.engine = EngineState::Off,
-        _ => {}
+        let ke_after_engine = engine_kinetic_energy_j(veh, s.engine, s.gear, s.shaft_speed_rad_s);
+        // Starting (crank) and rev-matching put energy into the engine's inertia; stopping and
+        // declutching above idle take it out (a loss).
+        s.ledger.event_loss_j += ke_before_engine - ke_after_engine
+            + crank_added_j
+            + rev_match_fuel_j * REV_MATCH_EFFICIENCY;
     }
-    let ke_after_engine = engine_kinetic_energy_j(veh, s.engine, s.gear, s.shaft_speed_rad_s);
-    let _ = engine_before;
-    // Starting (crank) and rev-matching put energy into the engine's inertia; stopping and
-    // declutching above idle take it out (a loss).
-    let engine_event = ke_before_engine - ke_after_engine
-        + crank_added_j
-        + rev_match_fuel_j * REV_MATCH_EFFICIENCY;
-    s.ledger.event_loss_j += engine_event;
     if rev_match_fuel_j > 0.0 {
         s.ledger.fuel_j += rev_match_fuel_j;
         s.ledger.engine_loss_j += rev_match_fuel_j * (1.0 - REV_MATCH_EFFICIENCY);
@@ -535,14 +757,13 @@ pub fn plant_step_in_place(veh: &Vehicle, s: &mut PlantState, input: &PlantInput
     let (load_f, load_r) = (load_f.max(1.0), load_r.max(1.0));
     let (sf, dsf_dw, dsf_dv) = slip(veh, wf, v);
     let (sr, dsr_dw, dsr_dv) = slip(veh, wr, v);
-    let (ratio_f, slope_f) = veh.tyre.force_ratio_and_slope(sf);
-    let (ratio_r, slope_r) = veh.tyre.force_ratio_and_slope(sr);
+    let (ratio_f, slope_f) = veh.tyre_table.force_ratio_and_slope(sf);
+    let (ratio_r, slope_r) = veh.tyre_table.force_ratio_and_slope(sr);
     let (ff, kf) = (mu * load_f * ratio_f, mu * load_f * slope_f);
     let (fr, kr) = (mu * load_r * ratio_r, mu * load_r * slope_r);
 
-    // --- battery limits -----------------------------------------------------------------------
+    // --- battery limits and powertrain torques (sampled) ---------------------------------------
     let voc = battery::open_circuit_voltage_v(veh, s.soc);
-    let (p_dis_lim, p_chg_lim) = battery::power_limits_w(veh, s.soc, s.battery_temperature_k);
     let crank_power = if s.crank_energy_pending_j > 0.0 {
         (0.5 * je * idle * idle / CRANK_TIME_S)
             .max(s.crank_energy_pending_j / CRANK_TIME_S)
@@ -551,85 +772,37 @@ pub fn plant_step_in_place(veh: &Vehicle, s: &mut PlantState, input: &PlantInput
         0.0
     };
     let aux = p.battery.aux_power_w;
-    let r_dis = battery::resistance_ohm(veh, s.soc, false, s.battery_temperature_k);
-    let v_out_est = (voc - r_dis * p.motor.max_current_a * 0.5).max(0.5 * voc);
-    let motor_p_max = (p_dis_lim - aux - crank_power)
-        .min(p.motor.max_current_a * v_out_est)
-        .max(0.0);
-    let motor_p_charge = (p_chg_lim + aux + crank_power).max(0.0);
-    let t_mech = motor::mechanical_torque_limit_nm(veh, shaft, s.heat_index);
-    // The electrical limits invert the loss map: evaluate only the one a request can reach.
-    let motoring_limit = || {
-        if s.gear == 0 {
-            0.0
-        } else {
-            motor::motoring_torque_limit_nm(veh, shaft, motor_p_max, t_mech)
-        }
-    };
-    let generating_limit = || {
-        if s.gear == 0 {
-            0.0
-        } else {
-            motor::generating_torque_limit_nm(veh, shaft, motor_p_charge, t_mech)
-        }
-    };
-
-    // --- powertrain torques ---------------------------------------------------------------------
-    let axle_speeds = (wf, wr);
-    let mut engine_torque = 0.0; // delivered to the shaft (clutch torque when slipping)
-    let mut motor_torque = 0.0;
-    let engine_speed = match s.engine {
-        EngineState::Off => 0.0,
-        EngineState::Idling => idle,
-        EngineState::Coupled => shaft,
-    };
-    let pt_axle_target;
-    if s.gear > 0 && traction {
-        let shaft_req =
-            driveline::shaft_torque_for_axles_nm(veh, s.gear, applied, shaft, axle_speeds);
-        if s.engine != EngineState::Off {
-            engine_torque = (tsr * shaft_req).clamp(0.0, engine::max_torque_nm(veh, engine_speed));
-        }
-        let request = (1.0 - tsr) * shaft_req;
-        motor_torque = if request >= 0.0 {
-            request.min(motoring_limit())
-        } else {
-            request.max(-generating_limit())
-        };
-        pt_axle_target = applied;
-    } else if s.gear > 0 {
-        // Braking: regeneration up to the motor's and the battery's limits and each axle's
-        // regeneration adhesion margin; the coupled engine adds its drag.
-        let lambda = p.tyre.regen_adhesion_fraction * mu;
-        let cap_f = if s.split_front > 1e-12 {
-            lambda * load_f * r / s.split_front
-        } else {
-            f64::INFINITY
-        };
-        let cap_r = if s.split_front < 1.0 - 1e-12 {
-            lambda * load_r * r / (1.0 - s.split_front)
-        } else {
-            f64::INFINITY
-        };
-        let target = applied.max(-cap_f.min(cap_r));
-        let shaft_target =
-            driveline::shaft_torque_for_axles_nm(veh, s.gear, target, shaft, axle_speeds);
-        if s.engine == EngineState::Coupled {
-            // drag with fuel cut, or throttled to brake less when less is needed
-            engine_torque = shaft_target
-                .max(-engine::drag_torque_nm(veh, shaft))
-                .min(0.0);
-        }
-        let generating = if input.regen_enabled {
-            generating_limit()
-        } else {
-            0.0
-        };
-        motor_torque = (shaft_target - engine_torque).clamp(-generating, 0.0);
-        pt_axle_target = target;
+    let (engine_torque, motor_torque, r_dis, r_chg) = if update {
+        let (p_dis_lim, p_chg_lim) = battery::power_limits_w(veh, s.soc, s.battery_temperature_k);
+        let r_dis = battery::resistance_ohm(veh, s.soc, false, s.battery_temperature_k);
+        let r_chg = battery::resistance_ohm(veh, s.soc, true, s.battery_temperature_k);
+        let v_out_est = (voc - r_dis * p.motor.max_current_a * 0.5).max(0.5 * voc);
+        let motor_p_max = (p_dis_lim - aux - crank_power)
+            .min(p.motor.max_current_a * v_out_est)
+            .max(0.0);
+        let motor_p_charge = (p_chg_lim + aux + crank_power).max(0.0);
+        let (engine_torque, motor_torque) = powertrain_torques(
+            veh,
+            s,
+            SampledCommand {
+                tsr,
+                applied_nm: applied,
+                regen_enabled: input.regen_enabled,
+                mu,
+            },
+            (load_f, load_r),
+            motor_p_max,
+            motor_p_charge,
+        );
+        (engine_torque, motor_torque, r_dis, r_chg)
     } else {
-        pt_axle_target = 0.0;
-    }
+        (
+            hold.engine_torque_nm,
+            hold.motor_torque_nm,
+            hold.discharge_resistance_ohm,
+            hold.charge_resistance_ohm,
+        )
+    };
     let gb_loss = if s.gear > 0 {
         gearbox_loss_torque_nm(veh, s.gear, shaft)
     } else {
@@ -653,7 +826,6 @@ pub fn plant_step_in_place(veh: &Vehicle, s: &mut PlantState, input: &PlantInput
     let (mut brake_f, mut brake_r) = (0.0, 0.0);
     if !traction {
         let pt_now = pt_axle_f + pt_axle_r;
-        let _ = pt_axle_target;
         let (bf, br) = friction_brake_forces_n(
             applied / r,
             pt_now.min(0.0) / r * s.split_front,
@@ -670,8 +842,11 @@ pub fn plant_step_in_place(veh: &Vehicle, s: &mut PlantState, input: &PlantInput
     let m11 = ja + js * c.0 * c.0;
     let m12 = js * c.0 * c.1;
     let m22 = ja + js * c.1 * c.1;
-    let det = m11 * m22 - m12 * m12;
-    let inv = [[m22 / det, -m12 / det], [-m12 / det, m11 / det]];
+    let inv_det = 1.0 / (m11 * m22 - m12 * m12);
+    let inv = [
+        [m22 * inv_det, -m12 * inv_det],
+        [-m12 * inv_det, m11 * inv_det],
+    ];
     let aero = chassis::aero_force_n(veh, v);
     let rolling = chassis::rolling_force_n(veh, v);
     let daero_dv = p.chassis.air_density_kg_per_m3 * p.chassis.drag_area_m2 * v.abs();
@@ -726,15 +901,20 @@ pub fn plant_step_in_place(veh: &Vehicle, s: &mut PlantState, input: &PlantInput
     l.gearbox_loss_j += gb_loss * shaft_mid * dt;
     l.brake_loss_j += (brake_f * wf_mid + brake_r * wr_mid) * dt;
     // engine: fuel in, brake work out through the clutch
-    let hot_fuel = match s.engine {
-        EngineState::Off => 0.0,
-        EngineState::Idling if engine_torque <= 0.0 => engine::idle_fuel_rate_g_per_s(veh),
-        EngineState::Idling => engine::hot_fuel_rate_g_per_s(veh, idle, engine_torque),
-        EngineState::Coupled => {
-            engine::coupled_fuel_rate_g_per_s(veh, shaft_mid.max(idle), engine_torque)
-        }
+    // (sampled: the fuel and motor-loss maps at the update step's mean speed)
+    let fuel_rate = if update {
+        let hot_fuel = match s.engine {
+            EngineState::Off => 0.0,
+            EngineState::Idling if engine_torque <= 0.0 => engine::idle_fuel_rate_g_per_s(veh),
+            EngineState::Idling => engine::hot_fuel_rate_g_per_s(veh, idle, engine_torque),
+            EngineState::Coupled => {
+                engine::coupled_fuel_rate_g_per_s(veh, shaft_mid.max(idle), engine_torque)
+            }
+        };
+        hot_fuel * engine::cold_fuel_factor(veh, s.coolant_temperature_k)
+    } else {
+        hold.fuel_rate_g_per_s
     };
-    let fuel_rate = hot_fuel * engine::cold_fuel_factor(veh, s.coolant_temperature_k);
     let fuel_power = engine::fuel_power_w(veh, fuel_rate);
     let engine_speed_mid = match s.engine {
         EngineState::Off => 0.0,
@@ -746,8 +926,16 @@ pub fn plant_step_in_place(veh: &Vehicle, s: &mut PlantState, input: &PlantInput
     l.engine_loss_j += (fuel_power - engine_brake_power) * dt;
     l.clutch_loss_j += engine_torque * (engine_speed_mid - shaft_mid) * dt;
     // motor and battery
+    let motor_loss = if s.gear == 0 {
+        0.0
+    } else if update {
+        motor::loss_w(veh, shaft_mid, motor_torque)
+    } else {
+        hold.motor_loss_w
+    };
+    // as `motor::electric_power_w`, with the loss sampled
     let motor_electric = if s.gear > 0 {
-        motor::electric_power_w(veh, shaft_mid, motor_torque)
+        motor_torque * shaft_mid + motor_loss
     } else {
         0.0
     };
@@ -758,7 +946,7 @@ pub fn plant_step_in_place(veh: &Vehicle, s: &mut PlantState, input: &PlantInput
     let crank_j = (crank_power * dt).min(s.crank_energy_pending_j);
     s.crank_energy_pending_j -= crank_j;
     let terminal_power = motor_electric + aux + crank_j / dt;
-    let r_batt = battery::resistance_ohm(veh, s.soc, terminal_power < 0.0, s.battery_temperature_k);
+    let r_batt = if terminal_power < 0.0 { r_chg } else { r_dis };
     // Beyond Voc^2/4R no current can deliver the power: the pack sags to its maximum power
     // transfer; the shortfall never happens within the power limits but is guarded for safety.
     let current =
@@ -783,17 +971,17 @@ pub fn plant_step_in_place(veh: &Vehicle, s: &mut PlantState, input: &PlantInput
     if held && wr_new < 0.0 {
         wr_new = 0.0;
     }
-    let ke_unclamped = {
-        let js = shaft_inertia(veh, s);
-        let sh = if s.gear > 0 {
-            c.0 * wf_new_raw + c.1 * wr_new_raw
-        } else {
-            0.0
-        };
-        0.5 * mass * v_new_raw * v_new_raw
-            + 0.5 * ja * (wf_new_raw * wf_new_raw + wr_new_raw * wr_new_raw)
-            + 0.5 * js * sh * sh
+    let clamped = v_new != v_new_raw || wf_new != wf_new_raw || wr_new != wr_new_raw;
+    let js_now = shaft_inertia(veh, s);
+    let kinetic = |v: f64, wf: f64, wr: f64| {
+        let sh = if s.gear > 0 { c.0 * wf + c.1 * wr } else { 0.0 };
+        0.5 * mass * v * v + 0.5 * ja * (wf * wf + wr * wr) + 0.5 * js_now * sh * sh
     };
+    if clamped {
+        // holding at rest: the brakes (and the road) absorb what the clamp removes
+        s.ledger.brake_loss_j +=
+            kinetic(v_new_raw, wf_new_raw, wr_new_raw) - kinetic(v_new, wf_new, wr_new);
+    }
     s.speed_m_per_s = v_new;
     s.axle_speed_rad_s = (wf_new, wr_new);
     s.shaft_speed_rad_s = if s.gear > 0 {
@@ -801,42 +989,71 @@ pub fn plant_step_in_place(veh: &Vehicle, s: &mut PlantState, input: &PlantInput
     } else {
         0.0
     };
-    let ke_clamped = {
-        let js = shaft_inertia(veh, s);
-        0.5 * mass * v_new * v_new
-            + 0.5 * ja * (wf_new * wf_new + wr_new * wr_new)
-            + 0.5 * js * s.shaft_speed_rad_s * s.shaft_speed_rad_s
-    };
-    // holding at rest: the brakes (and the road) absorb what the clamp removes
-    s.ledger.brake_loss_j += ke_unclamped - ke_clamped;
     s.accel_m_per_s2 = (v_new - v) / dt;
     s.distance_m += v_mid.max(0.0) * dt;
     s.time_s += dt_s;
 
     // --- slower states ---------------------------------------------------------------------------
     s.fuel_mass_kg += fuel_rate * 1e-3 * dt;
-    s.coolant_temperature_k += dt
-        * engine::coolant_temperature_rate_k_per_s(
-            veh,
-            s.coolant_temperature_k,
-            fuel_power,
-            engine_brake_power.max(0.0),
-            p.battery.thermal.ambient_temperature_k,
-        );
-    s.battery_temperature_k +=
-        dt * battery::temperature_rate_k_per_s(veh, s.battery_temperature_k, battery_heat);
-    s.heat_index = (s.heat_index + dt * motor::heat_index_rate_per_s(veh, shaft_mid, motor_torque))
+    // The temperatures and the motor's heat index (time constants of minutes) advance at the
+    // sampled part's updates, over the time since the previous one, at the rates of this step:
+    // every internal step's time is counted once.
+    if update && hold.valid {
+        let elapsed = hold.elapsed_s;
+        s.coolant_temperature_k += elapsed
+            * engine::coolant_temperature_rate_k_per_s(
+                veh,
+                s.coolant_temperature_k,
+                fuel_power,
+                engine_brake_power.max(0.0),
+                p.battery.thermal.ambient_temperature_k,
+            );
+        s.battery_temperature_k +=
+            elapsed * battery::temperature_rate_k_per_s(veh, s.battery_temperature_k, battery_heat);
+        s.heat_index = (s.heat_index
+            + elapsed * motor::heat_index_rate_per_s(veh, shaft_mid, motor_torque))
         .clamp(0.0, 1.0);
+    }
+
+    // --- what the sampled part holds until its next update -------------------------------------------
+    if update {
+        s.hold = PowertrainHold {
+            valid: true,
+            elapsed_s: dt,
+            tsr,
+            tsf,
+            regen_enabled: input.regen_enabled,
+            torque_reduction: reduction,
+            demand_nm: demand,
+            applied_nm: applied,
+            engine_torque_nm: engine_torque,
+            motor_torque_nm: motor_torque,
+            fuel_rate_g_per_s: fuel_rate,
+            motor_loss_w: motor_loss,
+            discharge_resistance_ohm: r_dis,
+            charge_resistance_ohm: r_chg,
+            clutch_step_s,
+            clutch_decay,
+        };
+    } else {
+        s.hold.elapsed_s += dt;
+        s.hold.clutch_step_s = clutch_step_s;
+        s.hold.clutch_decay = clutch_decay;
+    }
 
     // --- metrics and outputs -----------------------------------------------------------------------
-    let (slip_f, _, _) = slip(veh, wf_new, v_new);
-    let (slip_r, _, _) = slip(veh, wr_new, v_new);
+    let slips = || (slip(veh, wf_new, v_new).0, slip(veh, wr_new, v_new).0);
     if v_new > SLIP_METRIC_MIN_SPEED_M_PER_S {
+        let (slip_f, slip_r) = slips();
         s.slip_time_s += dt;
         s.slip_integral_s += 0.5 * (slip_f.abs() + slip_r.abs()) * dt;
     }
     let err = v_ref - v_new;
     s.speed_error_sq_integral += err * err * dt;
+    if !report {
+        return;
+    }
+    let (slip_f, slip_r) = slips();
     let mode = if v_new < 0.05 && !traction {
         Mode::Standstill
     } else if traction {
@@ -897,6 +1114,13 @@ mod tests {
         let y = solve3(a, b);
         for i in 0..3 {
             assert!((y[i] - x[i]).abs() < 1e-12);
+        }
+        // a stiff step's system, as the tyres at low speed give it
+        let a = [[1.0004, -0.02, -0.02], [-8.0, 41.0, 0.9], [-8.0, 0.9, 37.0]];
+        let b = [0, 1, 2].map(|i| a[i][0] * x[0] + a[i][1] * x[1] + a[i][2] * x[2]);
+        let y = solve3(a, b);
+        for i in 0..3 {
+            assert!((y[i] - x[i]).abs() < 1e-12 * (1.0 + x[i].abs()), "{y:?}");
         }
     }
 

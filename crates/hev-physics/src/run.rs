@@ -6,7 +6,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::cycle::Cycle;
 use crate::params::Vehicle;
-use crate::plant::{self, MAX_STEP_S, PlantInit, PlantInput, PlantState, plant_step_in_place};
+use crate::plant::{
+    self, MAX_STEP_S, PlantInit, PlantInput, PlantState, plant_step_in_place_reporting,
+};
 
 /// The controller's command held over a communication step.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -50,38 +52,69 @@ pub fn reference_at(cycle: &Cycle, default_mu: f64, t_s: f64) -> (f64, f64, f64)
 /// [`reference_at`] for times that do not go back from one call to the next (the internal
 /// steps of [`PlantRun::advance`]): one segment lookup from `hint` (see `Cycle::segment_from`)
 /// serves the speed, the slope and mu, instead of three binary searches. Same results.
-fn reference_from(cycle: &Cycle, default_mu: f64, t_s: f64, hint: &mut usize) -> (f64, f64, f64) {
-    let t = &cycle.time_s;
-    let n = t.len();
-    // The shared segment needs every column as long as the time axis (as parsed cycles are).
-    if t_s.is_nan()
-        || n < 2
-        || cycle.speed_mps.len() != n
-        || cycle.mu.as_ref().is_some_and(|mu| mu.len() != n)
-    {
-        return reference_at(cycle, default_mu, t_s);
-    }
-    let Some((lower, weight)) = cycle.segment_from(t_s, hint) else {
-        return reference_at(cycle, default_mu, t_s);
-    };
-    // As `cycle::interpolate` at that segment.
-    let at = |values: &[f64]| {
-        let start = values[lower];
-        if weight > 0.0 && lower + 1 < n {
-            start + weight * (values[lower + 1] - start)
-        } else {
-            start
+/// [`reference_at`] for the increasing times of one communication step's internal steps: the
+/// same values, with the cycle's checks made once and the segment carried from one time to
+/// the next (a segment's acceleration is computed once).
+struct ReferenceCursor<'a> {
+    cycle: &'a Cycle,
+    default_mu: f64,
+    /// Whether every column is as long as the time axis (as parsed cycles are), which the
+    /// shared segment needs; otherwise every lookup is [`reference_at`]'s.
+    columns_match: bool,
+    hint: usize,
+    /// The segment whose acceleration `accel` holds (`usize::MAX`: none yet).
+    segment: usize,
+    accel: f64,
+}
+
+impl<'a> ReferenceCursor<'a> {
+    fn new(cycle: &'a Cycle, default_mu: f64) -> Self {
+        let n = cycle.time_s.len();
+        Self {
+            cycle,
+            default_mu,
+            columns_match: n >= 2
+                && cycle.speed_mps.len() == n
+                && cycle.mu.as_ref().is_none_or(|mu| mu.len() == n),
+            hint: usize::MAX,
+            segment: usize::MAX,
+            accel: 0.0,
         }
-    };
-    let v = at(&cycle.speed_mps);
-    let mu = cycle.mu.as_deref().map_or(default_mu, at);
-    if t_s < t[0] || t_s >= t[n - 1] {
-        return (v, 0.0, mu);
     }
-    // t[0] <= t_s < t[n - 1]: `lower` is the segment `reference_at`'s search finds.
-    let i = lower;
-    let a = (cycle.speed_mps[i + 1] - cycle.speed_mps[i]) / (t[i + 1] - t[i]);
-    (v, a, mu)
+
+    #[inline]
+    fn at(&mut self, t_s: f64) -> (f64, f64, f64) {
+        let cycle = self.cycle;
+        if !self.columns_match || t_s.is_nan() {
+            return reference_at(cycle, self.default_mu, t_s);
+        }
+        let Some((lower, weight)) = cycle.segment_from(t_s, &mut self.hint) else {
+            return reference_at(cycle, self.default_mu, t_s);
+        };
+        let t = &cycle.time_s;
+        let n = t.len();
+        // As `cycle::interpolate` at that segment.
+        let at = |values: &[f64]| {
+            let start = values[lower];
+            if weight > 0.0 && lower + 1 < n {
+                start + weight * (values[lower + 1] - start)
+            } else {
+                start
+            }
+        };
+        let v = at(&cycle.speed_mps);
+        let mu = cycle.mu.as_deref().map_or(self.default_mu, at);
+        if t_s < t[0] || t_s >= t[n - 1] {
+            return (v, 0.0, mu);
+        }
+        // t[0] <= t_s < t[n - 1]: `lower` is the segment `reference_at`'s search finds.
+        if lower != self.segment {
+            self.segment = lower;
+            self.accel =
+                (cycle.speed_mps[lower + 1] - cycle.speed_mps[lower]) / (t[lower + 1] - t[lower]);
+        }
+        (v, self.accel, mu)
+    }
 }
 
 /// Figures of a run (the `hevsim --json` keys and more).
@@ -157,11 +190,11 @@ impl PlantRun {
         let n = self.substeps(h_s);
         let dt = h_s / n as f64;
         let t0 = self.state.time_s;
-        let mut segment = usize::MAX;
+        let mut reference = ReferenceCursor::new(&self.cycle, self.default_mu);
         for i in 0..n {
             // reference at the start of the internal step, from the exact time grid
             let t = t0 + dt * i as f64;
-            let (v_ref, a_ref, mu) = reference_from(&self.cycle, self.default_mu, t, &mut segment);
+            let (v_ref, a_ref, mu) = reference.at(t);
             let input = PlantInput {
                 tsr: command.tsr,
                 tsf: command.tsf,
@@ -171,7 +204,7 @@ impl PlantRun {
                 reference_accel_m_per_s2: a_ref,
                 mu,
             };
-            plant_step_in_place(&self.veh, &mut self.state, &input, dt);
+            plant_step_in_place_reporting(&self.veh, &mut self.state, &input, dt, i + 1 == n);
         }
         self.state.time_s = t0 + h_s;
     }

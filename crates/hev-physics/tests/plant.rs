@@ -34,11 +34,13 @@ fn engine_never_exceeds_its_torque_curve_and_motor_its_limit() {
     for _ in 0..6000 {
         r.advance(0.1, &cmd);
         let o = &r.state.last;
-        // The limit is applied at the speed at the start of each 1 ms step; the reported speed
-        // is the step's mean, a fraction of a rad/s away: allow that much of the curve's slope.
+        // The limit is applied at the speed of the powertrain's last update (every 10 ms); the
+        // reported speed is the last 1 ms step's mean, up to 10 ms of acceleration (about
+        // 1 rad/s at full load in a low gear) away: allow that much of the curve's slope (the
+        // worst on US06 is 0.32 %).
         let limit = engine::max_torque_nm(&veh, o.engine_speed_rad_s);
         assert!(
-            o.engine_torque_nm <= limit * 1.003 + 1e-9,
+            o.engine_torque_nm <= limit * 1.006 + 1e-9,
             "{} > {} at {} rad/s",
             o.engine_torque_nm,
             limit,
