@@ -460,6 +460,19 @@ fn slip(veh: &Vehicle, w: f64, v: f64) -> (f64, f64, f64) {
     (s, r / d, ds_dv)
 }
 
+/// What an internal step's linearly implicit solve gives: the new speeds before the hold at
+/// rest, and the forces it used (zero when the car stands still).
+#[derive(Clone, Copy, Default)]
+struct LinearisedStep {
+    v_new_raw: f64,
+    wf_new_raw: f64,
+    wr_new_raw: f64,
+    ff_eff: f64,
+    fr_eff: f64,
+    aero_eff: f64,
+    rolling: f64,
+}
+
 /// The sampled part's command: what the torque split acts on.
 #[derive(Clone, Copy)]
 struct SampledCommand {
@@ -681,9 +694,9 @@ fn step(veh: &Vehicle, s: &mut PlantState, input: &PlantInput, dt_s: f64, report
             s.shaft_speed_rad_s =
                 (c.0 * s.axle_speed_rad_s.0 + c.1 * s.axle_speed_rad_s.1).max(0.0);
         } else {
-            let js = shaft_inertia(veh, s);
+            // The same gear and engine state (they change elsewhere): the same shaft inertia.
             let (axle, shaft) =
-                impose_shaft_constraint(ja, js, s.axle_speed_rad_s, shaft_old * js_old / js, c);
+                impose_shaft_constraint(ja, js_old, s.axle_speed_rad_s, shaft_old, c);
             s.axle_speed_rad_s = (axle.0.max(0.0), axle.1.max(0.0));
             s.shaft_speed_rad_s = shaft.max(0.0);
         }
@@ -755,12 +768,11 @@ fn step(veh: &Vehicle, s: &mut PlantState, input: &PlantInput, dt_s: f64, report
     let (wf, wr) = s.axle_speed_rad_s;
     let (load_f, load_r) = chassis::axle_loads_n(veh, s.accel_m_per_s2);
     let (load_f, load_r) = (load_f.max(1.0), load_r.max(1.0));
-    let (sf, dsf_dw, dsf_dv) = slip(veh, wf, v);
-    let (sr, dsr_dw, dsr_dv) = slip(veh, wr, v);
-    let (ratio_f, slope_f) = veh.tyre_table.force_ratio_and_slope(sf);
-    let (ratio_r, slope_r) = veh.tyre_table.force_ratio_and_slope(sr);
-    let (ff, kf) = (mu * load_f * ratio_f, mu * load_f * slope_f);
-    let (fr, kr) = (mu * load_r * ratio_r, mu * load_r * slope_r);
+    // Standing in neutral (the engine, if running, declutched), the driver holding the brakes
+    // and nothing turning, no force can move the car (no drive torque, no slip, no road
+    // load): the mechanical states stay at zero and the step books only the engine's and the
+    // battery's flows. (The update steps take the full path.)
+    let at_rest = !update && !traction && s.gear == 0 && v == 0.0 && wf == 0.0 && wr == 0.0;
 
     // --- battery limits and powertrain torques (sampled) ---------------------------------------
     let voc = battery::open_circuit_voltage_v(veh, s.soc);
@@ -838,50 +850,78 @@ fn step(veh: &Vehicle, s: &mut PlantState, input: &PlantInput, dt_s: f64, report
     }
 
     // --- dynamics: linearly implicit Euler on (v, w_f, w_r) -------------------------------------
-    let js = shaft_inertia(veh, s);
-    let m11 = ja + js * c.0 * c.0;
-    let m12 = js * c.0 * c.1;
-    let m22 = ja + js * c.1 * c.1;
-    let inv_det = 1.0 / (m11 * m22 - m12 * m12);
-    let inv = [
-        [m22 * inv_det, -m12 * inv_det],
-        [-m12 * inv_det, m11 * inv_det],
-    ];
-    let aero = chassis::aero_force_n(veh, v);
-    let rolling = chassis::rolling_force_n(veh, v);
-    let daero_dv = p.chassis.air_density_kg_per_m3 * p.chassis.drag_area_m2 * v.abs();
-    let mass = veh.mass_kg;
-    // brakes act against the rotation; at rest they hold (handled after the step)
-    let q_f = pt_axle_f - brake_f - ff * r;
-    let q_r = pt_axle_r - brake_r - fr * r;
-    let f = [
-        (ff + fr - aero - rolling) / mass,
-        inv[0][0] * q_f + inv[0][1] * q_r,
-        inv[1][0] * q_f + inv[1][1] * q_r,
-    ];
-    // Jacobian of the tyre and aero terms
-    let dff = (kf * dsf_dv, kf * dsf_dw); // dF_f/dv, dF_f/dw_f
-    let dfr = (kr * dsr_dv, kr * dsr_dw);
-    let jv = [
-        (dff.0 + dfr.0 - daero_dv) / mass,
-        dff.1 / mass,
-        dfr.1 / mass,
-    ];
-    let dq_f = [-r * dff.0, -r * dff.1, 0.0];
-    let dq_r = [-r * dfr.0, 0.0, -r * dfr.1];
-    let jf = [0, 1, 2].map(|k| inv[0][0] * dq_f[k] + inv[0][1] * dq_r[k]);
-    let jr = [0, 1, 2].map(|k| inv[1][0] * dq_f[k] + inv[1][1] * dq_r[k]);
-    let a = [
-        [1.0 - dt * jv[0], -dt * jv[1], -dt * jv[2]],
-        [-dt * jf[0], 1.0 - dt * jf[1], -dt * jf[2]],
-        [-dt * jr[0], -dt * jr[1], 1.0 - dt * jr[2]],
-    ];
-    let dy = solve3(a, [dt * f[0], dt * f[1], dt * f[2]]);
-    let (v_new_raw, wf_new_raw, wr_new_raw) = (v + dy[0], wf + dy[1], wr + dy[2]);
-    // effective (linearised) tyre forces the step used
-    let ff_eff = ff + dff.0 * dy[0] + dff.1 * dy[1];
-    let fr_eff = fr + dfr.0 * dy[0] + dfr.1 * dy[2];
-    let aero_eff = aero + daero_dv * dy[0];
+    let mechanics = if at_rest {
+        LinearisedStep::default()
+    } else {
+        let (sf, dsf_dw, dsf_dv) = slip(veh, wf, v);
+        let (sr, dsr_dw, dsr_dv) = slip(veh, wr, v);
+        let (ratio_f, slope_f) = veh.tyre_table.force_ratio_and_slope(sf);
+        let (ratio_r, slope_r) = veh.tyre_table.force_ratio_and_slope(sr);
+        let (ff, kf) = (mu * load_f * ratio_f, mu * load_f * slope_f);
+        let (fr, kr) = (mu * load_r * ratio_r, mu * load_r * slope_r);
+        let js = shaft_inertia(veh, s);
+        let m11 = ja + js * c.0 * c.0;
+        let m12 = js * c.0 * c.1;
+        let m22 = ja + js * c.1 * c.1;
+        let inv_det = 1.0 / (m11 * m22 - m12 * m12);
+        let inv = [
+            [m22 * inv_det, -m12 * inv_det],
+            [-m12 * inv_det, m11 * inv_det],
+        ];
+        let aero = chassis::aero_force_n(veh, v);
+        let rolling = chassis::rolling_force_n(veh, v);
+        let daero_dv = p.chassis.air_density_kg_per_m3 * p.chassis.drag_area_m2 * v.abs();
+        let mass = veh.mass_kg;
+        // brakes act against the rotation; at rest they hold (handled after the step)
+        let q_f = pt_axle_f - brake_f - ff * r;
+        let q_r = pt_axle_r - brake_r - fr * r;
+        let f = [
+            (ff + fr - aero - rolling) / mass,
+            inv[0][0] * q_f + inv[0][1] * q_r,
+            inv[1][0] * q_f + inv[1][1] * q_r,
+        ];
+        // Jacobian of the tyre and aero terms
+        let dff = (kf * dsf_dv, kf * dsf_dw); // dF_f/dv, dF_f/dw_f
+        let dfr = (kr * dsr_dv, kr * dsr_dw);
+        let jv = [
+            (dff.0 + dfr.0 - daero_dv) / mass,
+            dff.1 / mass,
+            dfr.1 / mass,
+        ];
+        let dq_f = [-r * dff.0, -r * dff.1, 0.0];
+        let dq_r = [-r * dfr.0, 0.0, -r * dfr.1];
+        let jf = [0, 1, 2].map(|k| inv[0][0] * dq_f[k] + inv[0][1] * dq_r[k]);
+        let jr = [0, 1, 2].map(|k| inv[1][0] * dq_f[k] + inv[1][1] * dq_r[k]);
+        let a = [
+            [1.0 - dt * jv[0], -dt * jv[1], -dt * jv[2]],
+            [-dt * jf[0], 1.0 - dt * jf[1], -dt * jf[2]],
+            [-dt * jr[0], -dt * jr[1], 1.0 - dt * jr[2]],
+        ];
+        let dy = solve3(a, [dt * f[0], dt * f[1], dt * f[2]]);
+        let (v_new_raw, wf_new_raw, wr_new_raw) = (v + dy[0], wf + dy[1], wr + dy[2]);
+        // effective (linearised) tyre forces the step used
+        let ff_eff = ff + dff.0 * dy[0] + dff.1 * dy[1];
+        let fr_eff = fr + dfr.0 * dy[0] + dfr.1 * dy[2];
+        let aero_eff = aero + daero_dv * dy[0];
+        LinearisedStep {
+            v_new_raw,
+            wf_new_raw,
+            wr_new_raw,
+            ff_eff,
+            fr_eff,
+            aero_eff,
+            rolling,
+        }
+    };
+    let LinearisedStep {
+        v_new_raw,
+        wf_new_raw,
+        wr_new_raw,
+        ff_eff,
+        fr_eff,
+        aero_eff,
+        rolling,
+    } = mechanics;
     let v_mid = 0.5 * (v + v_new_raw);
     let wf_mid = 0.5 * (wf + wf_new_raw);
     let wr_mid = 0.5 * (wr + wr_new_raw);
@@ -975,7 +1015,7 @@ fn step(veh: &Vehicle, s: &mut PlantState, input: &PlantInput, dt_s: f64, report
     let js_now = shaft_inertia(veh, s);
     let kinetic = |v: f64, wf: f64, wr: f64| {
         let sh = if s.gear > 0 { c.0 * wf + c.1 * wr } else { 0.0 };
-        0.5 * mass * v * v + 0.5 * ja * (wf * wf + wr * wr) + 0.5 * js_now * sh * sh
+        0.5 * veh.mass_kg * v * v + 0.5 * ja * (wf * wf + wr * wr) + 0.5 * js_now * sh * sh
     };
     if clamped {
         // holding at rest: the brakes (and the road) absorb what the clamp removes
