@@ -9,14 +9,12 @@
 
 pub mod docs;
 
-use std::cell::OnceCell;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use fmi2_export::{
     BaseType, Context, DefaultExperiment, FmuError, FmuModel, InstantiateContext, LogCategory,
-    ModelInfo, StepOutcome, Variability, Variable, VariableIndex, check_integer_value,
-    check_real_value,
+    ModelInfo, StepOutcome, Variability, Variable, check_integer_value,
 };
 use hev_control::{
     ControllerInputs, ControllerOutputs, ControllerParams, ControllerState, ControllerTables,
@@ -208,11 +206,6 @@ pub struct HevController {
     /// need not check them again. Not part of the FMU state: a restored state checks again.
     #[serde(skip)]
     params_valid: bool,
-    /// Real variables by value reference, built on the first set (`INFO.variable` scans the
-    /// table, and inputs are set at every step). Per instance, not a static: a static would
-    /// outlive the library when the host unloads it.
-    #[serde(skip)]
-    real_index: OnceCell<VariableIndex>,
 }
 
 fn load_tables(path: &Path) -> Result<ControllerTables, String> {
@@ -268,13 +261,6 @@ impl HevController {
         self.state = s;
         self.outputs = o;
     }
-
-    fn real_variable(&self, vr: u32) -> Result<&'static Variable, FmuError> {
-        self.real_index
-            .get_or_init(|| VariableIndex::new(&INFO))
-            .get(BaseType::Real, vr)
-            .ok_or_else(|| FmuError::unknown_value_reference("Real", vr))
-    }
 }
 
 impl FmuModel for HevController {
@@ -308,7 +294,6 @@ impl FmuModel for HevController {
                 em_mode: EmMode::Normal,
             },
             params_valid: false,
-            real_index: OnceCell::new(),
         };
         let path = model.tables_path(DEFAULT_TABLES_FILE)?;
         let tables = load_tables(&path)
@@ -395,7 +380,7 @@ impl FmuModel for HevController {
     }
 
     fn set_real(&mut self, vr: u32, value: f64) -> Result<(), FmuError> {
-        let value = check_real_value(self.real_variable(vr)?, value)?;
+        // (the glue has checked the value against the variable)
         if set_parameter(&mut self.params, vr, value) {
             self.params_valid = false;
             return Ok(());

@@ -5,8 +5,7 @@ use std::cell::OnceCell;
 use std::path::Path;
 
 use fmi2_export::{
-    BaseType, Context, FmuError, FmuModel, InstantiateContext, ModelInfo, StepOutcome,
-    VariableIndex, check_real_value, times_match,
+    BaseType, Context, FmuError, FmuModel, InstantiateContext, ModelInfo, StepOutcome, times_match,
 };
 use hev_physics::cycle::Cycle;
 use hev_physics::params::{Vehicle, VehicleParams};
@@ -217,11 +216,6 @@ pub struct HevPlant {
     start_time_s: f64,
     /// The run; `None` before initialization or while the parameters are not usable.
     sim: Option<Sim>,
-    /// Real variables by value reference, built on the first set (`INFO.variable` scans the
-    /// table, and inputs are set at every step). Per instance, not a static: a static would
-    /// outlive the library when the host unloads it.
-    #[serde(skip)]
-    real_index: OnceCell<VariableIndex>,
 }
 
 impl HevPlant {
@@ -251,16 +245,6 @@ impl HevPlant {
                 ..PlantOutputs::default()
             }),
         }
-    }
-
-    fn real_variable(
-        &self,
-        value_reference: u32,
-    ) -> Result<&'static fmi2_export::Variable, FmuError> {
-        self.real_index
-            .get_or_init(|| VariableIndex::new(&INFO))
-            .get(BaseType::Real, value_reference)
-            .ok_or_else(|| FmuError::unknown_value_reference("Real", value_reference))
     }
 
     /// One Real value; `o` and `summary` are shared by the value references of a call (the
@@ -360,7 +344,6 @@ impl FmuModel for HevPlant {
             stage: Stage::Instantiated,
             start_time_s: 0.0,
             sim: None,
-            real_index: OnceCell::new(),
         })
     }
 
@@ -467,7 +450,7 @@ impl FmuModel for HevPlant {
     }
 
     fn set_real(&mut self, vr: u32, value: f64) -> Result<(), FmuError> {
-        let value = check_real_value(self.real_variable(vr)?, value)?;
+        // (the glue has checked the value against the variable)
         if let Some(i) = setup::override_index(vr) {
             self.params.overrides.values_si[i] = value;
         } else {
@@ -555,7 +538,6 @@ mod tests {
             sim: Some(Sim {
                 run: PlantRun::new(veh, cycle, 0.9, init),
             }),
-            real_index: OnceCell::new(),
         }
     }
 

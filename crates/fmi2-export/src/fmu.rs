@@ -81,8 +81,8 @@ pub trait FmuModel: Sized + Send + Clone + Serialize + DeserializeOwned + 'stati
         read_all(&mut |vr| self.get_real(vr))
     }
 
-    /// Sets a Real variable. NaN and infinities arrive here unfiltered; see
-    /// [`crate::check_real_value`].
+    /// Sets a Real variable. The glue has checked the value with [`crate::check_real_value`]
+    /// (finite, within the variable's `min` and `max`) before it calls this.
     fn set_real(&mut self, value_reference: u32, value: f64) -> Result<(), FmuError>;
 
     /// Value of an Integer variable.

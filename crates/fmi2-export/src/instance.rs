@@ -1,7 +1,7 @@
 //! One FMU instance and the safe implementation of every FMI function on it. The raw-pointer
 //! handling lives in [`crate::exports`]; everything here works on Rust types and slices.
 
-use crate::error::{FmuError, StepOutcome};
+use crate::error::{FmuError, StepOutcome, check_real_value};
 use crate::ffi::{
     fmi2Boolean, fmi2CallbackFunctions, fmi2False, fmi2Status, fmi2StatusKind, fmi2String,
     fmi2True, fmi2Type,
@@ -11,7 +11,7 @@ use crate::fmu_state::{GlueState, Snapshot, deserialize_snapshot, serialize_snap
 use crate::logging::{
     Context, InstantiateContext, LogSettings, Logger, category_for_status, log_category,
 };
-use crate::model::{BaseType, Causality, IndexEntry, ModelInfo, VariableIndex};
+use crate::model::{BaseType, Causality, IndexEntry, ModelInfo, Variable, VariableIndex};
 use crate::permissions::check_set_allowed;
 use crate::state_machine::{FmiFunction, Phase};
 use crate::uri::resource_path_from_uri;
@@ -664,6 +664,7 @@ impl<M: FmuModel> Instance<M> {
         base_type: BaseType,
         vrs: &[u32],
         values: &[T],
+        check: impl Fn(&Variable, T) -> Result<T, FmuError>,
         write: impl Fn(&mut M, u32, T) -> Result<(), FmuError>,
     ) -> fmi2Status {
         self.trace(|| format!("{}(vr={vrs:?}, value={values:?})", function.name()));
@@ -683,7 +684,12 @@ impl<M: FmuModel> Instance<M> {
         }
         let mut status = fmi2Status::fmi2OK;
         for (vr, value) in vrs.iter().zip(values) {
-            if let Err(e) = write(&mut self.current.model, *vr, *value) {
+            // every reference was found above
+            let checked = match self.index.entry(base_type, *vr) {
+                Some(entry) => check(entry.variable, *value),
+                None => Ok(*value),
+            };
+            if let Err(e) = checked.and_then(|v| write(&mut self.current.model, *vr, v)) {
                 let s = self.model_error(function, &e, false);
                 if s > fmi2Status::fmi2Warning {
                     return s;
@@ -700,6 +706,7 @@ impl<M: FmuModel> Instance<M> {
             BaseType::Real,
             vrs,
             values,
+            check_real_value,
             |m, vr, v| m.set_real(vr, v),
         )
     }
@@ -710,6 +717,7 @@ impl<M: FmuModel> Instance<M> {
             BaseType::Integer,
             vrs,
             values,
+            |_, v| Ok(v),
             |m, vr, v| m.set_integer(vr, v),
         )
     }
@@ -720,6 +728,7 @@ impl<M: FmuModel> Instance<M> {
             BaseType::Boolean,
             vrs,
             values,
+            |_, v| Ok(v),
             |m, vr, v| m.set_boolean(vr, v != fmi2False),
         )
     }
@@ -737,9 +746,14 @@ impl<M: FmuModel> Instance<M> {
             }
         }
         let indices: Vec<usize> = (0..texts.len()).collect();
-        self.set_values(function, BaseType::String, vrs, &indices, |m, vr, i| {
-            m.set_string(vr, texts[i])
-        })
+        self.set_values(
+            function,
+            BaseType::String,
+            vrs,
+            &indices,
+            |_, i| Ok(i),
+            |m, vr, i| m.set_string(vr, texts[i]),
+        )
     }
 
     // ---- stepping ------------------------------------------------------------------------------
