@@ -277,7 +277,32 @@ impl Table {
                 None => return f64::NAN,
             }
         }
-        self.blend(cells, 0, 0)
+        // One and two axes (the controller's tables) without the recursion: the same
+        // interpolations in the same order as `blend`.
+        let value = |i: usize| self.values.get(i).copied().unwrap_or(f64::NAN);
+        let along = |start: usize, weight: f64| {
+            let low = value(start);
+            if weight == 0.0 {
+                low
+            } else {
+                lerp_bounded(low, value(start + 1), weight)
+            }
+        };
+        match *cells {
+            [(i0, w0)] => along(i0, w0),
+            [(i0, w0), (i1, w1)] => {
+                // (saturating as in `blend`, for hand-built tables)
+                let n1 = self.axes[1].breakpoints.len();
+                let row = |i: usize| i.saturating_mul(n1).saturating_add(i1);
+                let low = along(row(i0), w1);
+                if w0 == 0.0 {
+                    low
+                } else {
+                    lerp_bounded(low, along(row(i0 + 1), w1), w0)
+                }
+            }
+            _ => self.blend(cells, 0, 0),
+        }
     }
 
     /// Interpolates along axes `axis..` inside the block of `values` starting at `offset`,
@@ -350,5 +375,42 @@ fn lerp_bounded(low: f64, high: f64, weight: f64) -> f64 {
         max
     } else {
         value
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn table(axes: Vec<Vec<f64>>) -> Table {
+        let n: usize = axes.iter().map(Vec::len).product();
+        let values = (0..n)
+            .map(|i| ((i * 7919) % 101) as f64 * 0.37 - 11.0)
+            .collect();
+        let axes = axes
+            .into_iter()
+            .enumerate()
+            .map(|(k, points)| Axis::new(format!("x{k}"), "1", points))
+            .collect();
+        Table::new("y", "1", "test", axes, values).unwrap()
+    }
+
+    proptest! {
+        /// The one- and two-axis paths of `eval` give exactly what the general recursion does.
+        #[test]
+        fn short_paths_equal_the_recursion(x0 in -1.0f64..12.0, x1 in -1.0f64..6.0) {
+            for t in [
+                table(vec![vec![0.0, 1.0, 2.5, 4.0, 10.0]]),
+                table(vec![vec![0.0, 1.0, 2.5, 4.0, 10.0], vec![0.0, 0.5, 3.0, 5.0]]),
+            ] {
+                let x = [x0, x1];
+                let x = &x[..t.axes.len()];
+                let cells: Vec<(usize, f64)> =
+                    t.axes.iter().zip(x).map(|(a, &c)| a.cell(c).unwrap()).collect();
+                let general = t.blend(&cells, 0, 0);
+                prop_assert_eq!(t.eval(x).to_bits(), general.to_bits());
+            }
+        }
     }
 }
