@@ -1,4 +1,6 @@
-//! The dynamic plant model of the plant FMU (SPEC 4 and 8, thesis 2.3), stepped at <= 1 ms.
+//! The dynamic plant model of the plant FMU (SPEC 4 and 8, thesis 2.3), stepped at <= 1 ms, with
+//! its powertrain (driver, shift schedule, engine state, limits, torque split, maps, thermal
+//! states) sampled every [`POWERTRAIN_PERIOD_S`] (`docs/model.md`, "Two rates").
 //!
 //! Degrees of freedom: vehicle speed and the front and rear axle speeds (quarter-car per axle,
 //! thesis 4.1), coupled through the tyres (Magic Formula with slip relative to the vehicle
