@@ -256,9 +256,6 @@ impl HevPlant {
         summary: &OnceCell<Option<RunSummary>>,
     ) -> Result<f64, FmuError> {
         let p = &self.params;
-        if let Some(i) = setup::override_index(vr) {
-            return Ok(p.overrides.values_si[i]);
-        }
         let figure = |f: fn(&RunSummary) -> f64| {
             summary
                 .get_or_init(|| self.sim.as_ref().map(|s| s.run.summary()))
@@ -307,7 +304,11 @@ impl HevPlant {
             real::REGEN_ENERGY => figure(|s| s.regen_energy_j),
             real::BRAKING_ENERGY => figure(|s| s.braking_energy_j),
             real::BATTERY_ENERGY_CHANGE => figure(|s| s.battery_energy_change_j),
-            _ => return Err(FmuError::unknown_value_reference("Real", vr)),
+            // the vehicle overrides last: the outputs above are read at every step
+            _ => match setup::override_index(vr) {
+                Some(i) => p.overrides.values_si[i],
+                None => return Err(FmuError::unknown_value_reference("Real", vr)),
+            },
         })
     }
 }
@@ -450,18 +451,18 @@ impl FmuModel for HevPlant {
     }
 
     fn set_real(&mut self, vr: u32, value: f64) -> Result<(), FmuError> {
-        // (the glue has checked the value against the variable)
-        if let Some(i) = setup::override_index(vr) {
-            self.params.overrides.values_si[i] = value;
-        } else {
-            match vr {
-                real::MU => self.params.mu = value,
-                real::SOC_INIT => self.params.soc_init = value,
-                real::TSR => self.inputs.tsr = value,
-                real::TSF => self.inputs.tsf = value,
-                real::TORQUE_REDUCTION => self.inputs.torque_reduction = value,
-                _ => return Err(FmuError::unknown_value_reference("Real", vr)),
-            }
+        // (the glue has checked the value against the variable; inputs first: they are set at
+        // every step)
+        match vr {
+            real::TSR => self.inputs.tsr = value,
+            real::TSF => self.inputs.tsf = value,
+            real::TORQUE_REDUCTION => self.inputs.torque_reduction = value,
+            real::MU => self.params.mu = value,
+            real::SOC_INIT => self.params.soc_init = value,
+            _ => match setup::override_index(vr) {
+                Some(i) => self.params.overrides.values_si[i] = value,
+                None => return Err(FmuError::unknown_value_reference("Real", vr)),
+            },
         }
         self.refresh_provisional();
         Ok(())
@@ -573,6 +574,38 @@ mod tests {
         assert_eq!(a.veh.mass_kg.to_bits(), b.veh.mass_kg.to_bits());
         assert_eq!(a.cycle, b.cycle);
         assert_eq!(plant.params, restored.params);
+    }
+
+    #[test]
+    fn a_state_with_broken_held_powertrain_terms_is_refused() {
+        let blob_with = |edit: fn(&mut hev_physics::plant::PowertrainHold)| {
+            let mut plant = plant_on_udds();
+            advance(&mut plant, 5);
+            if let Some(sim) = plant.sim.as_mut() {
+                assert!(
+                    sim.run.state.hold.valid,
+                    "the run has sampled its powertrain"
+                );
+                edit(&mut sim.run.state.hold);
+            }
+            let snapshot = Snapshot {
+                glue: GlueState::instantiated(),
+                model: plant,
+            };
+            serialize_snapshot(&snapshot, &INFO.guid()).expect("serialize")
+        };
+        let intact = blob_with(|_| {});
+        assert!(deserialize_snapshot::<HevPlant>(&intact, &INFO.guid()).is_ok());
+        for edit in [
+            (|h| h.engine_torque_nm = f64::NAN) as fn(&mut hev_physics::plant::PowertrainHold),
+            |h| h.fuel_rate_g_per_s = -1.0,
+            |h| h.discharge_resistance_ohm = 0.0,
+            |h| h.clutch_decay = 2.0,
+            |h| h.elapsed_s = f64::INFINITY,
+        ] {
+            let e = deserialize_snapshot::<HevPlant>(&blob_with(edit), &INFO.guid()).unwrap_err();
+            assert!(e.contains("cannot be decoded"), "{e}");
+        }
     }
 
     #[test]
