@@ -114,10 +114,10 @@ KMH_PER_MPS = 3.6
 #: SOC-correction equivalence factor k, kg of fuel per J of net battery energy change: the
 #: least-squares slope of fuel_kg against battery_energy_change over the baseline on FTP-75
 #: (10 ms step, mu 0.9) from soc_init 0.45, 0.50, 0.55, 0.60, 0.65
-#: (``scripts/compare.py --cycle ftp75 --soc-fit 0.45 0.5 0.6 0.65``): 5.473e-8 kg/J, i.e. 54.7 g
-#: of fuel (2.35 MJ at 43 MJ/kg) per MJ stored. The other strategies' slopes are 55.1-55.3 g/MJ.
-#: See docs/results.md, "SOC correction".
-SOC_CORRECTION_KG_PER_J = 5.47e-8
+#: (``scripts/compare.py --cycle ftp75 --soc-fit 0.45 0.5 0.6 0.65``): 5.553e-8 kg/J, i.e. 55.5 g
+#: of fuel (2.39 MJ at 43 MJ/kg) per MJ stored. EM only, VSC only and concurrent give the same
+#: slope; the SDP policy's is 78.5 g/MJ. See docs/results.md, "SOC correction".
+SOC_CORRECTION_KG_PER_J = 5.55e-8
 
 #: Names of the controller's ``mode`` and ``em_mode`` codes (for the time-in-mode figures).
 CONTROLLER_MODES: tuple[str, ...] = (

@@ -43,7 +43,7 @@ pub const KMH_PER_MPS: f64 = 3.6;
 
 /// SOC-correction equivalence factor k, kg of fuel per J of net battery energy change (the
 /// J1711-style fit of the baseline on FTP-75; see cosim.py and docs/results.md).
-pub const SOC_CORRECTION_KG_PER_J: f64 = 5.47e-8;
+pub const SOC_CORRECTION_KG_PER_J: f64 = 5.55e-8;
 
 /// Names of the controller's `mode` and `em_mode` codes (for the time-in-mode figures).
 pub const CONTROLLER_MODES: [&str; 7] = [

@@ -110,7 +110,7 @@ struct SdpArgs {
     #[arg(long, value_delimiter = ',')]
     evaluate: Vec<String>,
     /// SOC correction of the evaluation, kg of fuel per J of stored battery energy.
-    #[arg(long, default_value_t = 5.47e-8)]
+    #[arg(long, default_value_t = 5.55e-8)]
     soc_correction_kg_per_j: f64,
 }
 
