@@ -140,7 +140,7 @@ impl<'de> Deserialize<'de> for Sim {
                 hev_physics::plant::MAX_STEP_S
             )));
         }
-        if !o.state.hold.is_sane() {
+        if !o.state.hold.is_sane(&veh) {
             return Err(serde::de::Error::custom(
                 "the saved powertrain terms are not finite or out of range",
             ));
@@ -602,6 +602,8 @@ mod tests {
             |h| h.discharge_resistance_ohm = 0.0,
             |h| h.clutch_decay = 2.0,
             |h| h.elapsed_s = f64::INFINITY,
+            |h| h.elapsed_s = 1e300,
+            |h| h.motor_torque_nm = 1e6,
         ] {
             let e = deserialize_snapshot::<HevPlant>(&blob_with(edit), &INFO.guid()).unwrap_err();
             assert!(e.contains("cannot be decoded"), "{e}");

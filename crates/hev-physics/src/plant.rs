@@ -144,9 +144,13 @@ pub struct PowertrainHold {
 }
 
 impl PowertrainHold {
-    /// Whether every held value is a finite number in its range (a restored state is foreign
-    /// input).
-    pub fn is_sane(&self) -> bool {
+    /// Whether the held values are what a run of `veh` can produce: finite, the time since the
+    /// update at most a period and an internal step, the torques within the engine's and the
+    /// motor's curves, the rates and resistances positive (a restored state is foreign input).
+    pub fn is_sane(&self, veh: &Vehicle) -> bool {
+        if !self.valid {
+            return true;
+        }
         let finite = [
             self.elapsed_s,
             self.tsr,
@@ -165,13 +169,20 @@ impl PowertrainHold {
         ]
         .iter()
         .all(|x| x.is_finite());
-        !self.valid
-            || (finite
-                && self.elapsed_s >= 0.0
-                && self.fuel_rate_g_per_s >= 0.0
-                && self.discharge_resistance_ohm > 0.0
-                && self.charge_resistance_ohm > 0.0
-                && (0.0..=1.0).contains(&self.clutch_decay))
+        let largest = |values: &[f64]| values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let engine_limit =
+            largest(veh.engine_max_torque.ys()).max(largest(veh.engine_drag_torque.ys()));
+        let motor_limit = veh.params.motor.peak_torque_nm;
+        finite
+            && (0.0..=POWERTRAIN_PERIOD_S + MAX_STEP_S).contains(&self.elapsed_s)
+            && self.engine_torque_nm.abs() <= engine_limit * (1.0 + 1e-9)
+            && self.motor_torque_nm.abs() <= motor_limit * (1.0 + 1e-9)
+            && self.fuel_rate_g_per_s >= 0.0
+            && self.discharge_resistance_ohm > 0.0
+            && self.charge_resistance_ohm > 0.0
+            && self.clutch_step_s > 0.0
+            && self.clutch_step_s <= MAX_STEP_S
+            && (0.0..=1.0).contains(&self.clutch_decay)
     }
 }
 
