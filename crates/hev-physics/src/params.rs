@@ -6,6 +6,7 @@
 //! monotone and of matching length) and names the offending field in the error.
 
 use std::path::Path;
+use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
@@ -284,8 +285,9 @@ pub struct Vehicle {
     pub capacity_c: f64,
     /// Tyre curve.
     pub tyre: MagicFormula,
-    /// The tyre curve tabulated for the plant's internal steps.
-    pub tyre_table: TyreTable,
+    /// The tyre curve tabulated for the plant's internal steps (192 KiB, shared by the clones
+    /// an FMU state makes).
+    pub tyre_table: Arc<TyreTable>,
     /// Engine full-load torque over speed.
     pub engine_max_torque: Table1,
     /// Lowest value of the engine's full-load curve, N*m.
@@ -790,7 +792,7 @@ impl Vehicle {
             discharge_power_max_w: b.power_density_w_per_kg * battery_mass_kg,
             capacity_c: b.capacity_ah * 3600.0,
             tyre,
-            tyre_table: TyreTable::new(tyre),
+            tyre_table: Arc::new(TyreTable::new(tyre)),
             engine_min_full_load_torque_nm: engine_max_torque
                 .ys()
                 .iter()
