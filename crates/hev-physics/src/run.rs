@@ -62,9 +62,21 @@ struct ReferenceCursor<'a> {
     /// shared segment needs; otherwise every lookup is [`reference_at`]'s.
     columns_match: bool,
     hint: usize,
-    /// The segment whose acceleration `accel` holds (`usize::MAX`: none yet).
-    segment: usize,
-    accel: f64,
+    /// The interior segment of the last lookup, whose times the next ones are likely to be in.
+    segment: Option<Segment>,
+}
+
+/// One segment of the cycle, `time_s[lower] <= t < time_s[lower + 1] < end`, with what
+/// `cycle::interpolate` and `reference_at` compute from it.
+#[derive(Clone, Copy)]
+struct Segment {
+    start_s: f64,
+    end_s: f64,
+    span_s: f64,
+    speed_m_per_s: f64,
+    speed_change_m_per_s: f64,
+    mu: Option<(f64, f64)>,
+    accel_m_per_s2: f64,
 }
 
 impl<'a> ReferenceCursor<'a> {
@@ -77,13 +89,36 @@ impl<'a> ReferenceCursor<'a> {
                 && cycle.speed_mps.len() == n
                 && cycle.mu.as_ref().is_none_or(|mu| mu.len() == n),
             hint: usize::MAX,
-            segment: usize::MAX,
-            accel: 0.0,
+            segment: None,
         }
     }
 
     #[inline]
     fn at(&mut self, t_s: f64) -> (f64, f64, f64) {
+        // Inside the last segment: the same arithmetic as the lookup below, without it.
+        if let Some(seg) = self.segment
+            && t_s >= seg.start_s
+            && t_s < seg.end_s
+        {
+            let weight = if seg.span_s > 0.0 {
+                (t_s - seg.start_s) / seg.span_s
+            } else {
+                0.0
+            };
+            let at = |start: f64, change: f64| {
+                if weight > 0.0 {
+                    start + weight * change
+                } else {
+                    start
+                }
+            };
+            let mu = seg.mu.map_or(self.default_mu, |(m, dm)| at(m, dm));
+            return (
+                at(seg.speed_m_per_s, seg.speed_change_m_per_s),
+                seg.accel_m_per_s2,
+                mu,
+            );
+        }
         let cycle = self.cycle;
         if !self.columns_match || t_s.is_nan() {
             return reference_at(cycle, self.default_mu, t_s);
@@ -108,12 +143,21 @@ impl<'a> ReferenceCursor<'a> {
             return (v, 0.0, mu);
         }
         // t[0] <= t_s < t[n - 1]: `lower` is the segment `reference_at`'s search finds.
-        if lower != self.segment {
-            self.segment = lower;
-            self.accel =
-                (cycle.speed_mps[lower + 1] - cycle.speed_mps[lower]) / (t[lower + 1] - t[lower]);
-        }
-        (v, self.accel, mu)
+        let speed = &cycle.speed_mps;
+        let seg = Segment {
+            start_s: t[lower],
+            end_s: t[lower + 1],
+            span_s: t[lower + 1] - t[lower],
+            speed_m_per_s: speed[lower],
+            speed_change_m_per_s: speed[lower + 1] - speed[lower],
+            mu: cycle
+                .mu
+                .as_deref()
+                .map(|m| (m[lower], m[lower + 1] - m[lower])),
+            accel_m_per_s2: (speed[lower + 1] - speed[lower]) / (t[lower + 1] - t[lower]),
+        };
+        self.segment = Some(seg);
+        (v, seg.accel_m_per_s2, mu)
     }
 }
 
@@ -234,6 +278,54 @@ impl PlantRun {
             braking_energy_j: s.ledger.braking_energy_j,
             friction_brake_energy_j: s.ledger.brake_loss_j,
             simulated_s: s.time_s,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The cursor of the internal steps gives exactly what `reference_at` gives, on a cycle
+    /// with irregular times and a mu column, and on a built-in one, for times that walk
+    /// forward in small and large strides, before the start and past the end.
+    #[test]
+    fn cursor_equals_the_lookup() {
+        let irregular = Cycle::from_csv_str(
+            "time_s,speed_mps,mu\n0,0,0.9\n0.7,1.5,0.8\n2,1.5,0.4\n2.05,3,0.4\n5,0,0.9\n",
+            "test",
+        )
+        .unwrap();
+        let ftp75 = Cycle::builtin("ftp75").unwrap();
+        for cycle in [&irregular, &ftp75] {
+            let end = cycle.time_s[cycle.time_s.len() - 1];
+            for stride in [1e-3, 0.013, 0.5, 3.7] {
+                let mut cursor = ReferenceCursor::new(cycle, 0.9);
+                let mut t = -0.01;
+                while t < end + 1.0 {
+                    let (v, a, mu) = cursor.at(t);
+                    let (v0, a0, mu0) = reference_at(cycle, 0.9, t);
+                    assert_eq!(
+                        (v.to_bits(), a.to_bits(), mu.to_bits()),
+                        (v0.to_bits(), a0.to_bits(), mu0.to_bits()),
+                        "t = {t}, stride {stride}"
+                    );
+                    t += stride;
+                }
+            }
+            // exactly at every sample and just before it
+            let mut cursor = ReferenceCursor::new(cycle, 0.9);
+            for &sample in &cycle.time_s {
+                for t in [sample - 1e-9, sample] {
+                    let (v, a, mu) = cursor.at(t);
+                    let (v0, a0, mu0) = reference_at(cycle, 0.9, t);
+                    assert_eq!(
+                        (v.to_bits(), a.to_bits(), mu.to_bits()),
+                        (v0.to_bits(), a0.to_bits(), mu0.to_bits()),
+                        "t = {t}"
+                    );
+                }
+            }
         }
     }
 }
