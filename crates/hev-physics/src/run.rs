@@ -49,12 +49,10 @@ pub fn reference_at(cycle: &Cycle, default_mu: f64, t_s: f64) -> (f64, f64, f64)
     (v, a, mu)
 }
 
-/// [`reference_at`] for times that do not go back from one call to the next (the internal
-/// steps of [`PlantRun::advance`]): one segment lookup from `hint` (see `Cycle::segment_from`)
-/// serves the speed, the slope and mu, instead of three binary searches. Same results.
-/// [`reference_at`] for the increasing times of one communication step's internal steps: the
-/// same values, with the cycle's checks made once and the segment carried from one time to
-/// the next (a segment's acceleration is computed once).
+/// [`reference_at`] for the increasing times of one communication step's internal steps (in
+/// [`PlantRun::advance`]), with the same results: inside the last segment found, its cached
+/// values; otherwise one segment lookup from `hint` (see `Cycle::segment_from`) instead of
+/// `reference_at`'s three binary searches.
 struct ReferenceCursor<'a> {
     cycle: &'a Cycle,
     default_mu: f64,
@@ -79,6 +77,52 @@ struct Segment {
     accel_m_per_s2: f64,
 }
 
+impl Segment {
+    /// The interior segment starting at sample `lower` (`lower + 1 < n`).
+    fn of(cycle: &Cycle, lower: usize) -> Self {
+        let (t, speed) = (&cycle.time_s, &cycle.speed_mps);
+        Segment {
+            start_s: t[lower],
+            end_s: t[lower + 1],
+            span_s: t[lower + 1] - t[lower],
+            speed_m_per_s: speed[lower],
+            speed_change_m_per_s: speed[lower + 1] - speed[lower],
+            mu: cycle
+                .mu
+                .as_deref()
+                .map(|m| (m[lower], m[lower + 1] - m[lower])),
+            accel_m_per_s2: (speed[lower + 1] - speed[lower]) / (t[lower + 1] - t[lower]),
+        }
+    }
+
+    fn contains(&self, t_s: f64) -> bool {
+        t_s >= self.start_s && t_s < self.end_s
+    }
+
+    /// The reference at `t_s` inside the segment: the weight of `cycle::bracket` and the
+    /// interpolation of `cycle::interpolate`, operation for operation.
+    fn reference(&self, t_s: f64, default_mu: f64) -> (f64, f64, f64) {
+        let weight = if self.span_s > 0.0 {
+            (t_s - self.start_s) / self.span_s
+        } else {
+            0.0
+        };
+        let at = |start: f64, change: f64| {
+            if weight > 0.0 {
+                start + weight * change
+            } else {
+                start
+            }
+        };
+        let mu = self.mu.map_or(default_mu, |(m, dm)| at(m, dm));
+        (
+            at(self.speed_m_per_s, self.speed_change_m_per_s),
+            self.accel_m_per_s2,
+            mu,
+        )
+    }
+}
+
 impl<'a> ReferenceCursor<'a> {
     fn new(cycle: &'a Cycle, default_mu: f64) -> Self {
         let n = cycle.time_s.len();
@@ -95,69 +139,25 @@ impl<'a> ReferenceCursor<'a> {
 
     #[inline]
     fn at(&mut self, t_s: f64) -> (f64, f64, f64) {
-        // Inside the last segment: the same arithmetic as the lookup below, without it.
         if let Some(seg) = self.segment
-            && t_s >= seg.start_s
-            && t_s < seg.end_s
+            && seg.contains(t_s)
         {
-            let weight = if seg.span_s > 0.0 {
-                (t_s - seg.start_s) / seg.span_s
-            } else {
-                0.0
-            };
-            let at = |start: f64, change: f64| {
-                if weight > 0.0 {
-                    start + weight * change
-                } else {
-                    start
-                }
-            };
-            let mu = seg.mu.map_or(self.default_mu, |(m, dm)| at(m, dm));
-            return (
-                at(seg.speed_m_per_s, seg.speed_change_m_per_s),
-                seg.accel_m_per_s2,
-                mu,
-            );
+            return seg.reference(t_s, self.default_mu);
         }
         let cycle = self.cycle;
-        if !self.columns_match || t_s.is_nan() {
-            return reference_at(cycle, self.default_mu, t_s);
-        }
-        let Some((lower, weight)) = cycle.segment_from(t_s, &mut self.hint) else {
-            return reference_at(cycle, self.default_mu, t_s);
-        };
         let t = &cycle.time_s;
-        let n = t.len();
-        // As `cycle::interpolate` at that segment.
-        let at = |values: &[f64]| {
-            let start = values[lower];
-            if weight > 0.0 && lower + 1 < n {
-                start + weight * (values[lower + 1] - start)
-            } else {
-                start
-            }
-        };
-        let v = at(&cycle.speed_mps);
-        let mu = cycle.mu.as_deref().map_or(self.default_mu, at);
-        if t_s < t[0] || t_s >= t[n - 1] {
-            return (v, 0.0, mu);
+        // Outside the interior segments (and for cycles the shared segment cannot serve):
+        // the lookup itself.
+        if !(self.columns_match && t_s >= t[0] && t_s < t[t.len() - 1]) {
+            return reference_at(cycle, self.default_mu, t_s);
         }
-        // t[0] <= t_s < t[n - 1]: `lower` is the segment `reference_at`'s search finds.
-        let speed = &cycle.speed_mps;
-        let seg = Segment {
-            start_s: t[lower],
-            end_s: t[lower + 1],
-            span_s: t[lower + 1] - t[lower],
-            speed_m_per_s: speed[lower],
-            speed_change_m_per_s: speed[lower + 1] - speed[lower],
-            mu: cycle
-                .mu
-                .as_deref()
-                .map(|m| (m[lower], m[lower + 1] - m[lower])),
-            accel_m_per_s2: (speed[lower + 1] - speed[lower]) / (t[lower + 1] - t[lower]),
+        // t[0] <= t_s < t[n - 1]: the segment `reference_at`'s search finds.
+        let Some((lower, _)) = cycle.segment_from(t_s, &mut self.hint) else {
+            return reference_at(cycle, self.default_mu, t_s);
         };
+        let seg = Segment::of(cycle, lower);
         self.segment = Some(seg);
-        (v, seg.accel_m_per_s2, mu)
+        seg.reference(t_s, self.default_mu)
     }
 }
 
@@ -298,33 +298,29 @@ mod tests {
         .unwrap();
         let ftp75 = Cycle::builtin("ftp75").unwrap();
         for cycle in [&irregular, &ftp75] {
+            let check = |cursor: &mut ReferenceCursor, t: f64| {
+                let (v, a, mu) = cursor.at(t);
+                let (v0, a0, mu0) = reference_at(cycle, 0.9, t);
+                assert_eq!(
+                    (v.to_bits(), a.to_bits(), mu.to_bits()),
+                    (v0.to_bits(), a0.to_bits(), mu0.to_bits()),
+                    "t = {t}"
+                );
+            };
             let end = cycle.time_s[cycle.time_s.len() - 1];
             for stride in [1e-3, 0.013, 0.5, 3.7] {
                 let mut cursor = ReferenceCursor::new(cycle, 0.9);
                 let mut t = -0.01;
                 while t < end + 1.0 {
-                    let (v, a, mu) = cursor.at(t);
-                    let (v0, a0, mu0) = reference_at(cycle, 0.9, t);
-                    assert_eq!(
-                        (v.to_bits(), a.to_bits(), mu.to_bits()),
-                        (v0.to_bits(), a0.to_bits(), mu0.to_bits()),
-                        "t = {t}, stride {stride}"
-                    );
+                    check(&mut cursor, t);
                     t += stride;
                 }
             }
             // exactly at every sample and just before it
             let mut cursor = ReferenceCursor::new(cycle, 0.9);
             for &sample in &cycle.time_s {
-                for t in [sample - 1e-9, sample] {
-                    let (v, a, mu) = cursor.at(t);
-                    let (v0, a0, mu0) = reference_at(cycle, 0.9, t);
-                    assert_eq!(
-                        (v.to_bits(), a.to_bits(), mu.to_bits()),
-                        (v0.to_bits(), a0.to_bits(), mu0.to_bits()),
-                        "t = {t}"
-                    );
-                }
+                check(&mut cursor, sample - 1e-9);
+                check(&mut cursor, sample);
             }
         }
     }
