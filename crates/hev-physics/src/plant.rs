@@ -590,12 +590,13 @@ pub fn plant_step(veh: &Vehicle, state: &PlantState, input: &PlantInput, dt_s: f
 /// [`plant_step`] updating the state where it is (the same computation, without copying the
 /// state twice per internal step: the run loop's form).
 pub fn plant_step_in_place(veh: &Vehicle, s: &mut PlantState, input: &PlantInput, dt_s: f64) {
-    step(veh, s, input, dt_s, true);
+    plant_step_in_place_reporting(veh, s, input, dt_s, true);
 }
 
 /// [`plant_step_in_place`] that reports its outputs in `s.last` only when `report` is set: a
 /// run reports after the last internal step of a communication step, and the others' outputs
 /// would be overwritten unread. Everything else, the metrics included, is the same.
+#[inline(always)]
 pub(crate) fn plant_step_in_place_reporting(
     veh: &Vehicle,
     s: &mut PlantState,
@@ -603,11 +604,6 @@ pub(crate) fn plant_step_in_place_reporting(
     dt_s: f64,
     report: bool,
 ) {
-    step(veh, s, input, dt_s, report);
-}
-
-#[inline(always)]
-fn step(veh: &Vehicle, s: &mut PlantState, input: &PlantInput, dt_s: f64, report: bool) {
     let p = &veh.params;
     let r = p.chassis.wheel_radius_m;
     let ja = veh.axle_inertia_kg_m2();
