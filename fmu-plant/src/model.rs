@@ -600,7 +600,6 @@ mod tests {
             (|h| h.engine_torque_nm = f64::NAN) as fn(&mut hev_physics::plant::PowertrainHold),
             |h| h.fuel_rate_g_per_s = -1.0,
             |h| h.discharge_resistance_ohm = 0.0,
-            |h| h.clutch_decay = 2.0,
             |h| h.elapsed_s = f64::INFINITY,
             |h| h.elapsed_s = 1e300,
             |h| h.motor_torque_nm = 1e6,

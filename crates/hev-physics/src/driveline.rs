@@ -132,11 +132,21 @@ pub fn clutch_response(veh: &Vehicle, from: f64, to: f64, dt_s: f64) -> (f64, f6
     )
 }
 
-/// The clutch's decay factor over `dt_s`, exp(-dt / tau): a constant of the step size, which
-/// the plant computes once for its internal step.
+/// The clutch's decay factor over `dt_s`, exp(-dt / tau): a constant of the step size, derived
+/// once per vehicle for the plant's usual internal step.
 #[inline]
 pub fn clutch_decay(veh: &Vehicle, dt_s: f64) -> f64 {
-    (-dt_s / veh.params.transfer_case.response_time_s).exp()
+    if dt_s == crate::plant::MAX_STEP_S {
+        veh.clutch_decay_at_max_step
+    } else {
+        clutch_decay_over(veh.params.transfer_case.response_time_s, dt_s)
+    }
+}
+
+/// exp(-dt / tau) for a clutch response time `tau` of `response_time_s`.
+#[inline]
+pub fn clutch_decay_over(response_time_s: f64, dt_s: f64) -> f64 {
+    (-dt_s / response_time_s).exp()
 }
 
 /// The split at the end of a step of [`clutch_response`] with its decay factor given.

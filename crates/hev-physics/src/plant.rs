@@ -138,9 +138,6 @@ pub struct PowertrainHold {
     /// Pack resistance discharging and charging at the SOC and temperature of the update, ohm.
     pub discharge_resistance_ohm: f64,
     pub charge_resistance_ohm: f64,
-    /// Internal step the clutch's decay factor below was computed for, s, and the factor.
-    pub clutch_step_s: f64,
-    pub clutch_decay: f64,
 }
 
 impl PowertrainHold {
@@ -164,8 +161,6 @@ impl PowertrainHold {
             self.motor_loss_w,
             self.discharge_resistance_ohm,
             self.charge_resistance_ohm,
-            self.clutch_step_s,
-            self.clutch_decay,
         ]
         .iter()
         .all(|x| x.is_finite());
@@ -180,9 +175,6 @@ impl PowertrainHold {
             && self.fuel_rate_g_per_s >= 0.0
             && self.discharge_resistance_ohm > 0.0
             && self.charge_resistance_ohm > 0.0
-            && self.clutch_step_s > 0.0
-            && self.clutch_step_s <= MAX_STEP_S
-            && (0.0..=1.0).contains(&self.clutch_decay)
     }
 }
 
@@ -674,15 +666,10 @@ pub(crate) fn plant_step_in_place_reporting(
     } else {
         s.gear
     };
-    let (clutch_step_s, clutch_decay) = if hold.valid && hold.clutch_step_s == dt {
-        (hold.clutch_step_s, hold.clutch_decay)
-    } else {
-        (dt, driveline::clutch_decay(veh, dt))
-    };
     let mut new_split = if (s.split_front - tsf).abs() < SPLIT_SETTLED {
         tsf
     } else {
-        driveline::clutch_response_with_decay(s.split_front, tsf, clutch_decay)
+        driveline::clutch_response_with_decay(s.split_front, tsf, driveline::clutch_decay(veh, dt))
     };
     if (new_split - tsf).abs() < SPLIT_SETTLED {
         new_split = tsf;
@@ -1081,13 +1068,9 @@ pub(crate) fn plant_step_in_place_reporting(
             motor_loss_w: motor_loss,
             discharge_resistance_ohm: r_dis,
             charge_resistance_ohm: r_chg,
-            clutch_step_s,
-            clutch_decay,
         };
     } else {
         s.hold.elapsed_s += dt;
-        s.hold.clutch_step_s = clutch_step_s;
-        s.hold.clutch_decay = clutch_decay;
     }
 
     // --- metrics and outputs -----------------------------------------------------------------------
