@@ -1755,8 +1755,8 @@ def _mutate_tables(kind, name="tables.json"):
             return text[: len(text) // 2]
         if kind == "empty":
             return ""
-        if kind == "version-2":
-            doc["version"] = 2
+        if kind == "version-3":
+            doc["version"] = 3
         elif kind == "version-string":
             doc["version"] = "1"
         elif kind == "format-tag":
@@ -1806,7 +1806,7 @@ def _mutate_tables(kind, name="tables.json"):
 _TABLE_KINDS = {
     "truncated": r"EOF while parsing",
     "empty": r"EOF while parsing",
-    "version-2": r"format version 2 is not supported; this build reads version 1",
+    "version-3": r"format version 3 is not supported; this build reads versions 1 to 2",
     "version-string": r"invalid type: string \"1\", expected u64",
     "format-tag": r"format is 'other-tables', expected 'hev-tables'",
     "nan-values": r"expected value",
@@ -1913,7 +1913,7 @@ for _param, _file in (("tables_file", "tables.json"), ("sdp_policy_file", "sdp_p
     _ctrl_param_case("fifo", _fifo, "Error", _ctl_exit + r"\S+: not a regular file", _param)
     _ctrl_param_case("dev-zero", lambda ctx: "/dev/zero", "Error",
                      _ctl_exit + r"/dev/zero: not a regular file", _param)
-    for _kind in ("truncated", "version-2", "nan-values", "non-monotonic-breakpoints", "binary"):
+    for _kind in ("truncated", "version-3", "nan-values", "non-monotonic-breakpoints", "binary"):
         def _make_bad(ctx, kind=_kind, file=_file):
             content = _mutate_tables(kind, file)(ctx)
             path = ctx.path(f"{kind}.json")

@@ -167,15 +167,17 @@ pub enum TableError {
     },
     /// The `version` field is one this build cannot read.
     #[error(
-        "{file}: format version {found} is not supported; this build reads version {supported}"
+        "{file}: format version {found} is not supported; this build reads versions {oldest} to {supported}"
     )]
     UnsupportedVersion {
         /// The source.
         file: String,
         /// The `version` field as found.
         found: u64,
-        /// [`FORMAT_VERSION`](crate::FORMAT_VERSION).
+        /// [`FORMAT_VERSION`](crate::FORMAT_VERSION), the newest readable.
         supported: u32,
+        /// [`OLDEST_READABLE_VERSION`](crate::OLDEST_READABLE_VERSION).
+        oldest: u32,
     },
     /// A table is invalid.
     #[error("{file}: table '{table}': {problem}")]

@@ -51,8 +51,11 @@ pub use table::{Axis, MAX_AXES, Table};
 
 /// The `format` tag every table file carries.
 pub const FORMAT: &str = "hev-tables";
-/// The format version this build writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// The format version this build writes (and the newest it reads). Version 2 added tables
+/// without axes (a constant: the rule extraction drops the axes along which a table is flat).
+pub const FORMAT_VERSION: u32 = 2;
+/// The oldest format version this build reads (version 1: every table has an axis).
+pub const OLDEST_READABLE_VERSION: u32 = 1;
 
 /// A table file larger than this is rejected before it is read.
 const MAX_FILE_BYTES: u64 = 64 * 1024 * 1024;
@@ -166,7 +169,7 @@ impl TableSet {
     /// assert!(matches!(error, TableError::UnsupportedVersion { found: 7, .. }));
     /// assert_eq!(
     ///     error.to_string(),
-    ///     "t.json: format version 7 is not supported; this build reads version 1"
+    ///     "t.json: format version 7 is not supported; this build reads versions 1 to 2"
     /// );
     /// ```
     pub fn from_json_str(text: &str, source: &str) -> Result<Self, TableError> {
@@ -184,11 +187,14 @@ impl TableSet {
                 expected: FORMAT,
             });
         }
-        if header.version != u64::from(FORMAT_VERSION) {
+        if !(u64::from(OLDEST_READABLE_VERSION)..=u64::from(FORMAT_VERSION))
+            .contains(&header.version)
+        {
             return Err(TableError::UnsupportedVersion {
                 file: source.to_owned(),
                 found: header.version,
                 supported: FORMAT_VERSION,
+                oldest: OLDEST_READABLE_VERSION,
             });
         }
         let mut set: TableSet = serde_json::from_str(text).map_err(json_error)?;
@@ -270,11 +276,12 @@ impl TableSet {
                 expected: FORMAT,
             });
         }
-        if self.version != FORMAT_VERSION {
+        if !(OLDEST_READABLE_VERSION..=FORMAT_VERSION).contains(&self.version) {
             return Err(TableError::UnsupportedVersion {
                 file: self.source.clone(),
                 found: u64::from(self.version),
                 supported: FORMAT_VERSION,
+                oldest: OLDEST_READABLE_VERSION,
             });
         }
         if !self.provenance.dp_cost.is_finite() {
@@ -289,7 +296,13 @@ impl TableSet {
                     file: self.source.clone(),
                 });
             }
-            table.check().map_err(|problem| TableError::InvalidTable {
+            let version_1_constant = self.version < 2 && table.axes.is_empty();
+            let checked = if version_1_constant {
+                Err(TableProblem::NoAxes)
+            } else {
+                table.check()
+            };
+            checked.map_err(|problem| TableError::InvalidTable {
                 file: self.source.clone(),
                 table: name.clone(),
                 problem,

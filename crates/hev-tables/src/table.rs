@@ -144,13 +144,11 @@ impl Table {
         Ok(table)
     }
 
-    /// Checks the table: 1 to [`MAX_AXES`] axes with distinct non-empty names, each with at
+    /// Checks the table: 0 to [`MAX_AXES`] axes with distinct non-empty names, each with at
     /// least 2 finite, strictly increasing breakpoints; as many values as the product of the
-    /// axis lengths, all finite. Returns the first problem found.
+    /// axis lengths (1 for a table without axes, a constant), all finite. Returns the first
+    /// problem found. (Format version 1 files may not hold a table without axes.)
     pub fn check(&self) -> Result<(), TableProblem> {
-        if self.axes.is_empty() {
-            return Err(TableProblem::NoAxes);
-        }
         if self.axes.len() > MAX_AXES {
             return Err(TableProblem::TooManyAxes {
                 count: self.axes.len(),
@@ -257,8 +255,11 @@ impl Table {
     /// # Ok::<(), hev_tables::TableError>(())
     /// ```
     pub fn eval(&self, x: &[f64]) -> f64 {
-        if x.len() != self.axes.len() || x.iter().any(|c| c.is_nan()) || self.axes.is_empty() {
+        if x.len() != self.axes.len() || x.iter().any(|c| c.is_nan()) {
             return f64::NAN;
+        }
+        if self.axes.is_empty() {
+            return self.values.first().copied().unwrap_or(f64::NAN);
         }
         // On the stack for every checked table (`eval` runs at every control step); only a
         // hand-built table with more than MAX_AXES axes needs the heap.

@@ -261,24 +261,24 @@ fn wrong_format_is_rejected() {
 
 #[test]
 fn unsupported_version_says_which_is_supported() {
-    for version in [0u64, 2, 99] {
+    for version in [0u64, 3, 99] {
         let mut json = sample_json();
         json["version"] = version.into();
         let error = parse_err(&json);
         assert!(
-            matches!(error, TableError::UnsupportedVersion { found, supported: 1, .. } if found == version),
+            matches!(error, TableError::UnsupportedVersion { found, supported: 2, oldest: 1, .. } if found == version),
             "{error:?}"
         );
-        assert!(error.to_string().contains("reads version 1"), "{error}");
+        assert!(error.to_string().contains("reads versions 1 to 2"), "{error}");
     }
 }
 
 #[test]
 fn a_newer_version_is_reported_as_such_even_if_its_layout_differs() {
-    let text = r#"{"format": "hev-tables", "version": 2, "layout": "something new"}"#;
-    let error = TableSet::from_json_str(text, "v2.json").expect_err("v2");
+    let text = r#"{"format": "hev-tables", "version": 3, "layout": "something new"}"#;
+    let error = TableSet::from_json_str(text, "v3.json").expect_err("v3");
     assert!(
-        matches!(error, TableError::UnsupportedVersion { found: 2, .. }),
+        matches!(error, TableError::UnsupportedVersion { found: 3, .. }),
         "{error:?}"
     );
 }
@@ -457,12 +457,21 @@ fn value_count_must_match_the_axes() {
 }
 
 #[test]
-fn a_table_needs_an_axis_and_at_most_eight() {
+fn a_version_1_table_needs_an_axis_and_every_table_at_most_eight() {
     let mut json = sample_json();
+    json["version"] = 1.into();
     json["tables"][names::SOC_DESIRED_BY_TORQUE]["axes"] = serde_json::json!([]);
     json["tables"][names::SOC_DESIRED_BY_TORQUE]["values"] = serde_json::json!([1.0]);
     let problem = table_problem(parse_err(&json), names::SOC_DESIRED_BY_TORQUE);
     assert_eq!(problem, TableProblem::NoAxes);
+    // Version 2 holds it: a constant.
+    json["version"] = 2.into();
+    let set = TableSet::from_json_str(&json.to_string(), "t.json").expect("a v2 constant");
+    assert_eq!(set.get(names::SOC_DESIRED_BY_TORQUE).unwrap().eval(&[]), 1.0);
+    // A constant has exactly one value.
+    json["tables"][names::SOC_DESIRED_BY_TORQUE]["values"] = serde_json::json!([1.0, 2.0]);
+    let problem = table_problem(parse_err(&json), names::SOC_DESIRED_BY_TORQUE);
+    assert!(matches!(problem, TableProblem::ValueCount { expected: 1, found: 2, .. }), "{problem:?}");
 
     let axes: Vec<Axis> = (0..9)
         .map(|i| Axis::new(format!("x{i}"), "1", vec![0.0, 1.0]))

@@ -127,11 +127,19 @@ fn hand_built_invalid_tables_do_not_panic() {
     for point in [[0.0, 0.0], [1.0, 2.0], [f64::INFINITY, -1.0]] {
         let _ = broken.eval(&point);
     }
+    // Without axes a table is a constant: its one value, and NaN for any coordinate.
     let no_axes = Table {
         axes: vec![],
         ..broken.clone()
     };
-    assert!(no_axes.eval(&[]).is_nan());
+    assert_eq!(no_axes.eval(&[]), 1.0);
+    assert!(no_axes.eval(&[0.0]).is_nan());
+    let no_values = Table {
+        values: vec![],
+        ..no_axes.clone()
+    };
+    assert!(no_values.check().is_err());
+    assert!(no_values.eval(&[]).is_nan());
 }
 
 // --- properties ---------------------------------------------------------------------------------------

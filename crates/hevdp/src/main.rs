@@ -131,9 +131,13 @@ struct CaseArgs {
     /// Road friction where the cycle has no mu column.
     #[arg(long, default_value_t = 0.9)]
     mu: f64,
-    /// Slip weight of the concurrent cost: grams of fuel per unit mean slip and second.
+    /// Slip weight of the concurrent cost: grams of fuel per unit regulated slip |RRSR - 0.5|
+    /// and second.
     #[arg(long, default_value_t = problems::DEFAULT_SLIP_WEIGHT_G)]
     slip_weight: f64,
+    /// Initial SOC (the final SOC window stays [0.55, 0.56]).
+    #[arg(long, default_value_t = problems::SOC_START)]
+    soc_start: f64,
     /// Vehicle parameter file (TOML); default: the compiled-in default vehicle.
     #[arg(long)]
     params: Option<PathBuf>,
@@ -284,6 +288,13 @@ fn solve_config(problem: ProblemKind, case: &CaseArgs) -> anyhow::Result<SolveCo
         Some(p) => hev_physics::Vehicle::from_toml_path(p)?,
         None => hev_physics::Vehicle::default_vehicle(),
     };
+    anyhow::ensure!(
+        case.soc_start >= problems::SOC_RANGE.0 && case.soc_start <= problems::SOC_RANGE.1,
+        "--soc-start {}: must be in the DP's SOC range [{}, {}]",
+        case.soc_start,
+        problems::SOC_RANGE.0,
+        problems::SOC_RANGE.1
+    );
     let cycle = dpm_bench::load_cycle(&case.cycle)?;
     let exo = hev_physics::simplified::exogenous_from_cycle(&vehicle, &cycle, 1.0, case.mu)?;
     Ok(SolveConfig {
@@ -292,6 +303,7 @@ fn solve_config(problem: ProblemKind, case: &CaseArgs) -> anyhow::Result<SolveCo
         cycle_name: cycle.name.clone(),
         exo,
         slip_weight_g: case.slip_weight,
+        soc_start: case.soc_start,
         grid: GridSizes {
             soc: case.soc_points,
             rrsr: case.rrsr_points,
@@ -334,7 +346,13 @@ fn compare(args: &CompareArgs) -> anyhow::Result<()> {
         hevdp::plots::ensure_font()?;
     }
     let mut results = Vec::new();
-    for problem in [ProblemKind::Em, ProblemKind::Vsc, ProblemKind::Concurrent] {
+    let problems_solved = [
+        ProblemKind::Em,
+        ProblemKind::Vsc,
+        ProblemKind::Concurrent,
+        ProblemKind::VscHybrid,
+    ];
+    for problem in problems_solved {
         let cfg = solve_config(problem, &args.case)?;
         let result = problems::solve(&cfg)?;
         if let Some(dir) = &args.out {
@@ -358,12 +376,18 @@ fn compare(args: &CompareArgs) -> anyhow::Result<()> {
             .unwrap_or(hev_dp::BoundaryMethod::LevelSet),
     );
     let em_same = problems::solve(&em_same)?;
-    let table = hevdp::compare::table_3_3(
-        &results[0].summary,
-        &em_same.summary,
-        &results[1].summary,
-        &results[2].summary,
-    );
+    // The concurrent problem once more with fuel alone: what the free split is worth for fuel.
+    let mut fuel_only = solve_config(ProblemKind::Concurrent, &args.case)?;
+    fuel_only.slip_weight_g = 0.0;
+    let fuel_only = problems::solve(&fuel_only)?;
+    let table = hevdp::compare::table_3_3(&hevdp::compare::Solves {
+        em: &results[0].summary,
+        em_same: &em_same.summary,
+        vsc: &results[1].summary,
+        vsc_hybrid: &results[3].summary,
+        concurrent: &results[2].summary,
+        concurrent_fuel_only: &fuel_only.summary,
+    });
     if args.json {
         println!("{}", serde_json::to_string(&table)?);
     } else {

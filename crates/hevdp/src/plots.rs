@@ -876,6 +876,12 @@ fn soc_slip_time(summary: &Summary, trace: &[TraceRow]) -> Figure {
             Mark::Line(2),
             trace.iter().map(|r| (r.time_s, 100.0 * r.slip)).collect(),
         ),
+        Series::new(
+            "|RRSR - 0.5| (regulated)",
+            GREY.to_rgba(),
+            Mark::Line(1),
+            trace.iter().map(|r| (r.time_s, 100.0 * r.rrsr_slip)).collect(),
+        ),
     ];
     panels.push(Panel {
         x_desc: Some(TIME_DESC.to_string()),
@@ -1168,24 +1174,24 @@ fn two_cumulative(a: Solved<'_>, b: Solved<'_>, f: impl Fn(&TraceRow) -> f64) ->
 
 fn compare_slip(vsc: Solved<'_>, conc: Solved<'_>) -> Figure {
     let x_range = time_range(&[vsc.1, conc.1]);
-    let slip = two_lines(vsc, conc, |r| 100.0 * r.slip, 1);
-    let cum = two_cumulative(vsc, conc, |r| r.slip);
+    let slip = two_lines(vsc, conc, |r| 100.0 * r.rrsr_slip, 1);
+    let cum = two_cumulative(vsc, conc, |r| r.rrsr_slip);
     Figure {
         title: format!(
             "Wheel slip on {}: VSC only vs concurrent (thesis Fig. 3.8)",
             cycle_of(&[vsc, conc])
         ),
         footnote: vec![format!(
-            "Mean |slip| of both axles per 1 s step. Mean over speed > 1 m/s: VSC only {:.3} %, \
-             concurrent {:.3} %.",
-            vsc.0.mean_slip_pct, conc.0.mean_slip_pct
+            "Regulated slip |RRSR - 0.5| (thesis eq. 2.16) per 1 s step. Mean over speed > 1 m/s: \
+             VSC only {:.4} %, concurrent {:.4} %.",
+            vsc.0.mean_rrsr_slip_pct, conc.0.mean_rrsr_slip_pct
         )],
         height: 900,
         panels: vec![
             speed_panel(vsc.1, x_range.clone()),
             Panel {
                 x_desc: None,
-                y_desc: "mean |slip| (%)".to_string(),
+                y_desc: "|RRSR - 0.5| (%)".to_string(),
                 y_range: room(range_of(series_values(&slip), &[0.0], 0.05), 0.25, 0.0),
                 x_range: x_range.clone(),
                 series: slip,
@@ -1196,7 +1202,7 @@ fn compare_slip(vsc: Solved<'_>, conc: Solved<'_>) -> Figure {
             },
             Panel {
                 x_desc: Some(TIME_DESC.to_string()),
-                y_desc: "∫ |slip| dt (s)".to_string(),
+                y_desc: "∫ |RRSR - 0.5| dt (s)".to_string(),
                 y_range: range_of(series_values(&cum), &[0.0], 0.05),
                 x_range,
                 series: cum,

@@ -4,19 +4,20 @@
 use std::time::Instant;
 
 use hev_dp::{BoundaryMethod, Grid, Problem, Window};
-use hev_physics::Vehicle;
+use hev_physics::{Vehicle, driveline};
 use hev_physics::simplified::{self, Exogenous, SimplifiedState, SplitInput};
 use serde::{Deserialize, Serialize};
 
 use crate::thesis::{
-    ConcurrentModel, EmModel, ProblemKind, SocGridBattery, SplitModel, VscModel, trace_mode,
+    ConcurrentModel, EmModel, ProblemKind, SocGridBattery, SplitModel, VscHybridModel, VscModel,
+    battery_soc_next, trace_mode,
 };
 
 /// State and input ranges of the thesis's DP (eqs. 3.20, 3.24, 3.33; TSR as in SPEC 3).
 pub const SOC_RANGE: (f64, f64) = (0.4, 0.7);
 /// RRSR range.
 pub const RRSR_RANGE: (f64, f64) = (0.3, 0.7);
-/// Initial SOC. The thesis starts at 0.5 and ends in [0.5, 0.51] (3.4.2); the DP here is solved
+/// Default initial SOC. The thesis starts at 0.5 and ends in [0.5, 0.51] (3.4.2); the DP here is solved
 /// around 0.55 instead, the plant's and the co-simulation's default initial SOC (and the dpm
 /// example's), so the desired SOC the tables derive from the optimal traces is the one the
 /// vehicle actually runs at.
@@ -30,7 +31,8 @@ pub const RRSR_START: f64 = 0.5;
 /// is 0 on the whole final stage, and the slightest interpolation error reads as infeasible).
 /// The window is therefore widened symmetrically to [0.49, 0.51]; the final RRSR is 0.5 either way.
 pub const RRSR_FINAL: (f64, f64) = (0.49, 0.51);
-/// Default weight of slip in the concurrent cost: grams of fuel per unit mean slip and second.
+/// Default weight of slip in the concurrent cost: grams of fuel per unit regulated slip
+/// (|RRSR - 0.5|) and second.
 pub const DEFAULT_SLIP_WEIGHT_G: f64 = 20.0;
 /// Samples above this speed count for the mean slip (SPEC 9), m/s.
 pub const SLIP_METRIC_MIN_SPEED_M_PER_S: f64 = 1.0;
@@ -71,8 +73,12 @@ pub struct SolveConfig {
     pub cycle_name: String,
     /// Exogenous data per stage.
     pub exo: Vec<Exogenous>,
-    /// Slip weight of the concurrent cost, g per unit mean slip and second.
+    /// Slip weight of the concurrent cost, g per unit regulated slip and second.
     pub slip_weight_g: f64,
+    /// Initial SOC (the final window stays [`SOC_FINAL`]: a start away from it makes the optimum
+    /// charge or discharge on the way, which is what the rule extraction learns SOC-dependent
+    /// decisions from).
+    pub soc_start: f64,
     /// Grid sizes.
     pub grid: GridSizes,
     /// Boundary method; `None` = the default (line for one state, level set for two).
@@ -93,8 +99,11 @@ pub struct TraceRow {
     pub torque_demand_nm: f64,
     pub soc: f64,
     pub rrsr: f64,
-    /// Mean absolute slip of both axles over the step.
+    /// Mean absolute tyre slip of both axles over the step (SPEC 9's metric).
     pub slip: f64,
+    /// Regulated slip |RRSR - 0.5| over the step (thesis eq. 2.16): the quantity the VSC and
+    /// the DP cost use.
+    pub rrsr_slip: f64,
     pub slip_front: f64,
     pub slip_rear: f64,
     pub tsr: f64,
@@ -125,6 +134,8 @@ pub struct Summary {
     pub fuel_g: f64,
     pub fuel_l_per_100km: f64,
     pub mean_slip_pct: f64,
+    /// Mean of |RRSR - 0.5| x 100 over the steps above 1 m/s (the regulated slip).
+    pub mean_rrsr_slip_pct: f64,
     pub soc_start: f64,
     pub soc_end: f64,
     /// RRSR at the end (`None` for the EM problem, which has no RRSR state).
@@ -169,7 +180,7 @@ pub fn solve(cfg: &SolveConfig) -> anyhow::Result<SolveResult> {
                 .state_grids([soc_grid])
                 .input_grids([tsr_grid])
                 .stages(n)
-                .initial_state([SOC_START])
+                .initial_state([cfg.soc_start])
                 .final_window([Window::new(SOC_FINAL.0, SOC_FINAL.1)])
                 .boundary(boundary_m)
                 .progress(cfg.progress)
@@ -218,6 +229,48 @@ pub fn solve(cfg: &SolveConfig) -> anyhow::Result<SolveResult> {
             boundary = boundary_m;
             split = m;
         }
+        ProblemKind::VscHybrid => {
+            // The hybrid vehicle with its energy management held at the EM-only optimum: the
+            // stage's TSR is the EM optimum's, the split is free, the cost the regulated slip.
+            let em = solve(&SolveConfig {
+                problem: ProblemKind::Em,
+                progress: false,
+                ..cfg.clone()
+            })?;
+            let m = SplitModel::new(veh, cfg.exo.clone(), tsr_grid.values(), true, dt);
+            let tsr_index: Vec<usize> = em
+                .trace
+                .iter()
+                .map(|r| nearest_index(&m.tsr_values, r.tsr))
+                .collect();
+            let boundary_m = cfg.boundary.unwrap_or(BoundaryMethod::Line);
+            let problem = Problem::<1, 1>::builder()
+                .state_grids([rrsr_grid])
+                .input_grids([tsf_grid])
+                .stages(n)
+                .initial_state([RRSR_START])
+                .final_window([Window::new(RRSR_FINAL.0, RRSR_FINAL.1)])
+                .boundary(boundary_m)
+                .progress(cfg.progress)
+                .build()?;
+            let sol = problem.solve(&VscHybridModel {
+                split: &m,
+                tsr_index: &tsr_index,
+            })?;
+            inputs = (0..n)
+                .map(|k| [m.tsr_values[tsr_index[k]], sol.inputs[k][0]])
+                .collect::<Vec<_>>();
+            let rrsr: Vec<f64> = sol.states.iter().map(|x| x[0]).collect();
+            states = soc_along(&m, cfg.soc_start, &inputs, &tsr_index, &rrsr)
+                .into_iter()
+                .zip(&rrsr)
+                .map(|(soc, &r)| [soc, r])
+                .collect::<Vec<_>>();
+            stage_costs = sol.stage_costs.clone();
+            evaluations = sol.stats.evaluations() + em.summary.evaluations;
+            boundary = boundary_m;
+            split = m;
+        }
         ProblemKind::Concurrent => {
             let m = SplitModel::new(veh, cfg.exo.clone(), tsr_grid.values(), true, dt);
             let boundary_m = cfg.boundary.unwrap_or(BoundaryMethod::LevelSet);
@@ -225,7 +278,7 @@ pub fn solve(cfg: &SolveConfig) -> anyhow::Result<SolveResult> {
                 .state_grids([soc_grid, rrsr_grid])
                 .input_grids([tsr_grid, tsf_grid])
                 .stages(n)
-                .initial_state([SOC_START, RRSR_START])
+                .initial_state([cfg.soc_start, RRSR_START])
                 .final_window([
                     Window::new(SOC_FINAL.0, SOC_FINAL.1),
                     Window::new(RRSR_FINAL.0, RRSR_FINAL.1),
@@ -255,10 +308,12 @@ pub fn solve(cfg: &SolveConfig) -> anyhow::Result<SolveResult> {
         .iter()
         .filter(|r| r.speed_mps > SLIP_METRIC_MIN_SPEED_M_PER_S)
         .collect();
-    let mean_slip = moving.iter().map(|r| r.slip).sum::<f64>() / moving.len().max(1) as f64;
+    let mean_of = |f: fn(&TraceRow) -> f64| {
+        moving.iter().map(|r| f(r)).sum::<f64>() / moving.len().max(1) as f64
+    };
     let (cost_unit, slip_weight) = match cfg.problem {
         ProblemKind::Em => ("g", None),
-        ProblemKind::Vsc => ("s", None),
+        ProblemKind::Vsc | ProblemKind::VscHybrid => ("s", None),
         ProblemKind::Concurrent => ("g-equivalent", Some(cfg.slip_weight_g)),
     };
     let last = states.last().copied().unwrap_or([f64::NAN; 2]);
@@ -278,9 +333,14 @@ pub fn solve(cfg: &SolveConfig) -> anyhow::Result<SolveResult> {
         cost_unit: cost_unit.to_string(),
         fuel_g,
         fuel_l_per_100km: fuel_g / 1000.0 * veh.litres_per_kg() / (distance_m / 1e5),
-        mean_slip_pct: 100.0 * mean_slip,
+        mean_slip_pct: 100.0 * mean_of(|r| r.slip),
+        mean_rrsr_slip_pct: 100.0 * mean_of(|r| r.rrsr_slip),
         soc_start: trace.first().map(|r| r.soc).unwrap_or(f64::NAN),
-        soc_end: if last[0].is_nan() { SOC_START } else { last[0] },
+        soc_end: if last[0].is_nan() {
+            cfg.soc_start
+        } else {
+            last[0]
+        },
         rrsr_end: if last[1].is_nan() {
             None
         } else {
@@ -291,6 +351,34 @@ pub fn solve(cfg: &SolveConfig) -> anyhow::Result<SolveResult> {
         evaluations,
     };
     Ok(SolveResult { summary, trace })
+}
+
+fn nearest_index(values: &[f64], x: f64) -> usize {
+    (0..values.len())
+        .min_by(|&a, &b| (values[a] - x).abs().total_cmp(&(values[b] - x).abs()))
+        .unwrap_or(0)
+}
+
+/// SOC at the start of every stage along given inputs and RRSR states (the battery side run
+/// forward; an infeasible step holds the SOC).
+fn soc_along(
+    m: &SplitModel,
+    soc_start: f64,
+    inputs: &[[f64; 2]],
+    tsr_index: &[usize],
+    rrsr: &[f64],
+) -> Vec<f64> {
+    let mut soc = soc_start;
+    (0..inputs.len())
+        .map(|k| {
+            let at_start = soc;
+            let (_, split_mean) = m.split_response(k, inputs[k][1], rrsr[k]);
+            if let Some((_, p_batt, p_motor, _)) = m.lookup(k, tsr_index[k], split_mean) {
+                soc = battery_soc_next(&m.veh, soc, p_batt, p_motor, m.dt_s).unwrap_or(soc);
+            }
+            at_start
+        })
+        .collect()
 }
 
 /// The optimal trace: the DP's states and inputs per stage, its tabulated fuel and slip, and the
@@ -310,7 +398,7 @@ fn build_trace(
             let [tsr, tsf] = inputs[k];
             let [soc_state, rrsr_state] = states[k];
             let soc = if soc_state.is_nan() {
-                SOC_START
+                cfg.soc_start
             } else {
                 soc_state
             };
@@ -336,12 +424,12 @@ fn build_trace(
                 split.dt_s,
                 split.regen_enabled,
             );
-            let (fuel_g, battery_power, slip) = match table {
+            let (fuel_g, battery_power, rrsr_slip) = match table {
                 Some((f, p, _, s)) => (f, p, s),
                 None => (
                     exact.fuel_g,
                     exact.powertrain.battery_power_w,
-                    exact.mean_abs_slip,
+                    driveline::wheel_slip_from_rrsr(exact.wheel.rrsr).abs(),
                 ),
             };
             TraceRow {
@@ -353,7 +441,8 @@ fn build_trace(
                 torque_demand_nm: exact.torque_demand_nm,
                 soc,
                 rrsr,
-                slip,
+                slip: exact.mean_abs_slip,
+                rrsr_slip,
                 slip_front: exact.wheel.slip.0,
                 slip_rear: exact.wheel.slip.1,
                 tsr,
@@ -373,12 +462,12 @@ fn build_trace(
 /// Writes the trace as CSV.
 pub fn trace_csv(trace: &[TraceRow]) -> String {
     let mut s = String::from(
-        "time_s,speed_mps,accel_mps2,gear,mu,torque_demand_nm,soc,rrsr,slip,slip_front,slip_rear,tsr,tsf,split_mean,fuel_rate_g_per_s,mode,shaft_speed_rad_s,engine_torque_nm,motor_torque_nm,battery_power_w\n",
+        "time_s,speed_mps,accel_mps2,gear,mu,torque_demand_nm,soc,rrsr,slip,rrsr_slip,slip_front,slip_rear,tsr,tsf,split_mean,fuel_rate_g_per_s,mode,shaft_speed_rad_s,engine_torque_nm,motor_torque_nm,battery_power_w\n",
     );
     for r in trace {
         s.push_str(&format!(
-            "{},{:.4},{:.4},{},{:.3},{:.3},{:.6},{:.6},{:.7},{:.7},{:.7},{:.3},{:.3},{:.5},{:.6},{},{:.3},{:.3},{:.3},{:.1}\n",
-            r.time_s, r.speed_mps, r.accel_mps2, r.gear, r.mu, r.torque_demand_nm, r.soc, r.rrsr, r.slip, r.slip_front, r.slip_rear, r.tsr,
+            "{},{:.4},{:.4},{},{:.3},{:.3},{:.6},{:.6},{:.7},{:.7},{:.7},{:.7},{:.3},{:.3},{:.5},{:.6},{},{:.3},{:.3},{:.3},{:.1}\n",
+            r.time_s, r.speed_mps, r.accel_mps2, r.gear, r.mu, r.torque_demand_nm, r.soc, r.rrsr, r.slip, r.rrsr_slip, r.slip_front, r.slip_rear, r.tsr,
             r.tsf, r.split_mean, r.fuel_rate_g_per_s, r.mode, r.shaft_speed_rad_s, r.engine_torque_nm, r.motor_torque_nm, r.battery_power_w
         ));
     }

@@ -926,6 +926,7 @@ pub fn dp_bound(veh: &Vehicle, cycle: &Cycle, mu: f64, k_kg_per_j: f64) -> anyho
         cycle_name: cycle.name.clone(),
         exo,
         slip_weight_g: problems::DEFAULT_SLIP_WEIGHT_G,
+        soc_start: problems::SOC_START,
         grid: GridSizes::default(),
         boundary: None,
         progress: false,

@@ -3,9 +3,14 @@
 //!
 //! - EM only (eqs. 3.25-3.28): state SOC, input TSR, TSF fixed at the static load split, cost fuel;
 //! - VSC only (eqs. 3.34-3.37): engine-only vehicle (no regeneration), state RRSR, input TSF,
-//!   cost the mean absolute wheel slip;
+//!   cost the regulated wheel slip |RRSR - 0.5| (thesis eq. 2.16);
 //! - concurrent (eqs. 3.18-3.20): states (SOC, RRSR), inputs (TSR, TSF), cost fuel plus
-//!   `slip_weight_g` grams per unit of mean slip and second.
+//!   `slip_weight_g` grams per unit of regulated slip and second.
+//!
+//! The regulated slip is eq. 2.16's RRSR - 0.5, the quantity the controller's VSC regulates and
+//! compares with `slip_cr` (docs/controller.md, "One slip quantity"). It vanishes where both axles
+//! slip alike, which is also where the tyres' slip power loss for a given traction force is least,
+//! so the slip term and the fuel term of the concurrent cost pull the split the same way.
 //!
 //! Everything that depends only on the stage and the inputs (the split model) is computed once,
 //! for all stages in parallel, on a grid of realised front shares K: the wheel side (per K) and the
@@ -38,6 +43,11 @@ pub enum ProblemKind {
     Vsc,
     /// Both, concurrently.
     Concurrent,
+    /// Vehicle stability on the hybrid vehicle, its energy management held at the EM-only
+    /// optimum (so "concurrent against VSC only" compares one vehicle).
+    #[value(name = "vsc_hybrid")]
+    #[serde(rename = "vsc_hybrid")]
+    VscHybrid,
 }
 
 impl ProblemKind {
@@ -47,6 +57,7 @@ impl ProblemKind {
             Self::Em => "em",
             Self::Vsc => "vsc",
             Self::Concurrent => "concurrent",
+            Self::VscHybrid => "vsc_hybrid",
         }
     }
 }
@@ -66,8 +77,8 @@ pub struct StageTables {
     pub battery_power_w: Vec<f64>,
     /// Motor electric power, W.
     pub motor_power_w: Vec<f64>,
-    /// Mean absolute slip.
-    pub slip: Vec<f64>,
+    /// Regulated slip |RRSR - 0.5| at the realised split (thesis eq. 2.16).
+    pub rrsr_slip: Vec<f64>,
     /// Feasible (wheel and powertrain side).
     pub feasible: Vec<bool>,
 }
@@ -174,7 +185,8 @@ impl SplitModel {
     }
 
     /// Interpolated split-model values of stage `k`, TSR index `t`, at realised split `split`:
-    /// (fuel g, battery power W, motor power W, mean slip), or `None` when infeasible.
+    /// (fuel g, battery power W, motor power W, regulated slip |RRSR - 0.5|), or `None` when
+    /// infeasible.
     #[inline]
     pub fn lookup(&self, k: usize, t: usize, split: f64) -> Option<(f64, f64, f64, f64)> {
         let st = &self.stages[k];
@@ -198,11 +210,12 @@ impl SplitModel {
             lerp(&st.fuel_g),
             lerp(&st.battery_power_w),
             lerp(&st.motor_power_w),
-            lerp(&st.slip),
+            lerp(&st.rrsr_slip),
         ))
     }
 
-    /// One transition of the tabulated model: `(next soc, next rrsr, fuel g, mean slip)` or `None`.
+    /// One transition of the tabulated model: `(next soc, next rrsr, fuel g, regulated slip)` or
+    /// `None`.
     pub fn transition(
         &self,
         k: usize,
@@ -264,7 +277,7 @@ fn tabulate_stage(
         fuel_g: vec![0.0; n],
         battery_power_w: vec![0.0; n],
         motor_power_w: vec![0.0; n],
-        slip: vec![0.0; n],
+        rrsr_slip: vec![0.0; n],
         feasible: vec![false; n],
     };
     let charge_max = veh.params.battery.charge_power_max_w;
@@ -313,7 +326,7 @@ fn tabulate_stage(
             st.fuel_g[i] = pt.fuel_rate_g_per_s * dt_s;
             st.battery_power_w[i] = pt.battery_power_w;
             st.motor_power_w[i] = pt.motor_electric_power_w;
-            st.slip[i] = ws.mean_abs_slip();
+            st.rrsr_slip[i] = driveline::wheel_slip_from_rrsr(ws.rrsr).abs();
         }
     }
     // Off traction, TSR only says whether the engine runs: every positive TSR gives the same
@@ -392,28 +405,63 @@ impl Model<1, 1> for VscModel<'_> {
         row: Row<'_, 1>,
         out: &mut RowOut<'_, 1>,
     ) {
-        let tsf = u.value[0];
-        for (i, &rrsr) in row.x0.iter().enumerate() {
-            let (split_end, split_mean) = self.split.split_response(k, tsf, rrsr);
-            match self.split.lookup(k, 0, split_mean) {
-                Some((_, _, _, slip)) => {
-                    out.next[0][i] = self.split.rrsr_next(k, split_end);
-                    out.cost[i] = slip * self.split.dt_s;
-                }
-                None => {
-                    out.next[0][i] = rrsr;
-                    out.cost[i] = f64::INFINITY;
-                }
+        rrsr_slip_row(self.split, k, 0, u.value[0], row, out);
+    }
+}
+
+/// The hybrid VSC-only problem: x = RRSR, u = TSF, the TSR of each stage given (the EM-only
+/// optimum's), regeneration on.
+pub struct VscHybridModel<'a> {
+    /// Tabulated split model over the whole TSR grid.
+    pub split: &'a SplitModel,
+    /// TSR grid index of every stage.
+    pub tsr_index: &'a [usize],
+}
+
+impl Model<1, 1> for VscHybridModel<'_> {
+    type Stage = ();
+    fn prepare(&self, _k: usize, _inputs: &InputSet<1>) {}
+    fn eval_row(
+        &self,
+        _: &(),
+        k: usize,
+        u: InputRef<'_, 1>,
+        row: Row<'_, 1>,
+        out: &mut RowOut<'_, 1>,
+    ) {
+        rrsr_slip_row(self.split, k, self.tsr_index[k], u.value[0], row, out);
+    }
+}
+
+/// One row of a VSC problem at TSR index `t`: next RRSR and the regulated slip as the cost.
+fn rrsr_slip_row(
+    split: &SplitModel,
+    k: usize,
+    t: usize,
+    tsf: f64,
+    row: Row<'_, 1>,
+    out: &mut RowOut<'_, 1>,
+) {
+    for (i, &rrsr) in row.x0.iter().enumerate() {
+        let (split_end, split_mean) = split.split_response(k, tsf, rrsr);
+        match split.lookup(k, t, split_mean) {
+            Some((_, _, _, slip)) => {
+                out.next[0][i] = split.rrsr_next(k, split_end);
+                out.cost[i] = slip * split.dt_s;
+            }
+            None => {
+                out.next[0][i] = rrsr;
+                out.cost[i] = f64::INFINITY;
             }
         }
     }
 }
 
-/// The concurrent problem: x = (SOC, RRSR), u = (TSR, TSF), cost fuel + weight x slip.
+/// The concurrent problem: x = (SOC, RRSR), u = (TSR, TSF), cost fuel + weight x regulated slip.
 pub struct ConcurrentModel<'a> {
     /// Tabulated split model (TSR grid = input dimension 0).
     pub split: &'a SplitModel,
-    /// Grams of fuel one unit of mean slip for one second costs.
+    /// Grams of fuel one unit of regulated slip for one second costs.
     pub slip_weight_g: f64,
     /// Battery open-circuit voltage and resistances on the SOC grid (the backward pass's rows).
     pub soc_grid: SocGridBattery,

@@ -31,6 +31,7 @@ fn config(
         cycle_name: cycle.name.clone(),
         exo,
         slip_weight_g: problems::DEFAULT_SLIP_WEIGHT_G,
+        soc_start: problems::SOC_START,
         grid,
         boundary,
         progress: false,
@@ -135,6 +136,7 @@ fn infeasible_cycle_is_a_clear_error_not_nan() {
             cycle_name: cycle.name.clone(),
             exo: exo.clone(),
             slip_weight_g: 20.0,
+            soc_start: problems::SOC_START,
             grid: GridSizes {
                 soc: 61,
                 rrsr: 41,
