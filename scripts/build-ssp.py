@@ -34,7 +34,7 @@ DIST = ROOT / "dist"
 
 #: Plant outputs the controller reads (same names on both sides).
 PLANT_TO_CONTROLLER = ("torque_demand", "soc", "vehicle_speed", "wheel_speed_front",
-                       "wheel_speed_rear", "slip_front", "slip_rear")
+                       "wheel_speed_rear", "slip_front", "slip_rear", "rrsr")
 #: Controller outputs the plant reads (same names on both sides).
 CONTROLLER_TO_PLANT = ("tsr", "tsf", "regen_enable", "torque_reduction")
 #: Parameters exposed as connectors with a default value in the system's parameter set.

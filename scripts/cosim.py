@@ -94,7 +94,7 @@ STRATEGIES: tuple[str, ...] = ("baseline", "em_only", "vsc_only", "concurrent", 
 #: Plant outputs read by the controller, in the order of the controller's inputs of the same names.
 PLANT_TO_CONTROLLER: tuple[str, ...] = (
     "vehicle_speed", "slip_front", "slip_rear", "torque_demand", "soc",
-    "wheel_speed_front", "wheel_speed_rear",
+    "wheel_speed_front", "wheel_speed_rear", "rrsr",
 )
 #: Controller Real outputs: the first three drive the plant inputs of the same names.
 CONTROLLER_REAL_OUTPUTS: tuple[str, ...] = (

@@ -14,18 +14,27 @@ following step.</p>
 <li><b>0 baseline</b>: a rule-based, charge-sustaining controller: electric drive at low wheel
 power (engine start/stop with hysteresis), engine load-point shift towards <code>soc_target</code>,
 motor assist at high power, engine off and regeneration when braking, static front share.</li>
-<li><b>1 EM only</b>: thesis Table 4.1 on SOC<sub>diff</sub> = SOC - SOC<sub>desired</sub>(T<sub>dem</sub>)
-from the 1-D table: normal mode within <code>soc_diff_cr</code>, charging mode below it,
-discharging mode and mechanical braking above it. The energy manager runs every
+<li><b>1 EM only</b>: thesis Table 4.1 on SOC<sub>diff</sub> = SOC - SOC<sub>desired</sub> from the
+EM-only DP's table: normal mode within <code>soc_diff_cr</code>, charging mode below it,
+discharging mode and mechanical braking above it. In the normal mode the engine runs where the
+EM-only DP ran it (its engine-on share over wheel power, speed and SOC, with
+<code>em_hysteresis</code>), at the DP's TSR. The energy manager runs every
 <code>em_period_s</code>, slower than the stability controller (thesis 5.2.1).</li>
-<li><b>2 VSC only</b>: a PI controller on the slip error against slip<sub>desired</sub>(T<sub>dem</sub>)
-from the 1-D table moves the front share towards the axle that slips less, and above
-<code>slip_cr</code> reduces the traction torque.</li>
-<li><b>3 concurrent</b>: the 2-D tables (desired slip by torque demand and SOC, desired SOC by
-torque demand and slip), the thresholds <code>soc_diff_cr1</code> (slip above <code>slip_cr</code>)
-and <code>soc_diff_cr2</code> (slip below) (thesis Figs. 4.9, 4.10), and the cross rules of thesis
-4.3: a torque reduction while the engine drives alone switches to electric drive, and high slip
-while braking enables regeneration even in mechanical-braking mode.</li>
+<li><b>2 VSC only</b>: the split starts from the hybrid VSC-only DP's optimal TSF
+(<code>tsf_desired</code>), and a PI on the regulated slip |RRSR - 0.5| (thesis eq. 2.16) beyond
+the DP's <code>slip_desired</code> corrects it in the direction the DP's split model moves RRSR
+(more front torque in traction when the rear spins faster, the reverse when braking); above
+<code>slip_cr</code> it reduces the traction torque.</li>
+<li><b>3 concurrent</b>: the concurrent DP's rules (desired SOC by torque demand and slip,
+desired slip by torque demand and SOC, its split, engine-on share and TSR), the thresholds
+<code>soc_diff_cr1</code> (regulated slip above <code>slip_cr</code>) and <code>soc_diff_cr2</code>
+(thesis Figs. 4.9, 4.10), and the cross rules of thesis 4.3: a torque reduction while the engine
+carries the demand switches to electric drive, and high slip while braking enables regeneration
+even in mechanical-braking mode.</li>
+<li><b>4 stochastic DP</b>: the time-invariant policy of a stochastic DP on a Markov model of the
+driver (thesis 5.2.2), TSR by wheel power demand, SOC and speed; static split.</li>
+<li><b>5 concurrent with the stochastic-DP energy manager</b>: strategy 4's TSR, strategy 3's
+stability controller and cross rules.</li>
 </ul>
 <h2>Tables</h2>
 <p>The DP-derived tables are read at <code>fmi2Instantiate</code> from
@@ -34,5 +43,8 @@ file makes instantiation fail with a log line naming the file and the problem. T
 <code>tables_file</code> may name another file, absolute or relative to the resources folder, read
 at <code>fmi2ExitInitializationMode</code>. <code>tables_provenance</code> tells where the loaded
 tables came from. The format is described in the project's <code>docs/tables.md</code>.</p>
+<p>The thresholds and gains were tuned for this plant on training cycles (the project's
+<code>docs/controller.md</code>); <code>rule_set = 1</code> replaces the four thresholds by the
+thesis's Table 4.2. <code>rule_active_*</code> report how long each rule's condition held.</p>
 <p>Thresholds and gains are tunable: they may be changed between communication steps. NaN,
 infinite and out-of-range values are rejected with fmi2Error and a log line.</p>"#;

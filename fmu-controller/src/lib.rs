@@ -18,7 +18,7 @@ use fmi2_export::{
 };
 use hev_control::{
     ControllerInputs, ControllerOutputs, ControllerParams, ControllerState, ControllerTables,
-    EmMode, SdpPolicy, Strategy, controller_step,
+    EmMode, RuleSet, SdpPolicy, Strategy, controller_step,
 };
 use hev_tables::TableSet;
 use serde::{Deserialize, Serialize};
@@ -38,17 +38,20 @@ pub mod vr {
     pub const WHEEL_SPEED_REAR: u32 = 104;
     pub const SLIP_FRONT: u32 = 105;
     pub const SLIP_REAR: u32 = 106;
+    pub const RRSR: u32 = 107;
     // Real outputs
     pub const TSR: u32 = 200;
     pub const TSF: u32 = 201;
     pub const TORQUE_REDUCTION: u32 = 202;
     pub const SOC_DESIRED: u32 = 203;
     pub const SLIP_DESIRED: u32 = 204;
+    pub const TSF_DESIRED: u32 = 205;
     pub const TIME: u32 = 999;
     // Integer
     pub const STRATEGY: u32 = 0;
     pub const MODE: u32 = 1;
     pub const EM_MODE: u32 = 2;
+    pub const RULE_SET: u32 = 3;
     // Boolean
     pub const REGEN_ENABLE: u32 = 0;
     // String
@@ -63,8 +66,13 @@ pub mod vr {
 macro_rules! controller_table {
     (
         parameters { $($pvr:literal $name:ident $var:ident $unit:literal [$min:expr, $max:expr] $desc:literal;)* }
+        rules { $($rvr:literal $rule:ident $rdesc:literal;)* }
         others [ $($other:expr,)* ]
     ) => {
+        /// The rules' active-time outputs, `rule_active_<rule>`, in `hev_control::RULES` order
+        /// (a test checks the order).
+        pub const RULE_OUTPUTS: &[&str] = &[$(concat!("rule_active_", stringify!($rule)),)*];
+
         /// The variable table: the one source of the model description.
         pub static VARIABLES: &[Variable] = &[
             $(
@@ -75,8 +83,17 @@ macro_rules! controller_table {
                     .range($min, $max)
                     .describe($desc),
             )*
+            $(
+                Variable::real(concat!("rule_active_", stringify!($rule)), $rvr)
+                    .output()
+                    .unit("s")
+                    .describe($rdesc),
+            )*
             $($other,)*
         ];
+
+        /// Value references of the rules' outputs, in `RULE_OUTPUTS` order.
+        pub const RULE_VRS: &[u32] = &[$($rvr,)*];
 
         fn parameter_value(p: &ControllerParams, vr: u32) -> Option<f64> {
             match vr {
@@ -96,15 +113,15 @@ macro_rules! controller_table {
 
 controller_table! {
     parameters {
-        0 soc_diff_cr Tunable "1" [0.0, 1.0] "EM-only threshold on |SOC - SOC_desired| (thesis Table 4.2)";
-        1 soc_diff_cr1 Tunable "1" [0.0, 1.0] "concurrent threshold while the wheel slip is above slip_cr (thesis Table 4.2)";
-        2 soc_diff_cr2 Tunable "1" [0.0, 1.0] "concurrent threshold while the wheel slip is at or below slip_cr (thesis Table 4.2)";
-        3 slip_cr Tunable "1" [0.0, 1.0] "critical wheel slip (thesis Table 4.2)";
+        0 soc_diff_cr Tunable "1" [0.0, 1.0] "EM-only threshold on |SOC - SOC_desired| (thesis Table 4.2's role; tuned, rule_set 1 for the thesis's)";
+        1 soc_diff_cr1 Tunable "1" [0.0, 1.0] "concurrent threshold while the regulated slip is above slip_cr";
+        2 soc_diff_cr2 Tunable "1" [0.0, 1.0] "concurrent threshold while the regulated slip is at or below slip_cr";
+        3 slip_cr Tunable "1" [0.0, 1.0] "critical regulated slip |RRSR - 0.5| (thesis eq. 2.16): above it the VSC reduces traction torque";
         4 em_period_s Fixed "s" [1e-3, 3600.0] "period of the energy-management task (slower than the stability controller)";
-        5 vsc_kp Tunable "1" [0.0, 1e4] "stability controller: TSF shift per unit slip error";
-        6 vsc_ki Tunable "1/s" [0.0, 1e5] "stability controller: TSF shift per unit slip error and second";
-        7 vsc_max_shift Tunable "1" [0.0, 1.0] "largest TSF shift away from the static split";
-        8 torque_reduction_gain Tunable "1" [0.0, 1e4] "traction torque reduction per unit slip above slip_cr";
+        5 vsc_kp Tunable "1" [0.0, 1e4] "stability controller: TSF shift per unit regulated-slip error";
+        6 vsc_ki Tunable "1/s" [0.0, 1e5] "stability controller: TSF shift per unit regulated-slip error and second";
+        7 vsc_max_shift Tunable "1" [0.0, 1.0] "largest TSF shift away from the DP's split";
+        8 torque_reduction_gain Tunable "1" [0.0, 1e4] "traction torque reduction per unit regulated slip above slip_cr";
         9 torque_reduction_max Tunable "1" [0.0, 1.0] "largest traction torque reduction (share of the demand)";
         10 static_tsf Tunable "1" [0.0, 1.0] "front share when no stability control acts (static axle load share)";
         11 soc_target Tunable "1" [0.0, 1.0] "SOC the baseline sustains";
@@ -123,14 +140,29 @@ controller_table! {
         21 tsr_shift_max Tunable "1" [1.0, 2.0] "largest TSR of the load-point shift";
         22 charging_mode_tsr Tunable "1" [1.0, 2.0] "TSR in the energy manager's charging mode";
         23 discharge_ev_power_w Tunable "W" [0.0, 1e6] "wheel power the motor alone covers in the discharging mode";
+        27 em_hysteresis Tunable "1" [0.0, 0.45] "EM's DP rules: the engine starts where the interpolated engine-on share of the DP's steps reaches 0.5 + this and stops at 0.5 - this";
+    }
+    rules {
+        300 em_charging "time the energy manager was in its charging mode (thesis Table 4.1)";
+        301 em_discharging "time the energy manager was in its discharging mode (thesis Table 4.1)";
+        302 mechanical_braking "time spent braking with regeneration disabled by the discharging mode";
+        303 cr1_high_slip "concurrent: time the regulated slip was above slip_cr, so the energy manager compared with soc_diff_cr1";
+        304 torque_reduction "time the stability controller reduced the traction torque";
+        305 cross_ev "concurrent cross rule: time a torque reduction switched an engine-only drive to the motor";
+        306 cross_regen "concurrent cross rule: time high slip while braking enabled regeneration";
     }
     others [
         Variable::real("time", vr::TIME).independent().unit("s").describe("simulation time"),
         Variable::integer("strategy", vr::STRATEGY)
             .parameter(Variability::Fixed)
             .start_integer(0)
-            .integer_range(0, 4)
-            .describe("0 baseline, 1 EM only, 2 VSC only, 3 concurrent, 4 stochastic-DP policy"),
+            .integer_range(0, 5)
+            .describe("0 baseline, 1 EM only, 2 VSC only, 3 concurrent, 4 stochastic-DP policy, 5 concurrent with the stochastic-DP energy manager"),
+        Variable::integer("rule_set", vr::RULE_SET)
+            .parameter(Variability::Fixed)
+            .start_integer(0)
+            .integer_range(0, 1)
+            .describe("thresholds: 0 the tuned parameters, 1 the thesis's (Table 4.2: 0.15, 0.15, 0.13, 0.03)"),
         Variable::string("tables_file", vr::TABLES_FILE)
             .parameter(Variability::Fixed)
             .start_string(DEFAULT_TABLES_FILE)
@@ -152,12 +184,14 @@ controller_table! {
         Variable::real("wheel_speed_rear", vr::WHEEL_SPEED_REAR).input().start_real(0.0).unit("rad/s").range(-50.0, 1000.0).describe("rear axle speed"),
         Variable::real("slip_front", vr::SLIP_FRONT).input().start_real(0.0).unit("1").range(-1.0, 10.0).describe("front axle longitudinal slip"),
         Variable::real("slip_rear", vr::SLIP_REAR).input().start_real(0.0).unit("1").range(-1.0, 10.0).describe("rear axle longitudinal slip"),
+        Variable::real("rrsr", vr::RRSR).input().start_real(0.5).unit("1").range(-10.0, 10.0).describe("rear rotational speed ratio (thesis eq. 2.15); the regulated slip is |RRSR - 0.5|"),
         Variable::real("tsr", vr::TSR).output().unit("1").describe("torque split ratio: engine torque / total torque at the wheels (thesis 3.29)"),
         Variable::real("tsf", vr::TSF).output().unit("1").describe("torque split factor: front axle torque / total axle torque (thesis 3.38)"),
         Variable::boolean("regen_enable", vr::REGEN_ENABLE).output().describe("regenerative braking allowed"),
         Variable::real("torque_reduction", vr::TORQUE_REDUCTION).output().unit("1").describe("share of the traction demand removed by the stability controller"),
         Variable::real("soc_desired", vr::SOC_DESIRED).output().unit("1").describe("desired SOC from the DP tables"),
-        Variable::real("slip_desired", vr::SLIP_DESIRED).output().unit("1").describe("desired wheel slip from the DP tables"),
+        Variable::real("slip_desired", vr::SLIP_DESIRED).output().unit("1").describe("desired regulated slip |RRSR - 0.5| from the DP tables"),
+        Variable::real("tsf_desired", vr::TSF_DESIRED).output().unit("1").describe("the DP's front share from the tables, which the stability controller corrects"),
         Variable::integer("mode", vr::MODE).output().describe("0 standstill, 1 motor only, 2 torque assist, 3 engine only, 4 charging, 5 regenerative braking, 6 mechanical braking"),
         Variable::integer("em_mode", vr::EM_MODE).output().describe("energy manager's mode (thesis Table 4.1): 0 normal, 1 charging, 2 discharging"),
     ]
@@ -192,6 +226,7 @@ pub static INFO: ModelInfo = ModelInfo {
 pub struct HevController {
     params: ControllerParams,
     strategy_code: i32,
+    rule_set_code: i32,
     resource_dir: Option<PathBuf>,
     tables_file: String,
     sdp_policy_file: String,
@@ -273,16 +308,14 @@ impl FmuModel for HevController {
         let mut model = Self {
             params,
             strategy_code: Strategy::Baseline as i32,
+            rule_set_code: RuleSet::Tuned as i32,
             resource_dir: ctx.resource_dir().map(Path::to_path_buf),
             tables_file: DEFAULT_TABLES_FILE.to_string(),
             sdp_policy_file: DEFAULT_SDP_POLICY_FILE.to_string(),
             tables: None,
             tables_error: None,
             state: ControllerState::new(&params),
-            inputs: ControllerInputs {
-                soc: 0.55,
-                ..Default::default()
-            },
+            inputs: ControllerInputs::default(),
             outputs: ControllerOutputs {
                 tsr: 0.0,
                 tsf: params.static_tsf,
@@ -290,6 +323,7 @@ impl FmuModel for HevController {
                 torque_reduction: 0.0,
                 soc_desired: params.soc_target,
                 slip_desired: 0.0,
+                tsf_desired: params.static_tsf,
                 mode: 0,
                 em_mode: EmMode::Normal,
             },
@@ -313,6 +347,8 @@ impl FmuModel for HevController {
         let strategy =
             Strategy::try_from(self.strategy_code).map_err(|e| FmuError::error(e.to_string()))?;
         self.params.strategy = strategy;
+        self.params.rule_set =
+            RuleSet::try_from(self.rule_set_code).map_err(|e| FmuError::error(e.to_string()))?;
         self.params_valid = false;
         self.params
             .validate()
@@ -370,12 +406,17 @@ impl FmuModel for HevController {
             vr::WHEEL_SPEED_REAR => i.wheel_speed_rear_rad_s,
             vr::SLIP_FRONT => i.slip_front,
             vr::SLIP_REAR => i.slip_rear,
+            vr::RRSR => i.rrsr,
             vr::TSR => o.tsr,
             vr::TSF => o.tsf,
             vr::TORQUE_REDUCTION => o.torque_reduction,
             vr::SOC_DESIRED => o.soc_desired,
             vr::SLIP_DESIRED => o.slip_desired,
-            _ => return Err(FmuError::unknown_value_reference("Real", vr)),
+            vr::TSF_DESIRED => o.tsf_desired,
+            _ => match RULE_VRS.iter().position(|&r| r == vr) {
+                Some(i) => self.state.rule_active_s[i],
+                None => return Err(FmuError::unknown_value_reference("Real", vr)),
+            },
         })
     }
 
@@ -394,6 +435,7 @@ impl FmuModel for HevController {
             vr::WHEEL_SPEED_REAR => i.wheel_speed_rear_rad_s = value,
             vr::SLIP_FRONT => i.slip_front = value,
             vr::SLIP_REAR => i.slip_rear = value,
+            vr::RRSR => i.rrsr = value,
             _ => return Err(FmuError::unknown_value_reference("Real", vr)),
         }
         Ok(())
@@ -402,6 +444,7 @@ impl FmuModel for HevController {
     fn get_integer(&self, vr: u32) -> Result<i32, FmuError> {
         match vr {
             vr::STRATEGY => Ok(self.strategy_code),
+            vr::RULE_SET => Ok(self.rule_set_code),
             vr::MODE => Ok(self.outputs.mode),
             vr::EM_MODE => Ok(self.outputs.em_mode as i32),
             _ => Err(FmuError::unknown_value_reference("Integer", vr)),
@@ -410,11 +453,16 @@ impl FmuModel for HevController {
 
     fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), FmuError> {
         match vr {
-            vr::STRATEGY => {
+            vr::STRATEGY | vr::RULE_SET => {
                 let v = INFO
                     .variable(BaseType::Integer, vr)
                     .ok_or_else(|| FmuError::unknown_value_reference("Integer", vr))?;
-                self.strategy_code = check_integer_value(v, value)?;
+                let checked = check_integer_value(v, value)?;
+                if vr == vr::STRATEGY {
+                    self.strategy_code = checked;
+                } else {
+                    self.rule_set_code = checked;
+                }
                 Ok(())
             }
             _ => Err(FmuError::unknown_value_reference("Integer", vr)),

@@ -36,3 +36,33 @@ fn variable_table_is_valid_and_names_are_unique() {
     names.dedup();
     assert_eq!(before, names.len());
 }
+
+#[test]
+fn the_rule_outputs_are_the_controllers_rules_in_order() {
+    let expected: Vec<String> = hev_control::RULES
+        .iter()
+        .map(|r| format!("rule_active_{r}"))
+        .collect();
+    assert_eq!(hev_controller_fmu::RULE_OUTPUTS, expected.as_slice());
+    assert_eq!(hev_controller_fmu::RULE_VRS.len(), expected.len());
+}
+
+#[test]
+fn the_strategy_range_and_description_cover_every_strategy() {
+    let v = INFO
+        .variables
+        .iter()
+        .find(|v| v.name == "strategy")
+        .expect("strategy");
+    let description = v.description.expect("described");
+    for s in hev_control::Strategy::ALL {
+        assert!(
+            description.contains(&format!("{} ", s as i32)),
+            "{description}: {s:?}"
+        );
+    }
+    assert_eq!(
+        hev_control::Strategy::try_from(hev_control::Strategy::ALL.len() as i32).is_err(),
+        true
+    );
+}

@@ -21,10 +21,13 @@ mod sdp;
 mod strategy;
 mod tables;
 
-pub use sdp::{AXIS_VEHICLE_SPEED, AXIS_WHEEL_POWER, SDP_AXES, SDP_TSR_TABLE, SdpPolicy};
+pub use sdp::{SDP_AXES, SDP_TSR_TABLE, SdpPolicy};
 
 pub use strategy::{
     ControllerInputs, ControllerOutputs, ControllerParams, ControllerState, EmMode, ParamsError,
-    Strategy, controller_step, modes,
+    RULES, RuleSet, Strategy, Thresholds, controller_step, modes,
 };
-pub use tables::{AXIS_SLIP, AXIS_SOC, AXIS_TORQUE_DEMAND, ControllerTables, TablesError};
+pub use tables::{
+    AXIS_SLIP, AXIS_SOC, AXIS_TORQUE_DEMAND, AXIS_VEHICLE_SPEED, AXIS_WHEEL_POWER,
+    ControllerTables, EmRules, SIGNAL_AXES, SignalTable, Signals, TablesError, VscRules, names,
+};

@@ -14,14 +14,10 @@
 use hev_tables::{Table, TableSet};
 use serde::{Deserialize, Serialize};
 
-use crate::tables::TablesError;
+use crate::tables::{AXIS_VEHICLE_SPEED, AXIS_WHEEL_POWER, TablesError};
 
 /// Name of the optimal-TSR table.
 pub const SDP_TSR_TABLE: &str = "tsr_policy_by_power_soc_speed";
-/// Axis of the wheel power demand, W.
-pub const AXIS_WHEEL_POWER: &str = "wheel_power_demand";
-/// Axis of the vehicle speed, m/s.
-pub const AXIS_VEHICLE_SPEED: &str = "vehicle_speed";
 /// The axes of the table, in order.
 pub const SDP_AXES: [&str; 3] = [
     AXIS_WHEEL_POWER,
@@ -108,15 +104,21 @@ impl SdpPolicy {
         hysteresis: f64,
     ) -> (f64, bool) {
         let f = self.engine_share(power_w, soc, speed_m_per_s);
-        let on = if engine_on {
-            f > 0.5 - hysteresis
-        } else {
-            f >= 0.5 + hysteresis
-        };
-        if on {
+        if engine_runs(f, engine_on, hysteresis) {
             (self.running_tsr(power_w, soc, speed_m_per_s), true)
         } else {
             (0.0, false)
         }
+    }
+}
+
+/// Whether the engine runs for an interpolated engine-on share `f` of the rule's grid points,
+/// given whether it runs now: it starts at `f >= 0.5 + hysteresis` and stops at
+/// `f <= 0.5 - hysteresis`, so a share hovering at the edge does not chatter.
+pub(crate) fn engine_runs(f: f64, engine_on: bool, hysteresis: f64) -> bool {
+    if engine_on {
+        f > 0.5 - hysteresis
+    } else {
+        f >= 0.5 + hysteresis
     }
 }

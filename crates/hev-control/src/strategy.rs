@@ -2,7 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::tables::ControllerTables;
+use crate::sdp::engine_runs;
+use crate::tables::{ControllerTables, EmRules, Signals, VscRules};
 
 /// Operating-mode codes of the `mode` output (the powertrain modes of thesis Table 3.1, plus rest
 /// and braking).
@@ -29,39 +30,154 @@ pub mod modes {
 pub enum Strategy {
     /// Rule-based charge-sustaining controller.
     Baseline = 0,
-    /// Energy management only (thesis Table 4.1).
+    /// Energy management only (thesis Table 4.1 with the EM-only DP's rules).
     EmOnly = 1,
-    /// Vehicle stability control only.
+    /// Vehicle stability control only (the hybrid VSC-only DP's split and slip).
     VscOnly = 2,
-    /// Concurrent EM and VSC (thesis 4.3).
+    /// Concurrent EM and VSC (thesis 4.3, the concurrent DP's rules).
     Concurrent = 3,
     /// The stochastic-DP policy (thesis 5.2.2).
     Sdp = 4,
+    /// The stochastic-DP policy's energy management with the concurrent stability controller
+    /// and cross rules.
+    ConcurrentSdp = 5,
+}
+
+impl Strategy {
+    /// Every strategy, in the order of its code.
+    pub const ALL: [Strategy; 6] = [
+        Self::Baseline,
+        Self::EmOnly,
+        Self::VscOnly,
+        Self::Concurrent,
+        Self::Sdp,
+        Self::ConcurrentSdp,
+    ];
+
+    /// The strategy's name (as the masters and the sweeps spell it).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Baseline => "baseline",
+            Self::EmOnly => "em_only",
+            Self::VscOnly => "vsc_only",
+            Self::Concurrent => "concurrent",
+            Self::Sdp => "sdp",
+            Self::ConcurrentSdp => "concurrent_sdp",
+        }
+    }
+
+    /// The energy manager's DP rules this strategy follows.
+    fn em_rules(self, t: &ControllerTables) -> Option<&EmRules> {
+        match self {
+            Self::EmOnly => Some(&t.em),
+            Self::Concurrent => Some(&t.concurrent_em),
+            _ => None,
+        }
+    }
+
+    /// The stability controller's DP rules this strategy follows.
+    fn vsc_rules(self, t: &ControllerTables) -> Option<&VscRules> {
+        match self {
+            Self::VscOnly => Some(&t.vsc),
+            Self::Concurrent | Self::ConcurrentSdp => Some(&t.concurrent_vsc),
+            _ => None,
+        }
+    }
+
+    fn uses_sdp(self) -> bool {
+        matches!(self, Self::Sdp | Self::ConcurrentSdp)
+    }
+
+    fn uses_cross_rules(self) -> bool {
+        matches!(self, Self::Concurrent | Self::ConcurrentSdp)
+    }
 }
 
 impl TryFrom<i32> for Strategy {
     type Error = ParamsError;
     fn try_from(v: i32) -> Result<Self, ParamsError> {
+        usize::try_from(v)
+            .ok()
+            .and_then(|i| Self::ALL.get(i).copied())
+            .ok_or_else(|| {
+                let names: Vec<String> = Self::ALL
+                    .iter()
+                    .map(|s| format!("{} ({})", *s as i32, s.name()))
+                    .collect();
+                ParamsError(format!("strategy {v}: must be one of {}", names.join(", ")))
+            })
+    }
+}
+
+/// Which thresholds the rules compare with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[repr(i32)]
+pub enum RuleSet {
+    /// The parameters' values (their start values were tuned for this plant on the training
+    /// cycles: docs/controller.md).
+    Tuned = 0,
+    /// The thesis's values (Table 4.2), whatever the threshold parameters say: the literal
+    /// reproduction.
+    Thesis = 1,
+}
+
+impl TryFrom<i32> for RuleSet {
+    type Error = ParamsError;
+    fn try_from(v: i32) -> Result<Self, ParamsError> {
         match v {
-            0 => Ok(Self::Baseline),
-            1 => Ok(Self::EmOnly),
-            2 => Ok(Self::VscOnly),
-            3 => Ok(Self::Concurrent),
-            4 => Ok(Self::Sdp),
+            0 => Ok(Self::Tuned),
+            1 => Ok(Self::Thesis),
             _ => Err(ParamsError(format!(
-                "strategy {v}: must be 0 (baseline), 1 (EM only), 2 (VSC only), 3 (concurrent) or 4 (stochastic DP)"
+                "rule_set {v}: must be 0 (tuned) or 1 (thesis)"
             ))),
         }
     }
 }
 
-impl Strategy {
-    fn uses_em_rules(self) -> bool {
-        matches!(self, Self::EmOnly | Self::Concurrent)
-    }
-    fn uses_vsc(self) -> bool {
-        matches!(self, Self::VscOnly | Self::Concurrent)
-    }
+/// The thresholds the rules compare with (thesis Table 4.2's four).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Thresholds {
+    /// EM only: |SOC - SOC_desired| above which the EM charges or discharges.
+    pub soc_diff_cr: f64,
+    /// Concurrent: the same while the regulated slip is above `slip_cr`.
+    pub soc_diff_cr1: f64,
+    /// Concurrent: the same while the regulated slip is at or below `slip_cr`.
+    pub soc_diff_cr2: f64,
+    /// Regulated slip |RRSR - 0.5| above which the VSC reduces traction torque.
+    pub slip_cr: f64,
+}
+
+impl Thresholds {
+    /// Thesis Table 4.2.
+    pub const THESIS: Self = Self {
+        soc_diff_cr: 0.15,
+        soc_diff_cr1: 0.15,
+        soc_diff_cr2: 0.13,
+        slip_cr: 0.03,
+    };
+}
+
+/// The names of the rules whose active time the controller counts ([`ControllerState`]'s
+/// `rule_active_s`, in this order).
+pub const RULES: [&str; 7] = [
+    "em_charging",
+    "em_discharging",
+    "mechanical_braking",
+    "cr1_high_slip",
+    "torque_reduction",
+    "cross_ev",
+    "cross_regen",
+];
+
+/// Bits of the rules' flags, in [`RULES`] order.
+mod rule {
+    pub const EM_CHARGING: u8 = 1 << 0;
+    pub const EM_DISCHARGING: u8 = 1 << 1;
+    pub const MECHANICAL_BRAKING: u8 = 1 << 2;
+    pub const CR1_HIGH_SLIP: u8 = 1 << 3;
+    pub const TORQUE_REDUCTION: u8 = 1 << 4;
+    pub const CROSS_EV: u8 = 1 << 5;
+    pub const CROSS_REGEN: u8 = 1 << 6;
 }
 
 /// A parameter outside its range, naming it.
@@ -74,27 +190,29 @@ pub struct ParamsError(pub String);
 pub struct ControllerParams {
     /// The strategy.
     pub strategy: Strategy,
+    /// Whether the four thresholds below or the thesis's apply.
+    pub rule_set: RuleSet,
     /// EM-only threshold on |SOC - SOC_desired| (thesis Table 4.2: 0.15).
     pub soc_diff_cr: f64,
-    /// Concurrent threshold while the slip is above `slip_cr` (thesis Table 4.2: 0.15).
+    /// Concurrent threshold while the regulated slip is above `slip_cr` (thesis: 0.15).
     pub soc_diff_cr1: f64,
-    /// Concurrent threshold while the slip is at or below `slip_cr` (thesis Table 4.2: 0.13).
+    /// Concurrent threshold while the regulated slip is at or below `slip_cr` (thesis: 0.13).
     pub soc_diff_cr2: f64,
-    /// Critical wheel slip (thesis Table 4.2: 0.03).
+    /// Critical regulated slip |RRSR - 0.5| (thesis Table 4.2: 0.03).
     pub slip_cr: f64,
     /// Period of the energy-management task, s (slower than the stability controller).
     pub em_period_s: f64,
-    /// VSC proportional gain: TSF shift per unit slip error.
+    /// VSC proportional gain: TSF shift per unit regulated-slip error.
     pub vsc_kp: f64,
-    /// VSC integral gain: TSF shift per unit slip error and second.
+    /// VSC integral gain: TSF shift per unit regulated-slip error and second.
     pub vsc_ki: f64,
-    /// Largest TSF shift away from the static split the VSC commands.
+    /// Largest TSF shift away from the DP's split the VSC commands.
     pub vsc_max_shift: f64,
-    /// Traction torque reduction per unit slip above `slip_cr`.
+    /// Traction torque reduction per unit regulated slip above `slip_cr`.
     pub torque_reduction_gain: f64,
     /// Largest traction torque reduction, share of the demand.
     pub torque_reduction_max: f64,
-    /// Front share when no stability control acts (the static axle load share).
+    /// Front share when no stability controller acts (the static axle load share).
     pub static_tsf: f64,
     /// SOC the baseline sustains.
     pub soc_target: f64,
@@ -131,6 +249,9 @@ pub struct ControllerParams {
     /// Stochastic-DP policy: hysteresis of the engine start/stop on the interpolated engine-on
     /// share of the policy (start at 0.5 + this, stop at 0.5 - this).
     pub sdp_hysteresis: f64,
+    /// EM's DP rules: hysteresis of the engine start/stop on the interpolated engine-on share
+    /// of the DP's steps (start at 0.5 + this, stop at 0.5 - this).
+    pub em_hysteresis: f64,
 }
 
 impl Default for ControllerParams {
@@ -143,6 +264,7 @@ impl ControllerParams {
     /// The defaults: the thesis's thresholds (Table 4.2) and tuned gains (docs/controller.md).
     pub const DEFAULT: Self = Self {
         strategy: Strategy::Baseline,
+        rule_set: RuleSet::Tuned,
         soc_diff_cr: 0.15,
         soc_diff_cr1: 0.15,
         soc_diff_cr2: 0.13,
@@ -163,6 +285,7 @@ impl ControllerParams {
         engine_min_on_s: 2.0,
         coast_torque_nm: 150.0,
         sdp_hysteresis: 0.1,
+        em_hysteresis: 0.1,
         assist_power_w: 40_000.0,
         assist_tsr: 0.7,
         charge_gain: 4.0,
@@ -171,6 +294,19 @@ impl ControllerParams {
         charging_mode_tsr: 1.5,
         discharge_ev_power_w: 25_000.0,
     };
+
+    /// The thresholds in force: the parameters', or the thesis's under [`RuleSet::Thesis`].
+    pub fn thresholds(&self) -> Thresholds {
+        match self.rule_set {
+            RuleSet::Tuned => Thresholds {
+                soc_diff_cr: self.soc_diff_cr,
+                soc_diff_cr1: self.soc_diff_cr1,
+                soc_diff_cr2: self.soc_diff_cr2,
+                slip_cr: self.slip_cr,
+            },
+            RuleSet::Thesis => Thresholds::THESIS,
+        }
+    }
 
     /// Checks every parameter, naming the first one out of range.
     pub fn validate(&self) -> Result<(), ParamsError> {
@@ -216,6 +352,7 @@ impl ControllerParams {
         check("engine_min_on_s", self.engine_min_on_s, 0.0, 600.0)?;
         check("coast_torque_nm", self.coast_torque_nm, 0.0, 1e5)?;
         check("sdp_hysteresis", self.sdp_hysteresis, 0.0, 0.45)?;
+        check("em_hysteresis", self.em_hysteresis, 0.0, 0.45)?;
         check("assist_power_w", self.assist_power_w, 0.0, 1e6)?;
         check("assist_tsr", self.assist_tsr, 0.0, 1.0)?;
         check("charge_gain", self.charge_gain, 0.0, 100.0)?;
@@ -228,7 +365,7 @@ impl ControllerParams {
 }
 
 /// The measured signals the controller reads.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ControllerInputs {
     /// Driver's wheel torque demand, N*m (negative: braking).
     pub torque_demand_nm: f64,
@@ -244,6 +381,25 @@ pub struct ControllerInputs {
     pub slip_front: f64,
     /// Rear axle longitudinal slip.
     pub slip_rear: f64,
+    /// Rear rotational speed ratio (thesis eq. 2.15; the plant's `rrsr`): the regulated slip
+    /// is |RRSR - 0.5| (eq. 2.16).
+    pub rrsr: f64,
+}
+
+impl Default for ControllerInputs {
+    /// At rest: no demand, SOC 0.55, both axles alike (RRSR 0.5).
+    fn default() -> Self {
+        Self {
+            torque_demand_nm: 0.0,
+            soc: 0.55,
+            vehicle_speed_m_per_s: 0.0,
+            wheel_speed_front_rad_s: 0.0,
+            wheel_speed_rear_rad_s: 0.0,
+            slip_front: 0.0,
+            slip_rear: 0.0,
+            rrsr: 0.5,
+        }
+    }
 }
 
 /// Energy-management mode of thesis Table 4.1.
@@ -271,8 +427,10 @@ pub struct ControllerOutputs {
     pub torque_reduction: f64,
     /// Desired SOC from the tables (NaN-free; the SOC target when no table is used).
     pub soc_desired: f64,
-    /// Desired slip from the tables (0 when no table is used).
+    /// Desired regulated slip from the tables (0 when no table is used).
     pub slip_desired: f64,
+    /// The DP's split from the tables the VSC starts from (`static_tsf` without a VSC).
+    pub tsf_desired: f64,
     /// Operating mode code ([`modes`]).
     pub mode: i32,
     /// EM mode of thesis Table 4.1.
@@ -296,6 +454,14 @@ pub struct ControllerState {
     pub engine_on_s: f64,
     /// VSC integral action, TSF shift.
     pub vsc_integral: f64,
+    /// Direction of the VSC's correction at the last call (+1 traction, -1 braking): the
+    /// integral restarts when it changes.
+    pub vsc_direction: f64,
+    /// Rules whose condition held at the last call (bits in [`RULES`] order): the commands of
+    /// a call hold over the next step, so the next call books its length to them.
+    pub rule_flags: u8,
+    /// Time each rule's condition has held, s, in [`RULES`] order.
+    pub rule_active_s: [f64; RULES.len()],
 }
 
 impl ControllerState {
@@ -309,18 +475,15 @@ impl ControllerState {
             engine_on: false,
             engine_on_s: 0.0,
             vsc_integral: 0.0,
+            vsc_direction: 1.0,
+            rule_flags: 0,
+            rule_active_s: [0.0; RULES.len()],
         }
     }
 }
 
 /// Speed below which the vehicle counts as at rest (slip is meaningless), m/s.
 const REST_SPEED_M_PER_S: f64 = 1.0;
-/// Slip difference scale of the VSC's direction (smooth sign), 1.
-const SLIP_DIFFERENCE_SCALE: f64 = 1e-3;
-
-fn mean_abs_slip(i: &ControllerInputs) -> f64 {
-    0.5 * (i.slip_front.abs() + i.slip_rear.abs())
-}
 
 fn tsr_mode(tsr: f64) -> i32 {
     const EPS: f64 = 1e-9;
@@ -335,10 +498,44 @@ fn tsr_mode(tsr: f64) -> i32 {
     }
 }
 
+/// What one call measures and derives from its inputs.
+struct Measured {
+    signals: Signals,
+    /// RRSR - 0.5, signed.
+    slip_signed: f64,
+    moving: bool,
+    traction: bool,
+    coasting: bool,
+}
+
+impl Measured {
+    fn new(p: &ControllerParams, i: &ControllerInputs) -> Self {
+        let t_dem = i.torque_demand_nm;
+        let v = i.vehicle_speed_m_per_s;
+        let wheel_speed = 0.5 * (i.wheel_speed_front_rad_s + i.wheel_speed_rear_rad_s);
+        let slip_signed = i.rrsr - 0.5;
+        let moving = v > REST_SPEED_M_PER_S;
+        let traction = t_dem > 0.0;
+        Self {
+            signals: Signals {
+                torque_demand_nm: t_dem,
+                wheel_power_w: t_dem * wheel_speed,
+                vehicle_speed_m_per_s: v,
+                soc: i.soc,
+                slip: slip_signed.abs(),
+            },
+            slip_signed,
+            moving,
+            traction,
+            coasting: !traction && moving && t_dem > -p.coast_torque_nm,
+        }
+    }
+}
+
 /// One controller call over `dt_s`: the new state and the commands. `tables` is needed by every
-/// strategy but the baseline (pass `None` for the baseline alone); the stochastic-DP strategy
-/// reads the policy attached to them ([`ControllerTables::with_sdp_policy`]) and follows the
-/// baseline rules while none is attached.
+/// strategy but the baseline (pass `None` for the baseline alone); the stochastic-DP
+/// strategies read the policy attached to them ([`ControllerTables::with_sdp_policy`]) and
+/// follow the baseline's energy management while none is attached.
 pub fn controller_step(
     params: &ControllerParams,
     tables: Option<&ControllerTables>,
@@ -348,160 +545,29 @@ pub fn controller_step(
 ) -> (ControllerState, ControllerOutputs) {
     let p = params;
     let mut s = *state;
-    let t_dem = inputs.torque_demand_nm;
-    let v = inputs.vehicle_speed_m_per_s;
-    let wheel_speed = 0.5 * (inputs.wheel_speed_front_rad_s + inputs.wheel_speed_rear_rad_s);
-    let power = t_dem * wheel_speed;
-    let slip = mean_abs_slip(inputs);
-    let moving = v > REST_SPEED_M_PER_S;
-    let tables = if p.strategy == Strategy::Baseline {
-        None
-    } else {
-        tables
-    };
-
-    // --- energy management task (slow) --------------------------------------------------------
-    s.since_em_s += dt_s;
-    if s.since_em_s >= p.em_period_s - 1e-9 {
-        s.since_em_s = 0.0;
-        if let (true, Some(t)) = (p.strategy.uses_em_rules(), tables) {
-            let (desired, threshold) = if p.strategy == Strategy::Concurrent {
-                let thr = if slip > p.slip_cr {
-                    p.soc_diff_cr1
-                } else {
-                    p.soc_diff_cr2
-                };
-                (t.soc_by_torque_slip.eval(&[t_dem, slip]), thr)
-            } else {
-                (t.soc_by_torque.eval(&[t_dem]), p.soc_diff_cr)
-            };
-            s.soc_desired = desired;
-            let diff = inputs.soc - desired;
-            s.em_mode = if diff < -threshold {
-                EmMode::Charging
-            } else if diff > threshold {
-                EmMode::Discharging
-            } else {
-                EmMode::Normal
-            };
-            s.mechanical_braking = diff > threshold;
-        } else {
-            s.soc_desired = p.soc_target;
-            s.em_mode = EmMode::Normal;
-            s.mechanical_braking = false;
-        }
-    }
-
-    // --- baseline rules -------------------------------------------------------------------------
-    let traction = t_dem > 0.0;
-    let coasting = !traction && moving && t_dem > -p.coast_torque_nm;
+    book_rule_time(&mut s, dt_s);
+    let m = Measured::new(p, inputs);
+    let th = p.thresholds();
+    let tables = tables.filter(|_| p.strategy != Strategy::Baseline);
+    let em = tables.and_then(|t| p.strategy.em_rules(t));
+    let vsc = tables.and_then(|t| p.strategy.vsc_rules(t));
+    let sdp = tables
+        .filter(|_| p.strategy.uses_sdp())
+        .and_then(|t| t.sdp.as_ref());
     let was_on = s.engine_on;
-    let min_on_elapsed = s.engine_on_s >= p.engine_min_on_s;
-    let mut tsr;
-    let mut regen_enabled = inputs.soc < p.regen_soc_max;
-    let sdp_policy = match (p.strategy, tables) {
-        (Strategy::Sdp, Some(t)) => t.sdp.as_ref(),
-        _ => None,
-    };
-    if let (true, Some(policy)) = (traction, sdp_policy) {
-        // --- stochastic-DP policy (strategy 4): TSR and engine state from its tables ---------
-        let (policy_tsr, on) = policy.decide(power, inputs.soc, v, s.engine_on, p.sdp_hysteresis);
-        tsr = if !on && s.engine_on && !min_on_elapsed {
-            // The minimum run time holds the engine on, at the policy's running share.
-            policy.running_tsr(power, inputs.soc, v)
-        } else {
-            policy_tsr
-        };
-        s.engine_on = tsr > 0.0;
-    } else if traction {
-        let must_run = v > p.ev_speed_max_m_per_s || inputs.soc < p.soc_min;
-        if !s.engine_on && (power > p.engine_on_power_w || must_run) {
-            s.engine_on = true;
-        } else if s.engine_on
-            && power < p.engine_off_power_w.min(p.engine_on_power_w)
-            && !must_run
-            && min_on_elapsed
-        {
-            s.engine_on = false;
-        }
-        tsr = if !s.engine_on {
-            0.0
-        } else if power > p.assist_power_w && inputs.soc > p.soc_min {
-            p.assist_tsr
-        } else {
-            (1.0 + p.charge_gain * (p.soc_target - inputs.soc))
-                .clamp(p.tsr_shift_min, p.tsr_shift_max)
-        };
-        // --- EM rules (thesis Table 4.1) on top ---------------------------------------------
-        match s.em_mode {
-            EmMode::Normal => {}
-            EmMode::Charging => {
-                s.engine_on = true;
-                tsr = p.charging_mode_tsr;
-            }
-            EmMode::Discharging => {
-                tsr = if power <= p.discharge_ev_power_w {
-                    0.0
-                } else {
-                    p.assist_tsr
-                };
-            }
-        }
-    } else if coasting && s.engine_on && (!min_on_elapsed || v > p.ev_speed_max_m_per_s) {
-        // Coasting with the engine running: keep it on (the plant couples it with fuel cut).
-        tsr = 1.0;
-        if s.mechanical_braking {
-            regen_enabled = false;
-        }
-    } else {
-        // Braking or at rest: engine off so the motor recovers what it can.
-        s.engine_on = false;
-        tsr = 0.0;
-        if s.mechanical_braking {
-            regen_enabled = false;
-        }
-    }
+    let mut flags = 0u8;
 
-    // --- vehicle stability controller (every call) ------------------------------------------------
-    let mut tsf = p.static_tsf;
-    let mut torque_reduction = 0.0;
-    let mut slip_desired = 0.0;
-    if let (true, Some(t)) = (p.strategy.uses_vsc(), tables) {
-        slip_desired = if p.strategy == Strategy::Concurrent {
-            t.slip_by_torque_soc.eval(&[t_dem, inputs.soc])
-        } else {
-            t.slip_by_torque.eval(&[t_dem])
-        };
-        if moving {
-            let error = slip - slip_desired;
-            s.vsc_integral = (s.vsc_integral + p.vsc_ki * error * dt_s).clamp(0.0, p.vsc_max_shift);
-            let shift = (p.vsc_kp * error + s.vsc_integral).clamp(0.0, p.vsc_max_shift);
-            // Move torque towards the axle that slips less.
-            let direction =
-                ((inputs.slip_front.abs() - inputs.slip_rear.abs()) / SLIP_DIFFERENCE_SCALE).tanh();
-            tsf = (p.static_tsf - direction * shift).clamp(0.0, 1.0);
-            if traction && slip > p.slip_cr {
-                torque_reduction = (p.torque_reduction_gain * (slip - p.slip_cr))
-                    .clamp(0.0, p.torque_reduction_max);
-            }
-        } else {
-            s.vsc_integral = 0.0;
-        }
+    energy_management_task(&mut s, p, &th, em, &m, dt_s);
+    let (mut tsr, mut regen_enabled) = powertrain_command(&mut s, p, em, sdp, &m);
+    let (tsf, tsf_desired, torque_reduction, slip_desired) =
+        stability_command(&mut s, p, &th, vsc, &m, dt_s);
+    if torque_reduction > 0.0 {
+        flags |= rule::TORQUE_REDUCTION;
     }
-
-    // --- cross rules of the concurrent controller (thesis 4.3) -----------------------------------
-    if p.strategy == Strategy::Concurrent {
-        // Torque reduction while the engine drives alone: drive electrically instead, so the
-        // engine is not throttled out of its efficient range.
-        if traction && torque_reduction > 0.0 && (tsr - 1.0).abs() < 1e-9 && inputs.soc > p.soc_min
-        {
-            tsr = 0.0;
-        }
-        // High slip while braking: recover it by regeneration even in mechanical-braking mode.
-        if !traction && slip > p.slip_cr && inputs.soc < p.regen_soc_max {
-            regen_enabled = true;
-        }
+    if p.strategy.uses_cross_rules() {
+        flags |= cross_rules(p, &th, &m, torque_reduction, &mut tsr, &mut regen_enabled);
     }
+    flags |= em_rule_flags(&s, p, &th, em, &m);
 
     // The engine runs exactly when the command says so (a rule above may have switched it off).
     s.engine_on = tsr > 0.0;
@@ -512,9 +578,12 @@ pub fn controller_step(
     } else {
         0.0
     };
+    s.rule_flags = flags;
 
-    let mode = if !traction {
-        if !moving && t_dem >= -1e-9 || v < 0.05 {
+    let mode = if !m.traction {
+        if !m.moving && m.signals.torque_demand_nm >= -1e-9
+            || m.signals.vehicle_speed_m_per_s < 0.05
+        {
             modes::STANDSTILL
         } else if regen_enabled {
             modes::REGENERATIVE_BRAKING
@@ -531,8 +600,275 @@ pub fn controller_step(
         torque_reduction,
         soc_desired: s.soc_desired,
         slip_desired,
+        tsf_desired,
         mode,
         em_mode: s.em_mode,
     };
     (s, out)
+}
+
+/// Books the length of the step that just ended to the rules that held over it.
+fn book_rule_time(s: &mut ControllerState, dt_s: f64) {
+    for (i, t) in s.rule_active_s.iter_mut().enumerate() {
+        if s.rule_flags & (1 << i) != 0 {
+            *t += dt_s;
+        }
+    }
+}
+
+/// The slow energy-management task (thesis 5.2.1): every `em_period_s`, the desired SOC from the
+/// DP's table and the mode of thesis Table 4.1 on SOC_diff = SOC - SOC_desired. The concurrent
+/// strategy's threshold is `soc_diff_cr1` while the regulated slip is above `slip_cr`, else
+/// `soc_diff_cr2` (thesis Figs. 4.9, 4.10).
+fn energy_management_task(
+    s: &mut ControllerState,
+    p: &ControllerParams,
+    th: &Thresholds,
+    em: Option<&EmRules>,
+    m: &Measured,
+    dt_s: f64,
+) {
+    s.since_em_s += dt_s;
+    if s.since_em_s < p.em_period_s - 1e-9 {
+        return;
+    }
+    s.since_em_s = 0.0;
+    let Some(rules) = em else {
+        s.soc_desired = p.soc_target;
+        s.em_mode = EmMode::Normal;
+        s.mechanical_braking = false;
+        return;
+    };
+    let threshold = match p.strategy {
+        Strategy::Concurrent if m.signals.slip > th.slip_cr => th.soc_diff_cr1,
+        Strategy::Concurrent => th.soc_diff_cr2,
+        _ => th.soc_diff_cr,
+    };
+    s.soc_desired = rules.soc_desired.eval(&m.signals);
+    let diff = m.signals.soc - s.soc_desired;
+    s.em_mode = if diff < -threshold {
+        EmMode::Charging
+    } else if diff > threshold {
+        EmMode::Discharging
+    } else {
+        EmMode::Normal
+    };
+    s.mechanical_braking = s.em_mode == EmMode::Discharging;
+}
+
+/// TSR and regeneration enable: the traction decision (the baseline's rules, the DP's rules
+/// or the stochastic-DP policy, then the EM mode), and braking.
+fn powertrain_command(
+    s: &mut ControllerState,
+    p: &ControllerParams,
+    em: Option<&EmRules>,
+    sdp: Option<&crate::sdp::SdpPolicy>,
+    m: &Measured,
+) -> (f64, bool) {
+    let min_on_elapsed = s.engine_on_s >= p.engine_min_on_s;
+    let mut regen_enabled = m.signals.soc < p.regen_soc_max;
+    let v = m.signals.vehicle_speed_m_per_s;
+    let tsr = if m.traction {
+        let tsr = match (sdp, em) {
+            (Some(policy), _) => sdp_traction(s, p, policy, m, min_on_elapsed),
+            (None, Some(rules)) => dp_rules_traction(s, p, rules, m, min_on_elapsed),
+            (None, None) => baseline_traction(s, p, m, min_on_elapsed),
+        };
+        s.engine_on = tsr > 0.0;
+        em_mode_traction(s, p, m, tsr)
+    } else if m.coasting && s.engine_on && (!min_on_elapsed || v > p.ev_speed_max_m_per_s) {
+        // Coasting with the engine running: keep it on (the plant couples it with fuel cut).
+        1.0
+    } else {
+        // Braking or at rest: engine off so the motor recovers what it can.
+        s.engine_on = false;
+        0.0
+    };
+    if !m.traction && s.mechanical_braking {
+        regen_enabled = false;
+    }
+    (tsr, regen_enabled)
+}
+
+/// The baseline's traction rules: engine start/stop on the wheel power with hysteresis, a
+/// load-point shift around the SOC target, assist at high demand.
+fn baseline_traction(
+    s: &mut ControllerState,
+    p: &ControllerParams,
+    m: &Measured,
+    min_on_elapsed: bool,
+) -> f64 {
+    let power = m.signals.wheel_power_w;
+    let soc = m.signals.soc;
+    let must_run = m.signals.vehicle_speed_m_per_s > p.ev_speed_max_m_per_s || soc < p.soc_min;
+    if !s.engine_on && (power > p.engine_on_power_w || must_run) {
+        s.engine_on = true;
+    } else if s.engine_on
+        && power < p.engine_off_power_w.min(p.engine_on_power_w)
+        && !must_run
+        && min_on_elapsed
+    {
+        s.engine_on = false;
+    }
+    if !s.engine_on {
+        0.0
+    } else if power > p.assist_power_w && soc > p.soc_min {
+        p.assist_tsr
+    } else {
+        (1.0 + p.charge_gain * (p.soc_target - soc)).clamp(p.tsr_shift_min, p.tsr_shift_max)
+    }
+}
+
+/// The DP's traction rules: the engine runs where the DP ran it on most steps like this one
+/// (interpolated engine-on share, with hysteresis and the minimum run time), at the DP's TSR.
+fn dp_rules_traction(
+    s: &mut ControllerState,
+    p: &ControllerParams,
+    rules: &EmRules,
+    m: &Measured,
+    min_on_elapsed: bool,
+) -> f64 {
+    let share = rules.engine_on_share.eval(&m.signals);
+    let share = if share.is_finite() {
+        share.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let wants = engine_runs(share, s.engine_on, p.em_hysteresis);
+    let on = wants || m.signals.soc < p.soc_min || (s.engine_on && !min_on_elapsed);
+    if on {
+        rules.tsr_running.eval(&m.signals).clamp(0.0, 2.0)
+    } else {
+        0.0
+    }
+}
+
+/// The stochastic-DP policy's traction decision (strategies 4 and 5).
+fn sdp_traction(
+    s: &mut ControllerState,
+    p: &ControllerParams,
+    policy: &crate::sdp::SdpPolicy,
+    m: &Measured,
+    min_on_elapsed: bool,
+) -> f64 {
+    let sig = &m.signals;
+    let (v, soc, power) = (sig.vehicle_speed_m_per_s, sig.soc, sig.wheel_power_w);
+    let (policy_tsr, on) = policy.decide(power, soc, v, s.engine_on, p.sdp_hysteresis);
+    if !on && s.engine_on && !min_on_elapsed {
+        // The minimum run time holds the engine on, at the policy's running share.
+        policy.running_tsr(power, soc, v)
+    } else {
+        policy_tsr
+    }
+}
+
+/// Thesis Table 4.1's charging and discharging modes over the traction decision.
+fn em_mode_traction(s: &mut ControllerState, p: &ControllerParams, m: &Measured, tsr: f64) -> f64 {
+    match s.em_mode {
+        EmMode::Normal => tsr,
+        EmMode::Charging => {
+            s.engine_on = true;
+            p.charging_mode_tsr
+        }
+        EmMode::Discharging if m.signals.wheel_power_w <= p.discharge_ev_power_w => 0.0,
+        EmMode::Discharging => p.assist_tsr,
+    }
+}
+
+/// The stability controller: (TSF, the DP's TSF, traction torque reduction, desired slip).
+///
+/// The split starts from the DP's optimal split for the signals (`tsf_desired`); a PI on the
+/// regulated slip beyond the DP's (|RRSR - 0.5| - slip_desired, with RRSR - 0.5's sign) corrects
+/// it. In traction a rear axle turning faster than the front (RRSR > 0.5) takes torque off the
+/// rear, i.e. raises TSF; braking reverses the sign (more front regeneration slows the front
+/// axle). Both are the direction in which the DP's split model moves RRSR (docs/controller.md).
+fn stability_command(
+    s: &mut ControllerState,
+    p: &ControllerParams,
+    th: &Thresholds,
+    rules: Option<&VscRules>,
+    m: &Measured,
+    dt_s: f64,
+) -> (f64, f64, f64, f64) {
+    let Some(r) = rules else {
+        s.vsc_integral = 0.0;
+        return (p.static_tsf, p.static_tsf, 0.0, 0.0);
+    };
+    let tsf_desired = finite_or(r.tsf_desired.eval(&m.signals), p.static_tsf).clamp(0.0, 1.0);
+    let slip_desired = finite_or(r.slip_desired.eval(&m.signals), 0.0).max(0.0);
+    if !m.moving {
+        s.vsc_integral = 0.0;
+        return (tsf_desired, tsf_desired, 0.0, slip_desired);
+    }
+    let direction = if m.traction { 1.0 } else { -1.0 };
+    if direction != s.vsc_direction {
+        s.vsc_integral = 0.0;
+        s.vsc_direction = direction;
+    }
+    let slip = m.signals.slip;
+    let error = direction * m.slip_signed.signum() * (slip - slip_desired).max(0.0);
+    let max = p.vsc_max_shift;
+    s.vsc_integral = (s.vsc_integral + p.vsc_ki * error * dt_s).clamp(-max, max);
+    let shift = (p.vsc_kp * error + s.vsc_integral).clamp(-max, max);
+    let tsf = (tsf_desired + shift).clamp(0.0, 1.0);
+    let torque_reduction = if m.traction && slip > th.slip_cr {
+        (p.torque_reduction_gain * (slip - th.slip_cr)).clamp(0.0, p.torque_reduction_max)
+    } else {
+        0.0
+    };
+    (tsf, tsf_desired, torque_reduction, slip_desired)
+}
+
+fn finite_or(x: f64, fallback: f64) -> f64 {
+    if x.is_finite() { x } else { fallback }
+}
+
+/// The concurrent controller's cross rules (thesis 4.3); returns the flags of the rules whose
+/// condition held.
+fn cross_rules(
+    p: &ControllerParams,
+    th: &Thresholds,
+    m: &Measured,
+    torque_reduction: f64,
+    tsr: &mut f64,
+    regen_enabled: &mut bool,
+) -> u8 {
+    let mut flags = 0;
+    // Torque reduction while the engine carries the whole demand: drive electrically instead,
+    // so the engine is not throttled out of its efficient range.
+    if m.traction && torque_reduction > 0.0 && *tsr >= 1.0 - 1e-9 && m.signals.soc > p.soc_min {
+        *tsr = 0.0;
+        flags |= rule::CROSS_EV;
+    }
+    // High slip while braking: recover it by regeneration even in mechanical-braking mode.
+    if !m.traction && m.moving && m.signals.slip > th.slip_cr && m.signals.soc < p.regen_soc_max {
+        *regen_enabled = true;
+        flags |= rule::CROSS_REGEN;
+    }
+    flags
+}
+
+/// Flags of the energy manager's rules that hold after this call.
+fn em_rule_flags(
+    s: &ControllerState,
+    p: &ControllerParams,
+    th: &Thresholds,
+    em: Option<&EmRules>,
+    m: &Measured,
+) -> u8 {
+    if em.is_none() {
+        return 0;
+    }
+    let mut flags = match s.em_mode {
+        EmMode::Charging => rule::EM_CHARGING,
+        EmMode::Discharging => rule::EM_DISCHARGING,
+        EmMode::Normal => 0,
+    };
+    if s.mechanical_braking && !m.traction && m.moving {
+        flags |= rule::MECHANICAL_BRAKING;
+    }
+    if p.strategy == Strategy::Concurrent && m.signals.slip > th.slip_cr {
+        flags |= rule::CR1_HIGH_SLIP;
+    }
+    flags
 }

@@ -1,26 +1,13 @@
-//! Strategy 4: the stochastic-DP policy read from its two tables.
+//! Strategies 4 and 5: the stochastic-DP policy read from its two tables.
 
-use std::collections::BTreeMap;
+mod common;
 
+use common::provenance;
 use hev_control::{
-    AXIS_SLIP, AXIS_SOC, AXIS_TORQUE_DEMAND, AXIS_VEHICLE_SPEED, AXIS_WHEEL_POWER,
-    ControllerInputs, ControllerParams, ControllerState, ControllerTables, SDP_TSR_TABLE,
-    SdpPolicy, Strategy, controller_step, modes,
+    AXIS_SOC, AXIS_VEHICLE_SPEED, AXIS_WHEEL_POWER, ControllerInputs, ControllerParams,
+    ControllerState, ControllerTables, SDP_TSR_TABLE, SdpPolicy, Strategy, controller_step, modes,
 };
-use hev_tables::{Axis, Provenance, Table, TableSet, names};
-
-fn provenance() -> Provenance {
-    Provenance {
-        cycle: "synthetic".into(),
-        problem: "sdp".into(),
-        grid: BTreeMap::new(),
-        dp_cost: 0.0,
-        dp_cost_unit: "g".into(),
-        tool: "test".into(),
-        tool_version: "0".into(),
-        notes: None,
-    }
-}
+use hev_tables::{Axis, Table, TableSet};
 
 /// Power breakpoints every 5 kW from -20 to 40 kW; the policy drives electrically below 10 kW,
 /// charges (TSR 1.5) between 10 and 20 kW when SOC < 0.5, and runs the engine alone otherwise.
@@ -49,7 +36,10 @@ fn policy_set() -> TableSet {
         Axis::new(AXIS_SOC, "1", soc),
         Axis::new(AXIS_VEHICLE_SPEED, "m/s", speed),
     ];
-    let mut set = TableSet::new(provenance());
+    let mut set = TableSet::new(hev_tables::Provenance {
+        problem: "sdp".into(),
+        ..provenance()
+    });
     set.insert(
         SDP_TSR_TABLE,
         Table::new("tsr", "1", "test", axes, tsr).unwrap(),
@@ -58,31 +48,7 @@ fn policy_set() -> TableSet {
 }
 
 fn tables() -> ControllerTables {
-    let mut set = TableSet::new(provenance());
-    let t = || Axis::new(AXIS_TORQUE_DEMAND, "N*m", vec![-2000.0, 2000.0]);
-    let one = |q: &str| Table::new(q, "1", "test", vec![t()], vec![0.55; 2]).unwrap();
-    let two = |q: &str, a: &str| {
-        Table::new(
-            q,
-            "1",
-            "test",
-            vec![t(), Axis::new(a, "1", vec![0.0, 1.0])],
-            vec![0.55; 4],
-        )
-        .unwrap()
-    };
-    set.insert(names::SOC_DESIRED_BY_TORQUE, one("soc_desired"));
-    set.insert(names::SLIP_DESIRED_BY_TORQUE, one("slip_desired"));
-    set.insert(
-        names::SLIP_DESIRED_BY_TORQUE_SOC,
-        two("slip_desired", AXIS_SOC),
-    );
-    set.insert(
-        names::SOC_DESIRED_BY_TORQUE_SLIP,
-        two("soc_desired", AXIS_SLIP),
-    );
-    ControllerTables::from_set(&set)
-        .unwrap()
+    common::tables(common::Rules::default())
         .with_sdp_policy(SdpPolicy::from_set(&policy_set()).unwrap())
 }
 
@@ -98,6 +64,7 @@ fn at_power(power: f64, soc: f64) -> ControllerInputs {
         wheel_speed_rear_rad_s: w,
         slip_front: 0.0,
         slip_rear: 0.0,
+        rrsr: 0.5,
     }
 }
 
@@ -113,8 +80,8 @@ fn params() -> ControllerParams {
 fn strategy_code_4_is_the_stochastic_dp() {
     assert_eq!(Strategy::try_from(4).unwrap(), Strategy::Sdp);
     assert_eq!(Strategy::Sdp as i32, 4);
-    let e = Strategy::try_from(5).unwrap_err().to_string();
-    assert!(e.contains("4 (stochastic DP)"), "{e}");
+    let e = Strategy::try_from(6).unwrap_err().to_string();
+    assert!(e.contains("4 (sdp)"), "{e}");
     let bad = ControllerParams {
         sdp_hysteresis: 0.5,
         ..params()
@@ -258,10 +225,42 @@ fn outputs_stay_in_range_for_any_inputs() {
             wheel_speed_rear_rad_s: w,
             slip_front: 0.0,
             slip_rear: 0.0,
+            rrsr: 0.5,
         };
         let (s2, o) = controller_step(&p, Some(&t), &s, &i, 0.01);
         assert!((0.0..=2.0).contains(&o.tsr), "{o:?}");
         assert_eq!(s2.engine_on, o.tsr > 0.0);
         s = s2;
     }
+}
+
+#[test]
+fn concurrent_sdp_takes_the_policys_tsr_and_the_concurrent_vscs_split() {
+    let t = tables();
+    let sdp = params();
+    let both = ControllerParams {
+        strategy: Strategy::ConcurrentSdp,
+        ..sdp
+    };
+    let fresh = |p: &ControllerParams, i: &ControllerInputs| {
+        controller_step(p, Some(&t), &ControllerState::new(p), i, 0.01).1
+    };
+    // the same TSR as the policy alone
+    for power in [5_000.0, 15_000.0, 30_000.0] {
+        let i = at_power(power, 0.45);
+        assert_eq!(fresh(&sdp, &i).tsr, fresh(&both, &i).tsr, "{power}");
+    }
+    // the split: the policy alone keeps the static split, strategy 5 starts from the DP's and
+    // corrects on the regulated slip
+    let mut i = at_power(30_000.0, 0.6);
+    assert_eq!(fresh(&sdp, &i).tsf, sdp.static_tsf);
+    assert_eq!(fresh(&both, &i).tsf, common::Rules::default().tsf);
+    i.rrsr = 0.52;
+    assert!(fresh(&both, &i).tsf > common::Rules::default().tsf);
+    // a torque reduction while the engine carries the demand switches to the motor
+    i.rrsr = 0.58;
+    let o = fresh(&both, &i);
+    assert!(o.torque_reduction > 0.0);
+    assert_eq!(o.tsr, 0.0);
+    assert_eq!(o.mode, modes::MOTOR_ONLY);
 }

@@ -1,70 +1,35 @@
 //! Behaviour of each strategy on synthetic tables and signals.
 
-use std::collections::BTreeMap;
+mod common;
 
+use common::{Rules, table_set, tables};
 use hev_control::{
-    AXIS_SLIP, AXIS_SOC, AXIS_TORQUE_DEMAND, ControllerInputs, ControllerParams, ControllerState,
-    ControllerTables, EmMode, Strategy, controller_step, modes,
+    AXIS_TORQUE_DEMAND, ControllerInputs, ControllerParams, ControllerState, ControllerTables,
+    EmMode, RULES, RuleSet, Strategy, Thresholds, controller_step, modes,
 };
-use hev_tables::{Axis, Provenance, Table, TableSet, names};
+use hev_tables::{Axis, Table};
 
-/// Tables with a desired SOC of 0.55 everywhere and a desired slip of 0.005.
 fn flat_tables(soc: f64, slip: f64) -> ControllerTables {
-    let prov = Provenance {
-        cycle: "synthetic".into(),
-        problem: "test".into(),
-        grid: BTreeMap::new(),
-        dp_cost: 0.0,
-        dp_cost_unit: "kg".into(),
-        tool: "test".into(),
-        tool_version: "0".into(),
-        notes: None,
-    };
-    let mut set = TableSet::new(prov);
-    let t = || Axis::new(AXIS_TORQUE_DEMAND, "N*m", vec![-2000.0, 0.0, 2000.0]);
-    set.insert(
-        names::SOC_DESIRED_BY_TORQUE,
-        Table::new("soc_desired", "1", "test", vec![t()], vec![soc; 3]).unwrap(),
-    );
-    set.insert(
-        names::SLIP_DESIRED_BY_TORQUE,
-        Table::new("slip_desired", "1", "test", vec![t()], vec![slip; 3]).unwrap(),
-    );
-    set.insert(
-        names::SLIP_DESIRED_BY_TORQUE_SOC,
-        Table::new(
-            "slip_desired",
-            "1",
-            "test",
-            vec![t(), Axis::new(AXIS_SOC, "1", vec![0.4, 0.7])],
-            vec![slip; 6],
-        )
-        .unwrap(),
-    );
-    set.insert(
-        names::SOC_DESIRED_BY_TORQUE_SLIP,
-        Table::new(
-            "soc_desired",
-            "1",
-            "test",
-            vec![t(), Axis::new(AXIS_SLIP, "1", vec![0.0, 0.1])],
-            vec![soc; 6],
-        )
-        .unwrap(),
-    );
-    ControllerTables::from_set(&set).unwrap()
+    tables(Rules {
+        soc,
+        slip,
+        ..Rules::default()
+    })
 }
 
-fn inputs(torque: f64, soc: f64, v: f64, slip_f: f64, slip_r: f64) -> ControllerInputs {
+/// Inputs at torque demand, SOC, speed and RRSR (the axle speeds follow from the RRSR).
+fn inputs(torque: f64, soc: f64, v: f64, rrsr: f64) -> ControllerInputs {
     let w = v / 0.31;
+    let d = rrsr - 0.5;
     ControllerInputs {
         torque_demand_nm: torque,
         soc,
         vehicle_speed_m_per_s: v,
-        wheel_speed_front_rad_s: w * (1.0 + slip_f),
-        wheel_speed_rear_rad_s: w * (1.0 + slip_r),
-        slip_front: slip_f,
-        slip_rear: slip_r,
+        wheel_speed_front_rad_s: w * (1.0 - 0.5 * d),
+        wheel_speed_rear_rad_s: w * (1.0 + 0.5 * d),
+        slip_front: -0.5 * d,
+        slip_rear: 0.5 * d,
+        rrsr,
     }
 }
 
@@ -87,17 +52,17 @@ fn step(
 fn baseline_drives_electrically_at_low_power_and_charges_when_low() {
     let p = params(Strategy::Baseline);
     let t = flat_tables(0.55, 0.005);
-    let low = step(&p, &t, &inputs(100.0, 0.55, 5.0, 0.0, 0.0));
+    let low = step(&p, &t, &inputs(100.0, 0.55, 5.0, 0.5));
     assert_eq!(low.tsr, 0.0);
     assert_eq!(low.mode, modes::MOTOR_ONLY);
     // fast: the engine runs; SOC below target shifts the load point up (TSR > 1)
-    let cruise = step(&p, &t, &inputs(300.0, 0.48, 25.0, 0.0, 0.0));
+    let cruise = step(&p, &t, &inputs(300.0, 0.48, 25.0, 0.5));
     assert!(cruise.tsr > 1.0, "{}", cruise.tsr);
     // high demand: assist
-    let hard = step(&p, &t, &inputs(3000.0, 0.6, 20.0, 0.0, 0.0));
+    let hard = step(&p, &t, &inputs(3000.0, 0.6, 20.0, 0.5));
     assert!(hard.tsr < 1.0 && hard.tsr > 0.0);
     // braking: engine off, regeneration on
-    let brake = step(&p, &t, &inputs(-800.0, 0.55, 15.0, 0.0, 0.0));
+    let brake = step(&p, &t, &inputs(-800.0, 0.55, 15.0, 0.5));
     assert_eq!(brake.tsr, 0.0);
     assert!(brake.regen_enabled);
     assert_eq!(brake.mode, modes::REGENERATIVE_BRAKING);
@@ -112,7 +77,7 @@ fn engine_start_has_hysteresis() {
     };
     let mut s = ControllerState::new(&p);
     let w = 10.0 / 0.31;
-    let at = |power: f64| inputs(power / w, 0.55, 10.0, 0.0, 0.0);
+    let at = |power: f64| inputs(power / w, 0.55, 10.0, 0.5);
     let (s1, o1) = controller_step(&p, None, &s, &at(12_000.0), 0.01);
     assert!(o1.tsr > 0.0);
     s = s1;
@@ -132,7 +97,7 @@ fn engine_keeps_running_its_minimum_time_and_through_coasting() {
     let mut was_on = false;
     for i in 0..1000 {
         let torque = if i % 2 == 0 { 0.5 } else { -0.5 };
-        let (s2, o) = controller_step(&p, None, &s, &inputs(torque, 0.55, 20.0, 0.0, 0.0), 0.01);
+        let (s2, o) = controller_step(&p, None, &s, &inputs(torque, 0.55, 20.0, 0.5), 0.01);
         let on = o.tsr > 0.0;
         starts += (on && !was_on) as u32;
         was_on = on;
@@ -145,12 +110,12 @@ fn engine_keeps_running_its_minimum_time_and_through_coasting() {
         &p,
         None,
         &s,
-        &inputs(12_000.0 / (8.0 / 0.31), 0.55, 8.0, 0.0, 0.0),
+        &inputs(12_000.0 / (8.0 / 0.31), 0.55, 8.0, 0.5),
         0.01,
     );
     assert!(o.tsr > 0.0);
     s = s1;
-    let low = inputs(2_000.0 / (8.0 / 0.31), 0.55, 8.0, 0.0, 0.0);
+    let low = inputs(2_000.0 / (8.0 / 0.31), 0.55, 8.0, 0.5);
     for _ in 0..150 {
         let (s2, o) = controller_step(&p, None, &s, &low, 0.01);
         assert!(o.tsr > 0.0, "stopped before engine_min_on_s");
@@ -161,30 +126,60 @@ fn engine_keeps_running_its_minimum_time_and_through_coasting() {
     }
     assert!(controller_step(&p, None, &s, &low, 0.01).1.tsr == 0.0);
     // hard braking stops it at once
-    let (_, o) = controller_step(&p, None, &s1, &inputs(-800.0, 0.55, 8.0, 0.0, 0.0), 0.01);
+    let (_, o) = controller_step(&p, None, &s1, &inputs(-800.0, 0.55, 8.0, 0.5), 0.01);
     assert_eq!(o.tsr, 0.0);
 }
 
 #[test]
 fn em_only_follows_table_4_1() {
     let p = params(Strategy::EmOnly);
-    let t = flat_tables(0.60, 0.005);
+    let t = flat_tables(0.60, 0.0005);
     // SOC far below desired: charging mode
-    let o = step(&p, &t, &inputs(300.0, 0.42, 10.0, 0.0, 0.0));
+    let o = step(&p, &t, &inputs(300.0, 0.42, 10.0, 0.5));
     assert_eq!(o.em_mode, EmMode::Charging);
     assert_eq!(o.tsr, p.charging_mode_tsr);
     assert_eq!(o.soc_desired, 0.60);
     // SOC far above desired: discharging, and braking is mechanical
-    let t_low = flat_tables(0.45, 0.005);
-    let o = step(&p, &t_low, &inputs(300.0, 0.65, 10.0, 0.0, 0.0));
+    let t_low = flat_tables(0.40, 0.0005);
+    let o = step(&p, &t_low, &inputs(300.0, 0.65, 10.0, 0.5));
     assert_eq!(o.em_mode, EmMode::Discharging);
     assert_eq!(o.tsr, 0.0);
-    let o = step(&p, &t_low, &inputs(-500.0, 0.65, 10.0, 0.0, 0.0));
+    let o = step(&p, &t_low, &inputs(-500.0, 0.65, 10.0, 0.5));
     assert!(!o.regen_enabled);
     assert_eq!(o.mode, modes::MECHANICAL_BRAKING);
     // within the threshold: normal
-    let o = step(&p, &t, &inputs(300.0, 0.55, 10.0, 0.0, 0.0));
+    let o = step(&p, &t, &inputs(300.0, 0.55, 10.0, 0.5));
     assert_eq!(o.em_mode, EmMode::Normal);
+}
+
+#[test]
+fn em_only_runs_the_engine_where_the_dp_did_at_the_dps_tsr() {
+    let p = ControllerParams {
+        engine_min_on_s: 0.0,
+        ..params(Strategy::EmOnly)
+    };
+    let t = tables(Rules {
+        engine_on_above_w: 15_000.0,
+        tsr_running: 1.3,
+        ..Rules::default()
+    });
+    let w = 10.0 / 0.31;
+    let at = |power: f64| inputs(power / w, 0.55, 10.0, 0.5);
+    // 12 kW: the baseline would start the engine (above 10 kW), the DP's rule does not
+    let (s, o) = controller_step(&p, Some(&t), &ControllerState::new(&p), &at(12_000.0), 0.01);
+    assert_eq!(o.tsr, 0.0);
+    assert_eq!(o.mode, modes::MOTOR_ONLY);
+    let (s, o) = controller_step(&p, Some(&t), &s, &at(20_000.0), 0.01);
+    assert_eq!(o.tsr, 1.3);
+    assert_eq!(o.mode, modes::CHARGING);
+    // hysteresis: the share at 15 kW is 0.5, within 0.5 +- em_hysteresis: stays on
+    let (s, o) = controller_step(&p, Some(&t), &s, &at(15_000.0), 0.01);
+    assert_eq!(o.tsr, 1.3);
+    let (_, o) = controller_step(&p, Some(&t), &s, &at(5_000.0), 0.01);
+    assert_eq!(o.tsr, 0.0);
+    // below soc_min the engine runs whatever the rule says
+    let o = step(&p, &t, &inputs(100.0, 0.41, 10.0, 0.5));
+    assert!(o.tsr > 0.0);
 }
 
 #[test]
@@ -193,21 +188,21 @@ fn em_task_runs_at_its_own_period() {
         em_period_s: 1.0,
         ..params(Strategy::EmOnly)
     };
-    let t = flat_tables(0.60, 0.005);
+    let t = flat_tables(0.60, 0.0005);
     let mut s = ControllerState::new(&p);
     // first call runs the EM task: SOC in range -> normal
-    let (s1, o) = controller_step(&p, Some(&t), &s, &inputs(300.0, 0.55, 10.0, 0.0, 0.0), 0.01);
+    let (s1, o) = controller_step(&p, Some(&t), &s, &inputs(300.0, 0.55, 10.0, 0.5), 0.01);
     assert_eq!(o.em_mode, EmMode::Normal);
     s = s1;
     // SOC drops, but the EM task waits for its period
     for _ in 0..50 {
-        let (s2, o) = controller_step(&p, Some(&t), &s, &inputs(300.0, 0.40, 10.0, 0.0, 0.0), 0.01);
+        let (s2, o) = controller_step(&p, Some(&t), &s, &inputs(300.0, 0.40, 10.0, 0.5), 0.01);
         assert_eq!(o.em_mode, EmMode::Normal);
         s = s2;
     }
     let mut switched = false;
     for _ in 0..60 {
-        let (s2, o) = controller_step(&p, Some(&t), &s, &inputs(300.0, 0.40, 10.0, 0.0, 0.0), 0.01);
+        let (s2, o) = controller_step(&p, Some(&t), &s, &inputs(300.0, 0.40, 10.0, 0.5), 0.01);
         switched |= o.em_mode == EmMode::Charging;
         s = s2;
     }
@@ -215,60 +210,200 @@ fn em_task_runs_at_its_own_period() {
 }
 
 #[test]
-fn vsc_moves_torque_to_the_axle_that_slips_less_and_reduces_torque() {
+fn vsc_starts_from_the_dps_split_and_corrects_in_the_direction_of_the_split_model() {
     let p = params(Strategy::VscOnly);
-    let t = flat_tables(0.55, 0.005);
-    // front slips more than desired: TSF falls below the static split
-    let o = step(&p, &t, &inputs(1500.0, 0.55, 10.0, 0.02, 0.005));
-    assert!(o.tsf < p.static_tsf, "{}", o.tsf);
+    let t = tables(Rules {
+        tsf: 0.55,
+        slip: 0.0005,
+        ..Rules::default()
+    });
+    // slip at the desired value: the DP's split, no correction
+    let o = step(&p, &t, &inputs(1500.0, 0.55, 10.0, 0.5004));
+    assert_eq!(o.tsf, 0.55);
+    assert_eq!(o.tsf_desired, 0.55);
+    assert_eq!(o.slip_desired, 0.0005);
+    // traction, rear turning faster (RRSR > 0.5): torque moves to the front
+    let o = step(&p, &t, &inputs(1500.0, 0.55, 10.0, 0.51));
+    assert!(o.tsf > 0.55, "{}", o.tsf);
     assert_eq!(o.torque_reduction, 0.0);
-    let o = step(&p, &t, &inputs(1500.0, 0.55, 10.0, 0.005, 0.02));
-    assert!(o.tsf > p.static_tsf, "{}", o.tsf);
-    // beyond slip_cr: torque reduction
-    let o = step(&p, &t, &inputs(1500.0, 0.55, 10.0, 0.08, 0.06));
+    let o = step(&p, &t, &inputs(1500.0, 0.55, 10.0, 0.49));
+    assert!(o.tsf < 0.55, "{}", o.tsf);
+    // braking, rear turning faster (front braked harder): braking torque moves to the rear
+    let o = step(&p, &t, &inputs(-1500.0, 0.55, 10.0, 0.51));
+    assert!(o.tsf < 0.55, "{}", o.tsf);
+    // regulated slip beyond slip_cr in traction: torque reduction
+    let o = step(&p, &t, &inputs(1500.0, 0.55, 10.0, 0.5 + 0.05));
     assert!(o.torque_reduction > 0.0);
-    // slip at the desired value: no action
-    let o = step(&p, &t, &inputs(1500.0, 0.55, 10.0, 0.005, 0.005));
-    assert!((o.tsf - p.static_tsf).abs() < 1e-12);
-    // EM-only leaves TSF alone whatever the slip
+    // the mean tyre slip alone (both axles alike) is not the regulated slip
+    let mut both = inputs(1500.0, 0.55, 10.0, 0.5);
+    both.slip_front = 0.08;
+    both.slip_rear = 0.08;
+    let o = step(&p, &t, &both);
+    assert_eq!((o.tsf, o.torque_reduction), (0.55, 0.0));
+    // EM-only leaves TSF at the static split whatever the slip
     let o = step(
         &params(Strategy::EmOnly),
         &t,
-        &inputs(1500.0, 0.55, 10.0, 0.05, 0.005),
+        &inputs(1500.0, 0.55, 10.0, 0.55),
     );
     assert_eq!(o.tsf, p.static_tsf);
 }
 
 #[test]
-fn concurrent_switches_thresholds_by_slip_and_applies_cross_rules() {
-    let p = params(Strategy::Concurrent);
-    // desired 0.55, SOC 0.41: diff -0.14 -> beyond cr2 (0.13, low slip) but within cr1 (0.15, high slip)
-    let t = flat_tables(0.55, 0.005);
-    let low_slip = step(&p, &t, &inputs(300.0, 0.41, 10.0, 0.001, 0.001));
-    assert_eq!(low_slip.em_mode, EmMode::Charging);
-    let high_slip = step(&p, &t, &inputs(300.0, 0.41, 10.0, 0.05, 0.045));
-    assert_eq!(high_slip.em_mode, EmMode::Normal);
-    // torque reduction while engine-only -> motor only
-    let p1 = ControllerParams {
-        charge_gain: 0.0,
-        ..p
+fn the_dps_split_may_vary_with_the_signals() {
+    let mut set = table_set(Rules::default());
+    set.insert(
+        "vsc.tsf_desired",
+        Table::new(
+            "tsf_desired",
+            "1",
+            "test",
+            vec![Axis::new(AXIS_TORQUE_DEMAND, "N.m", vec![0.0, 2000.0])],
+            vec![0.6, 0.5],
+        )
+        .unwrap(),
+    );
+    let t = ControllerTables::from_set(&set).unwrap();
+    let p = params(Strategy::VscOnly);
+    let o = step(&p, &t, &inputs(1000.0, 0.55, 10.0, 0.5));
+    assert!((o.tsf - 0.55).abs() < 1e-12, "{}", o.tsf);
+    // an axis that is not a measured signal is refused, naming it
+    set.insert(
+        "vsc.tsf_desired",
+        Table::new(
+            "tsf_desired",
+            "1",
+            "test",
+            vec![Axis::new("gear", "1", vec![1.0, 5.0])],
+            vec![0.6, 0.5],
+        )
+        .unwrap(),
+    );
+    let e = ControllerTables::from_set(&set).unwrap_err().to_string();
+    assert!(
+        e.contains("'vsc.tsf_desired'") && e.contains("'gear'"),
+        "{e}"
+    );
+    // a value outside its range is refused
+    set.insert(
+        "vsc.tsf_desired",
+        Table::new("tsf_desired", "1", "test", vec![], vec![1.5]).unwrap(),
+    );
+    let e = ControllerTables::from_set(&set).unwrap_err().to_string();
+    assert!(e.contains("value 1.5 outside [0, 1]"), "{e}");
+    // a missing table is named
+    let mut set = table_set(Rules::default());
+    set.tables.remove("concurrent.slip_desired");
+    let e = ControllerTables::from_set(&set).unwrap_err().to_string();
+    assert!(e.contains("concurrent.slip_desired"), "{e}");
+}
+
+#[test]
+fn concurrent_switches_thresholds_by_regulated_slip_and_applies_cross_rules() {
+    let p = ControllerParams {
+        soc_diff_cr1: 0.15,
+        soc_diff_cr2: 0.13,
+        slip_cr: 0.03,
+        ..params(Strategy::Concurrent)
     };
-    let o = step(&p1, &t, &inputs(500.0, 0.55, 20.0, 0.06, 0.05));
+    // desired 0.55, SOC 0.41: diff -0.14 -> beyond cr2 (low slip) but within cr1 (high slip)
+    let t = flat_tables(0.55, 0.0005);
+    let low_slip = step(&p, &t, &inputs(300.0, 0.41, 10.0, 0.501));
+    assert_eq!(low_slip.em_mode, EmMode::Charging);
+    let high_slip = step(&p, &t, &inputs(300.0, 0.41, 10.0, 0.55));
+    assert_eq!(high_slip.em_mode, EmMode::Normal);
+    // torque reduction while the engine carries the whole demand -> motor only
+    let t_engine = tables(Rules {
+        engine_on_above_w: 0.0,
+        tsr_running: 1.0,
+        ..Rules::default()
+    });
+    let o = step(&p, &t_engine, &inputs(500.0, 0.55, 20.0, 0.56));
     assert!(o.torque_reduction > 0.0);
     assert_eq!(o.tsr, 0.0);
     // high slip while braking -> regeneration even in mechanical-braking mode
-    let t_low = flat_tables(0.40, 0.005);
-    let o = step(&p, &t_low, &inputs(-800.0, 0.62, 10.0, -0.05, -0.04));
+    let t_low = flat_tables(0.40, 0.0005);
+    let o = step(&p, &t_low, &inputs(-800.0, 0.62, 10.0, 0.56));
     assert!(o.regen_enabled);
-    let o = step(&p, &t_low, &inputs(-800.0, 0.62, 10.0, -0.005, -0.004));
+    let o = step(&p, &t_low, &inputs(-800.0, 0.62, 10.0, 0.505));
     assert!(!o.regen_enabled);
+}
+
+#[test]
+fn the_rules_active_time_is_booked_over_the_steps_it_held() {
+    let p = ControllerParams {
+        slip_cr: 0.03,
+        ..params(Strategy::Concurrent)
+    };
+    let t = flat_tables(0.40, 0.0005);
+    let mut s = ControllerState::new(&p);
+    let index = |name: &str| RULES.iter().position(|r| *r == name).unwrap();
+    // 100 steps of 10 ms braking at high slip with SOC far above the desired SOC
+    for _ in 0..=100 {
+        s = controller_step(&p, Some(&t), &s, &inputs(-800.0, 0.62, 10.0, 0.56), 0.01).0;
+    }
+    let active = |name: &str| s.rule_active_s[index(name)];
+    assert!(
+        (active("em_discharging") - 1.0).abs() < 1e-9,
+        "{:?}",
+        s.rule_active_s
+    );
+    assert!((active("mechanical_braking") - 1.0).abs() < 1e-9);
+    assert!((active("cr1_high_slip") - 1.0).abs() < 1e-9);
+    assert!((active("cross_regen") - 1.0).abs() < 1e-9);
+    assert_eq!(active("em_charging"), 0.0);
+    assert_eq!(active("torque_reduction"), 0.0);
+    assert_eq!(active("cross_ev"), 0.0);
+    // the baseline books nothing
+    let b = params(Strategy::Baseline);
+    let mut s = ControllerState::new(&b);
+    for _ in 0..100 {
+        s = controller_step(&b, Some(&t), &s, &inputs(-800.0, 0.62, 10.0, 0.56), 0.01).0;
+    }
+    assert!(s.rule_active_s.iter().all(|&x| x == 0.0));
+}
+
+#[test]
+fn the_thesis_rule_set_uses_table_4_2() {
+    let tuned = ControllerParams {
+        soc_diff_cr: 0.01,
+        slip_cr: 0.001,
+        ..params(Strategy::EmOnly)
+    };
+    let thesis = ControllerParams {
+        rule_set: RuleSet::Thesis,
+        ..tuned
+    };
+    assert_eq!(thesis.thresholds(), Thresholds::THESIS);
+    assert_eq!(tuned.thresholds().soc_diff_cr, 0.01);
+    let t = flat_tables(0.55, 0.0005);
+    assert_eq!(
+        step(&tuned, &t, &inputs(300.0, 0.50, 10.0, 0.5)).em_mode,
+        EmMode::Charging
+    );
+    assert_eq!(
+        step(&thesis, &t, &inputs(300.0, 0.50, 10.0, 0.5)).em_mode,
+        EmMode::Normal
+    );
+    assert_eq!(RuleSet::try_from(1).unwrap(), RuleSet::Thesis);
+    assert!(
+        RuleSet::try_from(2)
+            .unwrap_err()
+            .to_string()
+            .contains("rule_set 2")
+    );
 }
 
 #[test]
 fn strategy_codes_and_parameter_validation() {
     assert_eq!(Strategy::try_from(3).unwrap(), Strategy::Concurrent);
+    assert_eq!(Strategy::try_from(5).unwrap(), Strategy::ConcurrentSdp);
+    for (i, s) in Strategy::ALL.iter().enumerate() {
+        assert_eq!(*s as usize, i);
+    }
     let e = Strategy::try_from(7).unwrap_err();
     assert!(e.to_string().contains("strategy 7"));
+    assert!(e.to_string().contains("5 (concurrent_sdp)"), "{e}");
     let p = ControllerParams {
         slip_cr: -0.1,
         ..Default::default()
@@ -297,12 +432,7 @@ fn strategy_codes_and_parameter_validation() {
 #[test]
 fn outputs_stay_in_range_for_any_inputs() {
     let t = flat_tables(0.55, 0.01);
-    for strategy in [
-        Strategy::Baseline,
-        Strategy::EmOnly,
-        Strategy::VscOnly,
-        Strategy::Concurrent,
-    ] {
+    for strategy in Strategy::ALL {
         let p = params(strategy);
         let mut s = ControllerState::new(&p);
         for i in 0..2000 {
@@ -311,13 +441,13 @@ fn outputs_stay_in_range_for_any_inputs() {
                 3000.0 * (x * 0.37).sin(),
                 0.3 + 0.5 * (x * 0.011).sin().abs(),
                 30.0 * (x * 0.013).sin().abs(),
-                0.2 * (x * 0.7).sin(),
-                0.2 * (x * 0.3).cos(),
+                0.5 + 0.2 * (x * 0.7).sin(),
             );
             let (s2, o) = controller_step(&p, Some(&t), &s, &inp, 0.01);
             assert!((0.0..=2.0).contains(&o.tsr) && (0.0..=1.0).contains(&o.tsf));
             assert!((0.0..=1.0).contains(&o.torque_reduction));
             assert!(o.soc_desired.is_finite() && o.slip_desired.is_finite());
+            assert!(s2.rule_active_s.iter().all(|t| t.is_finite() && *t >= 0.0));
             s = s2;
         }
     }

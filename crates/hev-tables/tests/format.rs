@@ -269,7 +269,10 @@ fn unsupported_version_says_which_is_supported() {
             matches!(error, TableError::UnsupportedVersion { found, supported: 2, oldest: 1, .. } if found == version),
             "{error:?}"
         );
-        assert!(error.to_string().contains("reads versions 1 to 2"), "{error}");
+        assert!(
+            error.to_string().contains("reads versions 1 to 2"),
+            "{error}"
+        );
     }
 }
 
@@ -467,11 +470,24 @@ fn a_version_1_table_needs_an_axis_and_every_table_at_most_eight() {
     // Version 2 holds it: a constant.
     json["version"] = 2.into();
     let set = TableSet::from_json_str(&json.to_string(), "t.json").expect("a v2 constant");
-    assert_eq!(set.get(names::SOC_DESIRED_BY_TORQUE).unwrap().eval(&[]), 1.0);
+    assert_eq!(
+        set.get(names::SOC_DESIRED_BY_TORQUE).unwrap().eval(&[]),
+        1.0
+    );
     // A constant has exactly one value.
     json["tables"][names::SOC_DESIRED_BY_TORQUE]["values"] = serde_json::json!([1.0, 2.0]);
     let problem = table_problem(parse_err(&json), names::SOC_DESIRED_BY_TORQUE);
-    assert!(matches!(problem, TableProblem::ValueCount { expected: 1, found: 2, .. }), "{problem:?}");
+    assert!(
+        matches!(
+            problem,
+            TableProblem::ValueCount {
+                expected: 1,
+                found: 2,
+                ..
+            }
+        ),
+        "{problem:?}"
+    );
 
     let axes: Vec<Axis> = (0..9)
         .map(|i| Axis::new(format!("x{i}"), "1", vec![0.0, 1.0]))

@@ -11,7 +11,7 @@ pub const STRATEGIES: [&str; 5] = ["baseline", "em_only", "vsc_only", "concurren
 
 /// Plant outputs read by the controller, in the order of the controller's inputs of the same
 /// names.
-pub const PLANT_TO_CONTROLLER: [&str; 7] = [
+pub const PLANT_TO_CONTROLLER: [&str; 8] = [
     "vehicle_speed",
     "slip_front",
     "slip_rear",
@@ -19,6 +19,7 @@ pub const PLANT_TO_CONTROLLER: [&str; 7] = [
     "soc",
     "wheel_speed_front",
     "wheel_speed_rear",
+    "rrsr",
 ];
 
 /// Controller Real outputs: the first three drive the plant inputs of the same names.

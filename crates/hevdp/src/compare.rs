@@ -119,10 +119,7 @@ pub fn table_3_3(s: &Solves<'_>) -> Table33 {
             s.em.fuel_l_per_100km,
             s.concurrent.fuel_l_per_100km,
         ),
-        slip_improvement_pct: change(
-            s.vsc.mean_rrsr_slip_pct,
-            s.concurrent.mean_rrsr_slip_pct,
-        ),
+        slip_improvement_pct: change(s.vsc.mean_rrsr_slip_pct, s.concurrent.mean_rrsr_slip_pct),
         slip_improvement_vs_hybrid_pct: change(
             s.vsc_hybrid.mean_rrsr_slip_pct,
             s.concurrent.mean_rrsr_slip_pct,

@@ -116,11 +116,31 @@ struct SdpArgs {
 
 #[derive(Args)]
 struct TablesArgs {
+    /// Training cases, comma-separated, each `CYCLE` or `CYCLE@MU` (MU where the cycle has no mu
+    /// column; default 0.9). Only these cycles are read: the controller's test cycles stay unseen.
+    /// (US06 is at mu 0.5, not 0.4: its 3.76 m/s^2 at t = 49 s is beyond the tyres at 0.4 for
+    /// every split, and the DP finds no feasible path there.)
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "ftp75@0.9,ftp75@0.4,hwfet@0.9,hwfet@0.4,us06@0.9,us06@0.5,data/cycles/ftp75_winter.csv,data/cycles/us06_snow.csv"
+    )]
+    train: Vec<String>,
+    /// Initial SOCs of the EM and concurrent solves of every case (the final window stays
+    /// [0.55, 0.56]; starts away from it teach the SOC-dependent decisions).
+    #[arg(long, value_delimiter = ',', default_value = "0.48,0.55,0.62")]
+    soc_starts: Vec<f64>,
+    /// TSF grid points of the hybrid VSC-only solves (one state, so a fine split grid is cheap).
+    #[arg(long, default_value_t = 41)]
+    vsc_tsf_points: usize,
     #[command(flatten)]
-    case: CaseArgs,
+    model: ModelArgs,
     /// Table file to write (the controller FMU reads fmu-controller/resources/tables.json).
     #[arg(long)]
     out: PathBuf,
+    /// Also write the extraction report (samples, axis ranges, dropped axes) to this JSON file.
+    #[arg(long)]
+    report: Option<PathBuf>,
 }
 
 #[derive(Args, Clone)]
@@ -131,6 +151,13 @@ struct CaseArgs {
     /// Road friction where the cycle has no mu column.
     #[arg(long, default_value_t = 0.9)]
     mu: f64,
+    #[command(flatten)]
+    model: ModelArgs,
+}
+
+/// The vehicle, cost and grids of a solve.
+#[derive(Args, Clone)]
+struct ModelArgs {
     /// Slip weight of the concurrent cost: grams of fuel per unit regulated slip |RRSR - 0.5|
     /// and second.
     #[arg(long, default_value_t = problems::DEFAULT_SLIP_WEIGHT_G)]
@@ -279,6 +306,16 @@ fn solve_config(problem: ProblemKind, case: &CaseArgs) -> anyhow::Result<SolveCo
         "--mu {}: must be in (0, 1.5]",
         case.mu
     );
+    let cycle = dpm_bench::load_cycle(&case.cycle)?;
+    model_config(problem, &cycle, case.mu, &case.model)
+}
+
+fn model_config(
+    problem: ProblemKind,
+    cycle: &hev_physics::cycle::Cycle,
+    mu: f64,
+    case: &ModelArgs,
+) -> anyhow::Result<SolveConfig> {
     anyhow::ensure!(
         case.slip_weight.is_finite() && case.slip_weight >= 0.0,
         "--slip-weight {}: must be finite and >= 0",
@@ -295,8 +332,7 @@ fn solve_config(problem: ProblemKind, case: &CaseArgs) -> anyhow::Result<SolveCo
         problems::SOC_RANGE.0,
         problems::SOC_RANGE.1
     );
-    let cycle = dpm_bench::load_cycle(&case.cycle)?;
-    let exo = hev_physics::simplified::exogenous_from_cycle(&vehicle, &cycle, 1.0, case.mu)?;
+    let exo = hev_physics::simplified::exogenous_from_cycle(&vehicle, cycle, 1.0, mu)?;
     Ok(SolveConfig {
         problem,
         vehicle,
@@ -371,6 +407,7 @@ fn compare(args: &CompareArgs) -> anyhow::Result<()> {
     let mut em_same = solve_config(ProblemKind::Em, &args.case)?;
     em_same.boundary = Some(
         args.case
+            .model
             .boundary
             .map(Into::into)
             .unwrap_or(hev_dp::BoundaryMethod::LevelSet),
@@ -397,22 +434,89 @@ fn compare(args: &CompareArgs) -> anyhow::Result<()> {
 }
 
 fn tables(args: &TablesArgs) -> anyhow::Result<()> {
-    let mut results = Vec::new();
-    for problem in [ProblemKind::Em, ProblemKind::Vsc, ProblemKind::Concurrent] {
-        results.push(problems::solve(&solve_config(problem, &args.case)?)?);
+    let mut cases = Vec::new();
+    let mut skipped = Vec::new();
+    for entry in &args.train {
+        let (name, mu) = match entry.rsplit_once('@') {
+            Some((name, mu)) => (
+                name,
+                mu.parse::<f64>()
+                    .ok()
+                    .filter(|m| *m > 0.0 && *m <= 1.5)
+                    .with_context(|| format!("--train {entry}: MU must be a number in (0, 1.5]"))?,
+            ),
+            None => (entry.as_str(), 0.9),
+        };
+        let cycle = dpm_bench::load_cycle(name).with_context(|| format!("--train {entry}"))?;
+        let vsc_model = ModelArgs {
+            tsf_points: args.vsc_tsf_points,
+            soc_start: problems::SOC_START,
+            ..args.model.clone()
+        };
+        let mut vsc = match problems::solve(&model_config(
+            ProblemKind::VscHybrid,
+            &cycle,
+            mu,
+            &vsc_model,
+        )?) {
+            Ok(v) => Some(v),
+            Err(e) => {
+                let label = format!("{}@{mu} vsc_hybrid", cycle.name);
+                eprintln!("[hevdp tables] {label}: left out: {e:#}");
+                skipped.push(serde_json::json!({"case": label, "error": format!("{e:#}")}));
+                None
+            }
+        };
+        for &soc_start in &args.soc_starts {
+            let model = ModelArgs {
+                soc_start,
+                ..args.model.clone()
+            };
+            let solve = |p| -> anyhow::Result<problems::SolveResult> {
+                problems::solve(&model_config(p, &cycle, mu, &model)?)
+            };
+            let label = format!("{}@{mu} soc {soc_start}", cycle.name);
+            eprintln!("[hevdp tables] {label}");
+            // A start the DP cannot bring back into the final window (a cycle too demanding
+            // for a low SOC) is left out and reported, not fatal.
+            match solve(ProblemKind::Em).and_then(|em| Ok((em, solve(ProblemKind::Concurrent)?))) {
+                Ok((em, concurrent)) => cases.push(hevdp::extract::CaseSolutions {
+                    label,
+                    soc_start,
+                    em,
+                    vsc_hybrid: vsc.take(),
+                    concurrent,
+                }),
+                Err(e) => {
+                    eprintln!("[hevdp tables] {label}: left out: {e:#}");
+                    skipped.push(serde_json::json!({"case": label, "error": format!("{e:#}")}));
+                }
+            }
+        }
     }
-    let (set, report) =
-        hevdp::extract::derive_tables(&results[0], &results[1], &results[2], args.case.mu)?;
+    let radius = match &args.model.params {
+        Some(p) => hev_physics::Vehicle::from_toml_path(p)?,
+        None => hev_physics::Vehicle::default_vehicle(),
+    }
+    .params
+    .chassis
+    .wheel_radius_m;
+    let (set, report) = hevdp::extract::derive_tables(&cases, radius)?;
     if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
     set.save(&args.out)?;
-    println!(
-        "{}",
-        serde_json::to_string(
-            &serde_json::json!({"out": args.out, "empty_bins_filled": report.empty_bins})
-        )?
-    );
+    let report = serde_json::json!({
+        "out": args.out,
+        "cases": cases.iter().map(|c| c.label.clone()).collect::<Vec<_>>(),
+        "left_out": skipped,
+        "tables": report,
+    });
+    if let Some(path) = &args.report {
+        std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    println!("{}", serde_json::to_string(&report)?);
     Ok(())
 }
 

@@ -880,7 +880,10 @@ fn soc_slip_time(summary: &Summary, trace: &[TraceRow]) -> Figure {
             "|RRSR - 0.5| (regulated)",
             GREY.to_rgba(),
             Mark::Line(1),
-            trace.iter().map(|r| (r.time_s, 100.0 * r.rrsr_slip)).collect(),
+            trace
+                .iter()
+                .map(|r| (r.time_s, 100.0 * r.rrsr_slip))
+                .collect(),
         ),
     ];
     panels.push(Panel {

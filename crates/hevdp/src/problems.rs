@@ -4,8 +4,8 @@
 use std::time::Instant;
 
 use hev_dp::{BoundaryMethod, Grid, Problem, Window};
-use hev_physics::{Vehicle, driveline};
 use hev_physics::simplified::{self, Exogenous, SimplifiedState, SplitInput};
+use hev_physics::{Vehicle, driveline};
 use serde::{Deserialize, Serialize};
 
 use crate::thesis::{

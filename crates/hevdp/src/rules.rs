@@ -1,14 +1,14 @@
 //! Rule extraction (thesis chapter 4, Figs. 4.1, 4.4, 4.7): the controller's lookup tables from
 //! the optimal traces of the DP.
 //!
-//! A table is the mean of a traced quantity over bins of one or two traced quantities (torque
-//! demand, and SOC or slip): the optimal relationship the rule-based controller then follows.
+//! A table is the mean of a traced quantity over bins of other traced quantities (torque demand,
+//! wheel power, speed, SOC, slip): the optimal relationship the rule-based controller then
+//! follows.
 //! Breakpoints are the bin centres of uniform bins between robust ends of the data (the 1st and
 //! 99th percentiles, so a few extreme samples do not stretch the axis). Empty bins are filled from
-//! the filled ones: along one axis by linear interpolation between the nearest filled neighbours
-//! (constant beyond the outermost), in two dimensions by the inverse-distance-weighted mean of the
-//! filled cells (distances measured in bin widths), so the table is defined everywhere and
-//! never extrapolates beyond the observed range of values.
+//! the filled ones by the inverse-distance-weighted mean of the filled cells (distances measured
+//! in bin widths), so the table is defined everywhere and never extrapolates beyond the observed
+//! range of values.
 
 use hev_tables::{Axis, Table, TableError};
 
@@ -69,176 +69,187 @@ impl Binning {
         (((x - self.lo) / self.width()).floor().max(0.0) as usize).min(self.bins - 1)
     }
 
-    fn axis(&self) -> Axis {
+    /// The table axis of the bin centres.
+    pub fn axis(&self) -> Axis {
         Axis::new(self.name.clone(), self.unit.clone(), self.centres())
     }
 }
 
-/// Mean of `values` per bin of `x` (1-D table), empty bins filled by interpolation.
-pub fn table_1d(
-    quantity: &str,
-    unit: &str,
-    description: &str,
-    x: &Binning,
-    xs: &[f64],
-    values: &[f64],
-) -> Result<(Table, usize), TableError> {
-    let mut sum = vec![0.0; x.bins];
-    let mut count = vec![0usize; x.bins];
-    for (&xv, &v) in xs.iter().zip(values) {
-        if xv.is_finite() && v.is_finite() {
-            let b = x.bin(xv);
-            sum[b] += v;
-            count[b] += 1;
-        }
-    }
-    let mut mean: Vec<Option<f64>> = sum
-        .iter()
-        .zip(&count)
-        .map(|(s, &c)| (c > 0).then(|| s / c as f64))
-        .collect();
-    let empty = mean.iter().filter(|m| m.is_none()).count();
-    fill_1d(&mut mean);
-    let filled: Vec<f64> = mean.into_iter().map(|m| m.unwrap_or(0.0)).collect();
-    Ok((
-        Table::new(quantity, unit, description, vec![x.axis()], filled)?,
-        empty,
-    ))
+/// A table extracted from samples, with what the extraction saw.
+#[derive(Debug, Clone)]
+pub struct NdTable {
+    /// The table (every cell defined).
+    pub table: Table,
+    /// Per axis, the largest change of the value along it between cells with data (0 where no
+    /// line along the axis has two such cells).
+    pub axis_ranges: Vec<f64>,
+    /// Cells without data, filled by inverse-distance weighting of the cells with data.
+    pub empty_cells: usize,
 }
 
-/// Mean of `values` per cell of `x` x `y` (2-D table), empty cells filled by inverse-distance
-/// weighting of the filled ones.
-#[allow(clippy::too_many_arguments)]
-pub fn table_2d(
+/// Mean of `values` per cell of the binnings (`coords[a]` the samples' coordinates along axis
+/// `a`; no binning: the mean of all values, a constant). Empty cells get the inverse-distance
+/// (fourth power, distances in bin widths) weighted mean of the cells with data.
+pub fn table_nd(
     quantity: &str,
     unit: &str,
     description: &str,
-    x: &Binning,
-    y: &Binning,
-    xs: &[f64],
-    ys: &[f64],
+    bins: &[Binning],
+    coords: &[Vec<f64>],
     values: &[f64],
-) -> Result<(Table, usize), TableError> {
-    let n = x.bins * y.bins;
+) -> Result<NdTable, TableError> {
+    let shape: Vec<usize> = bins.iter().map(|b| b.bins).collect();
+    let n: usize = shape.iter().product();
     let mut sum = vec![0.0; n];
     let mut count = vec![0usize; n];
-    for ((&xv, &yv), &v) in xs.iter().zip(ys).zip(values) {
-        if xv.is_finite() && yv.is_finite() && v.is_finite() {
-            let c = x.bin(xv) * y.bins + y.bin(yv);
-            sum[c] += v;
-            count[c] += 1;
+    'sample: for (i, &v) in values.iter().enumerate() {
+        let mut cell = 0;
+        for (a, b) in bins.iter().enumerate() {
+            let x = coords[a][i];
+            if !x.is_finite() || !v.is_finite() {
+                continue 'sample;
+            }
+            cell = cell * b.bins + b.bin(x);
         }
+        sum[cell] += v;
+        count[cell] += 1;
     }
-    let filled_cells: Vec<(usize, usize, f64)> = (0..n)
-        .filter(|&c| count[c] > 0)
-        .map(|c| (c / y.bins, c % y.bins, sum[c] / count[c] as f64))
+    let mean: Vec<Option<f64>> = (0..n)
+        .map(|c| (count[c] > 0).then(|| sum[c] / count[c] as f64))
         .collect();
-    let empty = n - filled_cells.len();
-    let mut out = vec![0.0; n];
-    for (c, o) in out.iter_mut().enumerate() {
-        if count[c] > 0 {
-            *o = sum[c] / count[c] as f64;
-            continue;
+    let index_of = |c: usize| -> Vec<usize> {
+        let mut rest = c;
+        let mut idx = vec![0; shape.len()];
+        for a in (0..shape.len()).rev() {
+            idx[a] = rest % shape[a];
+            rest /= shape[a];
         }
-        let (i, j) = ((c / y.bins) as f64, (c % y.bins) as f64);
-        let (mut wsum, mut vsum) = (0.0, 0.0);
-        for &(fi, fj, v) in &filled_cells {
-            let d2 = (fi as f64 - i).powi(2) + (fj as f64 - j).powi(2);
-            let w = 1.0 / (d2 * d2);
-            wsum += w;
-            vsum += w * v;
-        }
-        *o = if wsum > 0.0 { vsum / wsum } else { 0.0 };
-    }
-    Ok((
-        Table::new(quantity, unit, description, vec![x.axis(), y.axis()], out)?,
-        empty,
-    ))
+        idx
+    };
+    let axis_ranges = (0..shape.len())
+        .map(|a| axis_range(&mean, &shape, a))
+        .collect();
+    let filled: Vec<(Vec<usize>, f64)> = (0..n)
+        .filter_map(|c| mean[c].map(|m| (index_of(c), m)))
+        .collect();
+    let empty_cells = n - filled.len();
+    let out: Vec<f64> = (0..n)
+        .map(|c| match mean[c] {
+            Some(m) => m,
+            None => inverse_distance(&index_of(c), &filled),
+        })
+        .collect();
+    let axes = bins.iter().map(Binning::axis).collect();
+    Ok(NdTable {
+        table: Table::new(quantity, unit, description, axes, out)?,
+        axis_ranges,
+        empty_cells,
+    })
 }
 
-fn fill_1d(v: &mut [Option<f64>]) {
-    let known: Vec<usize> = (0..v.len()).filter(|&i| v[i].is_some()).collect();
-    let Some((&first, &last)) = known.first().zip(known.last()) else {
-        return;
-    };
-    let (head, tail) = (v[first], v[last]);
-    for (i, slot) in v.iter_mut().enumerate() {
-        if i < first {
-            *slot = head;
-        } else if i > last {
-            *slot = tail;
+/// Largest max - min of the cells with data along axis `a`, over every line of that axis.
+fn axis_range(mean: &[Option<f64>], shape: &[usize], a: usize) -> f64 {
+    let stride: usize = shape[a + 1..].iter().product();
+    let len = shape[a];
+    let mut best = 0.0f64;
+    for start in 0..mean.len() {
+        // The first cell of each line has index 0 along `a`.
+        if (start / stride) % len != 0 {
+            continue;
+        }
+        let line = (0..len).filter_map(|i| mean[start + i * stride]);
+        let (lo, hi, k) = line.fold((f64::INFINITY, f64::NEG_INFINITY, 0), |(lo, hi, k), v| {
+            (lo.min(v), hi.max(v), k + 1)
+        });
+        if k >= 2 {
+            best = best.max(hi - lo);
         }
     }
-    for w in known.windows(2) {
-        let (a, b) = (w[0], w[1]);
-        let (va, vb) = (v[a].unwrap_or(0.0), v[b].unwrap_or(0.0));
-        for (i, slot) in v.iter_mut().enumerate().take(b).skip(a + 1) {
-            let t = (i - a) as f64 / (b - a) as f64;
-            *slot = Some(va + t * (vb - va));
-        }
+    best
+}
+
+fn inverse_distance(at: &[usize], filled: &[(Vec<usize>, f64)]) -> f64 {
+    let (mut wsum, mut vsum) = (0.0, 0.0);
+    for (idx, v) in filled {
+        let d2: f64 = idx
+            .iter()
+            .zip(at)
+            .map(|(&i, &j)| (i as f64 - j as f64).powi(2))
+            .sum();
+        let w = 1.0 / (d2 * d2);
+        wsum += w;
+        vsum += w * v;
     }
+    if wsum > 0.0 { vsum / wsum } else { 0.0 }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    fn bins(name: &str, lo: f64, hi: f64, n: usize) -> Binning {
+        Binning {
+            name: name.into(),
+            unit: "1".into(),
+            lo,
+            hi,
+            bins: n,
+        }
+    }
+
     #[test]
     fn binning_and_means() {
-        let x = Binning {
-            name: "t".into(),
-            unit: "N*m".into(),
-            lo: 0.0,
-            hi: 4.0,
-            bins: 4,
-        };
+        let x = bins("t", 0.0, 4.0, 4);
         assert_eq!(x.centres(), vec![0.5, 1.5, 2.5, 3.5]);
         assert_eq!(x.bin(-1.0), 0);
         assert_eq!(x.bin(3.99), 3);
         assert_eq!(x.bin(10.0), 3);
-        // bins 0 and 3 filled, 1 and 2 empty -> interpolated
-        let (t, empty) = table_1d("q", "1", "d", &x, &[0.2, 0.4, 3.6], &[1.0, 3.0, 8.0]).unwrap();
-        assert_eq!(empty, 2);
-        assert_eq!(t.values, vec![2.0, 4.0, 6.0, 8.0]);
+        let t = table_nd(
+            "q",
+            "1",
+            "d",
+            &[x],
+            &[vec![0.2, 0.4, 3.6]],
+            &[1.0, 3.0, 8.0],
+        )
+        .unwrap();
+        assert_eq!(t.empty_cells, 2);
+        assert_eq!(t.table.values[0], 2.0);
+        assert_eq!(t.table.values[3], 8.0);
+        assert_eq!(t.axis_ranges, vec![6.0]);
+        // filled cells lie between the data
+        assert!(t.table.values.iter().all(|&v| (2.0..=8.0).contains(&v)));
     }
 
     #[test]
-    fn empty_ends_hold_the_outermost_value() {
-        let x = Binning {
-            name: "t".into(),
-            unit: "1".into(),
-            lo: 0.0,
-            hi: 5.0,
-            bins: 5,
-        };
-        let (t, _) = table_1d("q", "1", "d", &x, &[2.5], &[7.0]).unwrap();
-        assert_eq!(t.values, vec![7.0; 5]);
+    fn no_binning_is_the_mean() {
+        let t = table_nd("q", "1", "d", &[], &[], &[1.0, 2.0, 6.0]).unwrap();
+        assert!(t.table.axes.is_empty());
+        assert_eq!(t.table.values, vec![3.0]);
+        assert!(t.axis_ranges.is_empty());
     }
 
     #[test]
-    fn two_d_fill_stays_within_the_data() {
-        let x = Binning {
-            name: "t".into(),
-            unit: "1".into(),
-            lo: 0.0,
-            hi: 3.0,
-            bins: 3,
-        };
-        let y = Binning {
-            name: "s".into(),
-            unit: "1".into(),
-            lo: 0.0,
-            hi: 3.0,
-            bins: 3,
-        };
-        let (t, empty) =
-            table_2d("q", "1", "d", &x, &y, &[0.5, 2.5], &[0.5, 2.5], &[1.0, 5.0]).unwrap();
-        assert_eq!(empty, 7);
-        assert_eq!(t.values[0], 1.0);
-        assert_eq!(t.values[8], 5.0);
-        assert!(t.values.iter().all(|&v| (1.0..=5.0).contains(&v)));
+    fn two_d_fill_stays_within_the_data_and_ranges_are_per_axis() {
+        let x = bins("t", 0.0, 3.0, 3);
+        let y = bins("s", 0.0, 3.0, 3);
+        // the value changes along t only
+        let t = table_nd(
+            "q",
+            "1",
+            "d",
+            &[x, y],
+            &[vec![0.5, 2.5, 0.5, 2.5], vec![0.5, 0.5, 2.5, 2.5]],
+            &[1.0, 5.0, 1.0, 5.0],
+        )
+        .unwrap();
+        assert_eq!(t.empty_cells, 5);
+        assert_eq!(t.table.values[0], 1.0);
+        assert_eq!(t.table.values[8], 5.0);
+        assert!(t.table.values.iter().all(|&v| (1.0..=5.0).contains(&v)));
+        assert_eq!(t.axis_ranges, vec![4.0, 0.0]);
         // the centre is equidistant: the mean
-        assert!((t.values[4] - 3.0).abs() < 1e-12);
+        assert!((t.table.values[4] - 3.0).abs() < 1e-12);
     }
 
     #[test]

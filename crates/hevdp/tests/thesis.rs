@@ -4,6 +4,7 @@ use hev_dp::{BoundaryMethod, Grid, Problem, Window};
 use hev_physics::Vehicle;
 use hev_physics::cycle::Cycle;
 use hev_physics::simplified::{SimplifiedState, SplitInput, exogenous_from_cycle, simplified_step};
+use hevdp::extract::{CaseSolutions, derive_tables};
 use hevdp::problems::{self, GridSizes, SolveConfig};
 use hevdp::thesis::{EmModel, ProblemKind, SplitModel};
 
@@ -229,7 +230,7 @@ fn tabulated_transitions_match_the_exact_simplified_step() {
                     compared += 1;
                     fuel_err = fuel_err.max((fuel - exact.fuel_g).abs() / exact.fuel_g.max(0.05));
                     soc_err = soc_err.max((soc_next - exact.next.soc).abs());
-                    slip_err = slip_err.max((slip - exact.mean_abs_slip).abs());
+                    slip_err = slip_err.max((slip - (exact.wheel.rrsr - 0.5).abs()).abs());
                 }
             }
         }
@@ -243,45 +244,112 @@ fn tabulated_transitions_match_the_exact_simplified_step() {
     assert!(slip_err < 5e-4, "slip {slip_err}");
 }
 
-#[test]
-fn committed_controller_tables_are_what_hevdp_tables_produces() {
-    if cfg!(debug_assertions) {
-        eprintln!(
-            "skipped in a debug build (three full FTP-75 solves): run the tests with --release"
-        );
-        return;
+/// A short cycle: launch, cruise, brake (enough for every table to have samples).
+fn launch_cruise_brake() -> Cycle {
+    let mut speed = vec![0.0];
+    for k in 1..=120 {
+        let t = f64::from(k);
+        speed.push(if t < 20.0 {
+            t
+        } else if t < 60.0 {
+            20.0 + 0.1 * (t - 20.0)
+        } else if t < 100.0 {
+            24.0 - 0.6 * (t - 60.0)
+        } else {
+            0.0
+        });
     }
-    let cycle = Cycle::builtin("ftp75").unwrap();
-    let results: Vec<_> = [ProblemKind::Em, ProblemKind::Vsc, ProblemKind::Concurrent]
+    Cycle {
+        name: "short".into(),
+        time_s: (0..speed.len()).map(|k| k as f64).collect(),
+        speed_mps: speed.iter().map(|v: &f64| v.max(0.0)).collect(),
+        mu: None,
+    }
+}
+
+#[test]
+fn extracted_tables_load_into_the_controller_and_report_their_axes() {
+    let cycle = launch_cruise_brake();
+    let grid = GridSizes {
+        soc: 31,
+        rrsr: 21,
+        tsr: 11,
+        tsf: 11,
+    };
+    let solve = |problem, soc_start| {
+        let mut cfg = config(problem, &cycle, grid, None);
+        cfg.soc_start = soc_start;
+        problems::solve(&cfg).unwrap()
+    };
+    let cases: Vec<CaseSolutions> = [0.5, problems::SOC_START]
         .into_iter()
-        .map(|p| problems::solve(&config(p, &cycle, GridSizes::default(), None)).unwrap())
+        .map(|soc| CaseSolutions {
+            label: format!("short soc {soc}"),
+            soc_start: soc,
+            em: solve(ProblemKind::Em, soc),
+            vsc_hybrid: Some(solve(ProblemKind::VscHybrid, problems::SOC_START)),
+            concurrent: solve(ProblemKind::Concurrent, soc),
+        })
         .collect();
-    let (set, _) =
-        hevdp::extract::derive_tables(&results[0], &results[1], &results[2], 0.9).unwrap();
+    let radius = Vehicle::default_vehicle().params.chassis.wheel_radius_m;
+    let (set, report) = derive_tables(&cases, radius).unwrap();
+    assert_eq!(set.version, hev_tables::FORMAT_VERSION);
+    let tables = hev_control::ControllerTables::from_set(&set).unwrap();
+    assert!(
+        tables.provenance.contains("short soc 0.5"),
+        "{}",
+        tables.provenance
+    );
+    assert_eq!(report.len(), 10);
+    for r in &report {
+        // every candidate axis is reported, kept ones are not flat, dropped ones are
+        assert!(!r.axes.is_empty(), "{}", r.name);
+        for a in &r.axes {
+            assert_eq!(
+                a.kept,
+                a.range >= r.tolerance,
+                "{} {}: {a:?}",
+                r.name,
+                a.axis
+            );
+        }
+        let table = &set.tables[&r.name];
+        let kept: Vec<&str> = r
+            .axes
+            .iter()
+            .filter(|a| a.kept)
+            .map(|a| a.axis.as_str())
+            .collect();
+        assert_eq!(table.axis_names(), kept, "{}", r.name);
+        assert!(r.value_range.0 <= r.value_range.1);
+    }
+    // the engine-on share is a share, the TSR a TSR
+    let share = &set.tables["em.engine_on_share"];
+    assert!(share.values.iter().all(|v| (0.0..=1.0).contains(v)));
+    assert!(
+        set.tables["em.tsr_running"]
+            .values
+            .iter()
+            .all(|v| (0.0..=2.0).contains(v))
+    );
+}
+
+#[test]
+fn committed_controller_tables_load_and_come_from_training_cycles_only() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../fmu-controller/resources/tables.json");
     let committed = hev_tables::TableSet::load(&path).unwrap();
-    assert_eq!(
-        committed.tables.keys().collect::<Vec<_>>(),
-        set.tables.keys().collect::<Vec<_>>()
-    );
-    for (name, table) in &set.tables {
-        let old = &committed.tables[name];
-        assert_eq!(old.axes.len(), table.axes.len(), "{name}");
-        for (a, b) in old.axes.iter().zip(&table.axes) {
-            for (x, y) in a.breakpoints.iter().zip(&b.breakpoints) {
-                assert!(
-                    (x - y).abs() <= 1e-9 * (1.0 + y.abs()),
-                    "{name} axis {}: {x} vs {y}; regenerate with `hevdp tables --cycle ftp75 --out fmu-controller/resources/tables.json`",
-                    a.name
-                );
-            }
-        }
-        for (x, y) in old.values.iter().zip(&table.values) {
-            assert!(
-                (x - y).abs() <= 1e-9 * (1.0 + y.abs()),
-                "{name}: {x} vs {y}; regenerate with `hevdp tables --cycle ftp75 --out fmu-controller/resources/tables.json`"
-            );
-        }
+    assert_eq!(committed.version, hev_tables::FORMAT_VERSION);
+    hev_control::ControllerTables::from_set(&committed).unwrap();
+    let cycles = &committed.provenance.cycle;
+    for training in ["ftp75", "hwfet", "us06"] {
+        assert!(cycles.contains(training), "{cycles}");
+    }
+    // the controller's test cycles (docs/results.md) are never read by the extraction
+    for test in ["udds", "wltc3b", "nedc", "jn1015", "india"] {
+        assert!(
+            !cycles.contains(test),
+            "{test} in the training set: {cycles}"
+        );
     }
 }

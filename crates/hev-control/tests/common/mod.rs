@@ -1,0 +1,101 @@
+//! Synthetic table sets for the strategy tests.
+#![allow(dead_code)]
+
+use std::collections::BTreeMap;
+
+use hev_control::{AXIS_WHEEL_POWER, ControllerTables, names};
+use hev_tables::{Axis, Provenance, Table, TableSet};
+
+/// A provenance block for synthetic sets.
+pub fn provenance() -> Provenance {
+    Provenance {
+        cycle: "synthetic".into(),
+        problem: "test".into(),
+        grid: BTreeMap::new(),
+        dp_cost: 0.0,
+        dp_cost_unit: "g".into(),
+        tool: "test".into(),
+        tool_version: "0".into(),
+        notes: None,
+    }
+}
+
+/// What the synthetic DP rules say.
+#[derive(Debug, Clone, Copy)]
+pub struct Rules {
+    /// Desired SOC everywhere.
+    pub soc: f64,
+    /// Desired regulated slip everywhere.
+    pub slip: f64,
+    /// The DP's TSF everywhere.
+    pub tsf: f64,
+    /// Wheel power above which the DP runs the engine, W.
+    pub engine_on_above_w: f64,
+    /// The DP's TSR while the engine runs.
+    pub tsr_running: f64,
+}
+
+impl Default for Rules {
+    fn default() -> Self {
+        Self {
+            soc: 0.55,
+            slip: 0.0005,
+            tsf: 0.55,
+            engine_on_above_w: 10_000.0,
+            tsr_running: 1.2,
+        }
+    }
+}
+
+fn constant(quantity: &str, value: f64) -> Table {
+    Table::new(quantity, "1", "test", vec![], vec![value]).unwrap()
+}
+
+/// The set of every family's tables from `rules` (constants, the engine-on share a step in
+/// wheel power).
+pub fn table_set(rules: Rules) -> TableSet {
+    let mut set = TableSet::new(provenance());
+    let edge = rules.engine_on_above_w;
+    let share = Table::new(
+        "engine_on_share",
+        "1",
+        "test",
+        vec![Axis::new(
+            AXIS_WHEEL_POWER,
+            "W",
+            vec![-1e5, edge - 1.0, edge + 1.0, 1e5],
+        )],
+        vec![0.0, 0.0, 1.0, 1.0],
+    )
+    .unwrap();
+    for family in [names::EM, names::CONCURRENT] {
+        set.insert(
+            format!("{family}.{}", names::ENGINE_ON_SHARE),
+            share.clone(),
+        );
+        set.insert(
+            format!("{family}.{}", names::TSR_RUNNING),
+            constant("tsr", rules.tsr_running),
+        );
+        set.insert(
+            format!("{family}.{}", names::SOC_DESIRED),
+            constant("soc_desired", rules.soc),
+        );
+    }
+    for family in [names::VSC, names::CONCURRENT] {
+        set.insert(
+            format!("{family}.{}", names::TSF_DESIRED),
+            constant("tsf_desired", rules.tsf),
+        );
+        set.insert(
+            format!("{family}.{}", names::SLIP_DESIRED),
+            constant("slip_desired", rules.slip),
+        );
+    }
+    set
+}
+
+/// The controller's tables from `rules`.
+pub fn tables(rules: Rules) -> ControllerTables {
+    ControllerTables::from_set(&table_set(rules)).unwrap()
+}
