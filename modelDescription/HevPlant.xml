@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="HevPlant" guid="42b4a5af-bcf0-8e0b-ac76-1d5d2258bae2" description="Parallel hybrid electric vehicle with a transfer case to both axles, driven along a drive cycle by a PI driver: dynamic plant of the concurrent energy-management and stability control study (thesis 2.3)" version="0.1.0" license="Apache-2.0" generationTool="fmi2-export 0.1.0 (Rust)" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="HevPlant" guid="53351c73-9635-8165-abff-9c49b8cfd7ee" description="Parallel hybrid electric vehicle with a transfer case to both axles, driven along a drive cycle by a PI driver: dynamic plant of the concurrent energy-management and stability control study (thesis 2.3)" version="0.1.0" license="Apache-2.0" generationTool="fmi2-export 0.1.0 (Rust)" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="HevPlant" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="s">
@@ -289,18 +289,22 @@
       <Real unit="J" displayUnit="kWh"/>
     </ScalarVariable>
     <!-- index 55 -->
+    <ScalarVariable name="slip_power_loss" valueReference="54" description="energy lost to tyre slip so far: the integral of the sum over both axles of F_x (w r - v) = F_x v s, traction and braking" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J" displayUnit="kWh"/>
+    </ScalarVariable>
+    <!-- index 56 -->
     <ScalarVariable name="gear" valueReference="0" description="engaged gear, 0 = neutral" causality="output" variability="discrete" initial="calculated">
       <Integer min="0" max="10"/>
     </ScalarVariable>
-    <!-- index 56 -->
+    <!-- index 57 -->
     <ScalarVariable name="mode" valueReference="1" description="operating mode: 0 standstill, 1 motor only, 2 torque assist, 3 engine only, 4 engine charging, 5 regenerative braking, 6 friction braking (thesis Tables 3.1, 3.2)" causality="output" variability="discrete" initial="calculated">
       <Integer min="0" max="6"/>
     </ScalarVariable>
-    <!-- index 57 -->
+    <!-- index 58 -->
     <ScalarVariable name="engine_starts" valueReference="2" description="engine starts so far" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
-    <!-- index 58 -->
+    <!-- index 59 -->
     <ScalarVariable name="engine_on" valueReference="1" description="engine running (idling or coupled)" causality="output" variability="discrete" initial="calculated">
       <Boolean/>
     </ScalarVariable>
@@ -345,6 +349,7 @@
       <Unknown index="56"/>
       <Unknown index="57"/>
       <Unknown index="58"/>
+      <Unknown index="59"/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="15"/>
@@ -387,6 +392,7 @@
       <Unknown index="56"/>
       <Unknown index="57"/>
       <Unknown index="58"/>
+      <Unknown index="59"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -14,6 +14,7 @@ KEYS = {
     "speed_rms_error_kmh",
     "mean_slip_pct",
     "energy_balance_error_pct",
+    "slip_power_loss_j",
     "sim_wall_s",
 }
 
@@ -49,6 +50,8 @@ def test_hybrid_split_charges_and_low_friction_slips_more():
     wet = run_json([binary("hevsim"), "--cycle", "udds", "--split", "fixed:1.3,0.6", "--mu", "0.4", "--json"])
     assert dry["soc_end"] > dry["soc_start"], "an engine that also charges must raise the SOC"
     assert wet["mean_slip_pct"] > dry["mean_slip_pct"]
+    # the energy slip costs grows with the slip: the same forces at a larger slip
+    assert wet["slip_power_loss_j"] > dry["slip_power_loss_j"] > 0.0
     for r in (dry, wet):
         assert r["speed_rms_error_kmh"] < 1.0
         assert abs(r["energy_balance_error_pct"]) < 1.0

@@ -303,6 +303,7 @@ impl HevPlant {
             real::FUEL_CONSUMPTION => figure(|s| s.fuel_l_per_100km),
             real::REGEN_ENERGY => figure(|s| s.regen_energy_j),
             real::BRAKING_ENERGY => figure(|s| s.braking_energy_j),
+            real::SLIP_POWER_LOSS => figure(|s| s.slip_power_loss_j),
             real::BATTERY_ENERGY_CHANGE => figure(|s| s.battery_energy_change_j),
             // the vehicle overrides last: the outputs above are read at every step
             _ => match setup::override_index(vr) {

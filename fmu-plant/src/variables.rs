@@ -120,6 +120,8 @@ pub mod vr {
         pub const BATTERY_ENERGY_CHANGE: u32 = 52;
         /// Energy the tyres took out of the car's motion while braking so far.
         pub const BRAKING_ENERGY: u32 = 53;
+        /// Energy lost to tyre slip so far.
+        pub const SLIP_POWER_LOSS: u32 = 54;
     }
 
     /// `fmi2Integer` value references.
@@ -498,6 +500,14 @@ pub static VARIABLES: &[Variable] = &[
         .unit("J")
         .display_unit("kWh")
         .describe("energy the tyres took out of the car's motion while braking so far (bounds regen_energy)"),
+    Variable::real("slip_power_loss", real::SLIP_POWER_LOSS)
+        .output()
+        .unit("J")
+        .display_unit("kWh")
+        .describe(
+            "energy lost to tyre slip so far: the integral of the sum over both axles of \
+             F_x (w r - v) = F_x v s, traction and braking",
+        ),
     Variable::integer("gear", integer::GEAR)
         .output()
         .integer_range(0, 10)

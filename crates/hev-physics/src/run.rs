@@ -183,6 +183,9 @@ pub struct RunSummary {
     pub braking_energy_j: f64,
     /// Energy dissipated in the friction brakes, J.
     pub friction_brake_energy_j: f64,
+    /// Energy lost to tyre slip, the integral of sum_axles F_x (w r - v) dt = F_x v s dt, J
+    /// (the ledger's `tyre_slip_loss_j`: what slip costs in fuel, SPEC 4).
+    pub slip_power_loss_j: f64,
     pub simulated_s: f64,
 }
 
@@ -277,6 +280,7 @@ impl PlantRun {
             regen_energy_j: s.ledger.regen_j,
             braking_energy_j: s.ledger.braking_energy_j,
             friction_brake_energy_j: s.ledger.brake_loss_j,
+            slip_power_loss_j: s.ledger.tyre_slip_loss_j,
             simulated_s: s.time_s,
         }
     }

@@ -170,6 +170,7 @@ fn main() -> Result<()> {
             "regen_energy_j": s.regen_energy_j,
             "braking_energy_j": s.braking_energy_j,
             "friction_brake_energy_j": s.friction_brake_energy_j,
+            "slip_power_loss_j": s.slip_power_loss_j,
         });
         println!("{obj}");
     } else {
