@@ -42,16 +42,49 @@ const MAX_FILE_BYTES: u64 = 256 * 1024 * 1024;
 /// Most samples a resampled cycle may have, so a tiny step cannot exhaust memory.
 const MAX_RESAMPLED_SAMPLES: usize = 50_000_000;
 
-/// The built-in cycles: canonical name and CSV text.
-const BUILTIN_CYCLES: [(&str, &str); 6] = [
+/// The built-in cycles: canonical name and CSV text. The standard cycles first, then the
+/// low-friction scenarios of `scripts/make-scenarios` (with a `mu` column).
+const BUILTIN_CYCLES: [(&str, &str); 11] = [
     ("udds", include_str!("../../../data/cycles/udds.csv")),
     ("hwfet", include_str!("../../../data/cycles/hwfet.csv")),
     ("us06", include_str!("../../../data/cycles/us06.csv")),
     ("wltc3b", include_str!("../../../data/cycles/wltc3b.csv")),
     ("nedc", include_str!("../../../data/cycles/nedc.csv")),
     ("ftp75", include_str!("../../../data/cycles/ftp75.csv")),
+    (
+        "ftp75_winter",
+        include_str!("../../../data/cycles/ftp75_winter.csv"),
+    ),
+    (
+        "us06_snow",
+        include_str!("../../../data/cycles/us06_snow.csv"),
+    ),
+    (
+        "udds_ice",
+        include_str!("../../../data/cycles/udds_ice.csv"),
+    ),
+    (
+        "wltc3b_snow",
+        include_str!("../../../data/cycles/wltc3b_snow.csv"),
+    ),
+    (
+        "launch_ice",
+        include_str!("../../../data/cycles/launch_ice.csv"),
+    ),
 ];
-const BUILTIN_NAMES: [&str; 6] = ["udds", "hwfet", "us06", "wltc3b", "nedc", "ftp75"];
+const BUILTIN_NAMES: [&str; 11] = [
+    "udds",
+    "hwfet",
+    "us06",
+    "wltc3b",
+    "nedc",
+    "ftp75",
+    "ftp75_winter",
+    "us06_snow",
+    "udds_ice",
+    "wltc3b_snow",
+    "launch_ice",
+];
 
 /// A drive cycle: reference vehicle speed over time, optionally with road friction per sample.
 ///
@@ -394,7 +427,8 @@ fn known_builtins() -> String {
     BUILTIN_NAMES.join(", ")
 }
 
-/// `FTP-75`, `ftp_75`, ` FTP75 ` all become `ftp75`.
+/// `FTP-75`, `ftp_75`, ` FTP75 ` all become `ftp75` (and `ftp75_winter` `ftp75winter`: names
+/// are compared in this form on both sides).
 fn normalised_builtin_name(name: &str) -> String {
     name.trim()
         .chars()
@@ -407,7 +441,7 @@ fn builtin_text(name: &str) -> Option<(&'static str, &'static str)> {
     let wanted = normalised_builtin_name(name);
     BUILTIN_CYCLES
         .iter()
-        .find(|(builtin, _)| *builtin == wanted)
+        .find(|(builtin, _)| normalised_builtin_name(builtin) == wanted)
         .copied()
 }
 

@@ -16,7 +16,8 @@ fn repo_root() -> PathBuf {
 /// One row of a provenance summary table: the cells by column header, as written.
 type ProvenanceRow = BTreeMap<String, String>;
 
-/// The `| file | rows | duration s | ... |` table of a PROVENANCE.md, keyed by file name.
+/// The rows of every `| file | rows | duration s | ... |` table of a PROVENANCE.md (the standard
+/// cycles' and the scenarios'), keyed by file name.
 fn provenance_table(markdown: &str) -> BTreeMap<String, ProvenanceRow> {
     let cells = |line: &str| -> Vec<String> {
         line.trim()
@@ -25,23 +26,44 @@ fn provenance_table(markdown: &str) -> BTreeMap<String, ProvenanceRow> {
             .map(|cell| cell.trim().to_owned())
             .collect()
     };
-    let mut lines = markdown
-        .lines()
-        .skip_while(|line| !line.starts_with("| file |"));
-    let header = cells(
-        lines
-            .next()
-            .expect("PROVENANCE.md has a `| file | ...` table"),
-    );
     let mut table = BTreeMap::new();
-    for line in lines.take_while(|line| line.starts_with('|')) {
-        if line.starts_with("|---") {
+    let mut lines = markdown.lines();
+    while let Some(line) = lines.next() {
+        if !line.starts_with("| file |") {
             continue;
         }
-        let row: ProvenanceRow = header.iter().cloned().zip(cells(line)).collect();
-        table.insert(row["file"].clone(), row);
+        let header = cells(line);
+        for line in lines.by_ref().take_while(|line| line.starts_with('|')) {
+            if line.starts_with("|---") {
+                continue;
+            }
+            let row: ProvenanceRow = header.iter().cloned().zip(cells(line)).collect();
+            let file = row["file"].clone();
+            assert!(
+                table.insert(file.clone(), row).is_none(),
+                "{file} is documented twice"
+            );
+        }
     }
+    assert!(
+        !table.is_empty(),
+        "PROVENANCE.md has a `| file | ...` table"
+    );
     table
+}
+
+/// The low-friction scenarios (`scripts/make-scenarios`), the standard cycle each is built on and
+/// the second of it the scenario starts at.
+const SCENARIOS: [(&str, &str, usize); 5] = [
+    ("ftp75_winter", "ftp75", 0),
+    ("us06_snow", "us06", 0),
+    ("udds_ice", "udds", 0),
+    ("wltc3b_snow", "wltc3b", 0),
+    ("launch_ice", "udds", 1187),
+];
+
+fn is_scenario(name: &str) -> bool {
+    SCENARIOS.iter().any(|(scenario, _, _)| *scenario == name)
 }
 
 fn shipped_provenance() -> BTreeMap<String, ProvenanceRow> {
@@ -147,11 +169,15 @@ fn builtin_cycles_match_their_provenance_figures() {
 }
 
 #[test]
-fn builtin_cycles_are_1hz_from_zero_without_mu() {
+fn builtin_cycles_are_1hz_from_zero_and_only_the_scenarios_have_mu() {
     for name in Cycle::builtin_names() {
         let cycle = Cycle::builtin(name).expect("builtin parses");
         assert_eq!(cycle.name, *name);
-        assert!(cycle.mu.is_none(), "{name} has no mu column");
+        assert_eq!(
+            cycle.mu.is_some(),
+            is_scenario(name),
+            "{name}: a mu column exactly on the scenarios"
+        );
         for (index, &time_s) in cycle.time_s.iter().enumerate() {
             assert_eq!(time_s, index as f64, "{name}: sample {index}");
         }
@@ -160,6 +186,55 @@ fn builtin_cycles_are_1hz_from_zero_without_mu() {
         assert_eq!(cycle.speed_mps.first(), Some(&0.0), "{name} starts at rest");
         assert_eq!(cycle.speed_mps.last(), Some(&0.0), "{name} ends at rest");
     }
+}
+
+/// Each scenario is its standard cycle's speed trace, unchanged, with a friction trace of the
+/// documented surfaces (dry 0.9, wet 0.5, snow 0.3, ice 0.15) joined by ramps of 2 s.
+#[test]
+fn scenarios_are_standard_traces_with_ramped_surfaces() {
+    const SURFACES: [f64; 4] = [0.9, 0.5, 0.3, 0.15];
+    for (name, source, first_s) in SCENARIOS {
+        assert!(Cycle::builtin_names().contains(&name), "{name} is built in");
+        let scenario = Cycle::builtin(name).expect("scenario");
+        let base = Cycle::builtin(source).expect("source");
+        let n = scenario.speed_mps.len();
+        assert_eq!(
+            scenario.speed_mps,
+            base.speed_mps[first_s..first_s + n],
+            "{name}: speeds of {source}"
+        );
+        let mu = scenario.mu.as_ref().expect("mu");
+        assert!(
+            mu.iter().any(|&m| m == 0.15 || m == 0.3),
+            "{name} has snow or ice"
+        );
+        for (k, pair) in mu.windows(2).enumerate() {
+            // a ramp of 2 s moves mu by at most half of the largest jump between surfaces per s
+            let step = (pair[1] - pair[0]).abs();
+            assert!(
+                step <= 0.5 * (0.9 - 0.15) + 1e-9,
+                "{name}: mu jumps by {step} at t = {k} s"
+            );
+        }
+        for (k, window) in mu.windows(3).enumerate() {
+            // at least every other sample sits on a surface level (ramps are 2 s long)
+            assert!(
+                window.iter().any(|m| SURFACES.contains(m)),
+                "{name}: no surface level in t = {k}..{} s: {window:?}",
+                k + 2
+            );
+        }
+    }
+}
+
+#[test]
+fn scenario_names_take_the_builtin_spellings() {
+    let winter = Cycle::builtin("ftp75_winter").expect("ftp75_winter");
+    assert_eq!(Cycle::builtin("FTP75-Winter").expect("spelling"), winter);
+    assert_eq!(Cycle::load("ftp75_winter").expect("by name"), winter);
+    let path = repo_root().join("data/cycles/ftp75_winter.csv");
+    let from_file = Cycle::load(path.to_str().expect("utf-8 path")).expect("by path");
+    assert_eq!(from_file, winter, "file and built-in give the same cycle");
 }
 
 #[test]

@@ -61,6 +61,10 @@ fn starts_from_rest_smoothly_on_every_cycle() {
     let veh = Vehicle::default_vehicle();
     for name in Cycle::builtin_names() {
         let cyc = Cycle::builtin(name).unwrap();
+        if cyc.mu.is_some() {
+            // the low-friction scenarios launch on snow or ice: see the scenario test below
+            continue;
+        }
         // first second where the reference moves
         let start = cyc.speed_mps.iter().position(|&v| v > 0.0).unwrap() as f64 - 1.0;
         let mut r = PlantRun::new(veh.clone(), cyc, 0.9, PlantInit::from_vehicle(&veh, 0.55));
@@ -230,4 +234,53 @@ fn cold_start_burns_more_than_hot() {
         "cold {cold} hot {hot}"
     );
     assert!(t_end > 330.0, "coolant only reached {t_end} K in bag 1");
+}
+
+/// The low-friction scenarios (a `mu` column): the baseline's engine-only car follows each one
+/// (the deliberate launches on ice cost some tracking), closes its energy balance, and slips
+/// more and loses more energy to slip than on the same trace dry.
+#[test]
+fn low_friction_scenarios_are_followed_and_slip_more_than_dry() {
+    let veh = Vehicle::default_vehicle();
+    let cmd = SplitCommand::engine_only(&veh);
+    let drive = |cycle: Cycle| {
+        let end = cycle.duration_s();
+        let mut r = PlantRun::new(veh.clone(), cycle, 0.9, PlantInit::from_vehicle(&veh, 0.55));
+        while r.state.time_s < end - 1e-9 {
+            r.advance(0.1_f64.min(end - r.state.time_s), &cmd);
+        }
+        r.summary()
+    };
+    let mut scenarios = 0;
+    for name in Cycle::builtin_names() {
+        let cycle = Cycle::builtin(name).unwrap();
+        if cycle.mu.is_none() {
+            continue;
+        }
+        scenarios += 1;
+        let dry = drive(Cycle {
+            mu: None,
+            ..cycle.clone()
+        });
+        let low = drive(cycle);
+        assert!(
+            low.speed_rms_error_kmh < 2.0,
+            "{name}: speed RMS error {} km/h",
+            low.speed_rms_error_kmh
+        );
+        assert!(low.energy_balance_error_pct.abs() < 1e-6, "{name}");
+        assert!(
+            low.mean_slip_pct > 1.5 * dry.mean_slip_pct,
+            "{name}: slip {} % against {} % dry",
+            low.mean_slip_pct,
+            dry.mean_slip_pct
+        );
+        assert!(
+            low.slip_power_loss_j > 1.5 * dry.slip_power_loss_j,
+            "{name}: slip loss {} J against {} J dry",
+            low.slip_power_loss_j,
+            dry.slip_power_loss_j
+        );
+    }
+    assert_eq!(scenarios, 5);
 }
