@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="HevPlant" guid="53351c73-9635-8165-abff-9c49b8cfd7ee" description="Parallel hybrid electric vehicle with a transfer case to both axles, driven along a drive cycle by a PI driver: dynamic plant of the concurrent energy-management and stability control study (thesis 2.3)" version="0.1.0" license="Apache-2.0" generationTool="fmi2-export 0.1.0 (Rust)" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="HevPlant" guid="1860814f-c922-8783-acf0-373218f26f74" description="Parallel hybrid electric vehicle with a transfer case to both axles, driven along a drive cycle by a PI driver: dynamic plant of the concurrent energy-management and stability control study (thesis 2.3)" version="0.1.0" license="Apache-2.0" generationTool="fmi2-export 0.1.0 (Rust)" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="HevPlant" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="s">
@@ -77,7 +77,7 @@
       <Real unit="s"/>
     </ScalarVariable>
     <!-- index 2 -->
-    <ScalarVariable name="cycle" valueReference="0" description="drive cycle: a built-in name (ftp75, udds, hwfet, us06, wltc3b, nedc: resources/cycles/&lt;name&gt;.csv) or a CSV path (time_s,speed_mps[,mu]), absolute or relative to the resources folder" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="cycle" valueReference="0" description="drive cycle: a built-in name (ftp75, udds, hwfet, us06, wltc3b, nedc, or a low-friction scenario such as udds_ice: resources/cycles/&lt;name&gt;.csv) or a CSV path (time_s,speed_mps[,mu]), absolute or relative to the resources folder" causality="parameter" variability="fixed" initial="exact">
       <String start="ftp75"/>
     </ScalarVariable>
     <!-- index 3 -->

@@ -54,7 +54,9 @@ kinetic energy change) stays at rounding level.</p>
 <h2>Using it</h2>
 <ul>
 <li><b>Drive cycle</b>: <code>cycle</code> is a built-in name, read from
-<code>resources/cycles/&lt;name&gt;.csv</code> (ftp75, udds, hwfet, us06, wltc3b, nedc), or the path
+<code>resources/cycles/&lt;name&gt;.csv</code> (ftp75, udds, hwfet, us06, wltc3b, nedc, and the
+low-friction scenarios ftp75_winter, us06_snow, udds_ice, wltc3b_snow, launch_ice, with a
+<code>mu</code> column), or the path
 of a CSV file with columns <code>time_s,speed_mps</code> and an optional <code>mu</code>, absolute or
 relative to the resources folder. The cycle's t = 0 is the experiment's start time. A step that
 reaches past the cycle's end drives to the end and returns fmi2Discard with the terminate flag set

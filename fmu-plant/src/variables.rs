@@ -197,8 +197,9 @@ pub static VARIABLES: &[Variable] = &[
         .parameter(Variability::Fixed)
         .start_string("ftp75")
         .describe(
-            "drive cycle: a built-in name (ftp75, udds, hwfet, us06, wltc3b, nedc: resources/cycles/<name>.csv) \
-             or a CSV path (time_s,speed_mps[,mu]), absolute or relative to the resources folder",
+            "drive cycle: a built-in name (ftp75, udds, hwfet, us06, wltc3b, nedc, or a low-friction \
+             scenario such as udds_ice: resources/cycles/<name>.csv) or a CSV path \
+             (time_s,speed_mps[,mu]), absolute or relative to the resources folder",
         ),
     Variable::string("vehicle_file", string::VEHICLE_FILE)
         .parameter(Variability::Fixed)

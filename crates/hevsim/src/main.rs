@@ -23,7 +23,8 @@ use hev_physics::run::{PlantRun, SplitCommand};
     about = "Runs the dynamic HEV plant over a drive cycle with a constant torque split"
 )]
 struct Args {
-    /// Built-in cycle name (ftp75, udds, hwfet, us06, wltc3b, nedc) or a CSV path.
+    /// Built-in cycle name (ftp75, udds, hwfet, us06, wltc3b, nedc, or a low-friction scenario
+    /// such as udds_ice: see data/cycles/PROVENANCE.md) or a CSV path.
     #[arg(long, default_value = "ftp75")]
     cycle: String,
     /// `engine-only` (TSR 1, static TSF, no regeneration) or `fixed:TSR,TSF` (with regeneration).
