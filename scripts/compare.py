@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Compares the five controller strategies on one or more drive cycles (thesis Table 4.3).
+"""Compares the controller strategies on one or more drive cycles (thesis Table 4.3).
 
 For every cycle, runs baseline, EM only, VSC only and concurrent through the coupled
 co-simulation of ``cosim.py`` (in this process, or in ``--jobs`` worker processes) and writes
@@ -45,6 +45,7 @@ STRATEGY_LABELS = {
     "vsc_only": "VSC only",
     "concurrent": "concurrent",
     "sdp": "SDP",
+    "concurrent_sdp": "concurrent + SDP",
 }
 STRATEGY_COLORS = {
     "baseline": "tab:gray",
@@ -52,11 +53,26 @@ STRATEGY_COLORS = {
     "vsc_only": "tab:orange",
     "concurrent": "tab:green",
     "sdp": "tab:purple",
+    "concurrent_sdp": "tab:red",
 }
 
 
 def log(message: str) -> None:
     print(f"[compare] {message}", file=sys.stderr, flush=True)
+
+
+def runnable_strategies(controller: pathlib.Path) -> tuple[str, ...]:
+    """The strategies of cosim.STRATEGIES the controller FMU accepts: codes 0 up to the `max` its
+    model description declares for `strategy` (a controller that predates a strategy is still
+    compared on the ones it has)."""
+    from fmpy import read_model_description
+
+    variables = {v.name: v for v in read_model_description(str(controller)).modelVariables}
+    if "strategy" not in variables:
+        raise cosim.UsageError(f"{controller} has no parameter 'strategy'")
+    top = variables["strategy"].max
+    last = len(cosim.STRATEGIES) - 1 if top is None else min(int(top), len(cosim.STRATEGIES) - 1)
+    return cosim.STRATEGIES[:last + 1]
 
 
 def run_one(cycle: str, strategy: str, options: Mapping, out_dir: str | None,
@@ -328,19 +344,20 @@ def main(argv: Sequence[str] | None = None) -> int:
             if key.split(".")[-1] in ("strategy", "cycle"):
                 raise cosim.UsageError(f"--start-values {key}: compare.py sets the strategy and "
                                        "the cycle itself")
+        strategies = runnable_strategies(args.controller)
 
         # The task list: the nominal runs, then the SOC-fit runs.
         tasks = []
         for cycle, name in zip(resolved, names):
-            for strategy in cosim.STRATEGIES:
+            for strategy in strategies:
                 tasks.append((name, cycle, strategy, None))
         nominal_soc = args.soc_init if args.soc_init is not None else 0.55
         fit_socs = sorted({soc for soc in args.soc_fit or [] if abs(soc - nominal_soc) > 1e-12})
         for soc in fit_socs:
             for cycle, name in zip(resolved, names):
-                for strategy in cosim.STRATEGIES:
+                for strategy in strategies:
                     tasks.append((name, cycle, strategy, soc))
-        log(f"{len(tasks)} co-simulations ({', '.join(names)} x {len(cosim.STRATEGIES)} strategies"
+        log(f"{len(tasks)} co-simulations ({', '.join(names)} x {len(strategies)} strategies"
             f"{' x ' + str(1 + len(fit_socs)) + ' initial SOCs' if fit_socs else ''}), "
             f"{args.jobs} job(s), results under {args.out}")
 
@@ -390,7 +407,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     cycles_out: dict[str, dict[str, dict]] = {}
     for name in names:
         cycles_out[name] = {}
-        for strategy in cosim.STRATEGIES:
+        for strategy in strategies:
             summary = dict(results[(name, strategy, None)])
             if args.soc_fit:
                 points = [(summary["soc_init"], summary["battery_energy_change_j"], summary["fuel_kg"])]

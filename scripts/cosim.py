@@ -22,6 +22,12 @@ delay of one step. The run writes
   * ``mean_slip_pct``: SPEC 9, the time average over the communication points t_1 .. t_N with
     v > 1 m/s of (|s_front| + |s_rear|) / 2 x 100, from the 10 ms samples
     (``mean_slip_pct_plant`` is the plant's own running figure, integrated at its internal step);
+  * ``mean_rrsr_slip_pct``: the time average over the same samples of |RRSR - 0.5| x 100, the
+    wheel slip of thesis eq. 2.16 from the plant's ``rrsr`` output (eq. 2.15);
+  * ``slip_power_loss_j``: the plant's ``slip_power_loss`` at the end, the integral of
+    sum_axles F_x (w r - v) dt = F_x v s dt, the energy slip costs;
+  * ``regulated_slip`` (:data:`REGULATED_SLIP`, "rrsr") and ``regulated_slip_pct``: the name and
+    mean of the slip quantity the stability control regulates (here ``mean_rrsr_slip_pct``);
   * ``speed_rms_error_kmh``: RMS of reference_speed - vehicle_speed over t_1 .. t_N;
   * ``fuel_l_per_100km_raw``: fuel mass / density / distance;
   * ``fuel_l_per_100km``: the same, SOC-corrected (below);
@@ -88,14 +94,19 @@ DIST = ROOT / "dist"
 DEFAULT_PLANT = DIST / "HevPlant.fmu"
 DEFAULT_CONTROLLER = DIST / "HevController.fmu"
 
-#: Strategy names in the order of the controller's ``strategy`` parameter (0 .. 3).
-STRATEGIES: tuple[str, ...] = ("baseline", "em_only", "vsc_only", "concurrent", "sdp")
+#: Strategy names in the order of the controller's ``strategy`` parameter (0 .. 5).
+STRATEGIES: tuple[str, ...] = ("baseline", "em_only", "vsc_only", "concurrent", "sdp",
+                               "concurrent_sdp")
 
 #: Plant outputs read by the controller, in the order of the controller's inputs of the same names.
 PLANT_TO_CONTROLLER: tuple[str, ...] = (
     "vehicle_speed", "slip_front", "slip_rear", "torque_demand", "soc",
     "wheel_speed_front", "wheel_speed_rear",
 )
+#: Plant outputs sampled at every communication point besides the coupled ones (for the
+#: summary's speed error and RRSR slip), in this order after PLANT_TO_CONTROLLER (a name that is
+#: already coupled is not repeated).
+SAMPLED_PLANT_OUTPUTS: tuple[str, ...] = ("reference_speed", "rrsr")
 #: Controller Real outputs: the first three drive the plant inputs of the same names.
 CONTROLLER_REAL_OUTPUTS: tuple[str, ...] = (
     "tsr", "tsf", "torque_reduction", "soc_desired", "slip_desired",
@@ -109,6 +120,10 @@ CONTROLLER_INTEGER_OUTPUTS: tuple[str, ...] = ("mode", "em_mode")
 FUEL_DENSITY_KG_PER_L = 0.745
 #: Speed above which a sample counts for the mean slip (SPEC 9), m/s.
 SLIP_SPEED_MIN_M_PER_S = 1.0
+#: The slip quantity the stability control regulates: "rrsr", thesis eq. 2.16's wheel slip
+#: RRSR - 0.5 (the summary's ``regulated_slip_pct`` is then ``mean_rrsr_slip_pct``; "tyre" would
+#: be SPEC 9's mean tyre slip ``mean_slip_pct``).
+REGULATED_SLIP = "rrsr"
 KMH_PER_MPS = 3.6
 
 #: SOC-correction equivalence factor k, kg of fuel per J of net battery energy change: the
@@ -129,7 +144,9 @@ EM_MODES: tuple[str, ...] = ("normal", "charging", "discharging")
 #: The summary's keys that every run has (the test checks them).
 SUMMARY_KEYS: tuple[str, ...] = (
     "cycle", "strategy", "distance_km", "fuel_l_per_100km", "fuel_l_per_100km_raw",
-    "mean_slip_pct", "soc_start", "soc_end", "speed_rms_error_kmh", "wall_s", "realtime_factor",
+    "mean_slip_pct", "mean_rrsr_slip_pct", "slip_power_loss_j", "regulated_slip",
+    "regulated_slip_pct", "soc_start", "soc_end", "speed_rms_error_kmh", "wall_s",
+    "realtime_factor",
 )
 
 
@@ -172,8 +189,8 @@ class RunResult:
 
 
 def strategy_code(value: int | str) -> int:
-    """The controller's ``strategy`` code of a name (baseline, em_only, vsc_only, concurrent, sdp;
-    hyphens and case are ignored) or of a number 0-4."""
+    """The controller's ``strategy`` code of a name (baseline, em_only, vsc_only, concurrent, sdp,
+    concurrent_sdp; hyphens and case are ignored) or of a number 0-5."""
     text = str(value).strip().lower().replace("-", "_")
     if text in STRATEGIES:
         return STRATEGIES.index(text)
@@ -492,10 +509,15 @@ def _run(config: RunConfig, plant: _Fmu, controller: _Fmu, plant_values: dict,
             raise CosimError(f"{plant.name} has no output {name!r} for the controller")
         if name not in cv or cv[name].causality != "input":
             raise CosimError(f"{controller.name} has no input {name!r}")
-    plant_real_out = list(PLANT_TO_CONTROLLER) + ["reference_speed"] + [
+    # The sampled outputs (coupled, then the other sampled ones) lead plant_real_out.
+    sampled = list(PLANT_TO_CONTROLLER) + [
+        n for n in SAMPLED_PLANT_OUTPUTS if n not in PLANT_TO_CONTROLLER]
+    for name in sampled:
+        if name not in pv or pv[name].causality != "output":
+            raise CosimError(f"{plant.name} has no output {name!r} to sample")
+    plant_real_out = sampled + [
         v.name for v in plant.md.modelVariables
-        if v.causality == "output" and v.type == "Real"
-        and v.name not in PLANT_TO_CONTROLLER and v.name != "reference_speed"]
+        if v.causality == "output" and v.type == "Real" and v.name not in sampled]
     plant_int_out = [v.name for v in plant.md.modelVariables
                      if v.causality == "output" and v.type in ("Integer", "Enumeration")]
     plant_bool_out = [v.name for v in plant.md.modelVariables
@@ -543,7 +565,7 @@ def _run(config: RunConfig, plant: _Fmu, controller: _Fmu, plant_values: dict,
     n_rows = n_steps // every + 1 + (1 if n_steps % every else 0)
 
     # Per-step samples (t_0 .. t_N): the coupled plant outputs and reference speed, the commands.
-    n_fine = n_in + 1
+    n_fine = len(sampled)
     fine = np.empty((n_steps + 1, n_fine))
     fine_c = np.empty((n_steps + 1, n_c_r))
     fine_ci = np.empty((n_steps + 1, n_c_i), dtype=np.int32)
@@ -665,7 +687,7 @@ def _run(config: RunConfig, plant: _Fmu, controller: _Fmu, plant_values: dict,
     times = t0 + h * np.arange(n_steps + 1)
     times[-1] = stop
     samples: dict[str, np.ndarray] = {"time": times}
-    for i, name in enumerate(list(PLANT_TO_CONTROLLER) + ["reference_speed"]):
+    for i, name in enumerate(sampled):
         samples[name] = fine[:, i]
     for i, name in enumerate(CONTROLLER_REAL_OUTPUTS):
         samples[name] = fine_c[:, i]
@@ -707,6 +729,10 @@ def summarize(samples: Mapping[str, np.ndarray], final: Mapping[str, float], *, 
     moving = v > SLIP_SPEED_MIN_M_PER_S
     slip = 0.5 * (np.abs(samples["slip_front"][1:]) + np.abs(samples["slip_rear"][1:]))
     mean_slip = float(slip[moving].mean()) if moving.any() else 0.0
+    # Thesis eq. 2.16: the wheel slip of the stability control is RRSR - 0.5.
+    rrsr_slip = np.abs(samples["rrsr"][1:] - 0.5)
+    mean_rrsr_slip = float(rrsr_slip[moving].mean()) if moving.any() else 0.0
+    slip_means_pct = {"rrsr": 100.0 * mean_rrsr_slip, "tyre": 100.0 * mean_slip}
     error = samples["reference_speed"][1:] - v
     rms = float(np.sqrt(np.mean(error**2))) if error.size else 0.0
     distance_km = final["distance"] / 1e3
@@ -741,6 +767,10 @@ def summarize(samples: Mapping[str, np.ndarray], final: Mapping[str, float], *, 
         "mean_slip_pct": 100.0 * mean_slip,
         "mean_slip_pct_plant": 100.0 * final["mean_slip"],
         "max_slip_pct": 100.0 * float(slip.max()) if slip.size else 0.0,
+        "mean_rrsr_slip_pct": slip_means_pct["rrsr"],
+        "slip_power_loss_j": final["slip_power_loss"],
+        "regulated_slip": REGULATED_SLIP,
+        "regulated_slip_pct": slip_means_pct[REGULATED_SLIP],
         "soc_start": soc_start,
         "soc_end": final["soc"],
         "soc_min": float(samples["soc"].min()),
@@ -848,8 +878,9 @@ def build_parser() -> argparse.ArgumentParser:
                     "coupling) and write result.csv and summary.json.",
         formatter_class=HelpFormatter)
     p.add_argument("--cycle", help="plant `cycle`: a built-in name (ftp75, udds, hwfet, us06, "
-                   "wltc3b, nedc) or a CSV path (time_s,speed_mps[,mu]); default: the plant's start "
-                   "value (ftp75)")
+                   "wltc3b, nedc, or a low-friction scenario: ftp75_winter, us06_snow, udds_ice, "
+                   "wltc3b_snow, launch_ice) or a CSV path (time_s,speed_mps[,mu]); default: the "
+                   "plant's start value (ftp75)")
     p.add_argument("--strategy", help=f"controller strategy: {', '.join(STRATEGIES)} or "
                    f"0-{len(STRATEGIES) - 1} "
                    "(default: the controller's start value, 0 baseline)")

@@ -70,7 +70,7 @@ DEFAULT_OUT = ROOT / "out" / "sweep"
 
 #: Parameters with their own hevcosim option.
 DEDICATED = ("cycle", "strategy", "mu", "soc_init")
-STRATEGIES = ("baseline", "em_only", "vsc_only", "concurrent", "sdp")
+STRATEGIES = ("baseline", "em_only", "vsc_only", "concurrent", "sdp", "concurrent_sdp")
 #: Summary keys left out of the table (the parameters say it; per-run timing is case_wall_s).
 DROPPED_SUMMARY_KEYS = ("start_values",)
 

@@ -20,8 +20,15 @@ from conftest import ROOT
 
 COSIM = ROOT / "scripts" / "cosim.py"
 PYTHON = ROOT / ".venv" / "bin" / "python"
+#: The strategies these tests run (concurrent_sdp, 5, is named but not run here).
 STRATEGIES = ("baseline", "em_only", "vsc_only", "concurrent", "sdp")
 KMH = 3.6
+
+
+def rrsr_slip_pct(speed, rrsr):
+    """Thesis eq. 2.16's wheel slip |RRSR - 0.5| x 100, averaged over the samples above 1 m/s."""
+    moving = np.asarray(speed) > 1.0
+    return 100.0 * float(np.abs(np.asarray(rrsr)[moving] - 0.5).mean())
 
 
 def leftover_workdirs() -> set[str]:
@@ -63,6 +70,16 @@ def test_short_run_is_physical(short_runs, cosim, strategy):
     assert sum(s["controller_mode_time_s"].values()) == pytest.approx(60.0)
     assert sum(s["em_mode_time_s"].values()) == pytest.approx(60.0)
     assert 0.0 <= s["regen_energy_j"] <= s["braking_energy_j"]
+    # eq. 2.16's slip over the same 10 ms samples (t_1 .. t_N) as mean_slip_pct
+    assert s["mean_rrsr_slip_pct"] == pytest.approx(
+        rrsr_slip_pct(result.samples["vehicle_speed"][1:], result.samples["rrsr"][1:]), rel=1e-12)
+    assert s["regulated_slip"] == cosim.REGULATED_SLIP == "rrsr"
+    assert s["regulated_slip_pct"] == s["mean_rrsr_slip_pct"]
+    # slip costs energy, a small share of what the tyres carry: of the braking energy plus what
+    # drives the car (the fuel's energy at 43 MJ/kg and the battery's release)
+    carried_j = (s["braking_energy_j"] + 43e6 * s["fuel_kg"]
+                 + max(0.0, -s["battery_energy_change_j"]))
+    assert 0.0 < s["slip_power_loss_j"] < 0.05 * carried_j
     if strategy in ("baseline", "em_only", "sdp"):
         assert np.all(result.table["tsf"] == result.table["tsf"][0]), "no stability control"
     else:
@@ -93,6 +110,27 @@ def test_result_csv_has_time_every_plant_output_and_controller_output(short_runs
     last = dict(zip(header, body[-1]))
     assert float(last["soc"]) == pytest.approx(summary["soc_end"], rel=1e-9)
     assert float(last["fuel_mass"]) == pytest.approx(summary["fuel_kg"], rel=1e-9)
+    assert float(last["slip_power_loss"]) == pytest.approx(summary["slip_power_loss_j"], rel=1e-9)
+    # the 0.1 s rows of result.csv give nearly the 10 ms figure
+    speed = np.array([float(r[header.index("vehicle_speed")]) for r in body[1:]])
+    rrsr = np.array([float(r[header.index("rrsr")]) for r in body[1:]])
+    assert rrsr_slip_pct(speed, rrsr) == pytest.approx(summary["mean_rrsr_slip_pct"], rel=0.05)
+
+
+def test_rrsr_slip_and_slip_loss_follow_the_split_and_the_road(cosim, system_fmus):
+    """With the static split near the axle loads both axles slip alike and RRSR stays near 0.5;
+    all traction on the rear axle makes it slip alone (a larger |RRSR - 0.5|) and, carrying the
+    force on less load, costs more energy. A slippery road costs more too."""
+    def run(**kw):
+        return cosim.run(cosim.RunConfig(strategy="baseline", stop_time=60.0, **kw)).summary
+
+    static = run()
+    rear_only = run(start_values={"static_tsf": 0.0})
+    wet = run(mu=0.4)
+    assert rear_only["mean_rrsr_slip_pct"] > 2.0 * static["mean_rrsr_slip_pct"]
+    assert rear_only["slip_power_loss_j"] > 1.5 * static["slip_power_loss_j"]
+    assert wet["slip_power_loss_j"] > static["slip_power_loss_j"]
+    assert wet["mean_rrsr_slip_pct"] > static["mean_rrsr_slip_pct"]
 
 
 def test_strategies_are_consistent_with_each_other(short_runs):
@@ -172,8 +210,10 @@ def test_malformed_options_are_argparse_errors(cosim, argv, capsys):
 def test_strategy_names_and_codes(cosim):
     assert [cosim.strategy_code(s) for s in STRATEGIES] == [0, 1, 2, 3, 4]
     assert cosim.strategy_code("EM-only") == 1 and cosim.strategy_code(3) == 3
+    assert cosim.strategy_code("concurrent_sdp") == cosim.strategy_code("Concurrent-SDP") == 5
+    assert cosim.strategy_code("5") == 5
     with pytest.raises(cosim.UsageError):
-        cosim.strategy_code("5")
+        cosim.strategy_code("6")
 
 
 def test_start_values_are_routed_by_the_fmu_that_has_them(cosim, system_fmus):

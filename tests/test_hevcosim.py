@@ -136,8 +136,41 @@ def test_summary_only_gives_the_same_summary(hevcosim_bin, dist_fmus, tmp_path):
         assert a[key] == b[key], key
 
 
+def test_a_scenario_runs_by_its_builtin_name_and_slips_more_on_ice(hevcosim_bin, dist_fmus,
+                                                                   tmp_path):
+    """launch_ice is one UDDS trip on ice (data/cycles/PROVENANCE.md): by its name the plant reads
+    it from its resources; the baseline follows it, with more slip, more slip loss and less
+    regeneration (limited by adhesion) than on the same trace dry."""
+    trace = pd.read_csv(ROOT / "data" / "cycles" / "launch_ice.csv")
+    assert (trace["mu"] == 0.15).all()
+    dry_csv = tmp_path / "launch_dry.csv"
+    trace[["time_s", "speed_mps"]].to_csv(dry_csv, index=False)
+    fmus = ["--plant", dist_fmus[0], "--controller", dist_fmus[1]]
+    runs = {}
+    for label, cycle in (("ice", "launch_ice"), ("dry", dry_csv)):
+        out = tmp_path / label
+        run_hevcosim(hevcosim_bin, ["--cycle", cycle, "--strategy", "baseline", "--quiet",
+                                    "--out", out] + fmus, tmp_path)
+        runs[label] = json.loads((out / "summary.json").read_text())
+    ice, dry = runs["ice"], runs["dry"]
+    assert ice["cycle"] == "launch_ice" and ice["stop_time_s"] == 59.0
+    assert ice["distance_km"] == pytest.approx(dry["distance_km"], rel=0.01)
+    assert ice["speed_rms_error_kmh"] < 1.0
+    assert ice["mean_slip_pct"] > 3.0 * dry["mean_slip_pct"]
+    assert ice["mean_rrsr_slip_pct"] > 3.0 * dry["mean_rrsr_slip_pct"]
+    assert ice["slip_power_loss_j"] > 2.0 * dry["slip_power_loss_j"]
+    assert ice["regen_energy_j"] < dry["regen_energy_j"]
+
+
+def test_concurrent_sdp_is_strategy_5(hevcosim_bin, cosim):
+    proc = subprocess.run([str(hevcosim_bin), "constants"], capture_output=True, text=True,
+                          check=True)
+    assert json.loads(proc.stdout)["STRATEGIES"].index("concurrent_sdp") == 5
+    assert cosim.strategy_code("concurrent_sdp") == 5
+
+
 @pytest.mark.parametrize("argv, fragments", [
-    (["--strategy", "turbo"], ["unknown strategy 'turbo'", "baseline", "concurrent"]),
+    (["--strategy", "turbo"], ["unknown strategy 'turbo'", "baseline", "concurrent", "concurrent_sdp"]),
     (["--start-values", "no_such_variable=1"], ["neither HevPlant nor HevController"]),
     (["--start-values", "mu=abc"], ["mu", "is a Real", "'abc' is not a number"]),
     (["--start-values", "tsf=0.3"], ["tsf is an input of HevPlant driven by the HevController output"]),

@@ -6,8 +6,15 @@
 
 use crate::format::Json;
 
-/// Strategy names in the order of the controller's `strategy` parameter (0 .. 3).
-pub const STRATEGIES: [&str; 5] = ["baseline", "em_only", "vsc_only", "concurrent", "sdp"];
+/// Strategy names in the order of the controller's `strategy` parameter (0 .. 5).
+pub const STRATEGIES: [&str; 6] = [
+    "baseline",
+    "em_only",
+    "vsc_only",
+    "concurrent",
+    "sdp",
+    "concurrent_sdp",
+];
 
 /// Plant outputs read by the controller, in the order of the controller's inputs of the same
 /// names.
@@ -20,6 +27,11 @@ pub const PLANT_TO_CONTROLLER: [&str; 7] = [
     "wheel_speed_front",
     "wheel_speed_rear",
 ];
+
+/// Plant outputs sampled at every communication point besides the coupled ones (for the
+/// summary's speed error and RRSR slip), in this order after PLANT_TO_CONTROLLER (a name that is
+/// already coupled is not repeated).
+pub const SAMPLED_PLANT_OUTPUTS: [&str; 2] = ["reference_speed", "rrsr"];
 
 /// Controller Real outputs: the first three drive the plant inputs of the same names.
 pub const CONTROLLER_REAL_OUTPUTS: [&str; 5] = [
@@ -40,6 +52,10 @@ pub const FUEL_DENSITY_KG_PER_L: f64 = 0.745;
 /// Speed above which a sample counts for the mean slip (SPEC 9), m/s.
 pub const SLIP_SPEED_MIN_M_PER_S: f64 = 1.0;
 pub const KMH_PER_MPS: f64 = 3.6;
+/// The slip quantity the stability control regulates: "rrsr", thesis eq. 2.16's wheel slip
+/// RRSR - 0.5 (the summary's `regulated_slip_pct` is then `mean_rrsr_slip_pct`; "tyre" would be
+/// SPEC 9's mean tyre slip `mean_slip_pct`).
+pub const REGULATED_SLIP: &str = "rrsr";
 
 /// SOC-correction equivalence factor k, kg of fuel per J of net battery energy change (the
 /// J1711-style fit of the baseline on FTP-75; see cosim.py and docs/results.md).
@@ -58,13 +74,17 @@ pub const CONTROLLER_MODES: [&str; 7] = [
 pub const EM_MODES: [&str; 3] = ["normal", "charging", "discharging"];
 
 /// The summary's keys that every run has, printed on stdout at the end of a run.
-pub const SUMMARY_KEYS: [&str; 11] = [
+pub const SUMMARY_KEYS: [&str; 15] = [
     "cycle",
     "strategy",
     "distance_km",
     "fuel_l_per_100km",
     "fuel_l_per_100km_raw",
     "mean_slip_pct",
+    "mean_rrsr_slip_pct",
+    "slip_power_loss_j",
+    "regulated_slip",
+    "regulated_slip_pct",
     "soc_start",
     "soc_end",
     "speed_rms_error_kmh",
@@ -81,6 +101,10 @@ pub fn to_json() -> Json {
     Json::Object(vec![
         ("STRATEGIES".into(), names(&STRATEGIES)),
         ("PLANT_TO_CONTROLLER".into(), names(&PLANT_TO_CONTROLLER)),
+        (
+            "SAMPLED_PLANT_OUTPUTS".into(),
+            names(&SAMPLED_PLANT_OUTPUTS),
+        ),
         (
             "CONTROLLER_REAL_OUTPUTS".into(),
             names(&CONTROLLER_REAL_OUTPUTS),
@@ -106,6 +130,10 @@ pub fn to_json() -> Json {
             Json::Float(SLIP_SPEED_MIN_M_PER_S),
         ),
         ("KMH_PER_MPS".into(), Json::Float(KMH_PER_MPS)),
+        (
+            "REGULATED_SLIP".into(),
+            Json::Str(REGULATED_SLIP.to_owned()),
+        ),
         (
             "SOC_CORRECTION_KG_PER_J".into(),
             Json::Float(SOC_CORRECTION_KG_PER_J),

@@ -163,6 +163,8 @@ impl Sum {
 #[derive(Debug)]
 struct Stats {
     slip_moving: Sum,
+    /// |RRSR - 0.5| (thesis eq. 2.16) over the same points as `slip_moving`.
+    rrsr_slip_moving: Sum,
     n_moving: usize,
     slip_max: f64,
     error2: Sum,
@@ -179,6 +181,7 @@ impl Stats {
     fn new() -> Stats {
         Stats {
             slip_moving: Sum::default(),
+            rrsr_slip_moving: Sum::default(),
             n_moving: 0,
             slip_max: f64::NEG_INFINITY,
             error2: Sum::default(),
@@ -192,18 +195,20 @@ impl Stats {
         }
     }
 
-    /// The plant at a point t_k, k >= 1 (`p` starts with PLANT_TO_CONTROLLER, then
-    /// reference_speed).
+    /// The plant at a point t_k, k >= 1 (`p` starts with PLANT_TO_CONTROLLER; `at` says where
+    /// the other sampled outputs are).
     #[inline]
-    fn plant_point(&mut self, p: &[f64]) {
+    fn plant_point(&mut self, p: &[f64], at: &SampledAt) {
         let v = p[0];
         let slip = 0.5 * (p[1].abs() + p[2].abs());
         if v > SLIP_SPEED_MIN_M_PER_S {
             self.slip_moving.add(slip);
+            self.rrsr_slip_moving
+                .add(hev_physics::driveline::wheel_slip_from_rrsr(p[at.rrsr]).abs());
             self.n_moving += 1;
         }
         self.slip_max = self.slip_max.max(slip);
-        let error = p[7] - v;
+        let error = p[at.reference_speed] - v;
         self.error2.add(error * error);
         self.error_abs_max = self.error_abs_max.max(error.abs());
         self.n_points += 1;
@@ -234,6 +239,13 @@ impl Stats {
             self.torque_reduction_time.add(duration);
         }
     }
+}
+
+/// Where the sampled plant outputs besides the coupled ones are in the plant's Real buffer.
+#[derive(Debug)]
+struct SampledAt {
+    reference_speed: usize,
+    rrsr: usize,
 }
 
 /// An FMU call failed during the run.
@@ -442,11 +454,32 @@ fn run_instances(
             .map(|v| v.name.clone())
             .collect()
     };
+    // The sampled outputs (coupled, then the other sampled ones) lead plant_real_out.
     let mut plant_real_out: Vec<String> = PLANT_TO_CONTROLLER
         .iter()
         .map(|s| (*s).to_owned())
         .collect();
-    plant_real_out.push("reference_speed".into());
+    for name in SAMPLED_PLANT_OUTPUTS {
+        if plant
+            .variable(name)
+            .is_none_or(|v| v.causality != Causality::Output)
+        {
+            return Err(Error::Cosim(format!(
+                "{} has no output {} to sample",
+                plant.id(),
+                quoted(name)
+            )));
+        }
+        if !plant_real_out.iter().any(|n| n == name) {
+            plant_real_out.push(name.to_owned());
+        }
+    }
+    let n_fine = plant_real_out.len();
+    let position = |name: &str| plant_real_out.iter().position(|n| n == name);
+    let sampled_at = SampledAt {
+        reference_speed: position("reference_speed").expect("sampled above"),
+        rrsr: position("rrsr").expect("sampled above"),
+    };
     for name in outputs(plant, &[Kind::Real]) {
         if !plant_real_out.contains(&name) {
             plant_real_out.push(name);
@@ -457,8 +490,6 @@ fn run_instances(
 
     let n_pr = plant_real_out.len();
     let n_in = PLANT_TO_CONTROLLER.len();
-    // The coupled outputs and reference_speed lead plant_real_out.
-    let n_fine = n_in + 1;
     let p_r_vr = vrs(plant, &names(&plant_real_out))?;
     let p_i_vr = vrs(plant, &names(&plant_int_out))?;
     let p_b_vr = vrs(plant, &names(&plant_bool_out))?;
@@ -581,7 +612,7 @@ fn run_instances(
             plant
                 .get_real(&p_r_vr[..n_fine], &mut p_r[..n_fine])
                 .map_err(|e| step_error(plant, e, t, k))?;
-            stats.plant_point(&p_r);
+            stats.plant_point(&p_r, &sampled_at);
         }
         stats.soc(p_r[i_soc]);
         let c = &mut *controller;
@@ -689,7 +720,7 @@ fn run_instances(
             .map_err(|e| step_error(plant, e, t, k_final))?;
     }
     let loop_wall = loop_start.elapsed().as_secs_f64();
-    stats.plant_point(&p_r);
+    stats.plant_point(&p_r, &sampled_at);
     stats.soc(p_r[i_soc]);
     record(&mut table, t, &p_r, &p_i, &p_b, &c_r, &c_b, &c_i);
     if let Some(report) = progress.as_mut() {
@@ -759,6 +790,15 @@ fn run_instances(
     } else {
         0.0
     };
+    let mean_rrsr_slip = if stats.n_moving > 0 {
+        stats.rrsr_slip_moving.value() / stats.n_moving as f64
+    } else {
+        0.0
+    };
+    let slip_mean_pct = |quantity: &str| match quantity {
+        "rrsr" => 100.0 * mean_rrsr_slip,
+        _ => 100.0 * mean_slip,
+    };
     let rms = if stats.n_points > 0 {
         (stats.error2.value() / stats.n_points as f64).sqrt()
     } else {
@@ -815,6 +855,16 @@ fn run_instances(
             } else {
                 0.0
             }),
+        ),
+        ("mean_rrsr_slip_pct".into(), f(slip_mean_pct("rrsr"))),
+        ("slip_power_loss_j".into(), f(real("slip_power_loss"))),
+        (
+            "regulated_slip".into(),
+            Json::Str(REGULATED_SLIP.to_owned()),
+        ),
+        (
+            "regulated_slip_pct".into(),
+            f(slip_mean_pct(REGULATED_SLIP)),
         ),
         ("soc_start".into(), f(soc_start)),
         ("soc_end".into(), f(real("soc"))),
@@ -929,4 +979,33 @@ pub fn summary_line(summary: &Json) -> String {
             .collect(),
     )
     .compact()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The RRSR slip is |RRSR - 0.5| (thesis eq. 2.16) averaged over the same moving points as
+    /// the tyre slip, whichever side of 0.5 RRSR is on.
+    #[test]
+    fn rrsr_slip_is_averaged_over_the_moving_points() {
+        let at = SampledAt {
+            reference_speed: 7,
+            rrsr: 8,
+        };
+        let mut stats = Stats::new();
+        // vehicle_speed, slip_front, slip_rear, torque_demand, soc, wheel speeds, reference, rrsr
+        for (v, s_f, s_r, rrsr) in [
+            (2.0, 0.01, 0.04, 0.53),
+            (0.5, 0.5, 0.5, 0.9), // below 1 m/s: counts for neither mean
+            (3.0, 0.02, 0.0, 0.49),
+        ] {
+            stats.plant_point(&[v, s_f, s_r, 0.0, 0.5, 0.0, 0.0, v, rrsr], &at);
+        }
+        assert_eq!(stats.n_moving, 2);
+        let mean_rrsr = stats.rrsr_slip_moving.value() / stats.n_moving as f64;
+        assert!((mean_rrsr - 0.02).abs() < 1e-15, "{mean_rrsr}");
+        let mean_tyre = stats.slip_moving.value() / stats.n_moving as f64;
+        assert!((mean_tyre - 0.0175).abs() < 1e-15, "{mean_tyre}");
+    }
 }

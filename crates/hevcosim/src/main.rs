@@ -102,11 +102,12 @@ struct SoakArgs {
 
 #[derive(Args, Debug)]
 struct CosimArgs {
-    /// Plant `cycle`: a built-in name (ftp75, udds, hwfet, us06, wltc3b, nedc) or a CSV path
+    /// Plant `cycle`: a built-in name (ftp75, udds, hwfet, us06, wltc3b, nedc, or a low-friction
+    /// scenario: ftp75_winter, us06_snow, udds_ice, wltc3b_snow, launch_ice) or a CSV path
     /// (time_s,speed_mps[,mu]); default: the plant's start value (ftp75).
     #[arg(long)]
     cycle: Option<String>,
-    /// Controller strategy: baseline, em_only, vsc_only, concurrent, sdp or 0-4 (default: the
+    /// Controller strategy: baseline, em_only, vsc_only, concurrent, sdp, concurrent_sdp or 0-5 (default: the
     /// controller's start value, 0 baseline).
     #[arg(long)]
     strategy: Option<String>,

@@ -293,7 +293,10 @@ mod tests {
         assert_eq!(strategy_code("EM-only").unwrap(), 1);
         assert_eq!(strategy_code("2").unwrap(), 2);
         assert_eq!(strategy_code("SDP").unwrap(), 4);
-        assert!(strategy_code("5").is_err());
+        assert_eq!(strategy_code("concurrent_sdp").unwrap(), 5);
+        assert_eq!(strategy_code("Concurrent-SDP").unwrap(), 5);
+        assert_eq!(strategy_code("5").unwrap(), 5);
+        assert!(strategy_code("6").is_err());
         assert!(strategy_code("fast").is_err());
         assert!(looks_numeric("3") && looks_numeric("+1.0") && !looks_numeric("em_only"));
     }
