@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="HevController" guid="684a752a-bcb9-8f01-a025-c3f9ddf2424f" description="Supervisory controller of a parallel hybrid vehicle: baseline, energy management, stability control and their concurrent design (DP-derived rules)" version="0.1.0" generationTool="fmi2-export 0.1.0 (Rust)" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="HevController" guid="f6c3d9a4-e692-86d0-9543-8e393c262599" description="Supervisory controller of a parallel hybrid vehicle: baseline, energy management, stability control and their concurrent design (DP-derived rules)" version="0.1.0" generationTool="fmi2-export 0.1.0 (Rust)" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="HevController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -38,19 +38,19 @@
   <DefaultExperiment startTime="0.0" stopTime="10.0" stepSize="0.01"/>
   <ModelVariables>
     <!-- index 1 -->
-    <ScalarVariable name="soc_diff_cr" valueReference="0" description="EM-only threshold on |SOC - SOC_desired| (thesis Table 4.2)" causality="parameter" variability="tunable" initial="exact">
+    <ScalarVariable name="soc_diff_cr" valueReference="0" description="EM-only threshold on |SOC - SOC_desired| (thesis Table 4.2&apos;s role; tuned, rule_set 1 for the thesis&apos;s)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" min="0.0" max="1.0" start="0.15"/>
     </ScalarVariable>
     <!-- index 2 -->
-    <ScalarVariable name="soc_diff_cr1" valueReference="1" description="concurrent threshold while the wheel slip is above slip_cr (thesis Table 4.2)" causality="parameter" variability="tunable" initial="exact">
+    <ScalarVariable name="soc_diff_cr1" valueReference="1" description="concurrent threshold while the regulated slip is above slip_cr" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" min="0.0" max="1.0" start="0.15"/>
     </ScalarVariable>
     <!-- index 3 -->
-    <ScalarVariable name="soc_diff_cr2" valueReference="2" description="concurrent threshold while the wheel slip is at or below slip_cr (thesis Table 4.2)" causality="parameter" variability="tunable" initial="exact">
+    <ScalarVariable name="soc_diff_cr2" valueReference="2" description="concurrent threshold while the regulated slip is at or below slip_cr" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" min="0.0" max="1.0" start="0.13"/>
     </ScalarVariable>
     <!-- index 4 -->
-    <ScalarVariable name="slip_cr" valueReference="3" description="critical wheel slip (thesis Table 4.2)" causality="parameter" variability="tunable" initial="exact">
+    <ScalarVariable name="slip_cr" valueReference="3" description="critical regulated slip |RRSR - 0.5| (thesis eq. 2.16): above it the VSC reduces traction torque" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" min="0.0" max="1.0" start="0.03"/>
     </ScalarVariable>
     <!-- index 5 -->
@@ -58,19 +58,19 @@
       <Real unit="s" min="0.001" max="3600.0" start="1.0"/>
     </ScalarVariable>
     <!-- index 6 -->
-    <ScalarVariable name="vsc_kp" valueReference="5" description="stability controller: TSF shift per unit slip error" causality="parameter" variability="tunable" initial="exact">
+    <ScalarVariable name="vsc_kp" valueReference="5" description="stability controller: TSF shift per unit regulated-slip error" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" min="0.0" max="10000.0" start="20.0"/>
     </ScalarVariable>
     <!-- index 7 -->
-    <ScalarVariable name="vsc_ki" valueReference="6" description="stability controller: TSF shift per unit slip error and second" causality="parameter" variability="tunable" initial="exact">
+    <ScalarVariable name="vsc_ki" valueReference="6" description="stability controller: TSF shift per unit regulated-slip error and second" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1/s" min="0.0" max="100000.0" start="40.0"/>
     </ScalarVariable>
     <!-- index 8 -->
-    <ScalarVariable name="vsc_max_shift" valueReference="7" description="largest TSF shift away from the static split" causality="parameter" variability="tunable" initial="exact">
+    <ScalarVariable name="vsc_max_shift" valueReference="7" description="largest TSF shift away from the DP&apos;s split" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" min="0.0" max="1.0" start="0.5"/>
     </ScalarVariable>
     <!-- index 9 -->
-    <ScalarVariable name="torque_reduction_gain" valueReference="8" description="traction torque reduction per unit slip above slip_cr" causality="parameter" variability="tunable" initial="exact">
+    <ScalarVariable name="torque_reduction_gain" valueReference="8" description="traction torque reduction per unit regulated slip above slip_cr" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" min="0.0" max="10000.0" start="5.0"/>
     </ScalarVariable>
     <!-- index 10 -->
@@ -146,112 +146,172 @@
       <Real unit="W" min="0.0" max="1000000.0" start="25000.0"/>
     </ScalarVariable>
     <!-- index 28 -->
+    <ScalarVariable name="em_hysteresis" valueReference="27" description="EM&apos;s DP rules: the engine starts where the interpolated engine-on share of the DP&apos;s steps reaches 0.5 + this and stops at 0.5 - this" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="1" min="0.0" max="0.45" start="0.1"/>
+    </ScalarVariable>
+    <!-- index 29 -->
+    <ScalarVariable name="rule_active_em_charging" valueReference="300" description="time the energy manager was in its charging mode (thesis Table 4.1)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="s"/>
+    </ScalarVariable>
+    <!-- index 30 -->
+    <ScalarVariable name="rule_active_em_discharging" valueReference="301" description="time the energy manager was in its discharging mode (thesis Table 4.1)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="s"/>
+    </ScalarVariable>
+    <!-- index 31 -->
+    <ScalarVariable name="rule_active_mechanical_braking" valueReference="302" description="time spent braking with regeneration disabled by the discharging mode" causality="output" variability="continuous" initial="calculated">
+      <Real unit="s"/>
+    </ScalarVariable>
+    <!-- index 32 -->
+    <ScalarVariable name="rule_active_cr1_high_slip" valueReference="303" description="concurrent: time the regulated slip was above slip_cr, so the energy manager compared with soc_diff_cr1" causality="output" variability="continuous" initial="calculated">
+      <Real unit="s"/>
+    </ScalarVariable>
+    <!-- index 33 -->
+    <ScalarVariable name="rule_active_torque_reduction" valueReference="304" description="time the stability controller reduced the traction torque" causality="output" variability="continuous" initial="calculated">
+      <Real unit="s"/>
+    </ScalarVariable>
+    <!-- index 34 -->
+    <ScalarVariable name="rule_active_cross_ev" valueReference="305" description="concurrent cross rule: time a torque reduction switched an engine-only drive to the motor" causality="output" variability="continuous" initial="calculated">
+      <Real unit="s"/>
+    </ScalarVariable>
+    <!-- index 35 -->
+    <ScalarVariable name="rule_active_cross_regen" valueReference="306" description="concurrent cross rule: time high slip while braking enabled regeneration" causality="output" variability="continuous" initial="calculated">
+      <Real unit="s"/>
+    </ScalarVariable>
+    <!-- index 36 -->
     <ScalarVariable name="time" valueReference="999" description="simulation time" causality="independent" variability="continuous">
       <Real unit="s"/>
     </ScalarVariable>
-    <!-- index 29 -->
-    <ScalarVariable name="strategy" valueReference="0" description="0 baseline, 1 EM only, 2 VSC only, 3 concurrent, 4 stochastic-DP policy" causality="parameter" variability="fixed" initial="exact">
-      <Integer min="0" max="4" start="0"/>
+    <!-- index 37 -->
+    <ScalarVariable name="strategy" valueReference="0" description="0 baseline, 1 EM only, 2 VSC only, 3 concurrent, 4 stochastic-DP policy, 5 concurrent with the stochastic-DP energy manager" causality="parameter" variability="fixed" initial="exact">
+      <Integer min="0" max="5" start="0"/>
     </ScalarVariable>
-    <!-- index 30 -->
+    <!-- index 38 -->
+    <ScalarVariable name="rule_set" valueReference="3" description="thresholds: 0 the tuned parameters, 1 the thesis&apos;s (Table 4.2: 0.15, 0.15, 0.13, 0.03)" causality="parameter" variability="fixed" initial="exact">
+      <Integer min="0" max="1" start="0"/>
+    </ScalarVariable>
+    <!-- index 39 -->
     <ScalarVariable name="tables_file" valueReference="0" description="DP-derived table file: absolute, or relative to the FMU&apos;s resources folder" causality="parameter" variability="fixed" initial="exact">
       <String start="tables.json"/>
     </ScalarVariable>
-    <!-- index 31 -->
+    <!-- index 40 -->
     <ScalarVariable name="tables_provenance" valueReference="1" description="where the loaded tables came from (cycle, problem, tool)" causality="calculatedParameter" variability="fixed" initial="calculated">
       <String/>
     </ScalarVariable>
-    <!-- index 32 -->
+    <!-- index 41 -->
     <ScalarVariable name="sdp_policy_file" valueReference="2" description="stochastic-DP policy file (strategy 4): absolute, or relative to the FMU&apos;s resources folder" causality="parameter" variability="fixed" initial="exact">
       <String start="sdp_policy.json"/>
     </ScalarVariable>
-    <!-- index 33 -->
+    <!-- index 42 -->
     <ScalarVariable name="sdp_policy_provenance" valueReference="3" description="where the loaded stochastic-DP policy came from (training cycles, tool)" causality="calculatedParameter" variability="fixed" initial="calculated">
       <String/>
     </ScalarVariable>
-    <!-- index 34 -->
+    <!-- index 43 -->
     <ScalarVariable name="torque_demand" valueReference="100" description="driver&apos;s wheel torque demand (negative: braking)" causality="input" variability="continuous">
       <Real unit="N.m" start="0.0"/>
     </ScalarVariable>
-    <!-- index 35 -->
+    <!-- index 44 -->
     <ScalarVariable name="soc" valueReference="101" description="battery state of charge" causality="input" variability="continuous">
       <Real unit="1" min="0.0" max="1.0" start="0.55"/>
     </ScalarVariable>
-    <!-- index 36 -->
+    <!-- index 45 -->
     <ScalarVariable name="vehicle_speed" valueReference="102" description="vehicle speed" causality="input" variability="continuous">
       <Real unit="m/s" displayUnit="km/h" min="0.0" max="100.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 37 -->
+    <!-- index 46 -->
     <ScalarVariable name="wheel_speed_front" valueReference="103" description="front axle speed" causality="input" variability="continuous">
       <Real unit="rad/s" min="-50.0" max="1000.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 38 -->
+    <!-- index 47 -->
     <ScalarVariable name="wheel_speed_rear" valueReference="104" description="rear axle speed" causality="input" variability="continuous">
       <Real unit="rad/s" min="-50.0" max="1000.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 39 -->
+    <!-- index 48 -->
     <ScalarVariable name="slip_front" valueReference="105" description="front axle longitudinal slip" causality="input" variability="continuous">
-      <Real unit="1" min="-1.0" max="10.0" start="0.0"/>
+      <Real unit="1" min="-1.0" max="10000.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 40 -->
+    <!-- index 49 -->
     <ScalarVariable name="slip_rear" valueReference="106" description="rear axle longitudinal slip" causality="input" variability="continuous">
-      <Real unit="1" min="-1.0" max="10.0" start="0.0"/>
+      <Real unit="1" min="-1.0" max="10000.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 41 -->
+    <!-- index 50 -->
+    <ScalarVariable name="rrsr" valueReference="107" description="rear rotational speed ratio (thesis eq. 2.15); the regulated slip is |RRSR - 0.5|" causality="input" variability="continuous">
+      <Real unit="1" min="-10000.0" max="10000.0" start="0.5"/>
+    </ScalarVariable>
+    <!-- index 51 -->
     <ScalarVariable name="tsr" valueReference="200" description="torque split ratio: engine torque / total torque at the wheels (thesis 3.29)" causality="output" variability="continuous" initial="calculated">
       <Real unit="1"/>
     </ScalarVariable>
-    <!-- index 42 -->
+    <!-- index 52 -->
     <ScalarVariable name="tsf" valueReference="201" description="torque split factor: front axle torque / total axle torque (thesis 3.38)" causality="output" variability="continuous" initial="calculated">
       <Real unit="1"/>
     </ScalarVariable>
-    <!-- index 43 -->
+    <!-- index 53 -->
     <ScalarVariable name="regen_enable" valueReference="0" description="regenerative braking allowed" causality="output" variability="discrete" initial="calculated">
       <Boolean/>
     </ScalarVariable>
-    <!-- index 44 -->
+    <!-- index 54 -->
     <ScalarVariable name="torque_reduction" valueReference="202" description="share of the traction demand removed by the stability controller" causality="output" variability="continuous" initial="calculated">
       <Real unit="1"/>
     </ScalarVariable>
-    <!-- index 45 -->
+    <!-- index 55 -->
     <ScalarVariable name="soc_desired" valueReference="203" description="desired SOC from the DP tables" causality="output" variability="continuous" initial="calculated">
       <Real unit="1"/>
     </ScalarVariable>
-    <!-- index 46 -->
-    <ScalarVariable name="slip_desired" valueReference="204" description="desired wheel slip from the DP tables" causality="output" variability="continuous" initial="calculated">
+    <!-- index 56 -->
+    <ScalarVariable name="slip_desired" valueReference="204" description="desired regulated slip |RRSR - 0.5| from the DP tables" causality="output" variability="continuous" initial="calculated">
       <Real unit="1"/>
     </ScalarVariable>
-    <!-- index 47 -->
+    <!-- index 57 -->
+    <ScalarVariable name="tsf_desired" valueReference="205" description="the DP&apos;s front share from the tables, which the stability controller corrects" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1"/>
+    </ScalarVariable>
+    <!-- index 58 -->
     <ScalarVariable name="mode" valueReference="1" description="0 standstill, 1 motor only, 2 torque assist, 3 engine only, 4 charging, 5 regenerative braking, 6 mechanical braking" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
-    <!-- index 48 -->
+    <!-- index 59 -->
     <ScalarVariable name="em_mode" valueReference="2" description="energy manager&apos;s mode (thesis Table 4.1): 0 normal, 1 charging, 2 discharging" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="41"/>
-      <Unknown index="42"/>
-      <Unknown index="43"/>
-      <Unknown index="44"/>
-      <Unknown index="45"/>
-      <Unknown index="46"/>
-      <Unknown index="47"/>
-      <Unknown index="48"/>
+      <Unknown index="29"/>
+      <Unknown index="30"/>
+      <Unknown index="31"/>
+      <Unknown index="32"/>
+      <Unknown index="33"/>
+      <Unknown index="34"/>
+      <Unknown index="35"/>
+      <Unknown index="51"/>
+      <Unknown index="52"/>
+      <Unknown index="53"/>
+      <Unknown index="54"/>
+      <Unknown index="55"/>
+      <Unknown index="56"/>
+      <Unknown index="57"/>
+      <Unknown index="58"/>
+      <Unknown index="59"/>
     </Outputs>
     <InitialUnknowns>
+      <Unknown index="29"/>
+      <Unknown index="30"/>
       <Unknown index="31"/>
+      <Unknown index="32"/>
       <Unknown index="33"/>
-      <Unknown index="41"/>
+      <Unknown index="34"/>
+      <Unknown index="35"/>
+      <Unknown index="40"/>
       <Unknown index="42"/>
-      <Unknown index="43"/>
-      <Unknown index="44"/>
-      <Unknown index="45"/>
-      <Unknown index="46"/>
-      <Unknown index="47"/>
-      <Unknown index="48"/>
+      <Unknown index="51"/>
+      <Unknown index="52"/>
+      <Unknown index="53"/>
+      <Unknown index="54"/>
+      <Unknown index="55"/>
+      <Unknown index="56"/>
+      <Unknown index="57"/>
+      <Unknown index="58"/>
+      <Unknown index="59"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

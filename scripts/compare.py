@@ -124,10 +124,12 @@ def markdown_table(cycles: Mapping[str, Mapping[str, dict]]) -> str:
         "",
         "Coupled co-simulation of HevPlant.fmu and HevController.fmu (scripts/cosim.py). Fuel in "
         "l/100 km, SOC-corrected with one equivalence factor for all runs (see cosim.py and "
-        "docs/results.md), raw beside it; mean wheel slip = time average over v > 1 m/s of "
-        "(|s_front| + |s_rear|)/2 x 100. Changes are relative, in percent (negative: less fuel "
-        "or less slip); as in thesis Table 4.3, the concurrent controller's fuel is compared "
-        "with EM only and its slip with VSC only.",
+        "docs/results.md), raw beside it; regulated slip = time average over v > 1 m/s of "
+        "|RRSR - 0.5| x 100 (thesis eq. 2.16, the slip the stability controller regulates), "
+        "mean tyre slip = the same average of (|s_front| + |s_rear|)/2 x 100 (SPEC 9), slip "
+        "loss = the tyres' slip power loss. Changes are relative, in percent (negative: less "
+        "fuel or less slip); as in thesis Table 4.3, the concurrent controller's fuel is "
+        "compared with EM only and its slip with VSC only.",
         "",
     ]
     for cycle, runs in cycles.items():
@@ -138,9 +140,10 @@ def markdown_table(cycles: Mapping[str, Mapping[str, dict]]) -> str:
             f"{any_run['distance_km']:.2f} km, {any_run['stop_time_s'] - any_run['start_time_s']:g} s, "
             f"mu {any_run['mu']:g}, SOC from {any_run['soc_start']:.3g}, step {any_run['step_s'] * 1e3:g} ms.",
             "",
-            "| strategy | fuel l/100 km (SOC-corr.) | fuel l/100 km (raw) | mean wheel slip % "
-            "| SOC end | speed RMS error km/h | fuel vs baseline | slip vs baseline |",
-            "|---|---|---|---|---|---|---|---|",
+            "| strategy | fuel l/100 km (SOC-corr.) | fuel l/100 km (raw) | regulated slip % "
+            "| mean tyre slip % | slip loss kJ | SOC end | speed RMS error km/h "
+            "| fuel vs baseline | slip vs baseline |",
+            "|---|---|---|---|---|---|---|---|---|---|",
         ]
         base = runs.get("baseline")
         for name in cosim.STRATEGIES:
@@ -148,17 +151,18 @@ def markdown_table(cycles: Mapping[str, Mapping[str, dict]]) -> str:
                 continue
             s = runs[name]
             fuel = f"{s['fuel_l_per_100km']:.3f}"
-            slip = f"{s['mean_slip_pct']:.4f}"
+            slip = f"{s['regulated_slip_pct']:.4f}"
             if name == "concurrent" and "em_only" in runs:
                 fuel += f" ({change_pct(s['fuel_l_per_100km'], runs['em_only']['fuel_l_per_100km']):+.2f} % vs EM only)"
             if name == "concurrent" and "vsc_only" in runs:
-                slip += f" ({change_pct(s['mean_slip_pct'], runs['vsc_only']['mean_slip_pct']):+.2f} % vs VSC only)"
+                slip += f" ({change_pct(s['regulated_slip_pct'], runs['vsc_only']['regulated_slip_pct']):+.2f} % vs VSC only)"
             vs_fuel = vs_slip = "-"
             if base is not None and name != "baseline":
                 vs_fuel = f"{change_pct(s['fuel_l_per_100km'], base['fuel_l_per_100km']):+.2f} %"
-                vs_slip = f"{change_pct(s['mean_slip_pct'], base['mean_slip_pct']):+.2f} %"
+                vs_slip = f"{change_pct(s['regulated_slip_pct'], base['regulated_slip_pct']):+.2f} %"
             lines.append(
                 f"| {STRATEGY_LABELS[name]} | {fuel} | {s['fuel_l_per_100km_raw']:.3f} | {slip} | "
+                f"{s['mean_slip_pct']:.4f} | {s['slip_power_loss_j'] / 1e3:.1f} | "
                 f"{s['soc_end']:.4f} | {s['speed_rms_error_kmh']:.3f} | {vs_fuel} | {vs_slip} |")
         if any("fuel_l_per_100km_j1711" in s for s in runs.values()):
             lines += ["", "SAE J1711-style fit over initial SOCs (fuel at zero net battery energy):", "",
@@ -246,11 +250,11 @@ def plot_cycle(cycle: str, cycle_dir: pathlib.Path) -> list[pathlib.Path]:
     fig, axes = plt.subplots(len(data), 1, figsize=(12, 2.4 * len(data) + 0.8), sharex=True,
                              squeeze=False)
     for ax, (name, d) in zip(axes[:, 0], data.items()):
-        slip = 0.5 * (d["slip_front"].abs() + d["slip_rear"].abs()) * 100.0
+        slip = (d["rrsr"] - 0.5).abs() * 100.0
         slip = slip.where(d["vehicle_speed"] > cosim.SLIP_SPEED_MIN_M_PER_S)
         ax.plot(d["time"], slip, color=STRATEGY_COLORS[name], lw=0.7,
-                label="(|s_front| + |s_rear|)/2, v > 1 m/s")
-        controlled = name in ("vsc_only", "concurrent")
+                label="|RRSR - 0.5|, v > 1 m/s (regulated slip)")
+        controlled = name in ("vsc_only", "concurrent", "concurrent_sdp")
         if controlled:
             ax.plot(d["time"], d["slip_desired"] * 100.0, color="black", lw=0.8, ls="--",
                     label="desired slip (DP table)")
@@ -262,7 +266,7 @@ def plot_cycle(cycle: str, cycle_dir: pathlib.Path) -> list[pathlib.Path]:
         ax.legend(loc="upper right", fontsize=8)
         ax.grid(alpha=0.3)
     axes[-1, 0].set_xlabel("time (s)")
-    fig.suptitle(f"{cycle}: wheel slip and desired slip (axis clipped at the 99.5th percentile)")
+    fig.suptitle(f"{cycle}: regulated slip and desired slip (axis clipped at the 99.5th percentile)")
     save(fig, "slip.png")
 
     # Fuel rate per strategy, and the fuel burnt.

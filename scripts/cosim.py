@@ -98,6 +98,10 @@ DEFAULT_CONTROLLER = DIST / "HevController.fmu"
 STRATEGIES: tuple[str, ...] = ("baseline", "em_only", "vsc_only", "concurrent", "sdp",
                                "concurrent_sdp")
 
+#: Prefix of the controller's Real outputs that report a rule's active time, s (the summary's
+#: ``rule_active_s`` has one entry per such output, named by the rest of its name).
+RULE_ACTIVE_PREFIX = "rule_active_"
+
 #: Plant outputs read by the controller, in the order of the controller's inputs of the same names.
 PLANT_TO_CONTROLLER: tuple[str, ...] = (
     "vehicle_speed", "slip_front", "slip_rear", "torque_demand", "soc",
@@ -709,6 +713,7 @@ def _run(config: RunConfig, plant: _Fmu, controller: _Fmu, plant_values: dict,
         "cycle_duration_s": duration,
         "vehicle_mass_kg": plant.slave.getReal([plant.vr("vehicle_mass")])[0],
         "tables_provenance": controller.slave.getString([controller.vr("tables_provenance")])[0].decode(),
+        "rule_active_s": rule_active_times(controller),
         "start_values": {**{f"plant.{k}": v for k, v in plant_values.items()},
                          **{f"controller.{k}": v for k, v in controller_values.items()}},
         "loop_wall_s": loop_wall,
@@ -717,6 +722,17 @@ def _run(config: RunConfig, plant: _Fmu, controller: _Fmu, plant_values: dict,
     summary["wall_s"] = wall
     summary["realtime_factor"] = (stop - t0) / wall if wall > 0 else math.inf
     return RunResult(summary=summary, table=table, samples=samples)
+
+
+def rule_active_times(controller: _Fmu) -> dict[str, float]:
+    """The controller's rule activity at the end: every Real output named ``rule_active_<rule>``
+    (the controller declares its rules), as ``{rule: seconds}``."""
+    rules = [(v.name[len(RULE_ACTIVE_PREFIX):], v.valueReference)
+             for v in controller.md.modelVariables
+             if v.causality == "output" and v.type == "Real"
+             and v.name.startswith(RULE_ACTIVE_PREFIX)]
+    values = controller.slave.getReal([vr for _, vr in rules]) if rules else []
+    return {rule: float(x) for (rule, _), x in zip(rules, values)}
 
 
 def summarize(samples: Mapping[str, np.ndarray], final: Mapping[str, float], *, strategy: int,

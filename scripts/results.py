@@ -1,18 +1,22 @@
 #!/usr/bin/env python3
 """Regenerates the measured tables of docs/results.md (SPEC section 9) from the built tools.
 
-1. The deterministic DP on FTP-75 (`hevdp compare`, thesis Table 3.3 analogue), at mu 0.9 and
-   0.4, beside the thesis's numbers.
-2. The coupled co-simulation of every controller strategy (`scripts/compare.py`) on FTP-75 (the
-   main job) and on UDDS followed by the Indian highway sample (thesis Table 4.3 analogue), at
-   mu 0.9 and 0.4, beside the thesis's numbers.
+1. The deterministic DP (`hevdp compare`, thesis Table 3.3 analogue) on FTP-75 at mu 0.9 and
+   0.4, and on the low-friction scenarios: EM only, the thesis's VSC only (engine-only vehicle),
+   VSC only on the hybrid vehicle, concurrent, and what a free split is worth.
+2. The main job: every strategy in the coupled co-simulation on FTP-75 (a training cycle).
+3. The test set (scripts/evaluate.py): every strategy on the cycles and scenarios the tuning
+   never saw, fuel SOC-corrected and at equal battery energy, the slips, every rule's active
+   time, and issue 12's targets with the measured figures.
+4. The committed tables' extraction report (which axes carry information) and the tuned
+   parameters (data/controller/tuned.json, scripts/tune.py).
 
 Each table replaces the block between `<!-- BEGIN results:NAME -->` and `<!-- END results:NAME
 -->` in docs/results.md; the prose around the blocks is kept. The runs' files go to
-out/results/. About 4 minutes on two cores.
+out/results/. About 10 minutes on two cores.
 
     scripts/results.py                 # regenerate every block
-    scripts/results.py --only dp       # only the DP tables (dp, cosim)
+    scripts/results.py --only dp       # only the DP tables
     scripts/results.py --check         # print the tables, leave the document alone
 """
 from __future__ import annotations
@@ -39,10 +43,15 @@ THESIS_DP = {"em_fuel": 8.3, "vsc_slip": 3.6, "conc_fuel": 7.5, "conc_slip": 3.4
              "fuel_pct": -9.63, "slip_pct": -5.5}
 THESIS_RULES = {"em_fuel": 8.5, "vsc_slip": 3.7, "conc_fuel": 7.1, "conc_slip": 3.25,
                 "fuel_pct": -16.47, "slip_pct": -12.16}
-STRATEGIES = ["baseline", "em_only", "vsc_only", "concurrent", "sdp"]
+STRATEGIES = ["baseline", "em_only", "vsc_only", "concurrent", "sdp", "concurrent_sdp"]
 LABELS = {"baseline": "baseline", "em_only": "EM only", "vsc_only": "VSC only",
-          "concurrent": "concurrent", "sdp": "SDP (strategy 4)"}
+          "concurrent": "concurrent", "sdp": "SDP (strategy 4)",
+          "concurrent_sdp": "concurrent + SDP (strategy 5)"}
 MUS = [0.9, 0.4]
+#: The scenarios of the DP table: (label, cycle file, set).
+DP_SCENARIOS = [("ftp75_winter", "data/cycles/ftp75_winter.csv", "training"),
+                ("udds_ice", "data/cycles/udds_ice.csv", "test"),
+                ("wltc3b_snow", "data/cycles/wltc3b_snow.csv", "test")]
 
 
 def run(cmd: list[str], **kw) -> str:
@@ -57,114 +66,131 @@ def pct(new: float, old: float) -> float:
     return 100.0 * (new - old) / old
 
 
+def dp_compare(cycle: str, mu: float | None) -> dict:
+    cmd = [RELEASE / "hevdp", "compare", "--cycle", cycle, "--json", "--quiet"]
+    if mu is not None:
+        cmd += ["--mu", str(mu)]
+    return json.loads(run(cmd, cwd=ROOT).strip().splitlines()[-1])
+
+
+def dp_rows(cases: list[tuple[str, dict]]) -> list[str]:
+    head = "| case | " + " | ".join(label for label, _ in cases) + " |"
+    lines = [head, "|---|" + "---|" * len(cases)]
+
+    def row(label, fmt):
+        lines.append(f"| {label} | " + " | ".join(fmt(r) for _, r in cases) + " |")
+
+    row("EM only, fuel l/100 km (boundary line)", lambda r: f"{r['em_fuel_l_per_100km']:.3f}")
+    row("EM only, fuel (level set, as concurrent)",
+        lambda r: f"{r['em_same_method_fuel_l_per_100km']:.3f}")
+    row("EM only (static split), slip % / tyre slip %",
+        lambda r: f"{r['em_rrsr_slip_pct']:.4f} / {r['em_tyre_slip_pct']:.3f}")
+    row("VSC only, engine-only vehicle (thesis): slip % / tyre slip %",
+        lambda r: f"{r['vsc_rrsr_slip_pct']:.4f} / {r['vsc_tyre_slip_pct']:.3f}")
+    row("VSC only, hybrid (EM at its optimum): fuel / slip %",
+        lambda r: f"{r['vsc_hybrid_fuel_l_per_100km']:.3f} / {r['vsc_hybrid_rrsr_slip_pct']:.4f}")
+    row("concurrent: fuel / slip % / tyre slip %",
+        lambda r: (f"{r['concurrent_fuel_l_per_100km']:.3f} / {r['concurrent_rrsr_slip_pct']:.4f}"
+                   f" / {r['concurrent_tyre_slip_pct']:.3f}"))
+    row("concurrent against EM only (fuel, same method)",
+        lambda r: f"{-r['fuel_improvement_pct']:+.2f} %")
+    row("concurrent against VSC only, engine-only (slip)",
+        lambda r: f"{-r['slip_improvement_pct']:+.2f} %")
+    row("concurrent against VSC only, hybrid (slip, one vehicle)",
+        lambda r: f"{-r['slip_improvement_vs_hybrid_pct']:+.2f} %")
+    row("value of a free split for fuel: EM (static split) - concurrent at slip weight 0",
+        lambda r: f"{r['tsf_fuel_value_l_per_100km']:+.4f} l/100 km")
+    row("solve s: EM, VSC, VSC hybrid, concurrent, concurrent fuel only",
+        lambda r: ", ".join(f"{x:.1f}" for x in r["solve_s"]))
+    return lines
+
+
 def dp_block() -> str:
-    rows = []
-    for mu in MUS:
-        out = run([RELEASE / "hevdp", "compare", "--cycle", "ftp75", "--mu", str(mu), "--json",
-                   "--quiet"])
-        r = json.loads(out.strip().splitlines()[-1])
-        rows.append((mu, r))
+    cases = [(f"FTP-75, mu {mu}", dp_compare("ftp75", mu)) for mu in MUS]
     t = THESIS_DP
-    lines = ["| case (DP, FTP-75) | thesis fuel l/100 km | thesis slip % | ours, mu 0.9: fuel "
-             "l/100 km | slip % | ours, mu 0.4: fuel l/100 km | slip % |",
-             "|---|---|---|---|---|---|---|"]
-
-    def cells(key_fuel, key_slip):
-        out = []
-        for _, r in rows:
-            out.append(f"{r[key_fuel]:.3f}" if key_fuel else "-")
-            out.append(f"{r[key_slip]:.3f}" if key_slip else "-")
-        return " | ".join(out)
-
-    lines.append(f"| EM only (line boundary, the best EM) | {t['em_fuel']} | - | "
-                 f"{cells('em_fuel_l_per_100km', None)} |")
-    lines.append(f"| EM only (level set, the concurrent problem's method) | - | - | "
-                 f"{cells('em_same_method_fuel_l_per_100km', 'em_mean_slip_pct')} |")
-    lines.append(f"| VSC only | - | {t['vsc_slip']} | {cells(None, 'vsc_mean_slip_pct')} |")
-    lines.append(f"| concurrent | {t['conc_fuel']} | {t['conc_slip']} | "
-                 f"{cells('concurrent_fuel_l_per_100km', 'concurrent_mean_slip_pct')} |")
-    imp = []
-    for _, r in rows:
-        fuel = pct(r["concurrent_fuel_l_per_100km"], r["em_same_method_fuel_l_per_100km"])
-        slip = pct(r["concurrent_mean_slip_pct"], r["vsc_mean_slip_pct"])
-        imp += [f"{fuel:+.2f} %", f"{slip:+.2f} %"]
-    lines.append(f"| concurrent against EM only (fuel, same method) and VSC only (slip) | "
-                 f"{t['fuel_pct']:+.2f} % | {t['slip_pct']:+.2f} % | {' | '.join(imp)} |")
-    solve = " / ".join(f"mu {mu}: " + ", ".join(f"{s:.1f}" for s in r["solve_s"])
-                       for mu, r in rows)
-    lines += ["", f"Slip weight of the concurrent cost {rows[0][1]['slip_weight_g_per_s']:g} g "
-              f"per unit mean slip and second; SOC from 0.55 back into [0.55, 0.56]. Solve "
-              f"times EM, VSC, concurrent in s ({solve}; two shared cores)."]
+    lines = dp_rows(cases)
+    lines += ["", f"Thesis Table 3.3 (its own vehicle and model): EM only {t['em_fuel']} l/100 km, "
+              f"VSC only {t['vsc_slip']} % slip, concurrent {t['conc_fuel']} l/100 km "
+              f"({t['fuel_pct']:+.2f} %) and {t['conc_slip']} % ({t['slip_pct']:+.2f} %). Slip is "
+              "the regulated slip |RRSR - 0.5| x 100 (the DP's cost), tyre slip SPEC 9's mean "
+              f"tyre slip. Slip weight {cases[0][1]['slip_weight_g_per_s']:g} g per unit "
+              "regulated slip and second; SOC from 0.55 back into [0.55, 0.56]; thesis grids "
+              "(SOC 61 x RRSR 41, TSR 21 x TSF 11)."]
     return "\n".join(lines)
+
+
+def dp_scenarios_block() -> str:
+    cases = [(f"{name} ({kind})", dp_compare(str(ROOT / path), None))
+             for name, path, kind in DP_SCENARIOS if (ROOT / path).is_file()]
+    return "\n".join(dp_rows(cases))
 
 
 def cosim_runs(cycle: str, mu: float, out: pathlib.Path) -> dict:
     run([PYTHON, ROOT / "scripts" / "compare.py", "--cycle", cycle, "--mu", str(mu), "--jobs",
-         str(min(os.cpu_count() or 1, 5)), "--no-plots", "--out", out])
+         str(min(os.cpu_count() or 1, 6)), "--no-plots", "--out", out])
     return next(iter(json.loads((out / "compare.json").read_text())["cycles"].values()))
 
 
-def udds_then_india_hwy() -> pathlib.Path:
-    """UDDS followed by the Indian highway sample, one cycle (time shifted, 1 s apart)."""
-    OUT.mkdir(parents=True, exist_ok=True)
-    target = OUT / "udds_india_hwy.csv"
-    rows = []
-    t0 = 0.0
-    for path in (ROOT / "data" / "cycles" / "udds.csv", SHARED / "india_hwy.csv"):
-        lines = path.read_text().splitlines()
-        header = [h.strip() for h in lines[0].split(",")]
-        if header[:2] != ["time_s", "speed_mps"]:
-            raise ValueError(f"{path}: expected a time_s,speed_mps header, got {lines[0]!r}")
-        data = [tuple(float(x) for x in line.split(",")[:2]) for line in lines[1:] if line.strip()]
-        start = data[0][0]
-        rows += [(t0 + t - start, v) for t, v in data]
-        t0 = rows[-1][0] + 1.0
-    target.write_text("time_s,speed_mps\n" + "".join(f"{t:g},{v:.6g}\n" for t, v in rows))
-    return target
-
-
-def cosim_block(name: str, cycle: str, thesis: dict | None) -> str:
+def cosim_block(name: str, cycle: str) -> str:
     results = {mu: cosim_runs(cycle, mu, OUT / f"{name}-mu{mu}") for mu in MUS}
     any_run = next(iter(results[MUS[0]].values()))
-    head = "| strategy |"
-    rule = "|---|"
-    if thesis:
-        head += " thesis fuel l/100 km | thesis slip % |"
-        rule += "---|---|"
+    head, rule = "| strategy |", "|---|"
     for mu in MUS:
-        head += (f" mu {mu}: fuel l/100 km (SOC-corr.) | raw | slip % | SOC end | "
-                 f"fuel vs baseline |")
-        rule += "---|---|---|---|---|"
+        head += (f" mu {mu}: fuel l/100 km (SOC-corr.) | raw | slip % | tyre slip % | SOC end | "
+                 f"vs baseline |")
+        rule += "---|---|---|---|---|---|"
     lines = [head, rule]
-    thesis_cells = {"em_only": (thesis or {}).get("em_fuel"), "vsc_only": None,
-                    "concurrent": (thesis or {}).get("conc_fuel")}
-    thesis_slip = {"vsc_only": (thesis or {}).get("vsc_slip"),
-                   "concurrent": (thesis or {}).get("conc_slip")}
     for s in STRATEGIES:
         row = f"| {LABELS[s]} |"
-        if thesis:
-            f, sl = thesis_cells.get(s), thesis_slip.get(s)
-            row += f" {f if f is not None else '-'} | {sl if sl is not None else '-'} |"
         for mu in MUS:
             r, b = results[mu][s], results[mu]["baseline"]
-            vs = "-" if s == "baseline" else f"{pct(r['fuel_l_per_100km'], b['fuel_l_per_100km']):+.2f} %"
+            vs = "-" if s == "baseline" else (
+                f"fuel {pct(r['fuel_l_per_100km'], b['fuel_l_per_100km']):+.2f} %, slip "
+                f"{pct(r['regulated_slip_pct'], b['regulated_slip_pct']):+.1f} %")
             row += (f" {r['fuel_l_per_100km']:.3f} | {r['fuel_l_per_100km_raw']:.3f} | "
-                    f"{r['mean_slip_pct']:.4f} | {r['soc_end']:.3f} | {vs} |")
+                    f"{r['regulated_slip_pct']:.4f} | {r['mean_slip_pct']:.4f} | "
+                    f"{r['soc_end']:.3f} | {vs} |")
         lines.append(row)
-    row = "| concurrent against EM only (fuel) and VSC only (slip) |"
-    if thesis:
-        row += f" {thesis['fuel_pct']:+.2f} % | {thesis['slip_pct']:+.2f} % |"
-    for mu in MUS:
-        r = results[mu]
-        fuel = pct(r["concurrent"]["fuel_l_per_100km"], r["em_only"]["fuel_l_per_100km"])
-        slip = pct(r["concurrent"]["mean_slip_pct"], r["vsc_only"]["mean_slip_pct"])
-        row += f" {fuel:+.2f} % | | {slip:+.2f} % | | |"
-    lines.append(row)
-    modes = results[MUS[0]]["concurrent"].get("em_mode_time_s", {})
+    rules = results[MUS[0]]["concurrent"].get("rule_active_s", {})
     lines += ["", f"{any_run['distance_km']:.2f} km, "
               f"{any_run['stop_time_s'] - any_run['start_time_s']:g} s, SOC from "
-              f"{any_run['soc_start']:.2f}, 10 ms communication step. Concurrent EM modes at mu "
-              f"{MUS[0]}: " + ", ".join(f"{k} {v:.0f} s" for k, v in modes.items()) + "."]
+              f"{any_run['soc_start']:.2f}, 10 ms communication step. Slip: the regulated slip "
+              f"|RRSR - 0.5| x 100. Concurrent rule activity at mu {MUS[0]}: "
+              + ", ".join(f"{k} {v:.0f} s" for k, v in rules.items()) + "."]
+    return "\n".join(lines)
+
+
+def evaluation_blocks() -> dict[str, str]:
+    out = OUT / "evaluate"
+    run([PYTHON, ROOT / "scripts" / "evaluate.py", "--out", out])
+    sys.path.insert(0, str(ROOT / "scripts"))
+    import evaluate
+
+    data = json.loads((out / "evaluation.json").read_text())
+    return {f"eval_{k}": v for k, v in evaluate.markdown(data["metrics"]).items()}
+
+
+def tables_block() -> str:
+    # Written beside the committed tables by `hevdp tables ... --report` (docs/tables.md).
+    report = json.loads((ROOT / "data" / "controller" / "tables_report.json").read_text())
+    lines = ["| table | axes kept (range along it) | axes dropped (range) | values | samples |",
+             "|---|---|---|---|---|"]
+    for t in report["tables"]:
+        kept = ", ".join(f"{a['axis']} ({a['range']:.3g})" for a in t["axes"] if a["kept"]) or "-"
+        dropped = ", ".join(f"{a['axis']} ({a['range']:.3g})" for a in t["axes"]
+                            if not a["kept"]) or "-"
+        lo, hi = t["value_range"]
+        lines.append(f"| {t['name']} | {kept} | {dropped} | {lo:.4g} .. {hi:.4g} | "
+                     f"{t['samples']} |")
+    return "\n".join(lines)
+
+
+def tuning_block() -> str:
+    tuned = json.loads((ROOT / "data" / "controller" / "tuned.json").read_text())
+    lines = ["| parameter | tuned | thesis (rule_set 1) |", "|---|---|---|"]
+    thesis = {"soc_diff_cr": 0.15, "soc_diff_cr1": 0.15, "soc_diff_cr2": 0.13, "slip_cr": 0.03}
+    for k, v in tuned.items():
+        lines.append(f"| `{k}` | {v:g} | {thesis.get(k, '-')} |")
     return "\n".join(lines)
 
 
@@ -175,7 +201,8 @@ def replace_block(text: str, name: str, body: str) -> str:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--only", choices=["dp", "cosim"], help="regenerate one kind of block")
+    p.add_argument("--only", choices=["dp", "cosim", "tables"],
+                   help="regenerate one kind of block")
     p.add_argument("--check", action="store_true", help="print the tables only")
     args = p.parse_args(argv)
     if not (RELEASE / "hevdp").is_file():
@@ -190,10 +217,13 @@ def main(argv=None) -> int:
     try:
         if args.only in (None, "dp"):
             blocks["dp"] = dp_block()
+            blocks["dp_scenarios"] = dp_scenarios_block()
         if args.only in (None, "cosim"):
-            blocks["ftp75"] = cosim_block("ftp75", "ftp75", None)
-            blocks["udds_india_hwy"] = cosim_block("udds_india_hwy", str(udds_then_india_hwy()),
-                                                   THESIS_RULES)
+            blocks["ftp75"] = cosim_block("ftp75", "ftp75")
+            blocks.update(evaluation_blocks())
+        if args.only in (None, "tables"):
+            blocks["tables"] = tables_block()
+            blocks["tuning"] = tuning_block()
     except (RuntimeError, ValueError, FileNotFoundError) as e:
         print(f"results: error: {e}", file=sys.stderr)
         return 1

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-STRATEGIES = ["baseline", "em_only", "vsc_only", "concurrent", "sdp"]
+STRATEGIES = ["baseline", "em_only", "vsc_only", "concurrent", "sdp", "concurrent_sdp"]
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
@@ -28,7 +28,7 @@ def test_compare_writes_the_exact_structure(compare, cosim, system_fmus, tmp_pat
     table = (out / "compare.md").read_text()
     assert table in captured.out, "the table is printed"
     rows = [line for line in table.splitlines() if line.startswith("| ") and "strategy" not in line]
-    assert [r.split("|")[1].strip() for r in rows] == ["baseline", "EM only", "VSC only", "concurrent", "SDP"]
+    assert [r.split("|")[1].strip() for r in rows] == ["baseline", "EM only", "VSC only", "concurrent", "SDP", "concurrent + SDP"]
     assert "% vs EM only" in rows[3] and "% vs VSC only" in rows[3]
     # Progress on stderr, per strategy, with the elapsed time.
     for strategy in STRATEGIES:

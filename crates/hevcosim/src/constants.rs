@@ -53,6 +53,10 @@ pub const FUEL_DENSITY_KG_PER_L: f64 = 0.745;
 /// Speed above which a sample counts for the mean slip (SPEC 9), m/s.
 pub const SLIP_SPEED_MIN_M_PER_S: f64 = 1.0;
 pub const KMH_PER_MPS: f64 = 3.6;
+/// Prefix of the controller's Real outputs that report a rule's active time, s (the summary's
+/// `rule_active_s` has one entry per such output, named by the rest of its name).
+pub const RULE_ACTIVE_PREFIX: &str = "rule_active_";
+
 /// The slip quantity the stability control regulates: "rrsr", thesis eq. 2.16's wheel slip
 /// RRSR - 0.5 (the summary's `regulated_slip_pct` is then `mean_rrsr_slip_pct`; "tyre" would be
 /// SPEC 9's mean tyre slip `mean_slip_pct`).
@@ -134,6 +138,10 @@ pub fn to_json() -> Json {
         (
             "REGULATED_SLIP".into(),
             Json::Str(REGULATED_SLIP.to_owned()),
+        ),
+        (
+            "RULE_ACTIVE_PREFIX".into(),
+            Json::Str(RULE_ACTIVE_PREFIX.to_owned()),
         ),
         (
             "SOC_CORRECTION_KG_PER_J".into(),

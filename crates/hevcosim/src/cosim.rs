@@ -774,6 +774,7 @@ fn run_instances(
     let provenance = controller
         .get_string(provenance_vr)
         .map_err(|e| call_error(controller, e))?;
+    let rule_active = rule_active_times(controller)?;
 
     let k_corr = config.soc_correction_kg_per_j;
     let distance_km = real("distance") / 1e3;
@@ -910,6 +911,7 @@ fn run_instances(
         ("cycle_duration_s".into(), f(duration)),
         ("vehicle_mass_kg".into(), f(mass[0])),
         ("tables_provenance".into(), Json::Str(provenance)),
+        ("rule_active_s".into(), rule_active),
         (
             "start_values".into(),
             Json::Object(
@@ -966,6 +968,33 @@ pub fn write_outputs(result: &RunResult, out_dir: &Path) -> Result<(), Error> {
 }
 
 /// The keys of [`SUMMARY_KEYS`] as one JSON line (what cosim.py prints on stdout).
+/// The controller's rule activity at the end: every Real output named `rule_active_<rule>`
+/// (the controller declares its rules; none for a controller without them), as `{rule: s}`.
+fn rule_active_times(controller: &mut Fmu) -> Result<Json, Error> {
+    let rules: Vec<(String, u32)> = controller
+        .variables()
+        .iter()
+        .filter(|v| v.causality == Causality::Output && v.kind == Kind::Real)
+        .filter_map(|v| {
+            v.name
+                .strip_prefix(RULE_ACTIVE_PREFIX)
+                .map(|rule| (rule.to_owned(), v.vr))
+        })
+        .collect();
+    let vrs: Vec<u32> = rules.iter().map(|(_, vr)| *vr).collect();
+    let mut values = vec![0.0; vrs.len()];
+    controller
+        .get_real(&vrs, &mut values)
+        .map_err(|e| call_error(controller, e))?;
+    Ok(Json::Object(
+        rules
+            .into_iter()
+            .zip(values)
+            .map(|((rule, _), s)| (rule, Json::Float(s)))
+            .collect(),
+    ))
+}
+
 pub fn summary_line(summary: &Json) -> String {
     Json::Object(
         SUMMARY_KEYS
