@@ -65,6 +65,7 @@ mod input;
 mod interp;
 mod model;
 mod problem;
+mod simd;
 mod solution;
 mod solver;
 pub mod stochastic;
@@ -74,8 +75,9 @@ pub use grid::{Grid, StateSpace};
 pub use input::{InputRef, InputSet};
 pub use model::{Model, Row, RowOut};
 pub use problem::{
-    BoundaryMethod, ForwardMode, MAX_STATES, Options, Problem, ProblemBuilder, Window,
+    BoundaryMethod, ForwardMode, Kernel, MAX_STATES, Options, Problem, ProblemBuilder, Window,
 };
+pub use simd::Isa;
 pub use solution::{BoundaryLines, Solution, SolveStats, ValueMaps};
 pub use stochastic::{
     Algorithm, Evaluation, MarkovChain, OutsideBox, StochasticError, StochasticOptions,

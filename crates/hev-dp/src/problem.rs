@@ -33,6 +33,32 @@ pub enum ForwardMode {
     InterpolateMap,
 }
 
+/// Which implementation of the backward step and the forward pass's input search runs.
+///
+/// Both compute the same recursion on the same model calls; the fast kernel is compiled for the
+/// widest vector unit the CPU offers (AVX-512, AVX2, or the baseline, detected at run time) and
+/// skips inputs the model marks infeasible for a whole row. Its results agree with the
+/// reference kernel's to rounding (docs/dp-solver.md, "Kernels").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Kernel {
+    /// The original scalar `f64` kernel, kept as the reference.
+    Reference,
+    /// The vectorised kernel with run-time CPU detection (default).
+    #[default]
+    Fast,
+}
+
+impl Kernel {
+    /// Name as in `summary.json` and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Reference => "reference",
+            Self::Fast => "fast",
+        }
+    }
+}
+
 /// Solver options.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Options {
@@ -50,6 +76,9 @@ pub struct Options {
     /// Keep the optimal-input map of every stage as `f32` (default on; needed by
     /// [`ForwardMode::InterpolateMap`]).
     pub store_input_map: bool,
+    /// Kernel of the backward step and the forward pass (default [`Kernel::Fast`]).
+    #[serde(default)]
+    pub kernel: Kernel,
 }
 
 impl Default for Options {
@@ -61,6 +90,7 @@ impl Default for Options {
             line_iterations: 5,
             progress: false,
             store_input_map: true,
+            kernel: Kernel::Fast,
         }
     }
 }
@@ -253,6 +283,12 @@ impl<const NX: usize, const NU: usize> ProblemBuilder<NX, NU> {
     /// Keep the optimal-input map.
     pub fn store_input_map(mut self, on: bool) -> Self {
         self.options.store_input_map = on;
+        self
+    }
+
+    /// Kernel of the backward step and the forward pass.
+    pub fn kernel(mut self, kernel: Kernel) -> Self {
+        self.options.kernel = kernel;
         self
     }
 

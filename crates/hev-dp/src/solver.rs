@@ -12,7 +12,8 @@ use crate::interp::{
     CellCost, CellGeometry, LevelSource, LineCost, LinePoint, NextCost, SliceOutcome, cell_value,
 };
 use crate::model::{Model, Row, RowOut};
-use crate::problem::{BoundaryMethod, ForwardMode, Problem};
+use crate::problem::{BoundaryMethod, ForwardMode, Kernel, Problem};
+use crate::simd::{self, Isa, Task};
 use crate::solution::{BoundaryLines, Solution, SolveStats, ValueMaps};
 
 /// Per-thread buffers of the row kernels, sized for one row; allocated once per worker job,
@@ -93,6 +94,77 @@ struct StageCtx<'a, const NX: usize, const NU: usize, M: Model<NX, NU>> {
     k: usize,
     inputs: &'a InputSet<NU>,
     geometry: &'a CellGeometry<NX>,
+    /// The instruction set of the fast kernel; `None` for the reference kernel.
+    isa: Option<Isa>,
+}
+
+/// Runs a row job with the solve's kernel: as it is for the reference kernel, compiled for the
+/// CPU's widest vector unit for the fast one.
+#[inline(always)]
+fn with_kernel<T: Task>(isa: Option<Isa>, job: T) -> T::Output {
+    match isa {
+        None => job.run(),
+        Some(isa) => simd::run(isa, job),
+    }
+}
+
+/// [`min_over_inputs`] for one row as a [`Task`].
+struct MinJob<'a, 's, const NX: usize, const NU: usize, M: Model<NX, NU>, C, const TRACK: bool> {
+    ctx: &'a StageCtx<'a, NX, NU, M>,
+    x0: &'a [f64],
+    rest: [f64; NX],
+    next_cost: &'a C,
+    reach_box: (f64, f64),
+    scratch: &'s mut Scratch<NX>,
+}
+
+impl<const NX: usize, const NU: usize, M, C, const TRACK: bool> Task
+    for MinJob<'_, '_, NX, NU, M, C, TRACK>
+where
+    M: Model<NX, NU>,
+    C: NextCost<NX>,
+{
+    type Output = Result<(), DpError>;
+    #[inline(always)]
+    fn run(self) -> Self::Output {
+        min_over_inputs::<NX, NU, M, C, TRACK>(
+            self.ctx,
+            self.x0,
+            self.rest,
+            self.next_cost,
+            self.reach_box,
+            self.scratch,
+        )
+    }
+}
+
+/// [`level_over_inputs`] for one row as a [`Task`].
+struct LevelJob<'a, 's, const NX: usize, const NU: usize, M: Model<NX, NU>> {
+    ctx: &'a StageCtx<'a, NX, NU, M>,
+    x0: &'a [f64],
+    rest: [f64; NX],
+    cost_cells: &'a [f64],
+    cost_values: &'a [f64],
+    level: &'a LevelSource<'a, NX>,
+    tolerances: (f64, f64),
+    scratch: &'s mut Scratch<NX>,
+}
+
+impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Task for LevelJob<'_, '_, NX, NU, M> {
+    type Output = Result<(), DpError>;
+    #[inline(always)]
+    fn run(self) -> Self::Output {
+        level_over_inputs(
+            self.ctx,
+            self.x0,
+            self.rest,
+            self.cost_cells,
+            self.cost_values,
+            self.level,
+            self.tolerances,
+            self.scratch,
+        )
+    }
 }
 
 fn nan_error<const NU: usize>(k: usize, u: InputRef<'_, NU>, cost: f64) -> DpError {
@@ -143,6 +215,7 @@ fn constant_rest<const NX: usize>(next: &[&[f64]; NX]) -> Option<[f64; NX]> {
 /// over inputs of stage cost plus next cost-to-go, and the minimising input. With `TRACK`, also
 /// the highest and lowest next value of dimension 0 reached by a feasible input inside
 /// `reach_box` (boundary-line method).
+#[inline(always)]
 fn min_over_inputs<const NX: usize, const NU: usize, M, C, const TRACK: bool>(
     ctx: &StageCtx<'_, NX, NU, M>,
     x0: &[f64],
@@ -192,6 +265,11 @@ where
                 .eval_row(ctx.stage, ctx.k, u, Row { x0, rest }, &mut out);
         }
         let cost = &cost_buffer[..n];
+        // The fast kernel skips an input the model marks infeasible for the whole row: it can
+        // enter neither the minimum nor the reachable range, and no NaN check applies to it.
+        if ctx.isa.is_some() && cost.iter().all(|&c| c == f64::INFINITY) {
+            continue;
+        }
         let next: [&[f64]; NX] = std::array::from_fn(|d| &next_buffers[d][..n]);
         let flat = u.flat as f64;
         let mut nan_seen = false;
@@ -270,6 +348,7 @@ where
 /// if there is none, the input minimising `L_{k+1}(f)`. Leaves the cost in `best`, the input in
 /// `arg` and the minimum level in `best_level` (all `INFINITY` when no input is feasible).
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 fn level_over_inputs<const NX: usize, const NU: usize, M>(
     ctx: &StageCtx<'_, NX, NU, M>,
     x0: &[f64],
@@ -368,33 +447,63 @@ where
                 arg_level: &mut *arg_level,
                 cost_at_level: &mut *cost_at_level,
             };
-            nan_seen = match level {
-                LevelSource::Window(window) => {
-                    let rest_level = (1..NX)
-                        .map(|d| window[d].level(rest_next[d]))
-                        .fold(f64::NEG_INFINITY, f64::max);
-                    level_row_fast::<true>(
+            if ctx.isa.is_some() {
+                nan_seen = match level {
+                    LevelSource::Window(window) => {
+                        let rest_level = (1..NX)
+                            .map(|d| window[d].level(rest_next[d]))
+                            .fold(f64::NEG_INFINITY, f64::max);
+                        level_row_fast::<true, true>(
+                            cost,
+                            next[0],
+                            flat,
+                            axis,
+                            limits,
+                            &tables,
+                            (window[0], rest_level),
+                            &mut best_state,
+                        )
+                    }
+                    LevelSource::Grid { .. } => level_row_fast::<false, true>(
                         cost,
                         next[0],
                         flat,
                         axis,
                         limits,
                         &tables,
-                        (window[0], rest_level),
+                        (crate::problem::Window::new(0.0, 0.0), 0.0),
                         &mut best_state,
-                    )
-                }
-                LevelSource::Grid { .. } => level_row_fast::<false>(
-                    cost,
-                    next[0],
-                    flat,
-                    axis,
-                    limits,
-                    &tables,
-                    (crate::problem::Window::new(0.0, 0.0), 0.0),
-                    &mut best_state,
-                ),
-            };
+                    ),
+                };
+            } else {
+                nan_seen = match level {
+                    LevelSource::Window(window) => {
+                        let rest_level = (1..NX)
+                            .map(|d| window[d].level(rest_next[d]))
+                            .fold(f64::NEG_INFINITY, f64::max);
+                        level_row_fast::<true, false>(
+                            cost,
+                            next[0],
+                            flat,
+                            axis,
+                            limits,
+                            &tables,
+                            (window[0], rest_level),
+                            &mut best_state,
+                        )
+                    }
+                    LevelSource::Grid { .. } => level_row_fast::<false, false>(
+                        cost,
+                        next[0],
+                        flat,
+                        axis,
+                        limits,
+                        &tables,
+                        (crate::problem::Window::new(0.0, 0.0), 0.0),
+                        &mut best_state,
+                    ),
+                };
+            }
         } else {
             for i in 0..n {
                 let c = cost[i];
@@ -456,7 +565,7 @@ struct LevelBest<'a> {
 /// outside the box by the distance to it. Returns whether a NaN was seen.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn level_row_fast<const WINDOW: bool>(
+fn level_row_fast<const WINDOW: bool, const FUSED: bool>(
     cost: &[f64],
     next0: &[f64],
     flat: f64,
@@ -478,6 +587,9 @@ fn level_row_fast<const WINDOW: bool>(
     let cost_at_level = &mut state.cost_at_level[..n];
     let top = tables.cost.len() - 1;
     let level_top = tables.level.len().max(1) - 1;
+    if FUSED {
+        return level_row_fused::<WINDOW>(cost, next0, flat, axis, limits, tables, window, state);
+    }
     let mut nan_seen = false;
     let index = &mut state.index[..n];
     let weight = &mut state.weight[..n];
@@ -515,6 +627,90 @@ fn level_row_fast<const WINDOW: bool>(
             arg[i] = flat;
             best[i] = total;
         }
+    }
+    nan_seen
+}
+
+/// The fast kernel's form of [`level_row_fast`]: one pass, selects instead of branches, the table
+/// position by a plain cast (a vector conversion once compiled for AVX2/AVX-512), the lookups as
+/// gathers. It computes the same values: `t` is clamped to `[0, last]`, where truncation is the
+/// floor that `split_position` finds.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn level_row_fused<const WINDOW: bool>(
+    cost: &[f64],
+    next0: &[f64],
+    flat: f64,
+    axis: (f64, f64, f64, f64),
+    limits: (f64, f64),
+    tables: &LevelTables<'_>,
+    window: (crate::problem::Window, f64),
+    state: &mut LevelBest<'_>,
+) -> bool {
+    let (lo, hi, inv_step, last) = axis;
+    let (box_tolerance, level_tolerance) = limits;
+    let (window0, rest_level) = window;
+    let n = cost.len();
+    let next0 = &next0[..n];
+    let best = &mut state.best[..n];
+    let arg = &mut state.arg[..n];
+    let best_level = &mut state.best_level[..n];
+    let arg_level = &mut state.arg_level[..n];
+    let cost_at_level = &mut state.cost_at_level[..n];
+    let row = simd::LevelRow {
+        cost,
+        next0,
+        flat,
+        axis,
+        limits,
+        cost_table: tables.cost,
+        level_table: (!WINDOW).then_some(tables.level),
+        window: (window0.lo, window0.hi, rest_level),
+    };
+    let mut lanes = simd::LevelState {
+        best: &mut *best,
+        arg: &mut *arg,
+        best_level: &mut *best_level,
+        arg_level: &mut *arg_level,
+        cost_at_level: &mut *cost_at_level,
+    };
+    if let Some(nan_seen) = simd::level_row_avx512(&row, &mut lanes) {
+        return nan_seen;
+    }
+    let cost_table = tables.cost;
+    let level_table = if WINDOW { tables.cost } else { tables.level };
+    assert!(!cost_table.is_empty() && !level_table.is_empty());
+    let top = cost_table.len() - 1;
+    let level_top = level_table.len() - 1;
+    let mut nan_seen = false;
+    for i in 0..n {
+        let c = cost[i];
+        let y = next0[i];
+        nan_seen |= c.is_nan() | y.is_nan();
+        let feasible = c < f64::INFINITY;
+        let (entry, w) = split_position(((y - lo) * inv_step).max(0.0).min(last));
+        let entry = entry as usize;
+        let [a, b] = cost_table[entry.min(top)];
+        let total = c + (a + w * b);
+        let outside = (lo - y).max(y - hi).max(0.0);
+        let lv = if WINDOW {
+            (window0.lo - y).max(y - window0.hi).max(rest_level)
+        } else {
+            let [la, lb] = level_table[entry.min(level_top)];
+            la + w * lb + outside
+        };
+        let better_level = feasible & (lv < best_level[i]);
+        arg_level[i] = if better_level { flat } else { arg_level[i] };
+        cost_at_level[i] = if better_level {
+            total
+        } else {
+            cost_at_level[i]
+        };
+        best_level[i] = if better_level { lv } else { best_level[i] };
+        let admissible =
+            feasible & (outside <= box_tolerance) & (lv <= level_tolerance) & (total < best[i]);
+        arg[i] = if admissible { flat } else { arg[i] };
+        best[i] = if admissible { total } else { best[i] };
     }
     nan_seen
 }
@@ -591,6 +787,7 @@ struct Solver<'a, const NX: usize, const NU: usize, M: Model<NX, NU>> {
     stats: SolveStats,
     box_tolerance: f64,
     level_tolerance: f64,
+    isa: Option<Isa>,
 }
 
 pub(crate) fn solve<const NX: usize, const NU: usize, M: Model<NX, NU>>(
@@ -630,6 +827,7 @@ pub(crate) fn solve<const NX: usize, const NU: usize, M: Model<NX, NU>>(
         stats: SolveStats::default(),
         box_tolerance: BOX_TOLERANCE_STEPS * min_step,
         level_tolerance: BOX_TOLERANCE_STEPS * min_step,
+        isa: (problem.options.kernel == Kernel::Fast).then(Isa::detect),
     };
     let backward_started = Instant::now();
     solver.terminal();
@@ -792,6 +990,7 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
             k,
             inputs: &self.problem.inputs,
             geometry: &self.geometry,
+            isa: self.isa,
         };
         let space = &self.problem.space;
         let x0 = &self.grid_x0;
@@ -802,13 +1001,16 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
             .try_for_each_init(
                 || Scratch::new(n0),
                 |scratch, (row, (cost_row, arg_row))| {
-                    min_over_inputs::<NX, NU, M, _, false>(
-                        &ctx,
-                        x0,
-                        space.row_rest(row),
-                        &next_cost,
-                        (0.0, 0.0),
-                        scratch,
+                    with_kernel(
+                        ctx.isa,
+                        MinJob::<NX, NU, M, _, false> {
+                            ctx: &ctx,
+                            x0: x0,
+                            rest: space.row_rest(row),
+                            next_cost: &next_cost,
+                            reach_box: (0.0, 0.0),
+                            scratch: scratch,
+                        },
                     )?;
                     for i in 0..n0 {
                         cost_row[i] = scratch.best[i].min(penalty);
@@ -856,6 +1058,7 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
             k,
             inputs: &self.problem.inputs,
             geometry: &self.geometry,
+            isa: self.isa,
         };
         let space = &self.problem.space;
         let x0 = &self.grid_x0;
@@ -878,15 +1081,18 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
             .try_for_each_init(
                 || Scratch::new(n0),
                 |scratch, (row, ((cost_row, level_row), arg_row))| {
-                    level_over_inputs(
-                        &ctx,
-                        x0,
-                        space.row_rest(row),
-                        cost_cells,
-                        next_values,
-                        &level,
-                        tolerances,
-                        scratch,
+                    with_kernel(
+                        ctx.isa,
+                        LevelJob {
+                            ctx: &ctx,
+                            x0: x0,
+                            rest: space.row_rest(row),
+                            cost_cells: cost_cells,
+                            cost_values: next_values,
+                            level: &level,
+                            tolerances: tolerances,
+                            scratch: scratch,
+                        },
                     )?;
                     for i in 0..n0 {
                         cost_row[i] = scratch.best[i].min(penalty);
@@ -962,18 +1168,22 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
             k,
             inputs: &self.problem.inputs,
             geometry: &self.geometry,
+            isa: self.isa,
         };
         let rest = [0.0; NX];
         let next_values = self.cost_to_go[(k + 1) * len..(k + 2) * len].to_vec();
         let next_cost = self.line_cost(&next_values, k + 1);
         let mut scratch = Scratch::new(n);
-        min_over_inputs::<NX, NU, M, _, true>(
-            &ctx,
-            &self.grid_x0,
-            rest,
-            &next_cost,
-            reach_box,
-            &mut scratch,
+        with_kernel(
+            ctx.isa,
+            MinJob::<NX, NU, M, _, true> {
+                ctx: &ctx,
+                x0: &self.grid_x0,
+                rest: rest,
+                next_cost: &next_cost,
+                reach_box: reach_box,
+                scratch: &mut scratch,
+            },
         )?;
 
         let boundary_started = Instant::now();
@@ -981,13 +1191,16 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
         let mut probe_evaluations = 0u64;
         let mut probe = |x: f64| -> Result<(f64, u32, f64, f64), DpError> {
             probe_evaluations += n_inputs;
-            min_over_inputs::<NX, NU, M, _, true>(
-                &ctx,
-                &[x],
-                rest,
-                &next_cost,
-                reach_box,
-                &mut probe_scratch,
+            with_kernel(
+                ctx.isa,
+                MinJob::<NX, NU, M, _, true> {
+                    ctx: &ctx,
+                    x0: &[x],
+                    rest: rest,
+                    next_cost: &next_cost,
+                    reach_box: reach_box,
+                    scratch: &mut probe_scratch,
+                },
             )?;
             Ok((
                 probe_scratch.best[0],
@@ -1264,6 +1477,7 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
             k,
             inputs: &self.problem.inputs,
             geometry: &self.geometry,
+            isa: self.isa,
         };
         let next_values = &self.cost_to_go[(k + 1) * len..(k + 2) * len];
         let no_input = || DpError::Infeasible {
@@ -1279,24 +1493,30 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
                     cells: cost_cells,
                     values: next_values,
                 };
-                min_over_inputs::<NX, NU, M, _, false>(
-                    &ctx,
-                    &x[..1],
-                    *x,
-                    &next_cost,
-                    (0.0, 0.0),
-                    scratch,
+                with_kernel(
+                    ctx.isa,
+                    MinJob::<NX, NU, M, _, false> {
+                        ctx: &ctx,
+                        x0: &x[..1],
+                        rest: *x,
+                        next_cost: &next_cost,
+                        reach_box: (0.0, 0.0),
+                        scratch: scratch,
+                    },
                 )?;
             }
             BoundaryMethod::Line => {
                 let next_cost = self.line_cost(next_values, k + 1);
-                min_over_inputs::<NX, NU, M, _, false>(
-                    &ctx,
-                    &x[..1],
-                    *x,
-                    &next_cost,
-                    (0.0, 0.0),
-                    scratch,
+                with_kernel(
+                    ctx.isa,
+                    MinJob::<NX, NU, M, _, false> {
+                        ctx: &ctx,
+                        x0: &x[..1],
+                        rest: *x,
+                        next_cost: &next_cost,
+                        reach_box: (0.0, 0.0),
+                        scratch: scratch,
+                    },
                 )?;
             }
             BoundaryMethod::LevelSet => {
@@ -1316,15 +1536,18 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
                         values: level_next,
                     }
                 };
-                level_over_inputs(
-                    &ctx,
-                    &x[..1],
-                    *x,
-                    cost_cells,
-                    next_values,
-                    &level,
-                    tolerances,
-                    scratch,
+                with_kernel(
+                    ctx.isa,
+                    LevelJob {
+                        ctx: &ctx,
+                        x0: &x[..1],
+                        rest: *x,
+                        cost_cells: cost_cells,
+                        cost_values: next_values,
+                        level: &level,
+                        tolerances: tolerances,
+                        scratch: scratch,
+                    },
                 )?;
             }
         }

@@ -458,6 +458,8 @@ impl SocGridBattery {
 impl Model<2, 2> for ConcurrentModel<'_> {
     type Stage = ();
     fn prepare(&self, _k: usize, _inputs: &InputSet<2>) {}
+    // Inlined into the solver's fast kernel, so the loop over the SOC grid is vectorised with it.
+    #[inline(always)]
     fn eval_row(
         &self,
         _: &(),

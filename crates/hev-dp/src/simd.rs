@@ -1,0 +1,315 @@
+//! Runtime selection of the instruction set the fast kernel is compiled for.
+//!
+//! This is the crate's only `unsafe` code. The fast kernel is ordinary Rust written so that it
+//! auto-vectorises (structure-of-arrays, branch-free selects, no early exits); what makes it fast
+//! is compiling it, together with the model's `#[inline]` row evaluation, for the widest vector
+//! unit of the machine it runs on. Release builds target baseline x86-64 (SSE2), so the kernel is
+//! instantiated three times: inside a `#[target_feature(enable = "avx512f,...")]` function, inside
+//! an AVX2 + FMA one, and plainly. Calling a `target_feature` function is `unsafe` because running
+//! it on a CPU without those features is undefined behaviour; [`run`] makes that call only after
+//! `is_x86_feature_detected!` confirmed every feature, which is the whole safety argument.
+//!
+//! Target features change the instructions, never the arithmetic: Rust does not contract `a * b +
+//! c` into a fused multiply-add on its own, and IEEE addition, multiplication, division and square
+//! root are correctly rounded at every width, so the three instantiations compute bitwise the same
+//! numbers.
+
+use std::sync::atomic::{AtomicU8, Ordering};
+
+/// Instruction sets the fast kernel is compiled for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Isa {
+    /// AVX-512 (F, VL, DQ, BW) with AVX2 and FMA: 8 `f64` lanes.
+    Avx512,
+    /// AVX2 with FMA: 4 `f64` lanes.
+    Avx2,
+    /// The build's baseline (SSE2 on x86-64, or any other architecture).
+    Scalar,
+}
+
+impl Isa {
+    /// The widest instruction set this CPU supports (detected once, then cached).
+    pub fn detect() -> Self {
+        static CACHED: AtomicU8 = AtomicU8::new(0);
+        match CACHED.load(Ordering::Relaxed) {
+            1 => Self::Avx512,
+            2 => Self::Avx2,
+            3 => Self::Scalar,
+            _ => {
+                let isa = Self::probe();
+                let code = match isa {
+                    Self::Avx512 => 1,
+                    Self::Avx2 => 2,
+                    Self::Scalar => 3,
+                };
+                CACHED.store(code, Ordering::Relaxed);
+                isa
+            }
+        }
+    }
+
+    /// Name as in `summary.json` and the benchmarks.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Avx512 => "avx512",
+            Self::Avx2 => "avx2",
+            Self::Scalar => "scalar",
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    fn probe() -> Self {
+        if std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512vl")
+            && std::arch::is_x86_feature_detected!("avx512dq")
+            && std::arch::is_x86_feature_detected!("avx512bw")
+            && std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma")
+        {
+            Self::Avx512
+        } else if std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma")
+        {
+            Self::Avx2
+        } else {
+            Self::Scalar
+        }
+    }
+
+    #[cfg(not(target_arch = "x86_64"))]
+    fn probe() -> Self {
+        Self::Scalar
+    }
+}
+
+/// A piece of work to compile for one instruction set. Implement `run` with `#[inline(always)]`
+/// and keep what it calls `#[inline]`, so the work is inlined into (and vectorised for) the
+/// feature-enabled caller.
+pub(crate) trait Task {
+    type Output;
+    fn run(self) -> Self::Output;
+}
+
+/// Runs `task` compiled for `isa`, degraded to what the CPU supports.
+#[inline]
+pub(crate) fn run<T: Task>(isa: Isa, task: T) -> T::Output {
+    let available = Isa::detect();
+    let isa = match (isa, available) {
+        (Isa::Avx512, Isa::Avx512) => Isa::Avx512,
+        (Isa::Avx512 | Isa::Avx2, Isa::Avx512 | Isa::Avx2) => Isa::Avx2,
+        _ => Isa::Scalar,
+    };
+    match isa {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `Isa::detect` found avx512f, avx512vl, avx512dq, avx512bw, avx2 and fma.
+        Isa::Avx512 => unsafe { run_avx512(task) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `Isa::detect` found avx2 and fma.
+        Isa::Avx2 => unsafe { run_avx2(task) },
+        _ => task.run(),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2,fma")]
+unsafe fn run_avx512<T: Task>(task: T) -> T::Output {
+    task.run()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn run_avx2<T: Task>(task: T) -> T::Output {
+    task.run()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct Sum<'a>(&'a [f64]);
+    impl Task for Sum<'_> {
+        type Output = f64;
+        #[inline(always)]
+        fn run(self) -> f64 {
+            self.0.iter().map(|v| v.sqrt() / 3.0).sum()
+        }
+    }
+
+    #[test]
+    fn every_instruction_set_computes_the_same_bits() {
+        let values: Vec<f64> = (0..1000).map(|i| f64::from(i) * 0.37 + 0.1).collect();
+        let scalar = run(Isa::Scalar, Sum(&values));
+        for isa in [Isa::Avx512, Isa::Avx2] {
+            assert_eq!(
+                run(isa, Sum(&values)).to_bits(),
+                scalar.to_bits(),
+                "{isa:?}"
+            );
+        }
+    }
+}
+
+/// Inputs of the level-set row update for one input combination (see `level_row_fused` in
+/// the solver, which computes the same values lane by lane).
+pub(crate) struct LevelRow<'a> {
+    /// Stage cost per row state (`INFINITY` = infeasible).
+    pub cost: &'a [f64],
+    /// Next value of dimension 0 per row state.
+    pub next0: &'a [f64],
+    /// The input's flat index.
+    pub flat: f64,
+    /// Dimension 0: lower and upper bound, 1 / step, last grid index.
+    pub axis: (f64, f64, f64, f64),
+    /// Box and level tolerances.
+    pub limits: (f64, f64),
+    /// `[value, slope]` of the cost-to-go per grid point of dimension 0.
+    pub cost_table: &'a [[f64; 2]],
+    /// The same for the level set, or `None` when the level is the final window's distance.
+    pub level_table: Option<&'a [[f64; 2]]>,
+    /// Final window of dimension 0 and the level of the other dimensions (window case only).
+    pub window: (f64, f64, f64),
+}
+
+/// Running optima of one row, updated in place.
+pub(crate) struct LevelState<'a> {
+    pub best: &'a mut [f64],
+    pub arg: &'a mut [f64],
+    pub best_level: &'a mut [f64],
+    pub arg_level: &'a mut [f64],
+    pub cost_at_level: &'a mut [f64],
+}
+
+/// The level-set row update with AVX-512 intrinsics (8 lanes, gathers from the tables), or
+/// `None` when the CPU has no AVX-512 (the caller then runs the portable loop). Returns whether
+/// a NaN was seen.
+#[inline]
+pub(crate) fn level_row_avx512(row: &LevelRow<'_>, state: &mut LevelState<'_>) -> Option<bool> {
+    #[cfg(target_arch = "x86_64")]
+    if Isa::detect() == Isa::Avx512 {
+        let n = row.cost.len();
+        assert!(row.next0.len() >= n && !row.cost_table.is_empty());
+        assert!(row.level_table.is_none_or(|t| !t.is_empty()));
+        assert!(state.best.len() >= n && state.arg.len() >= n && state.best_level.len() >= n);
+        assert!(state.arg_level.len() >= n && state.cost_at_level.len() >= n);
+        // SAFETY: AVX-512 F/VL/DQ/BW were detected; every slice was checked to hold `n` values
+        // and the gathers' indices are clamped to the tables' last entries.
+        return Some(unsafe { avx512::level_row(row, state) });
+    }
+    let _ = (row, state);
+    None
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    use super::{LevelRow, LevelState};
+    use std::arch::x86_64::*;
+
+    /// Loads lanes `i..i + 8` of `s` under `mask` (zeros elsewhere).
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2,fma")]
+    unsafe fn load(s: &[f64], i: usize, mask: __mmask8) -> __m512d {
+        // SAFETY: the caller guarantees that the lanes under `mask` lie inside `s`.
+        unsafe { _mm512_maskz_loadu_pd(mask, s.as_ptr().add(i)) }
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2,fma")]
+    unsafe fn store(s: &mut [f64], i: usize, mask: __mmask8, v: __m512d) {
+        // SAFETY: as for `load`.
+        unsafe { _mm512_mask_storeu_pd(s.as_mut_ptr().add(i), mask, v) }
+    }
+
+    /// `[value, slope]` of `table` at `entry` (clamped to the last entry).
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2,fma")]
+    unsafe fn lookup(table: &[[f64; 2]], entry: __m512i) -> (__m512d, __m512d) {
+        let top = _mm512_set1_epi64(table.len() as i64 - 1);
+        let at = _mm512_slli_epi64::<1>(_mm512_min_epi64(entry, top));
+        let base = table.as_ptr().cast::<f64>();
+        // SAFETY: `at / 2 <= len - 1`, so both gathered values lie inside `table`.
+        unsafe {
+            let a = _mm512_i64gather_pd::<8>(at, base);
+            let b = _mm512_i64gather_pd::<8>(_mm512_add_epi64(at, _mm512_set1_epi64(1)), base);
+            (a, b)
+        }
+    }
+
+    /// See [`super::level_row_avx512`]; the caller checked the CPU and the lengths.
+    #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2,fma")]
+    pub(super) unsafe fn level_row(row: &LevelRow<'_>, state: &mut LevelState<'_>) -> bool {
+        let n = row.cost.len();
+        let (lo, hi, inv_step, last) = row.axis;
+        let (box_tolerance, level_tolerance) = row.limits;
+        let (window_lo, window_hi, rest_level) = row.window;
+        let zero = _mm512_setzero_pd();
+        let infinity = _mm512_set1_pd(f64::INFINITY);
+        let flat = _mm512_set1_pd(row.flat);
+        let mut nan = 0u8;
+        let mut i = 0;
+        while i < n {
+            let mask: __mmask8 = if n - i >= 8 {
+                0xff
+            } else {
+                (1u8 << (n - i)) - 1
+            };
+            // SAFETY (all loads and stores): lanes `i..min(i + 8, n)` under `mask`.
+            let c = unsafe { load(row.cost, i, mask) };
+            let y = unsafe { load(row.next0, i, mask) };
+            nan |= _mm512_mask_cmp_pd_mask::<_CMP_UNORD_Q>(mask, c, c)
+                | _mm512_mask_cmp_pd_mask::<_CMP_UNORD_Q>(mask, y, y);
+            let feasible = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(mask, c, infinity);
+            // Operand order as in `f64::max`/`min`: a NaN first operand yields the second.
+            let t = _mm512_mul_pd(
+                _mm512_sub_pd(y, _mm512_set1_pd(lo)),
+                _mm512_set1_pd(inv_step),
+            );
+            let t = _mm512_min_pd(_mm512_max_pd(t, zero), _mm512_set1_pd(last));
+            let floor = _mm512_roundscale_pd::<{ _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC }>(t);
+            let w = _mm512_sub_pd(t, floor);
+            let entry = _mm512_cvttpd_epi64(floor);
+            let (a, b) = unsafe { lookup(row.cost_table, entry) };
+            let total = _mm512_add_pd(c, _mm512_add_pd(a, _mm512_mul_pd(w, b)));
+            let below = _mm512_sub_pd(_mm512_set1_pd(lo), y);
+            let above = _mm512_sub_pd(y, _mm512_set1_pd(hi));
+            let outside = _mm512_max_pd(_mm512_max_pd(below, above), zero);
+            let level = match row.level_table {
+                None => {
+                    let below = _mm512_sub_pd(_mm512_set1_pd(window_lo), y);
+                    let above = _mm512_sub_pd(y, _mm512_set1_pd(window_hi));
+                    _mm512_max_pd(_mm512_max_pd(below, above), _mm512_set1_pd(rest_level))
+                }
+                Some(table) => {
+                    let (la, lb) = unsafe { lookup(table, entry) };
+                    _mm512_add_pd(_mm512_add_pd(la, _mm512_mul_pd(w, lb)), outside)
+                }
+            };
+            let best_level = unsafe { load(state.best_level, i, mask) };
+            let better_level =
+                feasible & _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(mask, level, best_level);
+            unsafe {
+                store(state.arg_level, i, better_level, flat);
+                store(state.cost_at_level, i, better_level, total);
+                store(state.best_level, i, better_level, level);
+            }
+            let best = unsafe { load(state.best, i, mask) };
+            let admissible = feasible
+                & _mm512_mask_cmp_pd_mask::<_CMP_LE_OQ>(
+                    mask,
+                    outside,
+                    _mm512_set1_pd(box_tolerance),
+                )
+                & _mm512_mask_cmp_pd_mask::<_CMP_LE_OQ>(
+                    mask,
+                    level,
+                    _mm512_set1_pd(level_tolerance),
+                )
+                & _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(mask, total, best);
+            unsafe {
+                store(state.arg, i, admissible, flat);
+                store(state.best, i, admissible, total);
+            }
+            i += 8;
+        }
+        nan != 0
+    }
+}
