@@ -329,6 +329,7 @@ impl<'a> LineCost<'a> {
 
     /// Linear interpolation between the line points and the nearest inner grid values of any
     /// per-state field that has values at the line points (cost-to-go, or an input map).
+    #[inline(always)]
     pub fn interpolate_field(
         &self,
         field: &[f64],
@@ -380,6 +381,7 @@ impl<'a> LineCost<'a> {
     }
 
     /// Whether `y` lies between the lines (up to the tolerance).
+    #[inline(always)]
     pub fn inside(&self, y: f64) -> bool {
         y >= self.lower.x - self.tolerance && y <= self.upper.x + self.tolerance
     }

@@ -18,6 +18,7 @@ use std::sync::atomic::{AtomicU8, Ordering};
 
 /// Instruction sets the fast kernel is compiled for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Isa {
     /// AVX-512 (F, VL, DQ, BW) with AVX2 and FMA: 8 `f64` lanes.
     Avx512,

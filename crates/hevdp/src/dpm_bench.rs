@@ -13,8 +13,8 @@ use std::time::Instant;
 use hev_physics::cycle::{Cycle, CycleError};
 
 use hev_dp::{
-    BoundaryMethod, DpError, ForwardMode, Grid, InputRef, InputSet, Model, Problem, Row, RowOut,
-    Window,
+    BoundaryMethod, DpError, ForwardMode, Grid, InputRef, InputSet, Isa, Kernel, Model, Problem,
+    Row, RowOut, Window,
 };
 
 /// Wheel radius, m.
@@ -368,6 +368,8 @@ impl Model<1, 1> for DpmHev {
         inputs.iter().map(|u| self.split(k, u.value[0])).collect()
     }
 
+    // Inlined into the solver's fast kernel, compiled with it for the CPU's vector unit.
+    #[inline(always)]
     fn eval_row(
         &self,
         stage: &Vec<SplitPoint>,
@@ -444,6 +446,8 @@ pub struct BenchConfig {
     pub forward: ForwardMode,
     /// Progress bar on stderr.
     pub progress: bool,
+    /// Solver kernel.
+    pub kernel: Kernel,
 }
 
 impl Default for BenchConfig {
@@ -455,6 +459,7 @@ impl Default for BenchConfig {
             boundary: BoundaryMethod::Line,
             forward: ForwardMode::Reevaluate,
             progress: false,
+            kernel: Kernel::default(),
         }
     }
 }
@@ -477,6 +482,11 @@ pub struct BenchReport {
     pub boundary: BoundaryMethod,
     /// Forward mode.
     pub forward: ForwardMode,
+    /// Solver kernel (`fast` or `reference`).
+    pub kernel: Kernel,
+    /// Instruction set of the fast kernel on this machine (`avx512`, `avx2`, `scalar`), or
+    /// `None` for the reference kernel.
+    pub isa: Option<Isa>,
     /// Grid sizes.
     pub grid: GridReport,
     /// Number of stages.
@@ -526,6 +536,7 @@ pub fn problem(vehicle: &DpmHev, config: &BenchConfig) -> Result<Problem<1, 1>, 
         .forward(config.forward)
         .penalty(PENALTY_KG)
         .progress(config.progress)
+        .kernel(config.kernel)
         .build()?)
 }
 
@@ -543,6 +554,8 @@ pub fn run(config: &BenchConfig) -> Result<BenchReport, BenchError> {
         cycle: config.cycle.clone(),
         boundary: config.boundary,
         forward: config.forward,
+        kernel: config.kernel,
+        isa: (config.kernel == Kernel::Fast).then(Isa::detect),
         grid: GridReport {
             nx: config.soc_points,
             nu: config.input_points,

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 
 use anyhow::Context as _;
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use hev_dp::{BoundaryMethod, ForwardMode};
+use hev_dp::{BoundaryMethod, ForwardMode, Kernel};
 use hevdp::dpm_bench;
 use hevdp::problems::{self, GridSizes, SolveConfig};
 use hevdp::sdp;
@@ -152,6 +152,9 @@ struct CaseArgs {
     /// Boundary method (default: line for one state, level set for two).
     #[arg(long, value_enum)]
     boundary: Option<BoundaryArg>,
+    /// DP kernel: the vectorised one, or the original scalar reference.
+    #[arg(long, value_enum, default_value_t = KernelArg::Fast)]
+    kernel: KernelArg,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
@@ -208,6 +211,23 @@ impl From<BoundaryArg> for BoundaryMethod {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
+enum KernelArg {
+    /// Vectorised (AVX-512 / AVX2 / baseline, detected at run time).
+    Fast,
+    /// The original scalar f64 kernel.
+    Reference,
+}
+
+impl From<KernelArg> for Kernel {
+    fn from(arg: KernelArg) -> Self {
+        match arg {
+            KernelArg::Fast => Kernel::Fast,
+            KernelArg::Reference => Kernel::Reference,
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
 enum ForwardArg {
     /// Re-evaluate all inputs at the actual state.
     Reevaluate,
@@ -242,6 +262,9 @@ struct BenchDpmArgs {
     /// Forward pass (default: interpolate the input map, as dpm does).
     #[arg(long, value_enum, default_value_t = ForwardArg::Map)]
     forward: ForwardArg,
+    /// DP kernel.
+    #[arg(long, value_enum, default_value_t = KernelArg::Fast)]
+    kernel: KernelArg,
     /// Print the JSON object on one line (default: pretty-printed).
     #[arg(long)]
     json: bool,
@@ -258,6 +281,7 @@ fn bench_dpm(args: &BenchDpmArgs) -> anyhow::Result<()> {
         boundary: args.boundary.into(),
         forward: args.forward.into(),
         progress: !args.quiet,
+        kernel: args.kernel.into(),
     };
     let report = dpm_bench::run(&config)?;
     let text = if args.json {
@@ -300,6 +324,7 @@ fn solve_config(problem: ProblemKind, case: &CaseArgs) -> anyhow::Result<SolveCo
         },
         boundary: case.boundary.map(Into::into),
         progress: !case.quiet,
+        kernel: case.kernel.into(),
     })
 }
 

@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use hev_dp::{BoundaryMethod, Grid, Problem, Window};
+use hev_dp::{BoundaryMethod, Grid, Isa, Kernel, Problem, Window};
 use hev_physics::Vehicle;
 use hev_physics::simplified::{self, Exogenous, SimplifiedState, SplitInput};
 use serde::{Deserialize, Serialize};
@@ -79,6 +79,8 @@ pub struct SolveConfig {
     pub boundary: Option<BoundaryMethod>,
     /// Progress bar on stderr.
     pub progress: bool,
+    /// Solver kernel.
+    pub kernel: Kernel,
 }
 
 /// One step of the optimal trace.
@@ -132,6 +134,9 @@ pub struct Summary {
     pub distance_km: f64,
     pub solve_s: f64,
     pub evaluations: u64,
+    /// Solver kernel: `fast` (with the instruction set, e.g. `fast-avx512`) or `reference`.
+    #[serde(default)]
+    pub kernel: String,
 }
 
 /// A solve's outputs.
@@ -173,6 +178,7 @@ pub fn solve(cfg: &SolveConfig) -> anyhow::Result<SolveResult> {
                 .final_window([Window::new(SOC_FINAL.0, SOC_FINAL.1)])
                 .boundary(boundary_m)
                 .progress(cfg.progress)
+                .kernel(cfg.kernel)
                 .build()?;
             let sol = problem.solve(&EmModel {
                 split: &m,
@@ -205,6 +211,7 @@ pub fn solve(cfg: &SolveConfig) -> anyhow::Result<SolveResult> {
                 .final_window([Window::new(RRSR_FINAL.0, RRSR_FINAL.1)])
                 .boundary(boundary_m)
                 .progress(cfg.progress)
+                .kernel(cfg.kernel)
                 .build()?;
             let sol = problem.solve(&VscModel { split: &m })?;
             inputs = sol.inputs.iter().map(|u| [1.0, u[0]]).collect::<Vec<_>>();
@@ -232,6 +239,7 @@ pub fn solve(cfg: &SolveConfig) -> anyhow::Result<SolveResult> {
                 ])
                 .boundary(boundary_m)
                 .progress(cfg.progress)
+                .kernel(cfg.kernel)
                 .build()?;
             let model = ConcurrentModel {
                 split: &m,
@@ -289,8 +297,17 @@ pub fn solve(cfg: &SolveConfig) -> anyhow::Result<SolveResult> {
         distance_km: distance_m / 1000.0,
         solve_s,
         evaluations,
+        kernel: kernel_label(cfg.kernel),
     };
     Ok(SolveResult { summary, trace })
+}
+
+/// `fast-<instruction set>` or `reference`, as written into `summary.json`.
+pub fn kernel_label(kernel: Kernel) -> String {
+    match kernel {
+        Kernel::Fast => format!("fast-{}", Isa::detect().name()),
+        Kernel::Reference => Kernel::Reference.name().to_string(),
+    }
 }
 
 /// The optimal trace: the DP's states and inputs per stage, its tabulated fuel and slip, and the

@@ -31,7 +31,7 @@ use hev_dp::stochastic::{
     Algorithm, Evaluation, MarkovChain, NO_INPUT, OutsideBox, StochasticProblem,
     StochasticSolution, StochasticStats,
 };
-use hev_dp::{Grid, InputRef, InputSet, Model, Row, RowOut};
+use hev_dp::{Grid, InputRef, InputSet, Kernel, Model, Row, RowOut};
 use hev_physics::Vehicle;
 use hev_physics::battery;
 use hev_physics::chassis;
@@ -486,6 +486,8 @@ pub struct SdpModel<'a> {
 impl Model<1, 1> for SdpModel<'_> {
     type Stage = ();
     fn prepare(&self, _z: usize, _inputs: &InputSet<1>) {}
+    // Inlined into the solver's fast kernel, compiled with it for the CPU's vector unit.
+    #[inline(always)]
     fn eval_row(
         &self,
         _: &(),
@@ -929,6 +931,7 @@ pub fn dp_bound(veh: &Vehicle, cycle: &Cycle, mu: f64, k_kg_per_j: f64) -> anyho
         grid: GridSizes::default(),
         boundary: None,
         progress: false,
+        kernel: Kernel::default(),
     })?;
     let s = &r.summary;
     let d_energy =

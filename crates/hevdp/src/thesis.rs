@@ -345,6 +345,8 @@ pub struct EmModel<'a> {
 impl Model<1, 1> for EmModel<'_> {
     type Stage = ();
     fn prepare(&self, _k: usize, _inputs: &InputSet<1>) {}
+    // Inlined into the solver's fast kernel, compiled with it for the CPU's vector unit.
+    #[inline(always)]
     fn eval_row(
         &self,
         _: &(),
@@ -384,6 +386,8 @@ pub struct VscModel<'a> {
 impl Model<1, 1> for VscModel<'_> {
     type Stage = ();
     fn prepare(&self, _k: usize, _inputs: &InputSet<1>) {}
+    // Inlined into the solver's fast kernel, compiled with it for the CPU's vector unit.
+    #[inline(always)]
     fn eval_row(
         &self,
         _: &(),
@@ -458,7 +462,7 @@ impl SocGridBattery {
 impl Model<2, 2> for ConcurrentModel<'_> {
     type Stage = ();
     fn prepare(&self, _k: usize, _inputs: &InputSet<2>) {}
-    // Inlined into the solver's fast kernel, so the loop over the SOC grid is vectorised with it.
+    // Inlined into the solver's fast kernel, compiled with it for the CPU's vector unit.
     #[inline(always)]
     fn eval_row(
         &self,

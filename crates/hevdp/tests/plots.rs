@@ -175,6 +175,7 @@ fn summary(problem: &str, trace: &[TraceRow]) -> Summary {
         distance_km: 2.0,
         solve_s: 0.1,
         evaluations: 1,
+        kernel: "fast".to_string(),
     }
 }
 

@@ -1,6 +1,6 @@
 //! Invariants of the thesis problems on the simplified model (SPEC 5, issue tests).
 
-use hev_dp::{BoundaryMethod, Grid, Problem, Window};
+use hev_dp::{BoundaryMethod, Grid, Kernel, Problem, Window};
 use hev_physics::Vehicle;
 use hev_physics::cycle::Cycle;
 use hev_physics::simplified::{SimplifiedState, SplitInput, exogenous_from_cycle, simplified_step};
@@ -34,6 +34,7 @@ fn config(
         grid,
         boundary,
         progress: false,
+        kernel: Kernel::default(),
     }
 }
 
@@ -143,6 +144,7 @@ fn infeasible_cycle_is_a_clear_error_not_nan() {
             },
             boundary: None,
             progress: false,
+            kernel: Kernel::default(),
         };
         let e = problems::solve(&cfg).unwrap_err().to_string();
         assert!(e.contains("no feasible path"), "{problem:?}: {e}");
