@@ -65,6 +65,7 @@ mod input;
 mod interp;
 mod model;
 mod problem;
+pub mod roofline;
 mod simd;
 mod solution;
 mod solver;

@@ -20,6 +20,11 @@ use crate::input::{InputRef, InputSet};
 /// the one whose update depends on the others (in the concurrent HEV problem: SOC as dimension 0,
 /// RRSR as dimension 1), and write the row-constant values from one expression.
 ///
+/// The fast kernel ([`Kernel::Fast`](crate::Kernel::Fast)) is compiled for the CPU's vector unit
+/// (AVX-512 or AVX2, chosen at run time). Mark `eval_row` `#[inline(always)]` so that it is
+/// compiled with the kernel and its loop over the row vectorised too; write that loop without
+/// early exits (`&` rather than `&&` in feasibility tests, selects rather than `match`).
+///
 /// ```
 /// use hev_dp::{InputRef, InputSet, Model, Row, RowOut};
 ///

@@ -184,9 +184,13 @@ pub(crate) struct LevelState<'a> {
 /// `None` when the CPU has no AVX-512 (the caller then runs the portable loop). Returns whether
 /// a NaN was seen.
 #[inline]
-pub(crate) fn level_row_avx512(row: &LevelRow<'_>, state: &mut LevelState<'_>) -> Option<bool> {
+pub(crate) fn level_row_avx512(
+    isa: Isa,
+    row: &LevelRow<'_>,
+    state: &mut LevelState<'_>,
+) -> Option<bool> {
     #[cfg(target_arch = "x86_64")]
-    if Isa::detect() == Isa::Avx512 {
+    if isa == Isa::Avx512 && Isa::detect() == Isa::Avx512 {
         let n = row.cost.len();
         assert!(row.next0.len() >= n && !row.cost_table.is_empty());
         assert!(row.level_table.is_none_or(|t| !t.is_empty()));
@@ -196,7 +200,7 @@ pub(crate) fn level_row_avx512(row: &LevelRow<'_>, state: &mut LevelState<'_>) -
         // and the gathers' indices are clamped to the tables' last entries.
         return Some(unsafe { avx512::level_row(row, state) });
     }
-    let _ = (row, state);
+    let _ = (isa, row, state);
     None
 }
 

@@ -454,6 +454,7 @@ where
                             .map(|d| window[d].level(rest_next[d]))
                             .fold(f64::NEG_INFINITY, f64::max);
                         level_row_fast::<true, true>(
+                            ctx.isa,
                             cost,
                             next[0],
                             flat,
@@ -465,6 +466,7 @@ where
                         )
                     }
                     LevelSource::Grid { .. } => level_row_fast::<false, true>(
+                        ctx.isa,
                         cost,
                         next[0],
                         flat,
@@ -482,6 +484,7 @@ where
                             .map(|d| window[d].level(rest_next[d]))
                             .fold(f64::NEG_INFINITY, f64::max);
                         level_row_fast::<true, false>(
+                            None,
                             cost,
                             next[0],
                             flat,
@@ -493,6 +496,7 @@ where
                         )
                     }
                     LevelSource::Grid { .. } => level_row_fast::<false, false>(
+                        None,
                         cost,
                         next[0],
                         flat,
@@ -543,20 +547,20 @@ where
 }
 
 /// Dimension-0 tables of the level-set fast path.
-struct LevelTables<'a> {
-    cost: &'a [[f64; 2]],
-    level: &'a [[f64; 2]],
+pub(crate) struct LevelTables<'a> {
+    pub(crate) cost: &'a [[f64; 2]],
+    pub(crate) level: &'a [[f64; 2]],
 }
 
 /// Running optima of the level-set kernel for one row.
-struct LevelBest<'a> {
-    index: &'a mut [u32],
-    weight: &'a mut [f64],
-    best: &'a mut [f64],
-    arg: &'a mut [f64],
-    best_level: &'a mut [f64],
-    arg_level: &'a mut [f64],
-    cost_at_level: &'a mut [f64],
+pub(crate) struct LevelBest<'a> {
+    pub(crate) index: &'a mut [u32],
+    pub(crate) weight: &'a mut [f64],
+    pub(crate) best: &'a mut [f64],
+    pub(crate) arg: &'a mut [f64],
+    pub(crate) best_level: &'a mut [f64],
+    pub(crate) arg_level: &'a mut [f64],
+    pub(crate) cost_at_level: &'a mut [f64],
 }
 
 /// Level-set fast path for one input over a row whose next values in dimensions 1.. are fixed
@@ -566,6 +570,7 @@ struct LevelBest<'a> {
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn level_row_fast<const WINDOW: bool, const FUSED: bool>(
+    isa: Option<Isa>,
     cost: &[f64],
     next0: &[f64],
     flat: f64,
@@ -587,8 +592,10 @@ fn level_row_fast<const WINDOW: bool, const FUSED: bool>(
     let cost_at_level = &mut state.cost_at_level[..n];
     let top = tables.cost.len() - 1;
     let level_top = tables.level.len().max(1) - 1;
-    if FUSED {
-        return level_row_fused::<WINDOW>(cost, next0, flat, axis, limits, tables, window, state);
+    if let Some(isa) = isa.filter(|_| FUSED) {
+        return level_row_fused::<WINDOW>(
+            isa, cost, next0, flat, axis, limits, tables, window, state,
+        );
     }
     let mut nan_seen = false;
     let index = &mut state.index[..n];
@@ -637,7 +644,8 @@ fn level_row_fast<const WINDOW: bool, const FUSED: bool>(
 /// floor that `split_position` finds.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn level_row_fused<const WINDOW: bool>(
+pub(crate) fn level_row_fused<const WINDOW: bool>(
+    isa: Isa,
     cost: &[f64],
     next0: &[f64],
     flat: f64,
@@ -674,7 +682,7 @@ fn level_row_fused<const WINDOW: bool>(
         arg_level: &mut *arg_level,
         cost_at_level: &mut *cost_at_level,
     };
-    if let Some(nan_seen) = simd::level_row_avx512(&row, &mut lanes) {
+    if let Some(nan_seen) = simd::level_row_avx512(isa, &row, &mut lanes) {
         return nan_seen;
     }
     let cost_table = tables.cost;

@@ -3,8 +3,8 @@
 //! when the dynamics land on grid points), and monotone problems have monotone cost-to-go.
 
 use hev_dp::{
-    BoundaryMethod, DpError, ForwardMode, Grid, InputRef, InputSet, Model, Problem, Row, RowOut,
-    Solution, Window,
+    BoundaryMethod, DpError, ForwardMode, Grid, InputRef, InputSet, Kernel, Model, Options,
+    Problem, Row, RowOut, Solution, Window,
 };
 use proptest::prelude::*;
 
@@ -319,6 +319,124 @@ proptest! {
                     Err(other) => panic!("{method:?}: unexpected error {other}"),
                 }
             }
+        }
+    }
+}
+
+/// Solves `problem` with both kernels: the same outcome, and the same cost-to-go, trace and cost
+/// to rounding (the fast kernel performs the same operations, so in practice bit for bit).
+fn kernels_agree<const NX: usize, const NU: usize, M: Model<NX, NU>>(
+    problem: &Problem<NX, NU>,
+    model: &M,
+) -> Result<(), TestCaseError> {
+    let with = |kernel| {
+        let options = Options {
+            kernel,
+            ..problem.options().clone()
+        };
+        Problem::<NX, NU>::builder()
+            .state_grids(*problem.state_grids())
+            .input_grids(*problem.input_grids())
+            .stages(problem.stages())
+            .initial_state(problem.initial_state())
+            .final_window(*problem.final_window())
+            .options(options)
+            .build()
+            .unwrap()
+            .solve(model)
+    };
+    let close = |a: f64, b: f64| a == b || (a - b).abs() <= 1e-9 * a.abs().max(b.abs());
+    match (with(Kernel::Reference), with(Kernel::Fast)) {
+        (Ok(r), Ok(f)) => {
+            for k in 0..=problem.stages() {
+                let (jr, jf) = (r.maps.cost_to_go(k), f.maps.cost_to_go(k));
+                for (a, b) in jr.iter().zip(jf) {
+                    prop_assert!(close(*a, *b), "J_{k}: {a} vs {b}");
+                }
+            }
+            prop_assert!(close(r.cost, f.cost), "{} vs {}", r.cost, f.cost);
+            prop_assert_eq!(r.inputs, f.inputs);
+        }
+        (Err(r), Err(f)) => prop_assert_eq!(r.to_string(), f.to_string()),
+        (r, f) => prop_assert!(false, "outcomes differ: {:?} vs {:?}", r.err(), f.err()),
+    }
+    Ok(())
+}
+
+/// Two states whose second update is constant along a row (the fast lookup-table path), with an
+/// infeasible corner.
+struct Coupled {
+    gain: f64,
+    limit: f64,
+}
+
+impl Model<2, 2> for Coupled {
+    type Stage = ();
+    fn prepare(&self, _k: usize, _inputs: &InputSet<2>) {}
+    fn eval_row(
+        &self,
+        _: &(),
+        _k: usize,
+        u: InputRef<'_, 2>,
+        row: Row<'_, 2>,
+        out: &mut RowOut<'_, 2>,
+    ) {
+        for (i, &x) in row.x0.iter().enumerate() {
+            out.next[0][i] = x + self.gain * u.value[0] - 0.02 * u.value[1];
+            out.next[1][i] = 0.5 * (row.rest[1] + u.value[1]);
+            out.cost[i] = if u.value[0] > self.limit && x > 0.7 {
+                f64::INFINITY
+            } else {
+                u.value[0] * u.value[0] + 0.3 * u.value[1] + 0.1 * row.rest[1]
+            };
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    #[test]
+    fn fast_and_reference_kernels_agree(
+        stages in 1usize..10,
+        n in 5usize..70,
+        m in 2usize..9,
+        x0 in 0.1f64..0.9,
+        window_lo in 0.2f64..0.7,
+        width_steps in 2usize..6,
+        model in random1(10),
+        two in (3usize..20, 3usize..9, 0.05f64..0.3, -1.0f64..1.0),
+    ) {
+        let step = 1.0 / (n - 1) as f64;
+        let window = Window::new(window_lo, (window_lo + width_steps as f64 * step).min(1.0));
+        for method in METHODS {
+            for forward in FORWARDS {
+                let problem = Problem::<1, 1>::builder()
+                    .state_grids([Grid::new(0.0, 1.0, n).unwrap()])
+                    .input_grids([Grid::new(-1.0, 1.0, m).unwrap()])
+                    .stages(stages)
+                    .initial_state([x0])
+                    .final_window([window])
+                    .boundary(method)
+                    .forward(forward)
+                    .build()
+                    .unwrap();
+                kernels_agree(&problem, &model)?;
+            }
+        }
+        let (n0, n1, gain, limit) = two;
+        let step0 = 1.0 / (n0 - 1) as f64;
+        for method in [BoundaryMethod::None, BoundaryMethod::LevelSet] {
+            let problem = Problem::<2, 2>::builder()
+                .state_grids([Grid::new(0.0, 1.0, n0).unwrap(), Grid::new(0.0, 1.0, n1).unwrap()])
+                .input_grids([Grid::new(-1.0, 1.0, 5).unwrap(), Grid::new(0.0, 1.0, 3).unwrap()])
+                .stages(stages)
+                .initial_state([x0, 0.5])
+                .final_window([Window::new(window_lo, (window_lo + 2.0 * step0).min(1.0)), Window::new(0.0, 1.0)])
+                .boundary(method)
+                .build()
+                .unwrap();
+            kernels_agree(&problem, &Coupled { gain, limit })?;
         }
     }
 }

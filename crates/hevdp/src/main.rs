@@ -38,6 +38,38 @@ enum Command {
     /// Stochastic DP (thesis 5.2.2): a time-invariant TSR policy from a Markov model of the
     /// driver trained on cycles; optionally evaluated against the deterministic DP on others.
     Sdp(SdpArgs),
+    /// Measure the ceiling of the DP kernel's inner loop on this machine (level-set update and a
+    /// square-root-and-division model loop, L1-resident) for each instruction set; one JSON line.
+    BenchKernel(BenchKernelArgs),
+}
+
+#[derive(Args)]
+struct BenchKernelArgs {
+    /// Rows of 231 inputs x 61 states per timed run.
+    #[arg(long, default_value_t = 4000)]
+    rows: usize,
+}
+
+fn bench_kernel(args: &BenchKernelArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(args.rows > 0, "--rows must be positive");
+    let detected = hev_dp::Isa::detect();
+    let isas: Vec<hev_dp::Isa> = [hev_dp::Isa::Avx512, hev_dp::Isa::Avx2, hev_dp::Isa::Scalar]
+        .into_iter()
+        .filter(|&isa| match detected {
+            hev_dp::Isa::Avx512 => true,
+            hev_dp::Isa::Avx2 => isa != hev_dp::Isa::Avx512,
+            hev_dp::Isa::Scalar => isa == hev_dp::Isa::Scalar,
+        })
+        .collect();
+    let rooflines: Vec<_> = isas
+        .iter()
+        .map(|&isa| hev_dp::roofline::measure(isa, args.rows))
+        .collect();
+    println!(
+        "{}",
+        serde_json::json!({"detected": detected, "rooflines": rooflines})
+    );
+    Ok(())
 }
 
 #[derive(Args)]
@@ -535,6 +567,7 @@ fn main() -> ExitCode {
         Command::Compare(args) => compare(args),
         Command::Tables(args) => tables(args),
         Command::Sdp(args) => sdp(args),
+        Command::BenchKernel(args) => bench_kernel(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

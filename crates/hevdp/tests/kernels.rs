@@ -1,0 +1,218 @@
+//! The fast kernel against the reference kernel on the thesis problems and the dpm benchmark:
+//! cost-to-go of every stage and optimal cost within 1e-4 relative, fuel of the optimal traces
+//! within 0.01 %.
+
+use hev_dp::{BoundaryMethod, ForwardMode, Grid, Kernel, Model, Problem, Solution, Window};
+use hev_physics::Vehicle;
+use hev_physics::cycle::Cycle;
+use hev_physics::simplified::{self, exogenous_from_cycle};
+use hevdp::dpm_bench::{self, BenchConfig};
+use hevdp::problems::{self, GridSizes, SolveConfig};
+use hevdp::thesis::{ConcurrentModel, EmModel, ProblemKind, SocGridBattery, SplitModel, VscModel};
+
+const COST_RELATIVE: f64 = 1e-4;
+const FUEL_RELATIVE: f64 = 1e-4;
+
+fn cycle(seconds: usize) -> Cycle {
+    let c = Cycle::builtin("ftp75").unwrap();
+    Cycle {
+        name: format!("ftp75-{seconds}s"),
+        time_s: c.time_s[..=seconds].to_vec(),
+        speed_mps: c.speed_mps[..=seconds].to_vec(),
+        mu: None,
+    }
+}
+
+fn relative(a: f64, b: f64) -> f64 {
+    if a == b {
+        0.0
+    } else {
+        (a - b).abs() / a.abs().max(b.abs())
+    }
+}
+
+/// Solves with both kernels and checks every stage's cost-to-go and the optimal costs.
+fn both<const NX: usize, const NU: usize, M: Model<NX, NU>>(
+    problem: &Problem<NX, NU>,
+    model: &M,
+    label: &str,
+) -> [Solution<NX, NU>; 2] {
+    let with = |kernel| {
+        let mut options = problem.options().clone();
+        options.kernel = kernel;
+        let p = Problem::<NX, NU>::builder()
+            .state_grids(*problem.state_grids())
+            .input_grids(*problem.input_grids())
+            .stages(problem.stages())
+            .initial_state(problem.initial_state())
+            .final_window(*problem.final_window())
+            .options(options)
+            .build()
+            .unwrap();
+        p.solve(model).unwrap()
+    };
+    let reference = with(Kernel::Reference);
+    let fast = with(Kernel::Fast);
+    let mut worst = 0.0f64;
+    for k in 0..=problem.stages() {
+        let (r, f) = (reference.maps.cost_to_go(k), fast.maps.cost_to_go(k));
+        for (i, (&a, &b)) in r.iter().zip(f).enumerate() {
+            let rel = relative(a, b);
+            worst = worst.max(rel);
+            assert!(rel <= COST_RELATIVE, "{label}: J_{k}[{i}] {a} vs {b}");
+        }
+    }
+    let start = relative(reference.cost_to_go_at_start, fast.cost_to_go_at_start);
+    let cost = relative(reference.cost, fast.cost);
+    eprintln!(
+        "{label}: largest relative difference of J {worst:e}, of J_0(x0) {start:e}, of the optimal cost {cost:e}"
+    );
+    assert!(start <= COST_RELATIVE && cost <= COST_RELATIVE, "{label}");
+    [reference, fast]
+}
+
+fn grid(range: (f64, f64), n: usize) -> Grid {
+    Grid::new(range.0, range.1, n).unwrap()
+}
+
+#[test]
+fn thesis_problems_agree_in_cost_to_go() {
+    let vehicle = Vehicle::default_vehicle();
+    let exo = exogenous_from_cycle(&vehicle, &cycle(400), 1.0, 0.9).unwrap();
+    let n = exo.len();
+    let (soc, rrsr) = (
+        grid(problems::SOC_RANGE, 61),
+        grid(problems::RRSR_RANGE, 41),
+    );
+    let (tsr, tsf) = (
+        grid(simplified::TSR_RANGE, 11),
+        grid(simplified::TSF_RANGE, 6),
+    );
+    let split = SplitModel::new(&vehicle, exo.clone(), tsr.values(), true, 1.0);
+    let em = Problem::<1, 1>::builder()
+        .state_grids([soc])
+        .input_grids([tsr])
+        .stages(n)
+        .initial_state([problems::SOC_START])
+        .final_window([Window::new(problems::SOC_FINAL.0, problems::SOC_FINAL.1)])
+        .boundary(BoundaryMethod::Line)
+        .build()
+        .unwrap();
+    let em_model = EmModel {
+        split: &split,
+        tsf: vehicle.default_tsf,
+    };
+    both(&em, &em_model, "EM, boundary line");
+
+    let vsc_split = SplitModel::new(&vehicle, exo.clone(), vec![1.0], false, 1.0);
+    let vsc = Problem::<1, 1>::builder()
+        .state_grids([rrsr])
+        .input_grids([tsf])
+        .stages(n)
+        .initial_state([problems::RRSR_START])
+        .final_window([Window::new(problems::RRSR_FINAL.0, problems::RRSR_FINAL.1)])
+        .boundary(BoundaryMethod::Line)
+        .build()
+        .unwrap();
+    both(&vsc, &VscModel { split: &vsc_split }, "VSC, boundary line");
+
+    let concurrent_model = ConcurrentModel {
+        split: &split,
+        slip_weight_g: problems::DEFAULT_SLIP_WEIGHT_G,
+        soc_grid: SocGridBattery::new(&vehicle, soc.values()),
+    };
+    for boundary in [BoundaryMethod::LevelSet, BoundaryMethod::None] {
+        let concurrent = Problem::<2, 2>::builder()
+            .state_grids([soc, rrsr])
+            .input_grids([tsr, tsf])
+            .stages(n)
+            .initial_state([problems::SOC_START, problems::RRSR_START])
+            .final_window([
+                Window::new(problems::SOC_FINAL.0, problems::SOC_FINAL.1),
+                Window::new(problems::RRSR_FINAL.0, problems::RRSR_FINAL.1),
+            ])
+            .boundary(boundary)
+            .build()
+            .unwrap();
+        both(
+            &concurrent,
+            &concurrent_model,
+            &format!("concurrent, {boundary:?}"),
+        );
+    }
+}
+
+#[test]
+fn thesis_problems_agree_in_fuel() {
+    let vehicle = Vehicle::default_vehicle();
+    let c = cycle(600);
+    let exo = exogenous_from_cycle(&vehicle, &c, 1.0, 0.9).unwrap();
+    for problem in [ProblemKind::Em, ProblemKind::Vsc, ProblemKind::Concurrent] {
+        let solve = |kernel| {
+            problems::solve(&SolveConfig {
+                problem,
+                vehicle: vehicle.clone(),
+                cycle_name: c.name.clone(),
+                exo: exo.clone(),
+                slip_weight_g: problems::DEFAULT_SLIP_WEIGHT_G,
+                grid: GridSizes {
+                    soc: 61,
+                    rrsr: 41,
+                    tsr: 11,
+                    tsf: 6,
+                },
+                boundary: None,
+                progress: false,
+                kernel,
+            })
+            .unwrap()
+            .summary
+        };
+        let (reference, fast) = (solve(Kernel::Reference), solve(Kernel::Fast));
+        assert_eq!(reference.kernel, "reference");
+        assert!(fast.kernel.starts_with("fast-"), "{}", fast.kernel);
+        let fuel = relative(reference.fuel_g, fast.fuel_g);
+        let cost = relative(reference.cost, fast.cost);
+        eprintln!(
+            "{problem:?}: fuel {} g vs {} g (relative {fuel:e}), cost relative {cost:e}",
+            reference.fuel_g, fast.fuel_g
+        );
+        assert!(fuel <= FUEL_RELATIVE, "{problem:?}");
+        assert!(cost <= COST_RELATIVE, "{problem:?}");
+    }
+}
+
+#[test]
+fn dpm_benchmark_agrees() {
+    for (boundary, forward) in [
+        (BoundaryMethod::Line, ForwardMode::InterpolateMap),
+        (BoundaryMethod::Line, ForwardMode::Reevaluate),
+        (BoundaryMethod::None, ForwardMode::InterpolateMap),
+        (BoundaryMethod::LevelSet, ForwardMode::Reevaluate),
+    ] {
+        let config = BenchConfig {
+            boundary,
+            forward,
+            ..BenchConfig::default()
+        };
+        let cycle = dpm_bench::load_cycle("udds").unwrap();
+        let vehicle = dpm_bench::DpmHev::new(
+            dpm_bench::stage_demands(&cycle.time_s, &cycle.speed_mps).unwrap(),
+        );
+        let problem = dpm_bench::problem(&vehicle, &config).unwrap();
+        let [reference, fast] = both(&problem, &vehicle, &format!("dpm {boundary:?} {forward:?}"));
+        // The benchmark's cost is the fuel of the optimal trace.
+        assert!(relative(reference.cost, fast.cost) <= FUEL_RELATIVE);
+        let report = |kernel| {
+            dpm_bench::run(&BenchConfig {
+                kernel,
+                ..config.clone()
+            })
+            .unwrap()
+        };
+        let (r, f) = (report(Kernel::Reference), report(Kernel::Fast));
+        assert_eq!(r.kernel, Kernel::Reference);
+        assert!(r.isa.is_none() && f.isa.is_some());
+        assert!(relative(r.fuel_kg, f.fuel_kg) <= FUEL_RELATIVE);
+    }
+}
