@@ -60,6 +60,7 @@ impl<const NX: usize> CellGeometry<NX> {
     }
 
     /// Re-lays a per-state value field out as cells.
+    #[inline]
     pub fn fill(&self, values: &[f64], cells: &mut Vec<f64>) {
         cells.clear();
         cells.reserve(self.field_len());

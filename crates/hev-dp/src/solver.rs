@@ -1013,11 +1013,11 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
                         ctx.isa,
                         MinJob::<NX, NU, M, _, false> {
                             ctx: &ctx,
-                            x0: x0,
+                            x0,
                             rest: space.row_rest(row),
                             next_cost: &next_cost,
                             reach_box: (0.0, 0.0),
-                            scratch: scratch,
+                            scratch,
                         },
                     )?;
                     for i in 0..n0 {
@@ -1093,13 +1093,13 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
                         ctx.isa,
                         LevelJob {
                             ctx: &ctx,
-                            x0: x0,
+                            x0,
                             rest: space.row_rest(row),
-                            cost_cells: cost_cells,
+                            cost_cells,
                             cost_values: next_values,
                             level: &level,
-                            tolerances: tolerances,
-                            scratch: scratch,
+                            tolerances,
+                            scratch,
                         },
                     )?;
                     for i in 0..n0 {
@@ -1187,9 +1187,9 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
             MinJob::<NX, NU, M, _, true> {
                 ctx: &ctx,
                 x0: &self.grid_x0,
-                rest: rest,
+                rest,
                 next_cost: &next_cost,
-                reach_box: reach_box,
+                reach_box,
                 scratch: &mut scratch,
             },
         )?;
@@ -1204,9 +1204,9 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
                 MinJob::<NX, NU, M, _, true> {
                     ctx: &ctx,
                     x0: &[x],
-                    rest: rest,
+                    rest,
                     next_cost: &next_cost,
-                    reach_box: reach_box,
+                    reach_box,
                     scratch: &mut probe_scratch,
                 },
             )?;
@@ -1509,7 +1509,7 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
                         rest: *x,
                         next_cost: &next_cost,
                         reach_box: (0.0, 0.0),
-                        scratch: scratch,
+                        scratch,
                     },
                 )?;
             }
@@ -1523,7 +1523,7 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
                         rest: *x,
                         next_cost: &next_cost,
                         reach_box: (0.0, 0.0),
-                        scratch: scratch,
+                        scratch,
                     },
                 )?;
             }
@@ -1550,11 +1550,11 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
                         ctx: &ctx,
                         x0: &x[..1],
                         rest: *x,
-                        cost_cells: cost_cells,
+                        cost_cells,
                         cost_values: next_values,
                         level: &level,
-                        tolerances: tolerances,
-                        scratch: scratch,
+                        tolerances,
+                        scratch,
                     },
                 )?;
             }

@@ -83,7 +83,8 @@ use crate::grid::{Grid, StateSpace};
 use crate::input::InputSet;
 use crate::interp::{CellGeometry, Location, cell_value};
 use crate::model::{Model, Row, RowOut};
-use crate::problem::MAX_STATES;
+use crate::problem::{Kernel, MAX_STATES};
+use crate::simd::{self, Isa, Task};
 
 /// Tolerance on the sum of a transition row.
 pub const ROW_SUM_TOLERANCE: f64 = 1e-9;
@@ -265,6 +266,10 @@ pub struct StochasticOptions {
     pub outside: OutsideBox,
     /// Value of a state without a feasible input (finite, default [`DEFAULT_NO_INPUT_COST`]).
     pub no_input_cost: f64,
+    /// Kernel of the Bellman and policy sweeps (default [`Kernel::Fast`]: compiled for the CPU's
+    /// vector unit, the same arithmetic).
+    #[serde(default)]
+    pub kernel: Kernel,
 }
 
 impl Default for StochasticOptions {
@@ -276,6 +281,7 @@ impl Default for StochasticOptions {
             max_evaluation_sweeps: 100_000,
             outside: OutsideBox::Infeasible,
             no_input_cost: DEFAULT_NO_INPUT_COST,
+            kernel: Kernel::Fast,
         }
     }
 }
@@ -340,6 +346,12 @@ impl<const NX: usize, const NU: usize> StochasticProblemBuilder<NX, NU> {
         self.options.outside = outside;
         self
     }
+    /// Kernel of the sweeps.
+    pub fn kernel(mut self, kernel: Kernel) -> Self {
+        self.options.kernel = kernel;
+        self
+    }
+
     /// All options at once.
     pub fn options(mut self, options: StochasticOptions) -> Self {
         self.options = options;
@@ -666,6 +678,58 @@ impl<const NX: usize, const NU: usize> StochasticSolution<NX, NU> {
     }
 }
 
+/// One exogenous state's Bellman sweep as a [`Task`] (compiled for the fast kernel's ISA).
+struct BellmanSweep<'t, 'a, 's, const NX: usize, const NU: usize> {
+    table: &'t Tabulated<'a, NX, NU>,
+    z: usize,
+    j: &'t [f64],
+    out_z: &'s mut [f64],
+    choice_z: &'s mut [u32],
+    keep_margin: f64,
+    scratch: &'s mut Scratch,
+}
+
+impl<const NX: usize, const NU: usize> Task for BellmanSweep<'_, '_, '_, NX, NU> {
+    type Output = SweepStats;
+    #[inline(always)]
+    fn run(self) -> SweepStats {
+        self.table.bellman_z(
+            self.z,
+            self.j,
+            self.out_z,
+            self.choice_z,
+            self.keep_margin,
+            self.scratch,
+        )
+    }
+}
+
+/// One exogenous state's policy sweep as a [`Task`].
+struct PolicySweep<'t, 'a, 's, const NX: usize, const NU: usize> {
+    table: &'t Tabulated<'a, NX, NU>,
+    z: usize,
+    j: &'t [f64],
+    out_z: &'s mut [f64],
+    choice: &'t [u32],
+    c: f64,
+    scratch: &'s mut Scratch,
+}
+
+impl<const NX: usize, const NU: usize> Task for PolicySweep<'_, '_, '_, NX, NU> {
+    type Output = SweepStats;
+    #[inline(always)]
+    fn run(self) -> SweepStats {
+        self.table.apply_policy_z(
+            self.z,
+            self.j,
+            self.out_z,
+            self.choice,
+            self.c,
+            self.scratch,
+        )
+    }
+}
+
 /// Scratch of one worker: the expectation `W_z` per grid state and its cell layout.
 struct Scratch {
     w: Vec<f64>,
@@ -732,7 +796,7 @@ impl<const NX: usize, const NU: usize> Tabulated<'_, NX, NU> {
     }
 
     /// `W_z` of `j` for exogenous state `z` in `scratch.w`, and its cell layout.
-    #[inline]
+    #[inline(always)]
     fn expectation(&self, z: usize, j: &[f64], scratch: &mut Scratch) {
         let n = self.nx();
         let w = &mut scratch.w;
@@ -765,53 +829,25 @@ impl<const NX: usize, const NU: usize> Tabulated<'_, NX, NU> {
         keep_margin: f64,
     ) -> SweepStats {
         let n = self.nx();
-        let gamma = self.problem.options.discount;
-        let no_input = self.problem.options.no_input_cost;
         out.par_chunks_mut(n)
             .zip(choice.par_chunks_mut(n))
             .enumerate()
             .map_init(
                 || self.scratch(),
                 |scratch, (z, (out_z, choice_z))| {
-                    self.expectation(z, j, scratch);
-                    let cells = &scratch.cells;
-                    let mut st = SweepStats::EMPTY;
-                    for x in 0..n {
-                        let s = z * n + x;
-                        let (a, b) = (self.start[s], self.start[s + 1]);
-                        let mut best = f64::INFINITY;
-                        let mut arg = NO_INPUT;
-                        for e in a..b {
-                            let q = self.cost[e] + gamma * cell_value(cells, &self.location[e]);
-                            if q < best {
-                                best = q;
-                                arg = e as u32;
-                            }
-                        }
-                        let old = choice_z[x];
-                        if old != NO_INPUT && arg != NO_INPUT && old != arg {
-                            let e = old as usize;
-                            let q_old = self.cost[e] + gamma * cell_value(cells, &self.location[e]);
-                            if q_old <= best + keep_margin {
-                                best = q_old;
-                                arg = old;
-                            }
-                        }
-                        if arg != old {
-                            st.changed += 1;
-                        }
-                        choice_z[x] = arg;
-                        // A state without an input is absorbing at the cost that makes its
-                        // value `no_input`, so every row of the operator stays stochastic.
-                        let v = if arg == NO_INPUT {
-                            (1.0 - gamma) * no_input + gamma * j[s]
-                        } else {
-                            best
-                        };
-                        st.add(v - j[s]);
-                        out_z[x] = v;
+                    let sweep = BellmanSweep {
+                        table: self,
+                        z,
+                        j,
+                        out_z,
+                        choice_z,
+                        keep_margin,
+                        scratch,
+                    };
+                    match self.isa() {
+                        Some(isa) => simd::run(isa, sweep),
+                        None => sweep.run(),
                     }
-                    st
                 },
             )
             .reduce(|| SweepStats::EMPTY, SweepStats::merge)
@@ -822,32 +858,121 @@ impl<const NX: usize, const NU: usize> Tabulated<'_, NX, NU> {
     /// `out - j`.
     fn apply_policy(&self, j: &[f64], out: &mut [f64], choice: &[u32], c: f64) -> SweepStats {
         let n = self.nx();
-        let gamma = self.problem.options.discount;
-        let no_input = self.problem.options.no_input_cost;
         out.par_chunks_mut(n)
             .enumerate()
             .map_init(
                 || self.scratch(),
                 |scratch, (z, out_z)| {
-                    self.expectation(z, j, scratch);
-                    let cells = &scratch.cells;
-                    let mut st = SweepStats::EMPTY;
-                    for (x, slot) in out_z.iter_mut().enumerate() {
-                        let s = z * n + x;
-                        let v = match choice[s] {
-                            NO_INPUT => c * (1.0 - gamma) * no_input + gamma * j[s],
-                            e => {
-                                let e = e as usize;
-                                c * self.cost[e] + gamma * cell_value(cells, &self.location[e])
-                            }
-                        };
-                        st.add(v - j[s]);
-                        *slot = v;
+                    let sweep = PolicySweep {
+                        table: self,
+                        z,
+                        j,
+                        out_z,
+                        choice,
+                        c,
+                        scratch,
+                    };
+                    match self.isa() {
+                        Some(isa) => simd::run(isa, sweep),
+                        None => sweep.run(),
                     }
-                    st
                 },
             )
             .reduce(|| SweepStats::EMPTY, SweepStats::merge)
+    }
+
+    /// The Bellman sweep of exogenous state `z` (see [`Tabulated::bellman`]).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn bellman_z(
+        &self,
+        z: usize,
+        j: &[f64],
+        out_z: &mut [f64],
+        choice_z: &mut [u32],
+        keep_margin: f64,
+        scratch: &mut Scratch,
+    ) -> SweepStats {
+        let n = self.nx();
+        let gamma = self.problem.options.discount;
+        let no_input = self.problem.options.no_input_cost;
+        self.expectation(z, j, scratch);
+        let cells = &scratch.cells;
+        let mut st = SweepStats::EMPTY;
+        for x in 0..n {
+            let s = z * n + x;
+            let (a, b) = (self.start[s], self.start[s + 1]);
+            let mut best = f64::INFINITY;
+            let mut arg = NO_INPUT;
+            for e in a..b {
+                let q = self.cost[e] + gamma * cell_value(cells, &self.location[e]);
+                if q < best {
+                    best = q;
+                    arg = e as u32;
+                }
+            }
+            let old = choice_z[x];
+            if old != NO_INPUT && arg != NO_INPUT && old != arg {
+                let e = old as usize;
+                let q_old = self.cost[e] + gamma * cell_value(cells, &self.location[e]);
+                if q_old <= best + keep_margin {
+                    best = q_old;
+                    arg = old;
+                }
+            }
+            if arg != old {
+                st.changed += 1;
+            }
+            choice_z[x] = arg;
+            // A state without an input is absorbing at the cost that makes its
+            // value `no_input`, so every row of the operator stays stochastic.
+            let v = if arg == NO_INPUT {
+                (1.0 - gamma) * no_input + gamma * j[s]
+            } else {
+                best
+            };
+            st.add(v - j[s]);
+            out_z[x] = v;
+        }
+        st
+    }
+
+    /// The policy sweep of exogenous state `z` (see [`Tabulated::apply_policy`]).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn apply_policy_z(
+        &self,
+        z: usize,
+        j: &[f64],
+        out_z: &mut [f64],
+        choice: &[u32],
+        c: f64,
+        scratch: &mut Scratch,
+    ) -> SweepStats {
+        let n = self.nx();
+        let gamma = self.problem.options.discount;
+        let no_input = self.problem.options.no_input_cost;
+        self.expectation(z, j, scratch);
+        let cells = &scratch.cells;
+        let mut st = SweepStats::EMPTY;
+        for (x, slot) in out_z.iter_mut().enumerate() {
+            let s = z * n + x;
+            let v = match choice[s] {
+                NO_INPUT => c * (1.0 - gamma) * no_input + gamma * j[s],
+                e => {
+                    let e = e as usize;
+                    c * self.cost[e] + gamma * cell_value(cells, &self.location[e])
+                }
+            };
+            st.add(v - j[s]);
+            *slot = v;
+        }
+        st
+    }
+
+    /// The fast kernel's instruction set, `None` for the reference kernel.
+    fn isa(&self) -> Option<Isa> {
+        (self.problem.options.kernel == Kernel::Fast).then(Isa::detect)
     }
 
     /// Error bound of the MacQueen-Porteus correction for a sweep's statistics.

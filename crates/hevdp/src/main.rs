@@ -125,6 +125,9 @@ struct SdpArgs {
     /// Bound on the value error at convergence, g.
     #[arg(long, default_value_t = sdp::defaults::TOLERANCE)]
     tolerance: f64,
+    /// Kernel of the Bellman and policy sweeps.
+    #[arg(long, value_enum, default_value_t = KernelArg::Fast)]
+    kernel: KernelArg,
     /// Skip the value-iteration and modified-policy-iteration solves reported for comparison.
     #[arg(long)]
     no_comparison: bool,
@@ -491,6 +494,7 @@ fn sdp(args: &SdpArgs) -> anyhow::Result<()> {
             cfg.tsr_points = args.tsr_points;
             cfg.markov.smoothing = args.smoothing;
             cfg.tolerance = args.tolerance;
+            cfg.kernel = args.kernel.into();
             let data = sdp::build(cfg)?;
             let result = sdp::solve(data, !args.no_comparison)?;
             let set = sdp::policy_tables(&result)?;

@@ -139,6 +139,8 @@ pub struct SdpConfig {
     pub markov: MarkovOptions,
     /// Value error bound at convergence, g.
     pub tolerance: f64,
+    /// Kernel of the Bellman and policy sweeps.
+    pub kernel: Kernel,
 }
 
 impl SdpConfig {
@@ -158,6 +160,7 @@ impl SdpConfig {
             penalty: defaults::PENALTY,
             markov: MarkovOptions::default(),
             tolerance: defaults::TOLERANCE,
+            kernel: Kernel::Fast,
         }
     }
 }
@@ -618,6 +621,7 @@ pub fn solve(data: SdpData, compare: bool) -> anyhow::Result<SdpResult> {
         .discount(c.discount)
         .tolerance(c.tolerance)
         .outside(OutsideBox::Clamp)
+        .kernel(c.kernel)
         .build()?;
     let model = SdpModel {
         em: EmModel {

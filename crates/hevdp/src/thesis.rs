@@ -435,13 +435,21 @@ pub struct SocGridBattery {
     pub r_discharge_ohm: Vec<f64>,
     /// Charge resistance, ohm.
     pub r_charge_ohm: Vec<f64>,
+    /// `1 / (2 r)` for discharge and for charge, 1/ohm (the inner loop multiplies by them).
+    pub half_conductance_s: [Vec<f64>; 2],
 }
 
 impl SocGridBattery {
     /// Precomputes on `soc` (pack at 25 degC, as the simplified model).
     pub fn new(veh: &Vehicle, soc: Vec<f64>) -> Self {
         let t = battery::RESISTANCE_REFERENCE_K;
+        let half = |charging: bool| {
+            soc.iter()
+                .map(|&s| 0.5 / battery::resistance_ohm(veh, s, charging, t))
+                .collect()
+        };
         Self {
+            half_conductance_s: [half(false), half(true)],
             voc_v: soc
                 .iter()
                 .map(|&s| battery::open_circuit_voltage_v(veh, s))
@@ -494,29 +502,33 @@ impl Model<2, 2> for ConcurrentModel<'_> {
         let g = &self.soc_grid;
         // Rows of the backward pass are the SOC grid: use the precomputed battery values.
         if row.x0.len() == g.soc.len() && row.x0.first() == g.soc.first() {
-            let r = if charging {
-                &g.r_charge_ohm
+            let (r, half_g) = if charging {
+                (&g.r_charge_ohm, &g.half_conductance_s[1])
             } else {
-                &g.r_discharge_ohm
+                (&g.r_discharge_ohm, &g.half_conductance_s[0])
             };
             let i_max_motor = veh.params.motor.max_current_a;
+            let soc_per_coulomb = dt / q;
             let rows = g
                 .voc_v
                 .iter()
-                .zip(r)
+                .zip(r.iter().zip(half_g))
                 .zip(&g.soc)
                 .zip(out.next[0].iter_mut())
                 .zip(out.cost.iter_mut());
-            for ((((&voc, &r), &soc), next), cost_out) in rows {
+            for ((((&voc, (&r, &half_g)), &soc), next), cost_out) in rows {
                 let disc = voc * voc - 4.0 * r * p_batt;
-                let current = 2.0 * p_batt / (voc + disc.max(0.0).sqrt());
+                // The root (voc - sqrt(disc)) / 2r of the battery equation: the same current as
+                // 2 p / (voc + sqrt(disc)) without a division per state (cancellation at small
+                // power costs ~1e-13 A, far below the grid's resolution).
+                let current = (voc - disc.max(0.0).sqrt()) * half_g;
                 let v_out = voc - current * r;
-                let ok = disc >= 0.0
-                    && current <= b.discharge_current_max_a
-                    && -current <= b.charge_current_max_a
-                    && p_motor.abs() <= i_max_motor * v_out;
+                let ok = (disc >= 0.0)
+                    & (current <= b.discharge_current_max_a)
+                    & (-current <= b.charge_current_max_a)
+                    & (p_motor.abs() <= i_max_motor * v_out);
                 let eff = if charging { current * eta } else { current };
-                *next = soc - eff * dt / q;
+                *next = soc - eff * soc_per_coulomb;
                 *cost_out = if ok { cost } else { f64::INFINITY };
             }
         } else {
