@@ -60,6 +60,7 @@ impl<const NX: usize> CellGeometry<NX> {
     }
 
     /// Re-lays a per-state value field out as cells.
+    #[inline]
     pub fn fill(&self, values: &[f64], cells: &mut Vec<f64>) {
         cells.clear();
         cells.reserve(self.field_len());
@@ -329,6 +330,7 @@ impl<'a> LineCost<'a> {
 
     /// Linear interpolation between the line points and the nearest inner grid values of any
     /// per-state field that has values at the line points (cost-to-go, or an input map).
+    #[inline(always)]
     pub fn interpolate_field(
         &self,
         field: &[f64],
@@ -380,6 +382,7 @@ impl<'a> LineCost<'a> {
     }
 
     /// Whether `y` lies between the lines (up to the tolerance).
+    #[inline(always)]
     pub fn inside(&self, y: f64) -> bool {
         y >= self.lower.x - self.tolerance && y <= self.upper.x + self.tolerance
     }

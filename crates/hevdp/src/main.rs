@@ -8,7 +8,7 @@ use std::path::PathBuf;
 
 use anyhow::Context as _;
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use hev_dp::{BoundaryMethod, ForwardMode};
+use hev_dp::{BoundaryMethod, ForwardMode, Kernel};
 use hevdp::dpm_bench;
 use hevdp::problems::{self, GridSizes, SolveConfig};
 use hevdp::sdp;
@@ -38,6 +38,38 @@ enum Command {
     /// Stochastic DP (thesis 5.2.2): a time-invariant TSR policy from a Markov model of the
     /// driver trained on cycles; optionally evaluated against the deterministic DP on others.
     Sdp(SdpArgs),
+    /// Measure the ceiling of the DP kernel's inner loop on this machine (level-set update and a
+    /// square-root-and-division model loop, L1-resident) for each instruction set; one JSON line.
+    BenchKernel(BenchKernelArgs),
+}
+
+#[derive(Args)]
+struct BenchKernelArgs {
+    /// Rows of 231 inputs x 61 states per timed run.
+    #[arg(long, default_value_t = 4000)]
+    rows: usize,
+}
+
+fn bench_kernel(args: &BenchKernelArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(args.rows > 0, "--rows must be positive");
+    let detected = hev_dp::Isa::detect();
+    let isas: Vec<hev_dp::Isa> = [hev_dp::Isa::Avx512, hev_dp::Isa::Avx2, hev_dp::Isa::Scalar]
+        .into_iter()
+        .filter(|&isa| match detected {
+            hev_dp::Isa::Avx512 => true,
+            hev_dp::Isa::Avx2 => isa != hev_dp::Isa::Avx512,
+            hev_dp::Isa::Scalar => isa == hev_dp::Isa::Scalar,
+        })
+        .collect();
+    let rooflines: Vec<_> = isas
+        .iter()
+        .map(|&isa| hev_dp::roofline::measure(isa, args.rows))
+        .collect();
+    println!(
+        "{}",
+        serde_json::json!({"detected": detected, "rooflines": rooflines})
+    );
+    Ok(())
 }
 
 #[derive(Args)]
@@ -93,6 +125,9 @@ struct SdpArgs {
     /// Bound on the value error at convergence, g.
     #[arg(long, default_value_t = sdp::defaults::TOLERANCE)]
     tolerance: f64,
+    /// Kernel of the Bellman and policy sweeps.
+    #[arg(long, value_enum, default_value_t = KernelArg::Fast)]
+    kernel: KernelArg,
     /// Skip the value-iteration and modified-policy-iteration solves reported for comparison.
     #[arg(long)]
     no_comparison: bool,
@@ -183,6 +218,9 @@ struct ModelArgs {
     /// Boundary method (default: line for one state, level set for two).
     #[arg(long, value_enum)]
     boundary: Option<BoundaryArg>,
+    /// DP kernel: the vectorised one, or the original scalar reference.
+    #[arg(long, value_enum, default_value_t = KernelArg::Fast)]
+    kernel: KernelArg,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
@@ -239,6 +277,23 @@ impl From<BoundaryArg> for BoundaryMethod {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
+enum KernelArg {
+    /// Vectorised (AVX-512 / AVX2 / baseline, detected at run time).
+    Fast,
+    /// The original scalar f64 kernel.
+    Reference,
+}
+
+impl From<KernelArg> for Kernel {
+    fn from(arg: KernelArg) -> Self {
+        match arg {
+            KernelArg::Fast => Kernel::Fast,
+            KernelArg::Reference => Kernel::Reference,
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
 enum ForwardArg {
     /// Re-evaluate all inputs at the actual state.
     Reevaluate,
@@ -273,6 +328,9 @@ struct BenchDpmArgs {
     /// Forward pass (default: interpolate the input map, as dpm does).
     #[arg(long, value_enum, default_value_t = ForwardArg::Map)]
     forward: ForwardArg,
+    /// DP kernel.
+    #[arg(long, value_enum, default_value_t = KernelArg::Fast)]
+    kernel: KernelArg,
     /// Print the JSON object on one line (default: pretty-printed).
     #[arg(long)]
     json: bool,
@@ -289,6 +347,7 @@ fn bench_dpm(args: &BenchDpmArgs) -> anyhow::Result<()> {
         boundary: args.boundary.into(),
         forward: args.forward.into(),
         progress: !args.quiet,
+        kernel: args.kernel.into(),
     };
     let report = dpm_bench::run(&config)?;
     let text = if args.json {
@@ -348,6 +407,7 @@ fn model_config(
         },
         boundary: case.boundary.map(Into::into),
         progress: !case.quiet,
+        kernel: case.kernel.into(),
     })
 }
 
@@ -562,6 +622,7 @@ fn sdp(args: &SdpArgs) -> anyhow::Result<()> {
             cfg.tsr_points = args.tsr_points;
             cfg.markov.smoothing = args.smoothing;
             cfg.tolerance = args.tolerance;
+            cfg.kernel = args.kernel.into();
             let data = sdp::build(cfg)?;
             let result = sdp::solve(data, !args.no_comparison)?;
             let set = sdp::policy_tables(&result)?;
@@ -638,6 +699,7 @@ fn main() -> ExitCode {
         Command::Compare(args) => compare(args),
         Command::Tables(args) => tables(args),
         Command::Sdp(args) => sdp(args),
+        Command::BenchKernel(args) => bench_kernel(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

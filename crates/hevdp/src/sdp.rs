@@ -31,7 +31,7 @@ use hev_dp::stochastic::{
     Algorithm, Evaluation, MarkovChain, NO_INPUT, OutsideBox, StochasticProblem,
     StochasticSolution, StochasticStats,
 };
-use hev_dp::{Grid, InputRef, InputSet, Model, Row, RowOut};
+use hev_dp::{Grid, InputRef, InputSet, Kernel, Model, Row, RowOut};
 use hev_physics::Vehicle;
 use hev_physics::battery;
 use hev_physics::chassis;
@@ -139,6 +139,8 @@ pub struct SdpConfig {
     pub markov: MarkovOptions,
     /// Value error bound at convergence, g.
     pub tolerance: f64,
+    /// Kernel of the Bellman and policy sweeps.
+    pub kernel: Kernel,
 }
 
 impl SdpConfig {
@@ -158,6 +160,7 @@ impl SdpConfig {
             penalty: defaults::PENALTY,
             markov: MarkovOptions::default(),
             tolerance: defaults::TOLERANCE,
+            kernel: Kernel::Fast,
         }
     }
 }
@@ -486,6 +489,8 @@ pub struct SdpModel<'a> {
 impl Model<1, 1> for SdpModel<'_> {
     type Stage = ();
     fn prepare(&self, _z: usize, _inputs: &InputSet<1>) {}
+    // Inlined into the solver's fast kernel, compiled with it for the CPU's vector unit.
+    #[inline(always)]
     fn eval_row(
         &self,
         _: &(),
@@ -616,6 +621,7 @@ pub fn solve(data: SdpData, compare: bool) -> anyhow::Result<SdpResult> {
         .discount(c.discount)
         .tolerance(c.tolerance)
         .outside(OutsideBox::Clamp)
+        .kernel(c.kernel)
         .build()?;
     let model = SdpModel {
         em: EmModel {
@@ -930,6 +936,7 @@ pub fn dp_bound(veh: &Vehicle, cycle: &Cycle, mu: f64, k_kg_per_j: f64) -> anyho
         grid: GridSizes::default(),
         boundary: None,
         progress: false,
+        kernel: Kernel::default(),
     })?;
     let s = &r.summary;
     let d_energy =

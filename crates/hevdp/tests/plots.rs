@@ -130,7 +130,8 @@ fn synthetic_trace(problem: &str) -> Vec<TraceRow> {
                 },
                 rrsr: 0.5 - 0.01 * accel.max(0.0) * tsf,
                 slip: (slip_front.abs() + slip_rear.abs()) / 2.0,
-                slip_front,
+rrsr_slip: (slip_rear - slip_front).abs(),
+                                slip_front,
                 slip_rear,
                 tsr,
                 tsf,
@@ -169,12 +170,14 @@ fn summary(problem: &str, trace: &[TraceRow]) -> Summary {
         fuel_g,
         fuel_l_per_100km: 5.0,
         mean_slip_pct: 0.3,
+        mean_rrsr_slip_pct: 0.03,
         soc_start: 0.5,
         soc_end: 0.5,
         rrsr_end: Some(0.5),
         distance_km: 2.0,
         solve_s: 0.1,
         evaluations: 1,
+        kernel: "fast".to_string(),
     }
 }
 
