@@ -113,7 +113,7 @@ PLANT_TO_CONTROLLER: tuple[str, ...] = (
 SAMPLED_PLANT_OUTPUTS: tuple[str, ...] = ("reference_speed", "rrsr")
 #: Controller Real outputs: the first three drive the plant inputs of the same names.
 CONTROLLER_REAL_OUTPUTS: tuple[str, ...] = (
-    "tsr", "tsf", "torque_reduction", "soc_desired", "slip_desired",
+    "tsr", "tsf", "torque_reduction", "soc_desired", "slip_desired", "tsf_desired",
 )
 #: Controller outputs that are plant inputs (Real, then Boolean).
 CONTROLLER_TO_PLANT_REAL: tuple[str, ...] = ("tsr", "tsf", "torque_reduction")

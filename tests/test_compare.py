@@ -85,17 +85,17 @@ def test_bad_input_exits_2(compare, system_fmus, tmp_path, capsys, argv, fragmen
 
 
 def test_compare_runs_the_strategies_the_controller_declares(compare, cosim, tmp_path):
-    """compare.py runs the strategy codes 0 up to the controller's declared `strategy` max: the
-    current controller's, and all six names once a controller declares 5 (concurrent_sdp)."""
+    """compare.py runs the strategy codes 0 up to the controller's declared `strategy` max: all
+    six names for the current controller, the first five for one that declares 4."""
     from conftest import ROOT
 
     xml = (ROOT / "modelDescription" / "HevController.xml").read_text()
     declared = compare.runnable_strategies(ROOT / "modelDescription" / "HevController.xml")
-    assert declared[:5] == tuple(STRATEGIES) and declared == cosim.STRATEGIES[:len(declared)]
+    assert declared == tuple(STRATEGIES) == cosim.STRATEGIES
+    assert declared[5] == "concurrent_sdp"
     start = xml.index('name="strategy"')
     head, tail = xml[:start], xml[start:]
     top = tail[:tail.index("/>")]
-    newer = tmp_path / "modelDescription.xml"
-    newer.write_text(head + tail.replace(top, top.replace(f'max="{len(declared) - 1}"', 'max="5"'), 1))
-    assert compare.runnable_strategies(newer) == cosim.STRATEGIES
-    assert compare.runnable_strategies(newer)[5] == "concurrent_sdp"
+    older = tmp_path / "modelDescription.xml"
+    older.write_text(head + tail.replace(top, top.replace('max="5"', 'max="4"'), 1))
+    assert compare.runnable_strategies(older) == cosim.STRATEGIES[:5]

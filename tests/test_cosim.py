@@ -88,7 +88,7 @@ def test_short_run_is_physical(short_runs, cosim, strategy):
 
 @pytest.mark.parametrize("strategy", STRATEGIES)
 def test_result_csv_has_time_every_plant_output_and_controller_output(short_runs, strategy,
-                                                                      system_fmus):
+                                                                      system_fmus, cosim):
     from fmpy import read_model_description
 
     _, out = short_runs[strategy]
@@ -97,8 +97,10 @@ def test_result_csv_has_time_every_plant_output_and_controller_output(short_runs
     header, body = rows[0], rows[1:]
     plant, controller = (read_model_description(str(p)) for p in system_fmus)
     plant_outputs = [v.name for v in plant.modelVariables if v.causality == "output"]
+    # The rules' cumulative times are in summary.json's rule_active_s, not in result.csv.
     controller_outputs = [v.name if v.name not in plant_outputs else f"controller_{v.name}"
-                          for v in controller.modelVariables if v.causality == "output"]
+                          for v in controller.modelVariables if v.causality == "output"
+                          and not v.name.startswith(cosim.RULE_ACTIVE_PREFIX)]
     assert header == ["time"] + plant_outputs + controller_outputs
     assert {"tsr", "tsf", "regen_enable", "torque_reduction", "soc_desired", "slip_desired",
             "controller_mode", "em_mode", "mode", "mean_slip", "fuel_consumption"} <= set(header)

@@ -67,7 +67,7 @@ def _thread_case(key, directory, i):
     if key == "plant":
         parameters = {"soc_init": 0.45 + 0.02 * i}
     else:
-        parameters = {"strategy": i % 5, "static_tsf": 0.55 + 0.01 * i}
+        parameters = {"strategy": i % 6, "static_tsf": 0.55 + 0.01 * i}
     return Sim(directory, key, parameters=parameters)
 
 

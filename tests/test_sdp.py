@@ -27,7 +27,7 @@ def test_archive_holds_the_policy_and_the_description_declares_it(controller_fmu
     assert [a["name"] for a in table["axes"]] == ["wheel_power_demand", "soc", "vehicle_speed"]
     md = read_model_description(str(controller_fmu))
     v = {x.name: x for x in md.modelVariables}
-    assert v["strategy"].max == "4" and v["strategy"].min == "0"
+    assert v["strategy"].max == "5" and v["strategy"].min == "0"
     assert v["sdp_policy_file"].start == "sdp_policy.json"
     assert v["sdp_policy_file"].causality == "parameter"
     assert v["sdp_policy_provenance"].causality == "calculatedParameter"

@@ -44,7 +44,7 @@ from conftest import ROOT
 HORIZON_S = 60.0
 STEP_S = 0.01
 PLANT_TO_CONTROLLER = ("torque_demand", "soc", "vehicle_speed", "wheel_speed_front",
-                       "wheel_speed_rear", "slip_front", "slip_rear")
+                       "wheel_speed_rear", "slip_front", "slip_rear", "rrsr")
 CONTROLLER_TO_PLANT = ("tsr", "tsf", "regen_enable", "torque_reduction")
 
 

@@ -5,8 +5,8 @@ use hev_control::ControllerParams;
 
 #[test]
 fn the_defaults_are_the_frozen_tuning() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../data/controller/tuned.json");
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/controller/tuned.json");
     let text = std::fs::read_to_string(&path)
         .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
     let tuned: serde_json::Map<String, serde_json::Value> = serde_json::from_str(&text).unwrap();

@@ -35,12 +35,13 @@ pub const PLANT_TO_CONTROLLER: [&str; 8] = [
 pub const SAMPLED_PLANT_OUTPUTS: [&str; 2] = ["reference_speed", "rrsr"];
 
 /// Controller Real outputs: the first three drive the plant inputs of the same names.
-pub const CONTROLLER_REAL_OUTPUTS: [&str; 5] = [
+pub const CONTROLLER_REAL_OUTPUTS: [&str; 6] = [
     "tsr",
     "tsf",
     "torque_reduction",
     "soc_desired",
     "slip_desired",
+    "tsf_desired",
 ];
 
 /// Controller outputs that are plant inputs (Real, then Boolean).
