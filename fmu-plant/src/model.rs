@@ -13,6 +13,7 @@ use hev_physics::plant::{PlantInit, PlantOutputs, PlantState};
 use hev_physics::run::{PlantRun, RunSummary, SplitCommand};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
+use crate::clock::TickClock;
 use crate::setup::{self, Overrides};
 use crate::variables::vr::{boolean, integer, real, string};
 use crate::variables::{INFO, LOG_PLANT, TSF_START};
@@ -214,6 +215,8 @@ pub struct HevPlant {
     stage: Stage,
     /// Experiment start time: the drive cycle's t = 0.
     start_time_s: f64,
+    /// Time since the cycle's start in internal steps (see [`TickClock`]).
+    clock: TickClock,
     /// The run; `None` before initialization or while the parameters are not usable.
     sim: Option<Sim>,
 }
@@ -344,17 +347,28 @@ impl FmuModel for HevPlant {
             },
             stage: Stage::Instantiated,
             start_time_s: 0.0,
+            clock: TickClock::at_start(),
             sim: None,
         })
     }
 
     fn setup_experiment(
         &mut self,
-        _ctx: &Context<'_>,
+        ctx: &Context<'_>,
         start_time: f64,
         _stop_time: Option<f64>,
         _tolerance: Option<f64>,
     ) -> Result<(), FmuError> {
+        // Honoured as where the cycle starts on the importer's time axis (docs/fmu-interface.md).
+        if start_time != 0.0 {
+            ctx.log(
+                LOG_PLANT,
+                &format!(
+                    "startTime = {start_time} s: the drive cycle's t = 0 is at simulation time \
+                     {start_time} s (the cycle is not entered part-way)"
+                ),
+            );
+        }
         self.start_time_s = start_time;
         Ok(())
     }
@@ -388,6 +402,7 @@ impl FmuModel for HevPlant {
             ),
         );
         self.sim = Some(sim);
+        self.clock = TickClock::at_start();
         self.stage = Stage::Running;
         Ok(())
     }
@@ -398,8 +413,10 @@ impl FmuModel for HevPlant {
             .as_mut()
             .ok_or_else(|| FmuError::error("the plant was not initialized"))?;
         let run = &mut sim.run;
-        // Plant time follows the master's clock exactly (no drift from summed steps).
-        let t_plant = t - self.start_time_s;
+        // On the tick grid whatever way the importer adds up its time (see `TickClock`).
+        let t_plant = self
+            .clock
+            .step_start_s(t - self.start_time_s, run.max_step_s);
         let end = run.cycle.duration_s();
         let within_cycle = t_plant + h <= end || times_match(t_plant + h, end);
         // The host waits for the step: refuse one whose simulated span (up to the end of the
@@ -421,6 +438,7 @@ impl FmuModel for HevPlant {
         run.state.time_s = t_plant;
         if within_cycle {
             run.advance(h, &self.inputs);
+            self.clock.advance(h, run.max_step_s);
             return Ok(StepOutcome::Complete);
         }
         // The step reaches past the end of the drive cycle: drive to its end and ask to stop.
@@ -536,6 +554,7 @@ mod tests {
             },
             stage: Stage::Running,
             start_time_s: 0.0,
+            clock: TickClock::at_start(),
             sim: Some(Sim {
                 run: PlantRun::new(veh, cycle, 0.9, init),
             }),

@@ -1,0 +1,62 @@
+"""HevPlant's time axis (docs/fmu-interface.md, "Time"): the plant counts internal steps, so an
+importer that sums its communication points (`t += h`, fmpy's SSP master, the FMU Compliance
+Checker) and one that multiplies them (`t = i * h`, fmpy's simulate_fmu, libcosim, fmi-sim) get
+the same run; a step that ends a rounding error past the cycle's end completes and holds the last
+sample; a non-zero startTime moves the cycle's start and says so in the log."""
+import pytest
+
+from test_plant_fmu_calls import FMI2_DISCARD, Plant, expect_status
+
+STEP_S = 0.01
+FTP75_S = 1874.0
+
+
+def ftp75_fuel_kg(plant_dir, summed: bool) -> tuple[float, float]:
+    """(fuel mass, distance) after FTP-75 at STEP_S with default inputs, the communication
+    point summed or multiplied."""
+    plant = Plant(plant_dir, name="summed" if summed else "multiplied").instantiate()
+    plant.initialize()
+    steps = round(FTP75_S / STEP_S)
+    t = 0.0
+    for i in range(steps):
+        plant.fmu.doStep(t if summed else i * STEP_S, STEP_S)
+        t += STEP_S
+    assert summed is False or t != FTP75_S, "the sum drifts from i*h, which is the point"
+    fuel, distance = plant.real("fuel_mass"), plant.real("distance")
+    plant.fmu.terminate()
+    plant.free()
+    return fuel, distance
+
+
+def test_summed_and_multiplied_time_give_the_same_ftp75_fuel(plant_dir):
+    fuel_multiplied, distance_multiplied = ftp75_fuel_kg(plant_dir, summed=False)
+    fuel_summed, distance_summed = ftp75_fuel_kg(plant_dir, summed=True)
+    assert fuel_multiplied > 0.5, "the engine ran"
+    assert fuel_summed == pytest.approx(fuel_multiplied, rel=1e-12, abs=0)
+    assert distance_summed == pytest.approx(distance_multiplied, rel=1e-12, abs=0)
+
+
+def test_a_step_ending_a_rounding_error_past_the_cycle_end_completes(plant_dir):
+    plant = Plant(plant_dir).instantiate()
+    plant.initialize(strings={"cycle": "udds"})
+    end = plant.real("cycle_duration")
+    plant.fmu.doStep(0.0, end - 1.0)
+    # 1e-9 relative past the end: accepted, the reference held at the cycle's last sample
+    plant.fmu.doStep(end - 1.0, 1.0 + 1e-9 * end)
+    assert plant.real("reference_speed") == 0.0
+    assert not plant.logged(FMI2_DISCARD)
+    # a real step past the end still stops at the end
+    expect_status(FMI2_DISCARD, plant.fmu.doStep, end + 1e-9 * end, 1.0)
+    plant.fmu.terminate()
+    plant.free()
+
+
+def test_a_non_zero_start_time_is_logged_as_the_cycle_start(plant_dir):
+    plant = Plant(plant_dir).instantiate()
+    plant.fmu.setupExperiment(startTime=100.0)
+    plant.fmu.enterInitializationMode()
+    plant.fmu.exitInitializationMode()
+    assert plant.logged(0, "startTime = 100 s", "drive cycle's t = 0 is at simulation time 100 s")
+    plant.fmu.doStep(100.0, 1.0)
+    plant.fmu.terminate()
+    plant.free()
