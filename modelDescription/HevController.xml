@@ -1,9 +1,10 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="HevController" guid="684a752a-bcb9-8f01-a025-c3f9ddf2424f" description="Supervisory controller of a parallel hybrid vehicle: baseline, energy management, stability control and their concurrent design (DP-derived rules)" version="0.1.0" generationTool="fmi2-export 0.1.0 (Rust)" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="HevController" guid="ab3c0f09-b90d-897c-9b2f-0cb9d8ccd726" description="Supervisory controller of a parallel hybrid vehicle: baseline, energy management, stability control and their concurrent design (DP-derived rules)" version="0.1.0" license="Apache-2.0" generationTool="fmi2-export 0.1.0 (Rust)" generationDateAndTime="2026-12-18T00:00:00Z" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="HevController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
       <BaseUnit/>
+      <DisplayUnit name="%" factor="100.0"/>
     </Unit>
     <Unit name="s">
       <BaseUnit s="1"/>
@@ -23,11 +24,12 @@
     </Unit>
     <Unit name="rad/s">
       <BaseUnit s="-1" rad="1"/>
+      <DisplayUnit name="rpm" factor="9.549296585513721"/>
     </Unit>
   </UnitDefinitions>
   <LogCategories>
     <Category name="logEvents" description="Lifecycle transitions and model events"/>
-    <Category name="logCalls" description="Every FMI function call with its arguments"/>
+    <Category name="logCalls" description="Every FMI function call with its arguments: one line per call, so only when named (or logAll)"/>
     <Category name="logStatusWarning" description="Messages of calls returning fmi2Warning"/>
     <Category name="logStatusDiscard" description="Messages of calls returning fmi2Discard"/>
     <Category name="logStatusError" description="Messages of calls returning fmi2Error (always logged)"/>
@@ -146,92 +148,89 @@
       <Real unit="W" min="0.0" max="1000000.0" start="25000.0"/>
     </ScalarVariable>
     <!-- index 28 -->
-    <ScalarVariable name="time" valueReference="999" description="simulation time" causality="independent" variability="continuous">
-      <Real unit="s"/>
-    </ScalarVariable>
-    <!-- index 29 -->
     <ScalarVariable name="strategy" valueReference="0" description="0 baseline, 1 EM only, 2 VSC only, 3 concurrent, 4 stochastic-DP policy" causality="parameter" variability="fixed" initial="exact">
       <Integer min="0" max="4" start="0"/>
     </ScalarVariable>
-    <!-- index 30 -->
+    <!-- index 29 -->
     <ScalarVariable name="tables_file" valueReference="0" description="DP-derived table file: absolute, or relative to the FMU&apos;s resources folder" causality="parameter" variability="fixed" initial="exact">
       <String start="tables.json"/>
     </ScalarVariable>
-    <!-- index 31 -->
+    <!-- index 30 -->
     <ScalarVariable name="tables_provenance" valueReference="1" description="where the loaded tables came from (cycle, problem, tool)" causality="calculatedParameter" variability="fixed" initial="calculated">
       <String/>
     </ScalarVariable>
-    <!-- index 32 -->
+    <!-- index 31 -->
     <ScalarVariable name="sdp_policy_file" valueReference="2" description="stochastic-DP policy file (strategy 4): absolute, or relative to the FMU&apos;s resources folder" causality="parameter" variability="fixed" initial="exact">
       <String start="sdp_policy.json"/>
     </ScalarVariable>
-    <!-- index 33 -->
+    <!-- index 32 -->
     <ScalarVariable name="sdp_policy_provenance" valueReference="3" description="where the loaded stochastic-DP policy came from (training cycles, tool)" causality="calculatedParameter" variability="fixed" initial="calculated">
       <String/>
     </ScalarVariable>
-    <!-- index 34 -->
+    <!-- index 33 -->
     <ScalarVariable name="torque_demand" valueReference="100" description="driver&apos;s wheel torque demand (negative: braking)" causality="input" variability="continuous">
       <Real unit="N.m" start="0.0"/>
     </ScalarVariable>
-    <!-- index 35 -->
+    <!-- index 34 -->
     <ScalarVariable name="soc" valueReference="101" description="battery state of charge" causality="input" variability="continuous">
       <Real unit="1" min="0.0" max="1.0" start="0.55"/>
     </ScalarVariable>
-    <!-- index 36 -->
+    <!-- index 35 -->
     <ScalarVariable name="vehicle_speed" valueReference="102" description="vehicle speed" causality="input" variability="continuous">
       <Real unit="m/s" displayUnit="km/h" min="0.0" max="100.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 37 -->
+    <!-- index 36 -->
     <ScalarVariable name="wheel_speed_front" valueReference="103" description="front axle speed" causality="input" variability="continuous">
-      <Real unit="rad/s" min="-50.0" max="1000.0" start="0.0"/>
+      <Real unit="rad/s" displayUnit="rpm" min="-50.0" max="1000.0" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 37 -->
+    <ScalarVariable name="wheel_speed_rear" valueReference="104" description="rear axle speed" causality="input" variability="continuous">
+      <Real unit="rad/s" displayUnit="rpm" min="-50.0" max="1000.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 38 -->
-    <ScalarVariable name="wheel_speed_rear" valueReference="104" description="rear axle speed" causality="input" variability="continuous">
-      <Real unit="rad/s" min="-50.0" max="1000.0" start="0.0"/>
+    <ScalarVariable name="slip_front" valueReference="105" description="front axle longitudinal slip" causality="input" variability="continuous">
+      <Real unit="1" displayUnit="%" min="-1.0" max="10.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 39 -->
-    <ScalarVariable name="slip_front" valueReference="105" description="front axle longitudinal slip" causality="input" variability="continuous">
-      <Real unit="1" min="-1.0" max="10.0" start="0.0"/>
+    <ScalarVariable name="slip_rear" valueReference="106" description="rear axle longitudinal slip" causality="input" variability="continuous">
+      <Real unit="1" displayUnit="%" min="-1.0" max="10.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 40 -->
-    <ScalarVariable name="slip_rear" valueReference="106" description="rear axle longitudinal slip" causality="input" variability="continuous">
-      <Real unit="1" min="-1.0" max="10.0" start="0.0"/>
-    </ScalarVariable>
-    <!-- index 41 -->
     <ScalarVariable name="tsr" valueReference="200" description="torque split ratio: engine torque / total torque at the wheels (thesis 3.29)" causality="output" variability="continuous" initial="calculated">
       <Real unit="1"/>
     </ScalarVariable>
-    <!-- index 42 -->
+    <!-- index 41 -->
     <ScalarVariable name="tsf" valueReference="201" description="torque split factor: front axle torque / total axle torque (thesis 3.38)" causality="output" variability="continuous" initial="calculated">
       <Real unit="1"/>
     </ScalarVariable>
-    <!-- index 43 -->
+    <!-- index 42 -->
     <ScalarVariable name="regen_enable" valueReference="0" description="regenerative braking allowed" causality="output" variability="discrete" initial="calculated">
       <Boolean/>
     </ScalarVariable>
-    <!-- index 44 -->
+    <!-- index 43 -->
     <ScalarVariable name="torque_reduction" valueReference="202" description="share of the traction demand removed by the stability controller" causality="output" variability="continuous" initial="calculated">
       <Real unit="1"/>
     </ScalarVariable>
-    <!-- index 45 -->
+    <!-- index 44 -->
     <ScalarVariable name="soc_desired" valueReference="203" description="desired SOC from the DP tables" causality="output" variability="continuous" initial="calculated">
       <Real unit="1"/>
     </ScalarVariable>
-    <!-- index 46 -->
+    <!-- index 45 -->
     <ScalarVariable name="slip_desired" valueReference="204" description="desired wheel slip from the DP tables" causality="output" variability="continuous" initial="calculated">
-      <Real unit="1"/>
+      <Real unit="1" displayUnit="%"/>
     </ScalarVariable>
-    <!-- index 47 -->
+    <!-- index 46 -->
     <ScalarVariable name="mode" valueReference="1" description="0 standstill, 1 motor only, 2 torque assist, 3 engine only, 4 charging, 5 regenerative braking, 6 mechanical braking" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
-    <!-- index 48 -->
+    <!-- index 47 -->
     <ScalarVariable name="em_mode" valueReference="2" description="energy manager&apos;s mode (thesis Table 4.1): 0 normal, 1 charging, 2 discharging" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
+      <Unknown index="40"/>
       <Unknown index="41"/>
       <Unknown index="42"/>
       <Unknown index="43"/>
@@ -239,11 +238,11 @@
       <Unknown index="45"/>
       <Unknown index="46"/>
       <Unknown index="47"/>
-      <Unknown index="48"/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="31"/>
-      <Unknown index="33"/>
+      <Unknown index="30"/>
+      <Unknown index="32"/>
+      <Unknown index="40"/>
       <Unknown index="41"/>
       <Unknown index="42"/>
       <Unknown index="43"/>
@@ -251,7 +250,6 @@
       <Unknown index="45"/>
       <Unknown index="46"/>
       <Unknown index="47"/>
-      <Unknown index="48"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

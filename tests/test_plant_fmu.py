@@ -104,6 +104,14 @@ def test_ftp75_with_default_inputs_is_physical(ftp75):
     assert r["coolant_temperature"][-1] > 330.0, "the engine warms up over the cycle"
 
 
+def test_fuel_consumption_is_finite_and_zero_over_the_first_100_m(ftp75):
+    r = ftp75
+    assert np.all(np.isfinite(r["fuel_consumption"]))
+    first = r["distance"] < 100.0
+    assert first.any() and np.all(r["fuel_consumption"][first] == 0.0)
+    assert r["fuel_consumption"][~first].max() < 100.0, "no spike once it is defined"
+
+
 def test_initial_outputs_are_at_rest(ftp75):
     first = ftp75[0]
     for name in ("vehicle_speed", "reference_speed", "fuel_mass", "distance", "torque_applied"):

@@ -44,7 +44,6 @@ pub mod vr {
     pub const TORQUE_REDUCTION: u32 = 202;
     pub const SOC_DESIRED: u32 = 203;
     pub const SLIP_DESIRED: u32 = 204;
-    pub const TIME: u32 = 999;
     // Integer
     pub const STRATEGY: u32 = 0;
     pub const MODE: u32 = 1;
@@ -125,7 +124,6 @@ controller_table! {
         23 discharge_ev_power_w Tunable "W" [0.0, 1e6] "wheel power the motor alone covers in the discharging mode";
     }
     others [
-        Variable::real("time", vr::TIME).independent().unit("s").describe("simulation time"),
         Variable::integer("strategy", vr::STRATEGY)
             .parameter(Variability::Fixed)
             .start_integer(0)
@@ -148,16 +146,16 @@ controller_table! {
         Variable::real("torque_demand", vr::TORQUE_DEMAND).input().start_real(0.0).unit("N.m").describe("driver's wheel torque demand (negative: braking)"),
         Variable::real("soc", vr::SOC).input().start_real(0.55).unit("1").range(0.0, 1.0).describe("battery state of charge"),
         Variable::real("vehicle_speed", vr::VEHICLE_SPEED).input().start_real(0.0).unit("m/s").display_unit("km/h").range(0.0, 100.0).describe("vehicle speed"),
-        Variable::real("wheel_speed_front", vr::WHEEL_SPEED_FRONT).input().start_real(0.0).unit("rad/s").range(-50.0, 1000.0).describe("front axle speed"),
-        Variable::real("wheel_speed_rear", vr::WHEEL_SPEED_REAR).input().start_real(0.0).unit("rad/s").range(-50.0, 1000.0).describe("rear axle speed"),
-        Variable::real("slip_front", vr::SLIP_FRONT).input().start_real(0.0).unit("1").range(-1.0, 10.0).describe("front axle longitudinal slip"),
-        Variable::real("slip_rear", vr::SLIP_REAR).input().start_real(0.0).unit("1").range(-1.0, 10.0).describe("rear axle longitudinal slip"),
+        Variable::real("wheel_speed_front", vr::WHEEL_SPEED_FRONT).input().start_real(0.0).unit("rad/s").display_unit("rpm").range(-50.0, 1000.0).describe("front axle speed"),
+        Variable::real("wheel_speed_rear", vr::WHEEL_SPEED_REAR).input().start_real(0.0).unit("rad/s").display_unit("rpm").range(-50.0, 1000.0).describe("rear axle speed"),
+        Variable::real("slip_front", vr::SLIP_FRONT).input().start_real(0.0).unit("1").display_unit("%").range(-1.0, 10.0).describe("front axle longitudinal slip"),
+        Variable::real("slip_rear", vr::SLIP_REAR).input().start_real(0.0).unit("1").display_unit("%").range(-1.0, 10.0).describe("rear axle longitudinal slip"),
         Variable::real("tsr", vr::TSR).output().unit("1").describe("torque split ratio: engine torque / total torque at the wheels (thesis 3.29)"),
         Variable::real("tsf", vr::TSF).output().unit("1").describe("torque split factor: front axle torque / total axle torque (thesis 3.38)"),
         Variable::boolean("regen_enable", vr::REGEN_ENABLE).output().describe("regenerative braking allowed"),
         Variable::real("torque_reduction", vr::TORQUE_REDUCTION).output().unit("1").describe("share of the traction demand removed by the stability controller"),
         Variable::real("soc_desired", vr::SOC_DESIRED).output().unit("1").describe("desired SOC from the DP tables"),
-        Variable::real("slip_desired", vr::SLIP_DESIRED).output().unit("1").describe("desired wheel slip from the DP tables"),
+        Variable::real("slip_desired", vr::SLIP_DESIRED).output().unit("1").display_unit("%").describe("desired wheel slip from the DP tables"),
         Variable::integer("mode", vr::MODE).output().describe("0 standstill, 1 motor only, 2 torque assist, 3 engine only, 4 charging, 5 regenerative braking, 6 mechanical braking"),
         Variable::integer("em_mode", vr::EM_MODE).output().describe("energy manager's mode (thesis Table 4.1): 0 normal, 1 charging, 2 discharging"),
     ]
@@ -171,6 +169,9 @@ static LOG_CATEGORIES: &[LogCategory] = &[LogCategory {
 /// The model description data.
 pub static INFO: ModelInfo = ModelInfo {
     version: Some(env!("CARGO_PKG_VERSION")),
+    license: Some("Apache-2.0"),
+    // the interface's revision date, fixed here so that builds are reproducible
+    generation_date_and_time: Some("2026-12-18T00:00:00Z"),
     log_categories: LOG_CATEGORIES,
     default_experiment: Some(DefaultExperiment {
         start_time: Some(0.0),

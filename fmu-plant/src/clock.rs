@@ -24,8 +24,8 @@ pub struct TickClock {
 fn on_grid(time_s: f64, tick_s: f64) -> Option<u64> {
     let ticks = time_s / tick_s;
     let whole = ticks.round();
-    // (whole >= 0 and finite: the `as` conversion is exact below 2^53)
-    ((ticks - whole).abs() <= ON_GRID_TICKS && whole >= 0.0 && whole < 9.0e15)
+    // (non-negative and below 2^53: the `as` conversion is exact)
+    ((ticks - whole).abs() <= ON_GRID_TICKS && (0.0..9.0e15).contains(&whole))
         .then_some(whole as u64)
 }
 

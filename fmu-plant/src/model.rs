@@ -18,6 +18,10 @@ use crate::setup::{self, Overrides};
 use crate::variables::vr::{boolean, integer, real, string};
 use crate::variables::{INFO, LOG_PLANT, TSF_START};
 
+/// Distance below which `fuel_consumption` reads 0: over the first metres the litres per
+/// 100 km of a car that idled while standing are millions, which no plot or master wants.
+pub const FUEL_CONSUMPTION_MIN_DISTANCE_M: f64 = 100.0;
+
 /// Most internal steps one `fmi2DoStep` may take (at 1 ms: 10^5 s of simulated time, a few
 /// minutes of computing).
 pub const MAX_INTERNAL_STEPS_PER_CALL: f64 = 1e8;
@@ -303,6 +307,7 @@ impl HevPlant {
             real::MEAN_SLIP => figure(|s| s.mean_slip_pct) / 100.0,
             real::SPEED_RMS_ERROR => figure(|s| s.speed_rms_error_kmh) / 3.6,
             real::ENERGY_BALANCE_ERROR => figure(|s| s.energy_balance_error_pct) / 100.0,
+            real::FUEL_CONSUMPTION if o.distance_m < FUEL_CONSUMPTION_MIN_DISTANCE_M => 0.0,
             real::FUEL_CONSUMPTION => figure(|s| s.fuel_l_per_100km),
             real::REGEN_ENERGY => figure(|s| s.regen_energy_j),
             real::BRAKING_ENERGY => figure(|s| s.braking_energy_j),

@@ -14,8 +14,7 @@ use fmi2_export::{
 pub mod vr {
     /// `fmi2Real` value references.
     pub mod real {
-        /// Independent variable.
-        pub const TIME: u32 = 0;
+        // (0 was the independent variable `time`, dropped: see `VARIABLES`)
         // parameters
         /// Road friction where the cycle has no `mu` column.
         pub const MU: u32 = 1;
@@ -186,10 +185,8 @@ macro_rules! override_doc {
 
 /// The variables, in `ModelVariables` order.
 pub static VARIABLES: &[Variable] = &[
-    Variable::real("time", real::TIME)
-        .independent()
-        .unit("s")
-        .describe("simulation time"),
+    // No `time` (causality="independent"): FMI Library wants a start value for it that the
+    // standard forbids, and logs an error; importers keep their own time (docs/fmi2-glue.md).
     // --- parameters ---------------------------------------------------------------------------
     Variable::string("cycle", string::CYCLE)
         .parameter(Variability::Fixed)
@@ -482,7 +479,7 @@ pub static VARIABLES: &[Variable] = &[
     Variable::real("fuel_consumption", real::FUEL_CONSUMPTION)
         .output()
         .unit("l/100km")
-        .describe("raw fuel consumption so far (not corrected for the SOC change); 0 before moving"),
+        .describe("raw fuel consumption so far (not corrected for the SOC change); 0 until the first 100 m are driven"),
     Variable::real("regen_energy", real::REGEN_ENERGY)
         .output()
         .unit("J")
@@ -530,6 +527,8 @@ pub static LOG_CATEGORIES: &[LogCategory] = &[LogCategory {
 pub static INFO: ModelInfo = ModelInfo {
     version: Some(env!("CARGO_PKG_VERSION")),
     license: Some("Apache-2.0"),
+    // the interface's revision date, fixed here so that builds are reproducible
+    generation_date_and_time: Some("2026-12-18T00:00:00Z"),
     log_categories: LOG_CATEGORIES,
     default_experiment: Some(DefaultExperiment {
         start_time: Some(0.0),

@@ -4,7 +4,8 @@
 //! standard expects the logger to have been called before an error status is returned); any
 //! other message is passed on when its category is enabled. Enabled categories:
 //! - debug logging off (the default, or `loggingOn = fmi2False`): `logStatusWarning` only;
-//! - debug logging on with no categories: all;
+//! - debug logging on with no categories: all but `logCalls`, the per-call trace (one line per
+//!   FMI call, millions in one long run), which is enabled by naming it or `logAll`;
 //! - debug logging on with categories: exactly those (`logAll` means all).
 
 use crate::ffi::{fmi2CallbackLogger, fmi2ComponentEnvironment, fmi2Status};
@@ -39,7 +40,7 @@ pub static STANDARD_LOG_CATEGORIES: &[LogCategory] = &[
     },
     LogCategory {
         name: log_category::CALLS,
-        description: "Every FMI function call with its arguments",
+        description: "Every FMI function call with its arguments: one line per call, so only when named (or logAll)",
     },
     LogCategory {
         name: log_category::STATUS_WARNING,
@@ -112,11 +113,12 @@ impl LogSettings {
                 self.names.join(", ")
             ));
         }
-        let all = logging_on
-            && (categories.is_empty() || categories.iter().any(|c| c == log_category::ALL));
+        let all = logging_on && categories.iter().any(|c| c == log_category::ALL);
         for (name, enabled) in self.names.iter().zip(self.enabled.iter_mut()) {
             *enabled = if !logging_on {
                 *name == log_category::STATUS_WARNING
+            } else if categories.is_empty() {
+                *name != log_category::CALLS
             } else {
                 all || categories.iter().any(|c| c == name)
             };
@@ -322,9 +324,17 @@ mod tests {
     }
 
     #[test]
-    fn on_without_categories_shows_all() {
+    fn on_without_categories_shows_all_but_the_call_trace() {
         let s = settings(true);
-        assert!(STANDARD_LOG_CATEGORIES.iter().all(|c| s.is_enabled(c.name)));
+        for c in STANDARD_LOG_CATEGORIES {
+            assert_eq!(
+                s.is_enabled(c.name),
+                c.name != log_category::CALLS,
+                "{}",
+                c.name
+            );
+        }
+        assert!(!s.calls);
     }
 
     #[test]

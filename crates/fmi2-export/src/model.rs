@@ -583,6 +583,9 @@ pub struct ModelInfo {
     pub copyright: Option<&'static str>,
     /// `license`.
     pub license: Option<&'static str>,
+    /// `generationDateAndTime` (xs:dateTime). A fixed date written in the model's source, not
+    /// the build time, so that the same sources give the same FMU.
+    pub generation_date_and_time: Option<&'static str>,
     /// `variableNamingConvention`.
     pub naming_convention: NamingConvention,
     /// `ModelVariables`, in this order (indices in `ModelStructure` are 1-based positions here).
@@ -616,6 +619,7 @@ impl ModelInfo {
             version: None,
             copyright: None,
             license: None,
+            generation_date_and_time: None,
             naming_convention: NamingConvention::Flat,
             variables,
             log_categories: &[],

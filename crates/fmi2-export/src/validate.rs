@@ -81,6 +81,13 @@ pub(crate) fn validate_model_info(info: &ModelInfo) -> Result<(), Vec<String>> {
             problems.push("DefaultExperiment stepSize and tolerance must be positive".to_owned());
         }
     }
+    if let Some(date) = info.generation_date_and_time
+        && !is_utc_date_time(date)
+    {
+        problems.push(format!(
+            "generationDateAndTime '{date}' must be a UTC xs:dateTime, YYYY-MM-DDThh:mm:ssZ"
+        ));
+    }
     let caps = info.capabilities;
     if caps.can_serialize_fmu_state && !caps.can_get_and_set_fmu_state {
         problems.push("canSerializeFMUstate requires canGetAndSetFMUstate".to_owned());
@@ -90,6 +97,19 @@ pub(crate) fn validate_model_info(info: &ModelInfo) -> Result<(), Vec<String>> {
     } else {
         Err(problems)
     }
+}
+
+/// `YYYY-MM-DDThh:mm:ssZ`, the form the FMI 2.0 standard's examples use.
+fn is_utc_date_time(text: &str) -> bool {
+    let b = text.as_bytes();
+    b.len() == 20
+        && b.iter().enumerate().all(|(i, &c)| match i {
+            4 | 7 => c == b'-',
+            10 => c == b'T',
+            13 | 16 => c == b':',
+            19 => c == b'Z',
+            _ => c.is_ascii_digit(),
+        })
 }
 
 fn check_name(convention: NamingConvention, v: &Variable, problems: &mut Vec<String>) {
@@ -313,6 +333,23 @@ mod tests {
                 .start_string("x"),
         ];
         assert_eq!(problems(VARS), Vec::<String>::new());
+    }
+
+    #[test]
+    fn the_generation_date_must_be_a_utc_date_time() {
+        static VARS: &[Variable] = &[Variable::real("y", 0).output()];
+        let dated = |date| ModelInfo {
+            generation_date_and_time: Some(date),
+            ..ModelInfo::new("M", "M", "", VARS)
+        };
+        assert!(dated("2026-12-18T00:00:00Z").validate().is_ok());
+        for bad in ["2026-12-18", "2026-12-18T00:00:00", "2026-12-18 00:00:00Z"] {
+            let problems = dated(bad).validate().unwrap_err();
+            assert!(
+                problems[0].contains("generationDateAndTime"),
+                "{problems:?}"
+            );
+        }
     }
 
     #[test]

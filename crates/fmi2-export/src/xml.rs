@@ -78,8 +78,11 @@ fn write_document(w: &mut Writer<Vec<u8>>, info: &ModelInfo) -> io::Result<()> {
             root = root.with_attribute((name, value));
         }
     }
+    root = root.with_attribute(("generationTool", GENERATION_TOOL));
+    if let Some(date) = info.generation_date_and_time {
+        root = root.with_attribute(("generationDateAndTime", date));
+    }
     root.with_attributes([
-        ("generationTool", GENERATION_TOOL),
         (
             "variableNamingConvention",
             info.naming_convention.xml_name(),

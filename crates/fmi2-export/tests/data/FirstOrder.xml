@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="FirstOrder" guid="64b0ca2d-eef0-8157-8bb6-746e412226b9" description="First-order lag used to test the FMI 2.0 export glue" version="1.0" generationTool="fmi2-export 0.1.0 (Rust)" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="FirstOrder" guid="7e180224-8bcf-8617-82c5-d170c72ddd95" description="First-order lag used to test the FMI 2.0 export glue" version="1.0" generationTool="fmi2-export 0.1.0 (Rust)" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FirstOrder" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="s">
@@ -18,7 +18,7 @@
   </UnitDefinitions>
   <LogCategories>
     <Category name="logEvents" description="Lifecycle transitions and model events"/>
-    <Category name="logCalls" description="Every FMI function call with its arguments"/>
+    <Category name="logCalls" description="Every FMI function call with its arguments: one line per call, so only when named (or logAll)"/>
     <Category name="logStatusWarning" description="Messages of calls returning fmi2Warning"/>
     <Category name="logStatusDiscard" description="Messages of calls returning fmi2Discard"/>
     <Category name="logStatusError" description="Messages of calls returning fmi2Error (always logged)"/>
