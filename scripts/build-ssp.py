@@ -5,8 +5,10 @@ The archive holds
 
     SystemStructure.ssd          the system: both components, their connectors (typed, with the
                                  FMUs' units), the connections plant -> controller and
-                                 controller -> plant, default parameter values and the default
-                                 experiment (the plant's, FTP-75: 0 to 1874 s)
+                                 controller -> plant, default parameter values bound on each
+                                 component (a set named "defaults") and the default experiment
+                                 (the plant's FTP-75 less half a step: 0 to 1873.995 s, step
+                                 0.01 s in libcosim's annotation); see docs/fmu-interface.md
     resources/HevController.fmu  copied unchanged
     resources/HevPlant.fmu       copied unchanged
 
@@ -40,6 +42,8 @@ CONTROLLER_TO_PLANT = ("tsr", "tsf", "regen_enable", "torque_reduction")
 #: Parameters exposed as connectors with a default value in the system's parameter set.
 PLANT_PARAMETERS = ("cycle", "mu", "soc_init")
 CONTROLLER_PARAMETERS = ("strategy",)
+#: Name of every component's parameter set (ecos applies a set only when asked for it by name).
+PARAMETER_SET = "defaults"
 FIXED_DATE = (1980, 1, 1, 0, 0, 0)
 BASE_UNIT_ATTRIBUTES = ("kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "offset")
 
@@ -123,12 +127,27 @@ def system_structure(plant: Fmu, controller: Fmu, plant_source: str, controller_
         attrs = "".join(f" {a}={quoteattr(base[a])}" for a in BASE_UNIT_ATTRIBUTES if a in base)
         units.append(f'    <ssc:Unit name={quoteattr(name)}><ssc:BaseUnit{attrs}/></ssc:Unit>\n')
 
-    parameters = []
-    for qualified, value in defaults.items():
-        element, name = qualified.split(".", 1)
-        fmu = plant if element == "plant" else controller
-        kind = fmu.variables[name][1]
-        parameters.append(_parameter(qualified, kind, value, "              "))
+    def bindings(element: str, fmu: Fmu) -> str:
+        """The component's own ParameterBindings: the values of `defaults` for it, named as
+        the FMU's variables (fmpy's driver, libcosim and ecos apply bindings of a component,
+        and ignore a system-level set)."""
+        parameters = "".join(
+            _parameter(name, fmu.variables[name][1], value, "                  ")
+            for qualified, value in defaults.items()
+            for owner, name in [qualified.split(".", 1)] if owner == element)
+        if not parameters:
+            return ""
+        return f"""        <ssd:ParameterBindings>
+          <ssd:ParameterBinding>
+            <ssd:ParameterValues>
+              <ssv:ParameterSet version="1.0" name="{PARAMETER_SET}">
+                <ssv:Parameters>
+{parameters}                </ssv:Parameters>
+              </ssv:ParameterSet>
+            </ssd:ParameterValues>
+          </ssd:ParameterBinding>
+        </ssd:ParameterBindings>
+"""
 
     connections = [(("plant", n), ("controller", n)) for n in PLANT_TO_CONTROLLER] + [
         (("controller", n), ("plant", n)) for n in CONTROLLER_TO_PLANT]
@@ -137,37 +156,37 @@ def system_structure(plant: Fmu, controller: Fmu, plant_source: str, controller_
         f'endConnector="{bc}"/>\n' for (a, ac), (b, bc) in connections)
 
     start = plant.experiment.get("startTime", "0.0")
+    step = float(plant.experiment.get("stepSize", "0.01"))
     stop = plant.experiment.get("stopTime")
-    stop_attr = f' stopTime="{stop}"' if stop else ""
+    # Half a step before the cycle's end: a master that loops `while t < stop` takes its last
+    # step to the cycle's end whether it sums (t += h, 1.6e-9 s short after FTP-75) or
+    # multiplies its time; with stop = the end, a summing one steps once more, past the end.
+    stop_attr = f' stopTime="{float(stop) - step / 2!r}"' if stop else ""
     return f"""<?xml version="1.0" encoding="UTF-8"?>
-<ssd:SystemStructureDescription xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="HevSystem" generationTool="scripts/build-ssp.py">
+<ssd:SystemStructureDescription xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations" version="1.0" name="HevSystem" generationTool="scripts/build-ssp.py">
   <ssd:System name="HevSystem" description="Parallel hybrid vehicle (HevPlant) under its supervisory controller (HevController): the plant's torque demand, SOC, speeds and slips feed the controller, whose TSR, TSF, regeneration enable and torque reduction drive the plant. Intended master: fixed communication step 0.01 s; the reference co-simulation (scripts/cosim.py) steps the controller, then the plant, at each communication point (Gauss-Seidel).">
-    <ssd:ParameterBindings>
-      <ssd:ParameterBinding>
-        <ssd:ParameterValues>
-          <ssv:ParameterSet version="1.0" name="defaults">
-            <ssv:Parameters>
-{"".join(parameters)}            </ssv:Parameters>
-          </ssv:ParameterSet>
-        </ssd:ParameterValues>
-      </ssd:ParameterBinding>
-    </ssd:ParameterBindings>
     <ssd:Elements>
       <ssd:Component name="plant" type="application/x-fmu-sharedlibrary" source="{plant_source}" implementation="CoSimulation" description={quoteattr(plant.description)}>
         <ssd:Connectors>
 {connectors(plant, PLANT_PARAMETERS)}        </ssd:Connectors>
-      </ssd:Component>
+{bindings("plant", plant)}      </ssd:Component>
       <ssd:Component name="controller" type="application/x-fmu-sharedlibrary" source="{controller_source}" implementation="CoSimulation" description={quoteattr(controller.description)}>
         <ssd:Connectors>
 {connectors(controller, CONTROLLER_PARAMETERS)}        </ssd:Connectors>
-      </ssd:Component>
+{bindings("controller", controller)}      </ssd:Component>
     </ssd:Elements>
     <ssd:Connections>
 {connection_text}    </ssd:Connections>
   </ssd:System>
   <ssd:Units>
 {"".join(units)}  </ssd:Units>
-  <ssd:DefaultExperiment startTime="{start}"{stop_attr}/>
+  <ssd:DefaultExperiment startTime="{start}"{stop_attr}>
+    <ssd:Annotations>
+      <ssc:Annotation type="com.opensimulationplatform">
+        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="{step!r}"/></osp:Algorithm>
+      </ssc:Annotation>
+    </ssd:Annotations>
+  </ssd:DefaultExperiment>
 </ssd:SystemStructureDescription>
 """
 

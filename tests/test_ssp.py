@@ -83,33 +83,62 @@ def test_system_structure_is_valid_and_matches_the_fmus(system_ssp, system_fmus)
                    for c in ssd.system.connections}
     assert connections == {("plant", n, "controller", n) for n in PLANT_TO_CONTROLLER} | {
         ("controller", n, "plant", n) for n in CONTROLLER_TO_PLANT}
-    defaults = {p.name: (p.type, p.value)
-                for p in ssd.system.parameterBindings[0].parameterValues[0].parameters}
+    # The parameter values sit on each component (the importers ignore a system-level set).
+    assert ssd.system.parameterBindings == []
+    defaults = {p.name: (p.type, p.value) for p in component_parameters(ssd)}
     assert defaults == {"plant.cycle": ("String", "ftp75"), "plant.mu": ("Real", "0.9"),
                         "plant.soc_init": ("Real", "0.55"), "controller.strategy": ("Integer", "3")}
-    with zipfile.ZipFile(system_ssp) as z:
-        text = z.read("SystemStructure.ssd").decode()
-    assert '<ssd:DefaultExperiment startTime="0.0" stopTime="1874.0"/>' in text
+    for component in ssd.system.elements:
+        assert [s.name for b in component.parameterBindings for s in b.parameterValues] == [
+            "defaults"]
+    # Half a step before the cycle's end, so that a master summing t += h does not step past it.
+    assert default_experiment(system_ssp) == (0.0, 1874.0 - STEP_S / 2, STEP_S)
+
+
+def default_experiment(ssp_path) -> tuple[float, float, float]:
+    """(startTime, stopTime, step) of the .ssd's DefaultExperiment, the step from its
+    libcosim (OSP) annotation; fmpy's read_ssd does not read the element."""
+    import xml.etree.ElementTree as ET
+
+    with zipfile.ZipFile(ssp_path) as z:
+        root = ET.fromstring(z.read("SystemStructure.ssd"))
+    ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+          "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
+    experiment = root.find("ssd:DefaultExperiment", ns)
+    algorithm = experiment.find(".//osp:FixedStepAlgorithm", ns)
+    return (float(experiment.get("startTime")), float(experiment.get("stopTime")),
+            float(algorithm.get("baseStepSize")))
+
+
+def component_parameters(ssd) -> list[Parameter]:
+    """The parameter values bound on the .ssd's components, named `component.variable` as
+    fmpy's simulate_ssp wants them in its parameter_set."""
+    return [Parameter(name=f"{c.name}.{p.name}", type=p.type, value=p.value)
+            for c in ssd.system.elements for b in c.parameterBindings
+            for s in b.parameterValues for p in s.parameters]
+
+
+def fmpy_parameter_set(ssp_path, plant_fmu) -> ParameterSet:
+    """The .ssd's own parameter values as fmpy's simulate_ssp can apply them.
+
+    simulate_ssp applies only the parameter set it is given (it ignores the .ssd's bindings)
+    and sets Real, Integer and Boolean values only (a String raises 'Unsupported type: String'
+    in fmpy.ssp.simulation.set_value), so the set leaves out the one String, plant.cycle,
+    after checking that it equals the plant's start value."""
+    parameters = component_parameters(read_ssd(str(ssp_path)))
+    cycle_start = next(v.start for v in read_model_description(str(plant_fmu)).modelVariables
+                       if v.name == "cycle")
+    strings = [p for p in parameters if p.type == "String"]
+    assert [(p.name, p.value) for p in strings] == [("plant.cycle", cycle_start)]
+    return ParameterSet(name="defaults", parameters=[p for p in parameters if p.type != "String"])
 
 
 @pytest.fixture(scope="module")
 def ssp_run(system_ssp, system_fmus):
-    """fmpy's SSP master over the first 60 s of FTP-75 with the .ssd's default parameters.
-
-    simulate_ssp applies only the parameter set it is given (it ignores the .ssd's bindings)
-    and sets Real, Integer and Boolean values only (a String raises 'Unsupported type: String'
-    in fmpy.ssp.simulation.set_value), so the test passes the .ssd's own parameter set without
-    its one String, plant.cycle, after checking that it equals the plant's start value."""
-    ssd = read_ssd(str(system_ssp))
-    parameters = ssd.system.parameterBindings[0].parameterValues[0].parameters
-    plant_md = read_model_description(str(system_fmus[0]))
-    cycle_start = next(v.start for v in plant_md.modelVariables if v.name == "cycle")
-    strings = [p for p in parameters if p.type == "String"]
-    assert [(p.name, p.value) for p in strings] == [("plant.cycle", cycle_start)]
-    usable = ParameterSet(name="defaults", parameters=[
-        Parameter(name=p.name, type=p.type, value=p.value) for p in parameters if p.type != "String"])
+    """fmpy's SSP master over the first 60 s of FTP-75 with the .ssd's default parameters
+    (see `fmpy_parameter_set`)."""
     return simulate_ssp(str(system_ssp), stop_time=HORIZON_S, step_size=STEP_S,
-                        parameter_set=usable)
+                        parameter_set=fmpy_parameter_set(system_ssp, system_fmus[0]))
 
 
 @pytest.fixture(scope="module")
