@@ -33,6 +33,31 @@ while braking enables regeneration even in mechanical-braking mode.</li>
 file makes instantiation fail with a log line naming the file and the problem. The parameter
 <code>tables_file</code> may name another file, absolute or relative to the resources folder, read
 at <code>fmi2ExitInitializationMode</code>. <code>tables_provenance</code> tells where the loaded
-tables came from. The format is described in the project's <code>docs/tables.md</code>.</p>
+tables came from. The format is a versioned JSON table set, described with the project.</p>
 <p>Thresholds and gains are tunable: they may be changed between communication steps. NaN,
 infinite and out-of-range values are rejected with fmi2Error and a log line.</p>"#;
+
+/// The plant's model description, for the wiring table (generated from its variable table and
+/// committed, like this FMU's).
+const PLANT_MODEL_DESCRIPTION: &str = include_str!("../../modelDescription/HevPlant.xml");
+
+/// The prose of the page: [`PROSE_HTML`] and how to couple the controller with HevPlant.
+pub fn prose_html(info: &fmi2_export::ModelInfo) -> Result<String, String> {
+    let wiring = fmi2_export::coupling_table_html(info, PLANT_MODEL_DESCRIPTION)?;
+    Ok(format!(
+        "{PROSE_HTML}\n<h2>Coupling with HevPlant</h2>\n<p>The project's vehicle, \
+         <code>HevPlant.fmu</code>, is the plant this controller drives: each output below feeds \
+         the input of the same name (<code>soc_desired</code>, <code>slip_desired</code>, \
+         <code>mode</code> and <code>em_mode</code> are for monitoring). Step both FMUs with a \
+         fixed communication step of {step} s, the controller before the plant at each \
+         communication point, or both from the previous point's values as SSP masters do. The \
+         project ships the coupled system as <code>HevSystem.ssp</code> (SSP 1.0, strategy 3 bound \
+         on the controller).</p>\n{wiring}\n<p>Project: <a href=\"{repo}\">{repo}</a> (the \
+         strategies, the tables and the dynamic programming behind them are documented there).</p>",
+        step = info
+            .default_experiment
+            .and_then(|d| d.step_size)
+            .unwrap_or(0.01),
+        repo = env!("CARGO_PKG_REPOSITORY"),
+    ))
+}

@@ -36,3 +36,34 @@ fn variable_table_is_valid_and_names_are_unique() {
     names.dedup();
     assert_eq!(before, names.len());
 }
+
+#[test]
+fn the_documentation_page_shows_the_wiring_and_names_no_project_file() {
+    let prose = hev_controller_fmu::docs::prose_html(&INFO).expect("the plant's description reads");
+    let page = fmi2_export::documentation_html(&INFO, &prose);
+    for v in INFO.variables {
+        assert!(
+            page.contains(&format!("<code>{}</code>", v.name)),
+            "{}",
+            v.name
+        );
+    }
+    for wire in [
+        "HevPlant.torque_demand",
+        "HevPlant.tsr",
+        "HevController.tsf",
+    ] {
+        assert!(page.contains(wire), "{wire}");
+    }
+    assert!(!page.contains("docs/"), "no project file is named");
+}
+
+#[test]
+fn the_documentation_page_links_the_project() {
+    let prose = hev_controller_fmu::docs::prose_html(&INFO).expect("the plant's description reads");
+    assert!(prose.contains(&format!(
+        "<a href=\"{0}\">{0}</a>",
+        env!("CARGO_PKG_REPOSITORY")
+    )));
+    assert!(!env!("CARGO_PKG_REPOSITORY").is_empty());
+}

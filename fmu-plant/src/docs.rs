@@ -56,9 +56,13 @@ kinetic energy change) stays at rounding level.</p>
 <li><b>Drive cycle</b>: <code>cycle</code> is a built-in name, read from
 <code>resources/cycles/&lt;name&gt;.csv</code> (ftp75, udds, hwfet, us06, wltc3b, nedc), or the path
 of a CSV file with columns <code>time_s,speed_mps</code> and an optional <code>mu</code>, absolute or
-relative to the resources folder. The cycle's t = 0 is the experiment's start time. A step that
-reaches past the cycle's end drives to the end and returns fmi2Discard with the terminate flag set
-(fmpy records the last point and stops there).</li>
+relative to the resources folder.</li>
+<li><b>Time</b>: the cycle's t = 0 is the experiment's start time (a non-zero startTime moves the
+cycle, and is logged). The plant counts its time in 1 ms ticks, so a master that sums its
+communication points (t += h) drives exactly the run of one that multiplies them (t = i h). A step
+that ends within 1e-9 (relative) past the cycle's end completes, holding the last sample; one that
+reaches further drives to the end and returns fmi2Discard with the terminate flag set (fmpy
+records the last point and stops there).</li>
 <li><b>Vehicle</b>: <code>vehicle_file</code> empty means the built-in default vehicle, whose
 parameter file is shipped as <code>resources/vehicle/default.toml</code> as a template. The
 override parameters replace single values of the file when they are not 0; the result is validated
@@ -76,15 +80,38 @@ continues exactly like the uninterrupted run.</li>
 <li><b>Running figures</b>: <code>mean_slip</code>, <code>speed_rms_error</code>,
 <code>energy_balance_error</code>, <code>fuel_consumption</code> (raw l/100 km),
 <code>regen_energy</code> and <code>battery_energy_change</code> accumulate from the start; read them
-at the end of the run.</li>
+at the end of the run. <code>fuel_consumption</code> is 0 until the first 100 m are driven.</li>
 </ul>
-<p>The equations, and every vehicle parameter with its source, are documented in the project's
-<code>docs/model.md</code>; the thesis is "Concurrent design of energy management and vehicle
-stability control algorithms for a parallel hybrid vehicle using dynamic programming" (2012).</p>"#;
+<p>The thesis is "Concurrent design of energy management and vehicle stability control algorithms
+for a parallel hybrid vehicle using dynamic programming" (2012).</p>"#;
+
+/// The controller's model description, for the wiring table (generated from its variable table
+/// and committed, like this FMU's).
+const CONTROLLER_MODEL_DESCRIPTION: &str = include_str!("../../modelDescription/HevController.xml");
+
+/// The prose of the page: [`PROSE_HTML`] and how to couple the plant with HevController.
+pub fn prose_html() -> Result<String, String> {
+    let wiring = fmi2_export::coupling_table_html(&INFO, CONTROLLER_MODEL_DESCRIPTION)?;
+    Ok(format!(
+        "{PROSE_HTML}\n<h2>Coupling with HevController</h2>\n<p>The project's supervisory \
+         controller, <code>HevController.fmu</code>, closes the loop: each output below feeds the \
+         input of the same name. Step both FMUs with a fixed communication step of \
+         {step} s (the default experiment's), the controller before the plant at each \
+         communication point, or both from the previous point's values as SSP masters do. The \
+         project ships the coupled system as <code>HevSystem.ssp</code> (SSP 1.0, parameters bound \
+         on each component).</p>\n{wiring}\n<p>Project: <a href=\"{repo}\">{repo}</a> (the model, \
+         its parameters and the controller are documented there).</p>",
+        step = INFO
+            .default_experiment
+            .and_then(|d| d.step_size)
+            .unwrap_or(0.01),
+        repo = env!("CARGO_PKG_REPOSITORY"),
+    ))
+}
 
 /// `documentation/index.html` of the FMU.
-pub fn documentation_page() -> String {
-    documentation_html(&INFO, PROSE_HTML)
+pub fn documentation_page() -> Result<String, String> {
+    Ok(documentation_html(&INFO, &prose_html()?))
 }
 
 /// The variable table of `docs/fmu-interface.md`, between its marker lines.
@@ -103,7 +130,7 @@ mod tests {
 
     #[test]
     fn page_and_table_list_every_variable() {
-        let page = documentation_page();
+        let page = documentation_page().expect("the controller's model description reads");
         let md = markdown_variable_table();
         for v in INFO.variables {
             assert!(
@@ -114,6 +141,14 @@ mod tests {
             assert!(md.contains(&format!("| `{}` |", v.name)), "{}", v.name);
         }
         assert!(page.contains("thesis 2.15") && page.contains(&INFO.guid()));
+        // self-contained: the wiring to the controller, no pointers to files outside the FMU
+        for signal in ["tsr", "torque_demand", "slip_rear"] {
+            assert!(
+                page.contains(&format!("HevController.{signal}")),
+                "{signal}"
+            );
+        }
+        assert!(!page.contains("docs/"), "no project file is named");
     }
 
     #[test]

@@ -171,3 +171,128 @@ fn range_text(min: Option<String>, max: Option<String>) -> String {
         ),
     }
 }
+
+/// The variables of another FMU's `modelDescription.xml`: its model name and (name, causality)
+/// of each variable, for [`coupling_table_html`].
+fn partner_variables(partner_xml: &str) -> Result<(String, Vec<(String, String)>), String> {
+    use quick_xml::Reader;
+    use quick_xml::events::Event;
+
+    let mut reader = Reader::from_str(partner_xml);
+    let mut model_name = None;
+    let mut variables = Vec::new();
+    let attribute =
+        |e: &quick_xml::events::BytesStart<'_>, key: &str| -> Result<Option<String>, String> {
+            match e.try_get_attribute(key).map_err(|x| x.to_string())? {
+                Some(a) => Ok(Some(
+                    a.unescape_value().map_err(|x| x.to_string())?.into_owned(),
+                )),
+                None => Ok(None),
+            }
+        };
+    loop {
+        match reader
+            .read_event()
+            .map_err(|e| format!("model description: {e}"))?
+        {
+            Event::Start(e) | Event::Empty(e) => match e.name().as_ref() {
+                b"fmiModelDescription" => model_name = attribute(&e, "modelName")?,
+                b"ScalarVariable" => {
+                    let name = attribute(&e, "name")?.ok_or("a ScalarVariable has no name")?;
+                    let causality = attribute(&e, "causality")?.unwrap_or_else(|| "local".into());
+                    variables.push((name, causality));
+                }
+                _ => {}
+            },
+            Event::Eof => break,
+            _ => {}
+        }
+    }
+    let model_name = model_name.ok_or("no fmiModelDescription modelName")?;
+    Ok((model_name, variables))
+}
+
+/// A wiring table for coupling this FMU with a partner FMU whose model description is
+/// `partner_xml`: variables are coupled by name, an output of one to the input of the same name
+/// of the other. Fails when `partner_xml` cannot be read or no variable couples.
+pub fn coupling_table_html(own: &ModelInfo, partner_xml: &str) -> Result<String, String> {
+    use crate::model::Causality;
+
+    let (partner, theirs) = partner_variables(partner_xml)?;
+    let mut rows = Vec::new();
+    for v in own.variables {
+        let wanted = match v.causality {
+            Causality::Input => "output",
+            Causality::Output => "input",
+            _ => continue,
+        };
+        if theirs.iter().any(|(n, c)| n == v.name && c == wanted) {
+            let (from, to) = if v.causality == Causality::Input {
+                (
+                    format!("{partner}.{}", v.name),
+                    format!("{}.{}", own.model_name, v.name),
+                )
+            } else {
+                (
+                    format!("{}.{}", own.model_name, v.name),
+                    format!("{partner}.{}", v.name),
+                )
+            };
+            let unit = match v.kind {
+                VariableType::Real { unit, .. } => unit.unwrap_or(""),
+                _ => "",
+            };
+            rows.push(format!(
+                "<tr><td><code>{}</code></td><td><code>{}</code></td><td>{}</td><td>{}</td></tr>",
+                html_escape(&from),
+                html_escape(&to),
+                v.base_type(),
+                html_escape(unit)
+            ));
+        }
+    }
+    if rows.is_empty() {
+        return Err(format!(
+            "no variable of {} couples with {partner}",
+            own.model_name
+        ));
+    }
+    Ok(format!(
+        "<table>\n<tr><th>From (output)</th><th>To (input)</th><th>Type</th><th>Unit</th></tr>\n{}\n</table>",
+        rows.join("\n")
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Variable;
+
+    static VARS: &[Variable] = &[
+        Variable::real("u", 0).input().start_real(0.0).unit("m"),
+        Variable::real("y", 1).output().unit("s"),
+        Variable::real("z", 2).output(),
+    ];
+
+    #[test]
+    fn the_coupling_table_pairs_outputs_with_inputs_of_the_same_name() {
+        let partner = r#"<fmiModelDescription modelName="P"><ModelVariables>
+            <ScalarVariable name="u" causality="output"><Real/></ScalarVariable>
+            <ScalarVariable name="y" causality="input"><Real start="0"/></ScalarVariable>
+            <ScalarVariable name="z" causality="output"/>
+            </ModelVariables></fmiModelDescription>"#;
+        let table = coupling_table_html(&ModelInfo::new("M", "M", "", VARS), partner).unwrap();
+        assert!(
+            table.contains("<code>P.u</code></td><td><code>M.u</code>"),
+            "{table}"
+        );
+        assert!(
+            table.contains("<code>M.y</code></td><td><code>P.y</code>"),
+            "{table}"
+        );
+        assert!(!table.contains("M.z"), "two outputs do not couple");
+        let lonely = r#"<fmiModelDescription modelName="Q"/>"#;
+        assert!(coupling_table_html(&ModelInfo::new("M", "M", "", VARS), lonely).is_err());
+        assert!(coupling_table_html(&ModelInfo::new("M", "M", "", VARS), "<a").is_err());
+    }
+}

@@ -89,7 +89,7 @@ pub use fmu_state::{
     serialize_snapshot,
 };
 pub use guid::{canonical_rendering, guid_of};
-pub use html::{documentation_html, html_escape};
+pub use html::{coupling_table_html, documentation_html, html_escape};
 pub use instance::{TIME_ABSOLUTE_TOLERANCE, TIME_RELATIVE_TOLERANCE, times_match};
 pub use logging::{
     Context, InstantiateContext, STANDARD_LOG_CATEGORIES, category_for_status, log_category,

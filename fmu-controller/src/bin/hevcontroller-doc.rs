@@ -8,8 +8,11 @@
 //! ```
 
 fn main() -> std::process::ExitCode {
-    fmi2_export::doc_tool_main(
-        &hev_controller_fmu::INFO,
-        hev_controller_fmu::docs::PROSE_HTML,
-    )
+    match hev_controller_fmu::docs::prose_html(&hev_controller_fmu::INFO) {
+        Ok(prose) => fmi2_export::doc_tool_main(&hev_controller_fmu::INFO, &prose),
+        Err(e) => {
+            eprintln!("hevcontroller-doc: error: {e}");
+            std::process::ExitCode::FAILURE
+        }
+    }
 }

@@ -8,5 +8,11 @@
 //! ```
 
 fn main() -> std::process::ExitCode {
-    fmi2_export::doc_tool_main(&hev_plant_fmu::INFO, hev_plant_fmu::docs::PROSE_HTML)
+    match hev_plant_fmu::docs::prose_html() {
+        Ok(prose) => fmi2_export::doc_tool_main(&hev_plant_fmu::INFO, &prose),
+        Err(e) => {
+            eprintln!("hevplant-doc: error: {e}");
+            std::process::ExitCode::FAILURE
+        }
+    }
 }
