@@ -138,7 +138,7 @@ def test_cli_writes_result_and_summary(system_fmus, tmp_path):
     (["--start-values", "regen_enable=maybe"], ["regen_enable", "Boolean"]),
     (["--start-values", "vehicle_speed=3"], ["vehicle_speed is an input of HevController driven by the HevPlant output"]),
     (["--start-values", "tsf=0.3"], ["tsf is an input of HevPlant driven by the HevController output"]),
-    (["--start-values", "time=3"], ["time", "independent"]),
+    (["--start-values", "time=3"], ["time", "neither HevPlant nor HevController has"]),
     (["--start-values", "plant.soc=0.5"], ["soc", "output of the plant"]),
     (["--start-values", "controller.cycle=udds"], ["controller has no variable 'cycle'"]),
     (["--start-values", "mu"], ["expected NAME=VALUE"]),
