@@ -60,3 +60,40 @@ def test_a_non_zero_start_time_is_logged_as_the_cycle_start(plant_dir):
     plant.fmu.doStep(100.0, 1.0)
     plant.fmu.terminate()
     plant.free()
+
+
+def test_the_controller_runs_the_same_for_summed_and_multiplied_time(controller_fmu, tmp_path):
+    """The controller's law depends on the step sizes only, never on the communication point."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    from test_determinism import controller_inputs
+
+    directory = extract(str(controller_fmu), str(tmp_path / "controller"))
+    md = read_model_description(str(directory))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    outputs = [vr[n] for n in ("tsr", "tsf", "torque_reduction", "soc_desired", "slip_desired")]
+
+    def run(summed: bool) -> list:
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(directory),
+                        modelIdentifier="HevController", instanceName="c")
+        fmu.instantiate()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.setInteger([vr["strategy"]], [3])
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        t, record = 0.0, []
+        for i in range(6000):
+            now = t if summed else i * STEP_S
+            for name, value in controller_inputs(i * STEP_S).items():
+                fmu.setReal([vr[name]], [value])
+            fmu.doStep(now, STEP_S)
+            record.append(fmu.getReal(outputs) + fmu.getInteger([vr["mode"], vr["em_mode"]]))
+            t += STEP_S
+        fmu.terminate()
+        fmu.freeInstance()
+        return record
+
+    multiplied = run(summed=False)
+    assert run(summed=True) == multiplied
+    assert len({r[1] for r in multiplied}) > 10, "the run covers a moving front share"
