@@ -179,12 +179,15 @@ def fmi_sim(fmu, stop_s: float, out: pathlib.Path) -> dict:
     if not FMI_SIM.is_file():
         pytest.fail(f"{FMI_SIM} is missing: scripts/setup installs it (cargo install fmi-sim)")
     csv_path = out / "fmi-sim.csv"
-    subprocess.run([str(FMI_SIM), "--model", str(fmu), "--output", str(csv_path), "co-sim",
-                    "--stop-time", str(stop_s), "--output-interval", str(STEP_S)],
+    # (fmi-sim steps by its output interval and records every step)
+    subprocess.run([str(FMI_SIM), "--model", str(fmu), "--output-file", str(csv_path), "cs",
+                    "-f", str(stop_s), "--output-interval", str(STEP_S)],
                    cwd=out, check=True, capture_output=True, timeout=600)
     with csv_path.open() as f:
         rows = list(csv.DictReader(f))
-    return {k.strip(): float(v) for k, v in rows[-1].items() if v not in ("", None)}
+    booleans = {"true": 1.0, "false": 0.0}
+    return {k.strip(): booleans[v] if v in booleans else float(v)
+            for k, v in rows[-1].items() if v not in ("", None)}
 
 
 def test_fmi_sim_runs_the_plant_alone_like_hevcosim(plant_fmu, plant_reference, tmp_path):
