@@ -1,9 +1,10 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="HevController" guid="f6c3d9a4-e692-86d0-9543-8e393c262599" description="Supervisory controller of a parallel hybrid vehicle: baseline, energy management, stability control and their concurrent design (DP-derived rules)" version="0.1.0" generationTool="fmi2-export 0.1.0 (Rust)" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="HevController" guid="3431ffa2-29a8-87c8-b3c4-91bf58f2ce7d" description="Supervisory controller of a parallel hybrid vehicle: baseline, energy management, stability control and their concurrent design (DP-derived rules)" version="0.1.0" license="Apache-2.0" generationTool="fmi2-export 0.1.0 (Rust)" generationDateAndTime="2026-12-18T00:00:00Z" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="HevController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
       <BaseUnit/>
+      <DisplayUnit name="%" factor="100.0"/>
     </Unit>
     <Unit name="s">
       <BaseUnit s="1"/>
@@ -23,11 +24,12 @@
     </Unit>
     <Unit name="rad/s">
       <BaseUnit s="-1" rad="1"/>
+      <DisplayUnit name="rpm" factor="9.549296585513721"/>
     </Unit>
   </UnitDefinitions>
   <LogCategories>
     <Category name="logEvents" description="Lifecycle transitions and model events"/>
-    <Category name="logCalls" description="Every FMI function call with its arguments"/>
+    <Category name="logCalls" description="Every FMI function call with its arguments: one line per call, so only when named (or logAll)"/>
     <Category name="logStatusWarning" description="Messages of calls returning fmi2Warning"/>
     <Category name="logStatusDiscard" description="Messages of calls returning fmi2Discard"/>
     <Category name="logStatusError" description="Messages of calls returning fmi2Error (always logged)"/>
@@ -178,98 +180,94 @@
       <Real unit="s"/>
     </ScalarVariable>
     <!-- index 36 -->
-    <ScalarVariable name="time" valueReference="999" description="simulation time" causality="independent" variability="continuous">
-      <Real unit="s"/>
-    </ScalarVariable>
-    <!-- index 37 -->
     <ScalarVariable name="strategy" valueReference="0" description="0 baseline, 1 EM only, 2 VSC only, 3 concurrent, 4 stochastic-DP policy, 5 concurrent with the stochastic-DP energy manager" causality="parameter" variability="fixed" initial="exact">
       <Integer min="0" max="5" start="0"/>
     </ScalarVariable>
-    <!-- index 38 -->
+    <!-- index 37 -->
     <ScalarVariable name="rule_set" valueReference="3" description="thresholds: 0 the tuned parameters, 1 the thesis&apos;s (Table 4.2: 0.15, 0.15, 0.13, 0.03)" causality="parameter" variability="fixed" initial="exact">
       <Integer min="0" max="1" start="0"/>
     </ScalarVariable>
-    <!-- index 39 -->
+    <!-- index 38 -->
     <ScalarVariable name="tables_file" valueReference="0" description="DP-derived table file: absolute, or relative to the FMU&apos;s resources folder" causality="parameter" variability="fixed" initial="exact">
       <String start="tables.json"/>
     </ScalarVariable>
-    <!-- index 40 -->
+    <!-- index 39 -->
     <ScalarVariable name="tables_provenance" valueReference="1" description="where the loaded tables came from (cycle, problem, tool)" causality="calculatedParameter" variability="fixed" initial="calculated">
       <String/>
     </ScalarVariable>
-    <!-- index 41 -->
+    <!-- index 40 -->
     <ScalarVariable name="sdp_policy_file" valueReference="2" description="stochastic-DP policy file (strategy 4): absolute, or relative to the FMU&apos;s resources folder" causality="parameter" variability="fixed" initial="exact">
       <String start="sdp_policy.json"/>
     </ScalarVariable>
-    <!-- index 42 -->
+    <!-- index 41 -->
     <ScalarVariable name="sdp_policy_provenance" valueReference="3" description="where the loaded stochastic-DP policy came from (training cycles, tool)" causality="calculatedParameter" variability="fixed" initial="calculated">
       <String/>
     </ScalarVariable>
-    <!-- index 43 -->
+    <!-- index 42 -->
     <ScalarVariable name="torque_demand" valueReference="100" description="driver&apos;s wheel torque demand (negative: braking)" causality="input" variability="continuous">
       <Real unit="N.m" start="0.0"/>
     </ScalarVariable>
-    <!-- index 44 -->
+    <!-- index 43 -->
     <ScalarVariable name="soc" valueReference="101" description="battery state of charge" causality="input" variability="continuous">
       <Real unit="1" min="0.0" max="1.0" start="0.55"/>
     </ScalarVariable>
-    <!-- index 45 -->
+    <!-- index 44 -->
     <ScalarVariable name="vehicle_speed" valueReference="102" description="vehicle speed" causality="input" variability="continuous">
       <Real unit="m/s" displayUnit="km/h" min="0.0" max="100.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 46 -->
+    <!-- index 45 -->
     <ScalarVariable name="wheel_speed_front" valueReference="103" description="front axle speed" causality="input" variability="continuous">
-      <Real unit="rad/s" min="-50.0" max="1000.0" start="0.0"/>
+      <Real unit="rad/s" displayUnit="rpm" min="-50.0" max="1000.0" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 46 -->
+    <ScalarVariable name="wheel_speed_rear" valueReference="104" description="rear axle speed" causality="input" variability="continuous">
+      <Real unit="rad/s" displayUnit="rpm" min="-50.0" max="1000.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 47 -->
-    <ScalarVariable name="wheel_speed_rear" valueReference="104" description="rear axle speed" causality="input" variability="continuous">
-      <Real unit="rad/s" min="-50.0" max="1000.0" start="0.0"/>
+    <ScalarVariable name="slip_front" valueReference="105" description="front axle longitudinal slip" causality="input" variability="continuous">
+      <Real unit="1" displayUnit="%" min="-1.0" max="10000.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 48 -->
-    <ScalarVariable name="slip_front" valueReference="105" description="front axle longitudinal slip" causality="input" variability="continuous">
-      <Real unit="1" min="-1.0" max="10000.0" start="0.0"/>
+    <ScalarVariable name="slip_rear" valueReference="106" description="rear axle longitudinal slip" causality="input" variability="continuous">
+      <Real unit="1" displayUnit="%" min="-1.0" max="10000.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 49 -->
-    <ScalarVariable name="slip_rear" valueReference="106" description="rear axle longitudinal slip" causality="input" variability="continuous">
-      <Real unit="1" min="-1.0" max="10000.0" start="0.0"/>
-    </ScalarVariable>
-    <!-- index 50 -->
     <ScalarVariable name="rrsr" valueReference="107" description="rear rotational speed ratio (thesis eq. 2.15); the regulated slip is |RRSR - 0.5|" causality="input" variability="continuous">
       <Real unit="1" min="-10000.0" max="10000.0" start="0.5"/>
     </ScalarVariable>
-    <!-- index 51 -->
+    <!-- index 50 -->
     <ScalarVariable name="tsr" valueReference="200" description="torque split ratio: engine torque / total torque at the wheels (thesis 3.29)" causality="output" variability="continuous" initial="calculated">
       <Real unit="1"/>
     </ScalarVariable>
-    <!-- index 52 -->
+    <!-- index 51 -->
     <ScalarVariable name="tsf" valueReference="201" description="torque split factor: front axle torque / total axle torque (thesis 3.38)" causality="output" variability="continuous" initial="calculated">
       <Real unit="1"/>
     </ScalarVariable>
-    <!-- index 53 -->
+    <!-- index 52 -->
     <ScalarVariable name="regen_enable" valueReference="0" description="regenerative braking allowed" causality="output" variability="discrete" initial="calculated">
       <Boolean/>
     </ScalarVariable>
-    <!-- index 54 -->
+    <!-- index 53 -->
     <ScalarVariable name="torque_reduction" valueReference="202" description="share of the traction demand removed by the stability controller" causality="output" variability="continuous" initial="calculated">
       <Real unit="1"/>
     </ScalarVariable>
-    <!-- index 55 -->
+    <!-- index 54 -->
     <ScalarVariable name="soc_desired" valueReference="203" description="desired SOC from the DP tables" causality="output" variability="continuous" initial="calculated">
       <Real unit="1"/>
     </ScalarVariable>
-    <!-- index 56 -->
+    <!-- index 55 -->
     <ScalarVariable name="slip_desired" valueReference="204" description="desired regulated slip |RRSR - 0.5| from the DP tables" causality="output" variability="continuous" initial="calculated">
-      <Real unit="1"/>
+      <Real unit="1" displayUnit="%"/>
     </ScalarVariable>
-    <!-- index 57 -->
+    <!-- index 56 -->
     <ScalarVariable name="tsf_desired" valueReference="205" description="the DP&apos;s front share from the tables, which the stability controller corrects" causality="output" variability="continuous" initial="calculated">
       <Real unit="1"/>
     </ScalarVariable>
-    <!-- index 58 -->
+    <!-- index 57 -->
     <ScalarVariable name="mode" valueReference="1" description="0 standstill, 1 motor only, 2 torque assist, 3 engine only, 4 charging, 5 regenerative braking, 6 mechanical braking" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
-    <!-- index 59 -->
+    <!-- index 58 -->
     <ScalarVariable name="em_mode" valueReference="2" description="energy manager&apos;s mode (thesis Table 4.1): 0 normal, 1 charging, 2 discharging" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
@@ -283,6 +281,7 @@
       <Unknown index="33"/>
       <Unknown index="34"/>
       <Unknown index="35"/>
+      <Unknown index="50"/>
       <Unknown index="51"/>
       <Unknown index="52"/>
       <Unknown index="53"/>
@@ -291,7 +290,6 @@
       <Unknown index="56"/>
       <Unknown index="57"/>
       <Unknown index="58"/>
-      <Unknown index="59"/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="29"/>
@@ -301,8 +299,9 @@
       <Unknown index="33"/>
       <Unknown index="34"/>
       <Unknown index="35"/>
-      <Unknown index="40"/>
-      <Unknown index="42"/>
+      <Unknown index="39"/>
+      <Unknown index="41"/>
+      <Unknown index="50"/>
       <Unknown index="51"/>
       <Unknown index="52"/>
       <Unknown index="53"/>
@@ -311,7 +310,6 @@
       <Unknown index="56"/>
       <Unknown index="57"/>
       <Unknown index="58"/>
-      <Unknown index="59"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>
