@@ -261,19 +261,22 @@ impl Default for ControllerParams {
 }
 
 impl ControllerParams {
-    /// The defaults: the thesis's thresholds (Table 4.2) and tuned gains (docs/controller.md).
+    /// The defaults: thresholds and gains tuned for this plant on the training cycles
+    /// (docs/controller.md, "Parameters and their tuning").
     pub const DEFAULT: Self = Self {
         strategy: Strategy::Baseline,
         rule_set: RuleSet::Tuned,
-        soc_diff_cr: 0.15,
-        soc_diff_cr1: 0.15,
-        soc_diff_cr2: 0.13,
-        slip_cr: 0.03,
+        // Tuned on the training cycles (scripts/tune.py; data/controller/tuned.json, which a
+        // test holds equal); thesis Table 4.2's values are `Thresholds::THESIS`.
+        soc_diff_cr: 0.03927,
+        soc_diff_cr1: 0.04304,
+        soc_diff_cr2: 0.04698,
+        slip_cr: 0.009617,
         em_period_s: 1.0,
-        vsc_kp: 20.0,
-        vsc_ki: 40.0,
+        vsc_kp: 34.15,
+        vsc_ki: 2753.0,
         vsc_max_shift: 0.5,
-        torque_reduction_gain: 5.0,
+        torque_reduction_gain: 9.025,
         torque_reduction_max: 0.5,
         static_tsf: 1.6 / 2.7,
         soc_target: 0.55,
@@ -285,7 +288,7 @@ impl ControllerParams {
         engine_min_on_s: 2.0,
         coast_torque_nm: 150.0,
         sdp_hysteresis: 0.1,
-        em_hysteresis: 0.1,
+        em_hysteresis: 0.2323,
         assist_power_w: 40_000.0,
         assist_tsr: 0.7,
         charge_gain: 4.0,

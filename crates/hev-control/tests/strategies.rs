@@ -132,7 +132,10 @@ fn engine_keeps_running_its_minimum_time_and_through_coasting() {
 
 #[test]
 fn em_only_follows_table_4_1() {
-    let p = params(Strategy::EmOnly);
+    let p = ControllerParams {
+        soc_diff_cr: 0.15,
+        ..params(Strategy::EmOnly)
+    };
     let t = flat_tables(0.60, 0.0005);
     // SOC far below desired: charging mode
     let o = step(&p, &t, &inputs(300.0, 0.42, 10.0, 0.5));
@@ -186,6 +189,7 @@ fn em_only_runs_the_engine_where_the_dp_did_at_the_dps_tsr() {
 fn em_task_runs_at_its_own_period() {
     let p = ControllerParams {
         em_period_s: 1.0,
+        soc_diff_cr: 0.15,
         ..params(Strategy::EmOnly)
     };
     let t = flat_tables(0.60, 0.0005);
@@ -211,7 +215,10 @@ fn em_task_runs_at_its_own_period() {
 
 #[test]
 fn vsc_starts_from_the_dps_split_and_corrects_in_the_direction_of_the_split_model() {
-    let p = params(Strategy::VscOnly);
+    let p = ControllerParams {
+        slip_cr: 0.03,
+        ..params(Strategy::VscOnly)
+    };
     let t = tables(Rules {
         tsf: 0.55,
         slip: 0.0005,
