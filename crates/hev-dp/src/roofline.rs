@@ -5,8 +5,8 @@
 //!
 //! - the solver's level-set update of one input over a row of 61 states (table lookups,
 //!   comparisons, running optima), the same code the fast kernel runs for `isa`;
-//! - a model-like loop with one square root and one division per state (the battery equation of
-//!   the HEV models), compiled for the same instruction set.
+//! - a model-like loop with one square root per state (the battery equation of the concurrent
+//!   HEV model on the SOC grid), compiled for the same instruction set.
 //!
 //! Each is run on one thread and on every rayon thread at once. A solve cannot beat the harmonic
 //! combination of the two (both must be done for every evaluation), which is the roofline that
@@ -36,7 +36,7 @@ pub struct Roofline {
     pub update_per_s_1: f64,
     /// Level-set update alone, all threads.
     pub update_per_s: f64,
-    /// Model-like square root and division alone, one thread.
+    /// Model-like loop (one square root per state) alone, one thread.
     pub model_per_s_1: f64,
     /// The same, all threads.
     pub model_per_s: f64,
@@ -52,6 +52,7 @@ struct RowData {
     level: Vec<[f64; 2]>,
     voc: Vec<f64>,
     resistance: Vec<f64>,
+    half_conductance: Vec<f64>,
 }
 
 impl RowData {
@@ -73,6 +74,7 @@ impl RowData {
             level: (0..n).map(|j| [0.05 - 0.001 * j as f64, -0.001]).collect(),
             voc: (0..n).map(|i| 300.0 + 20.0 * x(i)).collect(),
             resistance: (0..n).map(|i| 0.2 - 0.05 * x(i)).collect(),
+            half_conductance: (0..n).map(|i| 0.5 / (0.2 - 0.05 * x(i))).collect(),
         }
     }
 }
@@ -126,7 +128,7 @@ impl Task for UpdateRows<'_> {
     }
 }
 
-/// `rows` rows of the model-like loop (one square root, one division per state).
+/// `rows` rows of the model-like loop (one square root per state, as the concurrent model).
 struct ModelRows<'a> {
     data: &'a RowData,
     rows: usize,
@@ -142,10 +144,11 @@ impl Task for ModelRows<'_> {
             for input in 0..ROW_INPUTS {
                 let power_w = black_box(1000.0 + input as f64);
                 let (voc, r) = (&self.data.voc[..n], &self.data.resistance[..n]);
+                let half_g = &self.data.half_conductance[..n];
                 let out = &mut next[..n];
                 for i in 0..n {
                     let disc = voc[i] * voc[i] - 4.0 * r[i] * power_w;
-                    let current = 2.0 * power_w / (voc[i] + disc.max(0.0).sqrt());
+                    let current = (voc[i] - disc.max(0.0).sqrt()) * half_g[i];
                     out[i] = 0.55 - current * 2.5e-5;
                 }
                 black_box(out);

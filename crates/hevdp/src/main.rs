@@ -39,7 +39,7 @@ enum Command {
     /// driver trained on cycles; optionally evaluated against the deterministic DP on others.
     Sdp(SdpArgs),
     /// Measure the ceiling of the DP kernel's inner loop on this machine (level-set update and a
-    /// square-root-and-division model loop, L1-resident) for each instruction set; one JSON line.
+    /// square-root model loop, L1-resident) for each instruction set; one JSON line.
     BenchKernel(BenchKernelArgs),
 }
 
