@@ -1645,6 +1645,121 @@ mod tests {
         }
     }
 
+    /// Runs one level-set row update with `isa` (`None`: the reference two-pass loop) over
+    /// three inputs and returns the five running optima and the NaN flag.
+    fn level_rows<const WINDOW: bool>(
+        isa: Option<Isa>,
+        rows: &[(Vec<f64>, Vec<f64>)],
+        tables: &LevelTables<'_>,
+    ) -> ([Vec<f64>; 5], bool) {
+        let n = rows[0].0.len();
+        let mut lanes: [Vec<f64>; 5] = std::array::from_fn(|_| vec![f64::INFINITY; n]);
+        let (mut index, mut weight) = (vec![0u32; n], vec![0.0; n]);
+        let mut nan = false;
+        for (flat, (cost, next0)) in rows.iter().enumerate() {
+            let [best, arg, best_level, arg_level, cost_at_level] = &mut lanes;
+            let mut state = LevelBest {
+                index: &mut index,
+                weight: &mut weight,
+                best,
+                arg,
+                best_level,
+                arg_level,
+                cost_at_level,
+            };
+            let args = (
+                cost.as_slice(),
+                next0.as_slice(),
+                flat as f64,
+                (0.4, 0.7, (n - 1) as f64 / 0.3, (n - 1) as f64),
+                (1e-4, 1e-4),
+            );
+            let window = (crate::problem::Window::new(0.55, 0.56), -0.01);
+            nan |= match isa {
+                Some(isa) => level_row_fast::<WINDOW, true>(
+                    Some(isa),
+                    args.0,
+                    args.1,
+                    args.2,
+                    args.3,
+                    args.4,
+                    tables,
+                    window,
+                    &mut state,
+                ),
+                None => level_row_fast::<WINDOW, false>(
+                    None, args.0, args.1, args.2, args.3, args.4, tables, window, &mut state,
+                ),
+            };
+        }
+        (lanes, nan)
+    }
+
+    #[test]
+    fn every_level_row_update_matches_the_reference_bit_for_bit() {
+        // Pseudo-random rows of every length up to 70 (tails of every width), next states
+        // inside, on and outside the box, infeasible pairs and a NaN next state.
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut uniform = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for n in 1..=70 {
+            let table: Vec<[f64; 2]> = (0..n).map(|_| [uniform(), uniform() - 0.5]).collect();
+            let level: Vec<[f64; 2]> = (0..n).map(|_| [uniform() - 0.5, 0.1 * uniform()]).collect();
+            let tables = LevelTables {
+                cost: &table,
+                level: &level,
+            };
+            let rows: Vec<(Vec<f64>, Vec<f64>)> = (0..3)
+                .map(|_| {
+                    let cost = (0..n)
+                        .map(|_| {
+                            if uniform() < 0.2 {
+                                f64::INFINITY
+                            } else {
+                                uniform()
+                            }
+                        })
+                        .collect();
+                    let next0 = (0..n)
+                        .map(|i| match i % 11 {
+                            3 => 0.4,
+                            5 => 0.7,
+                            7 => 0.35 + 0.4 * uniform(),
+                            _ => 0.4 + 0.3 * uniform(),
+                        })
+                        .collect();
+                    (cost, next0)
+                })
+                .collect();
+            let mut with_nan = rows.clone();
+            with_nan[1].1[n / 2] = f64::NAN;
+            for rows in [&rows, &with_nan] {
+                let reference = (
+                    level_rows::<false>(None, rows, &tables),
+                    level_rows::<true>(None, rows, &tables),
+                );
+                for isa in [Isa::Avx512, Isa::Avx2, Isa::Scalar] {
+                    let fast = (
+                        level_rows::<false>(Some(isa), rows, &tables),
+                        level_rows::<true>(Some(isa), rows, &tables),
+                    );
+                    for (r, f) in [(&reference.0, &fast.0), (&reference.1, &fast.1)] {
+                        assert_eq!(r.1, f.1, "NaN flag, {isa:?}, n = {n}");
+                        for (a, b) in r.0.iter().zip(&f.0) {
+                            let bits =
+                                |v: &Vec<f64>| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                            assert_eq!(bits(a), bits(b), "{isa:?}, n = {n}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+
     #[test]
     fn refine_boundary_converges_to_the_feasible_side() {
         // g(x) = x^2 - 2 on [1, 2]: root sqrt(2), feasible where g >= 0.
