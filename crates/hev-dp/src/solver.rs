@@ -447,25 +447,12 @@ where
                 arg_level: &mut *arg_level,
                 cost_at_level: &mut *cost_at_level,
             };
-            if ctx.isa.is_some() {
-                nan_seen = match level {
-                    LevelSource::Window(window) => {
-                        let rest_level = (1..NX)
-                            .map(|d| window[d].level(rest_next[d]))
-                            .fold(f64::NEG_INFINITY, f64::max);
-                        level_row_fast::<true, true>(
-                            ctx.isa,
-                            cost,
-                            next[0],
-                            flat,
-                            axis,
-                            limits,
-                            &tables,
-                            (window[0], rest_level),
-                            &mut best_state,
-                        )
-                    }
-                    LevelSource::Grid { .. } => level_row_fast::<false, true>(
+            nan_seen = match level {
+                LevelSource::Window(window) => {
+                    let rest_level = (1..NX)
+                        .map(|d| window[d].level(rest_next[d]))
+                        .fold(f64::NEG_INFINITY, f64::max);
+                    level_row_fast::<true>(
                         ctx.isa,
                         cost,
                         next[0],
@@ -473,41 +460,22 @@ where
                         axis,
                         limits,
                         &tables,
-                        (crate::problem::Window::new(0.0, 0.0), 0.0),
+                        (window[0], rest_level),
                         &mut best_state,
-                    ),
-                };
-            } else {
-                nan_seen = match level {
-                    LevelSource::Window(window) => {
-                        let rest_level = (1..NX)
-                            .map(|d| window[d].level(rest_next[d]))
-                            .fold(f64::NEG_INFINITY, f64::max);
-                        level_row_fast::<true, false>(
-                            None,
-                            cost,
-                            next[0],
-                            flat,
-                            axis,
-                            limits,
-                            &tables,
-                            (window[0], rest_level),
-                            &mut best_state,
-                        )
-                    }
-                    LevelSource::Grid { .. } => level_row_fast::<false, false>(
-                        None,
-                        cost,
-                        next[0],
-                        flat,
-                        axis,
-                        limits,
-                        &tables,
-                        (crate::problem::Window::new(0.0, 0.0), 0.0),
-                        &mut best_state,
-                    ),
-                };
-            }
+                    )
+                }
+                LevelSource::Grid { .. } => level_row_fast::<false>(
+                    ctx.isa,
+                    cost,
+                    next[0],
+                    flat,
+                    axis,
+                    limits,
+                    &tables,
+                    (crate::problem::Window::new(0.0, 0.0), 0.0),
+                    &mut best_state,
+                ),
+            };
         } else {
             for i in 0..n {
                 let c = cost[i];
@@ -566,10 +534,11 @@ pub(crate) struct LevelBest<'a> {
 /// Level-set fast path for one input over a row whose next values in dimensions 1.. are fixed
 /// and inside the box. `WINDOW`: the level is the exact final-window distance (`window0` for
 /// dimension 0, `rest_level` for the others); otherwise it comes from `tables.level`, extended
-/// outside the box by the distance to it. Returns whether a NaN was seen.
+/// outside the box by the distance to it. Returns whether a NaN was seen. With `isa` (the fast
+/// kernel) the work is done by [`level_row_fused`], else by the reference kernel's two passes.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn level_row_fast<const WINDOW: bool, const FUSED: bool>(
+fn level_row_fast<const WINDOW: bool>(
     isa: Option<Isa>,
     cost: &[f64],
     next0: &[f64],
@@ -592,7 +561,7 @@ fn level_row_fast<const WINDOW: bool, const FUSED: bool>(
     let cost_at_level = &mut state.cost_at_level[..n];
     let top = tables.cost.len() - 1;
     let level_top = tables.level.len().max(1) - 1;
-    if let Some(isa) = isa.filter(|_| FUSED) {
+    if let Some(isa) = isa {
         return level_row_fused::<WINDOW>(
             isa, cost, next0, flat, axis, limits, tables, window, state,
         );
@@ -1676,7 +1645,7 @@ mod tests {
             );
             let window = (crate::problem::Window::new(0.55, 0.56), -0.01);
             nan |= match isa {
-                Some(isa) => level_row_fast::<WINDOW, true>(
+                Some(isa) => level_row_fast::<WINDOW>(
                     Some(isa),
                     args.0,
                     args.1,
@@ -1687,7 +1656,7 @@ mod tests {
                     window,
                     &mut state,
                 ),
-                None => level_row_fast::<WINDOW, false>(
+                None => level_row_fast::<WINDOW>(
                     None, args.0, args.1, args.2, args.3, args.4, tables, window, &mut state,
                 ),
             };
