@@ -4,16 +4,18 @@ Linux"): scripts/build-fmus links them with cargo-zigbuild against glibc 2.28 (R
 unwinder still catches a panic inside the glue: the FirstOrder test model of the glue, built the
 same way, answers an injected panic with fmi2Fatal instead of taking the process down."""
 import os
+import pathlib
 import re
 import shutil
 import subprocess
+import sys
 import zipfile
 
 import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
-from conftest import ROOT
+ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 OLDEST_GLIBC = (2, 28)
 TARGET = "x86_64-unknown-linux-gnu"
@@ -47,6 +49,33 @@ def test_the_shipped_library_needs_no_glibc_newer_than_2_28(which, system_fmus, 
     assert len(functions) == 34 and all(f.startswith("fmi2") for f in functions)
 
 
+def panic_status(library: str, directory: str) -> int:
+    """The status of an fmi2DoStep into which FirstOrder (the glue's test model, built as
+    `library`) injects a panic."""
+    root = pathlib.Path(directory)
+    (root / "binaries" / "linux64").mkdir(parents=True)
+    shutil.copy(library, root / "binaries" / "linux64" / "FirstOrder.so")
+    description = ROOT / "crates" / "fmi2-export" / "tests" / "data" / "FirstOrder.xml"
+    shutil.copy(description, root / "modelDescription.xml")
+    guid = re.search(r'guid="([^"]+)"', description.read_text()).group(1)
+    fault_vr = 1  # the Integer input `fault` of tests/support/first_order.rs; 1 = panic
+    fmu = FMU2Slave(guid=guid, unzipDirectory=str(root), modelIdentifier="FirstOrder",
+                    instanceName="panicking")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    fmu.doStep(0.0, 0.1)
+    fmu.setInteger([fault_vr], [1])
+    try:
+        fmu.doStep(0.1, 0.1)
+    except FMICallException as e:
+        return e.status
+    finally:
+        fmu.freeInstance()
+    return 0
+
+
 def test_a_panic_in_a_zig_linked_library_is_caught(tmp_path):
     env = dict(os.environ, PATH=f"{ROOT / '.venv' / 'bin'}{os.pathsep}{os.environ['PATH']}")
     target_dir = os.environ.get("CARGO_TARGET_DIR", str(ROOT / "target"))
@@ -55,21 +84,14 @@ def test_a_panic_in_a_zig_linked_library_is_caught(tmp_path):
                    cwd=ROOT, env=env, check=True)
     library = f"{target_dir}/{TARGET}/release/examples/libfirst_order.so"
     assert max(glibc_versions(library)) <= OLDEST_GLIBC
-    (tmp_path / "binaries" / "linux64").mkdir(parents=True)
-    shutil.copy(library, tmp_path / "binaries" / "linux64" / "FirstOrder.so")
-    description = ROOT / "crates" / "fmi2-export" / "tests" / "data" / "FirstOrder.xml"
-    shutil.copy(description, tmp_path / "modelDescription.xml")
-    guid = re.search(r'guid="([^"]+)"', description.read_text()).group(1)
-    fault_vr = 1  # the Integer input `fault` of tests/support/first_order.rs; 1 = panic
-    fmu = FMU2Slave(guid=guid, unzipDirectory=str(tmp_path), modelIdentifier="FirstOrder",
-                    instanceName="panicking")
-    fmu.instantiate()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
-    fmu.doStep(0.0, 0.1)
-    fmu.setInteger([fault_vr], [1])
-    with pytest.raises(FMICallException) as raised:
-        fmu.doStep(0.1, 0.1)
-    assert raised.value.status == 4, "fmi2Fatal, and the process lives on"
-    fmu.freeInstance()
+    # In a fresh process: in this one, after the many FMU loads and unloads of other tests, a
+    # panic aborts (SIGILL) whatever linker built the library, GNU ld as well as zig; see
+    # docs/fmi2-glue.md, "Building for older Linux".
+    done = subprocess.run([sys.executable, __file__, library, str(tmp_path / "fmu")], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, f"the process died ({done.returncode}): {done.stderr[-2000:]}"
+    assert done.stdout.split()[-1] == "4", "fmi2Fatal, and the process lives on"
+
+
+if __name__ == "__main__":
+    print(panic_status(sys.argv[1], sys.argv[2]))
