@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="HevController" guid="3431ffa2-29a8-87c8-b3c4-91bf58f2ce7d" description="Supervisory controller of a parallel hybrid vehicle: baseline, energy management, stability control and their concurrent design (DP-derived rules)" version="0.1.0" license="Apache-2.0" generationTool="fmi2-export 0.1.0 (Rust)" generationDateAndTime="2026-12-18T00:00:00Z" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="HevController" guid="2698bd57-7531-8a1e-8707-1c749503fe5d" description="Supervisory controller of a parallel hybrid vehicle: baseline, energy management, stability control and their concurrent design (DP-derived rules)" version="0.1.0" license="Apache-2.0" generationTool="fmi2-export 0.1.0 (Rust)" generationDateAndTime="2026-12-18T00:00:00Z" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="HevController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -41,19 +41,19 @@
   <ModelVariables>
     <!-- index 1 -->
     <ScalarVariable name="soc_diff_cr" valueReference="0" description="EM-only threshold on |SOC - SOC_desired| (thesis Table 4.2&apos;s role; tuned, rule_set 1 for the thesis&apos;s)" causality="parameter" variability="tunable" initial="exact">
-      <Real unit="1" min="0.0" max="1.0" start="0.15"/>
+      <Real unit="1" min="0.0" max="1.0" start="0.03927"/>
     </ScalarVariable>
     <!-- index 2 -->
     <ScalarVariable name="soc_diff_cr1" valueReference="1" description="concurrent threshold while the regulated slip is above slip_cr" causality="parameter" variability="tunable" initial="exact">
-      <Real unit="1" min="0.0" max="1.0" start="0.15"/>
+      <Real unit="1" min="0.0" max="1.0" start="0.04304"/>
     </ScalarVariable>
     <!-- index 3 -->
     <ScalarVariable name="soc_diff_cr2" valueReference="2" description="concurrent threshold while the regulated slip is at or below slip_cr" causality="parameter" variability="tunable" initial="exact">
-      <Real unit="1" min="0.0" max="1.0" start="0.13"/>
+      <Real unit="1" min="0.0" max="1.0" start="0.04698"/>
     </ScalarVariable>
     <!-- index 4 -->
     <ScalarVariable name="slip_cr" valueReference="3" description="critical regulated slip |RRSR - 0.5| (thesis eq. 2.16): above it the VSC reduces traction torque" causality="parameter" variability="tunable" initial="exact">
-      <Real unit="1" min="0.0" max="1.0" start="0.03"/>
+      <Real unit="1" min="0.0" max="1.0" start="0.009617"/>
     </ScalarVariable>
     <!-- index 5 -->
     <ScalarVariable name="em_period_s" valueReference="4" description="period of the energy-management task (slower than the stability controller)" causality="parameter" variability="fixed" initial="exact">
@@ -61,11 +61,11 @@
     </ScalarVariable>
     <!-- index 6 -->
     <ScalarVariable name="vsc_kp" valueReference="5" description="stability controller: TSF shift per unit regulated-slip error" causality="parameter" variability="tunable" initial="exact">
-      <Real unit="1" min="0.0" max="10000.0" start="20.0"/>
+      <Real unit="1" min="0.0" max="10000.0" start="34.15"/>
     </ScalarVariable>
     <!-- index 7 -->
     <ScalarVariable name="vsc_ki" valueReference="6" description="stability controller: TSF shift per unit regulated-slip error and second" causality="parameter" variability="tunable" initial="exact">
-      <Real unit="1/s" min="0.0" max="100000.0" start="40.0"/>
+      <Real unit="1/s" min="0.0" max="100000.0" start="2753.0"/>
     </ScalarVariable>
     <!-- index 8 -->
     <ScalarVariable name="vsc_max_shift" valueReference="7" description="largest TSF shift away from the DP&apos;s split" causality="parameter" variability="tunable" initial="exact">
@@ -73,7 +73,7 @@
     </ScalarVariable>
     <!-- index 9 -->
     <ScalarVariable name="torque_reduction_gain" valueReference="8" description="traction torque reduction per unit regulated slip above slip_cr" causality="parameter" variability="tunable" initial="exact">
-      <Real unit="1" min="0.0" max="10000.0" start="5.0"/>
+      <Real unit="1" min="0.0" max="10000.0" start="9.025"/>
     </ScalarVariable>
     <!-- index 10 -->
     <ScalarVariable name="torque_reduction_max" valueReference="9" description="largest traction torque reduction (share of the demand)" causality="parameter" variability="tunable" initial="exact">
@@ -149,7 +149,7 @@
     </ScalarVariable>
     <!-- index 28 -->
     <ScalarVariable name="em_hysteresis" valueReference="27" description="EM&apos;s DP rules: the engine starts where the interpolated engine-on share of the DP&apos;s steps reaches 0.5 + this and stops at 0.5 - this" causality="parameter" variability="tunable" initial="exact">
-      <Real unit="1" min="0.0" max="0.45" start="0.1"/>
+      <Real unit="1" min="0.0" max="0.45" start="0.2323"/>
     </ScalarVariable>
     <!-- index 29 -->
     <ScalarVariable name="rule_active_em_charging" valueReference="300" description="time the energy manager was in its charging mode (thesis Table 4.1)" causality="output" variability="continuous" initial="calculated">
