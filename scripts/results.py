@@ -49,9 +49,10 @@ LABELS = {"baseline": "baseline", "em_only": "EM only", "vsc_only": "VSC only",
           "concurrent_sdp": "concurrent + SDP (strategy 5)"}
 MUS = [0.9, 0.4]
 #: The scenarios of the DP table: (label, cycle file, set).
-DP_SCENARIOS = [("ftp75_winter", "data/cycles/ftp75_winter.csv", "training"),
-                ("udds_ice", "data/cycles/udds_ice.csv", "test"),
-                ("wltc3b_snow", "data/cycles/wltc3b_snow.csv", "test")]
+DP_SCENARIOS = [("us06_snow", "data/cycles/us06_snow.csv", "training"),
+                ("wltc3b_snow", "data/cycles/wltc3b_snow.csv", "test"),
+                ("ftp75_winter", "data/cycles/ftp75_winter.csv", "training"),
+                ("udds_ice", "data/cycles/udds_ice.csv", "test")]
 
 
 def run(cmd: list[str], **kw) -> str:
@@ -66,10 +67,12 @@ def pct(new: float, old: float) -> float:
     return 100.0 * (new - old) / old
 
 
-def dp_compare(cycle: str, mu: float | None) -> dict:
+def dp_compare(cycle: str, mu: float | None, tsf_points: int | None = None) -> dict:
     cmd = [RELEASE / "hevdp", "compare", "--cycle", cycle, "--json", "--quiet"]
     if mu is not None:
         cmd += ["--mu", str(mu)]
+    if tsf_points is not None:
+        cmd += ["--tsf-points", str(tsf_points)]
     return json.loads(run(cmd, cwd=ROOT).strip().splitlines()[-1])
 
 
@@ -107,6 +110,8 @@ def dp_rows(cases: list[tuple[str, dict]]) -> list[str]:
 
 def dp_block() -> str:
     cases = [(f"FTP-75, mu {mu}", dp_compare("ftp75", mu)) for mu in MUS]
+    # The split grid the tables are extracted on (docs/tables.md): 41 TSF points.
+    cases.append(("FTP-75, mu 0.9, TSF 41 points", dp_compare("ftp75", 0.9, 41)))
     t = THESIS_DP
     lines = dp_rows(cases)
     lines += ["", f"Thesis Table 3.3 (its own vehicle and model): EM only {t['em_fuel']} l/100 km, "
@@ -115,14 +120,25 @@ def dp_block() -> str:
               "the regulated slip |RRSR - 0.5| x 100 (the DP's cost), tyre slip SPEC 9's mean "
               f"tyre slip. Slip weight {cases[0][1]['slip_weight_g_per_s']:g} g per unit "
               "regulated slip and second; SOC from 0.55 back into [0.55, 0.56]; thesis grids "
-              "(SOC 61 x RRSR 41, TSR 21 x TSF 11)."]
+              "(SOC 61 x RRSR 41, TSR 21 x TSF 11), the last column with TSF on 41 points."]
     return "\n".join(lines)
 
 
 def dp_scenarios_block() -> str:
-    cases = [(f"{name} ({kind})", dp_compare(str(ROOT / path), None))
-             for name, path, kind in DP_SCENARIOS if (ROOT / path).is_file()]
-    return "\n".join(dp_rows(cases))
+    cases, infeasible = [], []
+    for name, path, kind in DP_SCENARIOS:
+        try:
+            cases.append((f"{name} ({kind})", dp_compare(str(ROOT / path), None, 41)))
+        except RuntimeError as e:
+            # The DP follows the trace exactly; a launch on ice beyond adhesion has no feasible
+            # path (the plant's driver falls behind instead).
+            reason = str(e).split("hevdp: ")[-1].strip().splitlines()[0]
+            infeasible.append(f"{name} ({kind}): {reason}")
+    lines = dp_rows(cases)
+    lines += ["", "TSF on 41 points (the split grid of the tables), the other grids the thesis's."]
+    if infeasible:
+        lines += ["", "No feasible DP path: " + "; ".join(infeasible) + "."]
+    return "\n".join(lines)
 
 
 def cosim_runs(cycle: str, mu: float, out: pathlib.Path) -> dict:

@@ -326,7 +326,7 @@ pub fn derive_tables(
         cases
             .iter()
             .filter(|c| !sustaining_only || (c.soc_start - SOC_START).abs() < 1e-9)
-            .filter_map(|c| f(c))
+            .filter_map(f)
             .flat_map(|r| samples(&r.trace, wheel_radius_m))
             .collect::<Vec<Sample>>()
     };

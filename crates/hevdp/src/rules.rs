@@ -154,7 +154,7 @@ fn axis_range(mean: &[Option<f64>], shape: &[usize], a: usize) -> f64 {
     let mut best = 0.0f64;
     for start in 0..mean.len() {
         // The first cell of each line has index 0 along `a`.
-        if (start / stride) % len != 0 {
+        if !(start / stride).is_multiple_of(len) {
             continue;
         }
         let line = (0..len).filter_map(|i| mean[start + i * stride]);
