@@ -272,8 +272,9 @@ fn launch_cruise_brake() -> Cycle {
 #[test]
 fn extracted_tables_load_into_the_controller_and_report_their_axes() {
     let cycle = launch_cruise_brake();
+    // (61 SOC points: the level-set method needs two grid steps across the final window)
     let grid = GridSizes {
-        soc: 31,
+        soc: 61,
         rrsr: 21,
         tsr: 11,
         tsf: 11,
@@ -283,7 +284,7 @@ fn extracted_tables_load_into_the_controller_and_report_their_axes() {
         cfg.soc_start = soc_start;
         problems::solve(&cfg).unwrap()
     };
-    let cases: Vec<CaseSolutions> = [0.5, problems::SOC_START]
+    let cases: Vec<CaseSolutions> = [0.54, problems::SOC_START]
         .into_iter()
         .map(|soc| CaseSolutions {
             label: format!("short soc {soc}"),
