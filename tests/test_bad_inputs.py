@@ -1816,8 +1816,10 @@ _TABLE_KINDS = {
     "repeated-breakpoint": r"breakpoints must increase strictly",
     "one-breakpoint": r"has 1 breakpoint\(s\); at least 2 are needed",
     "value-count": r"values, but the axes \(.*\) need \d+",
-    "missing-table": r"no table '\w+'; the file has: ",
-    "wrong-axis-name": r"has axes \[speed.*\], expected \[",
+    "missing-table": r"no table '[\w.]+'; the file has: ",
+    # the policy's axes are fixed; the controller's tables take any measured signal as an axis
+    "wrong-axis-name": r"(has axes \[speed.*\], expected \[|axis 'speed' is not a signal the "
+                       r"controller measures)",
     "unknown-field": r"unknown field `extra`",
     "deep-nesting": r"recursion limit exceeded",
     "binary": r"not UTF-8 text",
@@ -1930,7 +1932,7 @@ for _param, _file in (("tables_file", "tables.json"), ("sdp_policy_file", "sdp_p
     _ctrl_param_case("the-other-file", lambda ctx, file=_file: str(
         ctx.dirs["controller"] / "resources" /
         ("sdp_policy.json" if file == "tables.json" else "tables.json")), "Error",
-        _ctl_exit + r".*no table '\w+'; the file has: ", _param)
+        _ctl_exit + r".*no table '[\w.]+'; the file has: ", _param)
 
 
 # =================================================================================================
