@@ -29,11 +29,11 @@ import pathlib
 import sys
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+import cosim  # noqa: E402  (the fuel density and the summary's conventions)
 import sweep  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 SHARED = ROOT.parent / "shared" / "cycles"
-FUEL_DENSITY_KG_PER_L = 0.745
 
 VARIANTS: dict[str, dict[str, str]] = {
     "baseline": {"strategy": "baseline"},
@@ -45,9 +45,6 @@ VARIANTS: dict[str, dict[str, str]] = {
     "concurrent_sdp": {"strategy": "concurrent_sdp"},
 }
 SOC_STARTS = (0.50, 0.55, 0.60)
-RULES = ("em_charging", "em_discharging", "mechanical_braking", "cr1_high_slip",
-         "torque_reduction", "cross_ev", "cross_regen")
-
 
 def udds_then_india_hwy(out: pathlib.Path) -> pathlib.Path:
     """UDDS followed by the Indian highway sample, one cycle (time shifted, 1 s apart)."""
@@ -134,11 +131,13 @@ def j1711_fuel_l_per_100km(runs: list[dict]) -> float:
     slope = sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sxx if sxx > 0 else 0.0
     fuel0 = my - slope * mx
     km = sum(r["distance_km"] for r in runs) / n
-    return fuel0 / FUEL_DENSITY_KG_PER_L * 100.0 / km
+    return fuel0 / cosim.FUEL_DENSITY_KG_PER_L * 100.0 / km
 
 
 def metrics(cases: list[dict]) -> dict:
-    """Per set, cycle and variant: the figures of the run from 0.55 and the J1711 fuel."""
+    """Per set, cycle and variant: the figures of the run from 0.55 and the J1711 fuel; under
+    "rules", the rules the controller reports (the keys of its summaries' rule_active_s)."""
+    rules = list(cases[0]["summary"].get("rule_active_s", {})) if cases else []
     out: dict = {}
     for c in cases:
         key = out.setdefault(c["set"], {}).setdefault(c["cycle_name"], {})
@@ -163,9 +162,10 @@ def metrics(cases: list[dict]) -> dict:
                     "rule_active_s": mid.get("rule_active_s", {}),
                     "rule_active_s_all_starts": {
                         r: sum(x.get("rule_active_s", {}).get(r, 0.0) for x in runs)
-                        for r in RULES},
+                        for r in rules},
                 }
                 table.setdefault(set_name, {}).setdefault(cycle, {})[variant] = row
+    table["rules"] = rules
     return table
 
 
@@ -214,7 +214,8 @@ def checks(m: dict) -> list[dict]:
     scen = m.get("scenario", {})
     if scen:
         totals = {r: sum(c[v]["rule_active_s_all_starts"][r] for c in scen.values()
-                         for v in ("em_only", "concurrent", "concurrent_sdp")) for r in RULES}
+                         for v in ("em_only", "concurrent", "concurrent_sdp"))
+                  for r in m["rules"]}
         idle = [r for r, t in totals.items() if t <= 0.0]
         rows.append({"target": "in the scenarios every rule is active > 0 s",
                      "measured": "all active" if not idle else "never: " + ", ".join(idle),
@@ -251,12 +252,13 @@ def markdown(m: dict) -> dict[str, str]:
                              f"{r['tyre_slip_pct']:.4f} | {r['slip_power_loss_kj']:.1f} | "
                              f"{r['soc_end']:.3f} | {vs} |")
         blocks[title] = "\n".join(lines)
-        rl = ["| cycle | strategy | " + " | ".join(RULES) + " |",
-              "|---|---|" + "---|" * len(RULES)]
+        rules = m["rules"]
+        rl = ["| cycle | strategy | " + " | ".join(rules) + " |",
+              "|---|---|" + "---|" * len(rules)]
         for cycle, variants in cycles.items():
             for v in ("em_only", "vsc_only", "concurrent", "concurrent_sdp"):
                 t = variants[v]["rule_active_s_all_starts"]
-                rl.append(f"| {cycle} | {v} | " + " | ".join(f"{t.get(r, 0.0):.0f}" for r in RULES)
+                rl.append(f"| {cycle} | {v} | " + " | ".join(f"{t.get(r, 0.0):.0f}" for r in rules)
                           + " |")
         blocks[f"rules_{title}"] = "\n".join(rl)
     if m.get("test"):

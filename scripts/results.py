@@ -29,11 +29,12 @@ import subprocess
 import sys
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-import docblock  # noqa: E402  (the sibling module)
+import cosim  # noqa: E402  (the sibling modules)
+import docblock  # noqa: E402
+import evaluate  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 RELEASE = pathlib.Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target")) / "release"
-SHARED = ROOT.parent / "shared" / "cycles"
 DOC = ROOT / "docs" / "results.md"
 OUT = ROOT / "out" / "results"
 PYTHON = ROOT / ".venv" / "bin" / "python"
@@ -43,7 +44,7 @@ THESIS_DP = {"em_fuel": 8.3, "vsc_slip": 3.6, "conc_fuel": 7.5, "conc_slip": 3.4
              "fuel_pct": -9.63, "slip_pct": -5.5}
 THESIS_RULES = {"em_fuel": 8.5, "vsc_slip": 3.7, "conc_fuel": 7.1, "conc_slip": 3.25,
                 "fuel_pct": -16.47, "slip_pct": -12.16}
-STRATEGIES = ["baseline", "em_only", "vsc_only", "concurrent", "sdp", "concurrent_sdp"]
+STRATEGIES = cosim.STRATEGIES
 LABELS = {"baseline": "baseline", "em_only": "EM only", "vsc_only": "VSC only",
           "concurrent": "concurrent", "sdp": "SDP (strategy 4)",
           "concurrent_sdp": "concurrent + SDP (strategy 5)"}
@@ -61,10 +62,6 @@ def run(cmd: list[str], **kw) -> str:
     if proc.returncode != 0:
         raise RuntimeError(f"{cmd[0]} failed ({proc.returncode}): {proc.stderr[-3000:]}")
     return proc.stdout
-
-
-def pct(new: float, old: float) -> float:
-    return 100.0 * (new - old) / old
 
 
 def dp_compare(cycle: str, mu: float | None, tsf_points: int | None = None) -> dict:
@@ -161,8 +158,8 @@ def cosim_block(name: str, cycle: str) -> str:
         for mu in MUS:
             r, b = results[mu][s], results[mu]["baseline"]
             vs = "-" if s == "baseline" else (
-                f"fuel {pct(r['fuel_l_per_100km'], b['fuel_l_per_100km']):+.2f} %, slip "
-                f"{pct(r['regulated_slip_pct'], b['regulated_slip_pct']):+.1f} %")
+                f"fuel {evaluate.change_pct(r['fuel_l_per_100km'], b['fuel_l_per_100km']):+.2f} %, slip "
+                f"{evaluate.change_pct(r['regulated_slip_pct'], b['regulated_slip_pct']):+.1f} %")
             row += (f" {r['fuel_l_per_100km']:.3f} | {r['fuel_l_per_100km_raw']:.3f} | "
                     f"{r['regulated_slip_pct']:.4f} | {r['mean_slip_pct']:.4f} | "
                     f"{r['soc_end']:.3f} | {vs} |")
@@ -179,11 +176,29 @@ def cosim_block(name: str, cycle: str) -> str:
 def evaluation_blocks() -> dict[str, str]:
     out = OUT / "evaluate"
     run([PYTHON, ROOT / "scripts" / "evaluate.py", "--out", out])
-    sys.path.insert(0, str(ROOT / "scripts"))
-    import evaluate
-
     data = json.loads((out / "evaluation.json").read_text())
-    return {f"eval_{k}": v for k, v in evaluate.markdown(data["metrics"]).items()}
+    blocks = {f"eval_{k}": v for k, v in evaluate.markdown(data["metrics"]).items()}
+    blocks["thesis43"] = thesis_43_block(data["metrics"]["test"]["udds_india_hwy"])
+    return blocks
+
+
+def thesis_43_block(r: dict) -> str:
+    """Thesis Table 4.3 (rule-based, UDDS + Indian highway) beside ours on the same case."""
+    t = THESIS_RULES
+    change = evaluate.change_pct
+    fuel = change(r["concurrent"]["fuel_corrected"], r["em_only"]["fuel_corrected"])
+    slip = change(r["concurrent"]["regulated_slip_pct"], r["vsc_only"]["regulated_slip_pct"])
+    return "\n".join([
+        "| case (UDDS + Indian highway) | thesis fuel l/100 km | thesis slip % | ours: fuel "
+        "l/100 km (SOC-corr.) | slip % |",
+        "|---|---|---|---|---|",
+        f"| EM only | {t['em_fuel']} | - | {r['em_only']['fuel_corrected']:.3f} | - |",
+        f"| VSC only | - | {t['vsc_slip']} | - | {r['vsc_only']['regulated_slip_pct']:.4f} |",
+        f"| concurrent | {t['conc_fuel']} | {t['conc_slip']} | "
+        f"{r['concurrent']['fuel_corrected']:.3f} | {r['concurrent']['regulated_slip_pct']:.4f} |",
+        f"| concurrent against EM only (fuel) and VSC only (slip) | {t['fuel_pct']:+.2f} % | "
+        f"{t['slip_pct']:+.2f} % | {fuel:+.2f} % | {slip:+.2f} % |",
+    ])
 
 
 def tables_block() -> str:
