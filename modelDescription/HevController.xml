@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="HevController" guid="2698bd57-7531-8a1e-8707-1c749503fe5d" description="Supervisory controller of a parallel hybrid vehicle: baseline, energy management, stability control and their concurrent design (DP-derived rules)" version="0.1.0" license="Apache-2.0" generationTool="fmi2-export 0.1.0 (Rust)" generationDateAndTime="2026-12-18T00:00:00Z" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="HevController" guid="e71ae371-6317-841c-beb4-213e45745955" description="Supervisory controller of a parallel hybrid vehicle: baseline, energy management, stability control and their concurrent design (DP-derived rules)" version="0.1.0" license="Apache-2.0" generationTool="fmi2-export 0.1.0 (Rust)" generationDateAndTime="2026-12-18T00:00:00Z" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="HevController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -88,8 +88,8 @@
       <Real unit="1" min="0.0" max="1.0" start="0.55"/>
     </ScalarVariable>
     <!-- index 13 -->
-    <ScalarVariable name="soc_min" valueReference="12" description="lowest SOC the baseline discharges to" causality="parameter" variability="tunable" initial="exact">
-      <Real unit="1" min="0.0" max="1.0" start="0.42"/>
+    <ScalarVariable name="soc_min" valueReference="12" description="SOC floor: below it the engine runs (every strategy but the SDP)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="1" min="0.0" max="1.0" start="0.5"/>
     </ScalarVariable>
     <!-- index 14 -->
     <ScalarVariable name="regen_soc_max" valueReference="13" description="SOC above which regeneration stops" causality="parameter" variability="tunable" initial="exact">

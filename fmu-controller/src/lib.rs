@@ -124,7 +124,7 @@ controller_table! {
         9 torque_reduction_max Tunable "1" [0.0, 1.0] "largest traction torque reduction (share of the demand)";
         10 static_tsf Tunable "1" [0.0, 1.0] "front share when no stability control acts (static axle load share)";
         11 soc_target Tunable "1" [0.0, 1.0] "SOC the baseline sustains";
-        12 soc_min Tunable "1" [0.0, 1.0] "lowest SOC the baseline discharges to";
+        12 soc_min Tunable "1" [0.0, 1.0] "SOC floor: below it the engine runs (every strategy but the SDP)";
         13 regen_soc_max Tunable "1" [0.0, 1.0] "SOC above which regeneration stops";
         14 engine_off_power_w Tunable "W" [0.0, 1e6] "wheel power below which the engine may stop";
         15 engine_on_power_w Tunable "W" [0.0, 1e6] "wheel power above which the engine starts";

@@ -216,7 +216,8 @@ pub struct ControllerParams {
     pub static_tsf: f64,
     /// SOC the baseline sustains.
     pub soc_target: f64,
-    /// Lowest SOC the baseline lets the battery discharge to.
+    /// The floor of the charge-sustaining window: below it the engine runs whatever the demand
+    /// (baseline and DP rules; 0.05 below `soc_target`, inside the required +-0.06).
     pub soc_min: f64,
     /// SOC above which regeneration stops.
     pub regen_soc_max: f64,
@@ -280,7 +281,7 @@ impl ControllerParams {
         torque_reduction_max: 0.5,
         static_tsf: 1.6 / 2.7,
         soc_target: 0.55,
-        soc_min: 0.42,
+        soc_min: 0.50,
         regen_soc_max: 0.69,
         engine_off_power_w: 6_000.0,
         engine_on_power_w: 10_000.0,

@@ -70,6 +70,19 @@ fn baseline_drives_electrically_at_low_power_and_charges_when_low() {
 }
 
 #[test]
+fn baseline_holds_the_soc_floor_on_slow_low_power_driving() {
+    // The charge-sustaining window (docs/controller.md): 0.05 below the target the engine runs
+    // whatever the demand, and charges; just above the floor the same demand is electric.
+    let p = params(Strategy::Baseline);
+    assert!((p.soc_target - p.soc_min - 0.05).abs() < 1e-12);
+    let t = flat_tables(0.55, 0.005);
+    let above = step(&p, &t, &inputs(100.0, p.soc_min + 0.005, 5.0, 0.5));
+    assert_eq!(above.tsr, 0.0);
+    let below = step(&p, &t, &inputs(100.0, p.soc_min - 0.005, 5.0, 0.5));
+    assert!(below.tsr > 1.0, "{}", below.tsr);
+}
+
+#[test]
 fn engine_start_has_hysteresis() {
     let p = ControllerParams {
         engine_min_on_s: 0.0,
