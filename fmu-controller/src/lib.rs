@@ -18,7 +18,7 @@ use fmi2_export::{
 };
 use hev_control::{
     ControllerInputs, ControllerOutputs, ControllerParams, ControllerState, ControllerTables,
-    EmMode, RuleSet, SdpPolicy, Strategy, controller_step,
+    EmMode, Plan, RuleSet, SdpPolicy, Strategy, controller_step,
 };
 use hev_tables::TableSet;
 use serde::{Deserialize, Serialize};
@@ -226,14 +226,14 @@ pub static INFO: ModelInfo = ModelInfo {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct HevController {
     params: ControllerParams,
-    strategy_code: i32,
-    rule_set_code: i32,
     resource_dir: Option<PathBuf>,
     tables_file: String,
     sdp_policy_file: String,
-    /// Shared, not copied, by the FMU states taken of this instance (the SDP policy makes
-    /// them about 1 MB); serialized as the tables themselves.
+    /// Shared, not copied, by the FMU states taken of this instance; serialized as the tables
+    /// themselves.
     tables: Option<Arc<ControllerTables>>,
+    /// The stochastic-DP policy of strategies 4 and 5 (about 1 MB), shared like the tables.
+    sdp_policy: Option<Arc<SdpPolicy>>,
     tables_error: Option<String>,
     state: ControllerState,
     inputs: ControllerInputs,
@@ -272,30 +272,29 @@ impl HevController {
         }
     }
 
-    /// Loads the policy file `name` and attaches it to the loaded tables, logging where it
-    /// came from.
-    fn attach_sdp_policy(&mut self, ctx_log: impl Fn(&str), name: &str) -> Result<(), String> {
+    /// Loads the policy file `name`, logging where it came from.
+    fn load_sdp_policy(&mut self, ctx_log: impl Fn(&str), name: &str) -> Result<(), String> {
         let path = self
             .resource_path("sdp_policy_file", name)
             .map_err(|e| e.to_string())?;
         let policy = load_sdp_policy(&path)?;
         ctx_log(&format!("loaded {}: {}", path.display(), policy.provenance));
-        if let Some(t) = self.tables.take() {
-            self.tables = Some(Arc::new(Arc::unwrap_or_clone(t).with_sdp_policy(policy)));
-        }
+        self.sdp_policy = Some(Arc::new(policy));
         Ok(())
     }
 
-    fn compute(&mut self, dt_s: f64) {
-        let (s, o) = controller_step(
-            &self.params,
-            self.tables.as_deref(),
-            &self.state,
-            &self.inputs,
-            dt_s,
-        );
+    /// One controller call over `dt_s` with the strategy's plan.
+    fn compute(&mut self, dt_s: f64) -> Result<(), FmuError> {
+        let tables = self
+            .tables
+            .as_deref()
+            .ok_or_else(|| FmuError::error("the controller tables are not loaded"))?;
+        let plan = Plan::new(self.params.strategy, tables, self.sdp_policy.as_deref())
+            .map_err(|e| FmuError::error(e.to_string()))?;
+        let (s, o) = controller_step(&self.params, plan, &self.state, &self.inputs, dt_s);
         self.state = s;
         self.outputs = o;
+        Ok(())
     }
 }
 
@@ -308,12 +307,11 @@ impl FmuModel for HevController {
         let params = ControllerParams::DEFAULT;
         let mut model = Self {
             params,
-            strategy_code: Strategy::Baseline as i32,
-            rule_set_code: RuleSet::Tuned as i32,
             resource_dir: ctx.resource_dir().map(Path::to_path_buf),
             tables_file: DEFAULT_TABLES_FILE.to_string(),
             sdp_policy_file: DEFAULT_SDP_POLICY_FILE.to_string(),
             tables: None,
+            sdp_policy: None,
             tables_error: None,
             state: ControllerState::new(&params),
             inputs: ControllerInputs::default(),
@@ -339,17 +337,12 @@ impl FmuModel for HevController {
         );
         model.tables = Some(Arc::new(tables));
         model
-            .attach_sdp_policy(|m| ctx.log("logController", m), DEFAULT_SDP_POLICY_FILE)
+            .load_sdp_policy(|m| ctx.log("logController", m), DEFAULT_SDP_POLICY_FILE)
             .map_err(|e| FmuError::error(format!("cannot load the stochastic-DP policy: {e}")))?;
         Ok(model)
     }
 
     fn exit_initialization_mode(&mut self, ctx: &Context<'_>) -> Result<(), FmuError> {
-        let strategy =
-            Strategy::try_from(self.strategy_code).map_err(|e| FmuError::error(e.to_string()))?;
-        self.params.strategy = strategy;
-        self.params.rule_set =
-            RuleSet::try_from(self.rule_set_code).map_err(|e| FmuError::error(e.to_string()))?;
         self.params_valid = false;
         self.params
             .validate()
@@ -363,22 +356,16 @@ impl FmuModel for HevController {
                 "logController",
                 &format!("loaded {}: {}", path.display(), tables.provenance),
             );
-            // The policy travels with the tables: keep the one loaded so far.
-            let policy = self.tables.take().and_then(|t| Arc::unwrap_or_clone(t).sdp);
-            self.tables = Some(Arc::new(match policy {
-                Some(p) => tables.with_sdp_policy(p),
-                None => tables,
-            }));
+            self.tables = Some(Arc::new(tables));
         }
         if self.sdp_policy_file != DEFAULT_SDP_POLICY_FILE {
             let name = self.sdp_policy_file.clone();
-            self.attach_sdp_policy(|m| ctx.log("logController", m), &name)
+            self.load_sdp_policy(|m| ctx.log("logController", m), &name)
                 .map_err(|e| FmuError::error(format!("sdp_policy_file {name:?}: {e}")))?;
         }
         self.state = ControllerState::new(&self.params);
         // Outputs at the start, from the initial inputs, so the first plant step is commanded.
-        self.compute(0.0);
-        Ok(())
+        self.compute(0.0)
     }
 
     fn do_step(&mut self, ctx: &Context<'_>, _t: f64, h: f64) -> Result<StepOutcome, FmuError> {
@@ -389,7 +376,7 @@ impl FmuModel for HevController {
             self.params_valid = true;
         }
         let _ = ctx;
-        self.compute(h);
+        self.compute(h)?;
         Ok(StepOutcome::Complete)
     }
 
@@ -444,8 +431,8 @@ impl FmuModel for HevController {
 
     fn get_integer(&self, vr: u32) -> Result<i32, FmuError> {
         match vr {
-            vr::STRATEGY => Ok(self.strategy_code),
-            vr::RULE_SET => Ok(self.rule_set_code),
+            vr::STRATEGY => Ok(self.params.strategy as i32),
+            vr::RULE_SET => Ok(self.params.rule_set as i32),
             vr::MODE => Ok(self.outputs.mode),
             vr::EM_MODE => Ok(self.outputs.em_mode as i32),
             _ => Err(FmuError::unknown_value_reference("Integer", vr)),
@@ -458,12 +445,15 @@ impl FmuModel for HevController {
                 let v = INFO
                     .variable(BaseType::Integer, vr)
                     .ok_or_else(|| FmuError::unknown_value_reference("Integer", vr))?;
+                // The declared range is the enumeration's codes: a value inside it converts.
                 let checked = check_integer_value(v, value)?;
+                let invalid = |e: hev_control::ParamsError| FmuError::error(e.to_string());
                 if vr == vr::STRATEGY {
-                    self.strategy_code = checked;
+                    self.params.strategy = Strategy::try_from(checked).map_err(invalid)?;
                 } else {
-                    self.rule_set_code = checked;
+                    self.params.rule_set = RuleSet::try_from(checked).map_err(invalid)?;
                 }
+                self.params_valid = false;
                 Ok(())
             }
             _ => Err(FmuError::unknown_value_reference("Integer", vr)),
@@ -487,9 +477,8 @@ impl FmuModel for HevController {
                 .unwrap_or_default()),
             vr::SDP_POLICY_FILE => Ok(self.sdp_policy_file.clone()),
             vr::SDP_POLICY_PROVENANCE => Ok(self
-                .tables
+                .sdp_policy
                 .as_ref()
-                .and_then(|t| t.sdp.as_ref())
                 .map(|p| p.provenance.clone())
                 .unwrap_or_default()),
             _ => Err(FmuError::unknown_value_reference("String", vr)),

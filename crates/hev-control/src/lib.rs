@@ -5,14 +5,21 @@
 //!   power, engine load-point shift around a SOC target, motor assist at high demand, engine
 //!   off and regeneration when braking). It stands for the thesis's "existing realistic
 //!   controller" and is the base every other strategy adds to.
-//! - [`Strategy::EmOnly`]: thesis Table 4.1 on `SOC_diff = SOC - SOC_desired(T_dem)`.
-//! - [`Strategy::VscOnly`]: a PI controller on the slip error against `slip_desired(T_dem)`,
-//!   acting on TSF and on a traction torque reduction.
-//! - [`Strategy::Concurrent`]: the 2-D tables, the thresholds cr1/cr2 switched by slip against
-//!   slip_cr (thesis Figs. 4.9, 4.10) and the cross rules of thesis 4.3.
+//! - [`Strategy::EmOnly`]: thesis Table 4.1 on `SOC_diff = SOC - SOC_desired` over the EM-only
+//!   DP's engine and TSR rules.
+//! - [`Strategy::VscOnly`]: the hybrid VSC-only DP's split plus a PI on the regulated slip
+//!   |RRSR - 0.5| beyond the DP's, and a traction torque reduction above `slip_cr`.
+//! - [`Strategy::Concurrent`]: the concurrent DP's rules, the thresholds cr1/cr2 switched by
+//!   the regulated slip against `slip_cr` (thesis Figs. 4.9, 4.10) and the cross rules of
+//!   thesis 4.3.
 //! - [`Strategy::Sdp`]: the time-invariant policy of a stochastic DP (thesis 5.2.2), TSR and
 //!   engine state from tables over (wheel power demand, SOC, speed) ([`SdpPolicy`]); braking and
 //!   TSF as the baseline.
+//! - [`Strategy::ConcurrentSdp`]: the policy's energy management with the concurrent stability
+//!   rules and cross rules.
+//!
+//! A [`Plan`] is a strategy with the data it runs on (the DP's rules, the policy);
+//! [`controller_step`] executes one.
 //!
 //! The energy-management task runs at its own, slower period (thesis 5.2.1); the stability
 //! controller runs every call.
@@ -25,7 +32,7 @@ pub use sdp::{SDP_AXES, SDP_TSR_TABLE, SdpPolicy};
 
 pub use strategy::{
     ControllerInputs, ControllerOutputs, ControllerParams, ControllerState, EmMode, ParamsError,
-    RULES, RuleSet, Strategy, Thresholds, controller_step, modes,
+    Plan, RULES, RuleSet, Strategy, Thresholds, controller_step, modes,
 };
 pub use tables::{
     AXIS_SLIP, AXIS_SOC, AXIS_TORQUE_DEMAND, AXIS_VEHICLE_SPEED, AXIS_WHEEL_POWER,

@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::sdp::engine_runs;
+use crate::sdp::{SdpPolicy, engine_runs};
 use crate::tables::{ControllerTables, EmRules, Signals, VscRules};
 
 /// Operating-mode codes of the `mode` output (the powertrain modes of thesis Table 3.1, plus rest
@@ -54,8 +54,18 @@ impl Strategy {
         Self::ConcurrentSdp,
     ];
 
+    /// Every strategy's name, in the order of its code (the masters read them from here).
+    pub const NAMES: [&'static str; 6] = [
+        Self::ALL[0].name(),
+        Self::ALL[1].name(),
+        Self::ALL[2].name(),
+        Self::ALL[3].name(),
+        Self::ALL[4].name(),
+        Self::ALL[5].name(),
+    ];
+
     /// The strategy's name (as the masters and the sweeps spell it).
-    pub fn name(self) -> &'static str {
+    pub const fn name(self) -> &'static str {
         match self {
             Self::Baseline => "baseline",
             Self::EmOnly => "em_only",
@@ -65,32 +75,116 @@ impl Strategy {
             Self::ConcurrentSdp => "concurrent_sdp",
         }
     }
+}
 
-    /// The energy manager's DP rules this strategy follows.
-    fn em_rules(self, t: &ControllerTables) -> Option<&EmRules> {
+/// A strategy with the DP-derived data it runs on: what [`controller_step`] executes.
+#[derive(Debug, Clone, Copy)]
+pub enum Plan<'a> {
+    /// The baseline's rules alone.
+    Baseline,
+    /// Thesis Table 4.1 over the EM-only DP's rules.
+    EmOnly(&'a EmRules),
+    /// The stability controller over the hybrid VSC-only DP's split, baseline energy management.
+    VscOnly(&'a VscRules),
+    /// The concurrent DP's energy-management and stability rules, and the cross rules.
+    Concurrent {
+        /// Energy-management rules (thresholds scheduled on the regulated slip).
+        em: &'a EmRules,
+        /// Stability rules.
+        vsc: &'a VscRules,
+    },
+    /// The stochastic-DP policy's energy management.
+    Sdp(&'a SdpPolicy),
+    /// The stochastic-DP policy's energy management, the concurrent stability rules and the
+    /// cross rules.
+    ConcurrentSdp {
+        /// The TSR policy.
+        sdp: &'a SdpPolicy,
+        /// Stability rules.
+        vsc: &'a VscRules,
+    },
+}
+
+impl<'a> Plan<'a> {
+    /// The plan of `strategy` over the controller's tables and, for strategies 4 and 5, its
+    /// stochastic-DP policy (an error names a strategy that needs a policy it was not given).
+    pub fn new(
+        strategy: Strategy,
+        tables: &'a ControllerTables,
+        sdp: Option<&'a SdpPolicy>,
+    ) -> Result<Self, ParamsError> {
+        let policy = || {
+            sdp.ok_or_else(|| {
+                ParamsError(format!(
+                    "strategy {} ({}) needs a stochastic-DP policy",
+                    strategy as i32,
+                    strategy.name()
+                ))
+            })
+        };
+        Ok(match strategy {
+            Strategy::Baseline => Self::Baseline,
+            Strategy::EmOnly => Self::EmOnly(&tables.em),
+            Strategy::VscOnly => Self::VscOnly(&tables.vsc),
+            Strategy::Concurrent => Self::Concurrent {
+                em: &tables.concurrent_em,
+                vsc: &tables.concurrent_vsc,
+            },
+            Strategy::Sdp => Self::Sdp(policy()?),
+            Strategy::ConcurrentSdp => Self::ConcurrentSdp {
+                sdp: policy()?,
+                vsc: &tables.concurrent_vsc,
+            },
+        })
+    }
+
+    /// The parts the plan composes.
+    fn parts(self) -> Parts<'a> {
+        let none = Parts {
+            em: None,
+            vsc: None,
+            sdp: None,
+            concurrent: false,
+        };
         match self {
-            Self::EmOnly => Some(&t.em),
-            Self::Concurrent => Some(&t.concurrent_em),
-            _ => None,
+            Self::Baseline => none,
+            Self::EmOnly(em) => Parts {
+                em: Some(em),
+                ..none
+            },
+            Self::VscOnly(vsc) => Parts {
+                vsc: Some(vsc),
+                ..none
+            },
+            Self::Concurrent { em, vsc } => Parts {
+                em: Some(em),
+                vsc: Some(vsc),
+                concurrent: true,
+                ..none
+            },
+            Self::Sdp(sdp) => Parts {
+                sdp: Some(sdp),
+                ..none
+            },
+            Self::ConcurrentSdp { sdp, vsc } => Parts {
+                vsc: Some(vsc),
+                sdp: Some(sdp),
+                concurrent: true,
+                ..none
+            },
         }
     }
+}
 
-    /// The stability controller's DP rules this strategy follows.
-    fn vsc_rules(self, t: &ControllerTables) -> Option<&VscRules> {
-        match self {
-            Self::VscOnly => Some(&t.vsc),
-            Self::Concurrent | Self::ConcurrentSdp => Some(&t.concurrent_vsc),
-            _ => None,
-        }
-    }
-
-    fn uses_sdp(self) -> bool {
-        matches!(self, Self::Sdp | Self::ConcurrentSdp)
-    }
-
-    fn uses_cross_rules(self) -> bool {
-        matches!(self, Self::Concurrent | Self::ConcurrentSdp)
-    }
+/// The composable parts of a strategy: the DP's energy-management rules (else the baseline's or
+/// the policy's), the stability controller (else the static split), the stochastic-DP policy,
+/// and the concurrent controller's coupling (cross rules, slip-scheduled thresholds).
+#[derive(Clone, Copy)]
+struct Parts<'a> {
+    em: Option<&'a EmRules>,
+    vsc: Option<&'a VscRules>,
+    sdp: Option<&'a SdpPolicy>,
+    concurrent: bool,
 }
 
 impl TryFrom<i32> for Strategy {
@@ -536,13 +630,11 @@ impl Measured {
     }
 }
 
-/// One controller call over `dt_s`: the new state and the commands. `tables` is needed by every
-/// strategy but the baseline (pass `None` for the baseline alone); the stochastic-DP
-/// strategies read the policy attached to them ([`ControllerTables::with_sdp_policy`]) and
-/// follow the baseline's energy management while none is attached.
+/// One controller call over `dt_s`: the new state and the commands of the strategy `plan`
+/// (built by [`Plan::new`] from `params.strategy` and the controller's data).
 pub fn controller_step(
     params: &ControllerParams,
-    tables: Option<&ControllerTables>,
+    plan: Plan<'_>,
     state: &ControllerState,
     inputs: &ControllerInputs,
     dt_s: f64,
@@ -552,26 +644,22 @@ pub fn controller_step(
     book_rule_time(&mut s, dt_s);
     let m = Measured::new(p, inputs);
     let th = p.thresholds();
-    let tables = tables.filter(|_| p.strategy != Strategy::Baseline);
-    let em = tables.and_then(|t| p.strategy.em_rules(t));
-    let vsc = tables.and_then(|t| p.strategy.vsc_rules(t));
-    let sdp = tables
-        .filter(|_| p.strategy.uses_sdp())
-        .and_then(|t| t.sdp.as_ref());
+    let parts = plan.parts();
+    let (em, vsc, sdp) = (parts.em, parts.vsc, parts.sdp);
     let was_on = s.engine_on;
     let mut flags = 0u8;
 
-    energy_management_task(&mut s, p, &th, em, &m, dt_s);
+    energy_management_task(&mut s, p, &th, &parts, &m, dt_s);
     let (mut tsr, mut regen_enabled) = powertrain_command(&mut s, p, em, sdp, &m);
     let (tsf, tsf_desired, torque_reduction, slip_desired) =
         stability_command(&mut s, p, &th, vsc, &m, dt_s);
     if torque_reduction > 0.0 {
         flags |= rule::TORQUE_REDUCTION;
     }
-    if p.strategy.uses_cross_rules() {
+    if parts.concurrent {
         flags |= cross_rules(p, &th, &m, torque_reduction, &mut tsr, &mut regen_enabled);
     }
-    flags |= em_rule_flags(&s, p, &th, em, &m);
+    flags |= em_rule_flags(&s, &th, &parts, &m);
 
     // The engine runs exactly when the command says so (a rule above may have switched it off).
     s.engine_on = tsr > 0.0;
@@ -628,7 +716,7 @@ fn energy_management_task(
     s: &mut ControllerState,
     p: &ControllerParams,
     th: &Thresholds,
-    em: Option<&EmRules>,
+    parts: &Parts<'_>,
     m: &Measured,
     dt_s: f64,
 ) {
@@ -637,16 +725,16 @@ fn energy_management_task(
         return;
     }
     s.since_em_s = 0.0;
-    let Some(rules) = em else {
+    let Some(rules) = parts.em else {
         s.soc_desired = p.soc_target;
         s.em_mode = EmMode::Normal;
         s.mechanical_braking = false;
         return;
     };
-    let threshold = match p.strategy {
-        Strategy::Concurrent if m.signals.slip > th.slip_cr => th.soc_diff_cr1,
-        Strategy::Concurrent => th.soc_diff_cr2,
-        _ => th.soc_diff_cr,
+    let threshold = match parts.concurrent {
+        true if m.signals.slip > th.slip_cr => th.soc_diff_cr1,
+        true => th.soc_diff_cr2,
+        false => th.soc_diff_cr,
     };
     s.soc_desired = rules.soc_desired.eval(&m.signals);
     let diff = m.signals.soc - s.soc_desired;
@@ -666,7 +754,7 @@ fn powertrain_command(
     s: &mut ControllerState,
     p: &ControllerParams,
     em: Option<&EmRules>,
-    sdp: Option<&crate::sdp::SdpPolicy>,
+    sdp: Option<&SdpPolicy>,
     m: &Measured,
 ) -> (f64, bool) {
     let min_on_elapsed = s.engine_on_s >= p.engine_min_on_s;
@@ -751,7 +839,7 @@ fn dp_rules_traction(
 fn sdp_traction(
     s: &mut ControllerState,
     p: &ControllerParams,
-    policy: &crate::sdp::SdpPolicy,
+    policy: &SdpPolicy,
     m: &Measured,
     min_on_elapsed: bool,
 ) -> f64 {
@@ -853,14 +941,8 @@ fn cross_rules(
 }
 
 /// Flags of the energy manager's rules that hold after this call.
-fn em_rule_flags(
-    s: &ControllerState,
-    p: &ControllerParams,
-    th: &Thresholds,
-    em: Option<&EmRules>,
-    m: &Measured,
-) -> u8 {
-    if em.is_none() {
+fn em_rule_flags(s: &ControllerState, th: &Thresholds, parts: &Parts<'_>, m: &Measured) -> u8 {
+    if parts.em.is_none() {
         return 0;
     }
     let mut flags = match s.em_mode {
@@ -871,7 +953,7 @@ fn em_rule_flags(
     if s.mechanical_braking && !m.traction && m.moving {
         flags |= rule::MECHANICAL_BRAKING;
     }
-    if p.strategy == Strategy::Concurrent && m.signals.slip > th.slip_cr {
+    if parts.concurrent && m.signals.slip > th.slip_cr {
         flags |= rule::CR1_HIGH_SLIP;
     }
     flags

@@ -193,10 +193,6 @@ pub struct ControllerTables {
     pub concurrent_vsc: VscRules,
     /// One line on where the tables came from (cycles, problems, tool).
     pub provenance: String,
-    /// The stochastic-DP policy of strategies 4 and 5 (a file of its own; `None` until
-    /// attached).
-    #[serde(default)]
-    pub sdp: Option<crate::sdp::SdpPolicy>,
 }
 
 impl ControllerTables {
@@ -212,13 +208,6 @@ impl ControllerTables {
                 "{} problems on {} by {} {} (DP cost {} {})",
                 p.problem, p.cycle, p.tool, p.tool_version, p.dp_cost, p.dp_cost_unit
             ),
-            sdp: None,
         })
-    }
-
-    /// The same tables with the stochastic-DP policy attached (strategies 4 and 5 read it).
-    pub fn with_sdp_policy(mut self, policy: crate::sdp::SdpPolicy) -> Self {
-        self.sdp = Some(policy);
-        self
     }
 }

@@ -2,54 +2,29 @@
 
 mod common;
 
-use common::provenance;
+use common::policy_set;
 use hev_control::{
-    AXIS_SOC, AXIS_VEHICLE_SPEED, AXIS_WHEEL_POWER, ControllerInputs, ControllerParams,
-    ControllerState, ControllerTables, SDP_TSR_TABLE, SdpPolicy, Strategy, controller_step, modes,
+    ControllerInputs, ControllerParams, ControllerState, ControllerTables, Plan, SDP_TSR_TABLE,
+    SdpPolicy, Strategy, controller_step, modes,
 };
-use hev_tables::{Axis, Table, TableSet};
 
-/// Power breakpoints every 5 kW from -20 to 40 kW; the policy drives electrically below 10 kW,
-/// charges (TSR 1.5) between 10 and 20 kW when SOC < 0.5, and runs the engine alone otherwise.
-fn policy_set() -> TableSet {
-    let power: Vec<f64> = (0..=12)
-        .map(|i| -20_000.0 + 5_000.0 * f64::from(i))
-        .collect();
-    let soc = vec![0.3, 0.5, 0.8];
-    let speed = vec![0.0, 20.0, 40.0];
-    let mut tsr = Vec::new();
-    for &p in &power {
-        for &s in &soc {
-            for &v in &speed {
-                tsr.push(if p < 10_000.0 || v == 0.0 {
-                    0.0
-                } else if p < 20_000.0 && s < 0.5 {
-                    1.5
-                } else {
-                    1.0
-                });
-            }
-        }
-    }
-    let axes = vec![
-        Axis::new(AXIS_WHEEL_POWER, "W", power),
-        Axis::new(AXIS_SOC, "1", soc),
-        Axis::new(AXIS_VEHICLE_SPEED, "m/s", speed),
-    ];
-    let mut set = TableSet::new(hev_tables::Provenance {
-        problem: "sdp".into(),
-        ..provenance()
-    });
-    set.insert(
-        SDP_TSR_TABLE,
-        Table::new("tsr", "1", "test", axes, tsr).unwrap(),
-    );
-    set
+/// Synthetic DP rules and the synthetic policy.
+struct Fixture {
+    tables: ControllerTables,
+    sdp: SdpPolicy,
 }
 
-fn tables() -> ControllerTables {
-    common::tables(common::Rules::default())
-        .with_sdp_policy(SdpPolicy::from_set(&policy_set()).unwrap())
+impl Fixture {
+    fn plan(&self, p: &ControllerParams) -> Plan<'_> {
+        common::plan(p, &self.tables, Some(&self.sdp))
+    }
+}
+
+fn tables() -> Fixture {
+    Fixture {
+        tables: common::tables(common::Rules::default()),
+        sdp: SdpPolicy::from_set(&policy_set()).unwrap(),
+    }
 }
 
 /// Inputs for a wheel power `power` at 10 m/s.
@@ -100,7 +75,7 @@ fn engine_start_and_stop_follow_the_engine_share_with_hysteresis() {
     let p = params();
     let t = tables();
     let step = |s: &ControllerState, power: f64| {
-        controller_step(&p, Some(&t), s, &at_power(power, 0.6), 0.01)
+        controller_step(&p, t.plan(&p), s, &at_power(power, 0.6), 0.01)
     };
     let s0 = ControllerState::new(&p);
     // At 10 m/s the speed axis interpolates 0 m/s (always off) and 20 m/s: the engine-on share
@@ -111,7 +86,7 @@ fn engine_start_and_stop_follow_the_engine_share_with_hysteresis() {
         s.engine_on_s = 10.0;
         let mut i = at_power(power, 0.6);
         i.vehicle_speed_m_per_s = 20.0;
-        controller_step(&p, Some(&t), &s, &i, 0.01)
+        controller_step(&p, t.plan(&p), &s, &i, 0.01)
     };
     // Share = (P - 5 kW) / 5 kW between 5 and 10 kW: starts at 0.6 (8 kW), stops at 0.4 (7 kW).
     assert_eq!(run(7_900.0, false).1.tsr, 0.0);
@@ -126,7 +101,7 @@ fn engine_start_and_stop_follow_the_engine_share_with_hysteresis() {
     // Low SOC between 10 and 20 kW: the policy charges.
     let mut i = at_power(15_000.0, 0.3);
     i.vehicle_speed_m_per_s = 20.0;
-    let (_, o) = controller_step(&p, Some(&t), &s0, &i, 0.01);
+    let (_, o) = controller_step(&p, t.plan(&p), &s0, &i, 0.01);
     assert!(
         (o.tsr - 1.5).abs() < 1e-12 && o.mode == modes::CHARGING,
         "{o:?}"
@@ -146,43 +121,31 @@ fn the_minimum_run_time_holds_a_started_engine() {
     let t = tables();
     let mut i = at_power(30_000.0, 0.6);
     i.vehicle_speed_m_per_s = 20.0;
-    let (s, o) = controller_step(&p, Some(&t), &ControllerState::new(&p), &i, 0.01);
+    let (s, o) = controller_step(&p, t.plan(&p), &ControllerState::new(&p), &i, 0.01);
     assert!(s.engine_on && o.tsr > 0.0);
     let mut low = i;
     low.torque_demand_nm = 2_000.0 / i.wheel_speed_front_rad_s;
-    let (s1, o1) = controller_step(&p, Some(&t), &s, &low, 0.01);
+    let (s1, o1) = controller_step(&p, t.plan(&p), &s, &low, 0.01);
     assert!(
         s1.engine_on && (o1.tsr - 1.0).abs() < 1e-12,
         "held on: {o1:?}"
     );
     let mut later = s1;
     later.engine_on_s = 2.5;
-    let (s2, o2) = controller_step(&p, Some(&t), &later, &low, 0.01);
+    let (s2, o2) = controller_step(&p, t.plan(&p), &later, &low, 0.01);
     assert!(!s2.engine_on && o2.tsr == 0.0);
 }
 
 #[test]
-fn without_a_policy_strategy_4_follows_the_baseline() {
-    let p = params();
-    let base = ControllerParams {
-        strategy: Strategy::Baseline,
-        ..p
-    };
-    let t = ControllerTables {
-        sdp: None,
-        ..tables()
-    };
-    let mut s_sdp = ControllerState::new(&p);
-    let mut s_base = ControllerState::new(&base);
-    for k in 0..500 {
-        let x = f64::from(k);
-        let i = at_power(40_000.0 * (x * 0.05).sin(), 0.5 + 0.1 * (x * 0.01).cos());
-        let (a, oa) = controller_step(&p, Some(&t), &s_sdp, &i, 0.1);
-        let (b, ob) = controller_step(&base, None, &s_base, &i, 0.1);
-        assert_eq!(oa, ob, "step {k}");
-        s_sdp = a;
-        s_base = b;
+fn strategies_4_and_5_without_a_policy_are_refused() {
+    let t = tables();
+    for strategy in [Strategy::Sdp, Strategy::ConcurrentSdp] {
+        let e = Plan::new(strategy, &t.tables, None)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(strategy.name()) && e.contains("policy"), "{e}");
     }
+    assert!(Plan::new(Strategy::Concurrent, &t.tables, None).is_ok());
 }
 
 #[test]
@@ -227,7 +190,7 @@ fn outputs_stay_in_range_for_any_inputs() {
             slip_rear: 0.0,
             rrsr: 0.5,
         };
-        let (s2, o) = controller_step(&p, Some(&t), &s, &i, 0.01);
+        let (s2, o) = controller_step(&p, t.plan(&p), &s, &i, 0.01);
         assert!((0.0..=2.0).contains(&o.tsr), "{o:?}");
         assert_eq!(s2.engine_on, o.tsr > 0.0);
         s = s2;
@@ -243,7 +206,7 @@ fn concurrent_sdp_takes_the_policys_tsr_and_the_concurrent_vscs_split() {
         ..sdp
     };
     let fresh = |p: &ControllerParams, i: &ControllerInputs| {
-        controller_step(p, Some(&t), &ControllerState::new(p), i, 0.01).1
+        controller_step(p, t.plan(p), &ControllerState::new(p), i, 0.01).1
     };
     // the same TSR as the policy alone
     for power in [5_000.0, 15_000.0, 30_000.0] {

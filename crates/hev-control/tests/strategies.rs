@@ -5,7 +5,7 @@ mod common;
 use common::{Rules, table_set, tables};
 use hev_control::{
     AXIS_TORQUE_DEMAND, ControllerInputs, ControllerParams, ControllerState, ControllerTables,
-    EmMode, RULES, RuleSet, Strategy, Thresholds, controller_step, modes,
+    EmMode, Plan, RULES, RuleSet, Strategy, Thresholds, controller_step, modes,
 };
 use hev_tables::{Axis, Table};
 
@@ -45,7 +45,14 @@ fn step(
     t: &ControllerTables,
     i: &ControllerInputs,
 ) -> hev_control::ControllerOutputs {
-    controller_step(p, Some(t), &ControllerState::new(p), i, 0.01).1
+    controller_step(
+        p,
+        common::plan(p, t, None),
+        &ControllerState::new(p),
+        i,
+        0.01,
+    )
+    .1
 }
 
 #[test]
@@ -91,13 +98,13 @@ fn engine_start_has_hysteresis() {
     let mut s = ControllerState::new(&p);
     let w = 10.0 / 0.31;
     let at = |power: f64| inputs(power / w, 0.55, 10.0, 0.5);
-    let (s1, o1) = controller_step(&p, None, &s, &at(12_000.0), 0.01);
+    let (s1, o1) = controller_step(&p, Plan::Baseline, &s, &at(12_000.0), 0.01);
     assert!(o1.tsr > 0.0);
     s = s1;
     // between off and on thresholds it stays on
-    let (s2, o2) = controller_step(&p, None, &s, &at(8_000.0), 0.01);
+    let (s2, o2) = controller_step(&p, Plan::Baseline, &s, &at(8_000.0), 0.01);
     assert!(o2.tsr > 0.0);
-    let (_, o3) = controller_step(&p, None, &s2, &at(4_000.0), 0.01);
+    let (_, o3) = controller_step(&p, Plan::Baseline, &s2, &at(4_000.0), 0.01);
     assert_eq!(o3.tsr, 0.0);
 }
 
@@ -110,7 +117,13 @@ fn engine_keeps_running_its_minimum_time_and_through_coasting() {
     let mut was_on = false;
     for i in 0..1000 {
         let torque = if i % 2 == 0 { 0.5 } else { -0.5 };
-        let (s2, o) = controller_step(&p, None, &s, &inputs(torque, 0.55, 20.0, 0.5), 0.01);
+        let (s2, o) = controller_step(
+            &p,
+            Plan::Baseline,
+            &s,
+            &inputs(torque, 0.55, 20.0, 0.5),
+            0.01,
+        );
         let on = o.tsr > 0.0;
         starts += (on && !was_on) as u32;
         was_on = on;
@@ -121,7 +134,7 @@ fn engine_keeps_running_its_minimum_time_and_through_coasting() {
     let mut s = ControllerState::new(&p);
     let (s1, o) = controller_step(
         &p,
-        None,
+        Plan::Baseline,
         &s,
         &inputs(12_000.0 / (8.0 / 0.31), 0.55, 8.0, 0.5),
         0.01,
@@ -130,16 +143,22 @@ fn engine_keeps_running_its_minimum_time_and_through_coasting() {
     s = s1;
     let low = inputs(2_000.0 / (8.0 / 0.31), 0.55, 8.0, 0.5);
     for _ in 0..150 {
-        let (s2, o) = controller_step(&p, None, &s, &low, 0.01);
+        let (s2, o) = controller_step(&p, Plan::Baseline, &s, &low, 0.01);
         assert!(o.tsr > 0.0, "stopped before engine_min_on_s");
         s = s2;
     }
     for _ in 0..100 {
-        s = controller_step(&p, None, &s, &low, 0.01).0;
+        s = controller_step(&p, Plan::Baseline, &s, &low, 0.01).0;
     }
-    assert!(controller_step(&p, None, &s, &low, 0.01).1.tsr == 0.0);
+    assert!(controller_step(&p, Plan::Baseline, &s, &low, 0.01).1.tsr == 0.0);
     // hard braking stops it at once
-    let (_, o) = controller_step(&p, None, &s1, &inputs(-800.0, 0.55, 8.0, 0.5), 0.01);
+    let (_, o) = controller_step(
+        &p,
+        Plan::Baseline,
+        &s1,
+        &inputs(-800.0, 0.55, 8.0, 0.5),
+        0.01,
+    );
     assert_eq!(o.tsr, 0.0);
 }
 
@@ -182,16 +201,22 @@ fn em_only_runs_the_engine_where_the_dp_did_at_the_dps_tsr() {
     let w = 10.0 / 0.31;
     let at = |power: f64| inputs(power / w, 0.55, 10.0, 0.5);
     // 12 kW: the baseline would start the engine (above 10 kW), the DP's rule does not
-    let (s, o) = controller_step(&p, Some(&t), &ControllerState::new(&p), &at(12_000.0), 0.01);
+    let (s, o) = controller_step(
+        &p,
+        common::plan(&p, &t, None),
+        &ControllerState::new(&p),
+        &at(12_000.0),
+        0.01,
+    );
     assert_eq!(o.tsr, 0.0);
     assert_eq!(o.mode, modes::MOTOR_ONLY);
-    let (s, o) = controller_step(&p, Some(&t), &s, &at(20_000.0), 0.01);
+    let (s, o) = controller_step(&p, common::plan(&p, &t, None), &s, &at(20_000.0), 0.01);
     assert_eq!(o.tsr, 1.3);
     assert_eq!(o.mode, modes::CHARGING);
     // hysteresis: the share at 15 kW is 0.5, within 0.5 +- em_hysteresis: stays on
-    let (s, o) = controller_step(&p, Some(&t), &s, &at(15_000.0), 0.01);
+    let (s, o) = controller_step(&p, common::plan(&p, &t, None), &s, &at(15_000.0), 0.01);
     assert_eq!(o.tsr, 1.3);
-    let (_, o) = controller_step(&p, Some(&t), &s, &at(5_000.0), 0.01);
+    let (_, o) = controller_step(&p, common::plan(&p, &t, None), &s, &at(5_000.0), 0.01);
     assert_eq!(o.tsr, 0.0);
     // below soc_min the engine runs whatever the rule says
     let o = step(&p, &t, &inputs(100.0, 0.41, 10.0, 0.5));
@@ -208,18 +233,36 @@ fn em_task_runs_at_its_own_period() {
     let t = flat_tables(0.60, 0.0005);
     let mut s = ControllerState::new(&p);
     // first call runs the EM task: SOC in range -> normal
-    let (s1, o) = controller_step(&p, Some(&t), &s, &inputs(300.0, 0.55, 10.0, 0.5), 0.01);
+    let (s1, o) = controller_step(
+        &p,
+        common::plan(&p, &t, None),
+        &s,
+        &inputs(300.0, 0.55, 10.0, 0.5),
+        0.01,
+    );
     assert_eq!(o.em_mode, EmMode::Normal);
     s = s1;
     // SOC drops, but the EM task waits for its period
     for _ in 0..50 {
-        let (s2, o) = controller_step(&p, Some(&t), &s, &inputs(300.0, 0.40, 10.0, 0.5), 0.01);
+        let (s2, o) = controller_step(
+            &p,
+            common::plan(&p, &t, None),
+            &s,
+            &inputs(300.0, 0.40, 10.0, 0.5),
+            0.01,
+        );
         assert_eq!(o.em_mode, EmMode::Normal);
         s = s2;
     }
     let mut switched = false;
     for _ in 0..60 {
-        let (s2, o) = controller_step(&p, Some(&t), &s, &inputs(300.0, 0.40, 10.0, 0.5), 0.01);
+        let (s2, o) = controller_step(
+            &p,
+            common::plan(&p, &t, None),
+            &s,
+            &inputs(300.0, 0.40, 10.0, 0.5),
+            0.01,
+        );
         switched |= o.em_mode == EmMode::Charging;
         s = s2;
     }
@@ -360,7 +403,14 @@ fn the_rules_active_time_is_booked_over_the_steps_it_held() {
     let index = |name: &str| RULES.iter().position(|r| *r == name).unwrap();
     // 100 steps of 10 ms braking at high slip with SOC far above the desired SOC
     for _ in 0..=100 {
-        s = controller_step(&p, Some(&t), &s, &inputs(-800.0, 0.62, 10.0, 0.56), 0.01).0;
+        s = controller_step(
+            &p,
+            common::plan(&p, &t, None),
+            &s,
+            &inputs(-800.0, 0.62, 10.0, 0.56),
+            0.01,
+        )
+        .0;
     }
     let active = |name: &str| s.rule_active_s[index(name)];
     assert!(
@@ -378,7 +428,14 @@ fn the_rules_active_time_is_booked_over_the_steps_it_held() {
     let b = params(Strategy::Baseline);
     let mut s = ControllerState::new(&b);
     for _ in 0..100 {
-        s = controller_step(&b, Some(&t), &s, &inputs(-800.0, 0.62, 10.0, 0.56), 0.01).0;
+        s = controller_step(
+            &b,
+            common::plan(&b, &t, None),
+            &s,
+            &inputs(-800.0, 0.62, 10.0, 0.56),
+            0.01,
+        )
+        .0;
     }
     assert!(s.rule_active_s.iter().all(|&x| x == 0.0));
 }
@@ -452,6 +509,7 @@ fn strategy_codes_and_parameter_validation() {
 #[test]
 fn outputs_stay_in_range_for_any_inputs() {
     let t = flat_tables(0.55, 0.01);
+    let sdp = hev_control::SdpPolicy::from_set(&common::policy_set()).unwrap();
     for strategy in Strategy::ALL {
         let p = params(strategy);
         let mut s = ControllerState::new(&p);
@@ -463,7 +521,7 @@ fn outputs_stay_in_range_for_any_inputs() {
                 30.0 * (x * 0.013).sin().abs(),
                 0.5 + 0.2 * (x * 0.7).sin(),
             );
-            let (s2, o) = controller_step(&p, Some(&t), &s, &inp, 0.01);
+            let (s2, o) = controller_step(&p, common::plan(&p, &t, Some(&sdp)), &s, &inp, 0.01);
             assert!((0.0..=2.0).contains(&o.tsr) && (0.0..=1.0).contains(&o.tsf));
             assert!((0.0..=1.0).contains(&o.torque_reduction));
             assert!(o.soc_desired.is_finite() && o.slip_desired.is_finite());

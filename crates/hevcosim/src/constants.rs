@@ -1,20 +1,15 @@
 //! The constants of the coupled run, the same as in `scripts/cosim.py`.
 //!
-//! They are written down twice (here and in cosim.py); `hevcosim constants` prints them as JSON
-//! and `tests/test_hevcosim.py` fails when the two disagree, so a change to one is a change to
-//! both.
+//! The strategy names come from the controller's library; the others are written down twice
+//! (here and in cosim.py). `hevcosim constants` prints them all as JSON and
+//! `tests/test_hevcosim.py` fails when the two masters disagree, so a change to one is a change
+//! to both.
 
 use crate::format::Json;
 
-/// Strategy names in the order of the controller's `strategy` parameter (0 .. 5).
-pub const STRATEGIES: [&str; 6] = [
-    "baseline",
-    "em_only",
-    "vsc_only",
-    "concurrent",
-    "sdp",
-    "concurrent_sdp",
-];
+/// Strategy names in the order of the controller's `strategy` parameter (0 .. 5), as the
+/// controller's library declares them.
+pub const STRATEGIES: [&str; 6] = hev_control::Strategy::NAMES;
 
 /// Plant outputs read by the controller, in the order of the controller's inputs of the same
 /// names.

@@ -109,8 +109,8 @@ pub fn parse_value(variable: &Variable, text: &str, origin: &str) -> Result<Valu
     }
 }
 
-/// The controller's `strategy` code of a name (baseline, em_only, vsc_only, concurrent, sdp;
-/// hyphens and case ignored) or of a number 0-4.
+/// The controller's `strategy` code of a name ([`STRATEGIES`]; hyphens and case ignored) or of
+/// a number 0-5.
 pub fn strategy_code(value: &str) -> Result<i32, Error> {
     let text = value.trim().to_lowercase().replace('-', "_");
     if let Some(i) = STRATEGIES.iter().position(|s| *s == text) {

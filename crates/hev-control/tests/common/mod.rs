@@ -3,7 +3,10 @@
 
 use std::collections::BTreeMap;
 
-use hev_control::{AXIS_WHEEL_POWER, ControllerTables, names};
+use hev_control::{
+    AXIS_SOC, AXIS_VEHICLE_SPEED, AXIS_WHEEL_POWER, ControllerParams, ControllerTables, Plan,
+    SDP_TSR_TABLE, SdpPolicy, names,
+};
 use hev_tables::{Axis, Provenance, Table, TableSet};
 
 /// A provenance block for synthetic sets.
@@ -98,4 +101,51 @@ pub fn table_set(rules: Rules) -> TableSet {
 /// The controller's tables from `rules`.
 pub fn tables(rules: Rules) -> ControllerTables {
     ControllerTables::from_set(&table_set(rules)).unwrap()
+}
+
+/// The plan of `p`'s strategy over `tables` and `sdp`.
+pub fn plan<'a>(
+    p: &ControllerParams,
+    tables: &'a ControllerTables,
+    sdp: Option<&'a SdpPolicy>,
+) -> Plan<'a> {
+    Plan::new(p.strategy, tables, sdp).unwrap()
+}
+
+/// Power breakpoints every 5 kW from -20 to 40 kW; the policy drives electrically below 10 kW,
+/// charges (TSR 1.5) between 10 and 20 kW when SOC < 0.5, and runs the engine alone otherwise.
+pub fn policy_set() -> TableSet {
+    let power: Vec<f64> = (0..=12)
+        .map(|i| -20_000.0 + 5_000.0 * f64::from(i))
+        .collect();
+    let soc = vec![0.3, 0.5, 0.8];
+    let speed = vec![0.0, 20.0, 40.0];
+    let mut tsr = Vec::new();
+    for &p in &power {
+        for &s in &soc {
+            for &v in &speed {
+                tsr.push(if p < 10_000.0 || v == 0.0 {
+                    0.0
+                } else if p < 20_000.0 && s < 0.5 {
+                    1.5
+                } else {
+                    1.0
+                });
+            }
+        }
+    }
+    let axes = vec![
+        Axis::new(AXIS_WHEEL_POWER, "W", power),
+        Axis::new(AXIS_SOC, "1", soc),
+        Axis::new(AXIS_VEHICLE_SPEED, "m/s", speed),
+    ];
+    let mut set = TableSet::new(hev_tables::Provenance {
+        problem: "sdp".into(),
+        ..provenance()
+    });
+    set.insert(
+        SDP_TSR_TABLE,
+        Table::new("tsr", "1", "test", axes, tsr).unwrap(),
+    );
+    set
 }
