@@ -34,11 +34,6 @@ from xml.sax.saxutils import quoteattr
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 DIST = ROOT / "dist"
 
-#: Plant outputs the controller reads (same names on both sides).
-PLANT_TO_CONTROLLER = ("torque_demand", "soc", "vehicle_speed", "wheel_speed_front",
-                       "wheel_speed_rear", "slip_front", "slip_rear", "rrsr")
-#: Controller outputs the plant reads (same names on both sides).
-CONTROLLER_TO_PLANT = ("tsr", "tsf", "regen_enable", "torque_reduction")
 #: Parameters exposed as connectors with a default value in the system's parameter set.
 PLANT_PARAMETERS = ("cycle", "mu", "soc_init")
 CONTROLLER_PARAMETERS = ("strategy",)
@@ -82,6 +77,22 @@ class Fmu:
                      f"{self.variables[name][0]}, expected {causality}")
 
 
+def driven_inputs(fmu: Fmu, driver: Fmu) -> list[str]:
+    """The inputs of `fmu`, in its model description's order, each driven by the output of the
+    same name and type of `driver`: the system's one coupling rule (scripts/cosim.py and
+    hevcosim apply the same)."""
+    names = []
+    for name, (causality, kind, _unit, _start) in fmu.variables.items():
+        if causality != "input":
+            continue
+        other = driver.variables.get(name)
+        if other is None or other[0] != "output" or other[1] != kind:
+            sys.exit(f"build-ssp.py: error: {fmu.path.name} input {name!r} has no "
+                     f"{driver.path.name} output of the same name and type to drive it")
+        names.append(name)
+    return names
+
+
 def _connector(fmu: Fmu, name: str, indent: str) -> str:
     causality, kind, unit, _ = fmu.variables[name]
     unit_attr = f" unit={quoteattr(unit)}" if kind == "Real" and unit else ""
@@ -97,12 +108,8 @@ def _parameter(name: str, kind: str, value: str, indent: str) -> str:
 def system_structure(plant: Fmu, controller: Fmu, plant_source: str, controller_source: str,
                      defaults: dict[str, str]) -> str:
     """The text of SystemStructure.ssd."""
-    for name in PLANT_TO_CONTROLLER:
-        plant.check(name, "output")
-        controller.check(name, "input")
-    for name in CONTROLLER_TO_PLANT:
-        controller.check(name, "output")
-        plant.check(name, "input")
+    plant_to_controller = driven_inputs(controller, plant)
+    controller_to_plant = driven_inputs(plant, controller)
     for name in PLANT_PARAMETERS:
         plant.check(name, "parameter")
     for name in CONTROLLER_PARAMETERS:
@@ -149,8 +156,8 @@ def system_structure(plant: Fmu, controller: Fmu, plant_source: str, controller_
         </ssd:ParameterBindings>
 """
 
-    connections = [(("plant", n), ("controller", n)) for n in PLANT_TO_CONTROLLER] + [
-        (("controller", n), ("plant", n)) for n in CONTROLLER_TO_PLANT]
+    connections = [(("plant", n), ("controller", n)) for n in plant_to_controller] + [
+        (("controller", n), ("plant", n)) for n in controller_to_plant]
     connection_text = "".join(
         f'      <ssd:Connection startElement="{a}" startConnector="{ac}" endElement="{b}" '
         f'endConnector="{bc}"/>\n' for (a, ac), (b, bc) in connections)

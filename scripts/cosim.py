@@ -102,22 +102,18 @@ STRATEGIES: tuple[str, ...] = ("baseline", "em_only", "vsc_only", "concurrent", 
 #: ``rule_active_s`` has one entry per such output, named by the rest of its name).
 RULE_ACTIVE_PREFIX = "rule_active_"
 
-#: Plant outputs read by the controller, in the order of the controller's inputs of the same names.
-PLANT_TO_CONTROLLER: tuple[str, ...] = (
-    "vehicle_speed", "slip_front", "slip_rear", "torque_demand", "soc",
-    "wheel_speed_front", "wheel_speed_rear", "rrsr",
-)
 #: Plant outputs sampled at every communication point besides the coupled ones (for the
-#: summary's speed error and RRSR slip), in this order after PLANT_TO_CONTROLLER (a name that is
-#: already coupled is not repeated).
-SAMPLED_PLANT_OUTPUTS: tuple[str, ...] = ("reference_speed", "rrsr")
-#: Controller Real outputs: the first three drive the plant inputs of the same names.
+#: summary's slips, speed error and SOC), in this order after the coupled outputs (a name that is
+#: already coupled is not repeated). Which outputs are coupled the model descriptions say
+#: (:func:`coupling`).
+SAMPLED_PLANT_OUTPUTS: tuple[str, ...] = ("vehicle_speed", "slip_front", "slip_rear",
+                                          "reference_speed", "rrsr", "soc")
+#: Controller Real outputs recorded at every communication point (after the ones that drive the
+#: plant, where those are not among them).
 CONTROLLER_REAL_OUTPUTS: tuple[str, ...] = (
     "tsr", "tsf", "torque_reduction", "soc_desired", "slip_desired", "tsf_desired",
 )
-#: Controller outputs that are plant inputs (Real, then Boolean).
-CONTROLLER_TO_PLANT_REAL: tuple[str, ...] = ("tsr", "tsf", "torque_reduction")
-CONTROLLER_TO_PLANT_BOOLEAN: tuple[str, ...] = ("regen_enable",)
+#: Controller Integer outputs recorded at every communication point.
 CONTROLLER_INTEGER_OUTPUTS: tuple[str, ...] = ("mode", "em_mode")
 
 #: Fuel density, kg/l (gasoline; the plant's ``fuel_consumption`` uses the same value).
@@ -160,6 +156,47 @@ class UsageError(ValueError):
 
 class CosimError(RuntimeError):
     """An FMU failed during the run: names the FMU, the function, the time and its log."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Coupling:
+    """The connections of the plant and controller, in the model descriptions' order of the
+    inputs: the system's one coupling rule is that every input of one FMU is driven by the
+    output of the same name and type of the other (crates/hevcosim/src/coupling.rs and
+    scripts/build-ssp.py apply the same rule)."""
+
+    plant_to_controller: tuple[str, ...]
+    controller_to_plant_real: tuple[str, ...]
+    controller_to_plant_boolean: tuple[str, ...]
+
+
+def coupling(plant_name: str, plant_md, controller_name: str, controller_md) -> Coupling:
+    """The coupling of two model descriptions (fmpy's); an input without an output of the same
+    name and type in the other FMU is an error naming it."""
+    fmus = {plant_name: plant_md, controller_name: controller_md}
+    variables = {name: {v.name: v for v in md.modelVariables} for name, md in fmus.items()}
+
+    def driven(fmu: str, driver: str, kind: str) -> tuple[str, ...]:
+        names = []
+        for v in fmus[fmu].modelVariables:
+            if v.causality != "input" or v.type != kind:
+                continue
+            o = variables[driver].get(v.name)
+            if o is None or o.causality != "output" or o.type != kind:
+                raise CosimError(f"{fmu} input {v.name!r} has no {driver} output of the same "
+                                 "name and type to drive it")
+            names.append(v.name)
+        return tuple(names)
+
+    for fmu, driver, kinds in ((controller_name, plant_name, ("Real",)),
+                               (plant_name, controller_name, ("Real", "Boolean"))):
+        for v in fmus[fmu].modelVariables:
+            if v.causality == "input" and v.type not in kinds:
+                raise CosimError(f"{fmu} input {v.name!r} is of a type the coupling with "
+                                 f"{driver} does not carry")
+    return Coupling(driven(controller_name, plant_name, "Real"),
+                    driven(plant_name, controller_name, "Real"),
+                    driven(plant_name, controller_name, "Boolean"))
 
 
 @dataclasses.dataclass
@@ -478,10 +515,11 @@ def run(config: RunConfig, progress: Callable[[float, float], None] | None = Non
             fmus.append(controller)
             plant_values, controller_values = route_start_values(
                 {**dedicated, **config.start_values}, plant.variables, controller.variables)
+            links = coupling(plant.name, plant.md, controller.name, controller.md)
             coupled = [(plant.name, n, controller.name) for n in plant_values
-                       if n in CONTROLLER_TO_PLANT_REAL + CONTROLLER_TO_PLANT_BOOLEAN]
+                       if n in links.controller_to_plant_real + links.controller_to_plant_boolean]
             coupled += [(controller.name, n, plant.name) for n in controller_values
-                        if n in PLANT_TO_CONTROLLER]
+                        if n in links.plant_to_controller]
             if coupled:
                 fmu, name, source = coupled[0]
                 raise UsageError(f"start value {name!r}: {name} is an input of {fmu} driven by the "
@@ -507,15 +545,10 @@ def _run(config: RunConfig, plant: _Fmu, controller: _Fmu, plant_values: dict,
 
     # --- value references, cached once, and preallocated ctypes buffers ----------------------
     pv = plant.variables
-    cv = controller.variables
-    for name in PLANT_TO_CONTROLLER:
-        if name not in pv or pv[name].causality != "output":
-            raise CosimError(f"{plant.name} has no output {name!r} for the controller")
-        if name not in cv or cv[name].causality != "input":
-            raise CosimError(f"{controller.name} has no input {name!r}")
+    links = coupling(plant.name, plant.md, controller.name, controller.md)
     # The sampled outputs (coupled, then the other sampled ones) lead plant_real_out.
-    sampled = list(PLANT_TO_CONTROLLER) + [
-        n for n in SAMPLED_PLANT_OUTPUTS if n not in PLANT_TO_CONTROLLER]
+    sampled = list(links.plant_to_controller) + [
+        n for n in SAMPLED_PLANT_OUTPUTS if n not in links.plant_to_controller]
     for name in sampled:
         if name not in pv or pv[name].causality != "output":
             raise CosimError(f"{plant.name} has no output {name!r} to sample")
@@ -531,25 +564,29 @@ def _run(config: RunConfig, plant: _Fmu, controller: _Fmu, plant_values: dict,
         return (fmi2ValueReference * len(names))(*[fmu.vr(n) for n in names])
 
     n_pr = len(plant_real_out)
-    n_in = len(PLANT_TO_CONTROLLER)
+    n_in = len(links.plant_to_controller)
+    # The controller's recorded Real outputs: those that drive the plant first.
+    controller_real_out = list(links.controller_to_plant_real) + [
+        n for n in CONTROLLER_REAL_OUTPUTS if n not in links.controller_to_plant_real]
+    controller_bool_out = links.controller_to_plant_boolean
     p_r_vr = vrs(plant, plant_real_out)
     p_r = (fmi2Real * n_pr)()
     p_i_vr = vrs(plant, plant_int_out)
     p_i = (fmi2Integer * max(1, len(plant_int_out)))()
     p_b_vr = vrs(plant, plant_bool_out)
     p_b = (fmi2Boolean * max(1, len(plant_bool_out)))()
-    c_in_vr = vrs(controller, PLANT_TO_CONTROLLER)
-    c_r_vr = vrs(controller, CONTROLLER_REAL_OUTPUTS)
-    c_r = (fmi2Real * len(CONTROLLER_REAL_OUTPUTS))()
-    c_b_vr = vrs(controller, CONTROLLER_TO_PLANT_BOOLEAN)
-    c_b = (fmi2Boolean * len(CONTROLLER_TO_PLANT_BOOLEAN))()
+    c_in_vr = vrs(controller, links.plant_to_controller)
+    c_r_vr = vrs(controller, controller_real_out)
+    c_r = (fmi2Real * len(controller_real_out))()
+    c_b_vr = vrs(controller, controller_bool_out)
+    c_b = (fmi2Boolean * len(controller_bool_out))()
     c_i_vr = vrs(controller, CONTROLLER_INTEGER_OUTPUTS)
     c_i = (fmi2Integer * len(CONTROLLER_INTEGER_OUTPUTS))()
-    p_in_r_vr = vrs(plant, CONTROLLER_TO_PLANT_REAL)
-    p_in_b_vr = vrs(plant, CONTROLLER_TO_PLANT_BOOLEAN)
-    n_c_to_p = len(CONTROLLER_TO_PLANT_REAL)
-    n_c_r = len(CONTROLLER_REAL_OUTPUTS)
-    n_c_b = len(CONTROLLER_TO_PLANT_BOOLEAN)
+    p_in_r_vr = vrs(plant, links.controller_to_plant_real)
+    p_in_b_vr = vrs(plant, controller_bool_out)
+    n_c_to_p = len(links.controller_to_plant_real)
+    n_c_r = len(controller_real_out)
+    n_c_b = len(controller_bool_out)
     n_c_i = len(CONTROLLER_INTEGER_OUTPUTS)
     n_p_i, n_p_b = len(plant_int_out), len(plant_bool_out)
     p_r_np = np.ctypeslib.as_array(p_r)
@@ -600,7 +637,7 @@ def _run(config: RunConfig, plant: _Fmu, controller: _Fmu, plant_values: dict,
     loop_start = time.perf_counter()
     try:
         p_get_r(pc, p_r_vr, n_pr, p_r)
-        soc_start = float(p_r[PLANT_TO_CONTROLLER.index("soc")])
+        soc_start = float(p_r[sampled.index("soc")])
         for k in range(n_steps):
             t = t0 + k * h
             hk = h if k < n_steps - 1 else stop - t
@@ -682,10 +719,10 @@ def _run(config: RunConfig, plant: _Fmu, controller: _Fmu, plant_values: dict,
         if v.causality != "output":
             continue
         column = v.name if v.name not in table else f"controller_{v.name}"
-        if v.name in CONTROLLER_REAL_OUTPUTS:
-            table[column] = rec_cr[:, CONTROLLER_REAL_OUTPUTS.index(v.name)].copy()
-        elif v.name in CONTROLLER_TO_PLANT_BOOLEAN:
-            table[column] = rec_cb[:, CONTROLLER_TO_PLANT_BOOLEAN.index(v.name)].copy()
+        if v.name in controller_real_out:
+            table[column] = rec_cr[:, controller_real_out.index(v.name)].copy()
+        elif v.name in controller_bool_out:
+            table[column] = rec_cb[:, controller_bool_out.index(v.name)].copy()
         elif v.name in CONTROLLER_INTEGER_OUTPUTS:
             table[column] = rec_ci[:, CONTROLLER_INTEGER_OUTPUTS.index(v.name)].copy()
     times = t0 + h * np.arange(n_steps + 1)
@@ -693,9 +730,9 @@ def _run(config: RunConfig, plant: _Fmu, controller: _Fmu, plant_values: dict,
     samples: dict[str, np.ndarray] = {"time": times}
     for i, name in enumerate(sampled):
         samples[name] = fine[:, i]
-    for i, name in enumerate(CONTROLLER_REAL_OUTPUTS):
+    for i, name in enumerate(controller_real_out):
         samples[name] = fine_c[:, i]
-    for i, name in enumerate(CONTROLLER_TO_PLANT_BOOLEAN):
+    for i, name in enumerate(controller_bool_out):
         samples[name] = fine_cb[:, i]
     for i, name in enumerate(CONTROLLER_INTEGER_OUTPUTS):
         samples["controller_mode" if name == "mode" else name] = fine_ci[:, i]

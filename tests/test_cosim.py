@@ -299,3 +299,25 @@ def test_full_ftp75_concurrent(cosim, system_fmus, tmp_path):
     print(f"\nFTP-75 concurrent: {s['wall_s']:.1f} s wall, {s['realtime_factor']:.0f}x real time "
           f"(loop {loop_factor:.0f}x)", file=sys.stderr)
     assert math.isfinite(s["fuel_l_per_100km"])
+
+
+def _md(*variables):
+    """A stand-in model description: (name, causality, type) triples."""
+    return types.SimpleNamespace(modelVariables=[
+        types.SimpleNamespace(name=n, causality=c, type=t) for n, c, t in variables])
+
+
+def test_coupling_follows_the_names_and_refuses_an_undriven_input(cosim):
+    plant = _md(("v", "output", "Real"), ("tsr", "input", "Real"), ("regen", "input", "Boolean"))
+    controller = _md(("v", "input", "Real"), ("tsr", "output", "Real"),
+                     ("regen", "output", "Boolean"))
+    links = cosim.coupling("P", plant, "C", controller)
+    assert links == cosim.Coupling(("v",), ("tsr",), ("regen",))
+    orphan = _md(("v", "input", "Real"), ("w", "input", "Real"), ("tsr", "output", "Real"),
+                 ("regen", "output", "Boolean"))
+    with pytest.raises(cosim.CosimError, match="C input 'w' has no P output of the same name"):
+        cosim.coupling("P", plant, "C", orphan)
+    wrong_type = _md(("v", "input", "Real"), ("tsr", "output", "Integer"),
+                     ("regen", "output", "Boolean"))
+    with pytest.raises(cosim.CosimError, match="P input 'tsr' has no C output"):
+        cosim.coupling("P", plant, "C", wrong_type)

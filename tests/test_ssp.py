@@ -43,9 +43,20 @@ from conftest import ROOT
 
 HORIZON_S = 60.0
 STEP_S = 0.01
-PLANT_TO_CONTROLLER = ("torque_demand", "soc", "vehicle_speed", "wheel_speed_front",
-                       "wheel_speed_rear", "slip_front", "slip_rear", "rrsr")
-CONTROLLER_TO_PLANT = ("tsr", "tsf", "regen_enable", "torque_reduction")
+
+
+def inputs(fmu) -> set[str]:
+    """The inputs of an FMU: the coupling rule drives each by the other FMU's output of the
+    same name."""
+    return {v.name for v in read_model_description(str(fmu)).modelVariables
+            if v.causality == "input"}
+
+
+@pytest.fixture(scope="module")
+def coupled(system_fmus):
+    """(plant outputs into the controller, controller outputs into the plant), by name."""
+    plant, controller = system_fmus
+    return inputs(controller), inputs(plant)
 
 
 def test_archive_layout_and_determinism(system_ssp, system_fmus, tmp_path):
@@ -66,7 +77,7 @@ def test_archive_layout_and_determinism(system_ssp, system_fmus, tmp_path):
     assert again.read_bytes() == system_ssp.read_bytes()
 
 
-def test_system_structure_is_valid_and_matches_the_fmus(system_ssp, system_fmus):
+def test_system_structure_is_valid_and_matches_the_fmus(system_ssp, system_fmus, coupled):
     ssd = read_ssd(str(system_ssp), validate=True)  # against the SSP 1.0 schema fmpy ships
     assert ssd.version == "1.0" and ssd.system.name == "HevSystem"
     components = {c.name: c for c in ssd.system.elements}
@@ -81,8 +92,10 @@ def test_system_structure_is_valid_and_matches_the_fmus(system_ssp, system_fmus)
         assert {n for n, v in variables.items() if v.causality in ("input", "output")} <= set(connectors)
     connections = {(c.startElement, c.startConnector, c.endElement, c.endConnector)
                    for c in ssd.system.connections}
-    assert connections == {("plant", n, "controller", n) for n in PLANT_TO_CONTROLLER} | {
-        ("controller", n, "plant", n) for n in CONTROLLER_TO_PLANT}
+    plant_to_controller, controller_to_plant = coupled
+    assert len(plant_to_controller) == 8 and len(controller_to_plant) == 4
+    assert connections == {("plant", n, "controller", n) for n in plant_to_controller} | {
+        ("controller", n, "plant", n) for n in controller_to_plant}
     # The parameter values sit on each component (the importers ignore a system-level set).
     assert ssd.system.parameterBindings == []
     defaults = {p.name: (p.type, p.value) for p in component_parameters(ssd)}
@@ -147,11 +160,12 @@ def cosim_run(cosim, system_fmus):
                                      output_interval=STEP_S))
 
 
-def test_ssp_master_wires_the_connections(ssp_run):
+def test_ssp_master_wires_the_connections(ssp_run, coupled):
     names = set(ssp_run.dtype.names)
-    for n in PLANT_TO_CONTROLLER:
+    plant_to_controller, controller_to_plant = coupled
+    for n in plant_to_controller:
         np.testing.assert_array_equal(ssp_run[f"controller.{n}"], ssp_run[f"plant.{n}"])
-    for n in CONTROLLER_TO_PLANT:
+    for n in controller_to_plant:
         np.testing.assert_array_equal(ssp_run[f"plant.{n}"], ssp_run[f"controller.{n}"])
     assert {"plant.vehicle_speed", "plant.fuel_mass", "controller.slip_desired"} <= names
 

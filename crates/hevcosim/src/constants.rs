@@ -11,25 +11,21 @@ use crate::format::Json;
 /// controller's library declares them.
 pub const STRATEGIES: [&str; 6] = hev_control::Strategy::NAMES;
 
-/// Plant outputs read by the controller, in the order of the controller's inputs of the same
-/// names.
-pub const PLANT_TO_CONTROLLER: [&str; 8] = [
+/// Plant outputs sampled at every communication point besides the coupled ones (for the
+/// summary's slips, speed error and SOC), in this order after the coupled outputs (a name that
+/// is already coupled is not repeated). Which outputs are coupled the model descriptions say
+/// (crate::coupling).
+pub const SAMPLED_PLANT_OUTPUTS: [&str; 6] = [
     "vehicle_speed",
     "slip_front",
     "slip_rear",
-    "torque_demand",
-    "soc",
-    "wheel_speed_front",
-    "wheel_speed_rear",
+    "reference_speed",
     "rrsr",
+    "soc",
 ];
 
-/// Plant outputs sampled at every communication point besides the coupled ones (for the
-/// summary's speed error and RRSR slip), in this order after PLANT_TO_CONTROLLER (a name that is
-/// already coupled is not repeated).
-pub const SAMPLED_PLANT_OUTPUTS: [&str; 2] = ["reference_speed", "rrsr"];
-
-/// Controller Real outputs: the first three drive the plant inputs of the same names.
+/// Controller Real outputs recorded at every communication point (after the ones that drive
+/// the plant, where those are not among them).
 pub const CONTROLLER_REAL_OUTPUTS: [&str; 6] = [
     "tsr",
     "tsf",
@@ -39,9 +35,7 @@ pub const CONTROLLER_REAL_OUTPUTS: [&str; 6] = [
     "tsf_desired",
 ];
 
-/// Controller outputs that are plant inputs (Real, then Boolean).
-pub const CONTROLLER_TO_PLANT_REAL: [&str; 3] = ["tsr", "tsf", "torque_reduction"];
-pub const CONTROLLER_TO_PLANT_BOOLEAN: [&str; 1] = ["regen_enable"];
+/// Controller Integer outputs recorded at every communication point.
 pub const CONTROLLER_INTEGER_OUTPUTS: [&str; 2] = ["mode", "em_mode"];
 
 /// Fuel density, kg/l (gasoline; the plant's `fuel_consumption` uses the same value).
@@ -101,7 +95,6 @@ fn names(list: &[&str]) -> Json {
 pub fn to_json() -> Json {
     Json::Object(vec![
         ("STRATEGIES".into(), names(&STRATEGIES)),
-        ("PLANT_TO_CONTROLLER".into(), names(&PLANT_TO_CONTROLLER)),
         (
             "SAMPLED_PLANT_OUTPUTS".into(),
             names(&SAMPLED_PLANT_OUTPUTS),
@@ -109,14 +102,6 @@ pub fn to_json() -> Json {
         (
             "CONTROLLER_REAL_OUTPUTS".into(),
             names(&CONTROLLER_REAL_OUTPUTS),
-        ),
-        (
-            "CONTROLLER_TO_PLANT_REAL".into(),
-            names(&CONTROLLER_TO_PLANT_REAL),
-        ),
-        (
-            "CONTROLLER_TO_PLANT_BOOLEAN".into(),
-            names(&CONTROLLER_TO_PLANT_BOOLEAN),
         ),
         (
             "CONTROLLER_INTEGER_OUTPUTS".into(),

@@ -18,6 +18,7 @@ use std::time::Instant;
 
 use crate::Error;
 use crate::constants::*;
+use crate::coupling::Coupling;
 use crate::fmu::{CallError, Causality, Fmu, Kind, Status};
 use crate::format::{Json, push_g, push_repr};
 use crate::table::{Column, Table};
@@ -195,12 +196,11 @@ impl Stats {
         }
     }
 
-    /// The plant at a point t_k, k >= 1 (`p` starts with PLANT_TO_CONTROLLER; `at` says where
-    /// the other sampled outputs are).
+    /// The plant at a point t_k, k >= 1 (`at` says where the sampled outputs are in `p`).
     #[inline]
     fn plant_point(&mut self, p: &[f64], at: &SampledAt) {
-        let v = p[0];
-        let slip = 0.5 * (p[1].abs() + p[2].abs());
+        let v = p[at.vehicle_speed];
+        let slip = 0.5 * (p[at.slip_front].abs() + p[at.slip_rear].abs());
         if v > SLIP_SPEED_MIN_M_PER_S {
             self.slip_moving.add(slip);
             self.rrsr_slip_moving
@@ -244,6 +244,9 @@ impl Stats {
 /// Where the sampled plant outputs besides the coupled ones are in the plant's Real buffer.
 #[derive(Debug)]
 struct SampledAt {
+    vehicle_speed: usize,
+    slip_front: usize,
+    slip_rear: usize,
     reference_speed: usize,
     rrsr: usize,
 }
@@ -371,17 +374,18 @@ pub fn run(
     let all: Vec<(String, String)> = dedicated.into_iter().chain(start_values).collect();
     let (plant_values, controller_values) =
         values::route(&all, &plant, &controller, "start value")?;
+    let coupling = Coupling::by_name(&plant, &controller)?;
     let coupled = plant_values
         .iter()
         .filter(|(n, _)| {
-            CONTROLLER_TO_PLANT_REAL.contains(&n.as_str())
-                || CONTROLLER_TO_PLANT_BOOLEAN.contains(&n.as_str())
+            coupling.controller_to_plant_real.contains(n)
+                || coupling.controller_to_plant_boolean.contains(n)
         })
         .map(|(n, _)| (plant.id(), n, controller.id()))
         .chain(
             controller_values
                 .iter()
-                .filter(|(n, _)| PLANT_TO_CONTROLLER.contains(&n.as_str()))
+                .filter(|(n, _)| coupling.plant_to_controller.contains(n))
                 .map(|(n, _)| (controller.id(), n, plant.id())),
         )
         .next();
@@ -425,28 +429,7 @@ fn run_instances(
     initialize(controller, t0, controller_values)?;
 
     // --- value references, cached once, and the buffers -----------------------------------
-    for name in PLANT_TO_CONTROLLER {
-        if plant
-            .variable(name)
-            .is_none_or(|v| v.causality != Causality::Output)
-        {
-            return Err(Error::Cosim(format!(
-                "{} has no output {} for the controller",
-                plant.id(),
-                quoted(name)
-            )));
-        }
-        if controller
-            .variable(name)
-            .is_none_or(|v| v.causality != Causality::Input)
-        {
-            return Err(Error::Cosim(format!(
-                "{} has no input {}",
-                controller.id(),
-                quoted(name)
-            )));
-        }
-    }
+    let coupling = Coupling::by_name(plant, controller)?;
     let outputs = |fmu: &Fmu, kinds: &[Kind]| -> Vec<String> {
         fmu.variables()
             .iter()
@@ -455,10 +438,7 @@ fn run_instances(
             .collect()
     };
     // The sampled outputs (coupled, then the other sampled ones) lead plant_real_out.
-    let mut plant_real_out: Vec<String> = PLANT_TO_CONTROLLER
-        .iter()
-        .map(|s| (*s).to_owned())
-        .collect();
+    let mut plant_real_out: Vec<String> = coupling.plant_to_controller.clone();
     for name in SAMPLED_PLANT_OUTPUTS {
         if plant
             .variable(name)
@@ -477,9 +457,13 @@ fn run_instances(
     let n_fine = plant_real_out.len();
     let position = |name: &str| plant_real_out.iter().position(|n| n == name);
     let sampled_at = SampledAt {
+        vehicle_speed: position("vehicle_speed").expect("sampled above"),
+        slip_front: position("slip_front").expect("sampled above"),
+        slip_rear: position("slip_rear").expect("sampled above"),
         reference_speed: position("reference_speed").expect("sampled above"),
         rrsr: position("rrsr").expect("sampled above"),
     };
+    let i_soc = position("soc").expect("sampled above");
     for name in outputs(plant, &[Kind::Real]) {
         if !plant_real_out.contains(&name) {
             plant_real_out.push(name);
@@ -489,27 +473,36 @@ fn run_instances(
     let plant_bool_out = outputs(plant, &[Kind::Boolean]);
 
     let n_pr = plant_real_out.len();
-    let n_in = PLANT_TO_CONTROLLER.len();
+    let n_in = coupling.plant_to_controller.len();
+    // The controller's recorded Real outputs: those that drive the plant first.
+    let mut controller_real_out = coupling.controller_to_plant_real.clone();
+    for name in CONTROLLER_REAL_OUTPUTS {
+        if !controller_real_out.iter().any(|n| n == name) {
+            controller_real_out.push(name.to_owned());
+        }
+    }
     let p_r_vr = vrs(plant, &names(&plant_real_out))?;
     let p_i_vr = vrs(plant, &names(&plant_int_out))?;
     let p_b_vr = vrs(plant, &names(&plant_bool_out))?;
-    let c_in_vr = vrs(controller, &PLANT_TO_CONTROLLER)?;
-    let c_r_vr = vrs(controller, &CONTROLLER_REAL_OUTPUTS)?;
-    let c_b_vr = vrs(controller, &CONTROLLER_TO_PLANT_BOOLEAN)?;
+    let c_in_vr = vrs(controller, &names(&coupling.plant_to_controller))?;
+    let c_r_vr = vrs(controller, &names(&controller_real_out))?;
+    let c_b_vr = vrs(controller, &names(&coupling.controller_to_plant_boolean))?;
     let c_i_vr = vrs(controller, &CONTROLLER_INTEGER_OUTPUTS)?;
-    let p_in_r_vr = vrs(plant, &CONTROLLER_TO_PLANT_REAL)?;
-    let p_in_b_vr = vrs(plant, &CONTROLLER_TO_PLANT_BOOLEAN)?;
+    let p_in_r_vr = vrs(plant, &names(&coupling.controller_to_plant_real))?;
+    let p_in_b_vr = vrs(plant, &names(&coupling.controller_to_plant_boolean))?;
     let mut p_r = vec![0.0; n_pr];
     let mut p_i = vec![0i32; plant_int_out.len()];
     let mut p_b = vec![0i32; plant_bool_out.len()];
-    let mut c_r = [0.0; CONTROLLER_REAL_OUTPUTS.len()];
-    let mut c_b = [0i32; CONTROLLER_TO_PLANT_BOOLEAN.len()];
+    let mut c_r = vec![0.0; controller_real_out.len()];
+    let mut c_b = vec![0i32; coupling.controller_to_plant_boolean.len()];
     let mut c_i = [0i32; CONTROLLER_INTEGER_OUTPUTS.len()];
-    let n_c_to_p = CONTROLLER_TO_PLANT_REAL.len();
+    let n_c_to_p = coupling.controller_to_plant_real.len();
     let i_mode = 0; // CONTROLLER_INTEGER_OUTPUTS: mode, em_mode
     let i_em_mode = 1;
-    let i_torque_reduction = 2; // CONTROLLER_REAL_OUTPUTS
-    let i_soc = 4; // PLANT_TO_CONTROLLER
+    let i_torque_reduction = controller_real_out
+        .iter()
+        .position(|n| n == "torque_reduction")
+        .expect("a recorded output");
 
     let mut duration = [0.0];
     plant
@@ -559,9 +552,10 @@ fn run_instances(
         } else {
             v.name.clone()
         };
-        if let Some(i) = CONTROLLER_REAL_OUTPUTS.iter().position(|n| *n == v.name) {
+        if let Some(i) = controller_real_out.iter().position(|n| *n == v.name) {
             columns.push(Column::real(&name, 1 + n_pr + i));
-        } else if let Some(i) = CONTROLLER_TO_PLANT_BOOLEAN
+        } else if let Some(i) = coupling
+            .controller_to_plant_boolean
             .iter()
             .position(|n| *n == v.name)
         {
@@ -1019,6 +1013,9 @@ mod tests {
     #[test]
     fn rrsr_slip_is_averaged_over_the_moving_points() {
         let at = SampledAt {
+            vehicle_speed: 0,
+            slip_front: 1,
+            slip_rear: 2,
             reference_speed: 7,
             rrsr: 8,
         };

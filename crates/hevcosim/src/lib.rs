@@ -20,6 +20,7 @@
 
 pub mod constants;
 pub mod cosim;
+pub mod coupling;
 pub mod fmu;
 pub mod format;
 pub mod log;
