@@ -1,4 +1,9 @@
-//! The FMI 2.0 C types (`fmi2TypesPlatform.h`, `fmi2FunctionTypes.h`), written by hand.
+//! The FMI 2.0 C API (`fmi2TypesPlatform.h`, `fmi2FunctionTypes.h`), written by hand: the types,
+//! the signatures of the 34 Co-Simulation functions and their table [`Fmi2Functions`].
+//!
+//! This is the one declaration of the API in the project: `export_fmu!` checks the functions it
+//! generates against [`Fmi2Functions`] at compile time, and the Rust importers (the glue's
+//! C-ABI tests, the fuzz targets) call through the same table, filled by [`fmi2_functions!`].
 //!
 //! Names follow the C headers so that a reader can put this file beside the standard. Enums
 //! that arrive *from* the importer (`fmi2Type`, `fmi2StatusKind`) are transparent integers with
@@ -131,6 +136,246 @@ pub struct fmi2CallbackFunctions {
     pub stepFinished: Option<fmi2StepFinished>,
     /// Passed back unchanged as the first logger argument.
     pub componentEnvironment: fmi2ComponentEnvironment,
+}
+
+// -------------------------------------------------------------------------------------------------
+// The functions (fmi2FunctionTypes.h). The header declares function types `fmi2XxxTYPE`; here
+// they are the pointer types an importer holds. All are `unsafe`: a caller must keep the FMI
+// calling conventions (valid handle, arrays of the given length, NUL-terminated strings).
+// -------------------------------------------------------------------------------------------------
+
+/// `fmi2GetTypesPlatformTYPE`.
+pub type fmi2GetTypesPlatformTYPE = unsafe extern "C" fn() -> *const c_char;
+/// `fmi2GetVersionTYPE`.
+pub type fmi2GetVersionTYPE = unsafe extern "C" fn() -> *const c_char;
+/// `fmi2SetDebugLoggingTYPE`.
+pub type fmi2SetDebugLoggingTYPE = unsafe extern "C" fn(
+    c: fmi2Component,
+    loggingOn: fmi2Boolean,
+    nCategories: usize,
+    categories: *const fmi2String,
+) -> fmi2Status;
+/// `fmi2InstantiateTYPE`.
+pub type fmi2InstantiateTYPE = unsafe extern "C" fn(
+    instanceName: fmi2String,
+    fmuType: fmi2Type,
+    fmuGUID: fmi2String,
+    fmuResourceLocation: fmi2String,
+    functions: *const fmi2CallbackFunctions,
+    visible: fmi2Boolean,
+    loggingOn: fmi2Boolean,
+) -> fmi2Component;
+/// `fmi2FreeInstanceTYPE`.
+pub type fmi2FreeInstanceTYPE = unsafe extern "C" fn(c: fmi2Component);
+/// `fmi2SetupExperimentTYPE`.
+pub type fmi2SetupExperimentTYPE = unsafe extern "C" fn(
+    c: fmi2Component,
+    toleranceDefined: fmi2Boolean,
+    tolerance: fmi2Real,
+    startTime: fmi2Real,
+    stopTimeDefined: fmi2Boolean,
+    stopTime: fmi2Real,
+) -> fmi2Status;
+/// `fmi2EnterInitializationModeTYPE`, `fmi2ExitInitializationModeTYPE`, `fmi2TerminateTYPE`,
+/// `fmi2ResetTYPE` and `fmi2CancelStepTYPE`: a function of the instance alone.
+pub type fmi2ComponentFunctionTYPE = unsafe extern "C" fn(c: fmi2Component) -> fmi2Status;
+/// `fmi2GetRealTYPE`.
+pub type fmi2GetRealTYPE = unsafe extern "C" fn(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut fmi2Real,
+) -> fmi2Status;
+/// `fmi2GetIntegerTYPE`.
+pub type fmi2GetIntegerTYPE = unsafe extern "C" fn(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut fmi2Integer,
+) -> fmi2Status;
+/// `fmi2GetBooleanTYPE`.
+pub type fmi2GetBooleanTYPE = unsafe extern "C" fn(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut fmi2Boolean,
+) -> fmi2Status;
+/// `fmi2GetStringTYPE`.
+pub type fmi2GetStringTYPE = unsafe extern "C" fn(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut fmi2String,
+) -> fmi2Status;
+/// `fmi2SetRealTYPE`.
+pub type fmi2SetRealTYPE = unsafe extern "C" fn(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2Real,
+) -> fmi2Status;
+/// `fmi2SetIntegerTYPE`.
+pub type fmi2SetIntegerTYPE = unsafe extern "C" fn(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2Integer,
+) -> fmi2Status;
+/// `fmi2SetBooleanTYPE`.
+pub type fmi2SetBooleanTYPE = unsafe extern "C" fn(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2Boolean,
+) -> fmi2Status;
+/// `fmi2SetStringTYPE`.
+pub type fmi2SetStringTYPE = unsafe extern "C" fn(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2String,
+) -> fmi2Status;
+/// `fmi2GetFMUstateTYPE` and `fmi2FreeFMUstateTYPE`.
+pub type fmi2GetFMUstateTYPE =
+    unsafe extern "C" fn(c: fmi2Component, FMUstate: *mut fmi2FMUstate) -> fmi2Status;
+/// `fmi2SetFMUstateTYPE`.
+pub type fmi2SetFMUstateTYPE =
+    unsafe extern "C" fn(c: fmi2Component, FMUstate: fmi2FMUstate) -> fmi2Status;
+/// `fmi2SerializedFMUstateSizeTYPE`.
+pub type fmi2SerializedFMUstateSizeTYPE =
+    unsafe extern "C" fn(c: fmi2Component, FMUstate: fmi2FMUstate, size: *mut usize) -> fmi2Status;
+/// `fmi2SerializeFMUstateTYPE`.
+pub type fmi2SerializeFMUstateTYPE = unsafe extern "C" fn(
+    c: fmi2Component,
+    FMUstate: fmi2FMUstate,
+    serializedState: *mut fmi2Byte,
+    size: usize,
+) -> fmi2Status;
+/// `fmi2DeSerializeFMUstateTYPE`.
+pub type fmi2DeSerializeFMUstateTYPE = unsafe extern "C" fn(
+    c: fmi2Component,
+    serializedState: *const fmi2Byte,
+    size: usize,
+    FMUstate: *mut fmi2FMUstate,
+) -> fmi2Status;
+/// `fmi2GetDirectionalDerivativeTYPE`.
+pub type fmi2GetDirectionalDerivativeTYPE = unsafe extern "C" fn(
+    c: fmi2Component,
+    vUnknown_ref: *const fmi2ValueReference,
+    nUnknown: usize,
+    vKnown_ref: *const fmi2ValueReference,
+    nKnown: usize,
+    dvKnown: *const fmi2Real,
+    dvUnknown: *mut fmi2Real,
+) -> fmi2Status;
+/// `fmi2SetRealInputDerivativesTYPE`.
+pub type fmi2SetRealInputDerivativesTYPE = unsafe extern "C" fn(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    order: *const fmi2Integer,
+    value: *const fmi2Real,
+) -> fmi2Status;
+/// `fmi2GetRealOutputDerivativesTYPE`.
+pub type fmi2GetRealOutputDerivativesTYPE = unsafe extern "C" fn(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    order: *const fmi2Integer,
+    value: *mut fmi2Real,
+) -> fmi2Status;
+/// `fmi2DoStepTYPE`.
+pub type fmi2DoStepTYPE = unsafe extern "C" fn(
+    c: fmi2Component,
+    currentCommunicationPoint: fmi2Real,
+    communicationStepSize: fmi2Real,
+    noSetFMUStatePriorToCurrentPoint: fmi2Boolean,
+) -> fmi2Status;
+/// `fmi2GetStatusTYPE`.
+pub type fmi2GetStatusTYPE =
+    unsafe extern "C" fn(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Status) -> fmi2Status;
+/// `fmi2GetRealStatusTYPE`.
+pub type fmi2GetRealStatusTYPE =
+    unsafe extern "C" fn(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Real) -> fmi2Status;
+/// `fmi2GetIntegerStatusTYPE`.
+pub type fmi2GetIntegerStatusTYPE = unsafe extern "C" fn(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2Integer,
+) -> fmi2Status;
+/// `fmi2GetBooleanStatusTYPE`.
+pub type fmi2GetBooleanStatusTYPE = unsafe extern "C" fn(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2Boolean,
+) -> fmi2Status;
+/// `fmi2GetStringStatusTYPE`.
+pub type fmi2GetStringStatusTYPE =
+    unsafe extern "C" fn(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2String) -> fmi2Status;
+
+/// The 34 Co-Simulation functions of one FMU, in the order of the header, as an importer holds
+/// them after looking them up. [`fmi2_functions!`](crate::fmi2_functions) fills the table from
+/// `export_fmu!`'s items; a generated function whose signature differs from the header's type
+/// does not compile.
+#[derive(Debug, Clone, Copy)]
+#[allow(missing_docs)] // each field is the function of the C name in snake case
+pub struct Fmi2Functions {
+    pub get_types_platform: fmi2GetTypesPlatformTYPE,
+    pub get_version: fmi2GetVersionTYPE,
+    pub set_debug_logging: fmi2SetDebugLoggingTYPE,
+    pub instantiate: fmi2InstantiateTYPE,
+    pub free_instance: fmi2FreeInstanceTYPE,
+    pub setup_experiment: fmi2SetupExperimentTYPE,
+    pub enter_initialization_mode: fmi2ComponentFunctionTYPE,
+    pub exit_initialization_mode: fmi2ComponentFunctionTYPE,
+    pub terminate: fmi2ComponentFunctionTYPE,
+    pub reset: fmi2ComponentFunctionTYPE,
+    pub get_real: fmi2GetRealTYPE,
+    pub get_integer: fmi2GetIntegerTYPE,
+    pub get_boolean: fmi2GetBooleanTYPE,
+    pub get_string: fmi2GetStringTYPE,
+    pub set_real: fmi2SetRealTYPE,
+    pub set_integer: fmi2SetIntegerTYPE,
+    pub set_boolean: fmi2SetBooleanTYPE,
+    pub set_string: fmi2SetStringTYPE,
+    pub get_fmu_state: fmi2GetFMUstateTYPE,
+    pub set_fmu_state: fmi2SetFMUstateTYPE,
+    pub free_fmu_state: fmi2GetFMUstateTYPE,
+    pub serialized_fmu_state_size: fmi2SerializedFMUstateSizeTYPE,
+    pub serialize_fmu_state: fmi2SerializeFMUstateTYPE,
+    pub deserialize_fmu_state: fmi2DeSerializeFMUstateTYPE,
+    pub get_directional_derivative: fmi2GetDirectionalDerivativeTYPE,
+    pub set_real_input_derivatives: fmi2SetRealInputDerivativesTYPE,
+    pub get_real_output_derivatives: fmi2GetRealOutputDerivativesTYPE,
+    pub do_step: fmi2DoStepTYPE,
+    pub cancel_step: fmi2ComponentFunctionTYPE,
+    pub get_status: fmi2GetStatusTYPE,
+    pub get_real_status: fmi2GetRealStatusTYPE,
+    pub get_integer_status: fmi2GetIntegerStatusTYPE,
+    pub get_boolean_status: fmi2GetBooleanStatusTYPE,
+    pub get_string_status: fmi2GetStringStatusTYPE,
+}
+
+/// A logger written in Rust: the [`fmi2CallbackLogger`] parameters with the one argument the
+/// glue passes for its format `"%s"` as a sixth, fixed parameter (stable Rust cannot define a
+/// C-variadic function).
+pub type fmi2OneArgumentLogger = unsafe extern "C" fn(
+    componentEnvironment: fmi2ComponentEnvironment,
+    instanceName: fmi2String,
+    status: fmi2Status,
+    category: fmi2String,
+    message: fmi2String,
+    argument: fmi2String,
+);
+
+/// `logger` as an [`fmi2CallbackLogger`], for importers written in Rust (tests, fuzzing). Sound
+/// only for the glue's call shape (format `"%s"`, one string), and only where a variadic call
+/// passes its first six integer arguments as a fixed-argument call does (x86-64 System V).
+#[cfg(all(target_arch = "x86_64", unix))]
+pub fn one_argument_logger(logger: fmi2OneArgumentLogger) -> fmi2CallbackLogger {
+    // SAFETY: both are function pointers of the same size; on x86-64 System V the callee reads
+    // the six pointer-sized arguments from the same registers either way.
+    unsafe { std::mem::transmute::<fmi2OneArgumentLogger, fmi2CallbackLogger>(logger) }
 }
 
 #[cfg(test)]

@@ -500,6 +500,59 @@ macro_rules! export_fmu {
             get_string_status,
             $crate::ffi::fmi2String
         );
+
+        // The functions above have the header's signatures: this table does not compile
+        // otherwise (evaluated at compile time, nothing of it is in the binary).
+const _: $crate::ffi::Fmi2Functions = $crate::fmi2_functions!(@prefix);
+    };
+}
+
+/// The [`ffi::Fmi2Functions`] table of the `fmi2*` items [`export_fmu!`] generated in a module:
+/// `fmi2_functions!(hev_plant_fmu)` for an FMU crate, `fmi2_functions!(crate)` in a test binary
+/// that invokes `export_fmu!` at its root.
+#[macro_export]
+macro_rules! fmi2_functions {
+    ($($module:ident)::+) => {
+        $crate::fmi2_functions!(@prefix $($module::)+)
+    };
+    // The items by bare name (no path) or under a path prefix such as `crate ::`.
+    (@prefix $($prefix:tt)*) => {
+        $crate::ffi::Fmi2Functions {
+            get_types_platform: $($prefix)* fmi2GetTypesPlatform,
+            get_version: $($prefix)* fmi2GetVersion,
+            set_debug_logging: $($prefix)* fmi2SetDebugLogging,
+            instantiate: $($prefix)* fmi2Instantiate,
+            free_instance: $($prefix)* fmi2FreeInstance,
+            setup_experiment: $($prefix)* fmi2SetupExperiment,
+            enter_initialization_mode: $($prefix)* fmi2EnterInitializationMode,
+            exit_initialization_mode: $($prefix)* fmi2ExitInitializationMode,
+            terminate: $($prefix)* fmi2Terminate,
+            reset: $($prefix)* fmi2Reset,
+            get_real: $($prefix)* fmi2GetReal,
+            get_integer: $($prefix)* fmi2GetInteger,
+            get_boolean: $($prefix)* fmi2GetBoolean,
+            get_string: $($prefix)* fmi2GetString,
+            set_real: $($prefix)* fmi2SetReal,
+            set_integer: $($prefix)* fmi2SetInteger,
+            set_boolean: $($prefix)* fmi2SetBoolean,
+            set_string: $($prefix)* fmi2SetString,
+            get_fmu_state: $($prefix)* fmi2GetFMUstate,
+            set_fmu_state: $($prefix)* fmi2SetFMUstate,
+            free_fmu_state: $($prefix)* fmi2FreeFMUstate,
+            serialized_fmu_state_size: $($prefix)* fmi2SerializedFMUstateSize,
+            serialize_fmu_state: $($prefix)* fmi2SerializeFMUstate,
+            deserialize_fmu_state: $($prefix)* fmi2DeSerializeFMUstate,
+            get_directional_derivative: $($prefix)* fmi2GetDirectionalDerivative,
+            set_real_input_derivatives: $($prefix)* fmi2SetRealInputDerivatives,
+            get_real_output_derivatives: $($prefix)* fmi2GetRealOutputDerivatives,
+            do_step: $($prefix)* fmi2DoStep,
+            cancel_step: $($prefix)* fmi2CancelStep,
+            get_status: $($prefix)* fmi2GetStatus,
+            get_real_status: $($prefix)* fmi2GetRealStatus,
+            get_integer_status: $($prefix)* fmi2GetIntegerStatus,
+            get_boolean_status: $($prefix)* fmi2GetBooleanStatus,
+            get_string_status: $($prefix)* fmi2GetStringStatus,
+        }
     };
 }
 

@@ -10,7 +10,7 @@ mod support {
 use fmi2_export::ffi::*;
 use fmi2_export::{FmiFunction, ModelInfo, Phase};
 use support::first_order::{FirstOrder, INFO, fault, vr};
-use support::importer::{Api, Fmu, InstantiateOptions, Record, instantiate_with};
+use support::importer::{Fmu, InstantiateOptions, Record, instantiate_with};
 
 fmi2_export::export_fmu!(FirstOrder);
 
@@ -19,8 +19,8 @@ use fmi2Status::{
     fmi2Warning as WARNING,
 };
 
-fn api() -> Api {
-    api_from_exports!()
+fn api() -> Fmi2Functions {
+    fmi2_export::fmi2_functions!(crate)
 }
 
 fn guid() -> String {
@@ -1283,8 +1283,8 @@ mod fixed_step {
             .collect()
     }
 
-    /// The generic shims in the shape of [`Api`], for this model.
-    fn api() -> Api {
+    /// The generic shims in the shape of [`Fmi2Functions`], for this model.
+    fn api() -> Fmi2Functions {
         unsafe extern "C" fn instantiate(
             a: fmi2String,
             b: fmi2Type,
@@ -1334,7 +1334,7 @@ mod fixed_step {
         unsafe extern "C" fn get_fmu_state(c: fmi2Component, s: *mut fmi2FMUstate) -> fmi2Status {
             unsafe { exports::get_fmu_state::<FixedStep>(c, s) }
         }
-        Api {
+        Fmi2Functions {
             instantiate,
             free_instance,
             setup_experiment: setup,

@@ -1,210 +1,12 @@
-//! A minimal FMI 2.0 importer for the tests: function-pointer types written from the standard's
-//! `fmi2FunctionTypes.h`, a table of them taken from the functions `export_fmu!` generated in
-//! this test binary, a logger callback that records every message, and a small wrapper around
+//! A minimal FMI 2.0 importer for the tests: the glue's own table of the C functions
+//! ([`Fmi2Functions`], filled by `fmi2_functions!` from the functions `export_fmu!` generated in
+//! this test binary), a logger callback that records every message, and a small wrapper around
 //! an instance. Test code, so `unsafe` appears wherever the C ABI is called.
-#![allow(non_camel_case_types, dead_code)]
+#![allow(dead_code)]
 
 use fmi2_export::ffi::*;
 use std::ffi::{CStr, CString, c_char};
 use std::sync::Mutex;
-
-pub type GetTypesPlatformFn = unsafe extern "C" fn() -> *const c_char;
-pub type GetVersionFn = unsafe extern "C" fn() -> *const c_char;
-pub type SetDebugLoggingFn =
-    unsafe extern "C" fn(fmi2Component, fmi2Boolean, usize, *const fmi2String) -> fmi2Status;
-pub type InstantiateFn = unsafe extern "C" fn(
-    fmi2String,
-    fmi2Type,
-    fmi2String,
-    fmi2String,
-    *const fmi2CallbackFunctions,
-    fmi2Boolean,
-    fmi2Boolean,
-) -> fmi2Component;
-pub type FreeInstanceFn = unsafe extern "C" fn(fmi2Component);
-pub type SetupExperimentFn = unsafe extern "C" fn(
-    fmi2Component,
-    fmi2Boolean,
-    fmi2Real,
-    fmi2Real,
-    fmi2Boolean,
-    fmi2Real,
-) -> fmi2Status;
-pub type InstanceFn = unsafe extern "C" fn(fmi2Component) -> fmi2Status;
-pub type GetRealFn = unsafe extern "C" fn(
-    fmi2Component,
-    *const fmi2ValueReference,
-    usize,
-    *mut fmi2Real,
-) -> fmi2Status;
-pub type GetIntegerFn = unsafe extern "C" fn(
-    fmi2Component,
-    *const fmi2ValueReference,
-    usize,
-    *mut fmi2Integer,
-) -> fmi2Status;
-pub type GetBooleanFn = unsafe extern "C" fn(
-    fmi2Component,
-    *const fmi2ValueReference,
-    usize,
-    *mut fmi2Boolean,
-) -> fmi2Status;
-pub type GetStringFn = unsafe extern "C" fn(
-    fmi2Component,
-    *const fmi2ValueReference,
-    usize,
-    *mut fmi2String,
-) -> fmi2Status;
-pub type SetRealFn = unsafe extern "C" fn(
-    fmi2Component,
-    *const fmi2ValueReference,
-    usize,
-    *const fmi2Real,
-) -> fmi2Status;
-pub type SetIntegerFn = unsafe extern "C" fn(
-    fmi2Component,
-    *const fmi2ValueReference,
-    usize,
-    *const fmi2Integer,
-) -> fmi2Status;
-pub type SetBooleanFn = unsafe extern "C" fn(
-    fmi2Component,
-    *const fmi2ValueReference,
-    usize,
-    *const fmi2Boolean,
-) -> fmi2Status;
-pub type SetStringFn = unsafe extern "C" fn(
-    fmi2Component,
-    *const fmi2ValueReference,
-    usize,
-    *const fmi2String,
-) -> fmi2Status;
-pub type GetFMUstateFn = unsafe extern "C" fn(fmi2Component, *mut fmi2FMUstate) -> fmi2Status;
-pub type SetFMUstateFn = unsafe extern "C" fn(fmi2Component, fmi2FMUstate) -> fmi2Status;
-pub type SerializedFMUstateSizeFn =
-    unsafe extern "C" fn(fmi2Component, fmi2FMUstate, *mut usize) -> fmi2Status;
-pub type SerializeFMUstateFn =
-    unsafe extern "C" fn(fmi2Component, fmi2FMUstate, *mut fmi2Byte, usize) -> fmi2Status;
-pub type DeSerializeFMUstateFn =
-    unsafe extern "C" fn(fmi2Component, *const fmi2Byte, usize, *mut fmi2FMUstate) -> fmi2Status;
-pub type GetDirectionalDerivativeFn = unsafe extern "C" fn(
-    fmi2Component,
-    *const fmi2ValueReference,
-    usize,
-    *const fmi2ValueReference,
-    usize,
-    *const fmi2Real,
-    *mut fmi2Real,
-) -> fmi2Status;
-pub type SetRealInputDerivativesFn = unsafe extern "C" fn(
-    fmi2Component,
-    *const fmi2ValueReference,
-    usize,
-    *const fmi2Integer,
-    *const fmi2Real,
-) -> fmi2Status;
-pub type GetRealOutputDerivativesFn = unsafe extern "C" fn(
-    fmi2Component,
-    *const fmi2ValueReference,
-    usize,
-    *const fmi2Integer,
-    *mut fmi2Real,
-) -> fmi2Status;
-pub type DoStepFn =
-    unsafe extern "C" fn(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean) -> fmi2Status;
-pub type GetStatusFn =
-    unsafe extern "C" fn(fmi2Component, fmi2StatusKind, *mut fmi2Status) -> fmi2Status;
-pub type GetRealStatusFn =
-    unsafe extern "C" fn(fmi2Component, fmi2StatusKind, *mut fmi2Real) -> fmi2Status;
-pub type GetIntegerStatusFn =
-    unsafe extern "C" fn(fmi2Component, fmi2StatusKind, *mut fmi2Integer) -> fmi2Status;
-pub type GetBooleanStatusFn =
-    unsafe extern "C" fn(fmi2Component, fmi2StatusKind, *mut fmi2Boolean) -> fmi2Status;
-pub type GetStringStatusFn =
-    unsafe extern "C" fn(fmi2Component, fmi2StatusKind, *mut fmi2String) -> fmi2Status;
-
-/// The 34 functions, as an importer holds them after looking them up.
-#[derive(Clone, Copy)]
-pub struct Api {
-    pub get_types_platform: GetTypesPlatformFn,
-    pub get_version: GetVersionFn,
-    pub set_debug_logging: SetDebugLoggingFn,
-    pub instantiate: InstantiateFn,
-    pub free_instance: FreeInstanceFn,
-    pub setup_experiment: SetupExperimentFn,
-    pub enter_initialization_mode: InstanceFn,
-    pub exit_initialization_mode: InstanceFn,
-    pub terminate: InstanceFn,
-    pub reset: InstanceFn,
-    pub get_real: GetRealFn,
-    pub get_integer: GetIntegerFn,
-    pub get_boolean: GetBooleanFn,
-    pub get_string: GetStringFn,
-    pub set_real: SetRealFn,
-    pub set_integer: SetIntegerFn,
-    pub set_boolean: SetBooleanFn,
-    pub set_string: SetStringFn,
-    pub get_fmu_state: GetFMUstateFn,
-    pub set_fmu_state: SetFMUstateFn,
-    pub free_fmu_state: GetFMUstateFn,
-    pub serialized_fmu_state_size: SerializedFMUstateSizeFn,
-    pub serialize_fmu_state: SerializeFMUstateFn,
-    pub deserialize_fmu_state: DeSerializeFMUstateFn,
-    pub get_directional_derivative: GetDirectionalDerivativeFn,
-    pub set_real_input_derivatives: SetRealInputDerivativesFn,
-    pub get_real_output_derivatives: GetRealOutputDerivativesFn,
-    pub do_step: DoStepFn,
-    pub cancel_step: InstanceFn,
-    pub get_status: GetStatusFn,
-    pub get_real_status: GetRealStatusFn,
-    pub get_integer_status: GetIntegerStatusFn,
-    pub get_boolean_status: GetBooleanStatusFn,
-    pub get_string_status: GetStringStatusFn,
-}
-
-/// Fills an [`Api`] from the `fmi2*` items at the root of the crate that invokes it (those of
-/// `export_fmu!`); a signature that differs from the header's type is a compile error.
-#[macro_export]
-macro_rules! api_from_exports {
-    () => {
-        $crate::support::importer::Api {
-            get_types_platform: $crate::fmi2GetTypesPlatform,
-            get_version: $crate::fmi2GetVersion,
-            set_debug_logging: $crate::fmi2SetDebugLogging,
-            instantiate: $crate::fmi2Instantiate,
-            free_instance: $crate::fmi2FreeInstance,
-            setup_experiment: $crate::fmi2SetupExperiment,
-            enter_initialization_mode: $crate::fmi2EnterInitializationMode,
-            exit_initialization_mode: $crate::fmi2ExitInitializationMode,
-            terminate: $crate::fmi2Terminate,
-            reset: $crate::fmi2Reset,
-            get_real: $crate::fmi2GetReal,
-            get_integer: $crate::fmi2GetInteger,
-            get_boolean: $crate::fmi2GetBoolean,
-            get_string: $crate::fmi2GetString,
-            set_real: $crate::fmi2SetReal,
-            set_integer: $crate::fmi2SetInteger,
-            set_boolean: $crate::fmi2SetBoolean,
-            set_string: $crate::fmi2SetString,
-            get_fmu_state: $crate::fmi2GetFMUstate,
-            set_fmu_state: $crate::fmi2SetFMUstate,
-            free_fmu_state: $crate::fmi2FreeFMUstate,
-            serialized_fmu_state_size: $crate::fmi2SerializedFMUstateSize,
-            serialize_fmu_state: $crate::fmi2SerializeFMUstate,
-            deserialize_fmu_state: $crate::fmi2DeSerializeFMUstate,
-            get_directional_derivative: $crate::fmi2GetDirectionalDerivative,
-            set_real_input_derivatives: $crate::fmi2SetRealInputDerivatives,
-            get_real_output_derivatives: $crate::fmi2GetRealOutputDerivatives,
-            do_step: $crate::fmi2DoStep,
-            cancel_step: $crate::fmi2CancelStep,
-            get_status: $crate::fmi2GetStatus,
-            get_real_status: $crate::fmi2GetRealStatus,
-            get_integer_status: $crate::fmi2GetIntegerStatus,
-            get_boolean_status: $crate::fmi2GetBooleanStatus,
-            get_string_status: $crate::fmi2GetStringStatus,
-        }
-    };
-}
 
 /// One logged message.
 #[derive(Debug, Clone)]
@@ -236,16 +38,15 @@ unsafe fn text(p: *const c_char) -> String {
     }
 }
 
-/// The recording logger, declared with the one variadic argument the glue always passes. (Rust
-/// cannot define C-variadic functions on stable; on the x86-64 System V ABI a callee with fixed
-/// pointer parameters reads the same registers a variadic call fills.)
+/// The recording logger, with the one argument the glue always passes (see
+/// [`one_argument_logger`]).
 unsafe extern "C" fn record_message(
     environment: fmi2ComponentEnvironment,
     instance_name: fmi2String,
     status: fmi2Status,
     category: fmi2String,
     format: fmi2String,
-    argument: *const c_char,
+    argument: fmi2String,
 ) {
     let sink = unsafe { &*(environment as *const LogSink) };
     let record = unsafe {
@@ -260,23 +61,13 @@ unsafe extern "C" fn record_message(
     sink.records.lock().unwrap().push(record);
 }
 
-type FixedLogger = unsafe extern "C" fn(
-    fmi2ComponentEnvironment,
-    fmi2String,
-    fmi2Status,
-    fmi2String,
-    fmi2String,
-    *const c_char,
-);
-
 pub fn recording_logger() -> fmi2CallbackLogger {
-    // SAFETY (test): same size; calling convention compatible on x86-64 System V, see above.
-    unsafe { std::mem::transmute::<FixedLogger, fmi2CallbackLogger>(record_message as FixedLogger) }
+    one_argument_logger(record_message)
 }
 
 /// An instance with its recording logger. Frees the instance on drop.
 pub struct Fmu {
-    pub api: Api,
+    pub api: Fmi2Functions,
     pub c: fmi2Component,
     pub log: Box<LogSink>,
     pub callbacks: Box<fmi2CallbackFunctions>,
@@ -308,7 +99,10 @@ impl<'a> InstantiateOptions<'a> {
 }
 
 /// Instantiates; returns the instance (or `None`) and the log either way.
-pub fn instantiate_with(api: Api, options: &InstantiateOptions<'_>) -> (Option<Fmu>, Vec<Record>) {
+pub fn instantiate_with(
+    api: Fmi2Functions,
+    options: &InstantiateOptions<'_>,
+) -> (Option<Fmu>, Vec<Record>) {
     let log = Box::new(LogSink::default());
     let callbacks = Box::new(fmi2CallbackFunctions {
         logger: options.with_logger.then(recording_logger),
