@@ -14,15 +14,15 @@
 //! define the same C symbols).
 
 use std::cell::RefCell;
-use std::ffi::{CStr, CString, c_char, c_int, c_void};
+use std::ffi::{CStr, CString, c_int, c_void};
 use std::marker::PhantomData;
 use std::path::PathBuf;
 use std::ptr;
 
 use arbitrary::Arbitrary;
 use fmi2_export::ffi::{
-    fmi2Boolean, fmi2Byte, fmi2CallbackFunctions, fmi2CallbackLogger, fmi2Component, fmi2FMUstate,
-    fmi2Integer, fmi2Real, fmi2Status, fmi2StatusKind, fmi2String, fmi2Type, fmi2ValueReference,
+    Fmi2Functions, fmi2Boolean, fmi2CallbackFunctions, fmi2CallbackLogger, fmi2Component,
+    fmi2FMUstate, fmi2Status, fmi2StatusKind, fmi2String, fmi2Type, one_argument_logger,
 };
 use fmi2_export::{
     BaseType, FmuModel, GlueState, ModelInfo, Phase, STATE_HEADER_LEN, STATE_MAGIC, Snapshot,
@@ -233,7 +233,7 @@ pub fn base_states<M: FmuModel>(api: &'static Api) -> Vec<Vec<u8>> {
             if let Some(vr) = vr {
                 let p = [text.as_ptr()];
                 // SAFETY: a live handle, one value reference and one string.
-                unsafe { (api.set_string)(h, &vr, 1, p.as_ptr()) };
+                unsafe { (api.fmi.set_string)(h, &vr, 1, p.as_ptr()) };
             }
         };
         set_string(string_vr("cycle"), c"short.csv");
@@ -244,29 +244,29 @@ pub fn base_states<M: FmuModel>(api: &'static Api) -> Vec<Vec<u8>> {
         // SAFETY: a live handle.
         unsafe {
             if target >= 1 {
-                (api.setup_experiment)(h, 0, 0.0, 0.0, 0, 0.0);
-                (api.enter_initialization_mode)(h);
+                (api.fmi.setup_experiment)(h, 0, 0.0, 0.0, 0, 0.0);
+                (api.fmi.enter_initialization_mode)(h);
             }
             if target >= 2 {
-                (api.exit_initialization_mode)(h);
+                (api.fmi.exit_initialization_mode)(h);
             }
             if (2..=4).contains(&target) {
                 for k in 0..50 {
-                    (api.do_step)(h, f64::from(k) * 0.01, 0.01, 1);
+                    (api.fmi.do_step)(h, f64::from(k) * 0.01, 0.01, 1);
                 }
             }
             if target == 3 {
-                (api.do_step)(h, 0.5, 10.0, 1); // the plant: past the end of the cycle
+                (api.fmi.do_step)(h, 0.5, 10.0, 1); // the plant: past the end of the cycle
             }
             if target == 4 {
-                (api.terminate)(h);
+                (api.fmi.terminate)(h);
             }
         }
         if let Some((bytes, _)) = d.snapshot(0) {
             out.push(bytes);
         }
         // SAFETY: a live handle, freed once.
-        unsafe { (api.free_instance)(h) };
+        unsafe { (api.fmi.free_instance)(h) };
         d.slots[0] = None;
     }
     out
@@ -282,131 +282,10 @@ pub trait ErasedDriver {
 // (d) FMI call sequences
 // =================================================================================================
 
-/// The 34 exported functions of one FMU.
-#[allow(missing_docs)]
+/// One FMU: its 34 exported functions (the glue's table of the C API) and its variable table.
 pub struct Api {
-    pub get_types_platform: extern "C" fn() -> *const c_char,
-    pub get_version: extern "C" fn() -> *const c_char,
-    pub set_debug_logging:
-        unsafe extern "C" fn(fmi2Component, fmi2Boolean, usize, *const fmi2String) -> fmi2Status,
-    pub instantiate: unsafe extern "C" fn(
-        fmi2String,
-        fmi2Type,
-        fmi2String,
-        fmi2String,
-        *const fmi2CallbackFunctions,
-        fmi2Boolean,
-        fmi2Boolean,
-    ) -> fmi2Component,
-    pub free_instance: unsafe extern "C" fn(fmi2Component),
-    pub setup_experiment: unsafe extern "C" fn(
-        fmi2Component,
-        fmi2Boolean,
-        fmi2Real,
-        fmi2Real,
-        fmi2Boolean,
-        fmi2Real,
-    ) -> fmi2Status,
-    pub enter_initialization_mode: unsafe extern "C" fn(fmi2Component) -> fmi2Status,
-    pub exit_initialization_mode: unsafe extern "C" fn(fmi2Component) -> fmi2Status,
-    pub terminate: unsafe extern "C" fn(fmi2Component) -> fmi2Status,
-    pub reset: unsafe extern "C" fn(fmi2Component) -> fmi2Status,
-    pub get_real: unsafe extern "C" fn(
-        fmi2Component,
-        *const fmi2ValueReference,
-        usize,
-        *mut fmi2Real,
-    ) -> fmi2Status,
-    pub get_integer: unsafe extern "C" fn(
-        fmi2Component,
-        *const fmi2ValueReference,
-        usize,
-        *mut fmi2Integer,
-    ) -> fmi2Status,
-    pub get_boolean: unsafe extern "C" fn(
-        fmi2Component,
-        *const fmi2ValueReference,
-        usize,
-        *mut fmi2Boolean,
-    ) -> fmi2Status,
-    pub get_string: unsafe extern "C" fn(
-        fmi2Component,
-        *const fmi2ValueReference,
-        usize,
-        *mut fmi2String,
-    ) -> fmi2Status,
-    pub set_real: unsafe extern "C" fn(
-        fmi2Component,
-        *const fmi2ValueReference,
-        usize,
-        *const fmi2Real,
-    ) -> fmi2Status,
-    pub set_integer: unsafe extern "C" fn(
-        fmi2Component,
-        *const fmi2ValueReference,
-        usize,
-        *const fmi2Integer,
-    ) -> fmi2Status,
-    pub set_boolean: unsafe extern "C" fn(
-        fmi2Component,
-        *const fmi2ValueReference,
-        usize,
-        *const fmi2Boolean,
-    ) -> fmi2Status,
-    pub set_string: unsafe extern "C" fn(
-        fmi2Component,
-        *const fmi2ValueReference,
-        usize,
-        *const fmi2String,
-    ) -> fmi2Status,
-    pub get_fmu_state: unsafe extern "C" fn(fmi2Component, *mut fmi2FMUstate) -> fmi2Status,
-    pub set_fmu_state: unsafe extern "C" fn(fmi2Component, fmi2FMUstate) -> fmi2Status,
-    pub free_fmu_state: unsafe extern "C" fn(fmi2Component, *mut fmi2FMUstate) -> fmi2Status,
-    pub serialized_fmu_state_size:
-        unsafe extern "C" fn(fmi2Component, fmi2FMUstate, *mut usize) -> fmi2Status,
-    pub serialize_fmu_state:
-        unsafe extern "C" fn(fmi2Component, fmi2FMUstate, *mut fmi2Byte, usize) -> fmi2Status,
-    pub deserialize_fmu_state: unsafe extern "C" fn(
-        fmi2Component,
-        *const fmi2Byte,
-        usize,
-        *mut fmi2FMUstate,
-    ) -> fmi2Status,
-    pub get_directional_derivative: unsafe extern "C" fn(
-        fmi2Component,
-        *const fmi2ValueReference,
-        usize,
-        *const fmi2ValueReference,
-        usize,
-        *const fmi2Real,
-        *mut fmi2Real,
-    ) -> fmi2Status,
-    pub set_real_input_derivatives: unsafe extern "C" fn(
-        fmi2Component,
-        *const fmi2ValueReference,
-        usize,
-        *const fmi2Integer,
-        *const fmi2Real,
-    ) -> fmi2Status,
-    pub get_real_output_derivatives: unsafe extern "C" fn(
-        fmi2Component,
-        *const fmi2ValueReference,
-        usize,
-        *const fmi2Integer,
-        *mut fmi2Real,
-    ) -> fmi2Status,
-    pub do_step: unsafe extern "C" fn(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean) -> fmi2Status,
-    pub cancel_step: unsafe extern "C" fn(fmi2Component) -> fmi2Status,
-    pub get_status:
-        unsafe extern "C" fn(fmi2Component, fmi2StatusKind, *mut fmi2Status) -> fmi2Status,
-    pub get_real_status:
-        unsafe extern "C" fn(fmi2Component, fmi2StatusKind, *mut fmi2Real) -> fmi2Status,
-    pub get_integer_status:
-        unsafe extern "C" fn(fmi2Component, fmi2StatusKind, *mut fmi2Integer) -> fmi2Status,
-    pub get_boolean_status:
-        unsafe extern "C" fn(fmi2Component, fmi2StatusKind, *mut fmi2Boolean) -> fmi2Status,
-    pub get_string_status:
-        unsafe extern "C" fn(fmi2Component, fmi2StatusKind, *mut fmi2String) -> fmi2Status,
+    /// The exported functions.
+    pub fmi: Fmi2Functions,
     /// The model's variable table.
     pub info: &'static ModelInfo,
     /// Whether a step costs time in proportion to its length (the plant's 1-ms internal steps),
@@ -419,40 +298,7 @@ pub struct Api {
 macro_rules! fmi_api {
     ($krate:ident, $costly:expr) => {
         $crate::Api {
-            get_types_platform: $krate::fmi2GetTypesPlatform,
-            get_version: $krate::fmi2GetVersion,
-            set_debug_logging: $krate::fmi2SetDebugLogging,
-            instantiate: $krate::fmi2Instantiate,
-            free_instance: $krate::fmi2FreeInstance,
-            setup_experiment: $krate::fmi2SetupExperiment,
-            enter_initialization_mode: $krate::fmi2EnterInitializationMode,
-            exit_initialization_mode: $krate::fmi2ExitInitializationMode,
-            terminate: $krate::fmi2Terminate,
-            reset: $krate::fmi2Reset,
-            get_real: $krate::fmi2GetReal,
-            get_integer: $krate::fmi2GetInteger,
-            get_boolean: $krate::fmi2GetBoolean,
-            get_string: $krate::fmi2GetString,
-            set_real: $krate::fmi2SetReal,
-            set_integer: $krate::fmi2SetInteger,
-            set_boolean: $krate::fmi2SetBoolean,
-            set_string: $krate::fmi2SetString,
-            get_fmu_state: $krate::fmi2GetFMUstate,
-            set_fmu_state: $krate::fmi2SetFMUstate,
-            free_fmu_state: $krate::fmi2FreeFMUstate,
-            serialized_fmu_state_size: $krate::fmi2SerializedFMUstateSize,
-            serialize_fmu_state: $krate::fmi2SerializeFMUstate,
-            deserialize_fmu_state: $krate::fmi2DeSerializeFMUstate,
-            get_directional_derivative: $krate::fmi2GetDirectionalDerivative,
-            set_real_input_derivatives: $krate::fmi2SetRealInputDerivatives,
-            get_real_output_derivatives: $krate::fmi2GetRealOutputDerivatives,
-            do_step: $krate::fmi2DoStep,
-            cancel_step: $krate::fmi2CancelStep,
-            get_status: $krate::fmi2GetStatus,
-            get_real_status: $krate::fmi2GetRealStatus,
-            get_integer_status: $krate::fmi2GetIntegerStatus,
-            get_boolean_status: $krate::fmi2GetBooleanStatus,
-            get_string_status: $krate::fmi2GetStringStatus,
+            fmi: fmi2_export::fmi2_functions!($krate),
             info: &$krate::INFO,
             step_cost_grows_with_h: $costly,
         }
@@ -779,17 +625,15 @@ pub struct Driver<M> {
     _model: PhantomData<M>,
 }
 
-/// The logger: the glue calls it with the format "%s" and one string argument. Declared here
-/// with that argument as a sixth fixed parameter and cast to the variadic type: on x86_64 SysV a
-/// call through a variadic pointer puts the first six integer arguments in the same registers as
-/// for a fixed-argument function (stable Rust cannot define a variadic function).
+/// The logger: the glue calls it with the format "%s" and one string argument (see
+/// `fmi2_export::ffi::one_argument_logger`).
 unsafe extern "C" fn logger_sink(
     _env: *mut c_void,
     instance: fmi2String,
-    _status: c_int,
+    _status: fmi2Status,
     category: fmi2String,
     message: fmi2String,
-    argument: *const c_char,
+    argument: fmi2String,
 ) {
     assert!(!instance.is_null() && !category.is_null() && !message.is_null());
     // SAFETY: the glue passes NUL-terminated strings that live during the call.
@@ -802,13 +646,8 @@ unsafe extern "C" fn logger_sink(
     }
 }
 
-#[cfg(target_arch = "x86_64")]
 fn logger() -> fmi2CallbackLogger {
-    type Fixed =
-        unsafe extern "C" fn(*mut c_void, fmi2String, c_int, fmi2String, fmi2String, *const c_char);
-    // SAFETY: see `logger_sink`; same size (function pointers), ABI-compatible for the glue's
-    // one call shape on this architecture.
-    unsafe { std::mem::transmute::<Fixed, fmi2CallbackLogger>(logger_sink as Fixed) }
+    one_argument_logger(logger_sink)
 }
 
 fn status_name(s: fmi2Status) -> &'static str {
@@ -944,9 +783,9 @@ impl<M: FmuModel> Driver<M> {
                 let h = self.handle(0);
                 // SAFETY: a live handle of this FMU.
                 unsafe {
-                    (self.api.setup_experiment)(h, 0, 0.0, 0.0, 0, 0.0);
-                    (self.api.enter_initialization_mode)(h);
-                    (self.api.exit_initialization_mode)(h);
+                    (self.api.fmi.setup_experiment)(h, 0, 0.0, 0.0, 0, 0.0);
+                    (self.api.fmi.enter_initialization_mode)(h);
+                    (self.api.fmi.exit_initialization_mode)(h);
                 }
             }
         }
@@ -962,14 +801,14 @@ impl<M: FmuModel> Driver<M> {
                 && let Some(slot) = &self.slots[owner]
             {
                 // SAFETY: a state made by this live instance.
-                let s = unsafe { (self.api.free_fmu_state)(slot.handle, &mut state) };
+                let s = unsafe { (self.api.fmi.free_fmu_state)(slot.handle, &mut state) };
                 assert_eq!(s, fmi2Status::fmi2OK, "freeing an FMU state");
             }
         }
         for i in 0..SLOTS {
             if let Some(slot) = self.slots[i].take() {
                 // SAFETY: a live handle, freed once.
-                unsafe { (self.api.free_instance)(slot.handle) };
+                unsafe { (self.api.fmi.free_instance)(slot.handle) };
             }
         }
         self.blobs.clear();
@@ -991,11 +830,11 @@ impl<M: FmuModel> Driver<M> {
         let mut state: fmi2FMUstate = ptr::null_mut();
         // SAFETY: a live handle; the state is freed below.
         unsafe {
-            if (self.api.get_fmu_state)(h, &mut state) != fmi2Status::fmi2OK {
+            if (self.api.fmi.get_fmu_state)(h, &mut state) != fmi2Status::fmi2OK {
                 return None;
             }
             let bytes = self.serialize_state(h, state);
-            (self.api.free_fmu_state)(h, &mut state);
+            (self.api.fmi.free_fmu_state)(h, &mut state);
             let bytes = bytes?;
             let (glue, _) = postcard::take_from_bytes::<GlueState>(&bytes[STATE_HEADER_LEN..])
                 .expect("a state the FMU serialized starts with its glue part");
@@ -1009,11 +848,11 @@ impl<M: FmuModel> Driver<M> {
         let mut size = 0usize;
         // SAFETY: per the contract.
         unsafe {
-            if (self.api.serialized_fmu_state_size)(h, state, &mut size) != fmi2Status::fmi2OK {
+            if (self.api.fmi.serialized_fmu_state_size)(h, state, &mut size) != fmi2Status::fmi2OK {
                 return None;
             }
             let mut buf = vec![0u8; size];
-            let s = (self.api.serialize_fmu_state)(h, state, buf.as_mut_ptr().cast(), size);
+            let s = (self.api.fmi.serialize_fmu_state)(h, state, buf.as_mut_ptr().cast(), size);
             assert_eq!(
                 s,
                 fmi2Status::fmi2OK,
@@ -1066,7 +905,7 @@ impl<M: FmuModel> Driver<M> {
         .map(|s| CString::new(s).expect("no NUL"));
         // SAFETY: valid C strings and callbacks that outlive the instance (kept in the slot).
         let handle = unsafe {
-            (self.api.instantiate)(
+            (self.api.fmi.instantiate)(
                 name.as_ptr(),
                 fmi2Type(c_int::from(fmu_type % 3)),
                 guid.as_ptr(),
@@ -1123,12 +962,12 @@ impl<M: FmuModel> Driver<M> {
                             && owner == slot
                         {
                             // SAFETY: a state of this live instance.
-                            unsafe { (self.api.free_fmu_state)(s.handle, &mut state) };
+                            unsafe { (self.api.fmi.free_fmu_state)(s.handle, &mut state) };
                             *st = None;
                         }
                     }
                     // SAFETY: a live handle, freed once.
-                    unsafe { (self.api.free_instance)(s.handle) };
+                    unsafe { (self.api.fmi.free_instance)(s.handle) };
                 }
             }
             _ => {
@@ -1199,7 +1038,7 @@ impl<M: FmuModel> Driver<M> {
                         })
                         .collect();
                     let pointers: Vec<fmi2String> = names.iter().map(|c| c.as_ptr()).collect();
-                    let s = (api.set_debug_logging)(
+                    let s = (api.fmi.set_debug_logging)(
                         h,
                         fmi2Boolean::from(*on),
                         pointers.len(),
@@ -1213,7 +1052,7 @@ impl<M: FmuModel> Driver<M> {
                     stop,
                     ..
                 } => {
-                    let s = (api.setup_experiment)(
+                    let s = (api.fmi.setup_experiment)(
                         h,
                         fmi2Boolean::from(tolerance.is_some()),
                         tolerance.map_or(0.0, Num::value),
@@ -1225,14 +1064,14 @@ impl<M: FmuModel> Driver<M> {
                 }
                 Call::Enter { .. } => (
                     F::EnterInitializationMode,
-                    Some((api.enter_initialization_mode)(h)),
+                    Some((api.fmi.enter_initialization_mode)(h)),
                 ),
                 Call::Exit { .. } => (
                     F::ExitInitializationMode,
-                    Some((api.exit_initialization_mode)(h)),
+                    Some((api.fmi.exit_initialization_mode)(h)),
                 ),
-                Call::Terminate { .. } => (F::Terminate, Some((api.terminate)(h))),
-                Call::Reset { .. } => (F::Reset, Some((api.reset)(h))),
+                Call::Terminate { .. } => (F::Terminate, Some((api.fmi.terminate)(h))),
+                Call::Reset { .. } => (F::Reset, Some((api.fmi.reset)(h))),
                 Call::Get { ty, vrs, .. } => {
                     let vrs: Vec<u32> = vrs.iter().take(64).map(|v| self.vr(*ty, *v)).collect();
                     (F::Get, Some(self.get(h, *ty, &vrs)))
@@ -1276,14 +1115,14 @@ impl<M: FmuModel> Driver<M> {
                         (ptr::null_mut(), ptr::null_mut(), ptr::null_mut())
                     };
                     let s = match (ty, set) {
-                        (Ty::Real, false) => (api.get_real)(h, vp, n, rp),
-                        (Ty::Integer, false) => (api.get_integer)(h, vp, n, ip),
-                        (Ty::Boolean, false) => (api.get_boolean)(h, vp, n, ip),
-                        (Ty::String, false) => (api.get_string)(h, vp, n, sp),
-                        (Ty::Real, true) => (api.set_real)(h, vp, n, rp),
-                        (Ty::Integer, true) => (api.set_integer)(h, vp, n, ip),
-                        (Ty::Boolean, true) => (api.set_boolean)(h, vp, n, ip),
-                        (Ty::String, true) => (api.set_string)(h, vp, n, sp),
+                        (Ty::Real, false) => (api.fmi.get_real)(h, vp, n, rp),
+                        (Ty::Integer, false) => (api.fmi.get_integer)(h, vp, n, ip),
+                        (Ty::Boolean, false) => (api.fmi.get_boolean)(h, vp, n, ip),
+                        (Ty::String, false) => (api.fmi.get_string)(h, vp, n, sp),
+                        (Ty::Real, true) => (api.fmi.set_real)(h, vp, n, rp),
+                        (Ty::Integer, true) => (api.fmi.set_integer)(h, vp, n, ip),
+                        (Ty::Boolean, true) => (api.fmi.set_boolean)(h, vp, n, ip),
+                        (Ty::String, true) => (api.fmi.set_string)(h, vp, n, sp),
                     };
                     let f = if *set { F::Set } else { F::Get };
                     if f.allowed(snapshot.map_or(Phase::Fatal, |g| g.phase)) {
@@ -1302,7 +1141,7 @@ impl<M: FmuModel> Driver<M> {
                         return (F::FmuState, None); // another instance's state: leave it
                     }
                     let previous = slot_value;
-                    let s = (api.get_fmu_state)(h, &mut slot_value);
+                    let s = (api.fmi.get_fmu_state)(h, &mut slot_value);
                     if s == fmi2Status::fmi2OK {
                         assert!(!reused || slot_value == previous, "state slot not reused");
                         self.states[i] = Some((slot, slot_value));
@@ -1321,7 +1160,7 @@ impl<M: FmuModel> Driver<M> {
                         Some(x) => x,
                         None => (slot, ptr::null_mut()),
                     };
-                    let s = (api.set_fmu_state)(h, st);
+                    let s = (api.fmi.set_fmu_state)(h, st);
                     if st.is_null() {
                         assert_eq!(s, fmi2Status::fmi2Error, "NULL FMU state accepted");
                     } else if s == fmi2Status::fmi2OK {
@@ -1336,7 +1175,7 @@ impl<M: FmuModel> Driver<M> {
                     let i = usize::from(*state) % STATE_SLOTS;
                     match self.states[i] {
                         Some((owner, mut st)) if owner == slot => {
-                            let s = (api.free_fmu_state)(h, &mut st);
+                            let s = (api.fmi.free_fmu_state)(h, &mut st);
                             if s == fmi2Status::fmi2OK {
                                 assert!(st.is_null(), "*FMUstate not cleared");
                                 self.states[i] = None;
@@ -1346,7 +1185,7 @@ impl<M: FmuModel> Driver<M> {
                         Some(_) => (F::FmuState, None),
                         None => {
                             let mut null: fmi2FMUstate = ptr::null_mut();
-                            (F::FmuState, Some((api.free_fmu_state)(h, &mut null)))
+                            (F::FmuState, Some((api.fmi.free_fmu_state)(h, &mut null)))
                         }
                     }
                 }
@@ -1356,17 +1195,17 @@ impl<M: FmuModel> Driver<M> {
                     let i = usize::from(*state) % STATE_SLOTS;
                     let Some((_, st)) = self.states[i] else {
                         let mut size = 0usize;
-                        let s = (api.serialized_fmu_state_size)(h, ptr::null_mut(), &mut size);
+                        let s = (api.fmi.serialized_fmu_state_size)(h, ptr::null_mut(), &mut size);
                         return (F::FmuState, Some(s));
                     };
                     let mut size = 0usize;
-                    let s = (api.serialized_fmu_state_size)(h, st, &mut size);
+                    let s = (api.fmi.serialized_fmu_state_size)(h, st, &mut size);
                     if s != fmi2Status::fmi2OK {
                         return (F::FmuState, Some(s));
                     }
                     let asked = size.saturating_add_signed(isize::from(*size_delta % 4));
                     let mut buf = vec![0u8; asked.max(size)];
-                    let s = (api.serialize_fmu_state)(h, st, buf.as_mut_ptr().cast(), asked);
+                    let s = (api.fmi.serialize_fmu_state)(h, st, buf.as_mut_ptr().cast(), asked);
                     if asked != size {
                         assert_eq!(s, fmi2Status::fmi2Error, "a wrong size was accepted");
                     }
@@ -1402,8 +1241,12 @@ impl<M: FmuModel> Driver<M> {
                         Some(_) => return (F::FmuState, None),
                         None => ptr::null_mut(),
                     };
-                    let s =
-                        (api.deserialize_fmu_state)(h, bytes.as_ptr().cast(), bytes.len(), &mut st);
+                    let s = (api.fmi.deserialize_fmu_state)(
+                        h,
+                        bytes.as_ptr().cast(),
+                        bytes.len(),
+                        &mut st,
+                    );
                     if changed {
                         assert_eq!(s, fmi2Status::fmi2Error, "a corrupted blob was accepted");
                     } else if F::FmuState.allowed(snapshot.map_or(Phase::Fatal, |g| g.phase)) {
@@ -1425,7 +1268,7 @@ impl<M: FmuModel> Driver<M> {
                     if !self.affordable(snap, step) {
                         return (F::DoStep, None);
                     }
-                    let s = (api.do_step)(h, t, step, 1);
+                    let s = (api.fmi.do_step)(h, t, step, 1);
                     if matches!(s, fmi2Status::fmi2OK | fmi2Status::fmi2Discard) {
                         self.check_outputs(h);
                     }
@@ -1438,7 +1281,7 @@ impl<M: FmuModel> Driver<M> {
                     let mut snap_time = snapshot.map(|g| g.time).unwrap_or(0.0);
                     let start_phase = snapshot.map(|g| g.phase);
                     if start_phase != Some(Phase::StepComplete) {
-                        return (F::DoStep, Some((api.do_step)(h, snap_time, step, 1)));
+                        return (F::DoStep, Some((api.fmi.do_step)(h, snap_time, step, 1)));
                     }
                     for _ in 0..(count % 32) {
                         if self.api.step_cost_grows_with_h {
@@ -1447,7 +1290,7 @@ impl<M: FmuModel> Driver<M> {
                             }
                             self.budget_s -= step;
                         }
-                        let s = (api.do_step)(h, snap_time, step, 1);
+                        let s = (api.fmi.do_step)(h, snap_time, step, 1);
                         worst = worst.max(s);
                         if s != fmi2Status::fmi2OK {
                             break;
@@ -1470,21 +1313,25 @@ impl<M: FmuModel> Driver<M> {
                     let mut s: fmi2String = ptr::null();
                     let n = *null;
                     let status = match which % 5 {
-                        0 => (api.get_status)(h, kind, if n { ptr::null_mut() } else { &mut st }),
-                        1 => {
-                            (api.get_real_status)(h, kind, if n { ptr::null_mut() } else { &mut r })
+                        0 => {
+                            (api.fmi.get_status)(h, kind, if n { ptr::null_mut() } else { &mut st })
                         }
-                        2 => (api.get_integer_status)(
+                        1 => (api.fmi.get_real_status)(
+                            h,
+                            kind,
+                            if n { ptr::null_mut() } else { &mut r },
+                        ),
+                        2 => (api.fmi.get_integer_status)(
                             h,
                             kind,
                             if n { ptr::null_mut() } else { &mut i },
                         ),
-                        3 => (api.get_boolean_status)(
+                        3 => (api.fmi.get_boolean_status)(
                             h,
                             kind,
                             if n { ptr::null_mut() } else { &mut b },
                         ),
-                        _ => (api.get_string_status)(
+                        _ => (api.fmi.get_string_status)(
                             h,
                             kind,
                             if n { ptr::null_mut() } else { &mut s },
@@ -1502,7 +1349,7 @@ impl<M: FmuModel> Driver<M> {
                     match which % 3 {
                         0 => (
                             F::GetDirectionalDerivative,
-                            Some((api.get_directional_derivative)(
+                            Some((api.fmi.get_directional_derivative)(
                                 h,
                                 vr.as_ptr(),
                                 1,
@@ -1514,7 +1361,7 @@ impl<M: FmuModel> Driver<M> {
                         ),
                         1 => (
                             F::SetRealInputDerivatives,
-                            Some((api.set_real_input_derivatives)(
+                            Some((api.fmi.set_real_input_derivatives)(
                                 h,
                                 vr.as_ptr(),
                                 1,
@@ -1524,7 +1371,7 @@ impl<M: FmuModel> Driver<M> {
                         ),
                         _ => (
                             F::GetRealOutputDerivatives,
-                            Some((api.get_real_output_derivatives)(
+                            Some((api.fmi.get_real_output_derivatives)(
                                 h,
                                 vr.as_ptr(),
                                 1,
@@ -1534,7 +1381,7 @@ impl<M: FmuModel> Driver<M> {
                         ),
                     }
                 }
-                Call::CancelStep { .. } => (F::CancelStep, Some((api.cancel_step)(h))),
+                Call::CancelStep { .. } => (F::CancelStep, Some((api.fmi.cancel_step)(h))),
             }
         }
     }
@@ -1585,7 +1432,7 @@ impl<M: FmuModel> Driver<M> {
             match ty {
                 Ty::Real => {
                     let mut out = vec![0f64; n];
-                    let s = (self.api.get_real)(h, vrs.as_ptr(), n, out.as_mut_ptr());
+                    let s = (self.api.fmi.get_real)(h, vrs.as_ptr(), n, out.as_mut_ptr());
                     if s == fmi2Status::fmi2OK {
                         for (vr, x) in vrs.iter().zip(&out) {
                             assert!(x.is_finite(), "Real value reference {vr} reads {x}");
@@ -1595,11 +1442,11 @@ impl<M: FmuModel> Driver<M> {
                 }
                 Ty::Integer => {
                     let mut out = vec![0i32; n];
-                    (self.api.get_integer)(h, vrs.as_ptr(), n, out.as_mut_ptr())
+                    (self.api.fmi.get_integer)(h, vrs.as_ptr(), n, out.as_mut_ptr())
                 }
                 Ty::Boolean => {
                     let mut out = vec![0i32; n];
-                    let s = (self.api.get_boolean)(h, vrs.as_ptr(), n, out.as_mut_ptr());
+                    let s = (self.api.fmi.get_boolean)(h, vrs.as_ptr(), n, out.as_mut_ptr());
                     if s == fmi2Status::fmi2OK {
                         assert!(out.iter().all(|b| *b == 0 || *b == 1), "Boolean not 0/1");
                     }
@@ -1607,7 +1454,7 @@ impl<M: FmuModel> Driver<M> {
                 }
                 Ty::String => {
                     let mut out: Vec<fmi2String> = vec![ptr::null(); n];
-                    let s = (self.api.get_string)(h, vrs.as_ptr(), n, out.as_mut_ptr());
+                    let s = (self.api.fmi.get_string)(h, vrs.as_ptr(), n, out.as_mut_ptr());
                     if s == fmi2Status::fmi2OK {
                         for p in &out {
                             assert!(!p.is_null(), "NULL string returned");
@@ -1654,7 +1501,7 @@ impl<M: FmuModel> Driver<M> {
                             }
                         })
                         .collect();
-                    (self.api.set_real)(h, vrs.as_ptr(), n, xs.as_ptr())
+                    (self.api.fmi.set_real)(h, vrs.as_ptr(), n, xs.as_ptr())
                 }
                 Ty::Integer | Ty::Boolean => {
                     let xs: Vec<i32> = (0..n)
@@ -1668,9 +1515,9 @@ impl<M: FmuModel> Driver<M> {
                         })
                         .collect();
                     if matches!(ty, Ty::Integer) {
-                        (self.api.set_integer)(h, vrs.as_ptr(), n, xs.as_ptr())
+                        (self.api.fmi.set_integer)(h, vrs.as_ptr(), n, xs.as_ptr())
                     } else {
-                        (self.api.set_boolean)(h, vrs.as_ptr(), n, xs.as_ptr())
+                        (self.api.fmi.set_boolean)(h, vrs.as_ptr(), n, xs.as_ptr())
                     }
                 }
                 Ty::String => {
@@ -1706,7 +1553,7 @@ impl<M: FmuModel> Driver<M> {
                         .iter()
                         .map(|t| t.as_ref().map_or(ptr::null(), |c| c.as_ptr()))
                         .collect();
-                    (self.api.set_string)(h, vrs.as_ptr(), n, pointers.as_ptr())
+                    (self.api.fmi.set_string)(h, vrs.as_ptr(), n, pointers.as_ptr())
                 }
             }
         }
@@ -1744,14 +1591,15 @@ impl<M: FmuModel> ErasedDriver for Driver<M> {
         let mut st: fmi2FMUstate = ptr::null_mut();
         // SAFETY: live handle, blob of its length, state freed below.
         unsafe {
-            let s = (self.api.deserialize_fmu_state)(h, blob.as_ptr().cast(), blob.len(), &mut st);
+            let s =
+                (self.api.fmi.deserialize_fmu_state)(h, blob.as_ptr().cast(), blob.len(), &mut st);
             assert_eq!(
                 s,
                 fmi2Status::fmi2OK,
                 "a state deserialize_snapshot accepts is refused"
             );
-            assert_eq!((self.api.set_fmu_state)(h, st), fmi2Status::fmi2OK);
-            (self.api.free_fmu_state)(h, &mut st);
+            assert_eq!((self.api.fmi.set_fmu_state)(h, st), fmi2Status::fmi2OK);
+            (self.api.fmi.free_fmu_state)(h, &mut st);
             let phase = self.phase(0).expect("phase");
             if F::Get.allowed(phase) {
                 for ty in [Ty::Real, Ty::Integer, Ty::Boolean, Ty::String] {
@@ -1768,15 +1616,15 @@ impl<M: FmuModel> ErasedDriver for Driver<M> {
                     let s = match ty {
                         Ty::Real => {
                             let mut out = vec![0f64; n];
-                            (self.api.get_real)(h, vrs.as_ptr(), n, out.as_mut_ptr())
+                            (self.api.fmi.get_real)(h, vrs.as_ptr(), n, out.as_mut_ptr())
                         }
                         Ty::Integer => {
                             let mut out = vec![0i32; n];
-                            (self.api.get_integer)(h, vrs.as_ptr(), n, out.as_mut_ptr())
+                            (self.api.fmi.get_integer)(h, vrs.as_ptr(), n, out.as_mut_ptr())
                         }
                         Ty::Boolean => {
                             let mut out = vec![0i32; n];
-                            (self.api.get_boolean)(h, vrs.as_ptr(), n, out.as_mut_ptr())
+                            (self.api.fmi.get_boolean)(h, vrs.as_ptr(), n, out.as_mut_ptr())
                         }
                         Ty::String => self.get(h, Ty::String, &vrs),
                     };
@@ -1789,7 +1637,7 @@ impl<M: FmuModel> ErasedDriver for Driver<M> {
             }
             if step && phase == Phase::StepComplete {
                 let t = self.snapshot(0).map_or(0.0, |(_, g)| g.time);
-                let s = (self.api.do_step)(h, t, 0.01, 1);
+                let s = (self.api.fmi.do_step)(h, t, 0.01, 1);
                 assert_ne!(
                     s,
                     fmi2Status::fmi2Fatal,
@@ -1797,7 +1645,7 @@ impl<M: FmuModel> ErasedDriver for Driver<M> {
                 );
             }
             // Back to a clean instance for the next input.
-            (self.api.reset)(h);
+            (self.api.fmi.reset)(h);
         }
     }
 }
@@ -1833,7 +1681,7 @@ fn call_slot(call: &Call) -> u8 {
 pub fn inquiries(api: &Api) {
     // SAFETY: static strings of the FMU.
     unsafe {
-        assert_eq!(CStr::from_ptr((api.get_types_platform)()), c"default");
-        assert_eq!(CStr::from_ptr((api.get_version)()), c"2.0");
+        assert_eq!(CStr::from_ptr((api.fmi.get_types_platform)()), c"default");
+        assert_eq!(CStr::from_ptr((api.fmi.get_version)()), c"2.0");
     }
 }
