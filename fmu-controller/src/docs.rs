@@ -55,7 +55,7 @@ const PLANT_MODEL_DESCRIPTION: &str = include_str!("../../modelDescription/HevPl
 
 /// The prose of the page: [`PROSE_HTML`] and how to couple the controller with HevPlant.
 pub fn prose_html(info: &fmi2_export::ModelInfo) -> Result<String, String> {
-    let wiring = fmi2_export::coupling_table_html(info, PLANT_MODEL_DESCRIPTION)?;
+    let wiring = fmi2_build::coupling_table_html(info, PLANT_MODEL_DESCRIPTION)?;
     Ok(format!(
         "{PROSE_HTML}\n<h2>Coupling with HevPlant</h2>\n<p>The project's vehicle, \
          <code>HevPlant.fmu</code>, is the plant this controller drives: each output below feeds \

@@ -7,6 +7,9 @@
 //! provenance is `sdp_policy_provenance`.
 #![forbid(unsafe_code)]
 
+/// The prose of the documentation page (feature `docs`: the doc tool and the tests; it uses
+/// `fmi2-build`, which the FMU's cdylib does not link).
+#[cfg(feature = "docs")]
 pub mod docs;
 
 use std::path::{Path, PathBuf};

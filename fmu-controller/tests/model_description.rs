@@ -13,7 +13,7 @@ fn repo() -> PathBuf {
 #[test]
 fn model_description_matches_the_variable_table() {
     let path = repo().join("modelDescription").join("HevController.xml");
-    fmi2_export::check_or_write_model_description(&INFO, &path, fmi2_export::bless_requested())
+    fmi2_build::check_or_write_model_description(&INFO, &path, fmi2_build::bless_requested())
         .unwrap();
 }
 
@@ -22,14 +22,14 @@ fn interface_doc_table_matches_the_variable_table() {
     let path = repo().join("docs").join("fmu-interface.md");
     let text = std::fs::read_to_string(&path)
         .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
-    let expected = fmi2_export::splice_markdown_table(&INFO, &text)
+    let expected = fmi2_build::splice_markdown_table(&INFO, &text)
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    fmi2_export::check_or_write_file(&path, &expected, fmi2_export::bless_requested()).unwrap();
+    fmi2_build::check_or_write_file(&path, &expected, fmi2_build::bless_requested()).unwrap();
 }
 
 #[test]
 fn variable_table_is_valid_and_names_are_unique() {
-    INFO.validate().unwrap();
+    fmi2_build::validate_model_info(&INFO).unwrap();
     let mut names: Vec<&str> = INFO.variables.iter().map(|v| v.name).collect();
     names.sort();
     let before = names.len();
@@ -67,7 +67,7 @@ fn the_strategy_range_and_description_cover_every_strategy() {
 #[test]
 fn the_documentation_page_shows_the_wiring_and_names_no_project_file() {
     let prose = hev_controller_fmu::docs::prose_html(&INFO).expect("the plant's description reads");
-    let page = fmi2_export::documentation_html(&INFO, &prose);
+    let page = fmi2_build::documentation_html(&INFO, &prose);
     for v in INFO.variables {
         assert!(
             page.contains(&format!("<code>{}</code>", v.name)),

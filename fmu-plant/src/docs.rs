@@ -2,7 +2,7 @@
 //! the variable table of `docs/fmu-interface.md`. Neither is written by hand, so neither can
 //! drift from the model description.
 
-use fmi2_export::documentation_html;
+use fmi2_build::documentation_html;
 
 use crate::variables::INFO;
 
@@ -93,7 +93,7 @@ const CONTROLLER_MODEL_DESCRIPTION: &str = include_str!("../../modelDescription/
 
 /// The prose of the page: [`PROSE_HTML`] and how to couple the plant with HevController.
 pub fn prose_html() -> Result<String, String> {
-    let wiring = fmi2_export::coupling_table_html(&INFO, CONTROLLER_MODEL_DESCRIPTION)?;
+    let wiring = fmi2_build::coupling_table_html(&INFO, CONTROLLER_MODEL_DESCRIPTION)?;
     Ok(format!(
         "{PROSE_HTML}\n<h2>Coupling with HevController</h2>\n<p>The project's supervisory \
          controller, <code>HevController.fmu</code>, closes the loop: each output below feeds the \
@@ -118,12 +118,12 @@ pub fn documentation_page() -> Result<String, String> {
 
 /// The variable table of `docs/fmu-interface.md`, between its marker lines.
 pub fn markdown_variable_table() -> String {
-    fmi2_export::markdown_variable_table(&INFO)
+    fmi2_build::markdown_variable_table(&INFO)
 }
 
 /// `document` with the marked variable table replaced by the current one.
 pub fn splice_markdown_table(document: &str) -> Result<String, String> {
-    fmi2_export::splice_markdown_table(&INFO, document)
+    fmi2_build::splice_markdown_table(&INFO, document)
 }
 
 #[cfg(test)]
@@ -156,8 +156,8 @@ mod tests {
     #[test]
     fn splicing_replaces_only_the_marked_block() {
         let (b, e) = (
-            fmi2_export::markdown_begin_marker(&INFO),
-            fmi2_export::markdown_end_marker(&INFO),
+            fmi2_build::markdown_begin_marker(&INFO),
+            fmi2_build::markdown_end_marker(&INFO),
         );
         let doc = format!("# Title\n\nbefore\n{b}\nold\n{e}\nafter\n");
         let new = splice_markdown_table(&doc).unwrap();

@@ -10,8 +10,9 @@
 //!   last signals and the run's summary figures;
 //! - [`setup`] resolves the `cycle` and `vehicle_file` parameters against the FMU's resources and
 //!   applies the vehicle overrides;
-//! - [`docs`] writes `documentation/index.html` and the variable table of
-//!   `docs/fmu-interface.md` from the table.
+//! - `docs` (feature `docs`, for the doc tool `hevplant-doc` and the tests) writes
+//!   `documentation/index.html` and the variable table of `docs/fmu-interface.md` from the
+//!   table with `fmi2-build`, which the FMU's cdylib does not link.
 //!
 //! The exported C functions come from [`fmi2_export::export_fmu!`]; this crate itself contains
 //! no `unsafe` code.
@@ -19,6 +20,7 @@
 #![warn(missing_docs)]
 
 pub mod clock;
+#[cfg(feature = "docs")]
 pub mod docs;
 pub mod model;
 pub mod setup;

@@ -7,7 +7,7 @@
 //! [`vr`] names them.
 
 use fmi2_export::{
-    DefaultExperiment, LogCategory, ModelInfo, UnitDefinition, Variability, Variable, units,
+    DefaultExperiment, Exponents, LogCategory, ModelInfo, UnitDefinition, Variability, Variable,
 };
 
 /// Value references, per base type.
@@ -164,9 +164,9 @@ pub const FTP75_DURATION_S: f64 = 1874.0;
 /// SI base (1 l/100 km = 1e-3 m^3 / 1e5 m = 1e-8 m^2) so tools can convert it.
 pub static EXTRA_UNITS: &[UnitDefinition] = &[UnitDefinition {
     name: "l/100km",
-    exponents: units::Exponents {
+    exponents: Exponents {
         m: 2,
-        ..units::Exponents::ONE
+        ..Exponents::ONE
     },
     factor: 1e-8,
     offset: 0.0,

@@ -127,7 +127,7 @@ fn fmu_bytes() -> Vec<u8> {
         };
         add(
             "modelDescription.xml",
-            fmi2_export::model_description_xml(&INFO).as_bytes(),
+            fmi2_build::model_description_xml(&INFO).as_bytes(),
         );
         add(
             "binaries/linux64/HevPlant.so",

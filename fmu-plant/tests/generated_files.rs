@@ -7,9 +7,10 @@
 
 use std::path::PathBuf;
 
-use fmi2_export::{
-    StartValue, bless_requested, check_or_write_file, check_or_write_model_description,
+use fmi2_build::{
+    bless_requested, check_or_write_file, check_or_write_model_description, validate_model_info,
 };
+use fmi2_export::StartValue;
 use hev_physics::Vehicle;
 use hev_physics::cycle::Cycle;
 use hev_plant_fmu::INFO;
@@ -41,7 +42,7 @@ fn interface_doc_table_is_up_to_date() {
 
 #[test]
 fn the_table_validates() {
-    if let Err(problems) = INFO.validate() {
+    if let Err(problems) = validate_model_info(&INFO) {
         panic!("invalid table:\n{}", problems.join("\n"));
     }
 }

@@ -7,8 +7,8 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use crate::html::documentation_html;
-use crate::model::{ModelInfo, StartValue, Variable, VariableType};
 use crate::xml::model_description_xml;
+use fmi2_export::{ModelInfo, StartValue, Variable, VariableType};
 
 /// Marker line before the generated table of `info` in a markdown document.
 pub fn markdown_begin_marker(info: &ModelInfo) -> String {
@@ -159,7 +159,7 @@ pub fn run_doc_tool(info: &ModelInfo, prose_html: &str, args: &[String]) -> Resu
             )
         }
         [cmd, out] if cmd == "model-description" => {
-            info.validate().map_err(|problems| problems.join("\n"))?;
+            crate::validate::validate_model_info(info).map_err(|problems| problems.join("\n"))?;
             write(Path::new(out), &model_description_xml(info))
         }
         _ => Err(

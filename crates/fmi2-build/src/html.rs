@@ -1,7 +1,7 @@
 //! `documentation/index.html`: a self-contained page generated from the table.
 
-use crate::model::{ModelInfo, StartValue, VariableType};
 use crate::xml::GENERATION_TOOL;
+use fmi2_export::{ModelInfo, StartValue, VariableType};
 use std::fmt::Write as _;
 
 /// Escapes text for HTML element content and attribute values.
@@ -35,7 +35,8 @@ fn start_text(start: Option<StartValue>) -> String {
 /// table order, the log categories, then `extra_html` (model-provided prose, inserted verbatim).
 ///
 /// ```
-/// use fmi2_export::{documentation_html, ModelInfo, Variable};
+/// use fmi2_build::documentation_html;
+/// use fmi2_export::{ModelInfo, Variable};
 /// static VARS: &[Variable] = &[Variable::real("y", 0).output().describe("the <output>")];
 /// let page = documentation_html(&ModelInfo::new("M", "Model", "A model", VARS), "<p>Prose.</p>");
 /// assert!(page.contains("the &lt;output&gt;") && page.contains("<p>Prose.</p>"));
@@ -216,7 +217,7 @@ fn partner_variables(partner_xml: &str) -> Result<(String, Vec<(String, String)>
 /// `partner_xml`: variables are coupled by name, an output of one to the input of the same name
 /// of the other. Fails when `partner_xml` cannot be read or no variable couples.
 pub fn coupling_table_html(own: &ModelInfo, partner_xml: &str) -> Result<String, String> {
-    use crate::model::Causality;
+    use fmi2_export::Causality;
 
     let (partner, theirs) = partner_variables(partner_xml)?;
     let mut rows = Vec::new();
@@ -266,7 +267,7 @@ pub fn coupling_table_html(own: &ModelInfo, partner_xml: &str) -> Result<String,
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::Variable;
+    use fmi2_export::Variable;
 
     static VARS: &[Variable] = &[
         Variable::real("u", 0).input().start_real(0.0).unit("m"),

@@ -1,8 +1,8 @@
 //! Keeping generated files (the committed `modelDescription/<Id>.xml`, documentation pages) in
 //! sync with the table.
 
-use crate::model::ModelInfo;
 use crate::xml::model_description_xml;
+use fmi2_export::ModelInfo;
 use std::path::Path;
 
 /// The environment variable that switches [`check_or_write_model_description`] callers from
@@ -58,7 +58,8 @@ pub fn check_or_write_file(path: &Path, contents: &str, write: bool) -> Result<(
 /// it from a test:
 ///
 /// ```no_run
-/// # use fmi2_export::{check_or_write_model_description, bless_requested, ModelInfo};
+/// # use fmi2_build::{check_or_write_model_description, bless_requested};
+/// # use fmi2_export::ModelInfo;
 /// # fn info() -> &'static ModelInfo { unimplemented!() }
 /// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../modelDescription/HevPlant.xml");
 /// check_or_write_model_description(info(), path.as_ref(), bless_requested()).unwrap();
@@ -70,7 +71,7 @@ pub fn check_or_write_model_description(
     path: &Path,
     write: bool,
 ) -> Result<(), String> {
-    info.validate().map_err(|problems| {
+    crate::validate::validate_model_info(info).map_err(|problems| {
         format!(
             "the variable table of {} is invalid:\n  {}",
             info.model_identifier,
@@ -83,7 +84,7 @@ pub fn check_or_write_model_description(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::Variable;
+    use fmi2_export::Variable;
 
     static VARS: &[Variable] = &[Variable::real("y", 0).output()];
     static OTHER: &[Variable] = &[Variable::real("y", 0).output().describe("changed")];

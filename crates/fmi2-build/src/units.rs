@@ -1,62 +1,10 @@
 //! The built-in unit registry: SI base-unit exponents of the units a vehicle model uses, and the
-//! display units the glue can declare under them.
+//! display units the model description can declare under them.
 //!
 //! FMI 2.0 conventions: `value_in_base_units = factor * value + offset` for a `BaseUnit`, and
 //! `display_value = factor * value + offset` for a `DisplayUnit`.
 
-use crate::model::{ModelInfo, UnitDefinition};
-
-/// Exponents of the SI base units (and rad) in the order of the FMI `BaseUnit` attributes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct Exponents {
-    /// kilogram
-    pub kg: i8,
-    /// metre
-    pub m: i8,
-    /// second
-    pub s: i8,
-    /// ampere
-    pub a: i8,
-    /// kelvin
-    pub k: i8,
-    /// mole
-    pub mol: i8,
-    /// candela
-    pub cd: i8,
-    /// radian
-    pub rad: i8,
-}
-
-impl Exponents {
-    /// Dimensionless.
-    pub const ONE: Exponents = Exponents {
-        kg: 0,
-        m: 0,
-        s: 0,
-        a: 0,
-        k: 0,
-        mol: 0,
-        cd: 0,
-        rad: 0,
-    };
-
-    /// The attribute name/value pairs, non-zero ones only, in XSD order.
-    pub fn non_zero(&self) -> Vec<(&'static str, i8)> {
-        [
-            ("kg", self.kg),
-            ("m", self.m),
-            ("s", self.s),
-            ("A", self.a),
-            ("K", self.k),
-            ("mol", self.mol),
-            ("cd", self.cd),
-            ("rad", self.rad),
-        ]
-        .into_iter()
-        .filter(|(_, e)| *e != 0)
-        .collect()
-    }
-}
+use fmi2_export::{Exponents, ModelInfo, UnitDefinition};
 
 const fn e(kg: i8, m: i8, s: i8, a: i8, k: i8, rad: i8) -> Exponents {
     Exponents {

@@ -1,13 +1,13 @@
 //! Checks of a [`ModelInfo`] against the FMI 2.0 rules for model descriptions.
 
-use crate::model::{
+use crate::units::{find_display_unit, find_unit};
+use fmi2_export::{
     BaseType, Causality, Initial, ModelInfo, NamingConvention, Variability, Variable, VariableType,
 };
-use crate::units::{find_display_unit, find_unit};
 use std::collections::HashSet;
 
 /// Every problem of the table, or `Ok(())`.
-pub(crate) fn validate_model_info(info: &ModelInfo) -> Result<(), Vec<String>> {
+pub fn validate_model_info(info: &ModelInfo) -> Result<(), Vec<String>> {
     let mut problems = Vec::new();
     let id = info.model_identifier;
     let id_ok = id
@@ -306,8 +306,7 @@ mod tests {
     use super::*;
 
     fn problems(vars: &'static [Variable]) -> Vec<String> {
-        ModelInfo::new("M", "M", "", vars)
-            .validate()
+        validate_model_info(&ModelInfo::new("M", "M", "", vars))
             .err()
             .unwrap_or_default()
     }
@@ -342,9 +341,9 @@ mod tests {
             generation_date_and_time: Some(date),
             ..ModelInfo::new("M", "M", "", VARS)
         };
-        assert!(dated("2026-12-18T00:00:00Z").validate().is_ok());
+        assert!(validate_model_info(&dated("2026-12-18T00:00:00Z")).is_ok());
         for bad in ["2026-12-18", "2026-12-18T00:00:00", "2026-12-18 00:00:00Z"] {
-            let problems = dated(bad).validate().unwrap_err();
+            let problems = validate_model_info(&dated(bad)).unwrap_err();
             assert!(
                 problems[0].contains("generationDateAndTime"),
                 "{problems:?}"
@@ -409,8 +408,8 @@ mod tests {
 
     #[test]
     fn identifier_and_structured_names() {
-        assert!(ModelInfo::new("1bad", "M", "", &[]).validate().is_err());
-        assert!(ModelInfo::new("Good_1", "M", "", &[]).validate().is_ok());
+        assert!(validate_model_info(&ModelInfo::new("1bad", "M", "", &[])).is_err());
+        assert!(validate_model_info(&ModelInfo::new("Good_1", "M", "", &[])).is_ok());
         assert!(is_structured_name("wheel.front[1].speed"));
         assert!(is_structured_name("a_b2.c[1,2]"));
         assert!(!is_structured_name("2a"));

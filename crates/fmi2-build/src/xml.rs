@@ -1,12 +1,15 @@
 //! `modelDescription.xml` generation (FMI 2.0, Co-Simulation only).
 
-use crate::model::{Causality, Initial, ModelInfo, StartValue, VariableType};
 use crate::units::{find_display_unit, find_unit};
+use fmi2_export::{Causality, Initial, ModelInfo, StartValue, VariableType};
 use quick_xml::Writer;
 use quick_xml::events::{BytesText, Event};
 use std::io;
 
 /// The `generationTool` attribute.
+///
+/// It names the glue, whose table and GUID the description belongs to: the committed model
+/// descriptions are compared byte by byte, and both crates carry the workspace's version.
 pub const GENERATION_TOOL: &str = concat!("fmi2-export ", env!("CARGO_PKG_VERSION"), " (Rust)");
 
 /// Formats an `xs:double`: the shortest text that reads back as the same `f64` (`{:?}` gives
@@ -271,7 +274,7 @@ fn write_variables(w: &mut Writer<Vec<u8>>, info: &ModelInfo) -> io::Result<()> 
     Ok(())
 }
 
-fn write_type_element(w: &mut Writer<Vec<u8>>, v: &crate::model::Variable) -> io::Result<()> {
+fn write_type_element(w: &mut Writer<Vec<u8>>, v: &fmi2_export::Variable) -> io::Result<()> {
     let mut attributes: Vec<(&str, String)> = Vec::new();
     match v.kind {
         VariableType::Real {
@@ -349,7 +352,7 @@ fn write_model_structure(w: &mut Writer<Vec<u8>>, info: &ModelInfo) -> io::Resul
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::{Variability, Variable};
+    use fmi2_export::{Variability, Variable};
 
     static VARS: &[Variable] = &[
         Variable::real("time", 0).independent(),

@@ -129,13 +129,6 @@ impl<M: FmuModel> Instance<M> {
                 args.fmu_type.0, info.model_identifier
             ));
         }
-        if let Err(problems) = info.validate() {
-            return fail(format!(
-                "the variable table of {} is invalid: {}",
-                info.model_identifier,
-                problems.join("; ")
-            ));
-        }
         let guid = info.guid();
         match args.guid.map(CStr::to_bytes) {
             None => return fail("fmuGUID is NULL".to_owned()),

@@ -14,11 +14,14 @@
 //!   after instantiation;
 //! - logging through the importer's callback with categories.
 //!
-//! From the same table it generates the model description ([`model_description_xml`]), a
-//! documentation page ([`documentation_html`]) and the GUID ([`guid_of`]).
+//! The GUID ([`guid_of`]) is derived from the same table, at instantiation (a hash of it, so that
+//! the binary and its model description cannot silently disagree). The model description, its
+//! checks and the documentation page are made from the table at build time by the crate
+//! `fmi2-build`, which no FMU binary links.
 //!
 //! This is the only crate of the workspace with `unsafe` code; it is confined to the pointer
-//! shims in `exports`, the logger call in `logging` and the `extern "C"` items of the macro. See
+//! shims in `exports`, the logger call in `logging`, the `extern "C"` items of the macro and
+//! [`ffi::one_argument_logger`] (a logger for importers written in Rust). See
 //! `docs/fmi2-glue.md` for the design.
 //!
 //! ```
@@ -52,13 +55,12 @@
 //! // At the root of the FMU's cdylib:
 //! fmi2_export::export_fmu!(Echo);
 //!
-//! assert!(model_description_xml(&INFO).contains(&INFO.guid()));
+//! assert_eq!(INFO.guid().len(), 36);
 //! assert_eq!(unsafe { std::ffi::CStr::from_ptr(fmi2GetVersion()) }, c"2.0");
 //! ```
 #![warn(missing_docs)]
 #![deny(unsafe_op_in_unsafe_fn)]
 
-mod doc_tool;
 mod error;
 #[doc(hidden)]
 pub mod exports;
@@ -66,22 +68,13 @@ pub mod ffi;
 mod fmu;
 mod fmu_state;
 mod guid;
-mod html;
 mod instance;
 mod logging;
 mod model;
 mod permissions;
 mod state_machine;
-mod sync_files;
-pub mod units;
 mod uri;
-mod validate;
-mod xml;
 
-pub use doc_tool::{
-    doc_tool_main, markdown_begin_marker, markdown_end_marker, markdown_variable_table,
-    run_doc_tool, splice_markdown_table,
-};
 pub use error::{FmuError, StepOutcome, check_integer_value, check_real_value};
 pub use fmu::FmuModel;
 pub use fmu_state::{
@@ -89,23 +82,18 @@ pub use fmu_state::{
     serialize_snapshot,
 };
 pub use guid::{canonical_rendering, guid_of};
-pub use html::{coupling_table_html, documentation_html, html_escape};
 pub use instance::{TIME_ABSOLUTE_TOLERANCE, TIME_RELATIVE_TOLERANCE, times_match};
 pub use logging::{
     Context, InstantiateContext, STANDARD_LOG_CATEGORIES, category_for_status, log_category,
 };
 pub use model::{
-    BaseType, Capabilities, Causality, DefaultExperiment, Initial, LogCategory, ModelInfo,
-    NamingConvention, StartValue, UnitDefinition, Variability, Variable, VariableIndex,
+    BaseType, Capabilities, Causality, DefaultExperiment, Exponents, Initial, LogCategory,
+    ModelInfo, NamingConvention, StartValue, UnitDefinition, Variability, Variable, VariableIndex,
     VariableType,
 };
 pub use permissions::check_set_allowed;
 pub use state_machine::{FmiFunction, Phase, StateMask};
-pub use sync_files::{
-    BLESS_ENV_VAR, bless_requested, check_or_write_file, check_or_write_model_description,
-};
 pub use uri::{ResourceUriError, resource_path_from_uri};
-pub use xml::{GENERATION_TOOL, initial_unknown_indices, model_description_xml, output_indices};
 
 /// The names of the 34 functions [`export_fmu!`] exports, in the order of the FMI 2.0 headers.
 pub const EXPORTED_FUNCTIONS: [&str; 34] = [

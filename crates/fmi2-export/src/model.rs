@@ -502,7 +502,7 @@ pub struct DefaultExperiment {
 }
 
 /// The capability choices a model makes (the rest are fixed by what the glue implements and
-/// written by [`crate::model_description_xml`]).
+/// written by the model-description generator, crate `fmi2-build`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Capabilities {
     /// `canHandleVariableCommunicationStepSize`. When false, the glue rejects every step whose
@@ -534,8 +534,8 @@ impl Default for Capabilities {
 pub enum NamingConvention {
     /// Any name without CR, LF or TAB.
     Flat,
-    /// Dotted identifiers with optional array indices (`a.b[1].c`), checked by
-    /// [`ModelInfo::validate`] against the FMI 2.0 grammar (quoted names excepted).
+    /// Dotted identifiers with optional array indices (`a.b[1].c`), checked against the FMI 2.0
+    /// grammar (quoted names excepted) by `fmi2_build::validate_model_info`.
     Structured,
 }
 
@@ -549,14 +549,67 @@ impl NamingConvention {
     }
 }
 
-/// A unit that is not in the built-in registry (see [`crate::units`]): SI base-unit
+/// Exponents of the SI base units (and rad) in the order of the FMI `BaseUnit` attributes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Exponents {
+    /// kilogram
+    pub kg: i8,
+    /// metre
+    pub m: i8,
+    /// second
+    pub s: i8,
+    /// ampere
+    pub a: i8,
+    /// kelvin
+    pub k: i8,
+    /// mole
+    pub mol: i8,
+    /// candela
+    pub cd: i8,
+    /// radian
+    pub rad: i8,
+}
+
+impl Exponents {
+    /// Dimensionless.
+    pub const ONE: Exponents = Exponents {
+        kg: 0,
+        m: 0,
+        s: 0,
+        a: 0,
+        k: 0,
+        mol: 0,
+        cd: 0,
+        rad: 0,
+    };
+
+    /// The attribute name/value pairs, non-zero ones only, in XSD order.
+    pub fn non_zero(&self) -> Vec<(&'static str, i8)> {
+        [
+            ("kg", self.kg),
+            ("m", self.m),
+            ("s", self.s),
+            ("A", self.a),
+            ("K", self.k),
+            ("mol", self.mol),
+            ("cd", self.cd),
+            ("rad", self.rad),
+        ]
+        .into_iter()
+        .filter(|(_, e)| *e != 0)
+        .collect()
+    }
+}
+
+/// A unit that is not in the built-in registry of the model-description generator (crate
+/// `fmi2-build`, module `units`): SI base-unit
 /// exponents plus `factor`/`offset` (value in base units = factor * value + offset).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct UnitDefinition {
     /// Unit name.
     pub name: &'static str,
     /// Exponents of kg, m, s, A, K, mol, cd, rad.
-    pub exponents: crate::units::Exponents,
+    pub exponents: Exponents,
     /// Factor to base units.
     pub factor: f64,
     /// Offset to base units.
@@ -652,11 +705,6 @@ impl ModelInfo {
     /// The GUID derived from the table (see [`crate::guid_of`]).
     pub fn guid(&self) -> String {
         crate::guid::guid_of(self)
-    }
-
-    /// Checks the table against the FMI 2.0 rules; returns every problem found.
-    pub fn validate(&self) -> Result<(), Vec<String>> {
-        crate::validate::validate_model_info(self)
     }
 }
 

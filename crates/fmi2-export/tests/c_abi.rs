@@ -1199,15 +1199,6 @@ fn eight_instances_in_eight_threads_match_sequential_runs() {
     assert_ne!(sequential[0], sequential[1], "the instances really differ");
 }
 
-#[test]
-fn the_table_is_valid_and_describes_the_exports() {
-    let info: &ModelInfo = &INFO;
-    info.validate().unwrap();
-    let xml = fmi2_export::model_description_xml(info);
-    assert!(xml.contains("modelIdentifier=\"FirstOrder\""));
-    assert!(xml.contains("<Category name=\"logModel\""));
-}
-
 /// A second model type in the same process, driven through the generic shims directly (only
 /// one model per binary can own the `fmi2*` symbol names): it needs resources and a constant
 /// step, and cannot save its state.
@@ -1429,19 +1420,4 @@ mod fixed_step {
         assert_eq!(first_order.step(0.0, 0.1), OK);
         assert_eq!(fmu.step(0.2, 0.1), OK);
     }
-}
-
-/// The example's model description and documentation page, committed under `tests/data/` for
-/// `tests/fmu_roundtrip.sh`, are kept in sync with the table exactly as the FMU crates keep
-/// `modelDescription/*.xml` in sync (`HEV_BLESS=1` rewrites them).
-#[test]
-fn committed_example_files_match_the_table() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
-    let write = fmi2_export::bless_requested();
-    fmi2_export::check_or_write_model_description(&INFO, &dir.join("FirstOrder.xml"), write)
-        .unwrap();
-    let prose =
-        "<h2>Model</h2>\n<p>tau dy/dt = k u - y, solved exactly over each communication step.</p>";
-    let page = fmi2_export::documentation_html(&INFO, prose);
-    fmi2_export::check_or_write_file(&dir.join("FirstOrder.html"), &page, write).unwrap();
 }

@@ -9,7 +9,7 @@
 
 fn main() -> std::process::ExitCode {
     match hev_controller_fmu::docs::prose_html(&hev_controller_fmu::INFO) {
-        Ok(prose) => fmi2_export::doc_tool_main(&hev_controller_fmu::INFO, &prose),
+        Ok(prose) => fmi2_build::doc_tool_main(&hev_controller_fmu::INFO, &prose),
         Err(e) => {
             eprintln!("hevcontroller-doc: error: {e}");
             std::process::ExitCode::FAILURE

@@ -9,7 +9,7 @@
 
 fn main() -> std::process::ExitCode {
     match hev_plant_fmu::docs::prose_html() {
-        Ok(prose) => fmi2_export::doc_tool_main(&hev_plant_fmu::INFO, &prose),
+        Ok(prose) => fmi2_build::doc_tool_main(&hev_plant_fmu::INFO, &prose),
         Err(e) => {
             eprintln!("hevplant-doc: error: {e}");
             std::process::ExitCode::FAILURE
