@@ -1,8 +1,9 @@
 //! `fmuResourceLocation` (a URI) to a local directory path.
 
-use std::ffi::OsString;
+use percent_encoding::percent_decode_str;
 use std::fmt;
 use std::path::PathBuf;
+use url::{ParseError, Url};
 
 /// Why a resource location is not usable.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -38,6 +39,11 @@ impl std::error::Error for ResourceUriError {}
 /// (`http:`), another host, a query or fragment, a malformed escape, or `%00`. (`%2F` decodes
 /// to `/` like the literal character.)
 ///
+/// The URI is parsed by the `url` crate (WHATWG URL). Three of its leniencies are refused here,
+/// because a resource location that is not what the importer meant is an error in FMI: it
+/// drops control characters and surrounding spaces, reads `file:resources` as
+/// `file:///resources`, and keeps a malformed `%` escape as text.
+///
 /// ```
 /// use fmi2_export::resource_path_from_uri;
 /// use std::path::Path;
@@ -53,92 +59,87 @@ pub fn resource_path_from_uri(uri: &str) -> Result<PathBuf, ResourceUriError> {
     if uri.is_empty() {
         return Err(fail("it is empty"));
     }
-    let Some(colon) = uri.find(':') else {
+    // The parser would drop these silently (and change the path the importer meant).
+    if uri.chars().any(|c| c.is_ascii_control()) || uri.trim() != uri {
         return Err(fail(
-            "it has no scheme; expected a file URI such as file:///path/to/resources",
+            "it has control characters or leading or trailing spaces, which a URI cannot have",
         ));
-    };
-    let (scheme, rest) = (&uri[..colon], &uri[colon + 1..]);
-    if !scheme.eq_ignore_ascii_case("file") {
+    }
+    let mut url = Url::parse(uri).map_err(|e| match e {
+        ParseError::RelativeUrlWithoutBase => {
+            fail("it has no scheme; expected a file URI such as file:///path/to/resources")
+        }
+        other => fail(&format!("it is not a URI ({other})")),
+    })?;
+    if url.scheme() != "file" {
         return Err(fail(&format!(
-            "scheme '{scheme}' is not supported; only local file URIs (file:///...) are"
+            "scheme '{}' is not supported; only local file URIs (file:///...) are",
+            url.scheme()
         )));
     }
-    if rest.contains('?') || rest.contains('#') {
+    if url.query().is_some() || url.fragment().is_some() {
         return Err(fail(
             "a file URI for resources cannot have a query (?) or fragment (#)",
         ));
     }
-    let path_part = if let Some(after_slashes) = rest.strip_prefix("//") {
-        // An authority follows: empty or "localhost" only.
-        let end = after_slashes.find('/').unwrap_or(after_slashes.len());
-        let host = &after_slashes[..end];
-        if !(host.is_empty() || host.eq_ignore_ascii_case("localhost")) {
-            return Err(fail(&format!(
-                "host '{host}' is not local; use file:///path or file://localhost/path"
-            )));
-        }
-        &after_slashes[end..]
-    } else {
-        rest
-    };
-    if !path_part.starts_with('/') {
+    // The parser maps "localhost" to the empty host of file URLs.
+    if let Some(host) = url.host_str().filter(|h| !h.is_empty()) {
+        return Err(fail(&format!(
+            "host '{host}' is not local; use file:///path or file://localhost/path"
+        )));
+    }
+    if !path_is_absolute_as_written(uri) {
         return Err(fail("the path is not absolute"));
     }
-    let mut bytes = percent_decode(path_part).map_err(|reason| fail(&reason))?;
-    if bytes.len() > 1 && bytes.last() == Some(&b'/') {
-        bytes.pop();
+    check_escapes(url.path()).map_err(|reason| fail(&reason))?;
+    if url.path().len() > 1 && url.path().ends_with('/') {
+        let trimmed = url.path()[..url.path().len() - 1].to_owned();
+        url.set_path(&trimmed);
+    }
+    // Decoded here, not with `Url::to_file_path`, which appends a slash to a last segment that
+    // looks like a Windows drive (`/x/C:` becomes `/x/C:/`).
+    let bytes: Vec<u8> = percent_decode_str(url.path()).collect();
+    if bytes.contains(&0) {
+        return Err(fail("the escape %00 (NUL) cannot be part of a path"));
     }
     Ok(bytes_to_path(bytes))
-}
-
-fn percent_decode(text: &str) -> Result<Vec<u8>, String> {
-    let raw = text.as_bytes();
-    let mut out = Vec::with_capacity(raw.len());
-    let mut i = 0;
-    while i < raw.len() {
-        if raw[i] == b'%' {
-            let hex = raw
-                .get(i + 1..i + 3)
-                .ok_or_else(|| format!("truncated escape at byte {i}"))?;
-            if !hex.iter().all(u8::is_ascii_hexdigit) {
-                return Err(format!(
-                    "malformed escape '%{}'",
-                    String::from_utf8_lossy(hex)
-                ));
-            }
-            let byte = (hex_value(hex[0]) << 4) | hex_value(hex[1]);
-            if byte == 0 {
-                return Err("the escape %00 (NUL) cannot be part of a path".to_owned());
-            }
-            out.push(byte);
-            i += 3;
-        } else {
-            out.push(raw[i]);
-            i += 1;
-        }
-    }
-    Ok(out)
-}
-
-/// The value of an ASCII hex digit (checked by the caller).
-fn hex_value(digit: u8) -> u8 {
-    match digit {
-        b'0'..=b'9' => digit - b'0',
-        b'a'..=b'f' => digit - b'a' + 10,
-        _ => digit - b'A' + 10,
-    }
 }
 
 #[cfg(unix)]
 fn bytes_to_path(bytes: Vec<u8>) -> PathBuf {
     use std::os::unix::ffi::OsStringExt;
-    PathBuf::from(OsString::from_vec(bytes))
+    PathBuf::from(std::ffi::OsString::from_vec(bytes))
 }
 
 #[cfg(not(unix))]
 fn bytes_to_path(bytes: Vec<u8>) -> PathBuf {
-    PathBuf::from(OsString::from(String::from_utf8_lossy(&bytes).into_owned()))
+    PathBuf::from(String::from_utf8_lossy(&bytes).into_owned())
+}
+
+/// Whether the text after `file:` (and after an authority `//host`) starts with `/`, as an
+/// absolute path does: the parser would turn `file:resources` into `file:///resources`.
+fn path_is_absolute_as_written(uri: &str) -> bool {
+    let after_scheme = uri.split_once(':').map_or("", |(_, rest)| rest);
+    match after_scheme.strip_prefix("//") {
+        Some(authority_and_path) => authority_and_path.contains('/'),
+        None => after_scheme.starts_with('/'),
+    }
+}
+
+/// Every `%` of the (parsed, so otherwise escaped) path starts a two-digit hex escape.
+fn check_escapes(path: &str) -> Result<(), String> {
+    for (i, _) in path.match_indices('%') {
+        let hex = path.get(i + 1..i + 3).filter(|h| h.len() == 2);
+        match hex {
+            None if path.len() < i + 3 => return Err(format!("truncated escape at byte {i}")),
+            Some(h) if h.bytes().all(|b| b.is_ascii_hexdigit()) => {}
+            _ => {
+                let shown: String = path[i + 1..].chars().take(2).collect();
+                return Err(format!("malformed escape '%{shown}'"));
+            }
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -243,5 +244,15 @@ mod tests {
         assert!(err("file:///tmp/a%00b").contains("NUL"));
         assert!(err("file:///tmp/r?x=1").contains("query"));
         assert!(err("file:///tmp/r#top").contains("fragment"));
+    }
+
+    #[test]
+    fn rejects_what_the_url_parser_would_drop() {
+        assert!(err(" file:///tmp/r").contains("leading or trailing spaces"));
+        assert!(err("file:///tmp/r ").contains("leading or trailing spaces"));
+        assert!(err("file:///tmp/a\tb").contains("control characters"));
+        assert!(err("\x01\x02 %zz ::: ").contains("control characters"));
+        assert!(err("file://localhost").contains("not absolute"));
+        assert!(err("file://ser ver/r").contains("not a URI"));
     }
 }
