@@ -7,7 +7,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use crate::html::documentation_html;
-use crate::xml::model_description_xml;
+use crate::read_back::checked_model_description;
 use fmi2_export::{ModelInfo, StartValue, Variable, VariableType};
 
 /// Marker line before the generated table of `info` in a markdown document.
@@ -159,8 +159,7 @@ pub fn run_doc_tool(info: &ModelInfo, prose_html: &str, args: &[String]) -> Resu
             )
         }
         [cmd, out] if cmd == "model-description" => {
-            crate::validate::validate_model_info(info).map_err(|problems| problems.join("\n"))?;
-            write(Path::new(out), &model_description_xml(info))
+            write(Path::new(out), &checked_model_description(info)?)
         }
         _ => Err(
             "usage: html OUT.html | markdown | splice DOC.md | model-description OUT.xml"

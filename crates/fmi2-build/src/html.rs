@@ -174,43 +174,18 @@ fn range_text(min: Option<String>, max: Option<String>) -> String {
 }
 
 /// The variables of another FMU's `modelDescription.xml`: its model name and (name, causality)
-/// of each variable, for [`coupling_table_html`].
+/// of each variable, for [`coupling_table_html`]. Read with fmi-schema, as the importers read it.
 fn partner_variables(partner_xml: &str) -> Result<(String, Vec<(String, String)>), String> {
-    use quick_xml::Reader;
-    use quick_xml::events::Event;
-
-    let mut reader = Reader::from_str(partner_xml);
-    let mut model_name = None;
-    let mut variables = Vec::new();
-    let attribute =
-        |e: &quick_xml::events::BytesStart<'_>, key: &str| -> Result<Option<String>, String> {
-            match e.try_get_attribute(key).map_err(|x| x.to_string())? {
-                Some(a) => Ok(Some(
-                    a.unescape_value().map_err(|x| x.to_string())?.into_owned(),
-                )),
-                None => Ok(None),
-            }
-        };
-    loop {
-        match reader
-            .read_event()
-            .map_err(|e| format!("model description: {e}"))?
-        {
-            Event::Start(e) | Event::Empty(e) => match e.name().as_ref() {
-                b"fmiModelDescription" => model_name = attribute(&e, "modelName")?,
-                b"ScalarVariable" => {
-                    let name = attribute(&e, "name")?.ok_or("a ScalarVariable has no name")?;
-                    let causality = attribute(&e, "causality")?.unwrap_or_else(|| "local".into());
-                    variables.push((name, causality));
-                }
-                _ => {}
-            },
-            Event::Eof => break,
-            _ => {}
-        }
-    }
-    let model_name = model_name.ok_or("no fmiModelDescription modelName")?;
-    Ok((model_name, variables))
+    use std::str::FromStr;
+    let md = fmi_schema::fmi2::Fmi2ModelDescription::from_str(partner_xml)
+        .map_err(|e| format!("model description: {e}"))?;
+    let variables = md
+        .model_variables
+        .variables
+        .iter()
+        .map(|v| (v.name.clone(), v.causality.to_string()))
+        .collect();
+    Ok((md.model_name, variables))
 }
 
 /// A wiring table for coupling this FMU with a partner FMU whose model description is
@@ -277,11 +252,12 @@ mod tests {
 
     #[test]
     fn the_coupling_table_pairs_outputs_with_inputs_of_the_same_name() {
-        let partner = r#"<fmiModelDescription modelName="P"><ModelVariables>
-            <ScalarVariable name="u" causality="output"><Real/></ScalarVariable>
-            <ScalarVariable name="y" causality="input"><Real start="0"/></ScalarVariable>
-            <ScalarVariable name="z" causality="output"/>
-            </ModelVariables></fmiModelDescription>"#;
+        static PARTNER: &[Variable] = &[
+            Variable::real("u", 0).output(),
+            Variable::real("y", 1).input().start_real(0.0),
+            Variable::real("z", 2).output(),
+        ];
+        let partner = &crate::xml::model_description_xml(&ModelInfo::new("P", "P", "", PARTNER));
         let table = coupling_table_html(&ModelInfo::new("M", "M", "", VARS), partner).unwrap();
         assert!(
             table.contains("<code>P.u</code></td><td><code>M.u</code>"),
@@ -292,7 +268,7 @@ mod tests {
             "{table}"
         );
         assert!(!table.contains("M.z"), "two outputs do not couple");
-        let lonely = r#"<fmiModelDescription modelName="Q"/>"#;
+        let lonely = &crate::xml::model_description_xml(&ModelInfo::new("Q", "Q", "", &[]));
         assert!(coupling_table_html(&ModelInfo::new("M", "M", "", VARS), lonely).is_err());
         assert!(coupling_table_html(&ModelInfo::new("M", "M", "", VARS), "<a").is_err());
     }

@@ -5,6 +5,9 @@
 //!   registry ([`units`]) for `UnitDefinitions`;
 //! - [`validate_model_info`]: the FMI 2.0 rules a table must keep (names, causality and
 //!   variability combinations, start values, units); a table with problems is never written;
+//! - [`read_back_check`]: the generated description read back with `fmi-schema` (rust-fmi's
+//!   parser) must be the table; [`checked_model_description`] is validation, generation and
+//!   this check, the one way the doc tools and the sync tests make a description;
 //! - [`documentation_html`] and [`coupling_table_html`]: the FMU's `documentation/index.html`;
 //! - [`doc_tool_main`]: the command line of the FMU crates' doc tools (`hevplant-doc`,
 //!   `hevcontroller-doc`), which `scripts/build-fmus` runs;
@@ -27,6 +30,7 @@
 
 mod doc_tool;
 mod html;
+mod read_back;
 mod sync_files;
 pub mod units;
 mod validate;
@@ -37,6 +41,7 @@ pub use doc_tool::{
     run_doc_tool, splice_markdown_table,
 };
 pub use html::{coupling_table_html, documentation_html, html_escape};
+pub use read_back::{checked_model_description, read_back_check};
 pub use sync_files::{
     BLESS_ENV_VAR, bless_requested, check_or_write_file, check_or_write_model_description,
 };

@@ -1,7 +1,7 @@
 //! Keeping generated files (the committed `modelDescription/<Id>.xml`, documentation pages) in
 //! sync with the table.
 
-use crate::xml::model_description_xml;
+use crate::read_back::checked_model_description;
 use fmi2_export::ModelInfo;
 use std::path::Path;
 
@@ -65,20 +65,14 @@ pub fn check_or_write_file(path: &Path, contents: &str, write: bool) -> Result<(
 /// check_or_write_model_description(info(), path.as_ref(), bless_requested()).unwrap();
 /// ```
 ///
-/// The table is validated first; a table with problems is never written.
+/// The description is [`checked_model_description`]: a table with problems, or a description
+/// that does not read back as its table, is never written.
 pub fn check_or_write_model_description(
     info: &ModelInfo,
     path: &Path,
     write: bool,
 ) -> Result<(), String> {
-    crate::validate::validate_model_info(info).map_err(|problems| {
-        format!(
-            "the variable table of {} is invalid:\n  {}",
-            info.model_identifier,
-            problems.join("\n  ")
-        )
-    })?;
-    check_or_write_file(path, &model_description_xml(info), write)
+    check_or_write_file(path, &checked_model_description(info)?, write)
 }
 
 #[cfg(test)]
