@@ -1,5 +1,5 @@
-//! The build-time side of the FMI 2.0 glue: everything made from an FMU's [`ModelInfo`] table
-//! that the FMU's binary does not need at run time.
+//! The build-time side of the FMI 2.0 glue: everything made from an FMU's
+//! [`ModelInfo`](fmi2_export::ModelInfo) table that the FMU's binary does not need at run time.
 //!
 //! - [`model_description_xml`]: `modelDescription.xml` (Co-Simulation), with the built-in unit
 //!   registry ([`units`]) for `UnitDefinitions`;

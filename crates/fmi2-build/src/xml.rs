@@ -49,8 +49,9 @@ pub fn initial_unknown_indices(info: &ModelInfo) -> Vec<usize> {
 
 /// The model description of `info` as an XML document (UTF-8, two-space indent, final newline).
 ///
-/// The table should pass [`ModelInfo::validate`]; units that are not found are left out of
-/// `UnitDefinitions` (and the result then fails XSD-level checks of importers).
+/// The table should pass [`crate::validate_model_info`] ([`crate::checked_model_description`]
+/// checks both); units that are not found are left out of `UnitDefinitions` (and the result then
+/// fails XSD-level checks of importers).
 pub fn model_description_xml(info: &ModelInfo) -> String {
     let mut writer = Writer::new_with_indent(Vec::new(), b' ', 2);
     // Writing into a Vec cannot fail; the io::Result only mirrors the generic writer API.

@@ -3,7 +3,8 @@
 //!
 //! This is the one declaration of the API in the project: `export_fmu!` checks the functions it
 //! generates against [`Fmi2Functions`] at compile time, and the Rust importers (the glue's
-//! C-ABI tests, the fuzz targets) call through the same table, filled by [`fmi2_functions!`].
+//! C-ABI tests, the fuzz targets) call through the same table, filled by
+//! [`fmi2_functions!`](crate::fmi2_functions).
 //!
 //! Names follow the C headers so that a reader can put this file beside the standard. Enums
 //! that arrive *from* the importer (`fmi2Type`, `fmi2StatusKind`) are transparent integers with
