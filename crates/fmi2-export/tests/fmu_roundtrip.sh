@@ -33,4 +33,4 @@ out="$(mktemp -d /tmp/fmi2-export-fmu.XXXXXX)"
 "$root/.venv/bin/fmpy" validate "$out/FirstOrder.fmu"
 "$root/.venv/bin/fmpy" simulate "$out/FirstOrder.fmu" --output-file "$out/result.csv" >/dev/null
 echo "ok     fmpy CLI: validate and simulate ($(wc -l < "$out/result.csv") result lines)"
-[ "${KEEP_OUT:-0}" = 1 ] && echo "kept $out"
+if [ "${KEEP_OUT:-0}" = 1 ]; then echo "kept $out"; fi
