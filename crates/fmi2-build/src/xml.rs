@@ -1,12 +1,15 @@
 //! `modelDescription.xml` generation (FMI 2.0, Co-Simulation only).
 
-use crate::model::{Causality, Initial, ModelInfo, StartValue, VariableType};
 use crate::units::{find_display_unit, find_unit};
+use fmi2_export::{Causality, Initial, ModelInfo, StartValue, VariableType};
 use quick_xml::Writer;
 use quick_xml::events::{BytesText, Event};
 use std::io;
 
 /// The `generationTool` attribute.
+///
+/// It names the glue, whose table and GUID the description belongs to: the committed model
+/// descriptions are compared byte by byte, and both crates carry the workspace's version.
 pub const GENERATION_TOOL: &str = concat!("fmi2-export ", env!("CARGO_PKG_VERSION"), " (Rust)");
 
 /// Formats an `xs:double`: the shortest text that reads back as the same `f64` (`{:?}` gives
@@ -46,8 +49,9 @@ pub fn initial_unknown_indices(info: &ModelInfo) -> Vec<usize> {
 
 /// The model description of `info` as an XML document (UTF-8, two-space indent, final newline).
 ///
-/// The table should pass [`ModelInfo::validate`]; units that are not found are left out of
-/// `UnitDefinitions` (and the result then fails XSD-level checks of importers).
+/// The table should pass [`crate::validate_model_info`] ([`crate::checked_model_description`]
+/// checks both); units that are not found are left out of `UnitDefinitions` (and the result then
+/// fails XSD-level checks of importers).
 pub fn model_description_xml(info: &ModelInfo) -> String {
     let mut writer = Writer::new_with_indent(Vec::new(), b' ', 2);
     // Writing into a Vec cannot fail; the io::Result only mirrors the generic writer API.
@@ -271,7 +275,7 @@ fn write_variables(w: &mut Writer<Vec<u8>>, info: &ModelInfo) -> io::Result<()> 
     Ok(())
 }
 
-fn write_type_element(w: &mut Writer<Vec<u8>>, v: &crate::model::Variable) -> io::Result<()> {
+fn write_type_element(w: &mut Writer<Vec<u8>>, v: &fmi2_export::Variable) -> io::Result<()> {
     let mut attributes: Vec<(&str, String)> = Vec::new();
     match v.kind {
         VariableType::Real {
@@ -349,7 +353,7 @@ fn write_model_structure(w: &mut Writer<Vec<u8>>, info: &ModelInfo) -> io::Resul
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::{Variability, Variable};
+    use fmi2_export::{Variability, Variable};
 
     static VARS: &[Variable] = &[
         Variable::real("time", 0).independent(),
