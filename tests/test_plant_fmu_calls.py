@@ -1,7 +1,6 @@
 """HevPlant.fmu driven call by call through fmpy's FMU2Slave (which raises on error statuses) and
 raw ctypes: illegal use gives the expected status and a log line and never crashes; FMU state
 round trips continue exactly."""
-import ctypes
 from ctypes import byref
 
 import pytest
@@ -15,6 +14,8 @@ from fmpy.fmi2 import (
     fmi2CallbackLoggerTYPE,
 )
 from fmpy.logging import addLoggerProxy
+
+from fmi2_ctypes import fmi2Real, fmi2ValueReference, load_library
 
 FMI2_OK, FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL = range(5)
 
@@ -121,19 +122,10 @@ def test_nan_infinite_and_out_of_range_inputs_are_refused(plant, value):
 
 
 def test_a_null_instance_is_refused_without_a_crash(plant_dir):
-    lib = ctypes.CDLL(str(plant_dir / "binaries" / "linux64" / "HevPlant.so"))
-    lib.fmi2DoStep.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
-    lib.fmi2DoStep.restype = ctypes.c_int
-    lib.fmi2GetReal.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t,
-                                ctypes.POINTER(ctypes.c_double)]
-    lib.fmi2GetReal.restype = ctypes.c_int
-    lib.fmi2ExitInitializationMode.argtypes = [ctypes.c_void_p]
-    lib.fmi2ExitInitializationMode.restype = ctypes.c_int
-    lib.fmi2FreeInstance.argtypes = [ctypes.c_void_p]
-    lib.fmi2FreeInstance.restype = None
+    lib = load_library(plant_dir / "binaries" / "linux64" / "HevPlant.so")
     assert lib.fmi2DoStep(None, 0.0, 0.1, 1) == FMI2_ERROR
-    vr = (ctypes.c_uint * 1)(20)
-    value = (ctypes.c_double * 1)()
+    vr = (fmi2ValueReference * 1)(20)
+    value = (fmi2Real * 1)()
     assert lib.fmi2GetReal(None, vr, 1, value) == FMI2_ERROR
     assert lib.fmi2ExitInitializationMode(None) == FMI2_ERROR
     lib.fmi2FreeInstance(None)  # does nothing
