@@ -74,7 +74,7 @@ pub mod stochastic;
 pub use error::DpError;
 pub use grid::{Grid, StateSpace};
 pub use input::{InputRef, InputSet};
-pub use model::{Model, Row, RowOut};
+pub use model::{Model, PointModel, Row, RowOut};
 pub use problem::{
     BoundaryMethod, ForwardMode, Kernel, MAX_STATES, Options, Problem, ProblemBuilder, Window,
 };

@@ -68,6 +68,67 @@ pub trait Model<const NX: usize, const NU: usize>: Sync {
     );
 }
 
+/// A model written for one state at a time: the next state and the stage cost of state `x`
+/// under input `u` at stage `k` (`f64::INFINITY` marks the pair infeasible).
+///
+/// Every `PointModel` is a [`Model`] with nothing precomputed per stage (`Stage = ()`), whose
+/// `eval_row` calls [`PointModel::point`] for each state of the row, so the row loop is written
+/// once here rather than in every model. A model with work that depends only on the stage, the
+/// input or the other dimensions implements [`Model`] itself and hoists that work out of the loop.
+///
+/// ```
+/// use hev_dp::{Grid, InputRef, PointModel, Problem, Window};
+///
+/// /// x' = x + u with cost |u| + 0.1.
+/// struct Integrator;
+/// impl PointModel<1, 1> for Integrator {
+///     fn point(&self, _k: usize, x: [f64; 1], u: InputRef<'_, 1>) -> ([f64; 1], f64) {
+///         ([x[0] + u.value[0]], u.value[0].abs() + 0.1)
+///     }
+/// }
+///
+/// let problem = Problem::<1, 1>::builder()
+///     .state_grids([Grid::new(0.0, 10.0, 11)?])
+///     .input_grids([Grid::new(-1.0, 1.0, 3)?])
+///     .stages(5)
+///     .initial_state([2.0])
+///     .final_window([Window::new(4.0, 5.0)])
+///     .build()?;
+/// assert!((problem.solve(&Integrator)?.cost - 2.5).abs() < 1e-12);
+/// # Ok::<(), hev_dp::DpError>(())
+/// ```
+pub trait PointModel<const NX: usize, const NU: usize>: Sync {
+    /// Next state and stage cost of state `x` (every dimension) under input `u` at stage `k`.
+    fn point(&self, k: usize, x: [f64; NX], u: InputRef<'_, NU>) -> ([f64; NX], f64);
+}
+
+impl<const NX: usize, const NU: usize, M: PointModel<NX, NU>> Model<NX, NU> for M {
+    type Stage = ();
+
+    fn prepare(&self, _k: usize, _inputs: &InputSet<NU>) {}
+
+    // Inlined into the solver's fast kernel like a hand-written row loop (see `Model`).
+    #[inline(always)]
+    fn eval_row(
+        &self,
+        _: &(),
+        k: usize,
+        u: InputRef<'_, NU>,
+        row: Row<'_, NX>,
+        out: &mut RowOut<'_, NX>,
+    ) {
+        let mut x = row.rest;
+        for (i, &x0) in row.x0.iter().enumerate() {
+            x[0] = x0;
+            let (next, cost) = self.point(k, x, u);
+            for (d, &value) in next.iter().enumerate() {
+                out.next[d][i] = value;
+            }
+            out.cost[i] = cost;
+        }
+    }
+}
+
 /// A row of states: dimension 0 varies, the others are fixed.
 #[derive(Debug, Clone, Copy)]
 pub struct Row<'a, const NX: usize> {

@@ -1,10 +1,7 @@
 //! Small problems whose dynamics land on grid points, so interpolation is exact and the DP
 //! optimum must equal the best of all input sequences found by exhaustive search.
 
-use hev_dp::{
-    BoundaryMethod, DpError, ForwardMode, Grid, InputRef, InputSet, Model, Problem, Row, RowOut,
-    Window,
-};
+use hev_dp::{BoundaryMethod, DpError, ForwardMode, Grid, InputRef, PointModel, Problem, Window};
 
 /// One state on 0..=10 (step 1), input u in {-1, 0, 1}, x' = x + u.
 /// The cost depends on stage, state and input; some pairs are infeasible.
@@ -21,21 +18,9 @@ impl Walk1 {
     }
 }
 
-impl Model<1, 1> for Walk1 {
-    type Stage = ();
-    fn prepare(&self, _k: usize, _inputs: &InputSet<1>) {}
-    fn eval_row(
-        &self,
-        _: &(),
-        k: usize,
-        u: InputRef<'_, 1>,
-        row: Row<'_, 1>,
-        out: &mut RowOut<'_, 1>,
-    ) {
-        for (i, &x) in row.x0.iter().enumerate() {
-            out.next[0][i] = x + u.value[0];
-            out.cost[i] = Self::cost(k, x, u.value[0]);
-        }
+impl PointModel<1, 1> for Walk1 {
+    fn point(&self, k: usize, x: [f64; 1], u: InputRef<'_, 1>) -> ([f64; 1], f64) {
+        ([x[0] + u.value[0]], Self::cost(k, x[0], u.value[0]))
     }
 }
 
@@ -165,23 +150,9 @@ impl Walk2 {
     }
 }
 
-impl Model<2, 2> for Walk2 {
-    type Stage = ();
-    fn prepare(&self, _k: usize, _inputs: &InputSet<2>) {}
-    fn eval_row(
-        &self,
-        _: &(),
-        k: usize,
-        u: InputRef<'_, 2>,
-        row: Row<'_, 2>,
-        out: &mut RowOut<'_, 2>,
-    ) {
-        for (i, &x0) in row.x0.iter().enumerate() {
-            let (next, cost) = self.step(k, [x0, row.rest[1]], *u.value);
-            out.next[0][i] = next[0];
-            out.next[1][i] = next[1];
-            out.cost[i] = cost;
-        }
+impl PointModel<2, 2> for Walk2 {
+    fn point(&self, k: usize, x: [f64; 2], u: InputRef<'_, 2>) -> ([f64; 2], f64) {
+        self.step(k, x, *u.value)
     }
 }
 

@@ -1,8 +1,8 @@
 //! Builder validation, infeasible problems and NaN from a model: typed errors, never NaN results.
 
 use hev_dp::{
-    BoundaryMethod, DpError, ForwardMode, Grid, InputRef, InputSet, Model, Options, Problem, Row,
-    RowOut, Window,
+    BoundaryMethod, DpError, ForwardMode, Grid, InputRef, InputSet, Options, PointModel, Problem,
+    Window,
 };
 
 /// x' = x + u with cost |u|; `blocked_stage`: every input infeasible there;
@@ -21,30 +21,20 @@ impl Integrator {
     }
 }
 
-impl Model<1, 1> for Integrator {
-    type Stage = ();
-    fn prepare(&self, _k: usize, _inputs: &InputSet<1>) {}
-    fn eval_row(
-        &self,
-        _: &(),
-        k: usize,
-        u: InputRef<'_, 1>,
-        row: Row<'_, 1>,
-        out: &mut RowOut<'_, 1>,
-    ) {
-        for (i, &x) in row.x0.iter().enumerate() {
-            out.next[0][i] = x + u.value[0];
-            out.cost[i] = if self.blocked_stage == Some(k) {
-                f64::INFINITY
-            } else {
-                u.value[0].abs()
-            };
-            match self.nan_at {
-                Some((stage, true)) if stage == k => out.cost[i] = f64::NAN,
-                Some((stage, false)) if stage == k => out.next[0][i] = f64::NAN,
-                _ => {}
-            }
+impl PointModel<1, 1> for Integrator {
+    fn point(&self, k: usize, x: [f64; 1], u: InputRef<'_, 1>) -> ([f64; 1], f64) {
+        let mut next = x[0] + u.value[0];
+        let mut cost = if self.blocked_stage == Some(k) {
+            f64::INFINITY
+        } else {
+            u.value[0].abs()
+        };
+        match self.nan_at {
+            Some((stage, true)) if stage == k => cost = f64::NAN,
+            Some((stage, false)) if stage == k => next = f64::NAN,
+            _ => {}
         }
+        ([next], cost)
     }
 }
 

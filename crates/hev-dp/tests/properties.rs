@@ -3,8 +3,8 @@
 //! when the dynamics land on grid points), and monotone problems have monotone cost-to-go.
 
 use hev_dp::{
-    BoundaryMethod, DpError, ForwardMode, Grid, InputRef, InputSet, Kernel, Model, Options,
-    Problem, Row, RowOut, Solution, Window,
+    BoundaryMethod, DpError, ForwardMode, Grid, InputRef, Kernel, Model, Options, PointModel,
+    Problem, Solution, Window,
 };
 use proptest::prelude::*;
 
@@ -39,22 +39,10 @@ impl Random1 {
     }
 }
 
-impl Model<1, 1> for Random1 {
-    type Stage = ();
-    fn prepare(&self, _k: usize, _inputs: &InputSet<1>) {}
-    fn eval_row(
-        &self,
-        _: &(),
-        k: usize,
-        u: InputRef<'_, 1>,
-        row: Row<'_, 1>,
-        out: &mut RowOut<'_, 1>,
-    ) {
-        for (i, &x) in row.x0.iter().enumerate() {
-            let (next, cost) = self.step(k, x, u.value[0]);
-            out.next[0][i] = next;
-            out.cost[i] = cost;
-        }
+impl PointModel<1, 1> for Random1 {
+    fn point(&self, k: usize, x: [f64; 1], u: InputRef<'_, 1>) -> ([f64; 1], f64) {
+        let (next, cost) = self.step(k, x[0], u.value[0]);
+        ([next], cost)
     }
 }
 
@@ -174,14 +162,9 @@ proptest! {
     ) {
         // x' = x + u on an integer grid, u in {-2, -1, 0, 1, 2}.
         struct Steps { prices: Vec<f64> }
-        impl Model<1, 1> for Steps {
-            type Stage = ();
-            fn prepare(&self, _k: usize, _inputs: &InputSet<1>) {}
-            fn eval_row(&self, _: &(), k: usize, u: InputRef<'_, 1>, row: Row<'_, 1>, out: &mut RowOut<'_, 1>) {
-                for (i, &x) in row.x0.iter().enumerate() {
-                    out.next[0][i] = x + u.value[0];
-                    out.cost[i] = self.prices[k] * u.value[0].abs() + 0.1 * (x - 3.0).abs();
-                }
+        impl PointModel<1, 1> for Steps {
+            fn point(&self, k: usize, x: [f64; 1], u: InputRef<'_, 1>) -> ([f64; 1], f64) {
+                ([x[0] + u.value[0]], self.prices[k] * u.value[0].abs() + 0.1 * (x[0] - 3.0).abs())
             }
         }
         let last = (n - 1) as f64;
@@ -233,15 +216,11 @@ proptest! {
         // x' = clamp(x + gain u, 0, 1) is non-decreasing in x; cost price u^2 + slope (1 - x)
         // decreases in x; the window is the whole grid.
         struct Monotone { gains: Vec<f64>, prices: Vec<f64>, slopes: Vec<f64> }
-        impl Model<1, 1> for Monotone {
-            type Stage = ();
-            fn prepare(&self, _k: usize, _inputs: &InputSet<1>) {}
-            fn eval_row(&self, _: &(), k: usize, u: InputRef<'_, 1>, row: Row<'_, 1>, out: &mut RowOut<'_, 1>) {
+        impl PointModel<1, 1> for Monotone {
+            fn point(&self, k: usize, x: [f64; 1], u: InputRef<'_, 1>) -> ([f64; 1], f64) {
                 let u = u.value[0];
-                for (i, &x) in row.x0.iter().enumerate() {
-                    out.next[0][i] = (x + self.gains[k] * u).clamp(0.0, 1.0);
-                    out.cost[i] = self.prices[k] * u * u + self.slopes[k] * (1.0 - x);
-                }
+                let next = (x[0] + self.gains[k] * u).clamp(0.0, 1.0);
+                ([next], self.prices[k] * u * u + self.slopes[k] * (1.0 - x[0]))
             }
         }
         let model = Monotone { gains, prices, slopes };
@@ -287,16 +266,9 @@ proptest! {
                 )
             }
         }
-        impl Model<2, 2> for Two {
-            type Stage = ();
-            fn prepare(&self, _k: usize, _inputs: &InputSet<2>) {}
-            fn eval_row(&self, _: &(), _k: usize, u: InputRef<'_, 2>, row: Row<'_, 2>, out: &mut RowOut<'_, 2>) {
-                for (i, &x) in row.x0.iter().enumerate() {
-                    let (next, cost) = self.step([x, row.rest[1]], *u.value);
-                    out.next[0][i] = next[0];
-                    out.next[1][i] = next[1];
-                    out.cost[i] = cost;
-                }
+        impl PointModel<2, 2> for Two {
+            fn point(&self, _k: usize, x: [f64; 2], u: InputRef<'_, 2>) -> ([f64; 2], f64) {
+                self.step(x, *u.value)
             }
         }
         let model = Two { gain, coupling };
@@ -370,26 +342,18 @@ struct Coupled {
     limit: f64,
 }
 
-impl Model<2, 2> for Coupled {
-    type Stage = ();
-    fn prepare(&self, _k: usize, _inputs: &InputSet<2>) {}
-    fn eval_row(
-        &self,
-        _: &(),
-        _k: usize,
-        u: InputRef<'_, 2>,
-        row: Row<'_, 2>,
-        out: &mut RowOut<'_, 2>,
-    ) {
-        for (i, &x) in row.x0.iter().enumerate() {
-            out.next[0][i] = x + self.gain * u.value[0] - 0.02 * u.value[1];
-            out.next[1][i] = 0.5 * (row.rest[1] + u.value[1]);
-            out.cost[i] = if u.value[0] > self.limit && x > 0.7 {
-                f64::INFINITY
-            } else {
-                u.value[0] * u.value[0] + 0.3 * u.value[1] + 0.1 * row.rest[1]
-            };
-        }
+impl PointModel<2, 2> for Coupled {
+    fn point(&self, _k: usize, x: [f64; 2], u: InputRef<'_, 2>) -> ([f64; 2], f64) {
+        let next = [
+            x[0] + self.gain * u.value[0] - 0.02 * u.value[1],
+            0.5 * (x[1] + u.value[1]),
+        ];
+        let cost = if u.value[0] > self.limit && x[0] > 0.7 {
+            f64::INFINITY
+        } else {
+            u.value[0] * u.value[0] + 0.3 * u.value[1] + 0.1 * x[1]
+        };
+        (next, cost)
     }
 }
 

@@ -3,7 +3,7 @@
 use hev_dp::stochastic::{
     Algorithm, Evaluation, MarkovChain, NO_INPUT, OutsideBox, StochasticError, StochasticProblem,
 };
-use hev_dp::{DpError, Grid, InputRef, InputSet, Model, Row, RowOut};
+use hev_dp::{DpError, Grid, InputRef, PointModel};
 
 /// A small pseudo-random problem: exogenous state z in 0..NZ, one controlled state x on a grid
 /// of [0, 1], inputs u in a grid of [-1, 1]. x' = x + 0.13 u + drift(z) (off-grid), cost from a
@@ -55,45 +55,20 @@ impl Toy {
     }
 }
 
-impl Model<1, 1> for Toy {
-    type Stage = ();
-    fn prepare(&self, _z: usize, _inputs: &InputSet<1>) {}
-    fn eval_row(
-        &self,
-        _: &(),
-        z: usize,
-        u: InputRef<'_, 1>,
-        row: Row<'_, 1>,
-        out: &mut RowOut<'_, 1>,
-    ) {
-        for (i, &x) in row.x0.iter().enumerate() {
-            let (next, cost) = self.step(z, u.index[0], u.value[0], x);
-            out.next[0][i] = next;
-            out.cost[i] = cost;
-        }
+impl PointModel<1, 1> for Toy {
+    fn point(&self, z: usize, x: [f64; 1], u: InputRef<'_, 1>) -> ([f64; 1], f64) {
+        let (next, cost) = self.step(z, u.index[0], u.value[0], x[0]);
+        ([next], cost)
     }
 }
 
 /// The same problem with a second, inert state (x1' = x1, no effect on cost).
 struct Toy2(Toy);
 
-impl Model<2, 1> for Toy2 {
-    type Stage = ();
-    fn prepare(&self, _z: usize, _inputs: &InputSet<1>) {}
-    fn eval_row(
-        &self,
-        _: &(),
-        z: usize,
-        u: InputRef<'_, 1>,
-        row: Row<'_, 2>,
-        out: &mut RowOut<'_, 2>,
-    ) {
-        for (i, &x) in row.x0.iter().enumerate() {
-            let (next, cost) = self.0.step(z, u.index[0], u.value[0], x);
-            out.next[0][i] = next;
-            out.next[1][i] = row.rest[1];
-            out.cost[i] = cost;
-        }
+impl PointModel<2, 1> for Toy2 {
+    fn point(&self, z: usize, x: [f64; 2], u: InputRef<'_, 1>) -> ([f64; 2], f64) {
+        let (next, cost) = self.0.step(z, u.index[0], u.value[0], x[0]);
+        ([next, x[1]], cost)
     }
 }
 
@@ -262,26 +237,15 @@ fn an_inert_second_state_changes_nothing() {
 
 /// Constant cost c: J = c / (1 - gamma) everywhere, whatever the chain.
 struct Constant(f64);
-impl Model<1, 1> for Constant {
-    type Stage = ();
-    fn prepare(&self, _z: usize, _inputs: &InputSet<1>) {}
-    fn eval_row(
-        &self,
-        _: &(),
-        z: usize,
-        _u: InputRef<'_, 1>,
-        row: Row<'_, 1>,
-        out: &mut RowOut<'_, 1>,
-    ) {
-        for (i, &x) in row.x0.iter().enumerate() {
-            out.next[0][i] = x;
-            // exogenous state 1 has no feasible input at x > 0.5
-            out.cost[i] = if z == 1 && x > 0.5 {
-                f64::INFINITY
-            } else {
-                self.0
-            };
-        }
+impl PointModel<1, 1> for Constant {
+    fn point(&self, z: usize, x: [f64; 1], _u: InputRef<'_, 1>) -> ([f64; 1], f64) {
+        // exogenous state 1 has no feasible input at x > 0.5
+        let cost = if z == 1 && x[0] > 0.5 {
+            f64::INFINITY
+        } else {
+            self.0
+        };
+        (x, cost)
     }
 }
 
@@ -354,21 +318,9 @@ fn options_and_nan_are_errors() {
     assert_eq!(e, StochasticError::Dp(DpError::Missing("state_grids")));
 
     struct Nan;
-    impl Model<1, 1> for Nan {
-        type Stage = ();
-        fn prepare(&self, _z: usize, _inputs: &InputSet<1>) {}
-        fn eval_row(
-            &self,
-            _: &(),
-            z: usize,
-            _u: InputRef<'_, 1>,
-            row: Row<'_, 1>,
-            out: &mut RowOut<'_, 1>,
-        ) {
-            for i in 0..row.x0.len() {
-                out.next[0][i] = if z == 1 { f64::NAN } else { 0.5 };
-                out.cost[i] = 1.0;
-            }
+    impl PointModel<1, 1> for Nan {
+        fn point(&self, z: usize, _x: [f64; 1], _u: InputRef<'_, 1>) -> ([f64; 1], f64) {
+            ([if z == 1 { f64::NAN } else { 0.5 }], 1.0)
         }
     }
     let e = base().build().unwrap().tabulate(&Nan).err().unwrap();

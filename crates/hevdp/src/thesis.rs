@@ -18,7 +18,7 @@
 //! at the start of the step from the RRSR state, moves it with the clutch response, interpolates
 //! the tables at the mean split, and runs the battery for the SOC.
 
-use hev_dp::{InputRef, InputSet, Model, Row, RowOut};
+use hev_dp::{InputRef, InputSet, Model, PointModel, Row, RowOut};
 use hev_physics::Vehicle;
 use hev_physics::battery;
 use hev_physics::driveline;
@@ -396,20 +396,11 @@ pub struct VscModel<'a> {
     pub split: &'a SplitModel,
 }
 
-impl Model<1, 1> for VscModel<'_> {
-    type Stage = ();
-    fn prepare(&self, _k: usize, _inputs: &InputSet<1>) {}
+impl PointModel<1, 1> for VscModel<'_> {
     // Inlined into the solver's fast kernel, compiled with it for the CPU's vector unit.
     #[inline(always)]
-    fn eval_row(
-        &self,
-        _: &(),
-        k: usize,
-        u: InputRef<'_, 1>,
-        row: Row<'_, 1>,
-        out: &mut RowOut<'_, 1>,
-    ) {
-        rrsr_slip_row(self.split, k, 0, u.value[0], row, out);
+    fn point(&self, k: usize, x: [f64; 1], u: InputRef<'_, 1>) -> ([f64; 1], f64) {
+        rrsr_slip_point(self.split, k, 0, u.value[0], x[0])
     }
 }
 
@@ -422,42 +413,20 @@ pub struct VscHybridModel<'a> {
     pub tsr_index: &'a [usize],
 }
 
-impl Model<1, 1> for VscHybridModel<'_> {
-    type Stage = ();
-    fn prepare(&self, _k: usize, _inputs: &InputSet<1>) {}
-    fn eval_row(
-        &self,
-        _: &(),
-        k: usize,
-        u: InputRef<'_, 1>,
-        row: Row<'_, 1>,
-        out: &mut RowOut<'_, 1>,
-    ) {
-        rrsr_slip_row(self.split, k, self.tsr_index[k], u.value[0], row, out);
+impl PointModel<1, 1> for VscHybridModel<'_> {
+    fn point(&self, k: usize, x: [f64; 1], u: InputRef<'_, 1>) -> ([f64; 1], f64) {
+        rrsr_slip_point(self.split, k, self.tsr_index[k], u.value[0], x[0])
     }
 }
 
-/// One row of a VSC problem at TSR index `t`: next RRSR and the regulated slip as the cost.
-fn rrsr_slip_row(
-    split: &SplitModel,
-    k: usize,
-    t: usize,
-    tsf: f64,
-    row: Row<'_, 1>,
-    out: &mut RowOut<'_, 1>,
-) {
-    for (i, &rrsr) in row.x0.iter().enumerate() {
-        let (split_end, split_mean) = split.split_response(k, tsf, rrsr);
-        match split.lookup(k, t, split_mean) {
-            Some((_, _, _, slip)) => {
-                out.next[0][i] = split.rrsr_next(k, split_end);
-                out.cost[i] = slip * split.dt_s;
-            }
-            None => {
-                out.next[0][i] = rrsr;
-                out.cost[i] = f64::INFINITY;
-            }
-        }
+/// One state of a VSC problem at TSR index `t`: the next RRSR and the regulated slip as the
+/// cost (infeasible: the RRSR stays, at infinite cost).
+#[inline(always)]
+fn rrsr_slip_point(split: &SplitModel, k: usize, t: usize, tsf: f64, rrsr: f64) -> ([f64; 1], f64) {
+    let (split_end, split_mean) = split.split_response(k, tsf, rrsr);
+    match split.lookup(k, t, split_mean) {
+        Some((_, _, _, slip)) => ([split.rrsr_next(k, split_end)], slip * split.dt_s),
+        None => ([rrsr], f64::INFINITY),
     }
 }
 
