@@ -41,12 +41,23 @@ import sweep  # noqa: E402  (the case runner and the Dask client)
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 FROZEN = ROOT / "data" / "controller" / "tuned.json"
 
+TRAINING_SET = ROOT / "data" / "controller" / "training_set.json"
+
+
+def training_cases(path: pathlib.Path = TRAINING_SET) -> tuple[tuple[str, float | None], ...]:
+    """The training cases of hevdp tables (its default --training-set): (cycle, mu or None for
+    a CSV's own mu column)."""
+    cases = []
+    for entry in json.loads(path.read_text())["cases"]:
+        cycle, _, mu = entry.partition("@")
+        if cycle.endswith(".csv"):
+            cycle = str(ROOT / cycle)
+        cases.append((cycle, float(mu) if mu else (None if cycle.endswith(".csv") else 0.9)))
+    return tuple(cases)
+
+
 #: The training cases: (cycle, mu or None for the cycle's own mu column).
-TRAIN: tuple[tuple[str, float | None], ...] = (
-    ("ftp75", 0.9), ("ftp75", 0.4), ("hwfet", 0.9), ("hwfet", 0.4), ("us06", 0.9), ("us06", 0.5),
-    (str(ROOT / "data" / "cycles" / "ftp75_winter.csv"), None),
-    (str(ROOT / "data" / "cycles" / "us06_snow.csv"), None),
-)
+TRAIN = training_cases()
 
 #: family -> (strategy, [(parameter, lower, upper, start)], objective name)
 FAMILIES = {

@@ -153,14 +153,13 @@ struct SdpArgs {
 struct TablesArgs {
     /// Training cases, comma-separated, each `CYCLE` or `CYCLE@MU` (MU where the cycle has no mu
     /// column; default 0.9). Only these cycles are read: the controller's test cycles stay unseen.
-    /// (US06 is at mu 0.5, not 0.4: its 3.76 m/s^2 at t = 49 s is beyond the tyres at 0.4 for
-    /// every split, and the DP finds no feasible path there.)
-    #[arg(
-        long,
-        value_delimiter = ',',
-        default_value = "ftp75@0.9,ftp75@0.4,hwfet@0.9,hwfet@0.4,us06@0.9,us06@0.5,data/cycles/ftp75_winter.csv,data/cycles/us06_snow.csv"
-    )]
-    train: Vec<String>,
+    /// Default: the `cases` of `--training-set`.
+    #[arg(long, value_delimiter = ',')]
+    train: Option<Vec<String>>,
+    /// JSON file whose `cases` are the training cases when `--train` is not given (the one list
+    /// scripts/tune.py reads too).
+    #[arg(long, default_value = "data/controller/training_set.json")]
+    training_set: PathBuf,
     /// Initial SOCs of the EM and concurrent solves of every case (the final window stays
     /// [0.55, 0.56]; starts away from it teach the SOC-dependent decisions).
     #[arg(long, value_delimiter = ',', default_value = "0.48,0.55,0.62")]
@@ -493,10 +492,32 @@ fn compare(args: &CompareArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The training cases of `hevdp tables`: `--train`, else the `cases` of `--training-set`.
+fn training_cases(args: &TablesArgs) -> anyhow::Result<Vec<String>> {
+    if let Some(train) = &args.train {
+        return Ok(train.clone());
+    }
+    let path = &args.training_set;
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("--training-set {}", path.display()))?;
+    let json: serde_json::Value = serde_json::from_str(&text)
+        .with_context(|| format!("--training-set {}: not JSON", path.display()))?;
+    let cases = json["cases"]
+        .as_array()
+        .and_then(|a| a.iter().map(|c| c.as_str().map(str::to_owned)).collect())
+        .with_context(|| {
+            format!(
+                "--training-set {}: expected an object with \"cases\", a list of strings",
+                path.display()
+            )
+        })?;
+    Ok(cases)
+}
+
 fn tables(args: &TablesArgs) -> anyhow::Result<()> {
     let mut cases = Vec::new();
     let mut skipped = Vec::new();
-    for entry in &args.train {
+    for entry in &training_cases(args)? {
         let (name, mu) = match entry.rsplit_once('@') {
             Some((name, mu)) => (
                 name,
