@@ -931,6 +931,49 @@ fn cumulative(trace: &[TraceRow], f: impl Fn(&TraceRow) -> f64) -> Vec<(f64, f64
         .collect()
 }
 
+/// The speed panel over a rate and its time integral, sharing the time axis: `rate` is (axis
+/// description, series, legend position, headroom above the range for the legend), `cumulative`
+/// (axis description, series).
+fn rate_panels(
+    speed: Panel,
+    rate: (&str, Vec<Series>, SeriesLabelPosition, f64),
+    cumulative: (&str, Vec<Series>),
+    x_range: Range<f64>,
+) -> Vec<Panel> {
+    let (rate_desc, rate_series, rate_legend, headroom) = rate;
+    let rate_range = range_of(series_values(&rate_series), &[0.0], 0.05);
+    let (cum_desc, cum_series) = cumulative;
+    vec![
+        speed,
+        Panel {
+            x_desc: None,
+            y_desc: rate_desc.to_string(),
+            y_range: if headroom > 0.0 {
+                room(rate_range, headroom, 0.0)
+            } else {
+                rate_range
+            },
+            x_range: x_range.clone(),
+            series: rate_series,
+            legend: rate_legend,
+            legend_at: None,
+            caption: None,
+            weight: 4,
+        },
+        Panel {
+            x_desc: Some(TIME_DESC.to_string()),
+            y_desc: cum_desc.to_string(),
+            y_range: range_of(series_values(&cum_series), &[0.0], 0.05),
+            x_range,
+            series: cum_series,
+            legend: SeriesLabelPosition::UpperLeft,
+            legend_at: None,
+            caption: None,
+            weight: 3,
+        },
+    ]
+}
+
 fn fuel_rate_time(summary: &Summary, trace: &[TraceRow]) -> Figure {
     let x_range = time_range(&[trace]);
     let color = problem_color(&summary.problem);
@@ -958,31 +1001,17 @@ fn fuel_rate_time(summary: &Summary, trace: &[TraceRow]) -> Figure {
         ),
         footnote: vec![figures_note(summary)],
         height: 900,
-        panels: vec![
+        panels: rate_panels(
             speed_panel(trace, x_range.clone()),
-            Panel {
-                x_desc: None,
-                y_desc: "fuel rate (g/s)".to_string(),
-                y_range: range_of(series_values(&rate_series), &[0.0], 0.05),
-                x_range: x_range.clone(),
-                series: rate_series,
-                legend: SeriesLabelPosition::UpperLeft,
-                legend_at: None,
-                caption: None,
-                weight: 4,
-            },
-            Panel {
-                x_desc: Some(TIME_DESC.to_string()),
-                y_desc: "cumulative fuel (g)".to_string(),
-                y_range: range_of(series_values(&cum_series), &[0.0], 0.05),
-                x_range,
-                series: cum_series,
-                legend: SeriesLabelPosition::UpperLeft,
-                legend_at: None,
-                caption: None,
-                weight: 3,
-            },
-        ],
+            (
+                "fuel rate (g/s)",
+                rate_series,
+                SeriesLabelPosition::UpperLeft,
+                0.0,
+            ),
+            ("cumulative fuel (g)", cum_series),
+            x_range,
+        ),
     }
 }
 
@@ -1190,31 +1219,17 @@ fn compare_slip(vsc: Solved<'_>, conc: Solved<'_>) -> Figure {
             vsc.0.mean_rrsr_slip_pct, conc.0.mean_rrsr_slip_pct
         )],
         height: 900,
-        panels: vec![
+        panels: rate_panels(
             speed_panel(vsc.1, x_range.clone()),
-            Panel {
-                x_desc: None,
-                y_desc: "|RRSR - 0.5| (%)".to_string(),
-                y_range: room(range_of(series_values(&slip), &[0.0], 0.05), 0.25, 0.0),
-                x_range: x_range.clone(),
-                series: slip,
-                legend: SeriesLabelPosition::UpperRight,
-                legend_at: None,
-                caption: None,
-                weight: 4,
-            },
-            Panel {
-                x_desc: Some(TIME_DESC.to_string()),
-                y_desc: "∫ |RRSR - 0.5| dt (s)".to_string(),
-                y_range: range_of(series_values(&cum), &[0.0], 0.05),
-                x_range,
-                series: cum,
-                legend: SeriesLabelPosition::UpperLeft,
-                legend_at: None,
-                caption: None,
-                weight: 3,
-            },
-        ],
+            (
+                "|RRSR - 0.5| (%)",
+                slip,
+                SeriesLabelPosition::UpperRight,
+                0.25,
+            ),
+            ("∫ |RRSR - 0.5| dt (s)", cum),
+            x_range,
+        ),
     }
 }
 
@@ -1238,31 +1253,17 @@ fn compare_fuel_rate(em: Solved<'_>, conc: Solved<'_>) -> Figure {
             conc.0.soc_end
         )],
         height: 900,
-        panels: vec![
+        panels: rate_panels(
             speed_panel(em.1, x_range.clone()),
-            Panel {
-                x_desc: None,
-                y_desc: "fuel rate (g/s)".to_string(),
-                y_range: room(range_of(series_values(&rate), &[0.0], 0.05), 0.25, 0.0),
-                x_range: x_range.clone(),
-                series: rate,
-                legend: SeriesLabelPosition::UpperRight,
-                legend_at: None,
-                caption: None,
-                weight: 4,
-            },
-            Panel {
-                x_desc: Some(TIME_DESC.to_string()),
-                y_desc: "cumulative fuel (g)".to_string(),
-                y_range: range_of(series_values(&cum), &[0.0], 0.05),
-                x_range,
-                series: cum,
-                legend: SeriesLabelPosition::UpperLeft,
-                legend_at: None,
-                caption: None,
-                weight: 3,
-            },
-        ],
+            (
+                "fuel rate (g/s)",
+                rate,
+                SeriesLabelPosition::UpperRight,
+                0.25,
+            ),
+            ("cumulative fuel (g)", cum),
+            x_range,
+        ),
     }
 }
 

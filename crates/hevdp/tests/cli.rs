@@ -2,54 +2,41 @@
 
 use std::process::Command;
 
-fn hevdp(args: &[&str]) -> (bool, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_hevdp"))
-        .args(args)
-        .output()
-        .expect("hevdp runs");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
 #[test]
 fn a_bad_training_set_is_named() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("tables.json");
-    let out = out.to_str().unwrap();
-    let missing = dir.path().join("missing.json");
-    let (ok, err) = hevdp(&[
-        "tables",
-        "--training-set",
-        missing.to_str().unwrap(),
-        "--out",
-        out,
-    ]);
-    assert!(
-        !ok && err.contains("--training-set") && err.contains("missing.json"),
-        "{err}"
-    );
-    let wrong = dir.path().join("wrong.json");
-    std::fs::write(&wrong, r#"{"cases": ["ftp75", 3]}"#).unwrap();
-    let (ok, err) = hevdp(&[
-        "tables",
-        "--training-set",
-        wrong.to_str().unwrap(),
-        "--out",
-        out,
-    ]);
-    assert!(!ok && err.contains("a list of strings"), "{err}");
-    // The file's cases are what the solve reads.
-    let unknown = dir.path().join("unknown.json");
-    std::fs::write(&unknown, r#"{"cases": ["nosuchcycle@0.9"]}"#).unwrap();
-    let (ok, err) = hevdp(&[
-        "tables",
-        "--training-set",
-        unknown.to_str().unwrap(),
-        "--out",
-        out,
-    ]);
-    assert!(!ok && err.contains("nosuchcycle"), "{err}");
-    assert!(!std::path::Path::new(out).exists());
+    // (file contents, or None for a missing file; what the error must say)
+    let cases = [
+        (None, "missing.json"),
+        (Some(r#"{"cases": ["ftp75", 3]}"#), "a list of strings"),
+        // The file's cases are what the solve reads.
+        (Some(r#"{"cases": ["nosuchcycle@0.9"]}"#), "nosuchcycle"),
+    ];
+    for (i, (contents, expected)) in cases.into_iter().enumerate() {
+        let file = dir.path().join(if contents.is_some() {
+            format!("set{i}.json")
+        } else {
+            "missing.json".into()
+        });
+        if let Some(text) = contents {
+            std::fs::write(&file, text).unwrap();
+        }
+        let result = Command::new(env!("CARGO_BIN_EXE_hevdp"))
+            .arg("tables")
+            .arg("--training-set")
+            .arg(&file)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .expect("hevdp runs");
+        let err = String::from_utf8_lossy(&result.stderr);
+        assert!(!result.status.success(), "case {i}");
+        assert!(
+            err.contains("--training-set") || err.contains("--train"),
+            "{err}"
+        );
+        assert!(err.contains(expected), "{err}");
+    }
+    assert!(!out.exists());
 }
