@@ -66,6 +66,22 @@ pub trait Model<const NX: usize, const NU: usize>: Sync {
         row: Row<'_, NX>,
         out: &mut RowOut<'_, NX>,
     );
+
+    /// Which rows of stage `k` the model treats alike, as a key of the row's dimensions `1..NX`
+    /// (`rest`, entry 0 unused): two rows of the backward pass with the same `Some` key must get
+    /// bitwise the same output from [`Model::eval_row`] for every input (the rows share the grid
+    /// of dimension 0). The fast kernel then solves one row per key and copies its optima, cost
+    /// to go and level set to the others, which changes no result. `None` (the default) makes
+    /// every row its own; so does a key that differs for rows that are in fact alike.
+    ///
+    /// In the concurrent HEV problem the RRSR enters only through the split it implies at the
+    /// start of the stage, which saturates outside a narrow RRSR band and is not used at all on
+    /// braking and standstill stages: a few keys cover the 41 rows.
+    #[inline]
+    fn row_key(&self, stage: &Self::Stage, k: usize, rest: [f64; NX]) -> Option<u64> {
+        let _ = (stage, k, rest);
+        None
+    }
 }
 
 /// A row of states: dimension 0 varies, the others are fixed.

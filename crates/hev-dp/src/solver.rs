@@ -751,6 +751,25 @@ fn progress_bar(on: bool, stages: usize) -> ProgressBar {
     bar
 }
 
+/// Copies the results of each representative row (see `Solver::row_representatives`) to the
+/// rows that share it, in every per-state array of the stage (`n0` states a row).
+fn copy_shared_rows(
+    representatives: &[usize],
+    n0: usize,
+    values: &mut [&mut [f64]],
+    args: &mut [u32],
+) {
+    for (row, &from) in representatives.iter().enumerate() {
+        if from != row {
+            let (src, dst) = (from * n0..(from + 1) * n0, row * n0);
+            for v in values.iter_mut() {
+                v.copy_within(src.clone(), dst);
+            }
+            args.copy_within(src, dst);
+        }
+    }
+}
+
 /// Owned per-solve state shared by the phases.
 struct Solver<'a, const NX: usize, const NU: usize, M: Model<NX, NU>> {
     problem: &'a Problem<NX, NU>,
@@ -863,6 +882,25 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
         self.problem.options.penalty
     }
 
+    /// Per row of stage `k`, the row whose results it shares ([`Model::row_key`]): the first
+    /// row with its key, or itself. The reference kernel solves every row.
+    fn row_representatives(&self, k: usize, stage: &M::Stage) -> Vec<usize> {
+        let space = self.space();
+        let rows = space.rows();
+        if self.isa.is_none() {
+            return (0..rows).collect();
+        }
+        let mut first = std::collections::HashMap::new();
+        (0..rows)
+            .map(
+                |row| match self.model.row_key(stage, k, space.row_rest(row)) {
+                    Some(key) => *first.entry(key).or_insert(row),
+                    None => row,
+                },
+            )
+            .collect()
+    }
+
     fn grid0(&self) -> Grid {
         self.space().grids()[0]
     }
@@ -952,6 +990,7 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
         let len = self.space().len();
         let n0 = self.grid0().len();
         let penalty = self.penalty();
+        let representatives = self.row_representatives(k, stage);
         let (head, tail) = self.cost_to_go.split_at_mut((k + 1) * len);
         let cost_now = &mut head[k * len..];
         let next_values = &tail[..len];
@@ -975,6 +1014,7 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
             .par_chunks_mut(n0)
             .zip(args.par_chunks_mut(n0))
             .enumerate()
+            .filter(|(row, _)| representatives[*row] == *row)
             .try_for_each_init(
                 || Scratch::new(n0),
                 |scratch, (row, (cost_row, arg_row))| {
@@ -996,6 +1036,7 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
                     Ok(())
                 },
             )?;
+        copy_shared_rows(&representatives, n0, &mut [&mut *cost_now], args);
         if cost_now.iter().all(|&j| j >= penalty) {
             return Err(DpError::Infeasible {
                 stage: k,
@@ -1018,6 +1059,7 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
         let n0 = self.grid0().len();
         let penalty = self.penalty();
         let stages = self.problem.stages;
+        let representatives = self.row_representatives(k, stage);
         let (head, tail) = self.cost_to_go.split_at_mut((k + 1) * len);
         let cost_now = &mut head[k * len..];
         let next_values = &tail[..len];
@@ -1055,6 +1097,7 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
             .zip(level_now.par_chunks_mut(n0))
             .zip(args.par_chunks_mut(n0))
             .enumerate()
+            .filter(|(row, _)| representatives[*row] == *row)
             .try_for_each_init(
                 || Scratch::new(n0),
                 |scratch, (row, ((cost_row, level_row), arg_row))| {
@@ -1079,6 +1122,12 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
                     Ok(())
                 },
             )?;
+        copy_shared_rows(
+            &representatives,
+            n0,
+            &mut [&mut *cost_now, &mut *level_now],
+            args,
+        );
         if level_now.iter().all(|&l| l > self.level_tolerance) {
             return Err(DpError::Infeasible {
                 stage: k,

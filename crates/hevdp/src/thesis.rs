@@ -168,6 +168,15 @@ impl SplitModel {
         split_value(a) + w * (split_value(b) - split_value(a))
     }
 
+    /// How RRSR `rrsr` enters stage `k`: the bits of the split at the start of the stage, or
+    /// `None` where [`SplitModel::split_from_rrsr`] ignores RRSR (it returns the command). Two
+    /// RRSR values with the same key give every (TSR, TSF) the same transition.
+    #[inline]
+    pub fn rrsr_key(&self, k: usize, rrsr: f64) -> Option<u64> {
+        let start = self.split_from_rrsr(k, rrsr, f64::NAN);
+        (!start.is_nan()).then(|| start.to_bits())
+    }
+
     /// RRSR at stage `k` for a realised split (0.5 where RRSR does not depend on it).
     #[inline]
     pub fn rrsr_at(&self, k: usize, split: f64) -> f64 {
@@ -593,6 +602,12 @@ impl Model<2, 2> for ConcurrentModel<'_> {
                 }
             }
         }
+    }
+
+    // RRSR enters only through the split at the start of the stage (see `eval_row`).
+    #[inline]
+    fn row_key(&self, _: &(), k: usize, rest: [f64; 2]) -> Option<u64> {
+        Some(self.split.rrsr_key(k, rest[1]).unwrap_or(u64::MAX))
     }
 }
 

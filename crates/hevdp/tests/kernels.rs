@@ -134,12 +134,44 @@ fn thesis_problems_agree_in_cost_to_go() {
             .boundary(boundary)
             .build()
             .unwrap();
-        both(
+        let [reference, fast] = both(
             &concurrent,
             &concurrent_model,
             &format!("concurrent, {boundary:?}"),
         );
+        // The fast kernel solves one RRSR row per `row_key` and copies it: still bit for bit.
+        assert_same_bits(&reference, &fast, &format!("concurrent, {boundary:?}"));
     }
+}
+
+/// Cost-to-go, level set and optimal inputs of every stage identical bit for bit.
+fn assert_same_bits<const NX: usize, const NU: usize>(
+    a: &Solution<NX, NU>,
+    b: &Solution<NX, NU>,
+    label: &str,
+) {
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    for k in 0..=a.maps.stages() {
+        assert_eq!(
+            bits(a.maps.cost_to_go(k)),
+            bits(b.maps.cost_to_go(k)),
+            "{label}: J_{k}"
+        );
+        assert_eq!(
+            a.maps.level_set(k).map(bits),
+            b.maps.level_set(k).map(bits),
+            "{label}: level set {k}"
+        );
+    }
+    for k in 0..a.maps.stages() {
+        let map = |s: &Solution<NX, NU>| {
+            s.maps
+                .input_map(k)
+                .map(|m| m.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+        };
+        assert_eq!(map(a), map(b), "{label}: inputs {k}");
+    }
+    assert_eq!(a.cost.to_bits(), b.cost.to_bits(), "{label}: cost");
 }
 
 #[test]
