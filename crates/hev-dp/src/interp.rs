@@ -228,6 +228,34 @@ pub(crate) fn cell_value<const NX: usize>(cells: &[f64], at: &Location<NX>) -> f
     }
 }
 
+/// The cell layout of a per-state field, built on first use: the row fast paths read the field
+/// itself through dimension-0 tables, so a stage whose rows all take them never builds it.
+pub(crate) struct LazyCells<'a, const NX: usize> {
+    geometry: &'a CellGeometry<NX>,
+    values: &'a [f64],
+    cells: std::sync::OnceLock<Vec<f64>>,
+}
+
+impl<'a, const NX: usize> LazyCells<'a, NX> {
+    pub fn new(geometry: &'a CellGeometry<NX>, values: &'a [f64]) -> Self {
+        Self {
+            geometry,
+            values,
+            cells: std::sync::OnceLock::new(),
+        }
+    }
+
+    /// The cell layout ([`CellGeometry::fill`]).
+    #[inline]
+    pub fn get(&self) -> &[f64] {
+        self.cells.get_or_init(|| {
+            let mut cells = Vec::new();
+            self.geometry.fill(self.values, &mut cells);
+            cells
+        })
+    }
+}
+
 /// Result of asking a field for a dimension-0 lookup table.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum SliceOutcome {
@@ -254,7 +282,7 @@ pub(crate) trait NextCost<const NX: usize>: Sync {
 /// Plain multilinear interpolation on the grid; next states outside the box are infeasible.
 pub(crate) struct CellCost<'a, const NX: usize> {
     pub geometry: &'a CellGeometry<NX>,
-    pub cells: &'a [f64],
+    pub cells: &'a LazyCells<'a, NX>,
     /// The same field per state (for row slices).
     pub values: &'a [f64],
 }
@@ -263,7 +291,7 @@ impl<const NX: usize> NextCost<NX> for CellCost<'_, NX> {
     #[inline(always)]
     fn eval(&self, y: &[f64; NX]) -> f64 {
         let (at, inside, nan) = self.geometry.locate(y);
-        let value = cell_value(self.cells, &at);
+        let value = cell_value(self.cells.get(), &at);
         if inside {
             value
         } else if nan {
@@ -407,7 +435,7 @@ pub(crate) enum LevelSource<'a, const NX: usize> {
     /// A level set stored on the grid, extended outside the box by the distance to it.
     Grid {
         /// Cell layout of the field.
-        cells: &'a [f64],
+        cells: &'a LazyCells<'a, NX>,
         /// The same field per state (for row slices).
         values: &'a [f64],
     },
@@ -425,7 +453,7 @@ impl<const NX: usize> LevelSource<'_, NX> {
                 }
                 level
             }
-            LevelSource::Grid { cells, .. } => cell_value(cells, at) + outside,
+            LevelSource::Grid { cells, .. } => cell_value(cells.get(), at) + outside,
         }
     }
 }

@@ -9,7 +9,8 @@ use crate::error::DpError;
 use crate::grid::{BOX_TOLERANCE_STEPS, Grid, StateSpace};
 use crate::input::{InputRef, InputSet};
 use crate::interp::{
-    CellCost, CellGeometry, LevelSource, LineCost, LinePoint, NextCost, SliceOutcome, cell_value,
+    CellCost, CellGeometry, LazyCells, LevelSource, LineCost, LinePoint, NextCost, SliceOutcome,
+    cell_value,
 };
 use crate::model::{Model, Row, RowOut};
 use crate::problem::{BoundaryMethod, ForwardMode, Kernel, Problem};
@@ -143,7 +144,7 @@ struct LevelJob<'a, 's, const NX: usize, const NU: usize, M: Model<NX, NU>> {
     ctx: &'a StageCtx<'a, NX, NU, M>,
     x0: &'a [f64],
     rest: [f64; NX],
-    cost_cells: &'a [f64],
+    cost_cells: &'a LazyCells<'a, NX>,
     cost_values: &'a [f64],
     level: &'a LevelSource<'a, NX>,
     tolerances: (f64, f64),
@@ -353,7 +354,7 @@ fn level_over_inputs<const NX: usize, const NU: usize, M>(
     ctx: &StageCtx<'_, NX, NU, M>,
     x0: &[f64],
     rest: [f64; NX],
-    cost_cells: &[f64],
+    cost_cells: &LazyCells<'_, NX>,
     cost_values: &[f64],
     level: &LevelSource<'_, NX>,
     tolerances: (f64, f64),
@@ -477,6 +478,7 @@ where
                 ),
             };
         } else {
+            let cost_cells = cost_cells.get();
             for i in 0..n {
                 let c = cost[i];
                 let y: [f64; NX] = std::array::from_fn(|d| next[d][i]);
@@ -941,18 +943,12 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
         let len = self.space().len();
         let n_inputs = self.problem.inputs.len() as u64;
         let bar = progress_bar(self.problem.options.progress, stages);
-        let mut cost_cells = Vec::new();
-        let mut level_cells = Vec::new();
         let mut args = vec![0u32; len];
         for k in (0..stages).rev() {
             let stage = self.model.prepare(k, &self.problem.inputs);
             match self.problem.options.boundary {
-                BoundaryMethod::None => {
-                    self.stage_penalty(k, &stage, &mut cost_cells, &mut args)?
-                }
-                BoundaryMethod::LevelSet => {
-                    self.stage_level_set(k, &stage, &mut cost_cells, &mut level_cells, &mut args)?
-                }
+                BoundaryMethod::None => self.stage_penalty(k, &stage, &mut args)?,
+                BoundaryMethod::LevelSet => self.stage_level_set(k, &stage, &mut args)?,
                 BoundaryMethod::Line => self.stage_line(k, &stage)?,
             }
             self.stats.backward_evaluations += len as u64 * n_inputs;
@@ -984,7 +980,6 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
         &mut self,
         k: usize,
         stage: &M::Stage,
-        cost_cells: &mut Vec<f64>,
         args: &mut [u32],
     ) -> Result<(), DpError> {
         let len = self.space().len();
@@ -994,10 +989,10 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
         let (head, tail) = self.cost_to_go.split_at_mut((k + 1) * len);
         let cost_now = &mut head[k * len..];
         let next_values = &tail[..len];
-        self.geometry.fill(next_values, cost_cells);
+        let cost_cells = LazyCells::new(&self.geometry, next_values);
         let next_cost = CellCost {
             geometry: &self.geometry,
-            cells: cost_cells,
+            cells: &cost_cells,
             values: next_values,
         };
         let ctx = StageCtx {
@@ -1051,8 +1046,6 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
         &mut self,
         k: usize,
         stage: &M::Stage,
-        cost_cells: &mut Vec<f64>,
-        level_cells: &mut Vec<f64>,
         args: &mut [u32],
     ) -> Result<(), DpError> {
         let len = self.space().len();
@@ -1063,14 +1056,14 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
         let (head, tail) = self.cost_to_go.split_at_mut((k + 1) * len);
         let cost_now = &mut head[k * len..];
         let next_values = &tail[..len];
-        self.geometry.fill(next_values, cost_cells);
+        let cost_cells = LazyCells::new(&self.geometry, next_values);
         let Some(levels) = self.level_set.as_mut() else {
             return Err(DpError::InvalidOption("level-set storage missing"));
         };
         let (level_head, level_tail) = levels.split_at_mut((k + 1) * len);
         let level_now = &mut level_head[k * len..];
         let level_next = &level_tail[..len];
-        self.geometry.fill(level_next, level_cells);
+        let level_cells = LazyCells::new(&self.geometry, level_next);
         let ctx = StageCtx {
             model: self.model,
             stage,
@@ -1087,11 +1080,10 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
             LevelSource::Window(self.problem.final_window)
         } else {
             LevelSource::Grid {
-                cells: level_cells,
+                cells: &level_cells,
                 values: level_next,
             }
         };
-        let cost_cells: &[f64] = cost_cells;
         cost_now
             .par_chunks_mut(n0)
             .zip(level_now.par_chunks_mut(n0))
@@ -1107,7 +1099,7 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
                             ctx: &ctx,
                             x0,
                             rest: space.row_rest(row),
-                            cost_cells,
+                            cost_cells: &cost_cells,
                             cost_values: next_values,
                             level: &level,
                             tolerances,
@@ -1493,7 +1485,6 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
         stage: &M::Stage,
         x: &[f64; NX],
         scratch: &mut Scratch<NX>,
-        cells: (&mut Vec<f64>, &mut Vec<f64>),
     ) -> Result<usize, DpError> {
         let len = self.space().len();
         let n_inputs = self.problem.inputs.len() as u64;
@@ -1510,13 +1501,12 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
             stage: k,
             reason: format!("no feasible input at the state {x:?} reached at stage {k}"),
         };
-        let (cost_cells, level_cells) = cells;
+        let cost_cells = LazyCells::new(&self.geometry, next_values);
         match self.problem.options.boundary {
             BoundaryMethod::None => {
-                self.geometry.fill(next_values, cost_cells);
                 let next_cost = CellCost {
                     geometry: &self.geometry,
-                    cells: cost_cells,
+                    cells: &cost_cells,
                     values: next_values,
                 };
                 with_kernel(
@@ -1546,19 +1536,18 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
                 )?;
             }
             BoundaryMethod::LevelSet => {
-                self.geometry.fill(next_values, cost_cells);
                 let tolerances = (self.box_tolerance, self.level_tolerance);
                 let levels = self
                     .level_set
                     .as_ref()
                     .ok_or(DpError::InvalidOption("level-set storage missing"))?;
                 let level_next = &levels[(k + 1) * len..(k + 2) * len];
+                let level_cells = LazyCells::new(&self.geometry, level_next);
                 let level = if k + 1 == self.problem.stages {
                     LevelSource::Window(self.problem.final_window)
                 } else {
-                    self.geometry.fill(level_next, level_cells);
                     LevelSource::Grid {
-                        cells: level_cells,
+                        cells: &level_cells,
                         values: level_next,
                     }
                 };
@@ -1568,7 +1557,7 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
                         ctx: &ctx,
                         x0: &x[..1],
                         rest: *x,
-                        cost_cells,
+                        cost_cells: &cost_cells,
                         cost_values: next_values,
                         level: &level,
                         tolerances,
@@ -1594,8 +1583,6 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
         };
         trace.states.push(x);
         let mut scratch = Scratch::<NX>::new(1);
-        let mut cost_cells = Vec::new();
-        let mut level_cells = Vec::new();
         for k in 0..stages {
             let mut chosen = None;
             if self.problem.options.forward == ForwardMode::InterpolateMap
@@ -1615,13 +1602,7 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
                 Some(choice) => choice,
                 None => {
                     let stage = self.model.prepare(k, &self.problem.inputs);
-                    let flat = self.best_input_at(
-                        k,
-                        &stage,
-                        &x,
-                        &mut scratch,
-                        (&mut cost_cells, &mut level_cells),
-                    )?;
+                    let flat = self.best_input_at(k, &stage, &x, &mut scratch)?;
                     let u = self.problem.inputs.get(flat);
                     let (next, cost) = self.evaluate_at(&stage, k, u, &x);
                     (*u.value, next, cost)
