@@ -299,6 +299,7 @@ pub fn solve(cfg: &SolveConfig) -> anyhow::Result<SolveResult> {
                 split: &m,
                 slip_weight_g: cfg.slip_weight_g,
                 soc_grid: SocGridBattery::new(veh, soc_grid.values()),
+                rrsr_grid: rrsr_grid.values(),
             };
             let sol = problem.solve(&model)?;
             inputs = sol.inputs.iter().map(|u| [u[0], u[1]]).collect::<Vec<_>>();

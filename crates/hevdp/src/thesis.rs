@@ -317,7 +317,14 @@ fn tabulate_stage(
             st.rrsr[j] = if ok[j] { w.rrsr } else { f64::NAN };
         }
     }
+    // Off traction, TSR only says whether the engine runs: every positive TSR gives the same
+    // step. Offer the first positive one only, so the solver does not evaluate duplicates (the
+    // others stay infeasible, their values unread).
+    let first_on = tsr_values.iter().position(|&v| v > 0.0);
     for (t, &tsr) in tsr_values.iter().enumerate() {
+        if !st.traction && tsr > 0.0 && first_on != Some(t) {
+            continue;
+        }
         for j in 0..SPLIT_POINTS {
             let ws = if tsr > 0.0 {
                 &wheels_engine_on[j]
@@ -336,17 +343,6 @@ fn tabulate_stage(
             st.battery_power_w[i] = pt.battery_power_w;
             st.motor_power_w[i] = pt.motor_electric_power_w;
             st.rrsr_slip[i] = driveline::wheel_slip_from_rrsr(ws.rrsr).abs();
-        }
-    }
-    // Off traction, TSR only says whether the engine runs: every positive TSR gives the same
-    // step. Offer the first positive one only, so the solver does not evaluate duplicates.
-    if !st.traction
-        && let Some(first_on) = tsr_values.iter().position(|&v| v > 0.0)
-    {
-        for (t, &tsr) in tsr_values.iter().enumerate().skip(first_on + 1) {
-            if tsr > 0.0 {
-                st.feasible[t * SPLIT_POINTS..(t + 1) * SPLIT_POINTS].fill(false);
-            }
         }
     }
     st
@@ -478,6 +474,56 @@ pub struct ConcurrentModel<'a> {
     pub slip_weight_g: f64,
     /// Battery open-circuit voltage and resistances on the SOC grid (the backward pass's rows).
     pub soc_grid: SocGridBattery,
+    /// The RRSR grid (the backward pass's rows are its points): `prepare` computes the clutch
+    /// response once per distinct start split of a stage and TSF.
+    pub rrsr_grid: Vec<f64>,
+}
+
+/// The clutch's response of one stage of the concurrent problem, `(split_mean, rrsr_next)` per
+/// RRSR grid point and TSF, computed once per distinct split at the start of the stage
+/// ([`SplitModel::rrsr_key`]) rather than once per TSR and row.
+#[derive(Debug, Clone)]
+pub struct ClutchStage {
+    /// Per RRSR grid point, its block in `response`.
+    block: Vec<usize>,
+    /// Per block, the response for every TSF of the input set's second axis.
+    response: Vec<(f64, f64)>,
+    tsf_points: usize,
+}
+
+impl ClutchStage {
+    fn new(split: &SplitModel, k: usize, rrsr_grid: &[f64], tsf: &[f64]) -> Self {
+        let mut keys: Vec<Option<u64>> = Vec::new();
+        let mut response = Vec::new();
+        let block = rrsr_grid
+            .iter()
+            .map(|&rrsr| {
+                let key = split.rrsr_key(k, rrsr);
+                keys.iter().position(|&b| b == key).unwrap_or_else(|| {
+                    keys.push(key);
+                    response.extend(tsf.iter().map(|&f| {
+                        let (split_end, split_mean) = split.split_response(k, f, rrsr);
+                        (split_mean, split.rrsr_next(k, split_end))
+                    }));
+                    keys.len() - 1
+                })
+            })
+            .collect();
+        Self {
+            block,
+            response,
+            tsf_points: tsf.len(),
+        }
+    }
+
+    /// `(split_mean, rrsr_next)` for RRSR `rrsr` if it is a point of `rrsr_grid`.
+    #[inline]
+    fn get(&self, rrsr_grid: &[f64], rrsr: f64, tsf_index: usize) -> Option<(f64, f64)> {
+        let i = rrsr_grid.binary_search_by(|v| v.total_cmp(&rrsr)).ok()?;
+        self.response
+            .get(self.block[i] * self.tsf_points + tsf_index)
+            .copied()
+    }
 }
 
 /// Battery quantities precomputed on the SOC grid, so the backward pass's inner loop is a square
@@ -525,13 +571,15 @@ impl SocGridBattery {
 }
 
 impl Model<2, 2> for ConcurrentModel<'_> {
-    type Stage = ();
-    fn prepare(&self, _k: usize, _inputs: &InputSet<2>) {}
+    type Stage = ClutchStage;
+    fn prepare(&self, k: usize, inputs: &InputSet<2>) -> ClutchStage {
+        ClutchStage::new(self.split, k, &self.rrsr_grid, inputs.axis(1))
+    }
     // Inlined into the solver's fast kernel, compiled with it for the CPU's vector unit.
     #[inline(always)]
     fn eval_row(
         &self,
-        _: &(),
+        stage: &ClutchStage,
         k: usize,
         u: InputRef<'_, 2>,
         row: Row<'_, 2>,
@@ -540,8 +588,14 @@ impl Model<2, 2> for ConcurrentModel<'_> {
         let t = u.index[0];
         let tsf = u.value[1];
         let rrsr = row.rest[1];
-        let (split_end, split_mean) = self.split.split_response(k, tsf, rrsr);
-        let rrsr_next = self.split.rrsr_next(k, split_end);
+        // Off the grid (the forward pass's continuous RRSR) the response is computed here.
+        let (split_mean, rrsr_next) =
+            stage
+                .get(&self.rrsr_grid, rrsr, u.index[1])
+                .unwrap_or_else(|| {
+                    let (split_end, split_mean) = self.split.split_response(k, tsf, rrsr);
+                    (split_mean, self.split.rrsr_next(k, split_end))
+                });
         let Some((fuel, p_batt, p_motor, slip)) = self.split.lookup(k, t, split_mean) else {
             out.cost.fill(f64::INFINITY);
             out.next[0].fill(0.0);
@@ -606,7 +660,7 @@ impl Model<2, 2> for ConcurrentModel<'_> {
 
     // RRSR enters only through the split at the start of the stage (see `eval_row`).
     #[inline]
-    fn row_key(&self, _: &(), k: usize, rest: [f64; 2]) -> Option<u64> {
+    fn row_key(&self, _: &ClutchStage, k: usize, rest: [f64; 2]) -> Option<u64> {
         Some(self.split.rrsr_key(k, rest[1]).unwrap_or(u64::MAX))
     }
 }

@@ -120,6 +120,7 @@ fn thesis_problems_agree_in_cost_to_go() {
         split: &split,
         slip_weight_g: problems::DEFAULT_SLIP_WEIGHT_G,
         soc_grid: SocGridBattery::new(&vehicle, soc.values()),
+        rrsr_grid: rrsr.values(),
     };
     for boundary in [BoundaryMethod::LevelSet, BoundaryMethod::None] {
         let concurrent = Problem::<2, 2>::builder()
