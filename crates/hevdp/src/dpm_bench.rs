@@ -236,12 +236,42 @@ pub struct SplitPoint {
 #[derive(Debug, Clone)]
 pub struct DpmHev {
     demands: Vec<StageDemand>,
+    grid: Option<BatteryGrid>,
+}
+
+/// Open-circuit voltage and resistances at the points of the SOC grid, so that the backward
+/// pass's rows skip the table interpolation and their loop has no branch (it vectorises).
+#[derive(Debug, Clone)]
+struct BatteryGrid {
+    soc: Vec<f64>,
+    voltage_v: Vec<f64>,
+    /// Discharge and charge resistance, ohm.
+    resistance_ohm: [Vec<f64>; 2],
 }
 
 impl DpmHev {
     /// The vehicle driving the given stage demands.
     pub fn new(demands: Vec<StageDemand>) -> Self {
-        Self { demands }
+        Self {
+            demands,
+            grid: None,
+        }
+    }
+
+    /// Precomputes the battery on the SOC grid `soc` (the values the solver's rows hold); the
+    /// results are the same bit for bit, only faster.
+    pub fn on_soc_grid(mut self, soc: Vec<f64>) -> Self {
+        let at = |table: &[f64; 6]| -> Vec<f64> {
+            soc.iter()
+                .map(|&s| uniform_extrap(BATTERY_SOC_STEP, table, s))
+                .collect()
+        };
+        self.grid = Some(BatteryGrid {
+            voltage_v: at(&BATTERY_VOC_V),
+            resistance_ohm: [at(&BATTERY_R_DISCHARGE_OHM), at(&BATTERY_R_CHARGE_OHM)],
+            soc,
+        });
+        self
     }
 
     /// Stage demands.
@@ -389,12 +419,31 @@ impl Model<1, 1> for DpmHev {
             return;
         }
         // The charge/discharge branch depends only on the input: choose it once per row.
-        let (efficiency, resistance_table, limit_a) = if split.motor_power_w > 0.0 {
+        let discharging = split.motor_power_w > 0.0;
+        let (efficiency, resistance_table, limit_a) = if discharging {
             (1.0, &BATTERY_R_DISCHARGE_OHM, DISCHARGE_LIMIT_A)
         } else {
             (CHARGE_EFFICIENCY, &BATTERY_R_CHARGE_OHM, CHARGE_LIMIT_A)
         };
         let charge_per_amp = duration_s / BATTERY_CAPACITY_AS;
+        if let Some(g) = self.grid.as_ref().filter(|g| g.soc[..] == row.x0[..]) {
+            // `battery_current` with the tables read off the grid and selects for its returns.
+            let resistance = &g.resistance_ohm[usize::from(!discharging)];
+            let power_w = split.motor_power_w;
+            for i in 0..n {
+                let (soc, voltage, r) = (row.x0[i], g.voltage_v[i], resistance[i]);
+                let discriminant = voltage * voltage - 4.0 * r * power_w;
+                let current = efficiency * (voltage - discriminant.sqrt()) / (2.0 * r);
+                let ok = !(discriminant < 0.0) & (current.abs() <= limit_a);
+                next[i] = if ok {
+                    soc - current * charge_per_amp
+                } else {
+                    soc
+                };
+                cost[i] = if ok { split.fuel_kg } else { f64::INFINITY };
+            }
+            return;
+        }
         for i in 0..n {
             let soc = row.x0[i];
             match battery_current(
@@ -543,7 +592,9 @@ pub fn problem(vehicle: &DpmHev, config: &BenchConfig) -> Result<Problem<1, 1>, 
 /// Runs the benchmark.
 pub fn run(config: &BenchConfig) -> Result<BenchReport, BenchError> {
     let cycle = load_cycle(&config.cycle)?;
-    let vehicle = DpmHev::new(stage_demands(&cycle.time_s, &cycle.speed_mps)?);
+    let soc = Grid::new(SOC_RANGE.0, SOC_RANGE.1, config.soc_points)?;
+    let vehicle =
+        DpmHev::new(stage_demands(&cycle.time_s, &cycle.speed_mps)?).on_soc_grid(soc.values());
     let problem = problem(&vehicle, config)?;
     let started = Instant::now();
     let solution = problem.solve(&vehicle)?;
@@ -601,6 +652,40 @@ pub fn load_cycle(name_or_path: &str) -> Result<Cycle, BenchError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_battery_on_the_grid_changes_no_bit() {
+        let cycle = load_cycle("udds").unwrap();
+        let plain = DpmHev::new(stage_demands(&cycle.time_s, &cycle.speed_mps).unwrap());
+        let soc = Grid::new(SOC_RANGE.0, SOC_RANGE.1, 61).unwrap().values();
+        let gridded = plain.clone().on_soc_grid(soc.clone());
+        let inputs = InputSet::from_grids(&[Grid::new(-1.0, 1.0, 21).unwrap()]);
+        let n = soc.len();
+        let run = |model: &DpmHev, stage: &Vec<SplitPoint>, k, u| {
+            let (mut next, mut cost) = (vec![0.0; n], vec![0.0; n]);
+            let mut out = RowOut {
+                next: [&mut next[..]],
+                cost: &mut cost[..],
+            };
+            let row = Row {
+                x0: &soc,
+                rest: [0.0],
+            };
+            model.eval_row(stage, k, u, row, &mut out);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            (bits(&next), bits(&cost))
+        };
+        for k in 0..plain.demands().len() {
+            let stage = plain.prepare(k, &inputs);
+            for u in inputs.iter() {
+                assert_eq!(
+                    run(&plain, &stage, k, u),
+                    run(&gridded, &stage, k, u),
+                    "{k}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn gear_thresholds_follow_the_benchmark() {

@@ -230,9 +230,11 @@ fn dpm_benchmark_agrees() {
             ..BenchConfig::default()
         };
         let cycle = dpm_bench::load_cycle("udds").unwrap();
+        let soc = grid(dpm_bench::SOC_RANGE, config.soc_points).values();
         let vehicle = dpm_bench::DpmHev::new(
             dpm_bench::stage_demands(&cycle.time_s, &cycle.speed_mps).unwrap(),
-        );
+        )
+        .on_soc_grid(soc);
         let problem = dpm_bench::problem(&vehicle, &config).unwrap();
         let [reference, fast] = both(&problem, &vehicle, &format!("dpm {boundary:?} {forward:?}"));
         // The benchmark's cost is the fuel of the optimal trace.
