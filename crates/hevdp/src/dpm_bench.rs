@@ -430,17 +430,21 @@ impl Model<1, 1> for DpmHev {
             // `battery_current` with the tables read off the grid and selects for its returns.
             let resistance = &g.resistance_ohm[usize::from(!discharging)];
             let power_w = split.motor_power_w;
-            for i in 0..n {
-                let (soc, voltage, r) = (row.x0[i], g.voltage_v[i], resistance[i]);
+            let states = row
+                .x0
+                .iter()
+                .zip(g.voltage_v.iter().zip(resistance))
+                .zip(next.iter_mut().zip(cost.iter_mut()));
+            for ((&soc, (&voltage, &r)), (next, cost)) in states {
                 let discriminant = voltage * voltage - 4.0 * r * power_w;
                 let current = efficiency * (voltage - discriminant.sqrt()) / (2.0 * r);
                 let ok = !(discriminant < 0.0) & (current.abs() <= limit_a);
-                next[i] = if ok {
+                *next = if ok {
                     soc - current * charge_per_amp
                 } else {
                     soc
                 };
-                cost[i] = if ok { split.fuel_kg } else { f64::INFINITY };
+                *cost = if ok { split.fuel_kg } else { f64::INFINITY };
             }
             return;
         }
