@@ -438,7 +438,8 @@ impl Model<1, 1> for DpmHev {
             for ((&soc, (&voltage, &r)), (next, cost)) in states {
                 let discriminant = voltage * voltage - 4.0 * r * power_w;
                 let current = efficiency * (voltage - discriminant.sqrt()) / (2.0 * r);
-                let ok = !(discriminant < 0.0) & (current.abs() <= limit_a);
+                // A NaN discriminant fails the current test as in `battery_current`.
+                let ok = (discriminant >= 0.0) & (current.abs() <= limit_a);
                 *next = if ok {
                     soc - current * charge_per_amp
                 } else {
