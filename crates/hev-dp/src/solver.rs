@@ -1009,10 +1009,13 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
             .par_chunks_mut(n0)
             .zip(args.par_chunks_mut(n0))
             .enumerate()
-            .filter(|(row, _)| representatives[*row] == *row)
             .try_for_each_init(
                 || Scratch::new(n0),
                 |scratch, (row, (cost_row, arg_row))| {
+                    // A row sharing another's key is copied afterwards.
+                    if representatives[row] != row {
+                        return Ok(());
+                    }
                     with_kernel(
                         ctx.isa,
                         MinJob::<NX, NU, M, _, false> {
@@ -1089,10 +1092,12 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
             .zip(level_now.par_chunks_mut(n0))
             .zip(args.par_chunks_mut(n0))
             .enumerate()
-            .filter(|(row, _)| representatives[*row] == *row)
             .try_for_each_init(
                 || Scratch::new(n0),
                 |scratch, (row, ((cost_row, level_row), arg_row))| {
+                    if representatives[row] != row {
+                        return Ok(());
+                    }
                     with_kernel(
                         ctx.isa,
                         LevelJob {
