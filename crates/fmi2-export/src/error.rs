@@ -144,7 +144,15 @@ pub fn check_real_value(variable: &Variable, value: f64) -> Result<f64, FmuError
     Ok(value)
 }
 
-/// Checks an Integer value against the variable's `min`/`max`.
+/// Checks an Integer value against the variable's `min`/`max`, with a [`FmuError::Error`] naming
+/// the variable and the bound; the glue applies it to every `fmi2SetInteger` element.
+///
+/// ```
+/// use fmi2_export::{check_integer_value, Variable};
+/// static GEAR: Variable = Variable::integer("gear", 0).integer_range(0, 5);
+/// assert_eq!(check_integer_value(&GEAR, 5), Ok(5));
+/// assert!(check_integer_value(&GEAR, 6).is_err());
+/// ```
 pub fn check_integer_value(variable: &Variable, value: i32) -> Result<i32, FmuError> {
     if let VariableType::Integer { min, max, .. } = variable.kind {
         if let Some(lo) = min

@@ -93,7 +93,8 @@ pub trait FmuModel: Sized + Send + Clone + Serialize + DeserializeOwned + 'stati
         ))
     }
 
-    /// Sets an Integer variable.
+    /// Sets an Integer variable. The glue has checked the value with
+    /// [`crate::check_integer_value`] (within the variable's `min` and `max`) before it calls this.
     fn set_integer(&mut self, value_reference: u32, _value: i32) -> Result<(), FmuError> {
         Err(FmuError::unknown_value_reference(
             "Integer",

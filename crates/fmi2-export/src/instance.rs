@@ -1,7 +1,7 @@
 //! One FMU instance and the safe implementation of every FMI function on it. The raw-pointer
 //! handling lives in [`crate::exports`]; everything here works on Rust types and slices.
 
-use crate::error::{FmuError, StepOutcome, check_real_value};
+use crate::error::{FmuError, StepOutcome, check_integer_value, check_real_value};
 use crate::ffi::{
     fmi2Boolean, fmi2CallbackFunctions, fmi2False, fmi2Status, fmi2StatusKind, fmi2String,
     fmi2True, fmi2Type,
@@ -710,7 +710,7 @@ impl<M: FmuModel> Instance<M> {
             BaseType::Integer,
             vrs,
             values,
-            |_, v| Ok(v),
+            check_integer_value,
             |m, vr, v| m.set_integer(vr, v),
         )
     }

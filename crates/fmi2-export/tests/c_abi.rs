@@ -708,6 +708,29 @@ fn nan_and_infinite_sets_reach_the_model_and_are_rejected_without_harm() {
 }
 
 #[test]
+fn integers_outside_their_declared_range_are_rejected_by_the_glue() {
+    // `fault` is declared 0..=5; the test model stores whatever it is given, so a refusal can
+    // only come from the glue.
+    let fmu = initialized_fmu();
+    for (bad, needle) in [
+        (6, "fault = 6 rejected: above max = 5"),
+        (-1, "fault = -1 rejected: below min = 0"),
+        (i32::MAX, "above max = 5"),
+        (i32::MIN, "below min = 0"),
+    ] {
+        assert_eq!(fmu.set_integer(vr::FAULT, bad), ERROR, "{bad}");
+        assert_logged(&fmu, ERROR, &["fmi2SetInteger", needle]);
+        assert_eq!(fmu.get_integer(vr::FAULT), (OK, fault::NONE), "{bad} not stored");
+    }
+    // The bounds themselves are accepted.
+    assert_eq!(fmu.set_integer(vr::FAULT, fault::NONE), OK);
+    assert_eq!(fmu.set_integer(vr::FAULT, fault::WARNING), OK);
+    assert_eq!(fmu.get_integer(vr::FAULT), (OK, fault::WARNING));
+    assert_eq!(fmu.set_integer(vr::FAULT, fault::NONE), OK);
+    assert_eq!(fmu.step(0.0, 0.1), OK);
+}
+
+#[test]
 fn communication_point_and_step_size_checks() {
     let fmu = initialized_fmu();
     assert_eq!(fmu.step(0.0, 0.1), OK);

@@ -5,7 +5,7 @@
 
 use fmi2_export::{
     Context, DefaultExperiment, FmuError, FmuModel, InstantiateContext, LogCategory, ModelInfo,
-    StepOutcome, Variability, Variable, check_integer_value, check_real_value,
+    StepOutcome, Variability, Variable, check_real_value,
 };
 use serde::{Deserialize, Serialize};
 
@@ -253,8 +253,8 @@ impl FmuModel for FirstOrder {
     fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), FmuError> {
         match vr {
             vr::FAULT => {
-                self.fault =
-                    check_integer_value(Self::variable(vr, fmi2_export::BaseType::Integer), value)?;
+                // (the glue has checked the value against the declared range)
+                self.fault = value;
                 Ok(())
             }
             _ => Err(FmuError::unknown_value_reference("Integer", vr)),
