@@ -15,8 +15,8 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::clock::TickClock;
 use crate::setup::{self, Overrides};
-use crate::variables::vr::{boolean, integer, real, string};
-use crate::variables::{INFO, LOG_PLANT, TSF_START};
+use crate::variables::vr::{real, string};
+use crate::variables::{INFO, LOG_PLANT, TSF_START, access};
 
 /// Distance below which `fuel_consumption` reads 0: over the first metres the litres per
 /// 100 km of a car that idled while standing are millions, which no plot or master wants.
@@ -45,10 +45,10 @@ impl Parameters {
     /// The start values of the table.
     fn start() -> Self {
         Parameters {
-            cycle: start_string(string::CYCLE).to_owned(),
-            vehicle_file: start_string(string::VEHICLE_FILE).to_owned(),
-            mu: start_real(real::MU),
-            soc_init: start_real(real::SOC_INIT),
+            cycle: start_string(string::cycle).to_owned(),
+            vehicle_file: start_string(string::vehicle_file).to_owned(),
+            mu: start_real(real::mu),
+            soc_init: start_real(real::soc_init),
             overrides: Overrides {
                 values_si: setup::VEHICLE_OVERRIDES
                     .each_ref()
@@ -210,19 +210,19 @@ pub enum Stage {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct HevPlant {
     /// The FMU's resources folder (UTF-8, checked at instantiation).
-    resources: Option<String>,
+    pub(crate) resources: Option<String>,
     /// Parameters.
-    params: Parameters,
+    pub(crate) params: Parameters,
     /// Inputs, held over each communication step.
-    inputs: SplitCommand,
+    pub(crate) inputs: SplitCommand,
     /// Life-cycle stage.
-    stage: Stage,
+    pub(crate) stage: Stage,
     /// Experiment start time: the drive cycle's t = 0.
-    start_time_s: f64,
+    pub(crate) start_time_s: f64,
     /// Time since the cycle's start in internal steps (see [`TickClock`]).
-    clock: TickClock,
+    pub(crate) clock: TickClock,
     /// The run; `None` before initialization or while the parameters are not usable.
-    sim: Option<Sim>,
+    pub(crate) sim: Option<Sim>,
 }
 
 impl HevPlant {
@@ -242,7 +242,7 @@ impl HevPlant {
     }
 
     /// The plant's last signals; at rest with the initial SOC when there is no run.
-    fn outputs(&self) -> Cow<'_, PlantOutputs> {
+    pub(crate) fn outputs(&self) -> Cow<'_, PlantOutputs> {
         match &self.sim {
             Some(sim) => Cow::Borrowed(&sim.run.state.last),
             None => Cow::Owned(PlantOutputs {
@@ -253,72 +253,28 @@ impl HevPlant {
             }),
         }
     }
+}
 
-    /// One Real value; `o` and `summary` are shared by the value references of a call (the
-    /// summary is computed when the first running figure is asked for).
-    fn real_value(
-        &self,
-        vr: u32,
-        o: &PlantOutputs,
-        summary: &OnceCell<Option<RunSummary>>,
-    ) -> Result<f64, FmuError> {
-        let p = &self.params;
-        let figure = |f: fn(&RunSummary) -> f64| {
-            summary
-                .get_or_init(|| self.sim.as_ref().map(|s| s.run.summary()))
-                .as_ref()
-                .map_or(0.0, f)
-        };
-        Ok(match vr {
-            real::MU => p.mu,
-            real::SOC_INIT => p.soc_init,
-            real::VEHICLE_MASS => self.sim.as_ref().map_or(0.0, |s| s.run.veh.mass_kg),
-            real::CYCLE_DURATION => self.sim.as_ref().map_or(0.0, |s| s.run.cycle.duration_s()),
-            real::TSR => self.inputs.tsr,
-            real::TSF => self.inputs.tsf,
-            real::TORQUE_REDUCTION => self.inputs.torque_reduction,
-            real::VEHICLE_SPEED => o.speed_m_per_s,
-            real::REFERENCE_SPEED => o.reference_speed_m_per_s,
-            real::ACCELERATION => o.accel_m_per_s2,
-            real::TORQUE_DEMAND => o.torque_demand_nm,
-            real::TORQUE_APPLIED => o.torque_applied_nm,
-            real::SOC => o.soc,
-            real::WHEEL_SPEED_FRONT => o.wheel_speed_front_rad_s,
-            real::WHEEL_SPEED_REAR => o.wheel_speed_rear_rad_s,
-            real::SLIP_FRONT => o.slip_front,
-            real::SLIP_REAR => o.slip_rear,
-            real::RRSR => o.rrsr,
-            real::SPLIT_FRONT => o.split_front,
-            real::FUEL_RATE => o.fuel_rate_g_per_s * 1e-3,
-            real::FUEL_MASS => o.fuel_mass_kg,
-            real::DISTANCE => o.distance_m,
-            real::ENGINE_TORQUE => o.engine_torque_nm,
-            real::ENGINE_SPEED => o.engine_speed_rad_s,
-            real::MOTOR_TORQUE => o.motor_torque_nm,
-            real::MOTOR_SPEED => o.motor_speed_rad_s,
-            real::BATTERY_CURRENT => o.battery_current_a,
-            real::BATTERY_VOLTAGE => o.battery_voltage_v,
-            real::BATTERY_POWER => o.battery_power_w,
-            real::BATTERY_TEMPERATURE => o.battery_temperature_k,
-            real::COOLANT_TEMPERATURE => o.coolant_temperature_k,
-            real::BRAKE_TORQUE_FRONT => o.brake_torque_front_nm,
-            real::BRAKE_TORQUE_REAR => o.brake_torque_rear_nm,
-            real::HEAT_INDEX => o.heat_index,
-            real::MEAN_SLIP => figure(|s| s.mean_slip_pct) / 100.0,
-            real::SPEED_RMS_ERROR => figure(|s| s.speed_rms_error_kmh) / 3.6,
-            real::ENERGY_BALANCE_ERROR => figure(|s| s.energy_balance_error_pct) / 100.0,
-            real::FUEL_CONSUMPTION if o.distance_m < FUEL_CONSUMPTION_MIN_DISTANCE_M => 0.0,
-            real::FUEL_CONSUMPTION => figure(|s| s.fuel_l_per_100km),
-            real::REGEN_ENERGY => figure(|s| s.regen_energy_j),
-            real::BRAKING_ENERGY => figure(|s| s.braking_energy_j),
-            real::SLIP_POWER_LOSS => figure(|s| s.slip_power_loss_j),
-            real::BATTERY_ENERGY_CHANGE => figure(|s| s.battery_energy_change_j),
-            // the vehicle overrides last: the outputs above are read at every step
-            _ => match setup::override_index(vr) {
-                Some(i) => p.overrides.values_si[i],
-                None => return Err(FmuError::unknown_value_reference("Real", vr)),
-            },
-        })
+/// What the Real getters of the table read: the plant, its last signals and the running figures,
+/// shared by the value references of one `fmi2GetReal` call.
+pub(crate) struct RealView<'a> {
+    pub(crate) plant: &'a HevPlant,
+    pub(crate) o: &'a PlantOutputs,
+    /// Computed when the first running figure is asked for.
+    summary: &'a OnceCell<Option<RunSummary>>,
+}
+
+impl RealView<'_> {
+    pub(crate) fn sim(&self) -> Option<&Sim> {
+        self.plant.sim.as_ref()
+    }
+
+    /// A figure of the run's summary (0 before there is a run).
+    pub(crate) fn figure(&self, f: fn(&RunSummary) -> f64) -> f64 {
+        self.summary
+            .get_or_init(|| self.sim().map(|s| s.run.summary()))
+            .as_ref()
+            .map_or(0.0, f)
     }
 }
 
@@ -346,10 +302,10 @@ impl FmuModel for HevPlant {
             resources,
             params: Parameters::start(),
             inputs: SplitCommand {
-                tsr: start_real(real::TSR),
+                tsr: start_real(real::tsr),
                 tsf: TSF_START,
                 regen_enabled: true,
-                torque_reduction: start_real(real::TORQUE_REDUCTION),
+                torque_reduction: start_real(real::torque_reduction),
             },
             stage: Stage::Instantiated,
             start_time_s: 0.0,
@@ -471,19 +427,25 @@ impl FmuModel for HevPlant {
     ) -> R {
         let o = self.outputs();
         let summary = OnceCell::new();
-        read_all(&mut |vr| self.real_value(vr, &o, &summary))
+        let view = RealView {
+            plant: self,
+            o: &o,
+            summary: &summary,
+        };
+        read_all(&mut |vr| match access::get_real(&view, vr) {
+            Some(value) => Ok(value),
+            None => match setup::override_index(vr) {
+                Some(i) => Ok(self.params.overrides.values_si[i]),
+                None => Err(FmuError::unknown_value_reference("Real", vr)),
+            },
+        })
     }
 
     fn set_real(&mut self, vr: u32, value: f64) -> Result<(), FmuError> {
-        // (the glue has checked the value against the variable; inputs first: they are set at
-        // every step)
-        match vr {
-            real::TSR => self.inputs.tsr = value,
-            real::TSF => self.inputs.tsf = value,
-            real::TORQUE_REDUCTION => self.inputs.torque_reduction = value,
-            real::MU => self.params.mu = value,
-            real::SOC_INIT => self.params.soc_init = value,
-            _ => match setup::override_index(vr) {
+        // (the glue has checked the value against the variable)
+        match access::set_real(self, vr, value) {
+            Some(result) => result?,
+            None => match setup::override_index(vr) {
                 Some(i) => self.params.overrides.values_si[i] = value,
                 None => return Err(FmuError::unknown_value_reference("Real", vr)),
             },
@@ -493,48 +455,29 @@ impl FmuModel for HevPlant {
     }
 
     fn get_integer(&self, vr: u32) -> Result<i32, FmuError> {
-        let o = self.outputs();
-        match vr {
-            integer::GEAR => Ok(i32::from(o.gear)),
-            integer::MODE => Ok(i32::from(o.mode)),
-            integer::ENGINE_STARTS => Ok(self.sim.as_ref().map_or(0, |s| {
-                i32::try_from(s.run.state.engine_starts).unwrap_or(i32::MAX)
-            })),
-            _ => Err(FmuError::unknown_value_reference("Integer", vr)),
-        }
+        access::get_integer(self, vr)
+            .ok_or_else(|| FmuError::unknown_value_reference("Integer", vr))
     }
 
     fn get_boolean(&self, vr: u32) -> Result<bool, FmuError> {
-        match vr {
-            boolean::REGEN_ENABLE => Ok(self.inputs.regen_enabled),
-            boolean::ENGINE_ON => Ok(self.outputs().engine_on),
-            _ => Err(FmuError::unknown_value_reference("Boolean", vr)),
-        }
+        access::get_boolean(self, vr)
+            .ok_or_else(|| FmuError::unknown_value_reference("Boolean", vr))
     }
 
     fn set_boolean(&mut self, vr: u32, value: bool) -> Result<(), FmuError> {
-        match vr {
-            boolean::REGEN_ENABLE => self.inputs.regen_enabled = value,
-            _ => return Err(FmuError::unknown_value_reference("Boolean", vr)),
-        }
+        access::set_boolean(self, vr, value)
+            .ok_or_else(|| FmuError::unknown_value_reference("Boolean", vr))??;
         self.refresh_provisional();
         Ok(())
     }
 
     fn get_string(&self, vr: u32) -> Result<String, FmuError> {
-        match vr {
-            string::CYCLE => Ok(self.params.cycle.clone()),
-            string::VEHICLE_FILE => Ok(self.params.vehicle_file.clone()),
-            _ => Err(FmuError::unknown_value_reference("String", vr)),
-        }
+        access::get_string(self, vr).ok_or_else(|| FmuError::unknown_value_reference("String", vr))
     }
 
     fn set_string(&mut self, vr: u32, value: &str) -> Result<(), FmuError> {
-        match vr {
-            string::CYCLE => self.params.cycle = value.to_owned(),
-            string::VEHICLE_FILE => self.params.vehicle_file = value.to_owned(),
-            _ => return Err(FmuError::unknown_value_reference("String", vr)),
-        }
+        access::set_string(self, vr, value)
+            .ok_or_else(|| FmuError::unknown_value_reference("String", vr))??;
         self.refresh_provisional();
         Ok(())
     }

@@ -26,47 +26,47 @@ pub struct VehicleOverride {
 /// itself uses for `transfer_case.static_front_share`).
 pub static VEHICLE_OVERRIDES: [VehicleOverride; OVERRIDE_COUNT] = [
     VehicleOverride {
-        value_reference: real::BODY_MASS,
+        value_reference: real::body_mass,
         field: "chassis.body_mass_kg",
         slot: |p| &mut p.chassis.body_mass_kg,
     },
     VehicleOverride {
-        value_reference: real::DRIVER_MASS,
+        value_reference: real::driver_mass,
         field: "chassis.driver_mass_kg",
         slot: |p| &mut p.chassis.driver_mass_kg,
     },
     VehicleOverride {
-        value_reference: real::DRAG_AREA,
+        value_reference: real::drag_area,
         field: "chassis.drag_area_m2",
         slot: |p| &mut p.chassis.drag_area_m2,
     },
     VehicleOverride {
-        value_reference: real::ROLLING_RESISTANCE,
+        value_reference: real::rolling_resistance,
         field: "chassis.rolling_resistance_coeff",
         slot: |p| &mut p.chassis.rolling_resistance_coeff,
     },
     VehicleOverride {
-        value_reference: real::FINAL_DRIVE_RATIO,
+        value_reference: real::final_drive_ratio,
         field: "final_drive.ratio",
         slot: |p| &mut p.final_drive.ratio,
     },
     VehicleOverride {
-        value_reference: real::TRANSFER_CASE_RESPONSE_TIME,
+        value_reference: real::transfer_case_response_time,
         field: "transfer_case.response_time_s",
         slot: |p| &mut p.transfer_case.response_time_s,
     },
     VehicleOverride {
-        value_reference: real::COOLANT_TEMPERATURE_INIT,
+        value_reference: real::coolant_temperature_init,
         field: "engine.thermal.initial_coolant_temperature_k",
         slot: |p| &mut p.engine.thermal.initial_coolant_temperature_k,
     },
     VehicleOverride {
-        value_reference: real::BATTERY_TEMPERATURE_INIT,
+        value_reference: real::battery_temperature_init,
         field: "battery.thermal.initial_temperature_k",
         slot: |p| &mut p.battery.thermal.initial_temperature_k,
     },
     VehicleOverride {
-        value_reference: real::AMBIENT_TEMPERATURE,
+        value_reference: real::ambient_temperature,
         field: "battery.thermal.ambient_temperature_k",
         slot: |p| &mut p.battery.thermal.ambient_temperature_k,
     },
@@ -359,7 +359,7 @@ mod tests {
     #[test]
     fn a_bad_override_names_the_parameter_and_the_field() {
         let mut overrides = Overrides::NONE;
-        let i = override_index(real::COOLANT_TEMPERATURE_INIT).unwrap();
+        let i = override_index(real::coolant_temperature_init).unwrap();
         overrides.values_si[i] = 100.0;
         let dir = tempfile::tempdir().unwrap();
         let e = resolve("x.csv", "", &overrides, Some(dir.path())).unwrap_err();

@@ -61,6 +61,7 @@
 #![warn(missing_docs)]
 #![deny(unsafe_op_in_unsafe_fn)]
 
+mod declare;
 mod error;
 #[doc(hidden)]
 pub mod exports;

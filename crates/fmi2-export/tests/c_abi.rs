@@ -720,7 +720,11 @@ fn integers_outside_their_declared_range_are_rejected_by_the_glue() {
     ] {
         assert_eq!(fmu.set_integer(vr::FAULT, bad), ERROR, "{bad}");
         assert_logged(&fmu, ERROR, &["fmi2SetInteger", needle]);
-        assert_eq!(fmu.get_integer(vr::FAULT), (OK, fault::NONE), "{bad} not stored");
+        assert_eq!(
+            fmu.get_integer(vr::FAULT),
+            (OK, fault::NONE),
+            "{bad} not stored"
+        );
     }
     // The bounds themselves are accepted.
     assert_eq!(fmu.set_integer(vr::FAULT, fault::NONE), OK);

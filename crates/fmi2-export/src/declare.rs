@@ -1,0 +1,181 @@
+//! [`fmu_variables!`](crate::fmu_variables): an FMU's variables declared once, one entry per
+//! variable, from which the table, the value-reference constants and the get/set dispatch come.
+
+/// Declares an FMU's variables once: each entry gives the base type, the name, the value
+/// reference, the [`Variable`](crate::Variable) builder calls (causality, variability, start,
+/// unit, range, description) and the accessor expressions. From it come
+///
+/// - `static $table: &[Variable]`, in entry order (the `ModelVariables` order);
+/// - `mod $vr` with one `u32` constant per variable, named as the variable, in the submodules
+///   `real`, `integer`, `boolean` and `string` (value references are unique per base type only);
+/// - `mod $access` with `get_<type>(binder, vr) -> Option<T>` and
+///   `set_<type>(binder, vr, value) -> Option<Result<(), FmuError>>` per base type (`None`: no
+///   entry of that type and reference has that accessor), which the model's
+///   [`FmuModel`](crate::FmuModel) methods call.
+///
+/// The `access` block names, per base type, the binder and type the getter and setter
+/// expressions see and the name of the value being set. The setter expression may use `?` on a
+/// `Result<_, FmuError>`; the glue has checked the value against the variable (finite and in
+/// range for Reals, in range for Integers) before the setter runs. The access module imports the
+/// declaring module's items (`use super::*`).
+///
+/// ```
+/// use fmi2_export::{FmuError, ModelInfo, Variability, Variable};
+///
+/// pub struct Lag { gain: f64, y: f64, steps: i32 }
+///
+/// fmi2_export::fmu_variables! {
+///     /// The variables.
+///     pub static VARIABLES;
+///     /// Value references.
+///     pub mod vr;
+///     /// Get/set dispatch.
+///     mod access {
+///         real(get m: &Lag, set m: &mut Lag, value);
+///         integer(get m: &Lag, set m: &mut Lag, value);
+///         boolean(get m: &Lag, set m: &mut Lag, value);
+///         string(get m: &Lag, set m: &mut Lag, value);
+///     }
+///     variables {
+///         real gain = 0 .parameter(Variability::Tunable).start_real(1.0).range(0.0, 10.0),
+///             get m.gain, set m.gain = value;
+///         real y = 1 .output().describe("the output"), get m.y;
+///         integer steps = 0 .output(), get m.steps;
+///     }
+/// }
+///
+/// static INFO: ModelInfo = ModelInfo::new("Lag", "Lag", "a lag", VARIABLES);
+///
+/// # fn main() {
+/// let mut lag = Lag { gain: 1.0, y: 0.5, steps: 3 };
+/// assert_eq!(VARIABLES[1].name, "y");
+/// assert_eq!(vr::real::y, 1);
+/// assert_eq!(access::get_real(&lag, vr::real::y), Some(0.5));
+/// assert_eq!(access::set_real(&mut lag, vr::real::gain, 2.0), Some(Ok(())));
+/// assert_eq!(lag.gain, 2.0);
+/// assert!(access::set_real(&mut lag, vr::real::y, 1.0).is_none(), "y has no setter");
+/// assert_eq!(access::get_integer(&lag, vr::integer::steps), Some(3));
+/// assert_eq!(INFO.variables.len(), 3);
+/// # }
+/// ```
+#[macro_export]
+macro_rules! fmu_variables {
+    (
+        $(#[$table_meta:meta])* $table_vis:vis static $table:ident;
+        $(#[$vr_meta:meta])* $vr_vis:vis mod $vr:ident;
+        $(#[$access_meta:meta])* $access_vis:vis mod $access:ident {
+            real(get $rg:ident: $rgt:ty, set $rs:ident: $rst:ty, $rv:ident);
+            integer(get $ig:ident: $igt:ty, set $is:ident: $ist:ty, $iv:ident);
+            boolean(get $bg:ident: $bgt:ty, set $bs:ident: $bst:ty, $bv:ident);
+            string(get $sg:ident: $sgt:ty, set $ss:ident: $sst:ty, $sv:ident);
+        }
+        variables {
+            $(
+                $(#[$var_meta:meta])*
+                $ty:ident $name:ident = $value_reference:literal
+                    $(.$method:ident($($arg:expr),* $(,)?))*
+                    $(, get $get:expr)? $(, set $set:expr)?;
+            )*
+        }
+    ) => {
+        $(#[$table_meta])*
+        $table_vis static $table: &[$crate::Variable] = &[
+            $(
+                $crate::Variable::$ty(stringify!($name), $value_reference)
+                    $(.$method($($arg),*))*,
+            )*
+        ];
+
+        $(#[$vr_meta])*
+        $vr_vis mod $vr {
+            $crate::__fmu_vr_module!(real, "`fmi2Real` value references.", $($ty $name $value_reference)*);
+            $crate::__fmu_vr_module!(integer, "`fmi2Integer` value references.", $($ty $name $value_reference)*);
+            $crate::__fmu_vr_module!(boolean, "`fmi2Boolean` value references.", $($ty $name $value_reference)*);
+            $crate::__fmu_vr_module!(string, "`fmi2String` value references.", $($ty $name $value_reference)*);
+        }
+
+        $(#[$access_meta])*
+        #[allow(dead_code, unused_variables)]
+        $access_vis mod $access {
+            #[allow(unused_imports)]
+            use super::*;
+
+            /// The Real getter of the entry with this value reference.
+            pub fn get_real($rg: $rgt, vr: u32) -> Option<f64> {
+                $($crate::__fmu_if!(real $ty { $( if vr == $value_reference { return Some($get); } )? });)*
+                None
+            }
+            /// The Real setter of the entry with this value reference.
+            pub fn set_real($rs: $rst, vr: u32, $rv: f64) -> Option<Result<(), $crate::FmuError>> {
+                $($crate::__fmu_if!(real $ty { $( if vr == $value_reference {
+                    return Some((|| -> Result<(), $crate::FmuError> { $set; Ok(()) })());
+                } )? });)*
+                None
+            }
+            /// The Integer getter of the entry with this value reference.
+            pub fn get_integer($ig: $igt, vr: u32) -> Option<i32> {
+                $($crate::__fmu_if!(integer $ty { $( if vr == $value_reference { return Some($get); } )? });)*
+                None
+            }
+            /// The Integer setter of the entry with this value reference.
+            pub fn set_integer($is: $ist, vr: u32, $iv: i32) -> Option<Result<(), $crate::FmuError>> {
+                $($crate::__fmu_if!(integer $ty { $( if vr == $value_reference {
+                    return Some((|| -> Result<(), $crate::FmuError> { $set; Ok(()) })());
+                } )? });)*
+                None
+            }
+            /// The Boolean getter of the entry with this value reference.
+            pub fn get_boolean($bg: $bgt, vr: u32) -> Option<bool> {
+                $($crate::__fmu_if!(boolean $ty { $( if vr == $value_reference { return Some($get); } )? });)*
+                None
+            }
+            /// The Boolean setter of the entry with this value reference.
+            pub fn set_boolean($bs: $bst, vr: u32, $bv: bool) -> Option<Result<(), $crate::FmuError>> {
+                $($crate::__fmu_if!(boolean $ty { $( if vr == $value_reference {
+                    return Some((|| -> Result<(), $crate::FmuError> { $set; Ok(()) })());
+                } )? });)*
+                None
+            }
+            /// The String getter of the entry with this value reference.
+            pub fn get_string($sg: $sgt, vr: u32) -> Option<String> {
+                $($crate::__fmu_if!(string $ty { $( if vr == $value_reference { return Some($get); } )? });)*
+                None
+            }
+            /// The String setter of the entry with this value reference.
+            pub fn set_string($ss: $sst, vr: u32, $sv: &str) -> Option<Result<(), $crate::FmuError>> {
+                $($crate::__fmu_if!(string $ty { $( if vr == $value_reference {
+                    return Some((|| -> Result<(), $crate::FmuError> { $set; Ok(()) })());
+                } )? });)*
+                None
+            }
+        }
+    };
+}
+
+/// Helper of [`fmu_variables!`]: the value-reference constants of one base type.
+#[doc(hidden)]
+#[macro_export]
+macro_rules! __fmu_vr_module {
+    ($base:ident, $doc:literal, $($ty:ident $name:ident $value_reference:literal)*) => {
+        #[doc = $doc]
+        #[allow(non_upper_case_globals)]
+        pub mod $base {
+            $($crate::__fmu_if!($base $ty {
+                #[doc = concat!("`", stringify!($name), "`.")]
+                pub const $name: u32 = $value_reference;
+            });)*
+        }
+    };
+}
+
+/// Helper of [`fmu_variables!`]: the tokens when the two base types are the same, else nothing
+/// (how one mixed, ordered list is split by type without a recursive macro).
+#[doc(hidden)]
+#[macro_export]
+macro_rules! __fmu_if {
+    (real real { $($t:tt)* }) => { $($t)* };
+    (integer integer { $($t:tt)* }) => { $($t)* };
+    (boolean boolean { $($t:tt)* }) => { $($t)* };
+    (string string { $($t:tt)* }) => { $($t)* };
+    ($want:ident $have:ident { $($t:tt)* }) => {};
+}
