@@ -16,8 +16,8 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use fmi2_export::{
-    BaseType, Context, DefaultExperiment, FmuError, FmuModel, InstantiateContext, LogCategory,
-    ModelInfo, StepOutcome, Variability, Variable, check_integer_value,
+    Context, DefaultExperiment, FmuError, FmuModel, InstantiateContext, LogCategory, ModelInfo,
+    StepOutcome, Variability,
 };
 use hev_control::{
     ControllerInputs, ControllerOutputs, ControllerParams, ControllerState, ControllerTables,
@@ -31,171 +31,254 @@ pub const DEFAULT_TABLES_FILE: &str = "tables.json";
 /// Default stochastic-DP policy file, relative to the FMU's resources folder.
 pub const DEFAULT_SDP_POLICY_FILE: &str = "sdp_policy.json";
 
-/// Value references of the variables that are not tunable parameters.
-pub mod vr {
-    // Real inputs
-    pub const TORQUE_DEMAND: u32 = 100;
-    pub const SOC: u32 = 101;
-    pub const VEHICLE_SPEED: u32 = 102;
-    pub const WHEEL_SPEED_FRONT: u32 = 103;
-    pub const WHEEL_SPEED_REAR: u32 = 104;
-    pub const SLIP_FRONT: u32 = 105;
-    pub const SLIP_REAR: u32 = 106;
-    pub const RRSR: u32 = 107;
-    // Real outputs
-    pub const TSR: u32 = 200;
-    pub const TSF: u32 = 201;
-    pub const TORQUE_REDUCTION: u32 = 202;
-    pub const SOC_DESIRED: u32 = 203;
-    pub const SLIP_DESIRED: u32 = 204;
-    pub const TSF_DESIRED: u32 = 205;
-    // Integer
-    pub const STRATEGY: u32 = 0;
-    pub const MODE: u32 = 1;
-    pub const EM_MODE: u32 = 2;
-    pub const RULE_SET: u32 = 3;
-    // Boolean
-    pub const REGEN_ENABLE: u32 = 0;
-    // String
-    pub const TABLES_FILE: u32 = 0;
-    pub const TABLES_PROVENANCE: u32 = 1;
-    pub const SDP_POLICY_FILE: u32 = 2;
-    pub const SDP_POLICY_PROVENANCE: u32 = 3;
-}
+/// Start values of the parameters.
+const DEFAULT: ControllerParams = ControllerParams::DEFAULT;
 
-/// Declares the Real parameters once: their variables (start values from
-/// `ControllerParams::DEFAULT`) and their mapping onto `ControllerParams`.
-macro_rules! controller_table {
-    (
-        parameters { $($pvr:literal $name:ident $var:ident $unit:literal [$min:expr, $max:expr] $desc:literal;)* }
-        rules { $($rvr:literal $rule:ident $rdesc:literal;)* }
-        others [ $($other:expr,)* ]
-    ) => {
-        /// The rules' active-time outputs, `rule_active_<rule>`, in `hev_control::RULES` order
-        /// (a test checks the order).
-        pub const RULE_OUTPUTS: &[&str] = &[$(concat!("rule_active_", stringify!($rule)),)*];
-
-        /// The variable table: the one source of the model description.
-        pub static VARIABLES: &[Variable] = &[
-            $(
-                Variable::real(stringify!($name), $pvr)
-                    .parameter(Variability::$var)
-                    .start_real(ControllerParams::DEFAULT.$name)
-                    .unit($unit)
-                    .range($min, $max)
-                    .describe($desc),
-            )*
-            $(
-                Variable::real(concat!("rule_active_", stringify!($rule)), $rvr)
-                    .output()
-                    .unit("s")
-                    .describe($rdesc),
-            )*
-            $($other,)*
-        ];
-
-        /// Value references of the rules' outputs, in `RULE_OUTPUTS` order.
-        pub const RULE_VRS: &[u32] = &[$($rvr,)*];
-
-        fn parameter_value(p: &ControllerParams, vr: u32) -> Option<f64> {
-            match vr {
-                $($pvr => Some(p.$name),)*
-                _ => None,
-            }
-        }
-
-        fn set_parameter(p: &mut ControllerParams, vr: u32, value: f64) -> bool {
-            match vr {
-                $($pvr => { p.$name = value; true })*
-                _ => false,
-            }
-        }
-    };
-}
-
-controller_table! {
-    parameters {
-        0 soc_diff_cr Tunable "1" [0.0, 1.0] "EM-only threshold on |SOC - SOC_desired| (thesis Table 4.2's role; tuned, rule_set 1 for the thesis's)";
-        1 soc_diff_cr1 Tunable "1" [0.0, 1.0] "concurrent threshold while the regulated slip is above slip_cr";
-        2 soc_diff_cr2 Tunable "1" [0.0, 1.0] "concurrent threshold while the regulated slip is at or below slip_cr";
-        3 slip_cr Tunable "1" [0.0, 1.0] "critical regulated slip |RRSR - 0.5| (thesis eq. 2.16): above it the VSC reduces traction torque";
-        4 em_period_s Fixed "s" [1e-3, 3600.0] "period of the energy-management task (slower than the stability controller)";
-        5 vsc_kp Tunable "1" [0.0, 1e4] "stability controller: TSF shift per unit regulated-slip error";
-        6 vsc_ki Tunable "1/s" [0.0, 1e5] "stability controller: TSF shift per unit regulated-slip error and second";
-        7 vsc_max_shift Tunable "1" [0.0, 1.0] "largest TSF shift away from the DP's split";
-        8 torque_reduction_gain Tunable "1" [0.0, 1e4] "traction torque reduction per unit regulated slip above slip_cr";
-        9 torque_reduction_max Tunable "1" [0.0, 1.0] "largest traction torque reduction (share of the demand)";
-        10 static_tsf Tunable "1" [0.0, 1.0] "front share when no stability control acts (static axle load share)";
-        11 soc_target Tunable "1" [0.0, 1.0] "SOC the baseline sustains";
-        12 soc_min Tunable "1" [0.0, 1.0] "SOC floor: below it the engine runs (every strategy but the SDP)";
-        13 regen_soc_max Tunable "1" [0.0, 1.0] "SOC above which regeneration stops";
-        14 engine_off_power_w Tunable "W" [0.0, 1e6] "wheel power below which the engine may stop";
-        15 engine_on_power_w Tunable "W" [0.0, 1e6] "wheel power above which the engine starts";
-        16 ev_speed_max_m_per_s Tunable "m/s" [0.0, 100.0] "speed above which the engine always runs";
-        24 engine_min_on_s Tunable "s" [0.0, 600.0] "shortest time the engine runs once started, unless the car stops or brakes hard";
-        25 coast_torque_nm Tunable "N.m" [0.0, 1e5] "braking demand below which a running engine stays on (coasting)";
-        26 sdp_hysteresis Tunable "1" [0.0, 0.45] "stochastic-DP policy: the engine starts where the policy's interpolated engine-on share reaches 0.5 + this and stops at 0.5 - this";
-        17 assist_power_w Tunable "W" [0.0, 1e6] "wheel power above which the motor assists";
-        18 assist_tsr Tunable "1" [0.0, 1.0] "TSR while the motor assists";
-        19 charge_gain Tunable "1" [0.0, 100.0] "load-point shift: TSR = 1 + gain (soc_target - SOC)";
-        20 tsr_shift_min Tunable "1" [0.0, 1.0] "smallest TSR of the load-point shift";
-        21 tsr_shift_max Tunable "1" [1.0, 2.0] "largest TSR of the load-point shift";
-        22 charging_mode_tsr Tunable "1" [1.0, 2.0] "TSR in the energy manager's charging mode";
-        23 discharge_ev_power_w Tunable "W" [0.0, 1e6] "wheel power the motor alone covers in the discharging mode";
-        27 em_hysteresis Tunable "1" [0.0, 0.45] "EM's DP rules: the engine starts where the interpolated engine-on share of the DP's steps reaches 0.5 + this and stops at 0.5 - this";
+fmi2_export::fmu_variables! {
+    /// The variable table: the one source of the model description.
+    pub static VARIABLES;
+    /// Value references, per base type, named as the variables.
+    pub mod vr;
+    /// Get/set of the variables.
+    mod access {
+        real(get m: &HevController, set m: &mut HevController, value);
+        integer(get m: &HevController, set m: &mut HevController, value);
+        boolean(get m: &HevController, set m: &mut HevController, value);
+        string(get m: &HevController, set m: &mut HevController, value);
     }
-    rules {
-        300 em_charging "time the energy manager was in its charging mode (thesis Table 4.1)";
-        301 em_discharging "time the energy manager was in its discharging mode (thesis Table 4.1)";
-        302 mechanical_braking "time spent braking with regeneration disabled by the discharging mode";
-        303 cr1_high_slip "concurrent: time the regulated slip was above slip_cr, so the energy manager compared with soc_diff_cr1";
-        304 torque_reduction "time the stability controller reduced the traction torque";
-        305 cross_ev "concurrent cross rule: time a torque reduction switched an engine-only drive to the motor";
-        306 cross_regen "concurrent cross rule: time high slip while braking enabled regeneration";
-    }
-    others [
-        Variable::integer("strategy", vr::STRATEGY)
-            .parameter(Variability::Fixed)
-            .start_integer(0)
-            .integer_range(0, 5)
+    variables {
+        // --- parameters: start values from `ControllerParams::DEFAULT` ---------------------------
+        real soc_diff_cr = 0 .parameter(Variability::Tunable).start_real(DEFAULT.soc_diff_cr).unit("1")
+            .range(0.0, 1.0)
+            .describe("EM-only threshold on |SOC - SOC_desired| (thesis Table 4.2's role; tuned, rule_set 1 for the thesis's)"),
+            get m.params.soc_diff_cr, set m.params_mut().soc_diff_cr = value;
+        real soc_diff_cr1 = 1 .parameter(Variability::Tunable).start_real(DEFAULT.soc_diff_cr1).unit("1")
+            .range(0.0, 1.0)
+            .describe("concurrent threshold while the regulated slip is above slip_cr"),
+            get m.params.soc_diff_cr1, set m.params_mut().soc_diff_cr1 = value;
+        real soc_diff_cr2 = 2 .parameter(Variability::Tunable).start_real(DEFAULT.soc_diff_cr2).unit("1")
+            .range(0.0, 1.0)
+            .describe("concurrent threshold while the regulated slip is at or below slip_cr"),
+            get m.params.soc_diff_cr2, set m.params_mut().soc_diff_cr2 = value;
+        real slip_cr = 3 .parameter(Variability::Tunable).start_real(DEFAULT.slip_cr).unit("1")
+            .range(0.0, 1.0)
+            .describe("critical regulated slip |RRSR - 0.5| (thesis eq. 2.16): above it the VSC reduces traction torque"),
+            get m.params.slip_cr, set m.params_mut().slip_cr = value;
+        real em_period_s = 4 .parameter(Variability::Fixed).start_real(DEFAULT.em_period_s).unit("s")
+            .range(1e-3, 3600.0)
+            .describe("period of the energy-management task (slower than the stability controller)"),
+            get m.params.em_period_s, set m.params_mut().em_period_s = value;
+        real vsc_kp = 5 .parameter(Variability::Tunable).start_real(DEFAULT.vsc_kp).unit("1")
+            .range(0.0, 1e4)
+            .describe("stability controller: TSF shift per unit regulated-slip error"),
+            get m.params.vsc_kp, set m.params_mut().vsc_kp = value;
+        real vsc_ki = 6 .parameter(Variability::Tunable).start_real(DEFAULT.vsc_ki).unit("1/s")
+            .range(0.0, 1e5)
+            .describe("stability controller: TSF shift per unit regulated-slip error and second"),
+            get m.params.vsc_ki, set m.params_mut().vsc_ki = value;
+        real vsc_max_shift = 7 .parameter(Variability::Tunable).start_real(DEFAULT.vsc_max_shift).unit("1")
+            .range(0.0, 1.0)
+            .describe("largest TSF shift away from the DP's split"),
+            get m.params.vsc_max_shift, set m.params_mut().vsc_max_shift = value;
+        real torque_reduction_gain = 8 .parameter(Variability::Tunable).start_real(DEFAULT.torque_reduction_gain).unit("1")
+            .range(0.0, 1e4)
+            .describe("traction torque reduction per unit regulated slip above slip_cr"),
+            get m.params.torque_reduction_gain, set m.params_mut().torque_reduction_gain = value;
+        real torque_reduction_max = 9 .parameter(Variability::Tunable).start_real(DEFAULT.torque_reduction_max).unit("1")
+            .range(0.0, 1.0)
+            .describe("largest traction torque reduction (share of the demand)"),
+            get m.params.torque_reduction_max, set m.params_mut().torque_reduction_max = value;
+        real static_tsf = 10 .parameter(Variability::Tunable).start_real(DEFAULT.static_tsf).unit("1")
+            .range(0.0, 1.0)
+            .describe("front share when no stability control acts (static axle load share)"),
+            get m.params.static_tsf, set m.params_mut().static_tsf = value;
+        real soc_target = 11 .parameter(Variability::Tunable).start_real(DEFAULT.soc_target).unit("1")
+            .range(0.0, 1.0)
+            .describe("SOC the baseline sustains"),
+            get m.params.soc_target, set m.params_mut().soc_target = value;
+        real soc_min = 12 .parameter(Variability::Tunable).start_real(DEFAULT.soc_min).unit("1")
+            .range(0.0, 1.0)
+            .describe("SOC floor: below it the engine runs (every strategy but the SDP)"),
+            get m.params.soc_min, set m.params_mut().soc_min = value;
+        real regen_soc_max = 13 .parameter(Variability::Tunable).start_real(DEFAULT.regen_soc_max).unit("1")
+            .range(0.0, 1.0)
+            .describe("SOC above which regeneration stops"),
+            get m.params.regen_soc_max, set m.params_mut().regen_soc_max = value;
+        real engine_off_power_w = 14 .parameter(Variability::Tunable).start_real(DEFAULT.engine_off_power_w).unit("W")
+            .range(0.0, 1e6)
+            .describe("wheel power below which the engine may stop"),
+            get m.params.engine_off_power_w, set m.params_mut().engine_off_power_w = value;
+        real engine_on_power_w = 15 .parameter(Variability::Tunable).start_real(DEFAULT.engine_on_power_w).unit("W")
+            .range(0.0, 1e6)
+            .describe("wheel power above which the engine starts"),
+            get m.params.engine_on_power_w, set m.params_mut().engine_on_power_w = value;
+        real ev_speed_max_m_per_s = 16 .parameter(Variability::Tunable).start_real(DEFAULT.ev_speed_max_m_per_s).unit("m/s")
+            .range(0.0, 100.0)
+            .describe("speed above which the engine always runs"),
+            get m.params.ev_speed_max_m_per_s, set m.params_mut().ev_speed_max_m_per_s = value;
+        real engine_min_on_s = 24 .parameter(Variability::Tunable).start_real(DEFAULT.engine_min_on_s).unit("s")
+            .range(0.0, 600.0)
+            .describe("shortest time the engine runs once started, unless the car stops or brakes hard"),
+            get m.params.engine_min_on_s, set m.params_mut().engine_min_on_s = value;
+        real coast_torque_nm = 25 .parameter(Variability::Tunable).start_real(DEFAULT.coast_torque_nm).unit("N.m")
+            .range(0.0, 1e5)
+            .describe("braking demand below which a running engine stays on (coasting)"),
+            get m.params.coast_torque_nm, set m.params_mut().coast_torque_nm = value;
+        real sdp_hysteresis = 26 .parameter(Variability::Tunable).start_real(DEFAULT.sdp_hysteresis).unit("1")
+            .range(0.0, 0.45)
+            .describe("stochastic-DP policy: the engine starts where the policy's interpolated engine-on share reaches 0.5 + this and stops at 0.5 - this"),
+            get m.params.sdp_hysteresis, set m.params_mut().sdp_hysteresis = value;
+        real assist_power_w = 17 .parameter(Variability::Tunable).start_real(DEFAULT.assist_power_w).unit("W")
+            .range(0.0, 1e6)
+            .describe("wheel power above which the motor assists"),
+            get m.params.assist_power_w, set m.params_mut().assist_power_w = value;
+        real assist_tsr = 18 .parameter(Variability::Tunable).start_real(DEFAULT.assist_tsr).unit("1")
+            .range(0.0, 1.0)
+            .describe("TSR while the motor assists"),
+            get m.params.assist_tsr, set m.params_mut().assist_tsr = value;
+        real charge_gain = 19 .parameter(Variability::Tunable).start_real(DEFAULT.charge_gain).unit("1")
+            .range(0.0, 100.0)
+            .describe("load-point shift: TSR = 1 + gain (soc_target - SOC)"),
+            get m.params.charge_gain, set m.params_mut().charge_gain = value;
+        real tsr_shift_min = 20 .parameter(Variability::Tunable).start_real(DEFAULT.tsr_shift_min).unit("1")
+            .range(0.0, 1.0)
+            .describe("smallest TSR of the load-point shift"),
+            get m.params.tsr_shift_min, set m.params_mut().tsr_shift_min = value;
+        real tsr_shift_max = 21 .parameter(Variability::Tunable).start_real(DEFAULT.tsr_shift_max).unit("1")
+            .range(1.0, 2.0)
+            .describe("largest TSR of the load-point shift"),
+            get m.params.tsr_shift_max, set m.params_mut().tsr_shift_max = value;
+        real charging_mode_tsr = 22 .parameter(Variability::Tunable).start_real(DEFAULT.charging_mode_tsr).unit("1")
+            .range(1.0, 2.0)
+            .describe("TSR in the energy manager's charging mode"),
+            get m.params.charging_mode_tsr, set m.params_mut().charging_mode_tsr = value;
+        real discharge_ev_power_w = 23 .parameter(Variability::Tunable).start_real(DEFAULT.discharge_ev_power_w).unit("W")
+            .range(0.0, 1e6)
+            .describe("wheel power the motor alone covers in the discharging mode"),
+            get m.params.discharge_ev_power_w, set m.params_mut().discharge_ev_power_w = value;
+        real em_hysteresis = 27 .parameter(Variability::Tunable).start_real(DEFAULT.em_hysteresis).unit("1")
+            .range(0.0, 0.45)
+            .describe("EM's DP rules: the engine starts where the interpolated engine-on share of the DP's steps reaches 0.5 + this and stops at 0.5 - this"),
+            get m.params.em_hysteresis, set m.params_mut().em_hysteresis = value;
+        // --- the rules' active times, in `hev_control::RULES` order (index into `rule_active_s`)
+        real rule_active_em_charging = 300 .output().unit("s")
+            .describe("time the energy manager was in its charging mode (thesis Table 4.1)"),
+            get m.state.rule_active_s[0];
+        real rule_active_em_discharging = 301 .output().unit("s")
+            .describe("time the energy manager was in its discharging mode (thesis Table 4.1)"),
+            get m.state.rule_active_s[1];
+        real rule_active_mechanical_braking = 302 .output().unit("s")
+            .describe("time spent braking with regeneration disabled by the discharging mode"),
+            get m.state.rule_active_s[2];
+        real rule_active_cr1_high_slip = 303 .output().unit("s")
+            .describe("concurrent: time the regulated slip was above slip_cr, so the energy manager compared with soc_diff_cr1"),
+            get m.state.rule_active_s[3];
+        real rule_active_torque_reduction = 304 .output().unit("s")
+            .describe("time the stability controller reduced the traction torque"),
+            get m.state.rule_active_s[4];
+        real rule_active_cross_ev = 305 .output().unit("s")
+            .describe("concurrent cross rule: time a torque reduction switched an engine-only drive to the motor"),
+            get m.state.rule_active_s[5];
+        real rule_active_cross_regen = 306 .output().unit("s")
+            .describe("concurrent cross rule: time high slip while braking enabled regeneration"),
+            get m.state.rule_active_s[6];
+        // --- the rest ---------------------------------------------------------------------------
+        integer strategy = 0 .parameter(Variability::Fixed).start_integer(0).integer_range(0, 5)
             .describe("0 baseline, 1 EM only, 2 VSC only, 3 concurrent, 4 stochastic-DP policy, 5 concurrent with the stochastic-DP energy manager"),
-        Variable::integer("rule_set", vr::RULE_SET)
-            .parameter(Variability::Fixed)
-            .start_integer(0)
-            .integer_range(0, 1)
+            get m.params.strategy as i32,
+            // (the glue has checked the value against the range, the enumeration's codes)
+            set m.params_mut().strategy = Strategy::try_from(value).map_err(invalid_parameter)?;
+        integer rule_set = 3 .parameter(Variability::Fixed).start_integer(0).integer_range(0, 1)
             .describe("thresholds: 0 the tuned parameters, 1 the thesis's (Table 4.2: 0.15, 0.15, 0.13, 0.03)"),
-        Variable::string("tables_file", vr::TABLES_FILE)
-            .parameter(Variability::Fixed)
-            .start_string(DEFAULT_TABLES_FILE)
+            get m.params.rule_set as i32,
+            set m.params_mut().rule_set = RuleSet::try_from(value).map_err(invalid_parameter)?;
+        string tables_file = 0 .parameter(Variability::Fixed).start_string(DEFAULT_TABLES_FILE)
             .describe("DP-derived table file: absolute, or relative to the FMU's resources folder"),
-        Variable::string("tables_provenance", vr::TABLES_PROVENANCE)
-            .calculated_parameter(Variability::Fixed)
+            get m.tables_file.clone(), set m.tables_file = non_empty("tables_file", value)?;
+        string tables_provenance = 1 .calculated_parameter(Variability::Fixed)
             .describe("where the loaded tables came from (cycle, problem, tool)"),
-        Variable::string("sdp_policy_file", vr::SDP_POLICY_FILE)
-            .parameter(Variability::Fixed)
-            .start_string(DEFAULT_SDP_POLICY_FILE)
+            get m.tables.as_ref().map(|t| t.provenance.clone()).unwrap_or_default();
+        string sdp_policy_file = 2 .parameter(Variability::Fixed).start_string(DEFAULT_SDP_POLICY_FILE)
             .describe("stochastic-DP policy file (strategy 4): absolute, or relative to the FMU's resources folder"),
-        Variable::string("sdp_policy_provenance", vr::SDP_POLICY_PROVENANCE)
-            .calculated_parameter(Variability::Fixed)
+            get m.sdp_policy_file.clone(),
+            set m.sdp_policy_file = non_empty("sdp_policy_file", value)?;
+        string sdp_policy_provenance = 3 .calculated_parameter(Variability::Fixed)
             .describe("where the loaded stochastic-DP policy came from (training cycles, tool)"),
-        Variable::real("torque_demand", vr::TORQUE_DEMAND).input().start_real(0.0).unit("N.m").describe("driver's wheel torque demand (negative: braking)"),
-        Variable::real("soc", vr::SOC).input().start_real(0.55).unit("1").range(0.0, 1.0).describe("battery state of charge"),
-        Variable::real("vehicle_speed", vr::VEHICLE_SPEED).input().start_real(0.0).unit("m/s").display_unit("km/h").range(0.0, 100.0).describe("vehicle speed"),
-        Variable::real("wheel_speed_front", vr::WHEEL_SPEED_FRONT).input().start_real(0.0).unit("rad/s").display_unit("rpm").range(-50.0, 1000.0).describe("front axle speed"),
-        Variable::real("wheel_speed_rear", vr::WHEEL_SPEED_REAR).input().start_real(0.0).unit("rad/s").display_unit("rpm").range(-50.0, 1000.0).describe("rear axle speed"),
-        Variable::real("slip_front", vr::SLIP_FRONT).input().start_real(0.0).unit("1").display_unit("%").range(-1.0, 1e4).describe("front axle longitudinal slip"),
-        Variable::real("slip_rear", vr::SLIP_REAR).input().start_real(0.0).unit("1").display_unit("%").range(-1.0, 1e4).describe("rear axle longitudinal slip"),
-        Variable::real("rrsr", vr::RRSR).input().start_real(0.5).unit("1").range(-1e4, 1e4).describe("rear rotational speed ratio (thesis eq. 2.15); the regulated slip is |RRSR - 0.5|"),
-        Variable::real("tsr", vr::TSR).output().unit("1").describe("torque split ratio: engine torque / total torque at the wheels (thesis 3.29)"),
-        Variable::real("tsf", vr::TSF).output().unit("1").describe("torque split factor: front axle torque / total axle torque (thesis 3.38)"),
-        Variable::boolean("regen_enable", vr::REGEN_ENABLE).output().describe("regenerative braking allowed"),
-        Variable::real("torque_reduction", vr::TORQUE_REDUCTION).output().unit("1").describe("share of the traction demand removed by the stability controller"),
-        Variable::real("soc_desired", vr::SOC_DESIRED).output().unit("1").describe("desired SOC from the DP tables"),
-        Variable::real("slip_desired", vr::SLIP_DESIRED).output().unit("1").display_unit("%").describe("desired regulated slip |RRSR - 0.5| from the DP tables"),
-        Variable::real("tsf_desired", vr::TSF_DESIRED).output().unit("1").describe("the DP's front share from the tables, which the stability controller corrects"),
-        Variable::integer("mode", vr::MODE).output().describe("0 standstill, 1 motor only, 2 torque assist, 3 engine only, 4 charging, 5 regenerative braking, 6 mechanical braking"),
-        Variable::integer("em_mode", vr::EM_MODE).output().describe("energy manager's mode (thesis Table 4.1): 0 normal, 1 charging, 2 discharging"),
-    ]
+            get m.sdp_policy.as_ref().map(|p| p.provenance.clone()).unwrap_or_default();
+        real torque_demand = 100 .input().start_real(0.0).unit("N.m")
+            .describe("driver's wheel torque demand (negative: braking)"),
+            get m.inputs.torque_demand_nm, set m.inputs.torque_demand_nm = value;
+        real soc = 101 .input().start_real(0.55).unit("1").range(0.0, 1.0)
+            .describe("battery state of charge"),
+            get m.inputs.soc, set m.inputs.soc = value;
+        real vehicle_speed = 102 .input().start_real(0.0).unit("m/s").display_unit("km/h").range(0.0, 100.0)
+            .describe("vehicle speed"),
+            get m.inputs.vehicle_speed_m_per_s, set m.inputs.vehicle_speed_m_per_s = value;
+        real wheel_speed_front = 103 .input().start_real(0.0).unit("rad/s").display_unit("rpm").range(-50.0, 1000.0)
+            .describe("front axle speed"),
+            get m.inputs.wheel_speed_front_rad_s, set m.inputs.wheel_speed_front_rad_s = value;
+        real wheel_speed_rear = 104 .input().start_real(0.0).unit("rad/s").display_unit("rpm").range(-50.0, 1000.0)
+            .describe("rear axle speed"),
+            get m.inputs.wheel_speed_rear_rad_s, set m.inputs.wheel_speed_rear_rad_s = value;
+        real slip_front = 105 .input().start_real(0.0).unit("1").display_unit("%").range(-1.0, 1e4)
+            .describe("front axle longitudinal slip"),
+            get m.inputs.slip_front, set m.inputs.slip_front = value;
+        real slip_rear = 106 .input().start_real(0.0).unit("1").display_unit("%").range(-1.0, 1e4)
+            .describe("rear axle longitudinal slip"),
+            get m.inputs.slip_rear, set m.inputs.slip_rear = value;
+        real rrsr = 107 .input().start_real(0.5).unit("1").range(-1e4, 1e4)
+            .describe("rear rotational speed ratio (thesis eq. 2.15); the regulated slip is |RRSR - 0.5|"),
+            get m.inputs.rrsr, set m.inputs.rrsr = value;
+        real tsr = 200 .output().unit("1")
+            .describe("torque split ratio: engine torque / total torque at the wheels (thesis 3.29)"),
+            get m.outputs.tsr;
+        real tsf = 201 .output().unit("1")
+            .describe("torque split factor: front axle torque / total axle torque (thesis 3.38)"),
+            get m.outputs.tsf;
+        boolean regen_enable = 0 .output()
+            .describe("regenerative braking allowed"),
+            get m.outputs.regen_enabled;
+        real torque_reduction = 202 .output().unit("1")
+            .describe("share of the traction demand removed by the stability controller"),
+            get m.outputs.torque_reduction;
+        real soc_desired = 203 .output().unit("1")
+            .describe("desired SOC from the DP tables"),
+            get m.outputs.soc_desired;
+        real slip_desired = 204 .output().unit("1").display_unit("%")
+            .describe("desired regulated slip |RRSR - 0.5| from the DP tables"),
+            get m.outputs.slip_desired;
+        real tsf_desired = 205 .output().unit("1")
+            .describe("the DP's front share from the tables, which the stability controller corrects"),
+            get m.outputs.tsf_desired;
+        integer mode = 1 .output()
+            .describe("0 standstill, 1 motor only, 2 torque assist, 3 engine only, 4 charging, 5 regenerative braking, 6 mechanical braking"),
+            get m.outputs.mode;
+        integer em_mode = 2 .output()
+            .describe("energy manager's mode (thesis Table 4.1): 0 normal, 1 charging, 2 discharging"),
+            get m.outputs.em_mode as i32;
+    }
+}
+
+/// The rules' active-time outputs, `rule_active_<rule>`, with their value references, in table
+/// order, which is `hev_control::RULES` order (a test checks it).
+pub fn rule_outputs() -> Vec<(&'static str, u32)> {
+    VARIABLES
+        .iter()
+        .filter(|v| v.name.starts_with("rule_active_"))
+        .map(|v| (v.name, v.value_reference))
+        .collect()
+}
+
+fn invalid_parameter(e: hev_control::ParamsError) -> FmuError {
+    FmuError::error(e.to_string())
+}
+
+/// A file-name parameter's value, refused when blank.
+fn non_empty(parameter: &str, value: &str) -> Result<String, FmuError> {
+    if value.trim().is_empty() {
+        return Err(FmuError::error(format!("{parameter} must not be empty")));
+    }
+    Ok(value.to_string())
 }
 
 static LOG_CATEGORIES: &[LogCategory] = &[LogCategory {
@@ -258,6 +341,12 @@ fn load_sdp_policy(path: &Path) -> Result<SdpPolicy, String> {
 }
 
 impl HevController {
+    /// The parameters, for a change: they must pass `ControllerParams::validate` again.
+    fn params_mut(&mut self) -> &mut ControllerParams {
+        self.params_valid = false;
+        &mut self.params
+    }
+
     fn tables_path(&self, name: &str) -> Result<PathBuf, FmuError> {
         self.resource_path("tables_file", name)
     }
@@ -384,129 +473,105 @@ impl FmuModel for HevController {
     }
 
     fn get_real(&self, vr: u32) -> Result<f64, FmuError> {
-        if let Some(v) = parameter_value(&self.params, vr) {
-            return Ok(v);
-        }
-        let i = &self.inputs;
-        let o = &self.outputs;
-        Ok(match vr {
-            vr::TORQUE_DEMAND => i.torque_demand_nm,
-            vr::SOC => i.soc,
-            vr::VEHICLE_SPEED => i.vehicle_speed_m_per_s,
-            vr::WHEEL_SPEED_FRONT => i.wheel_speed_front_rad_s,
-            vr::WHEEL_SPEED_REAR => i.wheel_speed_rear_rad_s,
-            vr::SLIP_FRONT => i.slip_front,
-            vr::SLIP_REAR => i.slip_rear,
-            vr::RRSR => i.rrsr,
-            vr::TSR => o.tsr,
-            vr::TSF => o.tsf,
-            vr::TORQUE_REDUCTION => o.torque_reduction,
-            vr::SOC_DESIRED => o.soc_desired,
-            vr::SLIP_DESIRED => o.slip_desired,
-            vr::TSF_DESIRED => o.tsf_desired,
-            _ => match RULE_VRS.iter().position(|&r| r == vr) {
-                Some(i) => self.state.rule_active_s[i],
-                None => return Err(FmuError::unknown_value_reference("Real", vr)),
-            },
-        })
+        access::get_real(self, vr).ok_or_else(|| FmuError::unknown_value_reference("Real", vr))
     }
 
     fn set_real(&mut self, vr: u32, value: f64) -> Result<(), FmuError> {
         // (the glue has checked the value against the variable)
-        if set_parameter(&mut self.params, vr, value) {
-            self.params_valid = false;
-            return Ok(());
-        }
-        let i = &mut self.inputs;
-        match vr {
-            vr::TORQUE_DEMAND => i.torque_demand_nm = value,
-            vr::SOC => i.soc = value,
-            vr::VEHICLE_SPEED => i.vehicle_speed_m_per_s = value,
-            vr::WHEEL_SPEED_FRONT => i.wheel_speed_front_rad_s = value,
-            vr::WHEEL_SPEED_REAR => i.wheel_speed_rear_rad_s = value,
-            vr::SLIP_FRONT => i.slip_front = value,
-            vr::SLIP_REAR => i.slip_rear = value,
-            vr::RRSR => i.rrsr = value,
-            _ => return Err(FmuError::unknown_value_reference("Real", vr)),
-        }
-        Ok(())
+        access::set_real(self, vr, value)
+            .ok_or_else(|| FmuError::unknown_value_reference("Real", vr))?
     }
 
     fn get_integer(&self, vr: u32) -> Result<i32, FmuError> {
-        match vr {
-            vr::STRATEGY => Ok(self.params.strategy as i32),
-            vr::RULE_SET => Ok(self.params.rule_set as i32),
-            vr::MODE => Ok(self.outputs.mode),
-            vr::EM_MODE => Ok(self.outputs.em_mode as i32),
-            _ => Err(FmuError::unknown_value_reference("Integer", vr)),
-        }
+        access::get_integer(self, vr)
+            .ok_or_else(|| FmuError::unknown_value_reference("Integer", vr))
     }
 
     fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), FmuError> {
-        match vr {
-            vr::STRATEGY | vr::RULE_SET => {
-                let v = INFO
-                    .variable(BaseType::Integer, vr)
-                    .ok_or_else(|| FmuError::unknown_value_reference("Integer", vr))?;
-                // The declared range is the enumeration's codes: a value inside it converts.
-                let checked = check_integer_value(v, value)?;
-                let invalid = |e: hev_control::ParamsError| FmuError::error(e.to_string());
-                if vr == vr::STRATEGY {
-                    self.params.strategy = Strategy::try_from(checked).map_err(invalid)?;
-                } else {
-                    self.params.rule_set = RuleSet::try_from(checked).map_err(invalid)?;
-                }
-                self.params_valid = false;
-                Ok(())
-            }
-            _ => Err(FmuError::unknown_value_reference("Integer", vr)),
-        }
+        access::set_integer(self, vr, value)
+            .ok_or_else(|| FmuError::unknown_value_reference("Integer", vr))?
     }
 
     fn get_boolean(&self, vr: u32) -> Result<bool, FmuError> {
-        match vr {
-            vr::REGEN_ENABLE => Ok(self.outputs.regen_enabled),
-            _ => Err(FmuError::unknown_value_reference("Boolean", vr)),
-        }
+        access::get_boolean(self, vr)
+            .ok_or_else(|| FmuError::unknown_value_reference("Boolean", vr))
     }
 
     fn get_string(&self, vr: u32) -> Result<String, FmuError> {
-        match vr {
-            vr::TABLES_FILE => Ok(self.tables_file.clone()),
-            vr::TABLES_PROVENANCE => Ok(self
-                .tables
-                .as_ref()
-                .map(|t| t.provenance.clone())
-                .unwrap_or_default()),
-            vr::SDP_POLICY_FILE => Ok(self.sdp_policy_file.clone()),
-            vr::SDP_POLICY_PROVENANCE => Ok(self
-                .sdp_policy
-                .as_ref()
-                .map(|p| p.provenance.clone())
-                .unwrap_or_default()),
-            _ => Err(FmuError::unknown_value_reference("String", vr)),
-        }
+        access::get_string(self, vr).ok_or_else(|| FmuError::unknown_value_reference("String", vr))
     }
 
     fn set_string(&mut self, vr: u32, value: &str) -> Result<(), FmuError> {
-        match vr {
-            vr::TABLES_FILE => {
-                if value.trim().is_empty() {
-                    return Err(FmuError::error("tables_file must not be empty"));
-                }
-                self.tables_file = value.to_string();
-                Ok(())
-            }
-            vr::SDP_POLICY_FILE => {
-                if value.trim().is_empty() {
-                    return Err(FmuError::error("sdp_policy_file must not be empty"));
-                }
-                self.sdp_policy_file = value.to_string();
-                Ok(())
-            }
-            _ => Err(FmuError::unknown_value_reference("String", vr)),
-        }
+        access::set_string(self, vr, value)
+            .ok_or_else(|| FmuError::unknown_value_reference("String", vr))?
     }
 }
 
 fmi2_export::export_fmu!(HevController);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A controller without tables: enough for the accessors.
+    fn controller() -> HevController {
+        let params = ControllerParams::DEFAULT;
+        HevController {
+            params,
+            resource_dir: None,
+            tables_file: DEFAULT_TABLES_FILE.to_string(),
+            sdp_policy_file: DEFAULT_SDP_POLICY_FILE.to_string(),
+            tables: None,
+            sdp_policy: None,
+            tables_error: None,
+            state: ControllerState::new(&params),
+            inputs: ControllerInputs::default(),
+            outputs: ControllerOutputs {
+                tsr: 0.0,
+                tsf: params.static_tsf,
+                regen_enabled: true,
+                torque_reduction: 0.0,
+                soc_desired: params.soc_target,
+                slip_desired: 0.0,
+                tsf_desired: params.static_tsf,
+                mode: 0,
+                em_mode: EmMode::Normal,
+            },
+            params_valid: true,
+        }
+    }
+
+    #[test]
+    fn each_rule_output_reads_its_own_rule() {
+        let mut c = controller();
+        for (i, t) in c.state.rule_active_s.iter_mut().enumerate() {
+            *t = 10.0 + i as f64;
+        }
+        let rules = rule_outputs();
+        assert_eq!(rules.len(), c.state.rule_active_s.len());
+        for (i, (name, vr)) in rules.into_iter().enumerate() {
+            assert_eq!(c.get_real(vr), Ok(10.0 + i as f64), "{name}");
+        }
+    }
+
+    #[test]
+    fn parameter_sets_ask_for_a_new_validation_and_input_sets_do_not() {
+        let mut c = controller();
+        assert_eq!(c.set_real(vr::real::soc, 0.4), Ok(()));
+        assert!(c.params_valid, "an input leaves the parameters checked");
+        assert_eq!(c.get_real(vr::real::soc), Ok(0.4));
+        assert_eq!(c.set_real(vr::real::slip_cr, 0.2), Ok(()));
+        assert!(!c.params_valid);
+        assert_eq!(c.get_real(vr::real::slip_cr), Ok(0.2));
+        c.params_valid = true;
+        assert_eq!(c.set_integer(vr::integer::strategy, 3), Ok(()));
+        assert!(!c.params_valid);
+        assert_eq!(c.get_integer(vr::integer::strategy), Ok(3));
+        assert!(c.set_string(vr::string::tables_file, " ").is_err());
+        assert_eq!(
+            c.get_string(vr::string::tables_file).as_deref(),
+            Ok("tables.json")
+        );
+        assert!(c.get_real(999).is_err() && c.set_real(vr::real::tsr, 1.0).is_err());
+    }
+}

@@ -43,8 +43,11 @@ fn the_rule_outputs_are_the_controllers_rules_in_order() {
         .iter()
         .map(|r| format!("rule_active_{r}"))
         .collect();
-    assert_eq!(hev_controller_fmu::RULE_OUTPUTS, expected.as_slice());
-    assert_eq!(hev_controller_fmu::RULE_VRS.len(), expected.len());
+    let names: Vec<&str> = hev_controller_fmu::rule_outputs()
+        .iter()
+        .map(|(name, _)| *name)
+        .collect();
+    assert_eq!(names, expected);
 }
 
 #[test]
