@@ -2,10 +2,12 @@
 //! Co-Simulation FMU (SPEC 8, thesis 2.3).
 //!
 //! The crate is deliberately thin:
-//! - [`variables`] holds the one variable table ([`variables::INFO`]) from which the glue derives
-//!   the model description, the GUID, the set checks and the documentation;
-//! - [`model`] maps that table onto [`hev_physics::run::PlantRun`]: parameters build the vehicle
-//!   and the drive cycle at `fmi2ExitInitializationMode`, inputs become the
+//! - [`variables`] declares each variable once (with [`fmi2_export::fmu_variables!`]: its
+//!   attributes and how it is read and set), which gives the one variable table
+//!   ([`variables::INFO`]) from which the glue derives the model description, the GUID, the set
+//!   checks and the documentation;
+//! - [`model`] is the model those accessors read, on [`hev_physics::run::PlantRun`]: parameters
+//!   build the vehicle and the drive cycle at `fmi2ExitInitializationMode`, inputs become the
 //!   [`hev_physics::run::SplitCommand`] held over a communication step, outputs read the plant's
 //!   last signals and the run's summary figures;
 //! - [`setup`] resolves the `cycle` and `vehicle_file` parameters against the FMU's resources and

@@ -1,4 +1,5 @@
-//! The mapping of the variable table onto [`PlantRun`]: the FMU model value the glue exports.
+//! The mapping of the variables onto [`PlantRun`]: the FMU model value the glue exports (the
+//! variables and their accessors are declared in [`crate::variables`]).
 
 use std::borrow::Cow;
 use std::cell::OnceCell;

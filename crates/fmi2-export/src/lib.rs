@@ -1,14 +1,18 @@
 //! FMI 2.0 Co-Simulation export glue.
 //!
-//! An FMU crate describes its interface once, as a [`ModelInfo`] table, implements the safe
-//! [`FmuModel`] trait, and calls [`export_fmu!`] in its `cdylib`. The glue then provides all 34
+//! An FMU crate describes its interface once, as a [`ModelInfo`] table whose variables it
+//! declares with [`fmu_variables!`] (one entry per variable: attributes and accessors; the table
+//! can also be written by hand, as below), implements the safe [`FmuModel`] trait, and calls
+//! [`export_fmu!`] in its `cdylib`. The glue then provides all 34
 //! FMI 2.0 common and Co-Simulation functions with:
 //!
 //! - NULL and tag checks on every handle and pointer argument, and `catch_unwind` around all model
 //!   code (a panic becomes `fmi2Fatal`, the instance enters the Fatal state);
 //! - the Co-Simulation state machine as a bitmask of allowed states per function
 //!   ([`FmiFunction::allowed_states`]);
-//! - value-reference, type and set-permission checks derived from the table;
+//! - value-reference, type and set-permission checks derived from the table, and the value
+//!   checks: Reals finite and within `min`/`max` ([`check_real_value`]), Integers within
+//!   `min`/`max` ([`check_integer_value`]);
 //! - the GUID check, the resource-URI conversion, communication-point and step-size checks;
 //! - FMU-state copy, restore and versioned serialization; `fmi2Reset` from a snapshot taken right
 //!   after instantiation;
