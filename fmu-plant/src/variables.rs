@@ -226,134 +226,163 @@ fmi2_export::fmu_variables! {
             .output()
             .unit("m/s")
             .display_unit("km/h")
-            .describe("longitudinal vehicle speed"), get v.o.speed_m_per_s;
+            .describe("longitudinal vehicle speed"),
+            get v.o.speed_m_per_s;
         real reference_speed = 21
             .output()
             .unit("m/s")
             .display_unit("km/h")
-            .describe("drive-cycle speed the driver follows"), get v.o.reference_speed_m_per_s;
+            .describe("drive-cycle speed the driver follows"),
+            get v.o.reference_speed_m_per_s;
         real acceleration = 22
             .output()
             .unit("m/s2")
-            .describe("longitudinal vehicle acceleration"), get v.o.accel_m_per_s2;
+            .describe("longitudinal vehicle acceleration"),
+            get v.o.accel_m_per_s2;
         real torque_demand = 23
             .output()
             .unit("N.m")
-            .describe("driver's total wheel torque demand (negative: braking), before any reduction"), get v.o.torque_demand_nm;
+            .describe("driver's total wheel torque demand (negative: braking), before any reduction"),
+            get v.o.torque_demand_nm;
         real torque_applied = 24
             .output()
             .unit("N.m")
-            .describe("wheel torque demand after the traction torque reduction"), get v.o.torque_applied_nm;
+            .describe("wheel torque demand after the traction torque reduction"),
+            get v.o.torque_applied_nm;
         real soc = 25
             .output()
             .unit("1")
-            .describe("battery state of charge, (Voc - 250 V) / (400 V - 250 V) (thesis 2.23)"), get v.o.soc;
+            .describe("battery state of charge, (Voc - 250 V) / (400 V - 250 V) (thesis 2.23)"),
+            get v.o.soc;
         real wheel_speed_front = 26
             .output()
             .unit("rad/s")
             .display_unit("rpm")
-            .describe("front axle (wheel) speed"), get v.o.wheel_speed_front_rad_s;
+            .describe("front axle (wheel) speed"),
+            get v.o.wheel_speed_front_rad_s;
         real wheel_speed_rear = 27
             .output()
             .unit("rad/s")
             .display_unit("rpm")
-            .describe("rear axle (wheel) speed"), get v.o.wheel_speed_rear_rad_s;
+            .describe("rear axle (wheel) speed"),
+            get v.o.wheel_speed_rear_rad_s;
         real slip_front = 28
             .output()
             .unit("1")
             .display_unit("%")
-            .describe("front wheel slip (w r - v) / v, denominator floored at low speed"), get v.o.slip_front;
+            .describe("front wheel slip (w r - v) / v, denominator floored at low speed"),
+            get v.o.slip_front;
         real slip_rear = 29
             .output()
             .unit("1")
             .display_unit("%")
-            .describe("rear wheel slip (w r - v) / v, denominator floored at low speed"), get v.o.slip_rear;
+            .describe("rear wheel slip (w r - v) / v, denominator floored at low speed"),
+            get v.o.slip_rear;
         real rrsr = 30
             .output()
             .unit("1")
-            .describe("rear rotational speed ratio 0.5 + (w_r - w_f) / ((w_f + w_r) / 2); 0.5 when both axles turn alike (thesis 2.15)"), get v.o.rrsr;
+            .describe("rear rotational speed ratio 0.5 + (w_r - w_f) / ((w_f + w_r) / 2); 0.5 when both axles turn alike (thesis 2.15)"),
+            get v.o.rrsr;
         real split_front = 31
             .output()
             .unit("1")
-            .describe("realised transfer-case front share (follows tsf with the clutch response time)"), get v.o.split_front;
+            .describe("realised transfer-case front share (follows tsf with the clutch response time)"),
+            get v.o.split_front;
         real fuel_rate = 32
             .output()
             .unit("kg/s")
             .display_unit("g/s")
-            .describe("engine fuel mass flow, cold-start penalty included"), get v.o.fuel_rate_g_per_s * 1e-3;
+            .describe("engine fuel mass flow, cold-start penalty included"),
+            get v.o.fuel_rate_g_per_s * 1e-3;
         real fuel_mass = 33
             .output()
             .unit("kg")
             .display_unit("g")
-            .describe("fuel burnt since the start"), get v.o.fuel_mass_kg;
+            .describe("fuel burnt since the start"),
+            get v.o.fuel_mass_kg;
         real distance = 34
             .output()
             .unit("m")
             .display_unit("km")
-            .describe("distance driven since the start"), get v.o.distance_m;
+            .describe("distance driven since the start"),
+            get v.o.distance_m;
         real engine_torque = 35
             .output()
             .unit("N.m")
-            .describe("engine torque delivered to the shaft (negative: drag when motored)"), get v.o.engine_torque_nm;
+            .describe("engine torque delivered to the shaft (negative: drag when motored)"),
+            get v.o.engine_torque_nm;
         real engine_speed = 36
             .output()
             .unit("rad/s")
             .display_unit("rpm")
-            .describe("engine speed (0 when off, idle speed when declutched)"), get v.o.engine_speed_rad_s;
+            .describe("engine speed (0 when off, idle speed when declutched)"),
+            get v.o.engine_speed_rad_s;
         real motor_torque = 37
             .output()
             .unit("N.m")
-            .describe("motor shaft torque (negative: generating)"), get v.o.motor_torque_nm;
+            .describe("motor shaft torque (negative: generating)"),
+            get v.o.motor_torque_nm;
         real motor_speed = 38
             .output()
             .unit("rad/s")
             .display_unit("rpm")
-            .describe("motor (shaft) speed"), get v.o.motor_speed_rad_s;
+            .describe("motor (shaft) speed"),
+            get v.o.motor_speed_rad_s;
         real battery_current = 39
             .output()
             .unit("A")
-            .describe("battery current (positive: discharging)"), get v.o.battery_current_a;
+            .describe("battery current (positive: discharging)"),
+            get v.o.battery_current_a;
         real battery_voltage = 40
             .output()
             .unit("V")
-            .describe("battery terminal voltage"), get v.o.battery_voltage_v;
+            .describe("battery terminal voltage"),
+            get v.o.battery_voltage_v;
         real battery_power = 41
             .output()
             .unit("W")
             .display_unit("kW")
-            .describe("battery terminal power: motor, auxiliaries and engine cranking (positive: discharging)"), get v.o.battery_power_w;
+            .describe("battery terminal power: motor, auxiliaries and engine cranking (positive: discharging)"),
+            get v.o.battery_power_w;
         real battery_temperature = 42
             .output()
             .unit("K")
             .display_unit("degC")
-            .describe("battery pack temperature"), get v.o.battery_temperature_k;
+            .describe("battery pack temperature"),
+            get v.o.battery_temperature_k;
         real coolant_temperature = 43
             .output()
             .unit("K")
             .display_unit("degC")
-            .describe("engine coolant temperature"), get v.o.coolant_temperature_k;
+            .describe("engine coolant temperature"),
+            get v.o.coolant_temperature_k;
         real brake_torque_front = 44
             .output()
             .unit("N.m")
-            .describe("friction brake torque on the front axle"), get v.o.brake_torque_front_nm;
+            .describe("friction brake torque on the front axle"),
+            get v.o.brake_torque_front_nm;
         real brake_torque_rear = 45
             .output()
             .unit("N.m")
-            .describe("friction brake torque on the rear axle"), get v.o.brake_torque_rear_nm;
+            .describe("friction brake torque on the rear axle"),
+            get v.o.brake_torque_rear_nm;
         real heat_index = 46
             .output()
             .unit("1")
-            .describe("motor heat index in [0, 1]; 1 limits the motor to its continuous torque (thesis 2.27)"), get v.o.heat_index;
+            .describe("motor heat index in [0, 1]; 1 limits the motor to its continuous torque (thesis 2.27)"),
+            get v.o.heat_index;
         real mean_slip = 47
             .output()
             .unit("1")
             .display_unit("%")
-            .describe("mean of (|slip_front| + |slip_rear|) / 2 so far, over the time above 1 m/s"), get v.figure(|s| s.mean_slip_pct) / 100.0;
+            .describe("mean of (|slip_front| + |slip_rear|) / 2 so far, over the time above 1 m/s"),
+            get v.figure(|s| s.mean_slip_pct) / 100.0;
         real speed_rms_error = 48
             .output()
             .unit("m/s")
             .display_unit("km/h")
-            .describe("RMS of reference_speed - vehicle_speed so far"), get v.figure(|s| s.speed_rms_error_kmh) / 3.6;
+            .describe("RMS of reference_speed - vehicle_speed so far"),
+            get v.figure(|s| s.speed_rms_error_kmh) / 3.6;
         real energy_balance_error = 49
             .output()
             .unit("1")
@@ -361,28 +390,36 @@ fmi2_export::fmu_variables! {
             .describe(
                 "energy supplied (fuel + battery release) minus road work, losses and kinetic energy \
                 change, relative to the energy supplied, so far",
-            ), get v.figure(|s| s.energy_balance_error_pct) / 100.0;
+            ),
+            get v.figure(|s| s.energy_balance_error_pct) / 100.0;
         real fuel_consumption = 50
             .output()
             .unit("l/100km")
             .describe("raw fuel consumption so far (not corrected for the SOC change); 0 until the first 100 m are driven"),
-        // 0 over the first metres, where the litres per 100 km of a car that idled are millions
-            get if v.o.distance_m < FUEL_CONSUMPTION_MIN_DISTANCE_M { 0.0 } else { v.figure(|s| s.fuel_l_per_100km) };
+            // 0 over the first metres, where the litres per 100 km of a car that idled are millions
+            get if v.o.distance_m < FUEL_CONSUMPTION_MIN_DISTANCE_M {
+                0.0
+            } else {
+                v.figure(|s| s.fuel_l_per_100km)
+            };
         real regen_energy = 51
             .output()
             .unit("J")
             .display_unit("kWh")
-            .describe("electrical energy recovered by regenerative braking so far"), get v.figure(|s| s.regen_energy_j);
+            .describe("electrical energy recovered by regenerative braking so far"),
+            get v.figure(|s| s.regen_energy_j);
         real battery_energy_change = 52
             .output()
             .unit("J")
             .display_unit("kWh")
-            .describe("stored battery energy now minus at the start"), get v.figure(|s| s.battery_energy_change_j);
+            .describe("stored battery energy now minus at the start"),
+            get v.figure(|s| s.battery_energy_change_j);
         real braking_energy = 53
             .output()
             .unit("J")
             .display_unit("kWh")
-            .describe("energy the tyres took out of the car's motion while braking so far (bounds regen_energy)"), get v.figure(|s| s.braking_energy_j);
+            .describe("energy the tyres took out of the car's motion while braking so far (bounds regen_energy)"),
+            get v.figure(|s| s.braking_energy_j);
         real slip_power_loss = 54
             .output()
             .unit("J")
@@ -390,25 +427,29 @@ fmi2_export::fmu_variables! {
             .describe(
                 "energy lost to tyre slip so far: the integral of the sum over both axles of \
                 F_x (w r - v) = F_x v s, traction and braking",
-            ), get v.figure(|s| s.slip_power_loss_j);
+            ),
+            get v.figure(|s| s.slip_power_loss_j);
         integer gear = 0
             .output()
             .integer_range(0, 10)
-            .describe("engaged gear, 0 = neutral"), get i32::from(m.outputs().gear);
+            .describe("engaged gear, 0 = neutral"),
+            get i32::from(m.outputs().gear);
         integer mode = 1
             .output()
             .integer_range(0, 6)
             .describe(
                 "operating mode: 0 standstill, 1 motor only, 2 torque assist, 3 engine only, \
                 4 engine charging, 5 regenerative braking, 6 friction braking (thesis Tables 3.1, 3.2)",
-            ), get i32::from(m.outputs().mode);
+            ),
+            get i32::from(m.outputs().mode);
         integer engine_starts = 2
             .output()
             .describe("engine starts so far"),
             get m.sim.as_ref().map_or(0, |s| i32::try_from(s.run.state.engine_starts).unwrap_or(i32::MAX));
         boolean engine_on = 1
             .output()
-            .describe("engine running (idling or coupled)"), get m.outputs().engine_on;
+            .describe("engine running (idling or coupled)"),
+            get m.outputs().engine_on;
     }
 }
 
