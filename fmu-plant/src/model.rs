@@ -9,7 +9,7 @@ use fmi2_export::{
 };
 use hev_physics::cycle::Cycle;
 use hev_physics::params::{Vehicle, VehicleParams};
-use hev_physics::plant::{PlantInit, PlantOutputs, PlantState};
+use hev_physics::plant::{PlantInit, PlantOutputs, PlantState, StepConstants};
 use hev_physics::run::{PlantRun, RunSummary, SplitCommand};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
@@ -155,6 +155,7 @@ impl<'de> Deserialize<'de> for Sim {
                 "the saved road friction or initial SOC is out of range",
             ));
         }
+        let constants = StepConstants::new(&veh);
         Ok(Sim {
             run: PlantRun {
                 veh,
@@ -163,6 +164,7 @@ impl<'de> Deserialize<'de> for Sim {
                 max_step_s: o.max_step_s,
                 soc_start: o.soc_start,
                 state: o.state,
+                constants,
             },
         })
     }

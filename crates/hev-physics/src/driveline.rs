@@ -124,7 +124,7 @@ pub fn rrsr_from_slips(slip_front: f64, slip_rear: f64) -> f64 {
 #[inline]
 pub fn clutch_response(veh: &Vehicle, from: f64, to: f64, dt_s: f64) -> (f64, f64) {
     let tau = veh.params.transfer_case.response_time_s;
-    let decay = clutch_decay(veh, dt_s);
+    let decay = clutch_decay_over(tau, dt_s);
     let mean_weight = tau / dt_s * (1.0 - decay);
     (
         clutch_response_with_decay(from, to, decay),
@@ -132,18 +132,8 @@ pub fn clutch_response(veh: &Vehicle, from: f64, to: f64, dt_s: f64) -> (f64, f6
     )
 }
 
-/// The clutch's decay factor over `dt_s`, exp(-dt / tau): a constant of the step size, derived
-/// once per vehicle for the plant's usual internal step.
-#[inline]
-pub fn clutch_decay(veh: &Vehicle, dt_s: f64) -> f64 {
-    if dt_s == crate::plant::MAX_STEP_S {
-        veh.clutch_decay_at_max_step
-    } else {
-        clutch_decay_over(veh.params.transfer_case.response_time_s, dt_s)
-    }
-}
-
-/// exp(-dt / tau) for a clutch response time `tau` of `response_time_s`.
+/// exp(-dt / tau) for a clutch response time `tau` of `response_time_s` (the plant derives it
+/// once per run for its usual internal step: `plant::StepConstants`).
 #[inline]
 pub fn clutch_decay_over(response_time_s: f64, dt_s: f64) -> f64 {
     (-dt_s / response_time_s).exp()

@@ -285,9 +285,6 @@ pub struct Vehicle {
     pub capacity_c: f64,
     /// Tyre curve.
     pub tyre: MagicFormula,
-    /// The transfer-case clutch's decay factor over the plant's largest internal step
-    /// ([`crate::driveline::clutch_decay`]).
-    pub clutch_decay_at_max_step: f64,
     /// The tyre curve tabulated for the plant's internal steps (192 KiB, shared by the clones
     /// an FMU state makes).
     pub tyre_table: Arc<TyreTable>,
@@ -796,10 +793,6 @@ impl Vehicle {
             capacity_c: b.capacity_ah * 3600.0,
             tyre,
             tyre_table: Arc::new(TyreTable::new(tyre)),
-            clutch_decay_at_max_step: crate::driveline::clutch_decay_over(
-                p.transfer_case.response_time_s,
-                crate::plant::MAX_STEP_S,
-            ),
             engine_min_full_load_torque_nm: engine_max_torque
                 .ys()
                 .iter()

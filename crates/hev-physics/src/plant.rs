@@ -570,6 +570,39 @@ fn powertrain_torques(
     }
 }
 
+/// Constants of a run's internal steps, derived once per run from the vehicle for the plant's
+/// largest internal step (the step a run takes unless its communication step is shorter).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepConstants {
+    /// The internal step the constants are for, s.
+    pub step_s: f64,
+    /// The transfer-case clutch's decay factor over `step_s`, exp(-dt / tau).
+    pub clutch_decay: f64,
+}
+
+impl StepConstants {
+    /// The constants of `veh` for the plant's largest internal step, [`MAX_STEP_S`].
+    pub fn new(veh: &Vehicle) -> Self {
+        Self {
+            step_s: MAX_STEP_S,
+            clutch_decay: driveline::clutch_decay_over(
+                veh.params.transfer_case.response_time_s,
+                MAX_STEP_S,
+            ),
+        }
+    }
+
+    /// The clutch's decay factor over `dt_s`: the stored one for the usual step.
+    #[inline(always)]
+    pub fn clutch_decay(&self, veh: &Vehicle, dt_s: f64) -> f64 {
+        if dt_s == self.step_s {
+            self.clutch_decay
+        } else {
+            driveline::clutch_decay_over(veh.params.transfer_case.response_time_s, dt_s)
+        }
+    }
+}
+
 /// One step of the plant of length `dt_s` (<= [`MAX_STEP_S`]). Inputs are sanitised (clamped to
 /// their ranges; non-finite values replaced by safe defaults): the FMU rejects bad inputs
 /// before they get here.
@@ -579,88 +612,222 @@ pub fn plant_step(veh: &Vehicle, state: &PlantState, input: &PlantInput, dt_s: f
     next
 }
 
-/// [`plant_step`] updating the state where it is (the same computation, without copying the
-/// state twice per internal step: the run loop's form).
+/// [`plant_step`] updating the state where it is, and reporting its outputs in `s.last`.
+/// (A run derives its [`StepConstants`] once and calls [`advance_in_place`].)
 pub fn plant_step_in_place(veh: &Vehicle, s: &mut PlantState, input: &PlantInput, dt_s: f64) {
-    plant_step_in_place_reporting(veh, s, input, dt_s, true);
+    let record = advance_in_place(veh, &StepConstants::new(veh), s, input, dt_s);
+    s.last = record.outputs(veh, s);
 }
 
-/// [`plant_step_in_place`] that reports its outputs in `s.last` only when `report` is set: a
-/// run reports after the last internal step of a communication step, and the others' outputs
-/// would be overwritten unread. Everything else, the metrics included, is the same.
+/// The controller's command and the road, sanitised.
+#[derive(Clone, Copy)]
+struct Command {
+    tsr: f64,
+    tsf: f64,
+    regen_enabled: bool,
+    reduction: f64,
+    mu: f64,
+    v_ref: f64,
+    a_ref: f64,
+}
+
+impl Command {
+    /// Clamps every input to its range, replacing non-finite ones by safe defaults.
+    #[inline(always)]
+    fn sanitised(veh: &Vehicle, input: &PlantInput) -> Self {
+        let sane = |x: f64, lo: f64, hi: f64, default: f64| {
+            if x.is_finite() {
+                x.clamp(lo, hi)
+            } else {
+                default
+            }
+        };
+        Self {
+            tsr: sane(input.tsr, 0.0, 2.0, 1.0),
+            tsf: sane(input.tsf, 0.0, 1.0, veh.default_tsf),
+            regen_enabled: input.regen_enabled,
+            reduction: sane(input.torque_reduction, 0.0, 1.0, 0.0),
+            mu: sane(input.mu, 0.05, 1.5, 0.9),
+            v_ref: sane(input.reference_speed_m_per_s, 0.0, 100.0, 0.0),
+            a_ref: sane(input.reference_accel_m_per_s2, -20.0, 20.0, 0.0),
+        }
+    }
+}
+
+/// What a step computed that the outputs report (see [`StepRecord::outputs`]).
+#[derive(Clone, Copy)]
+pub struct StepRecord {
+    dt_s: f64,
+    v_ref: f64,
+    tsr: f64,
+    traction: bool,
+    demand_nm: f64,
+    applied_nm: f64,
+    fuel_rate_g_per_s: f64,
+    rev_match_fuel_j: f64,
+    engine_torque_nm: f64,
+    engine_speed_mid: f64,
+    motor_torque_nm: f64,
+    shaft_mid: f64,
+    electrical: Electrical,
+    brakes_nm: (f64, f64),
+}
+
+/// One step of the plant, as [`plant_step_in_place`], without reporting: the run reports (with
+/// [`StepRecord::outputs`]) only after the last internal step of a communication step, as the
+/// others' outputs would be overwritten unread. The step reads as the components' steps in turn.
 #[inline(always)]
-pub(crate) fn plant_step_in_place_reporting(
+pub fn advance_in_place(
     veh: &Vehicle,
+    consts: &StepConstants,
     s: &mut PlantState,
     input: &PlantInput,
     dt_s: f64,
-    report: bool,
-) {
-    let p = &veh.params;
-    let r = p.chassis.wheel_radius_m;
-    let ja = veh.axle_inertia_kg_m2();
-    let je = p.engine.inertia_kg_m2;
-    let idle = p.engine.idle_speed_rad_s;
+) -> StepRecord {
     let dt = dt_s.clamp(1e-9, MAX_STEP_S);
-    let sane = |x: f64, lo: f64, hi: f64, default: f64| {
-        if x.is_finite() {
-            x.clamp(lo, hi)
-        } else {
-            default
-        }
+    let cmd = Command::sanitised(veh, input);
+    let (update, sample_dt) = sampled_part_due(&s.hold, &cmd, dt);
+    let (demand, applied) = driver_demand(veh, s, &cmd, update, sample_dt);
+    let traction = applied > 0.0;
+    let c = gearbox_and_transfer_case_step(veh, consts, s, cmd.tsf, update, applied, dt);
+    let rev_match_fuel_j = engine_state_step(veh, s, cmd.tsr > 0.0, traction, update);
+    let v = s.speed_m_per_s;
+    let (load_f, load_r) = chassis::axle_loads_n(veh, s.accel_m_per_s2);
+    let loads = (load_f.max(1.0), load_r.max(1.0));
+    // Standing in neutral (the engine, if running, declutched), the driver holding the brakes
+    // and nothing turning, no force can move the car (no drive torque, no slip, no road
+    // load): the mechanical states stay at zero and the step books only the engine's and the
+    // battery's flows. (The update steps take the full path.)
+    let (wf, wr) = s.axle_speed_rad_s;
+    let at_rest = !update && !traction && s.gear == 0 && v == 0.0 && wf == 0.0 && wr == 0.0;
+    let voc = battery::open_circuit_voltage_v(veh, s.soc);
+    let crank_power = crank_power_w(veh, s.crank_energy_pending_j, dt);
+    let torques = sampled_torques(veh, s, &cmd, update, applied, loads, voc, crank_power);
+    let drive = driveline_torques(veh, s, c, torques.engine_nm, torques.motor_nm);
+    let brakes = brake_torques(veh, s.split_front, applied, traction, &drive, loads);
+    let mechanics = if at_rest {
+        LinearisedStep::default()
+    } else {
+        wheels_and_tyres_step(veh, s, c, cmd.mu, loads, &drive, brakes, dt)
     };
-    let tsr = sane(input.tsr, 0.0, 2.0, 1.0);
-    let tsf = sane(input.tsf, 0.0, 1.0, veh.default_tsf);
-    let reduction = sane(input.torque_reduction, 0.0, 1.0, 0.0);
-    let mu = sane(input.mu, 0.05, 1.5, 0.9);
-    let v_ref = sane(input.reference_speed_m_per_s, 0.0, 100.0, 0.0);
-    let a_ref = sane(input.reference_accel_m_per_s2, -20.0, 20.0, 0.0);
+    let mid = MidSpeeds::of(s, &mechanics, c);
+    book_road_and_driveline(veh, &mut s.ledger, &mechanics, &mid, &drive, brakes, dt);
+    let engine = engine_flows(veh, s, update, torques.engine_nm, mid.shaft, dt);
+    let electrical = motor_and_battery_step(
+        veh,
+        s,
+        update,
+        traction,
+        (torques.motor_nm, mid.shaft),
+        (voc, crank_power),
+        (torques.r_dis, torques.r_chg),
+        dt,
+    );
+    commit_mechanics(veh, s, &mechanics, c, brakes, traction, mid.v, dt, dt_s);
+    s.fuel_mass_kg += engine.fuel_rate * 1e-3 * dt;
+    thermal_step(
+        veh,
+        s,
+        update,
+        &engine,
+        electrical.battery_heat,
+        (mid.shaft, torques.motor_nm),
+    );
+    hold_update(
+        s,
+        update,
+        &cmd,
+        (demand, applied),
+        &torques,
+        &engine,
+        &electrical,
+        dt,
+    );
+    accumulate_metrics(veh, s, cmd.v_ref, dt);
+    StepRecord {
+        dt_s,
+        v_ref: cmd.v_ref,
+        tsr: cmd.tsr,
+        traction,
+        demand_nm: demand,
+        applied_nm: applied,
+        fuel_rate_g_per_s: engine.fuel_rate,
+        rev_match_fuel_j,
+        engine_torque_nm: torques.engine_nm,
+        engine_speed_mid: engine.speed_mid,
+        motor_torque_nm: torques.motor_nm,
+        shaft_mid: mid.shaft,
+        electrical,
+        brakes_nm: brakes,
+    }
+}
 
-    // --- sampled part due? ----------------------------------------------------------------------
-    // At the period (the internal step nearest to it), at the first step and when the command
-    // changes; `update` guards every evaluation of the sampled part below.
-    let hold = s.hold;
-    let command_changed = hold.tsr != tsr
-        || hold.tsf != tsf
-        || hold.regen_enabled != input.regen_enabled
-        || hold.torque_reduction != reduction;
+/// Whether the powertrain's sampled part updates this step: at the period (the internal step
+/// nearest to it), at the first step and when the command changes; and the time the driver's
+/// integral covers, since the last update (the first: this step).
+#[inline(always)]
+fn sampled_part_due(hold: &PowertrainHold, cmd: &Command, dt: f64) -> (bool, f64) {
+    let command_changed = hold.tsr != cmd.tsr
+        || hold.tsf != cmd.tsf
+        || hold.regen_enabled != cmd.regen_enabled
+        || hold.torque_reduction != cmd.reduction;
     let update = !hold.valid || command_changed || hold.elapsed_s + 0.5 * dt >= POWERTRAIN_PERIOD_S;
-    // time the driver's integral covers: since the last update (the first: this step)
     let sample_dt = if hold.valid {
         hold.elapsed_s.max(dt)
     } else {
         dt
     };
+    (update, sample_dt)
+}
 
-    // --- driver -----------------------------------------------------------------------------
-    let (demand, applied) = if update {
-        let (drv, demand) = driver::driver_step(
-            veh,
-            &s.driver,
-            v_ref,
-            a_ref,
-            s.speed_m_per_s,
-            s.gear,
-            sample_dt,
-        );
-        s.driver = drv;
-        let applied = if demand > 0.0 {
-            demand * (1.0 - reduction)
-        } else {
-            demand
-        };
-        (demand, applied)
+/// Driver (sampled): the wheel torque demand, and after the stability controller's reduction.
+#[inline(always)]
+fn driver_demand(
+    veh: &Vehicle,
+    s: &mut PlantState,
+    cmd: &Command,
+    update: bool,
+    sample_dt: f64,
+) -> (f64, f64) {
+    if !update {
+        return (s.hold.demand_nm, s.hold.applied_nm);
+    }
+    let (drv, demand) = driver::driver_step(
+        veh,
+        &s.driver,
+        cmd.v_ref,
+        cmd.a_ref,
+        s.speed_m_per_s,
+        s.gear,
+        sample_dt,
+    );
+    s.driver = drv;
+    let applied = if demand > 0.0 {
+        demand * (1.0 - cmd.reduction)
     } else {
-        (hold.demand_nm, hold.applied_nm)
+        demand
     };
-    let traction = applied > 0.0;
+    (demand, applied)
+}
 
-    // --- gear, split and engine state ------------------------------------------------------------
-    // A gear shift synchronises the shaft to the new gear's speed with the clutch open: the
-    // wheels do not feel it. An upshift's surplus shaft energy is dissipated in the synchroniser;
-    // a downshift's deficit is supplied by the motor (rev matching), drawn from the battery like
-    // an engine start. A split change moves the shaft constraint a little every step; it is
-    // imposed as a plastic impact that conserves angular momentum.
+/// Gearbox (shift schedule, sampled) and transfer case (first-order clutch towards `tsf`),
+/// returning the shaft constraint `w_s = c . w` of the new gear and split.
+///
+/// A gear shift synchronises the shaft to the new gear's speed with the clutch open: the
+/// wheels do not feel it. An upshift's surplus shaft energy is dissipated in the synchroniser;
+/// a downshift's deficit is supplied by the motor (rev matching), drawn from the battery like
+/// an engine start. A split change moves the shaft constraint a little every step; it is
+/// imposed as a plastic impact that conserves angular momentum.
+#[inline(always)]
+fn gearbox_and_transfer_case_step(
+    veh: &Vehicle,
+    consts: &StepConstants,
+    s: &mut PlantState,
+    tsf: f64,
+    update: bool,
+    applied: f64,
+    dt: f64,
+) -> (f64, f64) {
     let new_gear = if update {
         driveline::next_gear(veh, s.gear, s.speed_m_per_s, applied)
     } else {
@@ -669,7 +836,7 @@ pub(crate) fn plant_step_in_place_reporting(
     let mut new_split = if (s.split_front - tsf).abs() < SPLIT_SETTLED {
         tsf
     } else {
-        driveline::clutch_response_with_decay(s.split_front, tsf, driveline::clutch_decay(veh, dt))
+        driveline::clutch_response_with_decay(s.split_front, tsf, consts.clutch_decay(veh, dt))
     };
     if (new_split - tsf).abs() < SPLIT_SETTLED {
         new_split = tsf;
@@ -678,37 +845,63 @@ pub(crate) fn plant_step_in_place_reporting(
     let g = veh.overall_ratio(new_gear);
     let c = (g * new_split, g * (1.0 - new_split));
     if shifted || new_split != s.split_front {
-        // the vehicle's speed and the engine's state do not change here
-        let ke_before_events = driveline_kinetic_energy_j(veh, s);
-        let shaft_old = s.shaft_speed_rad_s;
-        let js_old = shaft_inertia(veh, s);
-        s.gear = new_gear;
-        s.split_front = new_split;
-        if s.gear == 0 {
-            s.shaft_speed_rad_s = 0.0;
-        } else if shifted || js_old <= 0.0 {
-            s.shaft_speed_rad_s =
-                (c.0 * s.axle_speed_rad_s.0 + c.1 * s.axle_speed_rad_s.1).max(0.0);
-        } else {
-            // The same gear and engine state (they change elsewhere): the same shaft inertia.
-            let (axle, shaft) =
-                impose_shaft_constraint(ja, js_old, s.axle_speed_rad_s, shaft_old, c);
-            s.axle_speed_rad_s = (axle.0.max(0.0), axle.1.max(0.0));
-            s.shaft_speed_rad_s = shaft.max(0.0);
-        }
-        let event_energy = ke_before_events - driveline_kinetic_energy_j(veh, s);
-        if event_energy >= 0.0 {
-            s.ledger.event_loss_j += event_energy;
-        } else {
-            s.crank_energy_pending_j += -event_energy;
-            s.ledger.synchronisation_j += -event_energy;
-        }
+        driveline_event(veh, s, new_gear, new_split, shifted, c);
     }
+    c
+}
 
+/// A gear or split change: the new shaft constraint imposed, its energy booked (the vehicle's
+/// speed and the engine's state do not change here).
+#[inline(always)]
+fn driveline_event(
+    veh: &Vehicle,
+    s: &mut PlantState,
+    new_gear: u8,
+    new_split: f64,
+    shifted: bool,
+    c: (f64, f64),
+) {
+    let ke_before_events = driveline_kinetic_energy_j(veh, s);
+    let shaft_old = s.shaft_speed_rad_s;
+    let js_old = shaft_inertia(veh, s);
+    s.gear = new_gear;
+    s.split_front = new_split;
+    if s.gear == 0 {
+        s.shaft_speed_rad_s = 0.0;
+    } else if shifted || js_old <= 0.0 {
+        s.shaft_speed_rad_s = (c.0 * s.axle_speed_rad_s.0 + c.1 * s.axle_speed_rad_s.1).max(0.0);
+    } else {
+        // The same gear and engine state (they change elsewhere): the same shaft inertia.
+        let ja = veh.axle_inertia_kg_m2();
+        let (axle, shaft) = impose_shaft_constraint(ja, js_old, s.axle_speed_rad_s, shaft_old, c);
+        s.axle_speed_rad_s = (axle.0.max(0.0), axle.1.max(0.0));
+        s.shaft_speed_rad_s = shaft.max(0.0);
+    }
+    let event_energy = ke_before_events - driveline_kinetic_energy_j(veh, s);
+    if event_energy >= 0.0 {
+        s.ledger.event_loss_j += event_energy;
+    } else {
+        s.crank_energy_pending_j += -event_energy;
+        s.ledger.synchronisation_j += -event_energy;
+    }
+}
+
+/// Engine state and clutch: starts, stops, coupling and declutching, changed only at the
+/// sampled part's updates, with their energy booked; returns the fuel burnt to rev-match the
+/// engine to the shaft when its clutch closes, J.
+#[inline(always)]
+fn engine_state_step(
+    veh: &Vehicle,
+    s: &mut PlantState,
+    engine_wanted: bool,
+    traction: bool,
+    update: bool,
+) -> f64 {
+    let p = &veh.params;
+    let je = p.engine.inertia_kg_m2;
+    let idle = p.engine.idle_speed_rad_s;
     let shaft = s.shaft_speed_rad_s;
-    let engine_wanted = tsr > 0.0;
     let mut rev_match_fuel_j = 0.0;
-    // the engine changes state only at the sampled part's updates
     if update {
         let ke_before_engine = engine_kinetic_energy_j(veh, s.engine, s.gear, s.shaft_speed_rad_s);
         let mut crank_added_j = 0.0;
@@ -758,59 +951,107 @@ pub(crate) fn plant_step_in_place_reporting(
         s.ledger.engine_loss_j += rev_match_fuel_j * (1.0 - REV_MATCH_EFFICIENCY);
         s.fuel_mass_kg += rev_match_fuel_j / p.engine.fuel_lower_heating_value_j_per_kg;
     }
+    rev_match_fuel_j
+}
 
-    // --- axle loads and tyre forces ---------------------------------------------------------
-    let v = s.speed_m_per_s;
-    let (wf, wr) = s.axle_speed_rad_s;
-    let (load_f, load_r) = chassis::axle_loads_n(veh, s.accel_m_per_s2);
-    let (load_f, load_r) = (load_f.max(1.0), load_r.max(1.0));
-    // Standing in neutral (the engine, if running, declutched), the driver holding the brakes
-    // and nothing turning, no force can move the car (no drive torque, no slip, no road
-    // load): the mechanical states stay at zero and the step books only the engine's and the
-    // battery's flows. (The update steps take the full path.)
-    let at_rest = !update && !traction && s.gear == 0 && v == 0.0 && wf == 0.0 && wr == 0.0;
-
-    // --- battery limits and powertrain torques (sampled) ---------------------------------------
-    let voc = battery::open_circuit_voltage_v(veh, s.soc);
-    let crank_power = if s.crank_energy_pending_j > 0.0 {
+/// Power the motor supplies to crank the engine this step, W: the start energy it still owes
+/// over [`CRANK_TIME_S`], at least an idle start's rate.
+#[inline(always)]
+fn crank_power_w(veh: &Vehicle, pending_j: f64, dt: f64) -> f64 {
+    let je = veh.params.engine.inertia_kg_m2;
+    let idle = veh.params.engine.idle_speed_rad_s;
+    if pending_j > 0.0 {
         (0.5 * je * idle * idle / CRANK_TIME_S)
-            .max(s.crank_energy_pending_j / CRANK_TIME_S)
-            .min(s.crank_energy_pending_j / dt)
+            .max(pending_j / CRANK_TIME_S)
+            .min(pending_j / dt)
     } else {
         0.0
-    };
+    }
+}
+
+/// The engine's and the motor's torques and the pack's resistances, sampled or held.
+#[derive(Clone, Copy)]
+struct SampledTorques {
+    engine_nm: f64,
+    motor_nm: f64,
+    r_dis: f64,
+    r_chg: f64,
+}
+
+/// Battery limits and powertrain torques (sampled): at an update, the pack's power limits and
+/// resistances and the torque split within them; otherwise what the last update holds.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn sampled_torques(
+    veh: &Vehicle,
+    s: &PlantState,
+    cmd: &Command,
+    update: bool,
+    applied: f64,
+    loads: (f64, f64),
+    voc: f64,
+    crank_power: f64,
+) -> SampledTorques {
+    if !update {
+        let hold = &s.hold;
+        return SampledTorques {
+            engine_nm: hold.engine_torque_nm,
+            motor_nm: hold.motor_torque_nm,
+            r_dis: hold.discharge_resistance_ohm,
+            r_chg: hold.charge_resistance_ohm,
+        };
+    }
+    let p = &veh.params;
     let aux = p.battery.aux_power_w;
-    let (engine_torque, motor_torque, r_dis, r_chg) = if update {
-        let (p_dis_lim, p_chg_lim) = battery::power_limits_w(veh, s.soc, s.battery_temperature_k);
-        let r_dis = battery::resistance_ohm(veh, s.soc, false, s.battery_temperature_k);
-        let r_chg = battery::resistance_ohm(veh, s.soc, true, s.battery_temperature_k);
-        let v_out_est = (voc - r_dis * p.motor.max_current_a * 0.5).max(0.5 * voc);
-        let motor_p_max = (p_dis_lim - aux - crank_power)
-            .min(p.motor.max_current_a * v_out_est)
-            .max(0.0);
-        let motor_p_charge = (p_chg_lim + aux + crank_power).max(0.0);
-        let (engine_torque, motor_torque) = powertrain_torques(
-            veh,
-            s,
-            SampledCommand {
-                tsr,
-                applied_nm: applied,
-                regen_enabled: input.regen_enabled,
-                mu,
-            },
-            (load_f, load_r),
-            motor_p_max,
-            motor_p_charge,
-        );
-        (engine_torque, motor_torque, r_dis, r_chg)
-    } else {
-        (
-            hold.engine_torque_nm,
-            hold.motor_torque_nm,
-            hold.discharge_resistance_ohm,
-            hold.charge_resistance_ohm,
-        )
-    };
+    let (p_dis_lim, p_chg_lim) = battery::power_limits_w(veh, s.soc, s.battery_temperature_k);
+    let r_dis = battery::resistance_ohm(veh, s.soc, false, s.battery_temperature_k);
+    let r_chg = battery::resistance_ohm(veh, s.soc, true, s.battery_temperature_k);
+    let v_out_est = (voc - r_dis * p.motor.max_current_a * 0.5).max(0.5 * voc);
+    let motor_p_max = (p_dis_lim - aux - crank_power)
+        .min(p.motor.max_current_a * v_out_est)
+        .max(0.0);
+    let motor_p_charge = (p_chg_lim + aux + crank_power).max(0.0);
+    let (engine_nm, motor_nm) = powertrain_torques(
+        veh,
+        s,
+        SampledCommand {
+            tsr: cmd.tsr,
+            applied_nm: applied,
+            regen_enabled: cmd.regen_enabled,
+            mu: cmd.mu,
+        },
+        loads,
+        motor_p_max,
+        motor_p_charge,
+    );
+    SampledTorques {
+        engine_nm,
+        motor_nm,
+        r_dis,
+        r_chg,
+    }
+}
+
+/// Gearbox and final drives: their loss torques and the powertrain's torque at each axle, N*m.
+#[derive(Clone, Copy)]
+struct DriveTorques {
+    gearbox_loss: f64,
+    final_drive_loss: (f64, f64),
+    axle: (f64, f64),
+}
+
+/// The shaft's net torque through the gearbox, the transfer case (constraint `c`) and the
+/// final drives to the axles.
+#[inline(always)]
+fn driveline_torques(
+    veh: &Vehicle,
+    s: &PlantState,
+    c: (f64, f64),
+    engine_torque: f64,
+    motor_torque: f64,
+) -> DriveTorques {
+    let shaft = s.shaft_speed_rad_s;
+    let (wf, wr) = s.axle_speed_rad_s;
     let gb_loss = if s.gear > 0 {
         gearbox_loss_torque_nm(veh, s.gear, shaft)
     } else {
@@ -829,115 +1070,195 @@ pub(crate) fn plant_step_in_place_reporting(
     } else {
         -fd_r
     };
-
-    // --- friction brakes (EBD) ----------------------------------------------------------------
-    let (mut brake_f, mut brake_r) = (0.0, 0.0);
-    if !traction {
-        let pt_now = pt_axle_f + pt_axle_r;
-        let (bf, br) = friction_brake_forces_n(
-            applied / r,
-            pt_now.min(0.0) / r * s.split_front,
-            pt_now.min(0.0) / r * (1.0 - s.split_front),
-            load_f,
-            load_r,
-        );
-        brake_f = (-bf * r).min(p.brakes.max_torque_per_axle_nm);
-        brake_r = (-br * r).min(p.brakes.max_torque_per_axle_nm);
+    DriveTorques {
+        gearbox_loss: gb_loss,
+        final_drive_loss: (fd_f, fd_r),
+        axle: (pt_axle_f, pt_axle_r),
     }
+}
 
-    // --- dynamics: linearly implicit Euler on (v, w_f, w_r) -------------------------------------
-    let mechanics = if at_rest {
-        LinearisedStep::default()
-    } else {
-        let (sf, dsf_dw, dsf_dv) = slip(veh, wf, v);
-        let (sr, dsr_dw, dsr_dv) = slip(veh, wr, v);
-        let (ratio_f, slope_f) = veh.tyre_table.force_ratio_and_slope(sf);
-        let (ratio_r, slope_r) = veh.tyre_table.force_ratio_and_slope(sr);
-        let (ff, kf) = (mu * load_f * ratio_f, mu * load_f * slope_f);
-        let (fr, kr) = (mu * load_r * ratio_r, mu * load_r * slope_r);
-        let js = shaft_inertia(veh, s);
-        let m11 = ja + js * c.0 * c.0;
-        let m12 = js * c.0 * c.1;
-        let m22 = ja + js * c.1 * c.1;
-        let inv_det = 1.0 / (m11 * m22 - m12 * m12);
-        let inv = [
-            [m22 * inv_det, -m12 * inv_det],
-            [-m12 * inv_det, m11 * inv_det],
-        ];
-        let aero = chassis::aero_force_n(veh, v);
-        let rolling = chassis::rolling_force_n(veh, v);
-        let daero_dv = p.chassis.air_density_kg_per_m3 * p.chassis.drag_area_m2 * v.abs();
-        let mass = veh.mass_kg;
-        // brakes act against the rotation; at rest they hold (handled after the step)
-        let q_f = pt_axle_f - brake_f - ff * r;
-        let q_r = pt_axle_r - brake_r - fr * r;
-        let f = [
-            (ff + fr - aero - rolling) / mass,
-            inv[0][0] * q_f + inv[0][1] * q_r,
-            inv[1][0] * q_f + inv[1][1] * q_r,
-        ];
-        // Jacobian of the tyre and aero terms
-        let dff = (kf * dsf_dv, kf * dsf_dw); // dF_f/dv, dF_f/dw_f
-        let dfr = (kr * dsr_dv, kr * dsr_dw);
-        let jv = [
-            (dff.0 + dfr.0 - daero_dv) / mass,
-            dff.1 / mass,
-            dfr.1 / mass,
-        ];
-        let dq_f = [-r * dff.0, -r * dff.1, 0.0];
-        let dq_r = [-r * dfr.0, 0.0, -r * dfr.1];
-        let jf = [0, 1, 2].map(|k| inv[0][0] * dq_f[k] + inv[0][1] * dq_r[k]);
-        let jr = [0, 1, 2].map(|k| inv[1][0] * dq_f[k] + inv[1][1] * dq_r[k]);
-        let a = [
-            [1.0 - dt * jv[0], -dt * jv[1], -dt * jv[2]],
-            [-dt * jf[0], 1.0 - dt * jf[1], -dt * jf[2]],
-            [-dt * jr[0], -dt * jr[1], 1.0 - dt * jr[2]],
-        ];
-        let dy = solve3(a, [dt * f[0], dt * f[1], dt * f[2]]);
-        let (v_new_raw, wf_new_raw, wr_new_raw) = (v + dy[0], wf + dy[1], wr + dy[2]);
-        // effective (linearised) tyre forces the step used
-        let ff_eff = ff + dff.0 * dy[0] + dff.1 * dy[1];
-        let fr_eff = fr + dfr.0 * dy[0] + dfr.1 * dy[2];
-        let aero_eff = aero + daero_dv * dy[0];
-        LinearisedStep {
-            v_new_raw,
-            wf_new_raw,
-            wr_new_raw,
-            ff_eff,
-            fr_eff,
-            aero_eff,
-            rolling,
-        }
-    };
-    let LinearisedStep {
-        v_new_raw,
-        wf_new_raw,
-        wr_new_raw,
-        ff_eff,
-        fr_eff,
-        aero_eff,
+/// Friction brakes (EBD): front and rear brake torques, N*m, braking only.
+#[inline(always)]
+fn brake_torques(
+    veh: &Vehicle,
+    split_front: f64,
+    applied: f64,
+    traction: bool,
+    drive: &DriveTorques,
+    loads: (f64, f64),
+) -> (f64, f64) {
+    if traction {
+        return (0.0, 0.0);
+    }
+    let p = &veh.params;
+    let r = p.chassis.wheel_radius_m;
+    let pt_now = drive.axle.0 + drive.axle.1;
+    let (bf, br) = friction_brake_forces_n(
+        applied / r,
+        pt_now.min(0.0) / r * split_front,
+        pt_now.min(0.0) / r * (1.0 - split_front),
+        loads.0,
+        loads.1,
+    );
+    (
+        (-bf * r).min(p.brakes.max_torque_per_axle_nm),
+        (-br * r).min(p.brakes.max_torque_per_axle_nm),
+    )
+}
+
+/// Wheels, tyres and vehicle: the linearly implicit Euler step on (v, w_f, w_r).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn wheels_and_tyres_step(
+    veh: &Vehicle,
+    s: &PlantState,
+    c: (f64, f64),
+    mu: f64,
+    loads: (f64, f64),
+    drive: &DriveTorques,
+    brakes: (f64, f64),
+    dt: f64,
+) -> LinearisedStep {
+    let p = &veh.params;
+    let r = p.chassis.wheel_radius_m;
+    let ja = veh.axle_inertia_kg_m2();
+    let v = s.speed_m_per_s;
+    let (wf, wr) = s.axle_speed_rad_s;
+    let (sf, dsf_dw, dsf_dv) = slip(veh, wf, v);
+    let (sr, dsr_dw, dsr_dv) = slip(veh, wr, v);
+    let (ratio_f, slope_f) = veh.tyre_table.force_ratio_and_slope(sf);
+    let (ratio_r, slope_r) = veh.tyre_table.force_ratio_and_slope(sr);
+    let (ff, kf) = (mu * loads.0 * ratio_f, mu * loads.0 * slope_f);
+    let (fr, kr) = (mu * loads.1 * ratio_r, mu * loads.1 * slope_r);
+    let js = shaft_inertia(veh, s);
+    let m11 = ja + js * c.0 * c.0;
+    let m12 = js * c.0 * c.1;
+    let m22 = ja + js * c.1 * c.1;
+    let inv_det = 1.0 / (m11 * m22 - m12 * m12);
+    let inv = [
+        [m22 * inv_det, -m12 * inv_det],
+        [-m12 * inv_det, m11 * inv_det],
+    ];
+    let aero = chassis::aero_force_n(veh, v);
+    let rolling = chassis::rolling_force_n(veh, v);
+    let daero_dv = p.chassis.air_density_kg_per_m3 * p.chassis.drag_area_m2 * v.abs();
+    let mass = veh.mass_kg;
+    // brakes act against the rotation; at rest they hold (handled after the step)
+    let q_f = drive.axle.0 - brakes.0 - ff * r;
+    let q_r = drive.axle.1 - brakes.1 - fr * r;
+    let f = [
+        (ff + fr - aero - rolling) / mass,
+        inv[0][0] * q_f + inv[0][1] * q_r,
+        inv[1][0] * q_f + inv[1][1] * q_r,
+    ];
+    // Jacobian of the tyre and aero terms
+    let dff = (kf * dsf_dv, kf * dsf_dw); // dF_f/dv, dF_f/dw_f
+    let dfr = (kr * dsr_dv, kr * dsr_dw);
+    let jv = [
+        (dff.0 + dfr.0 - daero_dv) / mass,
+        dff.1 / mass,
+        dfr.1 / mass,
+    ];
+    let dq_f = [-r * dff.0, -r * dff.1, 0.0];
+    let dq_r = [-r * dfr.0, 0.0, -r * dfr.1];
+    let jf = [0, 1, 2].map(|k| inv[0][0] * dq_f[k] + inv[0][1] * dq_r[k]);
+    let jr = [0, 1, 2].map(|k| inv[1][0] * dq_f[k] + inv[1][1] * dq_r[k]);
+    let a = [
+        [1.0 - dt * jv[0], -dt * jv[1], -dt * jv[2]],
+        [-dt * jf[0], 1.0 - dt * jf[1], -dt * jf[2]],
+        [-dt * jr[0], -dt * jr[1], 1.0 - dt * jr[2]],
+    ];
+    let dy = solve3(a, [dt * f[0], dt * f[1], dt * f[2]]);
+    // effective (linearised) tyre forces the step used
+    LinearisedStep {
+        v_new_raw: v + dy[0],
+        wf_new_raw: wf + dy[1],
+        wr_new_raw: wr + dy[2],
+        ff_eff: ff + dff.0 * dy[0] + dff.1 * dy[1],
+        fr_eff: fr + dfr.0 * dy[0] + dfr.1 * dy[2],
+        aero_eff: aero + daero_dv * dy[0],
         rolling,
-    } = mechanics;
-    let v_mid = 0.5 * (v + v_new_raw);
-    let wf_mid = 0.5 * (wf + wf_new_raw);
-    let wr_mid = 0.5 * (wr + wr_new_raw);
-    let shaft_mid = if s.gear > 0 {
-        c.0 * wf_mid + c.1 * wr_mid
-    } else {
-        0.0
-    };
+    }
+}
 
-    // --- ledger (from the forces used and the mean speeds) ---------------------------------------
-    let l = &mut s.ledger;
-    l.aero_j += aero_eff * v_mid * dt;
-    l.rolling_j += rolling * v_mid * dt;
-    l.tyre_slip_loss_j += (ff_eff * (wf_mid * r - v_mid) + fr_eff * (wr_mid * r - v_mid)) * dt;
-    l.braking_energy_j += (-(ff_eff + fr_eff) * v_mid).max(0.0) * dt;
+/// Mean speeds over a step: vehicle, axles and shaft.
+#[derive(Clone, Copy)]
+struct MidSpeeds {
+    v: f64,
+    wf: f64,
+    wr: f64,
+    shaft: f64,
+}
+
+impl MidSpeeds {
+    /// The means of the state's speeds (before the commit) and the solve's new ones.
+    #[inline(always)]
+    fn of(s: &PlantState, m: &LinearisedStep, c: (f64, f64)) -> Self {
+        let (wf, wr) = s.axle_speed_rad_s;
+        let wf_mid = 0.5 * (wf + m.wf_new_raw);
+        let wr_mid = 0.5 * (wr + m.wr_new_raw);
+        Self {
+            v: 0.5 * (s.speed_m_per_s + m.v_new_raw),
+            wf: wf_mid,
+            wr: wr_mid,
+            shaft: if s.gear > 0 {
+                c.0 * wf_mid + c.1 * wr_mid
+            } else {
+                0.0
+            },
+        }
+    }
+}
+
+/// Ledger of the road, the tyres, the brakes, the final drives and the gearbox, from the forces
+/// the solve used and the mean speeds.
+#[inline(always)]
+fn book_road_and_driveline(
+    veh: &Vehicle,
+    l: &mut EnergyLedger,
+    m: &LinearisedStep,
+    mid: &MidSpeeds,
+    drive: &DriveTorques,
+    brakes: (f64, f64),
+    dt: f64,
+) {
+    let r = veh.params.chassis.wheel_radius_m;
+    let (v_mid, wf_mid, wr_mid) = (mid.v, mid.wf, mid.wr);
+    let (fd_f, fd_r) = drive.final_drive_loss;
+    l.aero_j += m.aero_eff * v_mid * dt;
+    l.rolling_j += m.rolling * v_mid * dt;
+    l.tyre_slip_loss_j += (m.ff_eff * (wf_mid * r - v_mid) + m.fr_eff * (wr_mid * r - v_mid)) * dt;
+    l.braking_energy_j += (-(m.ff_eff + m.fr_eff) * v_mid).max(0.0) * dt;
     l.final_drive_loss_j += (fd_f * wf_mid + fd_r * wr_mid) * dt;
-    l.gearbox_loss_j += gb_loss * shaft_mid * dt;
-    l.brake_loss_j += (brake_f * wf_mid + brake_r * wr_mid) * dt;
-    // engine: fuel in, brake work out through the clutch
-    // (sampled: the fuel and motor-loss maps at the update step's mean speed)
+    l.gearbox_loss_j += drive.gearbox_loss * mid.shaft * dt;
+    l.brake_loss_j += (brakes.0 * wf_mid + brakes.1 * wr_mid) * dt;
+}
+
+/// The engine's flows over a step.
+#[derive(Clone, Copy)]
+struct EngineFlows {
+    /// Fuel rate including the cold-engine factor, g/s.
+    fuel_rate: f64,
+    /// Fuel power, W.
+    fuel_power: f64,
+    /// Mean engine speed, rad/s.
+    speed_mid: f64,
+    /// Brake power, W.
+    brake_power: f64,
+}
+
+/// Engine: fuel in (sampled: the fuel map at the update step's mean speed), brake work out
+/// through the clutch; books the fuel, the engine's and the clutch's losses.
+#[inline(always)]
+fn engine_flows(
+    veh: &Vehicle,
+    s: &mut PlantState,
+    update: bool,
+    engine_torque: f64,
+    shaft_mid: f64,
+    dt: f64,
+) -> EngineFlows {
+    let idle = veh.params.engine.idle_speed_rad_s;
     let fuel_rate = if update {
         let hot_fuel = match s.engine {
             EngineState::Off => 0.0,
@@ -949,7 +1270,7 @@ pub(crate) fn plant_step_in_place_reporting(
         };
         hot_fuel * engine::cold_fuel_factor(veh, s.coolant_temperature_k)
     } else {
-        hold.fuel_rate_g_per_s
+        s.hold.fuel_rate_g_per_s
     };
     let fuel_power = engine::fuel_power_w(veh, fuel_rate);
     let engine_speed_mid = match s.engine {
@@ -958,16 +1279,56 @@ pub(crate) fn plant_step_in_place_reporting(
         EngineState::Coupled => shaft_mid,
     };
     let engine_brake_power = engine_torque * engine_speed_mid;
+    let l = &mut s.ledger;
     l.fuel_j += fuel_power * dt;
     l.engine_loss_j += (fuel_power - engine_brake_power) * dt;
     l.clutch_loss_j += engine_torque * (engine_speed_mid - shaft_mid) * dt;
-    // motor and battery
+    EngineFlows {
+        fuel_rate,
+        fuel_power,
+        speed_mid: engine_speed_mid,
+        brake_power: engine_brake_power,
+    }
+}
+
+/// The motor's and the battery's electrical terms of a step.
+#[derive(Clone, Copy)]
+struct Electrical {
+    /// Motor loss (sampled), W.
+    motor_loss: f64,
+    /// Pack current, A, and the resistance it flowed through, ohm.
+    current: f64,
+    r_batt: f64,
+    /// Open-circuit voltage at the start of the step, V.
+    voc: f64,
+    /// Power at the pack's terminals, W.
+    terminal_power: f64,
+    /// Heat the pack's resistance dissipated, W.
+    battery_heat: f64,
+}
+
+/// Motor and battery: the motor's electrical power (its loss sampled), the crank energy and the
+/// auxiliaries drawn from the pack, the pack's current and SOC; books the motor's, the
+/// battery's and the auxiliaries' flows and the regeneration.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn motor_and_battery_step(
+    veh: &Vehicle,
+    s: &mut PlantState,
+    update: bool,
+    traction: bool,
+    (motor_torque, shaft_mid): (f64, f64),
+    (voc, crank_power): (f64, f64),
+    (r_dis, r_chg): (f64, f64),
+    dt: f64,
+) -> Electrical {
+    let aux = veh.params.battery.aux_power_w;
     let motor_loss = if s.gear == 0 {
         0.0
     } else if update {
         motor::loss_w(veh, shaft_mid, motor_torque)
     } else {
-        hold.motor_loss_w
+        s.hold.motor_loss_w
     };
     // as `motor::electric_power_w`, with the loss sampled
     let motor_electric = if s.gear > 0 {
@@ -975,6 +1336,7 @@ pub(crate) fn plant_step_in_place_reporting(
     } else {
         0.0
     };
+    let l = &mut s.ledger;
     l.motor_loss_j += (motor_electric - motor_torque * shaft_mid) * dt;
     if motor_torque < 0.0 && !traction {
         l.regen_j += -motor_electric.min(0.0) * dt;
@@ -991,23 +1353,48 @@ pub(crate) fn plant_step_in_place_reporting(
     let stored_release =
         battery::stored_energy_j(veh, s.soc) - battery::stored_energy_j(veh, soc_new);
     let delivered = (voc - current * r_batt) * current * dt;
+    let l = &mut s.ledger;
     l.battery_loss_j += stored_release - delivered;
     l.aux_j += aux * dt;
-    let battery_heat = (stored_release - delivered) / dt;
     s.soc = soc_new;
+    Electrical {
+        motor_loss,
+        current,
+        r_batt,
+        voc,
+        terminal_power,
+        battery_heat: (stored_release - delivered) / dt,
+    }
+}
 
-    // --- commit the mechanical state -------------------------------------------------------------
-    let v_new = v_new_raw.max(0.0);
-    let mut wf_new = wf_new_raw;
-    let mut wr_new = wr_new_raw;
-    let held = brake_f > 0.0 || brake_r > 0.0 || !traction;
+/// Commits the solve's speeds: the brakes hold the car and the axles at rest (the clamp's
+/// energy booked as brake loss), the shaft follows the axles in gear; distance and time.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn commit_mechanics(
+    veh: &Vehicle,
+    s: &mut PlantState,
+    m: &LinearisedStep,
+    c: (f64, f64),
+    brakes: (f64, f64),
+    traction: bool,
+    v_mid: f64,
+    dt: f64,
+    dt_s: f64,
+) {
+    let ja = veh.axle_inertia_kg_m2();
+    let v = s.speed_m_per_s;
+    let v_new = m.v_new_raw.max(0.0);
+    let mut wf_new = m.wf_new_raw;
+    let mut wr_new = m.wr_new_raw;
+    let held = brakes.0 > 0.0 || brakes.1 > 0.0 || !traction;
     if held && wf_new < 0.0 {
         wf_new = 0.0;
     }
     if held && wr_new < 0.0 {
         wr_new = 0.0;
     }
-    let clamped = v_new != v_new_raw || wf_new != wf_new_raw || wr_new != wr_new_raw;
+    let clamped = v_new != m.v_new_raw || wf_new != m.wf_new_raw || wr_new != m.wr_new_raw;
     let js_now = shaft_inertia(veh, s);
     let kinetic = |v: f64, wf: f64, wr: f64| {
         let sh = if s.gear > 0 { c.0 * wf + c.1 * wr } else { 0.0 };
@@ -1016,7 +1403,7 @@ pub(crate) fn plant_step_in_place_reporting(
     if clamped {
         // holding at rest: the brakes (and the road) absorb what the clamp removes
         s.ledger.brake_loss_j +=
-            kinetic(v_new_raw, wf_new_raw, wr_new_raw) - kinetic(v_new, wf_new, wr_new);
+            kinetic(m.v_new_raw, m.wf_new_raw, m.wr_new_raw) - kinetic(v_new, wf_new, wr_new);
     }
     s.speed_m_per_s = v_new;
     s.axle_speed_rad_s = (wf_new, wr_new);
@@ -1028,110 +1415,145 @@ pub(crate) fn plant_step_in_place_reporting(
     s.accel_m_per_s2 = (v_new - v) / dt;
     s.distance_m += v_mid.max(0.0) * dt;
     s.time_s += dt_s;
+}
 
-    // --- slower states ---------------------------------------------------------------------------
-    s.fuel_mass_kg += fuel_rate * 1e-3 * dt;
-    // The temperatures and the motor's heat index (time constants of minutes) advance at the
-    // sampled part's updates, over the time since the previous one, at the rates of this step:
-    // every internal step's time is counted once.
-    if update && hold.valid {
-        let elapsed = hold.elapsed_s;
-        s.coolant_temperature_k += elapsed
-            * engine::coolant_temperature_rate_k_per_s(
-                veh,
-                s.coolant_temperature_k,
-                fuel_power,
-                engine_brake_power.max(0.0),
-                p.battery.thermal.ambient_temperature_k,
-            );
-        s.battery_temperature_k +=
-            elapsed * battery::temperature_rate_k_per_s(veh, s.battery_temperature_k, battery_heat);
-        s.heat_index = (s.heat_index
-            + elapsed * motor::heat_index_rate_per_s(veh, shaft_mid, motor_torque))
-        .clamp(0.0, 1.0);
+/// Thermal states: the coolant's and the pack's temperatures and the motor's heat index (time
+/// constants of minutes) advance at the sampled part's updates, over the time since the
+/// previous one, at the rates of this step: every internal step's time is counted once.
+#[inline(always)]
+fn thermal_step(
+    veh: &Vehicle,
+    s: &mut PlantState,
+    update: bool,
+    engine: &EngineFlows,
+    battery_heat: f64,
+    (shaft_mid, motor_torque): (f64, f64),
+) {
+    if !(update && s.hold.valid) {
+        return;
     }
+    let elapsed = s.hold.elapsed_s;
+    s.coolant_temperature_k += elapsed
+        * engine::coolant_temperature_rate_k_per_s(
+            veh,
+            s.coolant_temperature_k,
+            engine.fuel_power,
+            engine.brake_power.max(0.0),
+            veh.params.battery.thermal.ambient_temperature_k,
+        );
+    s.battery_temperature_k +=
+        elapsed * battery::temperature_rate_k_per_s(veh, s.battery_temperature_k, battery_heat);
+    s.heat_index = (s.heat_index
+        + elapsed * motor::heat_index_rate_per_s(veh, shaft_mid, motor_torque))
+    .clamp(0.0, 1.0);
+}
 
-    // --- what the sampled part holds until its next update -------------------------------------------
+/// What the sampled part holds until its next update.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn hold_update(
+    s: &mut PlantState,
+    update: bool,
+    cmd: &Command,
+    (demand, applied): (f64, f64),
+    torques: &SampledTorques,
+    engine: &EngineFlows,
+    electrical: &Electrical,
+    dt: f64,
+) {
     if update {
         s.hold = PowertrainHold {
             valid: true,
             elapsed_s: dt,
-            tsr,
-            tsf,
-            regen_enabled: input.regen_enabled,
-            torque_reduction: reduction,
+            tsr: cmd.tsr,
+            tsf: cmd.tsf,
+            regen_enabled: cmd.regen_enabled,
+            torque_reduction: cmd.reduction,
             demand_nm: demand,
             applied_nm: applied,
-            engine_torque_nm: engine_torque,
-            motor_torque_nm: motor_torque,
-            fuel_rate_g_per_s: fuel_rate,
-            motor_loss_w: motor_loss,
-            discharge_resistance_ohm: r_dis,
-            charge_resistance_ohm: r_chg,
+            engine_torque_nm: torques.engine_nm,
+            motor_torque_nm: torques.motor_nm,
+            fuel_rate_g_per_s: engine.fuel_rate,
+            motor_loss_w: electrical.motor_loss,
+            discharge_resistance_ohm: torques.r_dis,
+            charge_resistance_ohm: torques.r_chg,
         };
     } else {
         s.hold.elapsed_s += dt;
     }
+}
 
-    // --- metrics and outputs -----------------------------------------------------------------------
-    let slips = || (slip(veh, wf_new, v_new).0, slip(veh, wr_new, v_new).0);
+/// The run's metrics: mean slip above [`SLIP_METRIC_MIN_SPEED_M_PER_S`], speed error.
+#[inline(always)]
+fn accumulate_metrics(veh: &Vehicle, s: &mut PlantState, v_ref: f64, dt: f64) {
+    let v_new = s.speed_m_per_s;
+    let (wf_new, wr_new) = s.axle_speed_rad_s;
     if v_new > SLIP_METRIC_MIN_SPEED_M_PER_S {
-        let (slip_f, slip_r) = slips();
+        let (slip_f, slip_r) = (slip(veh, wf_new, v_new).0, slip(veh, wr_new, v_new).0);
         s.slip_time_s += dt;
         s.slip_integral_s += 0.5 * (slip_f.abs() + slip_r.abs()) * dt;
     }
     let err = v_ref - v_new;
     s.speed_error_sq_integral += err * err * dt;
-    if !report {
-        return;
-    }
-    let (slip_f, slip_r) = slips();
-    let mode = if v_new < 0.05 && !traction {
-        Mode::Standstill
-    } else if traction {
-        if s.engine == EngineState::Off {
-            Mode::MotorOnly
+}
+
+impl StepRecord {
+    /// The plant's outputs after the step that gave this record, from the state it left.
+    pub fn outputs(&self, veh: &Vehicle, s: &PlantState) -> PlantOutputs {
+        let p = &veh.params;
+        let v_new = s.speed_m_per_s;
+        let (wf_new, wr_new) = s.axle_speed_rad_s;
+        let (slip_f, slip_r) = (slip(veh, wf_new, v_new).0, slip(veh, wr_new, v_new).0);
+        let traction = self.traction;
+        let mode = if v_new < 0.05 && !traction {
+            Mode::Standstill
+        } else if traction {
+            if s.engine == EngineState::Off {
+                Mode::MotorOnly
+            } else {
+                Mode::from_tsr(self.tsr)
+            }
+        } else if self.motor_torque_nm < 0.0 {
+            Mode::RegenerativeBraking
         } else {
-            Mode::from_tsr(tsr)
+            Mode::FrictionBraking
+        };
+        let e = &self.electrical;
+        PlantOutputs {
+            speed_m_per_s: v_new,
+            reference_speed_m_per_s: self.v_ref,
+            torque_demand_nm: self.demand_nm,
+            torque_applied_nm: self.applied_nm,
+            soc: s.soc,
+            wheel_speed_front_rad_s: wf_new,
+            wheel_speed_rear_rad_s: wr_new,
+            slip_front: slip_f,
+            slip_rear: slip_r,
+            rrsr: driveline::rear_rotational_speed_ratio(wf_new, wr_new),
+            fuel_rate_g_per_s: self.fuel_rate_g_per_s
+                + self.rev_match_fuel_j / p.engine.fuel_lower_heating_value_j_per_kg * 1e3
+                    / self.dt_s,
+            fuel_mass_kg: s.fuel_mass_kg,
+            distance_m: s.distance_m,
+            engine_torque_nm: self.engine_torque_nm,
+            engine_speed_rad_s: self.engine_speed_mid,
+            motor_torque_nm: self.motor_torque_nm,
+            motor_speed_rad_s: self.shaft_mid,
+            gear: s.gear,
+            battery_current_a: e.current,
+            battery_voltage_v: e.voc - e.current * e.r_batt,
+            battery_power_w: e.terminal_power,
+            battery_temperature_k: s.battery_temperature_k,
+            coolant_temperature_k: s.coolant_temperature_k,
+            brake_torque_front_nm: self.brakes_nm.0,
+            brake_torque_rear_nm: self.brakes_nm.1,
+            split_front: s.split_front,
+            heat_index: s.heat_index,
+            engine_on: s.engine != EngineState::Off,
+            mode: mode as u8,
+            accel_m_per_s2: s.accel_m_per_s2,
         }
-    } else if motor_torque < 0.0 {
-        Mode::RegenerativeBraking
-    } else {
-        Mode::FrictionBraking
-    };
-    s.last = PlantOutputs {
-        speed_m_per_s: v_new,
-        reference_speed_m_per_s: v_ref,
-        torque_demand_nm: demand,
-        torque_applied_nm: applied,
-        soc: s.soc,
-        wheel_speed_front_rad_s: wf_new,
-        wheel_speed_rear_rad_s: wr_new,
-        slip_front: slip_f,
-        slip_rear: slip_r,
-        rrsr: driveline::rear_rotational_speed_ratio(wf_new, wr_new),
-        fuel_rate_g_per_s: fuel_rate
-            + rev_match_fuel_j / p.engine.fuel_lower_heating_value_j_per_kg * 1e3 / dt_s,
-        fuel_mass_kg: s.fuel_mass_kg,
-        distance_m: s.distance_m,
-        engine_torque_nm: engine_torque,
-        engine_speed_rad_s: engine_speed_mid,
-        motor_torque_nm: motor_torque,
-        motor_speed_rad_s: shaft_mid,
-        gear: s.gear,
-        battery_current_a: current,
-        battery_voltage_v: voc - current * r_batt,
-        battery_power_w: terminal_power,
-        battery_temperature_k: s.battery_temperature_k,
-        coolant_temperature_k: s.coolant_temperature_k,
-        brake_torque_front_nm: brake_f,
-        brake_torque_rear_nm: brake_r,
-        split_front: s.split_front,
-        heat_index: s.heat_index,
-        engine_on: s.engine != EngineState::Off,
-        mode: mode as u8,
-        accel_m_per_s2: s.accel_m_per_s2,
-    };
+    }
 }
 
 #[cfg(test)]

@@ -6,9 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::cycle::Cycle;
 use crate::params::Vehicle;
-use crate::plant::{
-    self, MAX_STEP_S, PlantInit, PlantInput, PlantState, plant_step_in_place_reporting,
-};
+use crate::plant::{self, MAX_STEP_S, PlantInit, PlantInput, PlantState, StepConstants};
 
 /// The controller's command held over a communication step.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -204,12 +202,15 @@ pub struct PlantRun {
     pub soc_start: f64,
     /// The plant's state.
     pub state: PlantState,
+    /// Constants of the internal steps, derived from the vehicle.
+    pub constants: StepConstants,
 }
 
 impl PlantRun {
     /// A run at rest at t = 0.
     pub fn new(veh: Vehicle, cycle: Cycle, default_mu: f64, init: PlantInit) -> Self {
         let state = PlantState::at_rest(&veh, &init);
+        let constants = StepConstants::new(&veh);
         Self {
             veh,
             cycle,
@@ -217,6 +218,7 @@ impl PlantRun {
             max_step_s: MAX_STEP_S,
             soc_start: init.soc,
             state,
+            constants,
         }
     }
 
@@ -251,7 +253,12 @@ impl PlantRun {
                 reference_accel_m_per_s2: a_ref,
                 mu,
             };
-            plant_step_in_place_reporting(&self.veh, &mut self.state, &input, dt, i + 1 == n);
+            let record =
+                plant::advance_in_place(&self.veh, &self.constants, &mut self.state, &input, dt);
+            // only the last internal step's outputs are read
+            if i + 1 == n {
+                self.state.last = record.outputs(&self.veh, &self.state);
+            }
         }
         self.state.time_s = t0 + h_s;
     }
