@@ -347,6 +347,414 @@ fn within(field: &str, v: f64, lo: f64, hi: f64) -> Result<f64, ParamError> {
     }
 }
 
+/// Checks the chassis's parameters.
+fn check_chassis(c: &ChassisParams) -> Result<(), ParamError> {
+    positive("chassis.body_mass_kg", c.body_mass_kg)?;
+    non_negative("chassis.rest_mass_kg", c.rest_mass_kg)?;
+    non_negative("chassis.driver_mass_kg", c.driver_mass_kg)?;
+    positive("chassis.wheelbase_m", c.wheelbase_m)?;
+    if !(c.cg_to_front_axle_m > 0.0 && c.cg_to_front_axle_m < c.wheelbase_m) {
+        return Err(ParamError::invalid(
+            "chassis.cg_to_front_axle_m",
+            format!(
+                "must lie between the axles (0, {}), is {}",
+                c.wheelbase_m, c.cg_to_front_axle_m
+            ),
+        ));
+    }
+    within("chassis.cg_height_m", c.cg_height_m, 0.05, 2.0)?;
+    non_negative("chassis.drag_area_m2", c.drag_area_m2)?;
+    positive("chassis.air_density_kg_per_m3", c.air_density_kg_per_m3)?;
+    within(
+        "chassis.rolling_resistance_coeff",
+        c.rolling_resistance_coeff,
+        0.0,
+        0.1,
+    )?;
+    within("chassis.wheel_radius_m", c.wheel_radius_m, 0.1, 1.0)?;
+    positive("chassis.wheel_inertia_kg_m2", c.wheel_inertia_kg_m2)?;
+    within("chassis.gravity_m_per_s2", c.gravity_m_per_s2, 9.0, 10.5)?;
+    Ok(())
+}
+
+/// Checks the tyre's parameters and builds its curve.
+fn tyre_curve(t: &TyreParams) -> Result<MagicFormula, ParamError> {
+    let tyre = MagicFormula::new(t.stiffness_factor_b, t.shape_factor_c, t.curvature_factor_e)?;
+    within(
+        "tyre.regen_adhesion_fraction",
+        t.regen_adhesion_fraction,
+        0.0,
+        1.0,
+    )?;
+    within(
+        "tyre.slip_speed_floor_m_per_s",
+        t.slip_speed_floor_m_per_s,
+        0.01,
+        5.0,
+    )?;
+    Ok(tyre)
+}
+
+/// Checks the engine's parameters and builds its full-load and drag curves and fuel map.
+fn engine_tables(e: &EngineParams) -> Result<(Table1, Table1, Table2), ParamError> {
+    positive("engine.mass_kg", e.mass_kg)?;
+    positive("engine.displacement_l", e.displacement_l)?;
+    positive("engine.peak_power_w", e.peak_power_w)?;
+    positive("engine.inertia_kg_m2", e.inertia_kg_m2)?;
+    positive("engine.idle_speed_rad_s", e.idle_speed_rad_s)?;
+    if e.max_speed_rad_s <= e.idle_speed_rad_s || !e.max_speed_rad_s.is_finite() {
+        return Err(ParamError::invalid(
+            "engine.max_speed_rad_s",
+            "must exceed engine.idle_speed_rad_s",
+        ));
+    }
+    within(
+        "engine.fuel_cutoff_speed_rad_s",
+        e.fuel_cutoff_speed_rad_s,
+        e.idle_speed_rad_s,
+        e.max_speed_rad_s,
+    )?;
+    non_negative("engine.idle_fuel_rate_g_per_s", e.idle_fuel_rate_g_per_s)?;
+    within(
+        "engine.fuel_lower_heating_value_j_per_kg",
+        e.fuel_lower_heating_value_j_per_kg,
+        1e7,
+        1.5e8,
+    )?;
+    within(
+        "engine.fuel_density_kg_per_l",
+        e.fuel_density_kg_per_l,
+        0.5,
+        1.0,
+    )?;
+    let engine_max_torque = Table1::new(
+        "engine.max_torque_nm",
+        e.torque_curve_speed_rad_s.clone(),
+        e.max_torque_nm.clone(),
+    )?;
+    if engine_max_torque.ys().iter().any(|&t| t <= 0.0) {
+        return Err(ParamError::invalid(
+            "engine.max_torque_nm",
+            "every value must be > 0",
+        ));
+    }
+    let engine_drag_torque = Table1::new(
+        "engine.drag_curve",
+        e.drag_curve.speed_rad_s.clone(),
+        e.drag_curve.torque_nm.clone(),
+    )?;
+    if engine_drag_torque.ys().iter().any(|&t| t < 0.0) {
+        return Err(ParamError::invalid(
+            "engine.drag_curve.torque_nm",
+            "drag torques are magnitudes, must be >= 0",
+        ));
+    }
+    let fuel_map = Table2::new(
+        "engine.fuel_map.fuel_rate_g_per_s",
+        e.fuel_map.speed_rad_s.clone(),
+        e.fuel_map.torque_nm.clone(),
+        &e.fuel_map.fuel_rate_g_per_s,
+    )?;
+    if fuel_map.value_range().0 < 0.0 {
+        return Err(ParamError::invalid(
+            "engine.fuel_map.fuel_rate_g_per_s",
+            "fuel rates must be >= 0",
+        ));
+    }
+    let th = &e.thermal;
+    positive(
+        "engine.thermal.coolant_heat_capacity_j_per_k",
+        th.coolant_heat_capacity_j_per_k,
+    )?;
+    within(
+        "engine.thermal.loss_share_to_coolant",
+        th.loss_share_to_coolant,
+        0.0,
+        1.0,
+    )?;
+    within(
+        "engine.thermal.thermostat_temperature_k",
+        th.thermostat_temperature_k,
+        300.0,
+        400.0,
+    )?;
+    non_negative(
+        "engine.thermal.radiator_conductance_w_per_k",
+        th.radiator_conductance_w_per_k,
+    )?;
+    non_negative(
+        "engine.thermal.ambient_conductance_w_per_k",
+        th.ambient_conductance_w_per_k,
+    )?;
+    within(
+        "engine.thermal.cold_fuel_penalty",
+        th.cold_fuel_penalty,
+        0.0,
+        2.0,
+    )?;
+    within(
+        "engine.thermal.initial_coolant_temperature_k",
+        th.initial_coolant_temperature_k,
+        230.0,
+        400.0,
+    )?;
+    Ok((engine_max_torque, engine_drag_torque, fuel_map))
+}
+
+/// Checks the motor's parameters and builds its loss map.
+fn motor_loss_table(m: &MotorParams) -> Result<Table2, ParamError> {
+    positive("motor.mass_kg", m.mass_kg)?;
+    positive("motor.peak_power_w", m.peak_power_w)?;
+    positive("motor.peak_torque_nm", m.peak_torque_nm)?;
+    positive("motor.max_current_a", m.max_current_a)?;
+    positive("motor.max_speed_rad_s", m.max_speed_rad_s)?;
+    within(
+        "motor.continuous_power_w",
+        m.continuous_power_w,
+        1.0,
+        m.peak_power_w,
+    )?;
+    within(
+        "motor.continuous_torque_nm",
+        m.continuous_torque_nm,
+        1.0,
+        m.peak_torque_nm,
+    )?;
+    positive("motor.inertia_kg_m2", m.inertia_kg_m2)?;
+    positive(
+        "motor.heat_index_time_constant_s",
+        m.heat_index_time_constant_s,
+    )?;
+    within(
+        "motor.simplified_heat_index",
+        m.simplified_heat_index,
+        0.0,
+        1.0,
+    )?;
+    let motor_loss = Table2::new(
+        "motor.loss_map.loss_w",
+        m.loss_map.speed_rad_s.clone(),
+        m.loss_map.torque_nm.clone(),
+        &m.loss_map.loss_w,
+    )?;
+    if motor_loss.value_range().0 < 0.0 {
+        return Err(ParamError::invalid(
+            "motor.loss_map.loss_w",
+            "losses must be >= 0",
+        ));
+    }
+    if *m.loss_map.torque_nm.first().unwrap_or(&0.0) > -m.peak_torque_nm + 1e-9
+        || *m.loss_map.torque_nm.last().unwrap_or(&0.0) < m.peak_torque_nm - 1e-9
+    {
+        return Err(ParamError::invalid(
+            "motor.loss_map.torque_nm",
+            format!(
+                "must cover -{0}..{0} N*m (motor.peak_torque_nm)",
+                m.peak_torque_nm
+            ),
+        ));
+    }
+    Ok(motor_loss)
+}
+
+/// Checks the battery's parameters and builds its discharge and charge resistances and its
+/// power-limit factor over temperature.
+fn battery_tables(b: &BatteryParams) -> Result<(Table1, Table1, Table1), ParamError> {
+    if b.modules == 0 {
+        return Err(ParamError::invalid("battery.modules", "must be >= 1"));
+    }
+    positive(
+        "battery.module_nominal_voltage_v",
+        b.module_nominal_voltage_v,
+    )?;
+    positive("battery.capacity_ah", b.capacity_ah)?;
+    positive(
+        "battery.energy_density_wh_per_kg",
+        b.energy_density_wh_per_kg,
+    )?;
+    positive("battery.power_density_w_per_kg", b.power_density_w_per_kg)?;
+    positive(
+        "battery.open_circuit_voltage_min_v",
+        b.open_circuit_voltage_min_v,
+    )?;
+    if b.open_circuit_voltage_max_v <= b.open_circuit_voltage_min_v
+        || !b.open_circuit_voltage_max_v.is_finite()
+    {
+        return Err(ParamError::invalid(
+            "battery.open_circuit_voltage_max_v",
+            "must exceed battery.open_circuit_voltage_min_v",
+        ));
+    }
+    positive("battery.charge_power_max_w", b.charge_power_max_w)?;
+    positive("battery.discharge_current_max_a", b.discharge_current_max_a)?;
+    positive("battery.charge_current_max_a", b.charge_current_max_a)?;
+    within(
+        "battery.charge_coulombic_efficiency",
+        b.charge_coulombic_efficiency,
+        0.5,
+        1.0,
+    )?;
+    let discharge_resistance = Table1::new(
+        "battery.discharge_resistance_ohm",
+        b.resistance_soc.clone(),
+        b.discharge_resistance_ohm.clone(),
+    )?;
+    let charge_resistance = Table1::new(
+        "battery.charge_resistance_ohm",
+        b.resistance_soc.clone(),
+        b.charge_resistance_ohm.clone(),
+    )?;
+    for (field, tab) in [
+        ("battery.discharge_resistance_ohm", &discharge_resistance),
+        ("battery.charge_resistance_ohm", &charge_resistance),
+    ] {
+        if tab.ys().iter().any(|&r| r <= 0.0) {
+            return Err(ParamError::invalid(field, "resistances must be > 0"));
+        }
+    }
+    within("battery.soc_hard_min", b.soc_hard_min, 0.0, 0.5)?;
+    within("battery.soc_hard_max", b.soc_hard_max, 0.5, 1.0)?;
+    non_negative("battery.aux_power_w", b.aux_power_w)?;
+    let bt = &b.thermal;
+    positive(
+        "battery.thermal.heat_capacity_j_per_k",
+        bt.heat_capacity_j_per_k,
+    )?;
+    non_negative(
+        "battery.thermal.cooling_conductance_w_per_k",
+        bt.cooling_conductance_w_per_k,
+    )?;
+    within(
+        "battery.thermal.ambient_temperature_k",
+        bt.ambient_temperature_k,
+        230.0,
+        330.0,
+    )?;
+    within(
+        "battery.thermal.initial_temperature_k",
+        bt.initial_temperature_k,
+        230.0,
+        340.0,
+    )?;
+    non_negative(
+        "battery.thermal.resistance_activation_k",
+        bt.resistance_activation_k,
+    )?;
+    let battery_power_factor = Table1::new(
+        "battery.thermal.power_limit_factor",
+        bt.power_limit_temperature_k.clone(),
+        bt.power_limit_factor.clone(),
+    )?;
+    if battery_power_factor
+        .ys()
+        .iter()
+        .any(|&f| !(0.0..=1.0).contains(&f))
+    {
+        return Err(ParamError::invalid(
+            "battery.thermal.power_limit_factor",
+            "factors must be in [0, 1]",
+        ));
+    }
+    Ok((
+        discharge_resistance,
+        charge_resistance,
+        battery_power_factor,
+    ))
+}
+
+/// Checks the gearbox's parameters and its shift schedule.
+fn check_gearbox(g: &GearboxParams) -> Result<(), ParamError> {
+    if g.ratios.is_empty() || g.ratios.len() > 10 {
+        return Err(ParamError::invalid(
+            "gearbox.ratios",
+            "needs 1 to 10 forward gears",
+        ));
+    }
+    for (i, &r) in g.ratios.iter().enumerate() {
+        positive(&format!("gearbox.ratios[{}]", i + 1), r)?;
+    }
+    if g.ratios.windows(2).any(|w| w[1] >= w[0]) {
+        return Err(ParamError::invalid(
+            "gearbox.ratios",
+            "ratios must decrease from first to top gear",
+        ));
+    }
+    non_negative("gearbox.loss_torque_nm", g.loss_torque_nm)?;
+    non_negative("gearbox.neutral_loss_torque_nm", g.neutral_loss_torque_nm)?;
+    positive("gearbox.inertia_kg_m2", g.inertia_kg_m2)?;
+    let shifts = g.ratios.len() - 1;
+    for (field, v) in [
+        ("gearbox.upshift_speed_m_per_s", &g.upshift_speed_m_per_s),
+        (
+            "gearbox.downshift_speed_m_per_s",
+            &g.downshift_speed_m_per_s,
+        ),
+    ] {
+        if v.len() != shifts {
+            return Err(ParamError::invalid(
+                field,
+                format!("needs {shifts} entries (one per shift), has {}", v.len()),
+            ));
+        }
+        if v.windows(2).any(|w| w[1] <= w[0]) || v.iter().any(|x| !x.is_finite() || *x <= 0.0) {
+            return Err(ParamError::invalid(
+                field,
+                "speeds must be positive and increase",
+            ));
+        }
+    }
+    for i in 0..shifts {
+        if g.downshift_speed_m_per_s[i] >= g.upshift_speed_m_per_s[i] {
+            return Err(ParamError::invalid(
+                "gearbox.downshift_speed_m_per_s",
+                format!(
+                    "entry {} must be below the matching upshift speed (hysteresis)",
+                    i + 1
+                ),
+            ));
+        }
+    }
+    within(
+        "gearbox.standstill_speed_m_per_s",
+        g.standstill_speed_m_per_s,
+        0.0,
+        1.0,
+    )?;
+    Ok(())
+}
+
+/// Checks the final drives', the transfer case's, the brakes' and the driver's parameters.
+fn check_final_drive_to_driver(p: &VehicleParams) -> Result<(), ParamError> {
+    positive("final_drive.ratio", p.final_drive.ratio)?;
+    non_negative("final_drive.loss_torque_nm", p.final_drive.loss_torque_nm)?;
+    within(
+        "transfer_case.response_time_s",
+        p.transfer_case.response_time_s,
+        1e-3,
+        10.0,
+    )?;
+    within(
+        "transfer_case.static_front_share",
+        p.transfer_case.static_front_share,
+        0.0,
+        1.0,
+    )?;
+    positive(
+        "brakes.max_torque_per_axle_nm",
+        p.brakes.max_torque_per_axle_nm,
+    )?;
+    non_negative(
+        "driver.proportional_gain_n_per_m_per_s",
+        p.driver.proportional_gain_n_per_m_per_s,
+    )?;
+    non_negative(
+        "driver.integral_gain_n_per_m",
+        p.driver.integral_gain_n_per_m,
+    )?;
+    non_negative("driver.integral_limit_n", p.driver.integral_limit_n)?;
+    Ok(())
+}
+
 impl Vehicle {
     /// The default vehicle (compiled in).
     ///
@@ -390,385 +798,16 @@ impl Vehicle {
             ));
         }
         let c = &p.chassis;
-        positive("chassis.body_mass_kg", c.body_mass_kg)?;
-        non_negative("chassis.rest_mass_kg", c.rest_mass_kg)?;
-        non_negative("chassis.driver_mass_kg", c.driver_mass_kg)?;
-        positive("chassis.wheelbase_m", c.wheelbase_m)?;
-        if !(c.cg_to_front_axle_m > 0.0 && c.cg_to_front_axle_m < c.wheelbase_m) {
-            return Err(ParamError::invalid(
-                "chassis.cg_to_front_axle_m",
-                format!(
-                    "must lie between the axles (0, {}), is {}",
-                    c.wheelbase_m, c.cg_to_front_axle_m
-                ),
-            ));
-        }
-        within("chassis.cg_height_m", c.cg_height_m, 0.05, 2.0)?;
-        non_negative("chassis.drag_area_m2", c.drag_area_m2)?;
-        positive("chassis.air_density_kg_per_m3", c.air_density_kg_per_m3)?;
-        within(
-            "chassis.rolling_resistance_coeff",
-            c.rolling_resistance_coeff,
-            0.0,
-            0.1,
-        )?;
-        within("chassis.wheel_radius_m", c.wheel_radius_m, 0.1, 1.0)?;
-        positive("chassis.wheel_inertia_kg_m2", c.wheel_inertia_kg_m2)?;
-        within("chassis.gravity_m_per_s2", c.gravity_m_per_s2, 9.0, 10.5)?;
-
-        let t = &p.tyre;
-        let tyre = MagicFormula::new(t.stiffness_factor_b, t.shape_factor_c, t.curvature_factor_e)?;
-        within(
-            "tyre.regen_adhesion_fraction",
-            t.regen_adhesion_fraction,
-            0.0,
-            1.0,
-        )?;
-        within(
-            "tyre.slip_speed_floor_m_per_s",
-            t.slip_speed_floor_m_per_s,
-            0.01,
-            5.0,
-        )?;
-
+        check_chassis(c)?;
+        let tyre = tyre_curve(&p.tyre)?;
         let e = &p.engine;
-        positive("engine.mass_kg", e.mass_kg)?;
-        positive("engine.displacement_l", e.displacement_l)?;
-        positive("engine.peak_power_w", e.peak_power_w)?;
-        positive("engine.inertia_kg_m2", e.inertia_kg_m2)?;
-        positive("engine.idle_speed_rad_s", e.idle_speed_rad_s)?;
-        if e.max_speed_rad_s <= e.idle_speed_rad_s || !e.max_speed_rad_s.is_finite() {
-            return Err(ParamError::invalid(
-                "engine.max_speed_rad_s",
-                "must exceed engine.idle_speed_rad_s",
-            ));
-        }
-        within(
-            "engine.fuel_cutoff_speed_rad_s",
-            e.fuel_cutoff_speed_rad_s,
-            e.idle_speed_rad_s,
-            e.max_speed_rad_s,
-        )?;
-        non_negative("engine.idle_fuel_rate_g_per_s", e.idle_fuel_rate_g_per_s)?;
-        within(
-            "engine.fuel_lower_heating_value_j_per_kg",
-            e.fuel_lower_heating_value_j_per_kg,
-            1e7,
-            1.5e8,
-        )?;
-        within(
-            "engine.fuel_density_kg_per_l",
-            e.fuel_density_kg_per_l,
-            0.5,
-            1.0,
-        )?;
-        let engine_max_torque = Table1::new(
-            "engine.max_torque_nm",
-            e.torque_curve_speed_rad_s.clone(),
-            e.max_torque_nm.clone(),
-        )?;
-        if engine_max_torque.ys().iter().any(|&t| t <= 0.0) {
-            return Err(ParamError::invalid(
-                "engine.max_torque_nm",
-                "every value must be > 0",
-            ));
-        }
-        let engine_drag_torque = Table1::new(
-            "engine.drag_curve",
-            e.drag_curve.speed_rad_s.clone(),
-            e.drag_curve.torque_nm.clone(),
-        )?;
-        if engine_drag_torque.ys().iter().any(|&t| t < 0.0) {
-            return Err(ParamError::invalid(
-                "engine.drag_curve.torque_nm",
-                "drag torques are magnitudes, must be >= 0",
-            ));
-        }
-        let fuel_map = Table2::new(
-            "engine.fuel_map.fuel_rate_g_per_s",
-            e.fuel_map.speed_rad_s.clone(),
-            e.fuel_map.torque_nm.clone(),
-            &e.fuel_map.fuel_rate_g_per_s,
-        )?;
-        if fuel_map.value_range().0 < 0.0 {
-            return Err(ParamError::invalid(
-                "engine.fuel_map.fuel_rate_g_per_s",
-                "fuel rates must be >= 0",
-            ));
-        }
-        let th = &e.thermal;
-        positive(
-            "engine.thermal.coolant_heat_capacity_j_per_k",
-            th.coolant_heat_capacity_j_per_k,
-        )?;
-        within(
-            "engine.thermal.loss_share_to_coolant",
-            th.loss_share_to_coolant,
-            0.0,
-            1.0,
-        )?;
-        within(
-            "engine.thermal.thermostat_temperature_k",
-            th.thermostat_temperature_k,
-            300.0,
-            400.0,
-        )?;
-        non_negative(
-            "engine.thermal.radiator_conductance_w_per_k",
-            th.radiator_conductance_w_per_k,
-        )?;
-        non_negative(
-            "engine.thermal.ambient_conductance_w_per_k",
-            th.ambient_conductance_w_per_k,
-        )?;
-        within(
-            "engine.thermal.cold_fuel_penalty",
-            th.cold_fuel_penalty,
-            0.0,
-            2.0,
-        )?;
-        within(
-            "engine.thermal.initial_coolant_temperature_k",
-            th.initial_coolant_temperature_k,
-            230.0,
-            400.0,
-        )?;
-
+        let (engine_max_torque, engine_drag_torque, fuel_map) = engine_tables(e)?;
         let m = &p.motor;
-        positive("motor.mass_kg", m.mass_kg)?;
-        positive("motor.peak_power_w", m.peak_power_w)?;
-        positive("motor.peak_torque_nm", m.peak_torque_nm)?;
-        positive("motor.max_current_a", m.max_current_a)?;
-        positive("motor.max_speed_rad_s", m.max_speed_rad_s)?;
-        within(
-            "motor.continuous_power_w",
-            m.continuous_power_w,
-            1.0,
-            m.peak_power_w,
-        )?;
-        within(
-            "motor.continuous_torque_nm",
-            m.continuous_torque_nm,
-            1.0,
-            m.peak_torque_nm,
-        )?;
-        positive("motor.inertia_kg_m2", m.inertia_kg_m2)?;
-        positive(
-            "motor.heat_index_time_constant_s",
-            m.heat_index_time_constant_s,
-        )?;
-        within(
-            "motor.simplified_heat_index",
-            m.simplified_heat_index,
-            0.0,
-            1.0,
-        )?;
-        let motor_loss = Table2::new(
-            "motor.loss_map.loss_w",
-            m.loss_map.speed_rad_s.clone(),
-            m.loss_map.torque_nm.clone(),
-            &m.loss_map.loss_w,
-        )?;
-        if motor_loss.value_range().0 < 0.0 {
-            return Err(ParamError::invalid(
-                "motor.loss_map.loss_w",
-                "losses must be >= 0",
-            ));
-        }
-        if *m.loss_map.torque_nm.first().unwrap_or(&0.0) > -m.peak_torque_nm + 1e-9
-            || *m.loss_map.torque_nm.last().unwrap_or(&0.0) < m.peak_torque_nm - 1e-9
-        {
-            return Err(ParamError::invalid(
-                "motor.loss_map.torque_nm",
-                format!(
-                    "must cover -{0}..{0} N*m (motor.peak_torque_nm)",
-                    m.peak_torque_nm
-                ),
-            ));
-        }
-
+        let motor_loss = motor_loss_table(m)?;
         let b = &p.battery;
-        if b.modules == 0 {
-            return Err(ParamError::invalid("battery.modules", "must be >= 1"));
-        }
-        positive(
-            "battery.module_nominal_voltage_v",
-            b.module_nominal_voltage_v,
-        )?;
-        positive("battery.capacity_ah", b.capacity_ah)?;
-        positive(
-            "battery.energy_density_wh_per_kg",
-            b.energy_density_wh_per_kg,
-        )?;
-        positive("battery.power_density_w_per_kg", b.power_density_w_per_kg)?;
-        positive(
-            "battery.open_circuit_voltage_min_v",
-            b.open_circuit_voltage_min_v,
-        )?;
-        if b.open_circuit_voltage_max_v <= b.open_circuit_voltage_min_v
-            || !b.open_circuit_voltage_max_v.is_finite()
-        {
-            return Err(ParamError::invalid(
-                "battery.open_circuit_voltage_max_v",
-                "must exceed battery.open_circuit_voltage_min_v",
-            ));
-        }
-        positive("battery.charge_power_max_w", b.charge_power_max_w)?;
-        positive("battery.discharge_current_max_a", b.discharge_current_max_a)?;
-        positive("battery.charge_current_max_a", b.charge_current_max_a)?;
-        within(
-            "battery.charge_coulombic_efficiency",
-            b.charge_coulombic_efficiency,
-            0.5,
-            1.0,
-        )?;
-        let discharge_resistance = Table1::new(
-            "battery.discharge_resistance_ohm",
-            b.resistance_soc.clone(),
-            b.discharge_resistance_ohm.clone(),
-        )?;
-        let charge_resistance = Table1::new(
-            "battery.charge_resistance_ohm",
-            b.resistance_soc.clone(),
-            b.charge_resistance_ohm.clone(),
-        )?;
-        for (field, tab) in [
-            ("battery.discharge_resistance_ohm", &discharge_resistance),
-            ("battery.charge_resistance_ohm", &charge_resistance),
-        ] {
-            if tab.ys().iter().any(|&r| r <= 0.0) {
-                return Err(ParamError::invalid(field, "resistances must be > 0"));
-            }
-        }
-        within("battery.soc_hard_min", b.soc_hard_min, 0.0, 0.5)?;
-        within("battery.soc_hard_max", b.soc_hard_max, 0.5, 1.0)?;
-        non_negative("battery.aux_power_w", b.aux_power_w)?;
-        let bt = &b.thermal;
-        positive(
-            "battery.thermal.heat_capacity_j_per_k",
-            bt.heat_capacity_j_per_k,
-        )?;
-        non_negative(
-            "battery.thermal.cooling_conductance_w_per_k",
-            bt.cooling_conductance_w_per_k,
-        )?;
-        within(
-            "battery.thermal.ambient_temperature_k",
-            bt.ambient_temperature_k,
-            230.0,
-            330.0,
-        )?;
-        within(
-            "battery.thermal.initial_temperature_k",
-            bt.initial_temperature_k,
-            230.0,
-            340.0,
-        )?;
-        non_negative(
-            "battery.thermal.resistance_activation_k",
-            bt.resistance_activation_k,
-        )?;
-        let battery_power_factor = Table1::new(
-            "battery.thermal.power_limit_factor",
-            bt.power_limit_temperature_k.clone(),
-            bt.power_limit_factor.clone(),
-        )?;
-        if battery_power_factor
-            .ys()
-            .iter()
-            .any(|&f| !(0.0..=1.0).contains(&f))
-        {
-            return Err(ParamError::invalid(
-                "battery.thermal.power_limit_factor",
-                "factors must be in [0, 1]",
-            ));
-        }
-
-        let g = &p.gearbox;
-        if g.ratios.is_empty() || g.ratios.len() > 10 {
-            return Err(ParamError::invalid(
-                "gearbox.ratios",
-                "needs 1 to 10 forward gears",
-            ));
-        }
-        for (i, &r) in g.ratios.iter().enumerate() {
-            positive(&format!("gearbox.ratios[{}]", i + 1), r)?;
-        }
-        if g.ratios.windows(2).any(|w| w[1] >= w[0]) {
-            return Err(ParamError::invalid(
-                "gearbox.ratios",
-                "ratios must decrease from first to top gear",
-            ));
-        }
-        non_negative("gearbox.loss_torque_nm", g.loss_torque_nm)?;
-        non_negative("gearbox.neutral_loss_torque_nm", g.neutral_loss_torque_nm)?;
-        positive("gearbox.inertia_kg_m2", g.inertia_kg_m2)?;
-        let shifts = g.ratios.len() - 1;
-        for (field, v) in [
-            ("gearbox.upshift_speed_m_per_s", &g.upshift_speed_m_per_s),
-            (
-                "gearbox.downshift_speed_m_per_s",
-                &g.downshift_speed_m_per_s,
-            ),
-        ] {
-            if v.len() != shifts {
-                return Err(ParamError::invalid(
-                    field,
-                    format!("needs {shifts} entries (one per shift), has {}", v.len()),
-                ));
-            }
-            if v.windows(2).any(|w| w[1] <= w[0]) || v.iter().any(|x| !x.is_finite() || *x <= 0.0) {
-                return Err(ParamError::invalid(
-                    field,
-                    "speeds must be positive and increase",
-                ));
-            }
-        }
-        for i in 0..shifts {
-            if g.downshift_speed_m_per_s[i] >= g.upshift_speed_m_per_s[i] {
-                return Err(ParamError::invalid(
-                    "gearbox.downshift_speed_m_per_s",
-                    format!(
-                        "entry {} must be below the matching upshift speed (hysteresis)",
-                        i + 1
-                    ),
-                ));
-            }
-        }
-        within(
-            "gearbox.standstill_speed_m_per_s",
-            g.standstill_speed_m_per_s,
-            0.0,
-            1.0,
-        )?;
-
-        positive("final_drive.ratio", p.final_drive.ratio)?;
-        non_negative("final_drive.loss_torque_nm", p.final_drive.loss_torque_nm)?;
-        within(
-            "transfer_case.response_time_s",
-            p.transfer_case.response_time_s,
-            1e-3,
-            10.0,
-        )?;
-        within(
-            "transfer_case.static_front_share",
-            p.transfer_case.static_front_share,
-            0.0,
-            1.0,
-        )?;
-        positive(
-            "brakes.max_torque_per_axle_nm",
-            p.brakes.max_torque_per_axle_nm,
-        )?;
-        non_negative(
-            "driver.proportional_gain_n_per_m_per_s",
-            p.driver.proportional_gain_n_per_m_per_s,
-        )?;
-        non_negative(
-            "driver.integral_gain_n_per_m",
-            p.driver.integral_gain_n_per_m,
-        )?;
-        non_negative("driver.integral_limit_n", p.driver.integral_limit_n)?;
+        let (discharge_resistance, charge_resistance, battery_power_factor) = battery_tables(b)?;
+        check_gearbox(&p.gearbox)?;
+        check_final_drive_to_driver(p)?;
 
         let pack_energy_wh = b.modules as f64 * b.module_nominal_voltage_v * b.capacity_ah;
         let battery_mass_kg = pack_energy_wh / b.energy_density_wh_per_kg;
