@@ -203,12 +203,8 @@ pub struct PlantState {
     pub accel_m_per_s2: f64,
     pub fuel_mass_kg: f64,
     pub ledger: EnergyLedger,
-    /// Time over which the mean-slip metric has been accumulated (speed > 1 m/s), s.
-    pub slip_time_s: f64,
-    /// Integral of (|s_f| + |s_r|) / 2 over that time, s.
-    pub slip_integral_s: f64,
-    /// Integral of the squared speed error, m^2/s.
-    pub speed_error_sq_integral: f64,
+    /// The run's slip and speed-error metrics.
+    pub metrics: RunMetrics,
     /// Last outputs (what the FMU reports between steps).
     pub last: PlantOutputs,
     /// The powertrain's sampled part.
@@ -300,9 +296,7 @@ impl PlantState {
             accel_m_per_s2: 0.0,
             fuel_mass_kg: 0.0,
             ledger: EnergyLedger::default(),
-            slip_time_s: 0.0,
-            slip_integral_s: 0.0,
-            speed_error_sq_integral: 0.0,
+            metrics: RunMetrics::default(),
             last: PlantOutputs::default(),
             hold: PowertrainHold::default(),
         };
@@ -319,8 +313,9 @@ impl PlantState {
 
     /// Mean absolute wheel slip so far (SPEC 9 definition), %.
     pub fn mean_slip_pct(&self) -> f64 {
-        if self.slip_time_s > 0.0 {
-            100.0 * self.slip_integral_s / self.slip_time_s
+        let m = &self.metrics;
+        if m.slip_time_s > 0.0 {
+            100.0 * m.slip_integral_s / m.slip_time_s
         } else {
             0.0
         }
@@ -329,7 +324,7 @@ impl PlantState {
     /// RMS of the speed error so far, km/h.
     pub fn speed_rms_error_kmh(&self) -> f64 {
         if self.time_s > 0.0 {
-            3.6 * (self.speed_error_sq_integral / self.time_s).sqrt()
+            3.6 * (self.metrics.speed_error_sq_integral / self.time_s).sqrt()
         } else {
             0.0
         }
@@ -743,7 +738,8 @@ pub fn advance_in_place(
         &electrical,
         dt,
     );
-    accumulate_metrics(veh, s, cmd.v_ref, dt);
+    s.metrics
+        .accumulate(veh, s.speed_m_per_s, s.axle_speed_rad_s, cmd.v_ref, dt);
     StepRecord {
         dt_s,
         v_ref: cmd.v_ref,
@@ -1483,18 +1479,31 @@ fn hold_update(
     }
 }
 
-/// The run's metrics: mean slip above [`SLIP_METRIC_MIN_SPEED_M_PER_S`], speed error.
-#[inline(always)]
-fn accumulate_metrics(veh: &Vehicle, s: &mut PlantState, v_ref: f64, dt: f64) {
-    let v_new = s.speed_m_per_s;
-    let (wf_new, wr_new) = s.axle_speed_rad_s;
-    if v_new > SLIP_METRIC_MIN_SPEED_M_PER_S {
-        let (slip_f, slip_r) = (slip(veh, wf_new, v_new).0, slip(veh, wr_new, v_new).0);
-        s.slip_time_s += dt;
-        s.slip_integral_s += 0.5 * (slip_f.abs() + slip_r.abs()) * dt;
+/// The run's metrics: the mean slip above [`SLIP_METRIC_MIN_SPEED_M_PER_S`] (SPEC 9) and the
+/// speed error, integrated over the internal steps.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct RunMetrics {
+    /// Time over which the mean-slip metric has been accumulated (speed > 1 m/s), s.
+    pub slip_time_s: f64,
+    /// Integral of (|s_f| + |s_r|) / 2 over that time, s.
+    pub slip_integral_s: f64,
+    /// Integral of the squared speed error, m^2/s.
+    pub speed_error_sq_integral: f64,
+}
+
+impl RunMetrics {
+    /// Accumulates a step of `dt` that ended at speed `v`, axle speeds `(wf, wr)`, with the
+    /// cycle's speed `v_ref`.
+    #[inline(always)]
+    fn accumulate(&mut self, veh: &Vehicle, v: f64, (wf, wr): (f64, f64), v_ref: f64, dt: f64) {
+        if v > SLIP_METRIC_MIN_SPEED_M_PER_S {
+            let (slip_f, slip_r) = (slip(veh, wf, v).0, slip(veh, wr, v).0);
+            self.slip_time_s += dt;
+            self.slip_integral_s += 0.5 * (slip_f.abs() + slip_r.abs()) * dt;
+        }
+        let err = v_ref - v;
+        self.speed_error_sq_integral += err * err * dt;
     }
-    let err = v_ref - v_new;
-    s.speed_error_sq_integral += err * err * dt;
 }
 
 impl StepRecord {
