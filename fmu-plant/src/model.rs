@@ -500,7 +500,7 @@ impl FmuModel for HevPlant {
             integer::GEAR => Ok(i32::from(o.gear)),
             integer::MODE => Ok(i32::from(o.mode)),
             integer::ENGINE_STARTS => Ok(self.sim.as_ref().map_or(0, |s| {
-                i32::try_from(s.run.state.engine_starts).unwrap_or(i32::MAX)
+                i32::try_from(s.run.state.engine.starts).unwrap_or(i32::MAX)
             })),
             _ => Err(FmuError::unknown_value_reference("Integer", vr)),
         }

@@ -80,6 +80,37 @@ pub enum EngineState {
     Coupled,
 }
 
+/// The engine's state in the plant: what runs it, how often it started, and the start energy
+/// the motor still owes it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EngineStatus {
+    /// Off, idling declutched or coupled.
+    pub state: EngineState,
+    /// Engine starts so far.
+    pub starts: u32,
+    /// Start energy the motor still owes the engine (drawn over [`CRANK_TIME_S`]), J.
+    pub crank_energy_pending_j: f64,
+}
+
+impl Default for EngineStatus {
+    fn default() -> Self {
+        Self {
+            state: EngineState::Off,
+            starts: 0,
+            crank_energy_pending_j: 0.0,
+        }
+    }
+}
+
+/// The traction battery's state.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct BatteryState {
+    /// State of charge.
+    pub soc: f64,
+    /// Pack temperature, K.
+    pub temperature_k: f64,
+}
+
 /// Energy ledger, J, accumulated since the start.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[allow(missing_docs)]
@@ -190,15 +221,13 @@ pub struct PlantState {
     pub shaft_speed_rad_s: f64,
     /// Realised transfer-case front share.
     pub split_front: f64,
-    pub soc: f64,
-    pub battery_temperature_k: f64,
+    /// The pack's SOC and temperature.
+    pub battery: BatteryState,
     pub coolant_temperature_k: f64,
     pub heat_index: f64,
     pub gear: u8,
-    pub engine: EngineState,
-    pub engine_starts: u32,
-    /// Start energy the motor still owes the engine (drawn over [`CRANK_TIME_S`]), J.
-    pub crank_energy_pending_j: f64,
+    /// The engine's state, its starts and the start energy the motor still owes it.
+    pub engine: EngineStatus,
     pub driver: DriverState,
     pub accel_m_per_s2: f64,
     pub fuel_mass_kg: f64,
@@ -284,14 +313,14 @@ impl PlantState {
             axle_speed_rad_s: (0.0, 0.0),
             shaft_speed_rad_s: 0.0,
             split_front: init.split_front.clamp(0.0, 1.0),
-            soc: init.soc,
-            battery_temperature_k: init.battery_temperature_k,
+            battery: BatteryState {
+                soc: init.soc,
+                temperature_k: init.battery_temperature_k,
+            },
             coolant_temperature_k: init.coolant_temperature_k,
             heat_index: 0.0,
             gear: 0,
-            engine: EngineState::Off,
-            engine_starts: 0,
-            crank_energy_pending_j: 0.0,
+            engine: EngineStatus::default(),
             driver: DriverState::default(),
             accel_m_per_s2: 0.0,
             fuel_mass_kg: 0.0,
@@ -300,14 +329,14 @@ impl PlantState {
             last: PlantOutputs::default(),
             hold: PowertrainHold::default(),
         };
-        s.ledger.battery_stored_start_j = battery::stored_energy_j(veh, s.soc);
+        s.ledger.battery_stored_start_j = battery::stored_energy_j(veh, s.battery.soc);
         s.ledger.kinetic_start_j = kinetic_energy_j(veh, &s);
-        s.last.soc = s.soc;
+        s.last.soc = s.battery.soc;
         s.last.rrsr = 0.5;
-        s.last.battery_temperature_k = s.battery_temperature_k;
+        s.last.battery_temperature_k = s.battery.temperature_k;
         s.last.coolant_temperature_k = s.coolant_temperature_k;
         s.last.split_front = s.split_front;
-        s.last.battery_voltage_v = battery::open_circuit_voltage_v(veh, s.soc);
+        s.last.battery_voltage_v = battery::open_circuit_voltage_v(veh, s.battery.soc);
         s
     }
 
@@ -336,7 +365,7 @@ fn shaft_inertia(veh: &Vehicle, s: &PlantState) -> f64 {
     if s.gear == 0 {
         0.0
     } else {
-        veh.shaft_inertia_kg_m2(s.engine == EngineState::Coupled)
+        veh.shaft_inertia_kg_m2(s.engine.state == EngineState::Coupled)
     }
 }
 
@@ -367,7 +396,7 @@ fn driveline_kinetic_energy_j(veh: &Vehicle, s: &PlantState) -> f64 {
 pub fn kinetic_energy_j(veh: &Vehicle, s: &PlantState) -> f64 {
     let mut e =
         chassis::kinetic_energy_j(veh, s.speed_m_per_s) + driveline_kinetic_energy_j(veh, s);
-    if s.engine == EngineState::Idling {
+    if s.engine.state == EngineState::Idling {
         let w = veh.params.engine.idle_speed_rad_s;
         e += 0.5 * veh.params.engine.inertia_kg_m2 * w * w;
     }
@@ -378,7 +407,7 @@ pub fn kinetic_energy_j(veh: &Vehicle, s: &PlantState) -> f64 {
 /// supplied - (road work + losses + kinetic energy change).
 pub fn energy_balance_error_pct(veh: &Vehicle, s: &PlantState) -> f64 {
     let l = &s.ledger;
-    let battery_release = l.battery_stored_start_j - battery::stored_energy_j(veh, s.soc);
+    let battery_release = l.battery_stored_start_j - battery::stored_energy_j(veh, s.battery.soc);
     let supplied = l.fuel_j + battery_release;
     let used = l.engine_loss_j
         + l.clutch_loss_j
@@ -394,7 +423,7 @@ pub fn energy_balance_error_pct(veh: &Vehicle, s: &PlantState) -> f64 {
         + l.event_loss_j
         + (kinetic_energy_j(veh, s) - l.kinetic_start_j)
         // start energy still owed by the motor has already appeared as engine kinetic energy
-        - s.crank_energy_pending_j;
+        - s.engine.crank_energy_pending_j;
     let scale = l.fuel_j + battery_release.max(0.0);
     if scale <= 0.0 {
         0.0
@@ -506,7 +535,7 @@ fn powertrain_torques(
     // The electrical limits invert the loss map: evaluate only the one a request can reach.
     let generating_limit =
         || motor::generating_torque_limit_nm(veh, shaft, motor_p_charge_w, t_mech);
-    let engine_speed = match s.engine {
+    let engine_speed = match s.engine.state {
         EngineState::Off => 0.0,
         EngineState::Idling => p.engine.idle_speed_rad_s,
         EngineState::Coupled => shaft,
@@ -515,7 +544,7 @@ fn powertrain_torques(
     if applied > 0.0 {
         let shaft_req =
             driveline::shaft_torque_for_axles_nm(veh, s.gear, applied, shaft, s.axle_speed_rad_s);
-        if s.engine != EngineState::Off {
+        if s.engine.state != EngineState::Off {
             engine_torque = (tsr * shaft_req).clamp(0.0, engine::max_torque_nm(veh, engine_speed));
         }
         let request = (1.0 - tsr) * shaft_req;
@@ -547,7 +576,7 @@ fn powertrain_torques(
         let target = applied.max(-cap_f.min(cap_r));
         let shaft_target =
             driveline::shaft_torque_for_axles_nm(veh, s.gear, target, shaft, s.axle_speed_rad_s);
-        if s.engine == EngineState::Coupled {
+        if s.engine.state == EngineState::Coupled {
             // drag with fuel cut, or throttled to brake less when less is needed
             engine_torque = shaft_target
                 .max(-engine::drag_torque_nm(veh, shaft))
@@ -695,8 +724,8 @@ pub fn advance_in_place(
     // battery's flows. (The update steps take the full path.)
     let (wf, wr) = s.axle_speed_rad_s;
     let at_rest = !update && !traction && s.gear == 0 && v == 0.0 && wf == 0.0 && wr == 0.0;
-    let voc = battery::open_circuit_voltage_v(veh, s.soc);
-    let crank_power = crank_power_w(veh, s.crank_energy_pending_j, dt);
+    let voc = battery::open_circuit_voltage_v(veh, s.battery.soc);
+    let crank_power = crank_power_w(veh, s.engine.crank_energy_pending_j, dt);
     let torques = sampled_torques(veh, s, &cmd, update, applied, loads, voc, crank_power);
     let drive = driveline_torques(veh, s, c, torques.engine_nm, torques.motor_nm);
     let brakes = brake_torques(veh, s.split_front, applied, traction, &drive, loads);
@@ -877,7 +906,7 @@ fn driveline_event(
     if event_energy >= 0.0 {
         s.ledger.event_loss_j += event_energy;
     } else {
-        s.crank_energy_pending_j += -event_energy;
+        s.engine.crank_energy_pending_j += -event_energy;
         s.ledger.synchronisation_j += -event_energy;
     }
 }
@@ -899,26 +928,27 @@ fn engine_state_step(
     let shaft = s.shaft_speed_rad_s;
     let mut rev_match_fuel_j = 0.0;
     if update {
-        let ke_before_engine = engine_kinetic_energy_j(veh, s.engine, s.gear, s.shaft_speed_rad_s);
+        let ke_before_engine =
+            engine_kinetic_energy_j(veh, s.engine.state, s.gear, s.shaft_speed_rad_s);
         let mut crank_added_j = 0.0;
-        match (s.engine, engine_wanted) {
+        match (s.engine.state, engine_wanted) {
             (EngineState::Off, true) => {
-                s.engine_starts += 1;
-                s.engine = if traction && s.gear > 0 && shaft >= idle {
+                s.engine.starts += 1;
+                s.engine.state = if traction && s.gear > 0 && shaft >= idle {
                     EngineState::Coupled
                 } else {
                     EngineState::Idling
                 };
-                let w = if s.engine == EngineState::Coupled {
+                let w = if s.engine.state == EngineState::Coupled {
                     shaft
                 } else {
                     idle
                 };
                 crank_added_j = 0.5 * je * w * w;
-                s.crank_energy_pending_j += crank_added_j;
+                s.engine.crank_energy_pending_j += crank_added_j;
             }
             (EngineState::Idling, true) if traction && s.gear > 0 && shaft >= idle => {
-                s.engine = EngineState::Coupled;
+                s.engine.state = EngineState::Coupled;
                 rev_match_fuel_j =
                     (0.5 * je * (shaft * shaft - idle * idle)).max(0.0) / REV_MATCH_EFFICIENCY;
             }
@@ -929,13 +959,14 @@ fn engine_state_step(
                     !engine::fuel_cut_possible(veh, shaft)
                 };
                 if too_slow || s.gear == 0 {
-                    s.engine = EngineState::Idling;
+                    s.engine.state = EngineState::Idling;
                 }
             }
-            (_, false) => s.engine = EngineState::Off,
+            (_, false) => s.engine.state = EngineState::Off,
             _ => {}
         }
-        let ke_after_engine = engine_kinetic_energy_j(veh, s.engine, s.gear, s.shaft_speed_rad_s);
+        let ke_after_engine =
+            engine_kinetic_energy_j(veh, s.engine.state, s.gear, s.shaft_speed_rad_s);
         // Starting (crank) and rev-matching put energy into the engine's inertia; stopping and
         // declutching above idle take it out (a loss).
         s.ledger.event_loss_j += ke_before_engine - ke_after_engine
@@ -999,9 +1030,10 @@ fn sampled_torques(
     }
     let p = &veh.params;
     let aux = p.battery.aux_power_w;
-    let (p_dis_lim, p_chg_lim) = battery::power_limits_w(veh, s.soc, s.battery_temperature_k);
-    let r_dis = battery::resistance_ohm(veh, s.soc, false, s.battery_temperature_k);
-    let r_chg = battery::resistance_ohm(veh, s.soc, true, s.battery_temperature_k);
+    let (p_dis_lim, p_chg_lim) =
+        battery::power_limits_w(veh, s.battery.soc, s.battery.temperature_k);
+    let r_dis = battery::resistance_ohm(veh, s.battery.soc, false, s.battery.temperature_k);
+    let r_chg = battery::resistance_ohm(veh, s.battery.soc, true, s.battery.temperature_k);
     let v_out_est = (voc - r_dis * p.motor.max_current_a * 0.5).max(0.5 * voc);
     let motor_p_max = (p_dis_lim - aux - crank_power)
         .min(p.motor.max_current_a * v_out_est)
@@ -1256,7 +1288,7 @@ fn engine_flows(
 ) -> EngineFlows {
     let idle = veh.params.engine.idle_speed_rad_s;
     let fuel_rate = if update {
-        let hot_fuel = match s.engine {
+        let hot_fuel = match s.engine.state {
             EngineState::Off => 0.0,
             EngineState::Idling if engine_torque <= 0.0 => engine::idle_fuel_rate_g_per_s(veh),
             EngineState::Idling => engine::hot_fuel_rate_g_per_s(veh, idle, engine_torque),
@@ -1269,7 +1301,7 @@ fn engine_flows(
         s.hold.fuel_rate_g_per_s
     };
     let fuel_power = engine::fuel_power_w(veh, fuel_rate);
-    let engine_speed_mid = match s.engine {
+    let engine_speed_mid = match s.engine.state {
         EngineState::Off => 0.0,
         EngineState::Idling => idle,
         EngineState::Coupled => shaft_mid,
@@ -1337,22 +1369,22 @@ fn motor_and_battery_step(
     if motor_torque < 0.0 && !traction {
         l.regen_j += -motor_electric.min(0.0) * dt;
     }
-    let crank_j = (crank_power * dt).min(s.crank_energy_pending_j);
-    s.crank_energy_pending_j -= crank_j;
+    let crank_j = (crank_power * dt).min(s.engine.crank_energy_pending_j);
+    s.engine.crank_energy_pending_j -= crank_j;
     let terminal_power = motor_electric + aux + crank_j / dt;
     let r_batt = if terminal_power < 0.0 { r_chg } else { r_dis };
     // Beyond Voc^2/4R no current can deliver the power: the pack sags to its maximum power
     // transfer; the shortfall never happens within the power limits but is guarded for safety.
     let current =
         battery::current_for_power_a(voc, r_batt, terminal_power).unwrap_or(voc / (2.0 * r_batt));
-    let soc_new = battery::soc_after(veh, s.soc, current, dt);
+    let soc_new = battery::soc_after(veh, s.battery.soc, current, dt);
     let stored_release =
-        battery::stored_energy_j(veh, s.soc) - battery::stored_energy_j(veh, soc_new);
+        battery::stored_energy_j(veh, s.battery.soc) - battery::stored_energy_j(veh, soc_new);
     let delivered = (voc - current * r_batt) * current * dt;
     let l = &mut s.ledger;
     l.battery_loss_j += stored_release - delivered;
     l.aux_j += aux * dt;
-    s.soc = soc_new;
+    s.battery.soc = soc_new;
     Electrical {
         motor_loss,
         current,
@@ -1437,8 +1469,8 @@ fn thermal_step(
             engine.brake_power.max(0.0),
             veh.params.battery.thermal.ambient_temperature_k,
         );
-    s.battery_temperature_k +=
-        elapsed * battery::temperature_rate_k_per_s(veh, s.battery_temperature_k, battery_heat);
+    s.battery.temperature_k +=
+        elapsed * battery::temperature_rate_k_per_s(veh, s.battery.temperature_k, battery_heat);
     s.heat_index = (s.heat_index
         + elapsed * motor::heat_index_rate_per_s(veh, shaft_mid, motor_torque))
     .clamp(0.0, 1.0);
@@ -1517,7 +1549,7 @@ impl StepRecord {
         let mode = if v_new < 0.05 && !traction {
             Mode::Standstill
         } else if traction {
-            if s.engine == EngineState::Off {
+            if s.engine.state == EngineState::Off {
                 Mode::MotorOnly
             } else {
                 Mode::from_tsr(self.tsr)
@@ -1533,7 +1565,7 @@ impl StepRecord {
             reference_speed_m_per_s: self.v_ref,
             torque_demand_nm: self.demand_nm,
             torque_applied_nm: self.applied_nm,
-            soc: s.soc,
+            soc: s.battery.soc,
             wheel_speed_front_rad_s: wf_new,
             wheel_speed_rear_rad_s: wr_new,
             slip_front: slip_f,
@@ -1552,13 +1584,13 @@ impl StepRecord {
             battery_current_a: e.current,
             battery_voltage_v: e.voc - e.current * e.r_batt,
             battery_power_w: e.terminal_power,
-            battery_temperature_k: s.battery_temperature_k,
+            battery_temperature_k: s.battery.temperature_k,
             coolant_temperature_k: s.coolant_temperature_k,
             brake_torque_front_nm: self.brakes_nm.0,
             brake_torque_rear_nm: self.brakes_nm.1,
             split_front: s.split_front,
             heat_index: s.heat_index,
-            engine_on: s.engine != EngineState::Off,
+            engine_on: s.engine.state != EngineState::Off,
             mode: mode as u8,
             accel_m_per_s2: s.accel_m_per_s2,
         }

@@ -277,12 +277,12 @@ impl PlantRun {
                 0.0
             },
             soc_start: self.soc_start,
-            soc_end: s.soc,
+            soc_end: s.battery.soc,
             speed_rms_error_kmh: s.speed_rms_error_kmh(),
             mean_slip_pct: s.mean_slip_pct(),
             energy_balance_error_pct: plant::energy_balance_error_pct(&self.veh, s),
-            engine_starts: s.engine_starts,
-            battery_energy_change_j: crate::battery::stored_energy_j(&self.veh, s.soc)
+            engine_starts: s.engine.starts,
+            battery_energy_change_j: crate::battery::stored_energy_j(&self.veh, s.battery.soc)
                 - s.ledger.battery_stored_start_j,
             regen_energy_j: s.ledger.regen_j,
             braking_energy_j: s.ledger.braking_energy_j,
