@@ -111,6 +111,42 @@ pub struct BatteryState {
     pub temperature_k: f64,
 }
 
+impl BatteryState {
+    /// Delivers `terminal_power_w` at the terminals for `dt` from open-circuit voltage `voc`
+    /// through the discharging or the charging resistance of `(r_dis, r_chg)`, updating the
+    /// SOC; returns the current, the resistance it flowed through and the energy lost in the
+    /// pack, J.
+    #[inline(always)]
+    fn deliver(
+        &mut self,
+        veh: &Vehicle,
+        terminal_power_w: f64,
+        voc: f64,
+        (r_dis, r_chg): (f64, f64),
+        dt: f64,
+    ) -> (f64, f64, f64) {
+        let r_batt = if terminal_power_w < 0.0 { r_chg } else { r_dis };
+        // Beyond Voc^2/4R no current can deliver the power: the pack sags to its maximum power
+        // transfer; the shortfall never happens within the power limits but is guarded for
+        // safety.
+        let current = battery::current_for_power_a(voc, r_batt, terminal_power_w)
+            .unwrap_or(voc / (2.0 * r_batt));
+        let soc_new = battery::soc_after(veh, self.soc, current, dt);
+        let stored_release =
+            battery::stored_energy_j(veh, self.soc) - battery::stored_energy_j(veh, soc_new);
+        let delivered = (voc - current * r_batt) * current * dt;
+        self.soc = soc_new;
+        (current, r_batt, stored_release - delivered)
+    }
+
+    /// Advances the pack's temperature over `elapsed_s` with the pack's heat `heat_w`.
+    #[inline(always)]
+    fn warm(&mut self, veh: &Vehicle, elapsed_s: f64, heat_w: f64) {
+        self.temperature_k +=
+            elapsed_s * battery::temperature_rate_k_per_s(veh, self.temperature_k, heat_w);
+    }
+}
+
 /// Energy ledger, J, accumulated since the start.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[allow(missing_docs)]
@@ -1372,26 +1408,19 @@ fn motor_and_battery_step(
     let crank_j = (crank_power * dt).min(s.engine.crank_energy_pending_j);
     s.engine.crank_energy_pending_j -= crank_j;
     let terminal_power = motor_electric + aux + crank_j / dt;
-    let r_batt = if terminal_power < 0.0 { r_chg } else { r_dis };
-    // Beyond Voc^2/4R no current can deliver the power: the pack sags to its maximum power
-    // transfer; the shortfall never happens within the power limits but is guarded for safety.
-    let current =
-        battery::current_for_power_a(voc, r_batt, terminal_power).unwrap_or(voc / (2.0 * r_batt));
-    let soc_new = battery::soc_after(veh, s.battery.soc, current, dt);
-    let stored_release =
-        battery::stored_energy_j(veh, s.battery.soc) - battery::stored_energy_j(veh, soc_new);
-    let delivered = (voc - current * r_batt) * current * dt;
+    let (current, r_batt, loss_j) = s
+        .battery
+        .deliver(veh, terminal_power, voc, (r_dis, r_chg), dt);
     let l = &mut s.ledger;
-    l.battery_loss_j += stored_release - delivered;
+    l.battery_loss_j += loss_j;
     l.aux_j += aux * dt;
-    s.battery.soc = soc_new;
     Electrical {
         motor_loss,
         current,
         r_batt,
         voc,
         terminal_power,
-        battery_heat: (stored_release - delivered) / dt,
+        battery_heat: loss_j / dt,
     }
 }
 
@@ -1469,8 +1498,7 @@ fn thermal_step(
             engine.brake_power.max(0.0),
             veh.params.battery.thermal.ambient_temperature_k,
         );
-    s.battery.temperature_k +=
-        elapsed * battery::temperature_rate_k_per_s(veh, s.battery.temperature_k, battery_heat);
+    s.battery.warm(veh, elapsed, battery_heat);
     s.heat_index = (s.heat_index
         + elapsed * motor::heat_index_rate_per_s(veh, shaft_mid, motor_torque))
     .clamp(0.0, 1.0);
