@@ -102,6 +102,69 @@ impl Default for EngineStatus {
     }
 }
 
+impl EngineStatus {
+    /// Starts, stops, couples or declutches the engine for the command (`engine_wanted`: a
+    /// torque split ratio above 0) in gear `gear` at shaft speed `shaft` (rad/s); returns the
+    /// energy the change dissipates (net of what starting and rev matching put into the
+    /// engine's inertia), J, and the fuel burnt to rev-match the engine to the shaft, J.
+    #[inline(always)]
+    fn change_state(
+        &mut self,
+        veh: &Vehicle,
+        gear: u8,
+        shaft: f64,
+        engine_wanted: bool,
+        traction: bool,
+    ) -> (f64, f64) {
+        let je = veh.params.engine.inertia_kg_m2;
+        let idle = veh.params.engine.idle_speed_rad_s;
+        let mut rev_match_fuel_j = 0.0;
+        let ke_before_engine = engine_kinetic_energy_j(veh, self.state, gear, shaft);
+        let mut crank_added_j = 0.0;
+        match (self.state, engine_wanted) {
+            (EngineState::Off, true) => {
+                self.starts += 1;
+                self.state = if traction && gear > 0 && shaft >= idle {
+                    EngineState::Coupled
+                } else {
+                    EngineState::Idling
+                };
+                let w = if self.state == EngineState::Coupled {
+                    shaft
+                } else {
+                    idle
+                };
+                crank_added_j = 0.5 * je * w * w;
+                self.crank_energy_pending_j += crank_added_j;
+            }
+            (EngineState::Idling, true) if traction && gear > 0 && shaft >= idle => {
+                self.state = EngineState::Coupled;
+                rev_match_fuel_j =
+                    (0.5 * je * (shaft * shaft - idle * idle)).max(0.0) / REV_MATCH_EFFICIENCY;
+            }
+            (EngineState::Coupled, true) => {
+                let too_slow = if traction {
+                    shaft < idle
+                } else {
+                    !engine::fuel_cut_possible(veh, shaft)
+                };
+                if too_slow || gear == 0 {
+                    self.state = EngineState::Idling;
+                }
+            }
+            (_, false) => self.state = EngineState::Off,
+            _ => {}
+        }
+        let ke_after_engine = engine_kinetic_energy_j(veh, self.state, gear, shaft);
+        // Starting (crank) and rev-matching put energy into the engine's inertia; stopping and
+        // declutching above idle take it out (a loss).
+        let event_loss_j = ke_before_engine - ke_after_engine
+            + crank_added_j
+            + rev_match_fuel_j * REV_MATCH_EFFICIENCY;
+        (event_loss_j, rev_match_fuel_j)
+    }
+}
+
 /// The traction battery's state.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct BatteryState {
@@ -947,9 +1010,9 @@ fn driveline_event(
     }
 }
 
-/// Engine state and clutch: starts, stops, coupling and declutching, changed only at the
-/// sampled part's updates, with their energy booked; returns the fuel burnt to rev-match the
-/// engine to the shaft when its clutch closes, J.
+/// Engine state and clutch ([`EngineStatus::change_state`]), changed only at the sampled
+/// part's updates, with their energy booked; returns the fuel burnt to rev-match the engine to
+/// the shaft when its clutch closes, J.
 #[inline(always)]
 fn engine_state_step(
     veh: &Vehicle,
@@ -958,61 +1021,18 @@ fn engine_state_step(
     traction: bool,
     update: bool,
 ) -> f64 {
-    let p = &veh.params;
-    let je = p.engine.inertia_kg_m2;
-    let idle = p.engine.idle_speed_rad_s;
-    let shaft = s.shaft_speed_rad_s;
     let mut rev_match_fuel_j = 0.0;
     if update {
-        let ke_before_engine =
-            engine_kinetic_energy_j(veh, s.engine.state, s.gear, s.shaft_speed_rad_s);
-        let mut crank_added_j = 0.0;
-        match (s.engine.state, engine_wanted) {
-            (EngineState::Off, true) => {
-                s.engine.starts += 1;
-                s.engine.state = if traction && s.gear > 0 && shaft >= idle {
-                    EngineState::Coupled
-                } else {
-                    EngineState::Idling
-                };
-                let w = if s.engine.state == EngineState::Coupled {
-                    shaft
-                } else {
-                    idle
-                };
-                crank_added_j = 0.5 * je * w * w;
-                s.engine.crank_energy_pending_j += crank_added_j;
-            }
-            (EngineState::Idling, true) if traction && s.gear > 0 && shaft >= idle => {
-                s.engine.state = EngineState::Coupled;
-                rev_match_fuel_j =
-                    (0.5 * je * (shaft * shaft - idle * idle)).max(0.0) / REV_MATCH_EFFICIENCY;
-            }
-            (EngineState::Coupled, true) => {
-                let too_slow = if traction {
-                    shaft < idle
-                } else {
-                    !engine::fuel_cut_possible(veh, shaft)
-                };
-                if too_slow || s.gear == 0 {
-                    s.engine.state = EngineState::Idling;
-                }
-            }
-            (_, false) => s.engine.state = EngineState::Off,
-            _ => {}
-        }
-        let ke_after_engine =
-            engine_kinetic_energy_j(veh, s.engine.state, s.gear, s.shaft_speed_rad_s);
-        // Starting (crank) and rev-matching put energy into the engine's inertia; stopping and
-        // declutching above idle take it out (a loss).
-        s.ledger.event_loss_j += ke_before_engine - ke_after_engine
-            + crank_added_j
-            + rev_match_fuel_j * REV_MATCH_EFFICIENCY;
+        let (event_loss_j, rev_match_j) =
+            s.engine
+                .change_state(veh, s.gear, s.shaft_speed_rad_s, engine_wanted, traction);
+        s.ledger.event_loss_j += event_loss_j;
+        rev_match_fuel_j = rev_match_j;
     }
     if rev_match_fuel_j > 0.0 {
         s.ledger.fuel_j += rev_match_fuel_j;
         s.ledger.engine_loss_j += rev_match_fuel_j * (1.0 - REV_MATCH_EFFICIENCY);
-        s.fuel_mass_kg += rev_match_fuel_j / p.engine.fuel_lower_heating_value_j_per_kg;
+        s.fuel_mass_kg += rev_match_fuel_j / veh.params.engine.fuel_lower_heating_value_j_per_kg;
     }
     rev_match_fuel_j
 }
