@@ -445,7 +445,7 @@ fmi2_export::fmu_variables! {
         integer engine_starts = 2
             .output()
             .describe("engine starts so far"),
-            get m.sim.as_ref().map_or(0, |s| i32::try_from(s.run.state.engine_starts).unwrap_or(i32::MAX));
+            get m.sim.as_ref().map_or(0, |s| i32::try_from(s.run.state.engine.starts).unwrap_or(i32::MAX));
         boolean engine_on = 1
             .output()
             .describe("engine running (idling or coupled)"),
