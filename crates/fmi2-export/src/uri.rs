@@ -34,7 +34,8 @@ impl std::error::Error for ResourceUriError {}
 /// - `file:/abs/path` (no authority, as some importers write),
 ///
 /// with `%XX` percent-escapes decoded into raw bytes (so `%20` is a space and UTF-8 sequences
-/// give non-ASCII names) and one trailing slash removed (`/` itself stays). Everything else is
+/// give non-ASCII names), `.` and `..` segments (escaped or not) removed as RFC 3986 section
+/// 5.2.4 says, and one trailing slash removed (`/` itself stays). Everything else is
 /// an error: an empty string, a relative path or a plain path without scheme, another scheme
 /// (`http:`), another host, a query or fragment, a malformed escape, or `%00`. (`%2F` decodes
 /// to `/` like the literal character.)
@@ -204,6 +205,13 @@ mod tests {
     }
 
     #[test]
+    fn dot_segments_are_removed_as_rfc_3986_says() {
+        assert_eq!(ok("file:///tmp/a/./b/../c"), Path::new("/tmp/a/c"));
+        assert_eq!(ok("file:///tmp/a/%2E/b/%2e%2E/c/"), Path::new("/tmp/a/c"));
+        assert_eq!(ok("file:///.."), Path::new("/"));
+    }
+
+    #[test]
     fn trailing_slash_or_not() {
         assert_eq!(ok("file:///tmp/r/"), Path::new("/tmp/r"));
         assert_eq!(ok("file:///tmp/r"), Path::new("/tmp/r"));
@@ -232,7 +240,19 @@ mod tests {
             let path: Vec<u8> = segments.iter().flat_map(|s| std::iter::once(b'/').chain(s.iter().copied())).collect();
             let all_escaped: String = path.iter().map(|b| if *b == b'/' { "/".to_owned() } else { format!("%{b:02X}") }).collect();
             let decoded = resource_path_from_uri(&format!("file://{all_escaped}/")).unwrap();
-            proptest::prop_assert_eq!(decoded.as_os_str().as_bytes(), &path[..]);
+            // "." and ".." segments, escaped or not, are removed as RFC 3986 (5.2.4) says.
+            let mut kept: Vec<&[u8]> = Vec::new();
+            for s in &segments {
+                match s.as_slice() {
+                    b"." => {}
+                    b".." => { kept.pop(); }
+                    other => kept.push(other),
+                }
+            }
+            let expected: Vec<u8> = if kept.is_empty() { b"/".to_vec() } else {
+                kept.iter().flat_map(|s| std::iter::once(b'/').chain(s.iter().copied())).collect()
+            };
+            proptest::prop_assert_eq!(decoded.as_os_str().as_bytes(), &expected[..]);
         }
     }
 
