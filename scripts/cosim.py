@@ -524,14 +524,14 @@ def run(config: RunConfig, progress: Callable[[float, float], None] | None = Non
                 fmu, name, source = coupled[0]
                 raise UsageError(f"start value {name!r}: {name} is an input of {fmu} driven by the "
                                  f"{source} output of the same name; it takes no start value here")
-            return _run(config, plant, controller, plant_values, controller_values, every,
-                        wall_start, progress)
+            return _run(config, plant, controller, links, plant_values, controller_values,
+                        every, wall_start, progress)
         finally:
             for fmu in reversed(fmus):
                 fmu.free()
 
 
-def _run(config: RunConfig, plant: _Fmu, controller: _Fmu, plant_values: dict,
+def _run(config: RunConfig, plant: _Fmu, controller: _Fmu, links: Coupling, plant_values: dict,
          controller_values: dict, every: int, wall_start: float,
          progress: Callable[[float, float], None] | None) -> RunResult:
     """Instantiates, initializes and steps the two FMUs (see :func:`run`)."""
@@ -545,7 +545,6 @@ def _run(config: RunConfig, plant: _Fmu, controller: _Fmu, plant_values: dict,
 
     # --- value references, cached once, and preallocated ctypes buffers ----------------------
     pv = plant.variables
-    links = coupling(plant.name, plant.md, controller.name, controller.md)
     # The sampled outputs (coupled, then the other sampled ones) lead plant_real_out.
     sampled = list(links.plant_to_controller) + [
         n for n in SAMPLED_PLANT_OUTPUTS if n not in links.plant_to_controller]

@@ -731,10 +731,12 @@ fn energy_management_task(
         s.mechanical_braking = false;
         return;
     };
-    let threshold = match parts.concurrent {
-        true if m.signals.slip > th.slip_cr => th.soc_diff_cr1,
-        true => th.soc_diff_cr2,
-        false => th.soc_diff_cr,
+    let threshold = if !parts.concurrent {
+        th.soc_diff_cr
+    } else if m.signals.slip > th.slip_cr {
+        th.soc_diff_cr1
+    } else {
+        th.soc_diff_cr2
     };
     s.soc_desired = rules.soc_desired.eval(&m.signals);
     let diff = m.signals.soc - s.soc_desired;

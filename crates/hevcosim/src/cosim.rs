@@ -400,6 +400,7 @@ pub fn run(
         config,
         &mut plant,
         &mut controller,
+        &coupling,
         &plant_values,
         &controller_values,
         every,
@@ -414,6 +415,7 @@ fn run_instances(
     config: &RunConfig,
     plant: &mut Fmu,
     controller: &mut Fmu,
+    coupling: &Coupling,
     plant_values: &Values,
     controller_values: &Values,
     every: usize,
@@ -429,7 +431,6 @@ fn run_instances(
     initialize(controller, t0, controller_values)?;
 
     // --- value references, cached once, and the buffers -----------------------------------
-    let coupling = Coupling::by_name(plant, controller)?;
     let outputs = |fmu: &Fmu, kinds: &[Kind]| -> Vec<String> {
         fmu.variables()
             .iter()
