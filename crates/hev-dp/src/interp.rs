@@ -59,6 +59,29 @@ impl<const NX: usize> CellGeometry<NX> {
         self.cells << NX
     }
 
+    /// Calls `f(state, weight)` for the `2^NX` grid states whose values the multilinear
+    /// interpolation at `at` combines (the rows of the interpolation matrix, as
+    /// [`cell_value`] applies them; weights sum to 1).
+    pub fn for_each_corner(&self, at: &Location<NX>, mut f: impl FnMut(usize, f64)) {
+        let mut base = 0usize;
+        for d in 0..NX {
+            base += at.cell / self.cell_stride[d] % (self.dims[d] - 1) * self.state_stride[d];
+        }
+        for corner in 0..(1usize << NX) {
+            let mut state = base;
+            let mut weight = 1.0;
+            for d in 0..NX {
+                if corner >> d & 1 == 1 {
+                    state += self.state_stride[d];
+                    weight *= at.weight[d];
+                } else {
+                    weight *= 1.0 - at.weight[d];
+                }
+            }
+            f(state, weight);
+        }
+    }
+
     /// Re-lays a per-state value field out as cells.
     #[inline]
     pub fn fill(&self, values: &[f64], cells: &mut Vec<f64>) {
@@ -454,6 +477,44 @@ impl<const NX: usize> LevelSource<'_, NX> {
                 level
             }
             LevelSource::Grid { cells, .. } => cell_value(cells.get(), at) + outside,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The corners and weights reproduce the interpolation of the cell layout.
+    #[test]
+    fn corners_reproduce_cell_value() {
+        let space = StateSpace::new([
+            Grid::new(0.0, 1.0, 5).unwrap(),
+            Grid::new(-2.0, 2.0, 4).unwrap(),
+        ]);
+        let geometry = CellGeometry::new(&space);
+        let values: Vec<f64> = (0..space.len())
+            .map(|i| (i * i) as f64 * 0.37 - 1.0)
+            .collect();
+        let mut cells = Vec::new();
+        geometry.fill(&values, &mut cells);
+        for y in [
+            [0.0, -2.0],
+            [0.31, 1.7],
+            [1.0, 2.0],
+            [0.77, -0.4],
+            [0.5, 0.0],
+        ] {
+            let (at, inside, _) = geometry.locate(&y);
+            assert!(inside);
+            let mut sum = 0.0;
+            let mut weights = 0.0;
+            geometry.for_each_corner(&at, |state, weight| {
+                sum += weight * values[state];
+                weights += weight;
+            });
+            assert!((weights - 1.0).abs() < 1e-12, "{y:?}");
+            assert!((sum - cell_value(&cells, &at)).abs() < 1e-12, "{y:?}");
         }
     }
 }

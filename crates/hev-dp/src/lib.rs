@@ -59,6 +59,7 @@
 
 #![warn(missing_docs)]
 
+mod aggregation;
 mod error;
 mod grid;
 mod input;

@@ -30,7 +30,11 @@
 //! - **policy iteration**: the greedy policy of `J`, then `J <- J_pi`, the solution of the linear
 //!   system `(I - gamma P_pi) J = g_pi`, by BiCGSTAB (matrix-free, warm-started) or by iterating
 //!   `J <- g_pi + gamma P_pi J` to the tolerance; stops when the policy no longer changes;
-//! - **modified policy iteration**: the same with a fixed number of evaluation sweeps.
+//! - **modified policy iteration**: the same with a fixed number of evaluation sweeps;
+//! - **inexact policy iteration**: each evaluation only to a fraction (the forcing) of the error
+//!   bound of the Bellman sweep before it, by BiCGSTAB, iterating, or BiCGSTAB preconditioned by
+//!   the operator aggregated over the exogenous states (`crate::aggregation`): the slow modes of
+//!   `I - gamma P_pi`, the constant and the slowly moving grid state, solved exactly on the grid.
 //!
 //! Every algorithm stops when the value error bound after the MacQueen-Porteus correction is below
 //! the tolerance: for `D = T J - J`, `J* ` lies between `T J + gamma/(1-gamma) min D` and
@@ -66,18 +70,26 @@
 //! let table = problem.tabulate(&Store)?;
 //! let vi = table.solve(Algorithm::ValueIteration);
 //! let pi = table.solve(Algorithm::PolicyIteration(Evaluation::Krylov));
-//! assert!(vi.stats.converged && pi.stats.converged);
+//! let inexact = table.solve(Algorithm::InexactPolicyIteration {
+//!     evaluation: Evaluation::AggregatedKrylov,
+//!     forcing: 0.1,
+//! });
+//! assert!(vi.stats.converged && pi.stats.converged && inexact.stats.converged);
 //! assert!(pi.stats.outer_iterations < vi.stats.outer_iterations);
+//! assert_eq!(inexact.policy, pi.policy);
 //! for s in 0..vi.value.len() {
 //!     assert!((vi.value[s] - pi.value[s]).abs() < 1e-5);
+//!     assert!((inexact.value[s] - pi.value[s]).abs() < 1e-5);
 //! }
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+use std::sync::OnceLock;
 use std::time::Instant;
 
 use rayon::prelude::*;
 
+use crate::aggregation::{self, CoarseCorrection};
 use crate::error::DpError;
 use crate::grid::{Grid, StateSpace};
 use crate::input::InputSet;
@@ -221,6 +233,11 @@ pub enum Evaluation {
     /// Solve `(I - gamma P_pi) J = g_pi` by BiCGSTAB to the tolerance (exact policy iteration);
     /// falls back to iterating where BiCGSTAB breaks down.
     Krylov,
+    /// The same, preconditioned by the policy's operator aggregated over the exogenous states
+    /// (a coarse system on the grid, solved exactly; `crate::aggregation`). The same tolerance
+    /// on the same residual, in fewer operator applications where the grid state moves slowly.
+    /// Grids of more than [`AGGREGATION_MAX_GRID_STATES`] states are solved as [`Self::Krylov`].
+    AggregatedKrylov,
     /// Iterate `J <- g_pi + gamma P_pi J` to the tolerance (exact policy iteration).
     Iterate,
     /// This many sweeps of `J <- g_pi + gamma P_pi J` (modified policy iteration).
@@ -228,12 +245,25 @@ pub enum Evaluation {
 }
 
 /// The solution method.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Algorithm {
     /// Value iteration.
     ValueIteration,
     /// Policy iteration with the given policy evaluation.
     PolicyIteration(Evaluation),
+    /// Inexact policy iteration (policy iteration is Newton's method on the Bellman equation;
+    /// Puterman & Brumelle 1979, inexact Newton after Dembo, Eisenstat & Steihaug 1982): each
+    /// evaluation ([`Evaluation::Krylov`], [`Evaluation::AggregatedKrylov`] or
+    /// [`Evaluation::Iterate`]) stops once `|J - J_pi|` is below `forcing` times the error
+    /// bound of the Bellman sweep before it, never asking for less than the exact evaluations'
+    /// `tolerance / 2`. Early policies, which the next improvement replaces, are evaluated
+    /// roughly; the solve stops by the same bound as every algorithm.
+    InexactPolicyIteration {
+        /// The policy evaluation.
+        evaluation: Evaluation,
+        /// Ratio of an evaluation's error target to the preceding error bound, in (0, 1).
+        forcing: f64,
+    },
 }
 
 impl Algorithm {
@@ -241,11 +271,29 @@ impl Algorithm {
     pub fn name(&self) -> String {
         match self {
             Self::ValueIteration => "value iteration".into(),
-            Self::PolicyIteration(Evaluation::Krylov) => "policy iteration (BiCGSTAB)".into(),
-            Self::PolicyIteration(Evaluation::Iterate) => "policy iteration (iterated)".into(),
             Self::PolicyIteration(Evaluation::Sweeps(m)) => {
                 format!("modified policy iteration ({m} sweeps)")
             }
+            Self::PolicyIteration(e) => format!("policy iteration ({})", e.name()),
+            Self::InexactPolicyIteration {
+                evaluation,
+                forcing,
+            } => format!(
+                "inexact policy iteration ({}, forcing {forcing})",
+                evaluation.name()
+            ),
+        }
+    }
+}
+
+impl Evaluation {
+    /// Short name for reports.
+    pub fn name(&self) -> String {
+        match self {
+            Self::Krylov => "BiCGSTAB".into(),
+            Self::AggregatedKrylov => "BiCGSTAB, aggregation preconditioner".into(),
+            Self::Iterate => "iterated".into(),
+            Self::Sweeps(m) => format!("{m} sweeps"),
         }
     }
 }
@@ -513,6 +561,7 @@ impl<const NX: usize, const NU: usize> StochasticProblem<NX, NU> {
             cost: Vec::with_capacity(entries),
             location: Vec::with_capacity(entries),
             tabulate_s: 0.0,
+            exogenous_weights: OnceLock::new(),
         };
         t.start.push(0);
         for b in blocks {
@@ -595,6 +644,8 @@ pub struct Tabulated<'a, const NX: usize, const NU: usize> {
     cost: Vec<f64>,
     location: Vec<Location<NX>>,
     tabulate_s: f64,
+    /// Stationary distribution of the exogenous chain, for the aggregation (on first use).
+    exogenous_weights: OnceLock<Vec<f64>>,
 }
 
 /// Chunk length of the reproducible dot products.
@@ -602,6 +653,10 @@ const DOT_CHUNK: usize = 4096;
 
 /// Marks a state without a feasible input in a policy.
 pub const NO_INPUT: u32 = u32::MAX;
+
+/// Largest grid (states per exogenous state) whose aggregated system
+/// [`Evaluation::AggregatedKrylov`] factorises densely (`n^3 / 3` operations per policy).
+pub const AGGREGATION_MAX_GRID_STATES: usize = 1024;
 
 /// Per-iteration record of a solve.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -993,7 +1048,13 @@ impl<const NX: usize, const NU: usize> Tabulated<'_, NX, NU> {
 
     /// Evaluates policy `choice` starting from `j`; returns the operator applications used and
     /// whether the tolerance was reached.
-    fn evaluate(&self, evaluation: Evaluation, choice: &[u32], j: &mut Vec<f64>) -> (usize, bool) {
+    fn evaluate(
+        &self,
+        evaluation: Evaluation,
+        choice: &[u32],
+        j: &mut Vec<f64>,
+        error_target: f64,
+    ) -> (usize, bool) {
         let o = &self.problem.options;
         match evaluation {
             Evaluation::Sweeps(m) => {
@@ -1004,27 +1065,93 @@ impl<const NX: usize, const NU: usize> Tabulated<'_, NX, NU> {
                 }
                 (m, true)
             }
-            Evaluation::Iterate => self.evaluate_iterating(choice, j, o.max_evaluation_sweeps),
-            Evaluation::Krylov => match self.evaluate_bicgstab(choice, j) {
-                (sweeps, true) => (sweeps, true),
-                (sweeps, false) => {
-                    let (more, ok) = self.evaluate_iterating(
-                        choice,
-                        j,
-                        o.max_evaluation_sweeps.saturating_sub(sweeps).max(1),
-                    );
-                    (sweeps + more, ok)
-                }
-            },
+            Evaluation::Iterate => {
+                self.evaluate_iterating(choice, j, o.max_evaluation_sweeps, error_target)
+            }
+            Evaluation::Krylov => self.evaluate_krylov(choice, j, None, error_target),
+            Evaluation::AggregatedKrylov => {
+                let coarse = self.coarse_correction(choice);
+                self.evaluate_krylov(choice, j, coarse.as_ref(), error_target)
+            }
         }
     }
 
-    fn evaluate_iterating(&self, choice: &[u32], j: &mut Vec<f64>, max: usize) -> (usize, bool) {
+    /// BiCGSTAB, then plain iteration from its best iterate if it broke down.
+    fn evaluate_krylov(
+        &self,
+        choice: &[u32],
+        j: &mut Vec<f64>,
+        coarse: Option<&CoarseCorrection<'_>>,
+        error_target: f64,
+    ) -> (usize, bool) {
+        let o = &self.problem.options;
+        match self.evaluate_bicgstab(choice, j, coarse, error_target) {
+            (sweeps, true) => (sweeps, true),
+            (sweeps, false) => {
+                let (more, ok) = self.evaluate_iterating(
+                    choice,
+                    j,
+                    o.max_evaluation_sweeps.saturating_sub(sweeps).max(1),
+                    error_target,
+                );
+                (sweeps + more, ok)
+            }
+        }
+    }
+
+    /// The stationary weights of the exogenous states (computed once per table).
+    fn exogenous_weights(&self) -> &[f64] {
+        self.exogenous_weights.get_or_init(|| {
+            let chain = &self.problem.chain;
+            aggregation::stationary_distribution(chain.len(), |i| chain.row(i), 1e-3, 10_000)
+        })
+    }
+
+    /// The policy's aggregated coarse correction, `None` where the grid is too large for it
+    /// or its coarse system is singular.
+    fn coarse_correction(&self, choice: &[u32]) -> Option<CoarseCorrection<'_>> {
+        let n = self.nx();
+        if n > AGGREGATION_MAX_GRID_STATES {
+            return None;
+        }
+        let weights = self.exogenous_weights();
+        let mut p = vec![0.0; n * n];
+        for (z, &w) in weights.iter().enumerate() {
+            for x in 0..n {
+                let row = &mut p[x * n..(x + 1) * n];
+                match choice[z * n + x] {
+                    NO_INPUT => row[x] += w,
+                    e => self
+                        .geometry
+                        .for_each_corner(&self.location[e as usize], |state, weight| {
+                            row[state] += w * weight
+                        }),
+                }
+            }
+        }
+        // The weights sum to 1 only approximately; the rows of P_c must sum to 1 exactly enough
+        // for the constant to stay an eigenvector.
+        for row in p.chunks_mut(n) {
+            let sum: f64 = row.iter().sum();
+            if sum > 0.0 {
+                row.iter_mut().for_each(|v| *v /= sum);
+            }
+        }
+        CoarseCorrection::new(weights, n, self.problem.options.discount, p)
+    }
+
+    fn evaluate_iterating(
+        &self,
+        choice: &[u32],
+        j: &mut Vec<f64>,
+        max: usize,
+        error_target: f64,
+    ) -> (usize, bool) {
         let mut tmp = vec![0.0; j.len()];
         for sweep in 1..=max {
             let st = self.apply_policy(j, &mut tmp, choice, 1.0);
             std::mem::swap(j, &mut tmp);
-            if self.bound(&st) <= 0.5 * self.problem.options.tolerance {
+            if self.bound(&st) <= error_target {
                 let shift = self.shift(&st);
                 j.iter_mut().for_each(|v| *v += shift);
                 return (sweep, true);
@@ -1034,19 +1161,26 @@ impl<const NX: usize, const NU: usize> Tabulated<'_, NX, NU> {
     }
 
     /// BiCGSTAB on `(I - gamma P_pi) J = g_pi`, warm-started from `j`, to a sup-norm residual of
-    /// `(1 - gamma) tolerance / 2` (so `|J - J_pi| <= tolerance / 2`). Returns the operator
+    /// `(1 - gamma) tolerance / 2` (so `|J - J_pi| <= tolerance / 2`), right-preconditioned by
+    /// `coarse` if given (the residual tested is the true one either way). Returns the operator
     /// applications and whether it converged (false on breakdown or at the sweep limit; `j` is
     /// then the best iterate, a valid start for another method).
-    fn evaluate_bicgstab(&self, choice: &[u32], j: &mut [f64]) -> (usize, bool) {
+    fn evaluate_bicgstab(
+        &self,
+        choice: &[u32],
+        j: &mut [f64],
+        coarse: Option<&CoarseCorrection<'_>>,
+        error_target: f64,
+    ) -> (usize, bool) {
         let o = &self.problem.options;
         let gamma = o.discount;
-        let target = 0.5 * (1.0 - gamma) * o.tolerance;
+        let target = (1.0 - gamma) * error_target;
         let n = j.len();
-        let zero = vec![0.0; n];
-        // b = g_pi; A x = x - P x where P x = gamma P_pi x.
+        // b = g_pi (the policy applied to zero; `tmp` is still zero, which saves a vector: the
+        // iteration's vectors are the solve's peak memory); A x = x - P x, P x = gamma P_pi x.
         let mut b = vec![0.0; n];
-        self.apply_policy(&zero, &mut b, choice, 1.0);
         let mut tmp = vec![0.0; n];
+        self.apply_policy(&tmp, &mut b, choice, 1.0);
         let mut sweeps = 1;
         let apply = |x: &[f64], out: &mut [f64], tmp: &mut [f64]| {
             self.apply_policy(x, tmp, choice, 0.0);
@@ -1065,6 +1199,12 @@ impl<const NX: usize, const NU: usize> Tabulated<'_, NX, NU> {
             partial.iter().sum()
         };
         let sup = |a: &[f64]| -> f64 { a.par_iter().map(|v| v.abs()).reduce(|| 0.0, f64::max) };
+        let mut coarse_scratch = vec![0.0; coarse.map_or(0, |c| c.scratch_len())];
+        // Without a preconditioner the copy keeps the unpreconditioned iteration's arithmetic.
+        let mut precondition = |y: &[f64], out: &mut [f64]| match coarse {
+            Some(c) => c.apply(y, out, &mut coarse_scratch),
+            None => out.copy_from_slice(y),
+        };
         let mut r = vec![0.0; n];
         apply(j, &mut r, &mut tmp);
         sweeps += 1;
@@ -1078,6 +1218,8 @@ impl<const NX: usize, const NU: usize> Tabulated<'_, NX, NU> {
         let mut p = vec![0.0; n];
         let mut s = vec![0.0; n];
         let mut t = vec![0.0; n];
+        let mut p_hat = vec![0.0; n];
+        let mut s_hat = vec![0.0; n];
         while sweeps + 2 <= o.max_evaluation_sweeps {
             let rho_new = dot(&r_hat, &r);
             if rho_new == 0.0 || !rho_new.is_finite() || omega == 0.0 {
@@ -1088,7 +1230,8 @@ impl<const NX: usize, const NU: usize> Tabulated<'_, NX, NU> {
             p.par_iter_mut()
                 .zip(r.par_iter().zip(v.par_iter()))
                 .for_each(|(pi, (&ri, &vi))| *pi = ri + beta * (*pi - omega * vi));
-            apply(&p, &mut v, &mut tmp);
+            precondition(&p, &mut p_hat);
+            apply(&p_hat, &mut v, &mut tmp);
             sweeps += 1;
             let rv = dot(&r_hat, &v);
             if rv == 0.0 || !rv.is_finite() {
@@ -1100,11 +1243,12 @@ impl<const NX: usize, const NU: usize> Tabulated<'_, NX, NU> {
                 .for_each(|(si, (&ri, &vi))| *si = ri - alpha * vi);
             if sup(&s) <= target {
                 j.par_iter_mut()
-                    .zip(p.par_iter())
+                    .zip(p_hat.par_iter())
                     .for_each(|(ji, &pi)| *ji += alpha * pi);
                 return (sweeps, true);
             }
-            apply(&s, &mut t, &mut tmp);
+            precondition(&s, &mut s_hat);
+            apply(&s_hat, &mut t, &mut tmp);
             sweeps += 1;
             let tt = dot(&t, &t);
             if tt == 0.0 || !tt.is_finite() {
@@ -1112,7 +1256,7 @@ impl<const NX: usize, const NU: usize> Tabulated<'_, NX, NU> {
             }
             omega = dot(&t, &s) / tt;
             j.par_iter_mut()
-                .zip(p.par_iter().zip(s.par_iter()))
+                .zip(p_hat.par_iter().zip(s_hat.par_iter()))
                 .for_each(|(ji, (&pi, &si))| *ji += alpha * pi + omega * si);
             r.par_iter_mut()
                 .zip(s.par_iter().zip(t.par_iter()))
@@ -1140,8 +1284,11 @@ impl<const NX: usize, const NU: usize> Tabulated<'_, NX, NU> {
         // error, so that policy iteration ends instead of cycling between near-ties.
         let keep_margin = match algorithm {
             Algorithm::ValueIteration => 0.0,
-            Algorithm::PolicyIteration(_) => o.discount * o.tolerance,
+            _ => o.discount * o.tolerance,
         };
+        // The exact evaluations' target: with the final Bellman sweep's own error, |J - J*| stays
+        // within the tolerance.
+        let exact = 0.5 * o.tolerance;
         for _ in 0..o.max_iterations {
             let st = self.bellman(&j, &mut next, &mut choice, keep_margin);
             std::mem::swap(&mut j, &mut next);
@@ -1162,8 +1309,17 @@ impl<const NX: usize, const NU: usize> Tabulated<'_, NX, NU> {
                 converged = true;
                 break;
             }
-            if let Algorithm::PolicyIteration(evaluation) = algorithm {
-                let (sweeps, _) = self.evaluate(evaluation, &choice, &mut j);
+            let evaluation = match algorithm {
+                Algorithm::ValueIteration => None,
+                Algorithm::PolicyIteration(evaluation) => Some((evaluation, exact)),
+                // `max` also maps a NaN or negative forcing to the exact target.
+                Algorithm::InexactPolicyIteration {
+                    evaluation,
+                    forcing,
+                } => Some((evaluation, exact.max(forcing * error_bound))),
+            };
+            if let Some((evaluation, error_target)) = evaluation {
+                let (sweeps, _) = self.evaluate(evaluation, &choice, &mut j, error_target);
                 record.evaluation_sweeps = sweeps;
                 evaluation_sweeps += sweeps;
             }

@@ -147,8 +147,21 @@ fn every_algorithm_reaches_the_reference_solution() {
             for algorithm in [
                 Algorithm::ValueIteration,
                 Algorithm::PolicyIteration(Evaluation::Krylov),
+                Algorithm::PolicyIteration(Evaluation::AggregatedKrylov),
                 Algorithm::PolicyIteration(Evaluation::Iterate),
                 Algorithm::PolicyIteration(Evaluation::Sweeps(5)),
+                Algorithm::InexactPolicyIteration {
+                    evaluation: Evaluation::AggregatedKrylov,
+                    forcing: 0.1,
+                },
+                Algorithm::InexactPolicyIteration {
+                    evaluation: Evaluation::Krylov,
+                    forcing: 0.3,
+                },
+                Algorithm::InexactPolicyIteration {
+                    evaluation: Evaluation::Iterate,
+                    forcing: 0.1,
+                },
             ] {
                 let sol = table.solve(algorithm);
                 let s = &sol.stats;
@@ -194,6 +207,30 @@ fn policy_iteration_needs_far_fewer_improvements_than_value_iteration_has_sweeps
     let bounds: Vec<f64> = vi.stats.history.iter().map(|r| r.error_bound).collect();
     assert!(bounds.last().unwrap() <= &1e-9);
     assert!(bounds[5] > bounds[bounds.len() - 1]);
+}
+
+#[test]
+fn inexact_aggregated_policy_iteration_spends_fewer_operator_applications() {
+    let toy = Toy::new(6);
+    for gamma in [0.98, 0.995] {
+        let p = problem(&toy, gamma, OutsideBox::Clamp);
+        let table = p.tabulate(&toy).unwrap();
+        let exact = table.solve(Algorithm::PolicyIteration(Evaluation::Krylov));
+        let preconditioned = table.solve(Algorithm::PolicyIteration(Evaluation::AggregatedKrylov));
+        let inexact = table.solve(Algorithm::InexactPolicyIteration {
+            evaluation: Evaluation::AggregatedKrylov,
+            forcing: 0.1,
+        });
+        for sol in [&exact, &preconditioned, &inexact] {
+            assert!(sol.stats.converged, "{gamma} {}", sol.stats.algorithm);
+            assert_eq!(sol.policy, exact.policy, "{gamma} {}", sol.stats.algorithm);
+        }
+        let sweeps = |s: &hev_dp::stochastic::StochasticSolution<1, 1>| s.stats.evaluation_sweeps;
+        // Measured: 111 / 83 / 47 at 0.98, 119 / 87 / 51 at 0.995.
+        let counts = [sweeps(&exact), sweeps(&preconditioned), sweeps(&inexact)];
+        assert!(counts[1] < counts[0], "gamma {gamma}: {counts:?}");
+        assert!(counts[2] < counts[1], "gamma {gamma}: {counts:?}");
+    }
 }
 
 #[test]
@@ -263,6 +300,7 @@ fn constant_cost_and_states_without_input() {
     for algorithm in [
         Algorithm::ValueIteration,
         Algorithm::PolicyIteration(Evaluation::Krylov),
+        Algorithm::PolicyIteration(Evaluation::AggregatedKrylov),
     ] {
         let sol = p.solve(&Constant(2.0), algorithm).unwrap();
         assert_eq!(sol.stats.states_without_input, 2);

@@ -88,6 +88,13 @@ pub mod defaults {
     pub const TOLERANCE: f64 = 1e-6;
     /// Sweeps per evaluation of the modified policy iteration reported for comparison.
     pub const MPI_SWEEPS: usize = 30;
+    /// Algorithm of the exported policy: inexact policy iteration, each evaluation by BiCGSTAB
+    /// preconditioned by the operator aggregated over the driver states, to a tenth of the
+    /// preceding error bound (docs/sdp.md, "The solver").
+    pub const ALGORITHM: super::Algorithm = super::Algorithm::InexactPolicyIteration {
+        evaluation: super::Evaluation::AggregatedKrylov,
+        forcing: 0.1,
+    };
 }
 
 /// The SOC penalty.
@@ -141,6 +148,8 @@ pub struct SdpConfig {
     pub tolerance: f64,
     /// Kernel of the Bellman and policy sweeps.
     pub kernel: Kernel,
+    /// Algorithm of the exported policy.
+    pub algorithm: Algorithm,
 }
 
 impl SdpConfig {
@@ -161,6 +170,7 @@ impl SdpConfig {
             markov: MarkovOptions::default(),
             tolerance: defaults::TOLERANCE,
             kernel: Kernel::Fast,
+            algorithm: defaults::ALGORITHM,
         }
     }
 }
@@ -631,9 +641,10 @@ pub fn solve(data: SdpData, compare: bool) -> anyhow::Result<SdpResult> {
         penalty: c.penalty,
     };
     let table = problem.tabulate(&model)?;
-    let pi = table.solve(Algorithm::PolicyIteration(Evaluation::Krylov));
+    let pi = table.solve(c.algorithm);
     let others = if compare {
         vec![
+            Algorithm::PolicyIteration(Evaluation::Krylov),
             Algorithm::ValueIteration,
             Algorithm::PolicyIteration(Evaluation::Sweeps(defaults::MPI_SWEEPS)),
         ]
@@ -737,7 +748,7 @@ pub fn policy_tables(result: &SdpResult) -> anyhow::Result<TableSet> {
     }
     let r = &result.report;
     let notes = serde_json::json!({
-        "method": "stochastic DP (thesis 5.2.2, eq. 5.1): discounted infinite horizon, policy iteration with BiCGSTAB policy evaluation",
+        "method": format!("stochastic DP (thesis 5.2.2, eq. 5.1): discounted infinite horizon, {}", c.algorithm.name()),
         "states": "wheel power demand and vehicle speed (Markov chain of the driver), SOC",
         "control": "TSR; TSF at the static load split; regeneration on",
         "cost": "fuel g per step + weight_g * max(0, |SOC' - target| - half_band)^2",

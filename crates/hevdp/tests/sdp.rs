@@ -55,7 +55,7 @@ fn chain_rows_are_stochastic_and_every_state_has_an_input() {
     let r = &result.report;
     assert_eq!(r.states_without_input, 0);
     assert!(r.policy_iteration.converged);
-    assert_eq!(r.comparisons.len(), 2);
+    assert_eq!(r.comparisons.len(), 3);
     for c in &r.comparisons {
         assert!(c.convergence.converged, "{}", c.convergence.algorithm);
         assert!(
@@ -65,7 +65,13 @@ fn chain_rows_are_stochastic_and_every_state_has_an_input() {
             c.value_difference_g
         );
     }
-    let vi = &r.comparisons[0].convergence;
+    // The exported inexact policy iteration finds exact policy iteration's policy, with fewer
+    // operator applications.
+    let exact = &r.comparisons[0];
+    assert_eq!(exact.convergence.algorithm, "policy iteration (BiCGSTAB)");
+    assert_eq!(exact.policy_differences, 0);
+    assert!(r.policy_iteration.evaluation_sweeps < exact.convergence.evaluation_sweeps);
+    let vi = &r.comparisons[1].convergence;
     assert!(vi.algorithm.starts_with("value iteration"));
     assert!(r.policy_iteration.iterations < vi.iterations);
     assert!(!result.solution.policy.contains(&NO_INPUT));
