@@ -765,7 +765,7 @@ struct PolicySweep<'t, 'a, 's, const NX: usize, const NU: usize> {
     z: usize,
     j: &'t [f64],
     out_z: &'s mut [f64],
-    choice: &'t [u32],
+    policy: &'t Policy<'t, NX>,
     c: f64,
     scratch: &'s mut Scratch,
 }
@@ -778,11 +778,23 @@ impl<const NX: usize, const NU: usize> Task for PolicySweep<'_, '_, '_, NX, NU> 
             self.z,
             self.j,
             self.out_z,
-            self.choice,
+            self.policy,
             self.c,
             self.scratch,
         )
     }
+}
+
+/// A policy with the stage cost and next-state location of its entry gathered per state: an
+/// evaluation applies the policy tens of times, and reading the table's entries in state order
+/// instead of at the chosen entries (several cache lines apart) is much of a sweep's time.
+struct Policy<'c, const NX: usize> {
+    /// The chosen entry per state, [`NO_INPUT`] for none.
+    choice: &'c [u32],
+    /// Its stage cost (0 where none).
+    cost: Vec<f64>,
+    /// Its next-state location (cell 0 where none).
+    location: Vec<Location<NX>>,
 }
 
 /// Scratch of one worker: the expectation `W_z` per grid state and its cell layout.
@@ -911,7 +923,7 @@ impl<const NX: usize, const NU: usize> Tabulated<'_, NX, NU> {
     /// `out = c * g_pi + gamma P_pi j` for the policy `choice` (`c` 1 or 0); a state without an
     /// input is absorbing with stage cost `(1 - gamma) no_input_cost`. Returns the statistics of
     /// `out - j`.
-    fn apply_policy(&self, j: &[f64], out: &mut [f64], choice: &[u32], c: f64) -> SweepStats {
+    fn apply_policy(&self, j: &[f64], out: &mut [f64], policy: &Policy<NX>, c: f64) -> SweepStats {
         let n = self.nx();
         out.par_chunks_mut(n)
             .enumerate()
@@ -923,7 +935,7 @@ impl<const NX: usize, const NU: usize> Tabulated<'_, NX, NU> {
                         z,
                         j,
                         out_z,
-                        choice,
+                        policy,
                         c,
                         scratch,
                     };
@@ -1000,7 +1012,7 @@ impl<const NX: usize, const NU: usize> Tabulated<'_, NX, NU> {
         z: usize,
         j: &[f64],
         out_z: &mut [f64],
-        choice: &[u32],
+        policy: &Policy<NX>,
         c: f64,
         scratch: &mut Scratch,
     ) -> SweepStats {
@@ -1012,12 +1024,9 @@ impl<const NX: usize, const NU: usize> Tabulated<'_, NX, NU> {
         let mut st = SweepStats::EMPTY;
         for (x, slot) in out_z.iter_mut().enumerate() {
             let s = z * n + x;
-            let v = match choice[s] {
+            let v = match policy.choice[s] {
                 NO_INPUT => c * (1.0 - gamma) * no_input + gamma * j[s],
-                e => {
-                    let e = e as usize;
-                    c * self.cost[e] + gamma * cell_value(cells, &self.location[e])
-                }
+                _ => c * policy.cost[s] + gamma * cell_value(cells, &policy.location[s]),
             };
             st.add(v - j[s]);
             *slot = v;
@@ -1056,22 +1065,23 @@ impl<const NX: usize, const NU: usize> Tabulated<'_, NX, NU> {
         error_target: f64,
     ) -> (usize, bool) {
         let o = &self.problem.options;
+        let policy = &self.gather(choice);
         match evaluation {
             Evaluation::Sweeps(m) => {
                 let mut tmp = vec![0.0; j.len()];
                 for _ in 0..m {
-                    self.apply_policy(j, &mut tmp, choice, 1.0);
+                    self.apply_policy(j, &mut tmp, policy, 1.0);
                     std::mem::swap(j, &mut tmp);
                 }
                 (m, true)
             }
             Evaluation::Iterate => {
-                self.evaluate_iterating(choice, j, o.max_evaluation_sweeps, error_target)
+                self.evaluate_iterating(policy, j, o.max_evaluation_sweeps, error_target)
             }
-            Evaluation::Krylov => self.evaluate_krylov(choice, j, None, error_target),
+            Evaluation::Krylov => self.evaluate_krylov(policy, j, None, error_target),
             Evaluation::AggregatedKrylov => {
-                let coarse = self.coarse_correction(choice);
-                self.evaluate_krylov(choice, j, coarse.as_ref(), error_target)
+                let coarse = self.coarse_correction(policy);
+                self.evaluate_krylov(policy, j, coarse.as_ref(), error_target)
             }
         }
     }
@@ -1079,23 +1089,52 @@ impl<const NX: usize, const NU: usize> Tabulated<'_, NX, NU> {
     /// BiCGSTAB, then plain iteration from its best iterate if it broke down.
     fn evaluate_krylov(
         &self,
-        choice: &[u32],
+        policy: &Policy<NX>,
         j: &mut Vec<f64>,
         coarse: Option<&CoarseCorrection<'_>>,
         error_target: f64,
     ) -> (usize, bool) {
         let o = &self.problem.options;
-        match self.evaluate_bicgstab(choice, j, coarse, error_target) {
+        match self.evaluate_bicgstab(policy, j, coarse, error_target) {
             (sweeps, true) => (sweeps, true),
             (sweeps, false) => {
                 let (more, ok) = self.evaluate_iterating(
-                    choice,
+                    policy,
                     j,
                     o.max_evaluation_sweeps.saturating_sub(sweeps).max(1),
                     error_target,
                 );
                 (sweeps + more, ok)
             }
+        }
+    }
+
+    /// `choice` with its entries' stage costs and locations gathered per state.
+    fn gather<'c>(&self, choice: &'c [u32]) -> Policy<'c, NX> {
+        let entry = |s: usize| match choice[s] {
+            NO_INPUT => None,
+            e => Some(e as usize),
+        };
+        let cost = (0..choice.len())
+            .into_par_iter()
+            .map(|s| entry(s).map_or(0.0, |e| self.cost[e]))
+            .collect();
+        let location = (0..choice.len())
+            .into_par_iter()
+            .map(|s| {
+                entry(s).map_or(
+                    Location {
+                        cell: 0,
+                        weight: [0.0; NX],
+                    },
+                    |e| self.location[e],
+                )
+            })
+            .collect();
+        Policy {
+            choice,
+            cost,
+            location,
         }
     }
 
@@ -1109,7 +1148,7 @@ impl<const NX: usize, const NU: usize> Tabulated<'_, NX, NU> {
 
     /// The policy's aggregated coarse correction, `None` where the grid is too large for it
     /// or its coarse system is singular.
-    fn coarse_correction(&self, choice: &[u32]) -> Option<CoarseCorrection<'_>> {
+    fn coarse_correction(&self, policy: &Policy<NX>) -> Option<CoarseCorrection<'_>> {
         let n = self.nx();
         if n > AGGREGATION_MAX_GRID_STATES {
             return None;
@@ -1119,11 +1158,12 @@ impl<const NX: usize, const NU: usize> Tabulated<'_, NX, NU> {
         for (z, &w) in weights.iter().enumerate() {
             for x in 0..n {
                 let row = &mut p[x * n..(x + 1) * n];
-                match choice[z * n + x] {
+                let s = z * n + x;
+                match policy.choice[s] {
                     NO_INPUT => row[x] += w,
-                    e => self
+                    _ => self
                         .geometry
-                        .for_each_corner(&self.location[e as usize], |state, weight| {
+                        .for_each_corner(&policy.location[s], |state, weight| {
                             row[state] += w * weight
                         }),
                 }
@@ -1142,14 +1182,14 @@ impl<const NX: usize, const NU: usize> Tabulated<'_, NX, NU> {
 
     fn evaluate_iterating(
         &self,
-        choice: &[u32],
+        policy: &Policy<NX>,
         j: &mut Vec<f64>,
         max: usize,
         error_target: f64,
     ) -> (usize, bool) {
         let mut tmp = vec![0.0; j.len()];
         for sweep in 1..=max {
-            let st = self.apply_policy(j, &mut tmp, choice, 1.0);
+            let st = self.apply_policy(j, &mut tmp, policy, 1.0);
             std::mem::swap(j, &mut tmp);
             if self.bound(&st) <= error_target {
                 let shift = self.shift(&st);
@@ -1167,7 +1207,7 @@ impl<const NX: usize, const NU: usize> Tabulated<'_, NX, NU> {
     /// then the best iterate, a valid start for another method).
     fn evaluate_bicgstab(
         &self,
-        choice: &[u32],
+        policy: &Policy<NX>,
         j: &mut [f64],
         coarse: Option<&CoarseCorrection<'_>>,
         error_target: f64,
@@ -1180,10 +1220,10 @@ impl<const NX: usize, const NU: usize> Tabulated<'_, NX, NU> {
         // iteration's vectors are the solve's peak memory); A x = x - P x, P x = gamma P_pi x.
         let mut b = vec![0.0; n];
         let mut tmp = vec![0.0; n];
-        self.apply_policy(&tmp, &mut b, choice, 1.0);
+        self.apply_policy(&tmp, &mut b, policy, 1.0);
         let mut sweeps = 1;
         let apply = |x: &[f64], out: &mut [f64], tmp: &mut [f64]| {
-            self.apply_policy(x, tmp, choice, 0.0);
+            self.apply_policy(x, tmp, policy, 0.0);
             out.par_iter_mut()
                 .zip(x.par_iter().zip(tmp.par_iter()))
                 .for_each(|(o, (&xi, &pi))| *o = xi - pi);
