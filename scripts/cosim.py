@@ -79,6 +79,7 @@ import pathlib
 import sys
 import tempfile
 import time
+import tomllib
 from typing import Callable, Iterable, Mapping, Sequence
 
 import numpy as np
@@ -94,37 +95,42 @@ DIST = ROOT / "dist"
 DEFAULT_PLANT = DIST / "HevPlant.fmu"
 DEFAULT_CONTROLLER = DIST / "HevController.fmu"
 
+#: The master's constants, one file for both masters (crates/hevcosim compiles it in):
+#: data/cosim/constants.json. Its ``strategies`` entry is generated from the controller library's
+#: declaration of the names (``hev_control::Strategy::NAMES``).
+CONSTANTS_PATH = ROOT / "data" / "cosim" / "constants.json"
+CONSTANTS: dict = json.loads(CONSTANTS_PATH.read_text())
+
 #: Strategy names in the order of the controller's ``strategy`` parameter (0 .. 5).
-STRATEGIES: tuple[str, ...] = ("baseline", "em_only", "vsc_only", "concurrent", "sdp",
-                               "concurrent_sdp")
+STRATEGIES: tuple[str, ...] = tuple(CONSTANTS["strategies"])
 
 #: Prefix of the controller's Real outputs that report a rule's active time, s (the summary's
 #: ``rule_active_s`` has one entry per such output, named by the rest of its name).
-RULE_ACTIVE_PREFIX = "rule_active_"
+RULE_ACTIVE_PREFIX: str = CONSTANTS["rule_active_prefix"]
 
 #: Plant outputs sampled at every communication point besides the coupled ones (for the
 #: summary's slips, speed error and SOC), in this order after the coupled outputs (a name that is
 #: already coupled is not repeated). Which outputs are coupled the model descriptions say
 #: (:func:`coupling`).
-SAMPLED_PLANT_OUTPUTS: tuple[str, ...] = ("vehicle_speed", "slip_front", "slip_rear",
-                                          "reference_speed", "rrsr", "soc")
+SAMPLED_PLANT_OUTPUTS: tuple[str, ...] = tuple(CONSTANTS["sampled_plant_outputs"])
 #: Controller Real outputs recorded at every communication point (after the ones that drive the
 #: plant, where those are not among them).
-CONTROLLER_REAL_OUTPUTS: tuple[str, ...] = (
-    "tsr", "tsf", "torque_reduction", "soc_desired", "slip_desired", "tsf_desired",
-)
+CONTROLLER_REAL_OUTPUTS: tuple[str, ...] = tuple(CONSTANTS["controller_real_outputs"])
 #: Controller Integer outputs recorded at every communication point.
-CONTROLLER_INTEGER_OUTPUTS: tuple[str, ...] = ("mode", "em_mode")
+CONTROLLER_INTEGER_OUTPUTS: tuple[str, ...] = tuple(CONSTANTS["controller_integer_outputs"])
 
-#: Fuel density, kg/l (gasoline; the plant's ``fuel_consumption`` uses the same value).
-FUEL_DENSITY_KG_PER_L = 0.745
+#: Fuel density, kg/l: the plant's own, the default vehicle's ``engine.fuel_density_kg_per_l``
+#: (the plant's ``fuel_consumption`` uses it).
+VEHICLE_PATH = ROOT / "data" / "vehicle" / "default.toml"
+FUEL_DENSITY_KG_PER_L: float = tomllib.loads(VEHICLE_PATH.read_text())["engine"][
+    "fuel_density_kg_per_l"]
 #: Speed above which a sample counts for the mean slip (SPEC 9), m/s.
-SLIP_SPEED_MIN_M_PER_S = 1.0
+SLIP_SPEED_MIN_M_PER_S: float = CONSTANTS["slip_speed_min_m_per_s"]
 #: The slip quantity the stability control regulates: "rrsr", thesis eq. 2.16's wheel slip
 #: RRSR - 0.5 (the summary's ``regulated_slip_pct`` is then ``mean_rrsr_slip_pct``; "tyre" would
 #: be SPEC 9's mean tyre slip ``mean_slip_pct``).
-REGULATED_SLIP = "rrsr"
-KMH_PER_MPS = 3.6
+REGULATED_SLIP: str = CONSTANTS["regulated_slip"]
+KMH_PER_MPS: float = CONSTANTS["kmh_per_mps"]
 
 #: SOC-correction equivalence factor k, kg of fuel per J of net battery energy change: the
 #: least-squares slope of fuel_kg against battery_energy_change over the baseline on FTP-75
@@ -132,22 +138,14 @@ KMH_PER_MPS = 3.6
 #: (``scripts/compare.py --cycle ftp75 --soc-fit 0.45 0.5 0.6 0.65``): 5.553e-8 kg/J, i.e. 55.5 g
 #: of fuel (2.39 MJ at 43 MJ/kg) per MJ stored. EM only, VSC only and concurrent give the same
 #: slope; the SDP policy's is 78.5 g/MJ. See docs/results.md, "SOC correction".
-SOC_CORRECTION_KG_PER_J = 5.55e-8
+SOC_CORRECTION_KG_PER_J: float = CONSTANTS["soc_correction_kg_per_j"]
 
 #: Names of the controller's ``mode`` and ``em_mode`` codes (for the time-in-mode figures).
-CONTROLLER_MODES: tuple[str, ...] = (
-    "standstill", "motor_only", "torque_assist", "engine_only", "charging",
-    "regenerative_braking", "mechanical_braking",
-)
-EM_MODES: tuple[str, ...] = ("normal", "charging", "discharging")
+CONTROLLER_MODES: tuple[str, ...] = tuple(CONSTANTS["controller_modes"])
+EM_MODES: tuple[str, ...] = tuple(CONSTANTS["em_modes"])
 
-#: The summary's keys that every run has (the test checks them).
-SUMMARY_KEYS: tuple[str, ...] = (
-    "cycle", "strategy", "distance_km", "fuel_l_per_100km", "fuel_l_per_100km_raw",
-    "mean_slip_pct", "mean_rrsr_slip_pct", "slip_power_loss_j", "regulated_slip",
-    "regulated_slip_pct", "soc_start", "soc_end", "speed_rms_error_kmh", "wall_s",
-    "realtime_factor",
-)
+#: The summary's keys that every run has, printed on stdout at the end of a run.
+SUMMARY_KEYS: tuple[str, ...] = tuple(CONSTANTS["summary_keys"])
 
 
 class UsageError(ValueError):

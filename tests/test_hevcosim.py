@@ -1,9 +1,11 @@
 """hevcosim, the native co-simulation master, against the Python reference (scripts/cosim.py)
 and against fmpy.
 
-- the constants it shares with cosim.py agree;
+- both masters take their constants from the one file, data/cosim/constants.json, and the fuel
+  density from the plant's default vehicle;
 - the coupled run equals cosim.py's on every column of result.csv and every numeric key of
-  summary.json (60 s of FTP-75, two strategies), to 1e-9 relative;
+  summary.json (60 s of FTP-75, two strategies), to 1e-9 relative (the numbers are compared, not
+  the text: each master writes its numbers its own way);
 - `hevcosim run X.fmu` equals fmpy.simulate_fmu on each of our FMUs, and ends cleanly when the
   plant terminates at the end of its cycle (fmi2Discard with fmi2Terminated);
 - bad input exits 2, an FMU error exits 1 with the FMU, the function, the time and its log;
@@ -12,6 +14,7 @@ import json
 import os
 import subprocess
 import sys
+import tomllib
 
 import numpy as np
 import pandas as pd
@@ -60,13 +63,33 @@ def max_rel_diff(x: np.ndarray, y: np.ndarray) -> tuple[float, bool]:
 flatten = _import_script("sweep").flatten
 
 
-def test_constants_agree_with_cosim_py(hevcosim_bin, cosim):
-    """One source in effect: the constants are written twice and this test holds them equal."""
-    proc = subprocess.run([str(hevcosim_bin), "constants"], capture_output=True, text=True, check=True)
-    constants = json.loads(proc.stdout)
-    for name, value in constants.items():
-        ours = getattr(cosim, name)
-        assert (list(ours) if isinstance(ours, tuple) else ours) == value, name
+def test_both_masters_read_the_one_constants_file(hevcosim_bin, cosim, dist_fmus, tmp_path):
+    """data/cosim/constants.json is the constants' one source: cosim.py loads it, hevcosim has it
+    compiled in (its unit test keeps the generated strategy names current). A short run of each
+    shows the file's entries in what it writes: the summary line's keys, the mode names, the SOC
+    correction, the regulated slip, the strategy's name; and both divide by the plant's fuel
+    density."""
+    constants = json.loads((ROOT / "data" / "cosim" / "constants.json").read_text())
+    assert cosim.CONSTANTS == constants
+    density = tomllib.loads((ROOT / "data" / "vehicle" / "default.toml").read_text())[
+        "engine"]["fuel_density_kg_per_l"]
+    plant, controller = dist_fmus
+    argv = ["--strategy", "3", "--cycle", "udds", "--stop-time", "40", "--quiet", "--plant",
+            str(plant), "--controller", str(controller)]
+    py_out, rs_out = tmp_path / "cosim", tmp_path / "hevcosim"
+    assert cosim.main(argv + ["--out", str(py_out)]) == 0
+    proc = run_hevcosim(hevcosim_bin, argv + ["--out", rs_out], tmp_path)
+    assert list(json.loads(proc.stdout)) == constants["summary_keys"]
+    for out in (py_out, rs_out):
+        s = json.loads((out / "summary.json").read_text())
+        assert list(s["controller_mode_time_s"]) == constants["controller_modes"], out
+        assert list(s["em_mode_time_s"]) == constants["em_modes"], out
+        assert s["soc_correction_kg_per_j"] == constants["soc_correction_kg_per_j"], out
+        assert s["regulated_slip"] == constants["regulated_slip"], out
+        assert s["strategy"] == constants["strategies"][3] == "concurrent", out
+        assert s["distance_km"] > 0.1
+        assert s["fuel_l_per_100km_raw"] == pytest.approx(
+            s["fuel_kg"] / density * 100.0 / s["distance_km"], rel=1e-15), out
 
 
 CASES = {
@@ -94,7 +117,6 @@ def test_equals_cosim_py_on_every_signal(case, hevcosim_bin, cosim, dist_fmus, t
         rel, ok = max_rel_diff(py[column].to_numpy(), rs[column].to_numpy())
         report[column] = rel
         assert ok, f"result.csv column {column}: max relative difference {rel:.3g}"
-    same_text = (py_out / "result.csv").read_bytes() == (rs_out / "result.csv").read_bytes()
 
     py_s = flatten(json.loads((py_out / "summary.json").read_text()))
     rs_s = flatten(json.loads((rs_out / "summary.json").read_text()))
@@ -117,8 +139,7 @@ def test_equals_cosim_py_on_every_signal(case, hevcosim_bin, cosim, dist_fmus, t
     assert compared >= 40
     worst = max(report, key=report.get)
     print(f"\n[{case}] {len(py.columns)} columns x {len(py)} rows and {compared} summary numbers: "
-          f"max relative difference {report[worst]:.3g} ({worst}); result.csv byte-identical: "
-          f"{same_text}", file=sys.stderr)
+          f"max relative difference {report[worst]:.3g} ({worst})", file=sys.stderr)
 
 
 def test_summary_only_gives_the_same_summary(hevcosim_bin, dist_fmus, tmp_path):
@@ -162,10 +183,13 @@ def test_a_scenario_runs_by_its_builtin_name_and_slips_more_on_ice(hevcosim_bin,
     assert ice["regen_energy_j"] < dry["regen_energy_j"]
 
 
-def test_concurrent_sdp_is_strategy_5(hevcosim_bin, cosim):
-    proc = subprocess.run([str(hevcosim_bin), "constants"], capture_output=True, text=True,
-                          check=True)
-    assert json.loads(proc.stdout)["STRATEGIES"].index("concurrent_sdp") == 5
+def test_concurrent_sdp_is_strategy_5(hevcosim_bin, cosim, dist_fmus, tmp_path):
+    out = tmp_path / "o"
+    run_hevcosim(hevcosim_bin, ["--strategy", "concurrent_sdp", "--stop-time", "1", "--quiet",
+                                "--plant", dist_fmus[0], "--controller", dist_fmus[1], "--out", out],
+                 tmp_path)
+    summary = json.loads((out / "summary.json").read_text())
+    assert (summary["strategy"], summary["strategy_code"]) == ("concurrent_sdp", 5)
     assert cosim.strategy_code("concurrent_sdp") == 5
 
 

@@ -12,15 +12,21 @@
 //! batched per FMU and type into buffers made before the loop, the rows of the table go into
 //! buffers reserved for the whole run, and the summary's figures are accumulated on the fly
 //! (compensated sums) instead of keeping every sample.
+//!
+//! The run in steps: `run` checks the options and the start values, opens and initializes both
+//! FMUs; `Signals` holds the value references and buffers by name (no index into a buffer is a
+//! bare number), `Horizon` the communication points; `CoupledRun::simulate` is the loop, one
+//! `CoupledRun::communication_step` per point, then the final point; `CoupledRun::summarize`
+//! makes the summary. The constants come from `data/cosim/constants.json` (crate::constants).
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use crate::Error;
-use crate::constants::*;
+use crate::constants::{CONSTANTS, CONSTANTS_PATH, FUEL_DENSITY_KG_PER_L, STRATEGIES};
 use crate::coupling::Coupling;
 use crate::fmu::{CallError, Causality, Fmu, Kind, Status};
-use crate::format::{Json, push_g, push_repr};
+use crate::json::Ordered;
 use crate::table::{Column, Table};
 use crate::values::{self, Value, Values, quoted};
 
@@ -62,7 +68,7 @@ impl RunConfig {
             stop_time: None,
             start_time: 0.0,
             start_values: Vec::new(),
-            soc_correction_kg_per_j: SOC_CORRECTION_KG_PER_J,
+            soc_correction_kg_per_j: CONSTANTS.soc_correction_kg_per_j,
             record: true,
             skew_plant_time_from: None,
         }
@@ -72,8 +78,8 @@ impl RunConfig {
 /// A finished run.
 #[derive(Debug)]
 pub struct RunResult {
-    /// summary.json, keys in cosim.py's order.
-    pub summary: Json,
+    /// summary.json.
+    pub summary: Summary,
     /// result.csv (empty when the run did not record).
     pub table: Table,
     /// Notices for the user (e.g. the plant ended the run early).
@@ -123,16 +129,59 @@ pub fn resolve_cycle(cycle: &str) -> Result<String, Error> {
     Ok(absolute.to_string_lossy().into_owned())
 }
 
-fn repr(x: f64) -> String {
-    let mut s = String::new();
-    push_repr(&mut s, x);
-    s
-}
-
-fn g(x: f64, precision: usize) -> String {
-    let mut s = String::new();
-    push_g(&mut s, x, precision);
-    s
+/// summary.json: the figures of a run (cosim.py's `summarize`), keys in this order.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Summary {
+    pub cycle: String,
+    pub cycle_value: String,
+    pub strategy: String,
+    pub strategy_code: i64,
+    pub start_time_s: f64,
+    pub stop_time_s: f64,
+    pub step_s: f64,
+    pub n_steps: usize,
+    pub distance_km: f64,
+    pub fuel_kg: f64,
+    pub fuel_kg_corrected: f64,
+    pub fuel_l_per_100km: f64,
+    pub fuel_l_per_100km_raw: f64,
+    pub fuel_l_per_100km_raw_plant: f64,
+    pub soc_correction_kg_per_j: f64,
+    pub battery_energy_change_j: f64,
+    pub regen_energy_j: f64,
+    pub braking_energy_j: f64,
+    pub mean_slip_pct: f64,
+    pub mean_slip_pct_plant: f64,
+    pub max_slip_pct: f64,
+    pub mean_rrsr_slip_pct: f64,
+    pub slip_power_loss_j: f64,
+    pub regulated_slip: String,
+    pub regulated_slip_pct: f64,
+    pub soc_start: f64,
+    pub soc_end: f64,
+    pub soc_min: f64,
+    pub soc_max: f64,
+    pub speed_rms_error_kmh: f64,
+    pub speed_rms_error_kmh_plant: f64,
+    pub max_speed_error_kmh: f64,
+    pub energy_balance_error_pct: f64,
+    pub engine_starts: i64,
+    pub controller_mode_time_s: Ordered<f64>,
+    pub em_mode_time_s: Ordered<f64>,
+    pub torque_reduction_time_s: f64,
+    pub coolant_temperature_end_k: f64,
+    pub battery_temperature_end_k: f64,
+    pub mu: Option<f64>,
+    pub soc_init: Option<f64>,
+    pub cycle_duration_s: f64,
+    pub vehicle_mass_kg: f64,
+    pub tables_provenance: String,
+    pub rule_active_s: Ordered<f64>,
+    /// `plant.NAME` / `controller.NAME`: the start values given to each FMU.
+    pub start_values: Ordered<Value>,
+    pub loop_wall_s: f64,
+    pub wall_s: f64,
+    pub realtime_factor: f64,
 }
 
 /// Neumaier's compensated sum.
@@ -173,9 +222,19 @@ struct Stats {
     error_abs_max: f64,
     soc_min: f64,
     soc_max: f64,
-    mode_time: [Sum; CONTROLLER_MODES.len()],
-    em_time: [Sum; EM_MODES.len()],
+    /// Time in each of the controller's modes, by code.
+    mode_time: Vec<Sum>,
+    /// Time in each of the energy manager's modes, by code.
+    em_time: Vec<Sum>,
     torque_reduction_time: Sum,
+}
+
+/// The controller's commands held over one step, as the statistics count them.
+#[derive(Clone, Copy, Debug)]
+struct Commands {
+    mode: i32,
+    em_mode: i32,
+    torque_reduction: f64,
 }
 
 impl Stats {
@@ -190,8 +249,8 @@ impl Stats {
             error_abs_max: f64::NEG_INFINITY,
             soc_min: f64::INFINITY,
             soc_max: f64::NEG_INFINITY,
-            mode_time: [Sum::default(); CONTROLLER_MODES.len()],
-            em_time: [Sum::default(); EM_MODES.len()],
+            mode_time: vec![Sum::default(); CONSTANTS.controller_modes.len()],
+            em_time: vec![Sum::default(); CONSTANTS.em_modes.len()],
             torque_reduction_time: Sum::default(),
         }
     }
@@ -201,7 +260,7 @@ impl Stats {
     fn plant_point(&mut self, p: &[f64], at: &SampledAt) {
         let v = p[at.vehicle_speed];
         let slip = 0.5 * (p[at.slip_front].abs() + p[at.slip_rear].abs());
-        if v > SLIP_SPEED_MIN_M_PER_S {
+        if v > CONSTANTS.slip_speed_min_m_per_s {
             self.slip_moving.add(slip);
             self.rrsr_slip_moving
                 .add(hev_physics::driveline::wheel_slip_from_rrsr(p[at.rrsr]).abs());
@@ -222,26 +281,51 @@ impl Stats {
 
     /// The commands held over [t_k, t_k+1] (k < N).
     #[inline]
-    fn commands(&mut self, duration: f64, mode: i32, em_mode: i32, torque_reduction: f64) {
-        if let Some(s) = usize::try_from(mode)
+    fn commands(&mut self, duration: f64, commands: Commands) {
+        if let Some(s) = usize::try_from(commands.mode)
             .ok()
             .and_then(|m| self.mode_time.get_mut(m))
         {
             s.add(duration);
         }
-        if let Some(s) = usize::try_from(em_mode)
+        if let Some(s) = usize::try_from(commands.em_mode)
             .ok()
             .and_then(|m| self.em_time.get_mut(m))
         {
             s.add(duration);
         }
-        if torque_reduction > 0.0 {
+        if commands.torque_reduction > 0.0 {
             self.torque_reduction_time.add(duration);
         }
     }
+
+    /// Mean tyre slip (SPEC 9) over the moving points, fraction.
+    fn mean_slip(&self) -> f64 {
+        mean(self.slip_moving, self.n_moving)
+    }
+
+    /// Mean |RRSR - 0.5| over the moving points, fraction.
+    fn mean_rrsr_slip(&self) -> f64 {
+        mean(self.rrsr_slip_moving, self.n_moving)
+    }
+
+    /// RMS of reference_speed - vehicle_speed, m/s.
+    fn speed_rms_error(&self) -> f64 {
+        mean(self.error2, self.n_points).sqrt()
+    }
+
+    /// `extreme` where there was a point, else 0.
+    fn if_sampled(&self, extreme: f64) -> f64 {
+        if self.n_points > 0 { extreme } else { 0.0 }
+    }
 }
 
-/// Where the sampled plant outputs besides the coupled ones are in the plant's Real buffer.
+/// The mean of `n` values summed in `sum`; 0 without any.
+fn mean(sum: Sum, n: usize) -> f64 {
+    if n > 0 { sum.value() / n as f64 } else { 0.0 }
+}
+
+/// Where the sampled plant outputs are in the plant's Real buffer.
 #[derive(Debug)]
 struct SampledAt {
     vehicle_speed: usize,
@@ -249,6 +333,317 @@ struct SampledAt {
     slip_rear: usize,
     reference_speed: usize,
     rrsr: usize,
+    soc: usize,
+}
+
+/// Where the commands the statistics count are in the controller's buffers.
+#[derive(Debug)]
+struct CommandsAt {
+    /// In the Integer buffer.
+    mode: usize,
+    /// In the Integer buffer.
+    em_mode: usize,
+    /// In the Real buffer.
+    torque_reduction: usize,
+}
+
+/// Named variables of one FMU read or written together: their value references and a buffer.
+#[derive(Debug)]
+struct Batch<T> {
+    names: Vec<String>,
+    vrs: Vec<u32>,
+    values: Vec<T>,
+}
+
+impl<T: Copy + Default> Batch<T> {
+    fn new(fmu: &Fmu, names: Vec<String>) -> Result<Batch<T>, Error> {
+        let vrs = names.iter().map(|n| fmu.vr(n)).collect::<Result<_, _>>()?;
+        Ok(Batch {
+            values: vec![T::default(); names.len()],
+            names,
+            vrs,
+        })
+    }
+
+    /// Where `name` is in the batch.
+    fn position(&self, name: &str) -> Option<usize> {
+        self.names.iter().position(|n| n == name)
+    }
+}
+
+/// The value references of a run, looked up once, and the buffers the loop reads into.
+#[derive(Debug)]
+struct Signals {
+    /// Plant Reals: the outputs into the controller, the other sampled ones (together the
+    /// `n_sampled` read at every step), then every other Real output (read for the rows).
+    plant_real: Batch<f64>,
+    n_to_controller: usize,
+    n_sampled: usize,
+    plant_integer: Batch<i32>,
+    plant_boolean: Batch<i32>,
+    /// The controller's inputs, driven by the first `n_to_controller` plant Reals.
+    controller_input_vrs: Vec<u32>,
+    /// Controller Reals: the `n_to_plant` that drive the plant, then the other recorded ones.
+    controller_real: Batch<f64>,
+    n_to_plant: usize,
+    /// Controller Booleans: those that drive the plant.
+    controller_boolean: Batch<i32>,
+    controller_integer: Batch<i32>,
+    /// The plant's inputs, driven by the first `n_to_plant` controller Reals and by the
+    /// controller's Booleans.
+    plant_input_real_vrs: Vec<u32>,
+    plant_input_boolean_vrs: Vec<u32>,
+    sampled_at: SampledAt,
+    commands_at: CommandsAt,
+}
+
+/// The names of `fmu`'s outputs of the given kinds, in model-description order.
+fn outputs(fmu: &Fmu, kinds: &[Kind]) -> Vec<String> {
+    fmu.variables()
+        .iter()
+        .filter(|v| v.causality == Causality::Output && kinds.contains(&v.kind))
+        .map(|v| v.name.clone())
+        .collect()
+}
+
+/// `names` followed by those of `more` that are not among them.
+fn joined(names: &[String], more: &[String]) -> Vec<String> {
+    let mut all = names.to_vec();
+    for name in more {
+        if !all.contains(name) {
+            all.push(name.clone());
+        }
+    }
+    all
+}
+
+/// Where `name` is in `batch`; the constants file names every signal the run needs.
+fn required<T>(batch: &Batch<T>, name: &str, list: &str) -> Result<usize, Error> {
+    batch.names.iter().position(|n| n == name).ok_or_else(|| {
+        Error::Cosim(format!(
+            "{CONSTANTS_PATH}: {list} has no {}, which the summary needs",
+            quoted(name)
+        ))
+    })
+}
+
+impl Signals {
+    fn new(plant: &Fmu, controller: &Fmu, coupling: &Coupling) -> Result<Signals, Error> {
+        let sampled = &CONSTANTS.sampled_plant_outputs;
+        if let Some(name) = sampled.iter().find(|name| {
+            plant
+                .variable(name)
+                .is_none_or(|v| v.causality != Causality::Output)
+        }) {
+            return Err(Error::Cosim(format!(
+                "{} has no output {} to sample",
+                plant.id(),
+                quoted(name)
+            )));
+        }
+        let leading = joined(&coupling.plant_to_controller, sampled);
+        let n_sampled = leading.len();
+        let plant_real = Batch::new(plant, joined(&leading, &outputs(plant, &[Kind::Real])))?;
+        let list = "sampled_plant_outputs";
+        let sampled_at = SampledAt {
+            vehicle_speed: required(&plant_real, "vehicle_speed", list)?,
+            slip_front: required(&plant_real, "slip_front", list)?,
+            slip_rear: required(&plant_real, "slip_rear", list)?,
+            reference_speed: required(&plant_real, "reference_speed", list)?,
+            rrsr: required(&plant_real, "rrsr", list)?,
+            soc: required(&plant_real, "soc", list)?,
+        };
+        let controller_real = Batch::new(
+            controller,
+            joined(
+                &coupling.controller_to_plant_real,
+                &CONSTANTS.controller_real_outputs,
+            ),
+        )?;
+        let controller_integer =
+            Batch::new(controller, CONSTANTS.controller_integer_outputs.clone())?;
+        let commands_at = CommandsAt {
+            mode: required(&controller_integer, "mode", "controller_integer_outputs")?,
+            em_mode: required(&controller_integer, "em_mode", "controller_integer_outputs")?,
+            torque_reduction: required(
+                &controller_real,
+                "torque_reduction",
+                "controller_real_outputs",
+            )?,
+        };
+        let vrs = |fmu: &Fmu, names: &[String]| -> Result<Vec<u32>, Error> {
+            names.iter().map(|n| fmu.vr(n)).collect()
+        };
+        Ok(Signals {
+            n_to_controller: coupling.plant_to_controller.len(),
+            n_sampled,
+            plant_real,
+            plant_integer: Batch::new(plant, outputs(plant, &[Kind::Integer, Kind::Enumeration]))?,
+            plant_boolean: Batch::new(plant, outputs(plant, &[Kind::Boolean]))?,
+            controller_input_vrs: vrs(controller, &coupling.plant_to_controller)?,
+            n_to_plant: coupling.controller_to_plant_real.len(),
+            controller_real,
+            controller_boolean: Batch::new(
+                controller,
+                coupling.controller_to_plant_boolean.clone(),
+            )?,
+            controller_integer,
+            plant_input_real_vrs: vrs(plant, &coupling.controller_to_plant_real)?,
+            plant_input_boolean_vrs: vrs(plant, &coupling.controller_to_plant_boolean)?,
+            sampled_at,
+            commands_at,
+        })
+    }
+
+    /// The plant's Reals that every step needs (the coupled and the sampled outputs).
+    #[inline]
+    fn read_sampled(&mut self, plant: &mut Fmu) -> Result<(), CallError> {
+        let n = self.n_sampled;
+        plant.get_real(&self.plant_real.vrs[..n], &mut self.plant_real.values[..n])
+    }
+
+    /// What a row needs besides the sampled Reals: the plant's Reals from `reals_from` on (none
+    /// when it is their count), its Integers and its Booleans.
+    fn read_for_row(&mut self, plant: &mut Fmu, reals_from: usize) -> Result<(), CallError> {
+        if reals_from < self.plant_real.vrs.len() {
+            plant.get_real(
+                &self.plant_real.vrs[reals_from..],
+                &mut self.plant_real.values[reals_from..],
+            )?;
+        }
+        if !self.plant_integer.vrs.is_empty() {
+            plant.get_integer(&self.plant_integer.vrs, &mut self.plant_integer.values)?;
+        }
+        if !self.plant_boolean.vrs.is_empty() {
+            plant.get_boolean(&self.plant_boolean.vrs, &mut self.plant_boolean.values)?;
+        }
+        Ok(())
+    }
+
+    /// The controller's step from `t` over `h` on the plant's outputs, and its outputs.
+    #[inline]
+    fn step_controller(&mut self, c: &mut Fmu, t: f64, h: f64) -> Result<(), CallError> {
+        let to_controller = &self.plant_real.values[..self.n_to_controller];
+        c.set_real(&self.controller_input_vrs, to_controller)?;
+        c.do_step(t, h)?;
+        c.get_real(&self.controller_real.vrs, &mut self.controller_real.values)?;
+        c.get_boolean(
+            &self.controller_boolean.vrs,
+            &mut self.controller_boolean.values,
+        )?;
+        c.get_integer(
+            &self.controller_integer.vrs,
+            &mut self.controller_integer.values,
+        )
+    }
+
+    /// The controller's commands into the plant's inputs.
+    #[inline]
+    fn set_plant_inputs(&self, plant: &mut Fmu) -> Result<(), CallError> {
+        let to_plant = &self.controller_real.values[..self.n_to_plant];
+        plant.set_real(&self.plant_input_real_vrs, to_plant)?;
+        plant.set_boolean(
+            &self.plant_input_boolean_vrs,
+            &self.controller_boolean.values,
+        )
+    }
+
+    /// The commands the controller computed last.
+    #[inline]
+    fn commands(&self) -> Commands {
+        let at = &self.commands_at;
+        Commands {
+            mode: self.controller_integer.values[at.mode],
+            em_mode: self.controller_integer.values[at.em_mode],
+            torque_reduction: self.controller_real.values[at.torque_reduction],
+        }
+    }
+
+    fn soc(&self) -> f64 {
+        self.plant_real.values[self.sampled_at.soc]
+    }
+
+    /// The plant's Real output `name` (read last); NaN when it has none.
+    fn plant_real(&self, name: &str) -> f64 {
+        self.plant_real
+            .position(name)
+            .map_or(f64::NAN, |i| self.plant_real.values[i])
+    }
+
+    /// The plant's Integer output `name` (read last); 0 when it has none.
+    fn plant_integer(&self, name: &str) -> i64 {
+        self.plant_integer
+            .position(name)
+            .map_or(0, |i| i64::from(self.plant_integer.values[i]))
+    }
+
+    /// The row at `t` from the buffers.
+    #[inline]
+    fn record(&self, table: &mut Table, t: f64) {
+        table.push_row(
+            &[&[t], &self.plant_real.values, &self.controller_real.values],
+            &[
+                &self.plant_integer.values,
+                &self.plant_boolean.values,
+                &self.controller_boolean.values,
+                &self.controller_integer.values,
+            ],
+        );
+    }
+
+    /// The table's columns: time, the plant's outputs in model-description order, then the
+    /// controller's (`controller_NAME` where the plant has an output NAME), each pointing into
+    /// the row [`Signals::record`] writes.
+    fn columns(&self, plant: &Fmu, controller: &Fmu) -> Vec<Column> {
+        let n_plant_reals = self.plant_real.values.len();
+        let n_plant_integers = self.plant_integer.values.len();
+        let n_plant_ints = n_plant_integers + self.plant_boolean.values.len();
+        let n_controller_booleans = self.controller_boolean.values.len();
+        let mut columns = vec![Column::real("time", 0)];
+        for v in plant.variables() {
+            if v.causality != Causality::Output {
+                continue;
+            }
+            if let Some(i) = self.plant_real.position(&v.name) {
+                columns.push(Column::real(&v.name, 1 + i));
+            } else if let Some(i) = self.plant_integer.position(&v.name) {
+                columns.push(Column::integer(&v.name, i));
+            } else if let Some(i) = self.plant_boolean.position(&v.name) {
+                columns.push(Column::integer(&v.name, n_plant_integers + i));
+            }
+        }
+        for v in controller.variables() {
+            if v.causality != Causality::Output {
+                continue;
+            }
+            let name = if columns.iter().any(|c| c.name == v.name) {
+                format!("controller_{}", v.name)
+            } else {
+                v.name.clone()
+            };
+            if let Some(i) = self.controller_real.position(&v.name) {
+                columns.push(Column::real(&name, 1 + n_plant_reals + i));
+            } else if let Some(i) = self.controller_boolean.position(&v.name) {
+                columns.push(Column::integer(&name, n_plant_ints + i));
+            } else if let Some(i) = self.controller_integer.position(&v.name) {
+                columns.push(Column::integer(
+                    &name,
+                    n_plant_ints + n_controller_booleans + i,
+                ));
+            }
+        }
+        columns
+    }
+
+    /// An empty table of this run's row, with room for `capacity` rows.
+    fn table(&self, plant: &Fmu, controller: &Fmu, capacity: usize) -> Table {
+        let n_reals = 1 + self.plant_real.values.len() + self.controller_real.values.len();
+        let n_ints = self.plant_integer.values.len()
+            + self.plant_boolean.values.len()
+            + self.controller_boolean.values.len()
+            + self.controller_integer.values.len();
+        Table::new(self.columns(plant, controller), n_reals, n_ints, capacity)
+    }
 }
 
 /// An FMU call failed during the run.
@@ -260,9 +655,8 @@ fn step_error(fmu: &mut Fmu, e: CallError, t: f64, k: usize) -> Error {
         ""
     };
     Error::Cosim(format!(
-        "{}: {e}{detail} in the step from t = {} s (step {k}): {}",
+        "{}: {e}{detail} in the step from t = {t} s (step {k}): {}",
         fmu.id(),
-        g(t, 6),
         fmu.last_log()
     ))
 }
@@ -293,48 +687,31 @@ fn initialize(fmu: &mut Fmu, start_time: f64, values: &Values) -> Result<(), Err
     Ok(())
 }
 
-fn names(v: &[String]) -> Vec<&str> {
-    v.iter().map(String::as_str).collect()
+/// Steps per row of the table: the output interval must be a whole multiple of the step.
+fn steps_per_row(config: &RunConfig) -> Result<usize, Error> {
+    let (step, interval) = (config.step, config.output_interval);
+    if !(step > 0.0 && step.is_finite()) {
+        return Err(Error::Usage(format!(
+            "--step {step:?}: must be a positive number of seconds"
+        )));
+    }
+    if !(interval > 0.0 && interval.is_finite()) {
+        return Err(Error::Usage(format!(
+            "--output-interval {interval:?}: must be positive"
+        )));
+    }
+    let every = (interval / step).round_ties_even();
+    if every < 1.0 || (every * step - interval).abs() > 1e-9 * interval {
+        return Err(Error::Usage(format!(
+            "--output-interval {interval:?} must be a whole multiple of --step {step:?}"
+        )));
+    }
+    Ok(every as usize)
 }
 
-/// Value references of `names` in `fmu`.
-fn vrs(fmu: &Fmu, names: &[&str]) -> Result<Vec<u32>, Error> {
-    names.iter().map(|n| fmu.vr(n)).collect()
-}
-
-/// Runs the coupled co-simulation described by `config`. `progress(t, stop)` is called about
-/// every 5 % of the horizon. Bad input gives [`Error::Usage`], an FMU failing [`Error::Cosim`];
-/// both FMUs are freed and their folders removed in any case.
-pub fn run(
-    config: &RunConfig,
-    mut progress: Option<&mut dyn FnMut(f64, f64)>,
-) -> Result<RunResult, Error> {
-    let wall_start = Instant::now();
-    if !(config.step > 0.0 && config.step.is_finite()) {
-        return Err(Error::Usage(format!(
-            "--step {}: must be a positive number of seconds",
-            repr(config.step)
-        )));
-    }
-    if !(config.output_interval > 0.0 && config.output_interval.is_finite()) {
-        return Err(Error::Usage(format!(
-            "--output-interval {}: must be positive",
-            repr(config.output_interval)
-        )));
-    }
-    let every_f = (config.output_interval / config.step).round_ties_even();
-    if every_f < 1.0
-        || (every_f * config.step - config.output_interval).abs() > 1e-9 * config.output_interval
-    {
-        return Err(Error::Usage(format!(
-            "--output-interval {} must be a whole multiple of --step {}",
-            repr(config.output_interval),
-            repr(config.step)
-        )));
-    }
-    let every = every_f as usize;
-
-    // The dedicated options become start values; --start-values must not repeat them.
+/// The start values as text: the dedicated options first (they become start values), then
+/// `--start-values`, which must not repeat them; a strategy's name becomes its code.
+fn start_values_of(config: &RunConfig) -> Result<Vec<(String, String)>, Error> {
     let mut dedicated: Vec<(String, String)> = Vec::new();
     if let Some(cycle) = &config.cycle {
         dedicated.push(("cycle".into(), resolve_cycle(cycle)?));
@@ -346,10 +723,10 @@ pub fn run(
         ));
     }
     if let Some(mu) = config.mu {
-        dedicated.push(("mu".into(), repr(mu)));
+        dedicated.push(("mu".into(), format!("{mu:?}")));
     }
     if let Some(soc) = config.soc_init {
-        dedicated.push(("soc_init".into(), repr(soc)));
+        dedicated.push(("soc_init".into(), format!("{soc:?}")));
     }
     for (key, _) in &config.start_values {
         let bare = key
@@ -368,13 +745,17 @@ pub fn run(
             *text = values::strategy_code(text)?.to_string();
         }
     }
+    Ok(dedicated.into_iter().chain(start_values).collect())
+}
 
-    let mut plant = Fmu::open("plant", &config.plant)?;
-    let mut controller = Fmu::open("controller", &config.controller)?;
-    let all: Vec<(String, String)> = dedicated.into_iter().chain(start_values).collect();
-    let (plant_values, controller_values) =
-        values::route(&all, &plant, &controller, "start value")?;
-    let coupling = Coupling::by_name(&plant, &controller)?;
+/// A start value for an input that the other FMU drives is an error naming it.
+fn reject_coupled_start_values(
+    plant: &Fmu,
+    controller: &Fmu,
+    coupling: &Coupling,
+    plant_values: &Values,
+    controller_values: &Values,
+) -> Result<(), Error> {
     let coupled = plant_values
         .iter()
         .filter(|(n, _)| {
@@ -389,555 +770,480 @@ pub fn run(
                 .map(|(n, _)| (controller.id(), n, plant.id())),
         )
         .next();
-    if let Some((fmu, name, source)) = coupled {
-        return Err(Error::Usage(format!(
+    match coupled {
+        Some((fmu, name, source)) => Err(Error::Usage(format!(
             "start value {}: {name} is an input of {fmu} driven by the {source} output of the same \
              name; it takes no start value here",
             quoted(name)
-        )));
+        ))),
+        None => Ok(()),
     }
-    run_instances(
-        config,
-        &mut plant,
-        &mut controller,
+}
+
+/// Runs the coupled co-simulation described by `config`. `progress(t, stop)` is called about
+/// every 5 % of the horizon. Bad input gives [`Error::Usage`], an FMU failing [`Error::Cosim`];
+/// both FMUs are freed and their folders removed in any case.
+pub fn run(
+    config: &RunConfig,
+    mut progress: Option<&mut dyn FnMut(f64, f64)>,
+) -> Result<RunResult, Error> {
+    let wall_start = Instant::now();
+    let steps_per_row = steps_per_row(config)?;
+    let all = start_values_of(config)?;
+    let mut plant = Fmu::open("plant", &config.plant)?;
+    let mut controller = Fmu::open("controller", &config.controller)?;
+    let (plant_values, controller_values) =
+        values::route(&all, &plant, &controller, "start value")?;
+    let coupling = Coupling::by_name(&plant, &controller)?;
+    reject_coupled_start_values(
+        &plant,
+        &controller,
         &coupling,
         &plant_values,
         &controller_values,
-        every,
-        wall_start,
-        &mut progress,
-    )
+    )?;
+    plant.instantiate()?;
+    controller.instantiate()?;
+    initialize(&mut plant, config.start_time, &plant_values)?;
+    initialize(&mut controller, config.start_time, &controller_values)?;
+
+    let signals = Signals::new(&plant, &controller, &coupling)?;
+    let horizon = Horizon::of(config, &mut plant, steps_per_row)?;
+    let capacity = if config.record { horizon.rows() } else { 0 };
+    let mut run = CoupledRun {
+        config,
+        table: signals.table(&plant, &controller, capacity),
+        plant: &mut plant,
+        controller: &mut controller,
+        signals,
+        horizon,
+        stats: Stats::new(),
+        notes: Vec::new(),
+    };
+    let loop_start = Instant::now();
+    let (soc_start, end) = run.simulate(&mut progress)?;
+    let loop_wall_s = loop_start.elapsed().as_secs_f64();
+    let mut summary = run.summarize(soc_start, end, &plant_values, &controller_values)?;
+    summary.loop_wall_s = loop_wall_s;
+    summary.wall_s = wall_start.elapsed().as_secs_f64();
+    summary.realtime_factor = if summary.wall_s > 0.0 {
+        (end.time_s - config.start_time) / summary.wall_s
+    } else {
+        f64::INFINITY
+    };
+    Ok(RunResult {
+        summary,
+        table: run.table,
+        notes: run.notes,
+    })
     // The FMUs are terminated, freed and removed when they go out of scope here.
 }
 
-#[allow(clippy::too_many_arguments)]
-fn run_instances(
-    config: &RunConfig,
-    plant: &mut Fmu,
-    controller: &mut Fmu,
-    coupling: &Coupling,
-    plant_values: &Values,
-    controller_values: &Values,
-    every: usize,
-    wall_start: Instant,
-    progress: &mut Option<&mut dyn FnMut(f64, f64)>,
-) -> Result<RunResult, Error> {
-    let t0 = config.start_time;
-    let h = config.step;
+/// The communication points: t_k = start + k h for k < N, and t_N = stop (the last step may be
+/// shorter).
+#[derive(Clone, Copy, Debug)]
+struct Horizon {
+    start_s: f64,
+    step_s: f64,
+    stop_s: f64,
+    cycle_duration_s: f64,
+    n_steps: usize,
+    /// Steps per row of the table.
+    steps_per_row: usize,
+}
 
-    plant.instantiate()?;
-    controller.instantiate()?;
-    initialize(plant, t0, plant_values)?;
-    initialize(controller, t0, controller_values)?;
-
-    // --- value references, cached once, and the buffers -----------------------------------
-    let outputs = |fmu: &Fmu, kinds: &[Kind]| -> Vec<String> {
-        fmu.variables()
-            .iter()
-            .filter(|v| v.causality == Causality::Output && kinds.contains(&v.kind))
-            .map(|v| v.name.clone())
-            .collect()
-    };
-    // The sampled outputs (coupled, then the other sampled ones) lead plant_real_out.
-    let mut plant_real_out: Vec<String> = coupling.plant_to_controller.clone();
-    for name in SAMPLED_PLANT_OUTPUTS {
-        if plant
-            .variable(name)
-            .is_none_or(|v| v.causality != Causality::Output)
-        {
-            return Err(Error::Cosim(format!(
-                "{} has no output {} to sample",
-                plant.id(),
-                quoted(name)
+impl Horizon {
+    /// From the options and the plant's cycle; a stop time outside the cycle is a usage error.
+    fn of(config: &RunConfig, plant: &mut Fmu, steps_per_row: usize) -> Result<Horizon, Error> {
+        let start_s = config.start_time;
+        let mut duration = [0.0];
+        plant
+            .get_real(&[plant.vr("cycle_duration")?], &mut duration)
+            .map_err(|e| call_error(plant, e))?;
+        let cycle_duration_s = duration[0];
+        let stop_s = config.stop_time.unwrap_or(start_s + cycle_duration_s);
+        if !stop_s.is_finite() || stop_s <= start_s {
+            return Err(Error::Usage(format!(
+                "--stop-time {}: must be after the start time {start_s:?}",
+                config.stop_time.map_or("None".into(), |t| format!("{t:?}")),
             )));
         }
-        if !plant_real_out.iter().any(|n| n == name) {
-            plant_real_out.push(name.to_owned());
+        if stop_s > start_s + cycle_duration_s * (1.0 + 1e-12) + 1e-9 {
+            return Err(Error::Usage(format!(
+                "--stop-time {stop_s} s is past the end of the cycle ({cycle_duration_s} s)"
+            )));
         }
+        Ok(Horizon {
+            start_s,
+            step_s: config.step,
+            stop_s,
+            cycle_duration_s,
+            n_steps: steps(start_s, stop_s, config.step),
+            steps_per_row,
+        })
     }
-    let n_fine = plant_real_out.len();
-    let position = |name: &str| plant_real_out.iter().position(|n| n == name);
-    let sampled_at = SampledAt {
-        vehicle_speed: position("vehicle_speed").expect("sampled above"),
-        slip_front: position("slip_front").expect("sampled above"),
-        slip_rear: position("slip_rear").expect("sampled above"),
-        reference_speed: position("reference_speed").expect("sampled above"),
-        rrsr: position("rrsr").expect("sampled above"),
-    };
-    let i_soc = position("soc").expect("sampled above");
-    for name in outputs(plant, &[Kind::Real]) {
-        if !plant_real_out.contains(&name) {
-            plant_real_out.push(name);
-        }
-    }
-    let plant_int_out = outputs(plant, &[Kind::Integer, Kind::Enumeration]);
-    let plant_bool_out = outputs(plant, &[Kind::Boolean]);
 
-    let n_pr = plant_real_out.len();
-    let n_in = coupling.plant_to_controller.len();
-    // The controller's recorded Real outputs: those that drive the plant first.
-    let mut controller_real_out = coupling.controller_to_plant_real.clone();
-    for name in CONTROLLER_REAL_OUTPUTS {
-        if !controller_real_out.iter().any(|n| n == name) {
-            controller_real_out.push(name.to_owned());
-        }
-    }
-    let p_r_vr = vrs(plant, &names(&plant_real_out))?;
-    let p_i_vr = vrs(plant, &names(&plant_int_out))?;
-    let p_b_vr = vrs(plant, &names(&plant_bool_out))?;
-    let c_in_vr = vrs(controller, &names(&coupling.plant_to_controller))?;
-    let c_r_vr = vrs(controller, &names(&controller_real_out))?;
-    let c_b_vr = vrs(controller, &names(&coupling.controller_to_plant_boolean))?;
-    let c_i_vr = vrs(controller, &CONTROLLER_INTEGER_OUTPUTS)?;
-    let p_in_r_vr = vrs(plant, &names(&coupling.controller_to_plant_real))?;
-    let p_in_b_vr = vrs(plant, &names(&coupling.controller_to_plant_boolean))?;
-    let mut p_r = vec![0.0; n_pr];
-    let mut p_i = vec![0i32; plant_int_out.len()];
-    let mut p_b = vec![0i32; plant_bool_out.len()];
-    let mut c_r = vec![0.0; controller_real_out.len()];
-    let mut c_b = vec![0i32; coupling.controller_to_plant_boolean.len()];
-    let mut c_i = [0i32; CONTROLLER_INTEGER_OUTPUTS.len()];
-    let n_c_to_p = coupling.controller_to_plant_real.len();
-    let i_mode = 0; // CONTROLLER_INTEGER_OUTPUTS: mode, em_mode
-    let i_em_mode = 1;
-    let i_torque_reduction = controller_real_out
-        .iter()
-        .position(|n| n == "torque_reduction")
-        .expect("a recorded output");
-
-    let mut duration = [0.0];
-    plant
-        .get_real(&[plant.vr("cycle_duration")?], &mut duration)
-        .map_err(|e| call_error(plant, e))?;
-    let duration = duration[0];
-    let stop = config.stop_time.unwrap_or(t0 + duration);
-    if !stop.is_finite() || stop <= t0 {
-        return Err(Error::Usage(format!(
-            "--stop-time {}: must be after the start time {}",
-            config.stop_time.map_or("None".into(), repr),
-            repr(t0)
-        )));
-    }
-    if stop > t0 + duration * (1.0 + 1e-12) + 1e-9 {
-        return Err(Error::Usage(format!(
-            "--stop-time {} s is past the end of the cycle ({} s)",
-            g(stop, 6),
-            g(duration, 6)
-        )));
-    }
-    let n_steps = steps(t0, stop, h);
-    let n_rows = n_steps / every + 1 + usize::from(!n_steps.is_multiple_of(every));
-
-    // The table: time, the plant's outputs in model-description order, the controller's.
-    let n_real_row = 1 + n_pr + c_r.len();
-    let mut columns = vec![Column::real("time", 0)];
-    for v in plant.variables() {
-        if v.causality != Causality::Output {
-            continue;
-        }
-        if let Some(i) = plant_real_out.iter().position(|n| *n == v.name) {
-            columns.push(Column::real(&v.name, 1 + i));
-        } else if let Some(i) = plant_int_out.iter().position(|n| *n == v.name) {
-            columns.push(Column::integer(&v.name, i));
-        } else if let Some(i) = plant_bool_out.iter().position(|n| *n == v.name) {
-            columns.push(Column::integer(&v.name, p_i.len() + i));
-        }
-    }
-    let n_plant_ints = p_i.len() + p_b.len();
-    for v in controller.variables() {
-        if v.causality != Causality::Output {
-            continue;
-        }
-        let name = if columns.iter().any(|c| c.name == v.name) {
-            format!("controller_{}", v.name)
+    /// t_k.
+    #[inline]
+    fn time(&self, k: usize) -> f64 {
+        if k < self.n_steps {
+            self.start_s + k as f64 * self.step_s
         } else {
-            v.name.clone()
-        };
-        if let Some(i) = controller_real_out.iter().position(|n| *n == v.name) {
-            columns.push(Column::real(&name, 1 + n_pr + i));
-        } else if let Some(i) = coupling
-            .controller_to_plant_boolean
-            .iter()
-            .position(|n| *n == v.name)
-        {
-            columns.push(Column::integer(&name, n_plant_ints + i));
-        } else if let Some(i) = CONTROLLER_INTEGER_OUTPUTS.iter().position(|n| *n == v.name) {
-            columns.push(Column::integer(&name, n_plant_ints + c_b.len() + i));
+            self.stop_s
         }
     }
-    let n_int_row = n_plant_ints + c_b.len() + c_i.len();
-    let mut table = Table::new(
-        columns,
-        n_real_row,
-        n_int_row,
-        if config.record { n_rows } else { 0 },
-    );
-    let record = |table: &mut Table,
-                  t: f64,
-                  p_r: &[f64],
-                  p_i: &[i32],
-                  p_b: &[i32],
-                  c_r: &[f64],
-                  c_b: &[i32],
-                  c_i: &[i32]| {
-        if config.record {
-            table.push_row(&[&[t], p_r, c_r], &[p_i, p_b, c_b, c_i]);
-        }
-    };
 
-    let mut stats = Stats::new();
-    let progress_every = (n_steps / 20).max(1);
-    let mut t = t0;
-    let mut k = 0;
-    let mut notes = Vec::new();
-    let mut final_time = stop;
-    let mut steps_done = n_steps;
-    let loop_start = Instant::now();
+    /// The length of step k, t_k+1 - t_k.
+    #[inline]
+    fn step_length(&self, k: usize) -> f64 {
+        if k + 1 < self.n_steps {
+            self.step_s
+        } else {
+            self.stop_s - self.time(k)
+        }
+    }
 
-    plant
-        .get_real(&p_r_vr, &mut p_r)
-        .map_err(|e| step_error(plant, e, t, k))?;
-    let soc_start = p_r[i_soc];
-    while k < n_steps {
-        t = t0 + k as f64 * h;
-        let hk = if k + 1 < n_steps { h } else { stop - t };
-        if k > 0 {
-            // Every step needs only the coupled signals and the reference speed; the other
-            // Reals are read for the rows of the table (below).
-            plant
-                .get_real(&p_r_vr[..n_fine], &mut p_r[..n_fine])
-                .map_err(|e| step_error(plant, e, t, k))?;
-            stats.plant_point(&p_r, &sampled_at);
-        }
-        stats.soc(p_r[i_soc]);
-        let c = &mut *controller;
-        c.set_real(&c_in_vr, &p_r[..n_in])
-            .and_then(|()| c.do_step(t, hk))
-            .and_then(|()| c.get_real(&c_r_vr, &mut c_r))
-            .and_then(|()| c.get_boolean(&c_b_vr, &mut c_b))
-            .and_then(|()| c.get_integer(&c_i_vr, &mut c_i))
-            .map_err(|e| step_error(c, e, t, k))?;
-        if config.record && k % every == 0 {
-            if k > 0 {
-                plant
-                    .get_real(&p_r_vr[n_fine..], &mut p_r[n_fine..])
-                    .map_err(|e| step_error(plant, e, t, k))?;
-            }
-            if !p_i.is_empty() {
-                plant
-                    .get_integer(&p_i_vr, &mut p_i)
-                    .map_err(|e| step_error(plant, e, t, k))?;
-            }
-            if !p_b.is_empty() {
-                plant
-                    .get_boolean(&p_b_vr, &mut p_b)
-                    .map_err(|e| step_error(plant, e, t, k))?;
-            }
-            record(&mut table, t, &p_r, &p_i, &p_b, &c_r, &c_b, &c_i);
-        }
-        let p = &mut *plant;
-        let stepped = p
-            .set_real(&p_in_r_vr, &c_r[..n_c_to_p])
-            .and_then(|()| p.set_boolean(&p_in_b_vr, &c_b))
-            .and_then(|()| {
-                let skewed = match config.skew_plant_time_from {
-                    Some(from) if t >= from - 1e-9 => t + 0.5,
-                    _ => t,
+    /// Rows of the table: every `steps_per_row` steps and the last point.
+    fn rows(&self) -> usize {
+        self.n_steps / self.steps_per_row
+            + 1
+            + usize::from(!self.n_steps.is_multiple_of(self.steps_per_row))
+    }
+}
+
+/// How a communication step ended.
+enum StepEnd {
+    /// At t_k+1, as asked.
+    Done,
+    /// The plant ended the simulation (fmi2Discard with fmi2Terminated) at this time.
+    PlantTerminated(f64),
+}
+
+/// Where the loop ended: the last point and the steps taken.
+#[derive(Clone, Copy, Debug)]
+struct LoopEnd {
+    time_s: f64,
+    steps_done: usize,
+}
+
+/// The coupled run once both FMUs are initialized: the loop and its records.
+struct CoupledRun<'a> {
+    config: &'a RunConfig,
+    plant: &'a mut Fmu,
+    controller: &'a mut Fmu,
+    signals: Signals,
+    horizon: Horizon,
+    table: Table,
+    stats: Stats,
+    notes: Vec<String>,
+}
+
+impl CoupledRun<'_> {
+    /// Steps from t_0 to t_N (or to where the plant ends the simulation), then the final point;
+    /// gives the SOC at t_0 and where the loop ended.
+    fn simulate(
+        &mut self,
+        progress: &mut Option<&mut dyn FnMut(f64, f64)>,
+    ) -> Result<(f64, LoopEnd), Error> {
+        let h = self.horizon;
+        self.signals
+            .read_for_row(self.plant, 0)
+            .map_err(|e| step_error(self.plant, e, h.start_s, 0))?;
+        let soc_start = self.signals.soc();
+        let progress_every = (h.n_steps / 20).max(1);
+        let mut end = LoopEnd {
+            time_s: h.stop_s,
+            steps_done: h.n_steps,
+        };
+        for k in 0..h.n_steps {
+            if let StepEnd::PlantTerminated(time_s) = self.communication_step(k)? {
+                end = LoopEnd {
+                    time_s,
+                    steps_done: k + 1,
                 };
-                p.do_step(skewed, hk)
-            });
+                break;
+            }
+            if let Some(report) = progress.as_mut()
+                && k % progress_every == 0
+                && k > 0
+            {
+                report(h.time(k), h.stop_s);
+            }
+        }
+        self.final_point(end)?;
+        if let Some(report) = progress.as_mut() {
+            report(end.time_s, h.stop_s);
+        }
+        Ok((soc_start, end))
+    }
+
+    /// Step k: the plant's outputs at t_k, the controller's step, the row (every
+    /// `steps_per_row` steps), the plant's step with the commands, their time in the statistics.
+    #[inline]
+    fn communication_step(&mut self, k: usize) -> Result<StepEnd, Error> {
+        let t = self.horizon.time(k);
+        let hk = self.horizon.step_length(k);
+        if k > 0 {
+            // Every step needs only the coupled signals and the sampled ones; the other
+            // outputs are read for the rows of the table (below).
+            self.signals
+                .read_sampled(self.plant)
+                .map_err(|e| step_error(self.plant, e, t, k))?;
+            self.stats
+                .plant_point(&self.signals.plant_real.values, &self.signals.sampled_at);
+        }
+        self.stats.soc(self.signals.soc());
+        self.signals
+            .step_controller(self.controller, t, hk)
+            .map_err(|e| step_error(self.controller, e, t, k))?;
+        if self.config.record && k.is_multiple_of(self.horizon.steps_per_row) {
+            let reals_from = if k > 0 {
+                self.signals.n_sampled
+            } else {
+                self.signals.plant_real.vrs.len()
+            };
+            self.signals
+                .read_for_row(self.plant, reals_from)
+                .map_err(|e| step_error(self.plant, e, t, k))?;
+            self.signals.record(&mut self.table, t);
+        }
+        let end = self.step_plant(t, hk, k)?;
+        let next = self.horizon.time(k + 1);
+        let held_until = match end {
+            StepEnd::Done => next,
+            StepEnd::PlantTerminated(time_s) => time_s.min(next),
+        };
+        self.stats.commands(held_until - t, self.signals.commands());
+        Ok(end)
+    }
+
+    /// The plant's step from t over hk with the controller's commands; a discard with
+    /// termination (the end of its cycle) ends the run cleanly, as an importer does.
+    #[inline]
+    fn step_plant(&mut self, t: f64, hk: f64, k: usize) -> Result<StepEnd, Error> {
+        let p = &mut *self.plant;
+        let skewed = match self.config.skew_plant_time_from {
+            Some(from) if t >= from - 1e-9 => t + 0.5,
+            _ => t,
+        };
+        let stepped = self
+            .signals
+            .set_plant_inputs(p)
+            .and_then(|()| p.do_step(skewed, hk));
         match stepped {
-            Ok(()) => {}
+            Ok(()) => Ok(StepEnd::Done),
             Err(e)
                 if e.status == Status::Discard && e.function == "fmi2DoStep" && p.terminated() =>
             {
-                // The plant ended the simulation (e.g. the end of its cycle): stop cleanly at
-                // its last successful time, as an importer does.
                 let end = p.last_successful_time().unwrap_or(t + hk);
-                notes.push(format!(
-                    "{} ended the simulation at t = {} s (fmi2Discard with fmi2Terminated) in \
-                     the step from t = {} s: {}",
+                self.notes.push(format!(
+                    "{} ended the simulation at t = {end} s (fmi2Discard with fmi2Terminated) in \
+                     the step from t = {t} s: {}",
                     p.id(),
-                    g(end, 10),
-                    g(t, 6),
                     p.last_log()
                 ));
-                final_time = end;
-                steps_done = k + 1;
-                let next = if k + 1 < n_steps {
-                    t0 + (k + 1) as f64 * h
-                } else {
-                    stop
-                };
-                stats.commands(
-                    end.min(next) - t,
-                    c_i[i_mode],
-                    c_i[i_em_mode],
-                    c_r[i_torque_reduction],
-                );
-                break;
+                Ok(StepEnd::PlantTerminated(end))
             }
-            Err(e) => return Err(step_error(p, e, t, k)),
+            Err(e) => Err(step_error(p, e, t, k)),
         }
-        let next = if k + 1 < n_steps {
-            t0 + (k + 1) as f64 * h
-        } else {
-            stop
-        };
-        stats.commands(
-            next - t,
-            c_i[i_mode],
-            c_i[i_em_mode],
-            c_r[i_torque_reduction],
-        );
-        if let Some(report) = progress.as_mut()
-            && k % progress_every == 0
-            && k > 0
-        {
-            report(t, stop);
-        }
-        k += 1;
-    }
-    // The final point t_N.
-    t = final_time;
-    let k_final = steps_done;
-    plant
-        .get_real(&p_r_vr, &mut p_r)
-        .map_err(|e| step_error(plant, e, t, k_final))?;
-    if !p_i.is_empty() {
-        plant
-            .get_integer(&p_i_vr, &mut p_i)
-            .map_err(|e| step_error(plant, e, t, k_final))?;
-    }
-    if !p_b.is_empty() {
-        plant
-            .get_boolean(&p_b_vr, &mut p_b)
-            .map_err(|e| step_error(plant, e, t, k_final))?;
-    }
-    let loop_wall = loop_start.elapsed().as_secs_f64();
-    stats.plant_point(&p_r, &sampled_at);
-    stats.soc(p_r[i_soc]);
-    record(&mut table, t, &p_r, &p_i, &p_b, &c_r, &c_b, &c_i);
-    if let Some(report) = progress.as_mut() {
-        report(final_time, stop);
     }
 
-    // --- the summary --------------------------------------------------------------------------
-    let real = |name: &str| -> f64 {
-        plant_real_out
-            .iter()
-            .position(|n| n == name)
-            .map_or(f64::NAN, |i| p_r[i])
-    };
-    let integer = |name: &str| -> i64 {
-        plant_int_out
-            .iter()
-            .position(|n| n == name)
-            .map_or(0, |i| i64::from(p_i[i]))
-    };
-    let strategy = match controller_values.iter().find(|(n, _)| n == "strategy") {
-        Some((_, Value::Integer(i))) => i64::from(*i),
-        _ => controller
-            .variable("strategy")
-            .and_then(|v| v.start)
-            .map_or(0, |s| s as i64),
-    };
-    let cycle = match plant_values.iter().find(|(n, _)| n == "cycle") {
-        Some((_, Value::String(s))) => s.clone(),
-        _ => {
-            let vr = plant.vr("cycle")?;
-            plant.get_string(vr).map_err(|e| call_error(plant, e))?
+    /// The final point t_N: every plant output, the statistics and the last row.
+    fn final_point(&mut self, end: LoopEnd) -> Result<(), Error> {
+        self.signals
+            .read_for_row(self.plant, 0)
+            .map_err(|e| step_error(self.plant, e, end.time_s, end.steps_done))?;
+        self.stats
+            .plant_point(&self.signals.plant_real.values, &self.signals.sampled_at);
+        self.stats.soc(self.signals.soc());
+        if self.config.record {
+            self.signals.record(&mut self.table, end.time_s);
         }
-    };
-    let parameter = |values: &Values, fmu: &Fmu, name: &str| -> Json {
-        match values.iter().find(|(n, _)| n == name) {
-            Some((_, Value::Real(x))) => Json::Float(*x),
-            Some((_, other)) => other.to_json(),
-            None => fmu
-                .variable(name)
-                .and_then(|v| v.start)
-                .map_or(Json::Null, Json::Float),
-        }
-    };
-    let mu = parameter(plant_values, plant, "mu");
-    let soc_init = parameter(plant_values, plant, "soc_init");
-    let mut mass = [f64::NAN];
-    plant
-        .get_real(&[plant.vr("vehicle_mass")?], &mut mass)
-        .map_err(|e| call_error(plant, e))?;
-    let provenance_vr = controller.vr("tables_provenance")?;
-    let provenance = controller
-        .get_string(provenance_vr)
+        Ok(())
+    }
+}
+
+/// The value of parameter `name`: the start value given, else the model description's start.
+fn parameter(values: &Values, fmu: &Fmu, name: &str) -> Option<f64> {
+    match values.iter().find(|(n, _)| n == name) {
+        Some((_, Value::Real(x))) => Some(*x),
+        Some(_) => None,
+        None => fmu.variable(name).and_then(|v| v.start),
+    }
+}
+
+/// `names` with the times of `sums`, in order.
+fn times(names: &[String], sums: &[Sum]) -> Ordered<f64> {
+    names
+        .iter()
+        .zip(sums)
+        .map(|(n, s)| (n.clone(), s.value()))
+        .collect()
+}
+
+/// The controller's rule activity at the end: every Real output named `rule_active_<rule>`
+/// (the controller declares its rules; none for a controller without them), as `{rule: s}`.
+fn rule_active_times(controller: &mut Fmu) -> Result<Ordered<f64>, Error> {
+    let rules: Vec<(String, u32)> = controller
+        .variables()
+        .iter()
+        .filter(|v| v.causality == Causality::Output && v.kind == Kind::Real)
+        .filter_map(|v| {
+            v.name
+                .strip_prefix(CONSTANTS.rule_active_prefix.as_str())
+                .map(|rule| (rule.to_owned(), v.vr))
+        })
+        .collect();
+    let vrs: Vec<u32> = rules.iter().map(|(_, vr)| *vr).collect();
+    let mut values = vec![0.0; vrs.len()];
+    controller
+        .get_real(&vrs, &mut values)
         .map_err(|e| call_error(controller, e))?;
-    let rule_active = rule_active_times(controller)?;
+    Ok(rules
+        .into_iter()
+        .zip(values)
+        .map(|((rule, _), s)| (rule, s))
+        .collect())
+}
 
-    let k_corr = config.soc_correction_kg_per_j;
-    let distance_km = real("distance") / 1e3;
-    let fuel_kg = real("fuel_mass");
-    let d_energy = real("battery_energy_change");
-    let fuel_corrected = fuel_kg - k_corr * d_energy;
-    let per_100km = if distance_km > 0.0 {
-        100.0 / distance_km
-    } else {
-        f64::NAN
-    };
-    let mean_slip = if stats.n_moving > 0 {
-        stats.slip_moving.value() / stats.n_moving as f64
-    } else {
-        0.0
-    };
-    let mean_rrsr_slip = if stats.n_moving > 0 {
-        stats.rrsr_slip_moving.value() / stats.n_moving as f64
-    } else {
-        0.0
-    };
-    let slip_mean_pct = |quantity: &str| match quantity {
-        "rrsr" => 100.0 * mean_rrsr_slip,
-        _ => 100.0 * mean_slip,
-    };
-    let rms = if stats.n_points > 0 {
-        (stats.error2.value() / stats.n_points as f64).sqrt()
-    } else {
-        0.0
-    };
-    let strategy_name = usize::try_from(strategy)
-        .ok()
-        .and_then(|s| STRATEGIES.get(s))
-        .map_or_else(|| strategy.to_string(), |s| (*s).to_owned());
-    let times = |names: &[&str], sums: &[Sum]| -> Json {
-        Json::Object(
-            names
-                .iter()
-                .zip(sums)
-                .map(|(n, s)| ((*n).to_owned(), Json::Float(s.value())))
-                .collect(),
-        )
-    };
-    let f = Json::Float;
-    let mut summary: Vec<(String, Json)> = vec![
-        ("cycle".into(), Json::Str(cycle_name(&cycle))),
-        ("cycle_value".into(), Json::Str(cycle)),
-        ("strategy".into(), Json::Str(strategy_name)),
-        ("strategy_code".into(), Json::Int(strategy)),
-        ("start_time_s".into(), f(t0)),
-        ("stop_time_s".into(), f(final_time)),
-        ("step_s".into(), f(h)),
-        ("n_steps".into(), Json::Int(steps_done as i64)),
-        ("distance_km".into(), f(distance_km)),
-        ("fuel_kg".into(), f(fuel_kg)),
-        ("fuel_kg_corrected".into(), f(fuel_corrected)),
-        (
-            "fuel_l_per_100km".into(),
-            f(fuel_corrected / FUEL_DENSITY_KG_PER_L * per_100km),
-        ),
-        (
-            "fuel_l_per_100km_raw".into(),
-            f(fuel_kg / FUEL_DENSITY_KG_PER_L * per_100km),
-        ),
-        (
-            "fuel_l_per_100km_raw_plant".into(),
-            f(real("fuel_consumption")),
-        ),
-        ("soc_correction_kg_per_j".into(), f(k_corr)),
-        ("battery_energy_change_j".into(), f(d_energy)),
-        ("regen_energy_j".into(), f(real("regen_energy"))),
-        ("braking_energy_j".into(), f(real("braking_energy"))),
-        ("mean_slip_pct".into(), f(100.0 * mean_slip)),
-        ("mean_slip_pct_plant".into(), f(100.0 * real("mean_slip"))),
-        (
-            "max_slip_pct".into(),
-            f(if stats.n_points > 0 {
-                100.0 * stats.slip_max
-            } else {
-                0.0
-            }),
-        ),
-        ("mean_rrsr_slip_pct".into(), f(slip_mean_pct("rrsr"))),
-        ("slip_power_loss_j".into(), f(real("slip_power_loss"))),
-        (
-            "regulated_slip".into(),
-            Json::Str(REGULATED_SLIP.to_owned()),
-        ),
-        (
-            "regulated_slip_pct".into(),
-            f(slip_mean_pct(REGULATED_SLIP)),
-        ),
-        ("soc_start".into(), f(soc_start)),
-        ("soc_end".into(), f(real("soc"))),
-        ("soc_min".into(), f(stats.soc_min)),
-        ("soc_max".into(), f(stats.soc_max)),
-        ("speed_rms_error_kmh".into(), f(KMH_PER_MPS * rms)),
-        (
-            "speed_rms_error_kmh_plant".into(),
-            f(KMH_PER_MPS * real("speed_rms_error")),
-        ),
-        (
-            "max_speed_error_kmh".into(),
-            f(if stats.n_points > 0 {
-                KMH_PER_MPS * stats.error_abs_max
-            } else {
-                0.0
-            }),
-        ),
-        (
-            "energy_balance_error_pct".into(),
-            f(100.0 * real("energy_balance_error")),
-        ),
-        ("engine_starts".into(), Json::Int(integer("engine_starts"))),
-        (
-            "controller_mode_time_s".into(),
-            times(&CONTROLLER_MODES, &stats.mode_time),
-        ),
-        ("em_mode_time_s".into(), times(&EM_MODES, &stats.em_time)),
-        (
-            "torque_reduction_time_s".into(),
-            f(stats.torque_reduction_time.value()),
-        ),
-        (
-            "coolant_temperature_end_k".into(),
-            f(real("coolant_temperature")),
-        ),
-        (
-            "battery_temperature_end_k".into(),
-            f(real("battery_temperature")),
-        ),
-        ("mu".into(), mu),
-        ("soc_init".into(), soc_init),
-        ("cycle_duration_s".into(), f(duration)),
-        ("vehicle_mass_kg".into(), f(mass[0])),
-        ("tables_provenance".into(), Json::Str(provenance)),
-        ("rule_active_s".into(), rule_active),
-        (
-            "start_values".into(),
-            Json::Object(
-                plant_values
-                    .iter()
-                    .map(|(n, v)| (format!("plant.{n}"), v.to_json()))
-                    .chain(
-                        controller_values
-                            .iter()
-                            .map(|(n, v)| (format!("controller.{n}"), v.to_json())),
-                    )
-                    .collect(),
-            ),
-        ),
-        ("loop_wall_s".into(), f(loop_wall)),
-    ];
-    let wall = wall_start.elapsed().as_secs_f64();
-    summary.push(("wall_s".into(), f(wall)));
-    summary.push((
-        "realtime_factor".into(),
-        f(if wall > 0.0 {
-            (final_time - t0) / wall
+/// What the summary reports of the run's set-up besides the loop's figures.
+struct RunFacts {
+    strategy_code: i64,
+    cycle_value: String,
+    vehicle_mass_kg: f64,
+    tables_provenance: String,
+    rule_active_s: Ordered<f64>,
+}
+
+impl CoupledRun<'_> {
+    fn facts(
+        &mut self,
+        plant_values: &Values,
+        controller_values: &Values,
+    ) -> Result<RunFacts, Error> {
+        let (plant, controller) = (&mut *self.plant, &mut *self.controller);
+        let strategy_code = match controller_values.iter().find(|(n, _)| n == "strategy") {
+            Some((_, Value::Integer(i))) => i64::from(*i),
+            _ => controller
+                .variable("strategy")
+                .and_then(|v| v.start)
+                .map_or(0, |s| s as i64),
+        };
+        let cycle_value = match plant_values.iter().find(|(n, _)| n == "cycle") {
+            Some((_, Value::String(s))) => s.clone(),
+            _ => {
+                let vr = plant.vr("cycle")?;
+                plant.get_string(vr).map_err(|e| call_error(plant, e))?
+            }
+        };
+        let mut mass = [f64::NAN];
+        plant
+            .get_real(&[plant.vr("vehicle_mass")?], &mut mass)
+            .map_err(|e| call_error(plant, e))?;
+        let provenance_vr = controller.vr("tables_provenance")?;
+        let tables_provenance = controller
+            .get_string(provenance_vr)
+            .map_err(|e| call_error(controller, e))?;
+        Ok(RunFacts {
+            strategy_code,
+            cycle_value,
+            vehicle_mass_kg: mass[0],
+            tables_provenance,
+            rule_active_s: rule_active_times(controller)?,
+        })
+    }
+
+    /// The summary (cosim.py's `summarize`) from the statistics and the plant's outputs at the
+    /// end; the timings are filled in by the caller.
+    fn summarize(
+        &mut self,
+        soc_start: f64,
+        end: LoopEnd,
+        plant_values: &Values,
+        controller_values: &Values,
+    ) -> Result<Summary, Error> {
+        let facts = self.facts(plant_values, controller_values)?;
+        let c = &*CONSTANTS;
+        let stats = &self.stats;
+        let real = |name: &str| self.signals.plant_real(name);
+        let k_corr = self.config.soc_correction_kg_per_j;
+        let distance_km = real("distance") / 1e3;
+        let fuel_kg = real("fuel_mass");
+        let d_energy = real("battery_energy_change");
+        let fuel_corrected = fuel_kg - k_corr * d_energy;
+        let per_100km = if distance_km > 0.0 {
+            100.0 / distance_km
         } else {
-            f64::INFINITY
-        }),
-    ));
-    Ok(RunResult {
-        summary: Json::Object(summary),
-        table,
-        notes,
-    })
+            f64::NAN
+        };
+        let slip_mean_pct = |quantity: &str| match quantity {
+            "rrsr" => 100.0 * stats.mean_rrsr_slip(),
+            _ => 100.0 * stats.mean_slip(),
+        };
+        let strategy = usize::try_from(facts.strategy_code)
+            .ok()
+            .and_then(|s| STRATEGIES.get(s))
+            .map_or_else(|| facts.strategy_code.to_string(), |s| (*s).to_owned());
+        let start_values = [("plant", plant_values), ("controller", controller_values)]
+            .into_iter()
+            .flat_map(|(fmu, values)| {
+                values
+                    .iter()
+                    .map(move |(n, v)| (format!("{fmu}.{n}"), v.clone()))
+            })
+            .collect();
+        Ok(Summary {
+            cycle: cycle_name(&facts.cycle_value),
+            cycle_value: facts.cycle_value,
+            strategy,
+            strategy_code: facts.strategy_code,
+            start_time_s: self.horizon.start_s,
+            stop_time_s: end.time_s,
+            step_s: self.horizon.step_s,
+            n_steps: end.steps_done,
+            distance_km,
+            fuel_kg,
+            fuel_kg_corrected: fuel_corrected,
+            fuel_l_per_100km: fuel_corrected / *FUEL_DENSITY_KG_PER_L * per_100km,
+            fuel_l_per_100km_raw: fuel_kg / *FUEL_DENSITY_KG_PER_L * per_100km,
+            fuel_l_per_100km_raw_plant: real("fuel_consumption"),
+            soc_correction_kg_per_j: k_corr,
+            battery_energy_change_j: d_energy,
+            regen_energy_j: real("regen_energy"),
+            braking_energy_j: real("braking_energy"),
+            mean_slip_pct: 100.0 * stats.mean_slip(),
+            mean_slip_pct_plant: 100.0 * real("mean_slip"),
+            max_slip_pct: stats.if_sampled(100.0 * stats.slip_max),
+            mean_rrsr_slip_pct: slip_mean_pct("rrsr"),
+            slip_power_loss_j: real("slip_power_loss"),
+            regulated_slip: c.regulated_slip.clone(),
+            regulated_slip_pct: slip_mean_pct(&c.regulated_slip),
+            soc_start,
+            soc_end: real("soc"),
+            soc_min: stats.soc_min,
+            soc_max: stats.soc_max,
+            speed_rms_error_kmh: c.kmh_per_mps * stats.speed_rms_error(),
+            speed_rms_error_kmh_plant: c.kmh_per_mps * real("speed_rms_error"),
+            max_speed_error_kmh: stats.if_sampled(c.kmh_per_mps * stats.error_abs_max),
+            energy_balance_error_pct: 100.0 * real("energy_balance_error"),
+            engine_starts: self.signals.plant_integer("engine_starts"),
+            controller_mode_time_s: times(&c.controller_modes, &stats.mode_time),
+            em_mode_time_s: times(&c.em_modes, &stats.em_time),
+            torque_reduction_time_s: stats.torque_reduction_time.value(),
+            coolant_temperature_end_k: real("coolant_temperature"),
+            battery_temperature_end_k: real("battery_temperature"),
+            mu: parameter(plant_values, self.plant, "mu"),
+            soc_init: parameter(plant_values, self.plant, "soc_init"),
+            cycle_duration_s: self.horizon.cycle_duration_s,
+            vehicle_mass_kg: facts.vehicle_mass_kg,
+            tables_provenance: facts.tables_provenance,
+            rule_active_s: facts.rule_active_s,
+            start_values,
+            loop_wall_s: f64::NAN,
+            wall_s: f64::NAN,
+            realtime_factor: f64::NAN,
+        })
+    }
 }
 
 /// Writes `result.csv` (when recorded; an older one is removed otherwise) and `summary.json`
@@ -947,62 +1253,29 @@ pub fn write_outputs(result: &RunResult, out_dir: &Path) -> Result<(), Error> {
         .map_err(|e| Error::Usage(format!("--out {}: {e}", out_dir.display())))?;
     let csv = out_dir.join("result.csv");
     if result.table.rows() > 0 {
-        crate::table::write_atomic(&csv, |w| {
-            result.table.write_csv(w, crate::table::RealFormat::G10)
-        })?;
+        crate::table::write_atomic(&csv, |w| result.table.write_csv(w))?;
     } else if csv.is_file() {
         // A summary-only run: an older result.csv would not belong to the new summary.json.
         std::fs::remove_file(&csv)
             .map_err(|e| Error::Usage(format!("cannot remove the old {}: {e}", csv.display())))?;
     }
-    let text = result.summary.pretty() + "\n";
+    let text = crate::json::pretty(&result.summary);
     crate::table::write_atomic(&out_dir.join("summary.json"), |w| {
         w.write_all(text.as_bytes())
     })?;
     Ok(())
 }
 
-/// The keys of [`SUMMARY_KEYS`] as one JSON line (what cosim.py prints on stdout).
-/// The controller's rule activity at the end: every Real output named `rule_active_<rule>`
-/// (the controller declares its rules; none for a controller without them), as `{rule: s}`.
-fn rule_active_times(controller: &mut Fmu) -> Result<Json, Error> {
-    let rules: Vec<(String, u32)> = controller
-        .variables()
+/// The summary's keys of the constants' `summary_keys`, as one JSON line (what cosim.py prints
+/// on stdout).
+pub fn summary_line(summary: &Summary) -> String {
+    let all = serde_json::to_value(summary).unwrap_or_default();
+    let line: Ordered<serde_json::Value> = CONSTANTS
+        .summary_keys
         .iter()
-        .filter(|v| v.causality == Causality::Output && v.kind == Kind::Real)
-        .filter_map(|v| {
-            v.name
-                .strip_prefix(RULE_ACTIVE_PREFIX)
-                .map(|rule| (rule.to_owned(), v.vr))
-        })
+        .map(|k| (k.clone(), all.get(k).cloned().unwrap_or_default()))
         .collect();
-    let vrs: Vec<u32> = rules.iter().map(|(_, vr)| *vr).collect();
-    let mut values = vec![0.0; vrs.len()];
-    controller
-        .get_real(&vrs, &mut values)
-        .map_err(|e| call_error(controller, e))?;
-    Ok(Json::Object(
-        rules
-            .into_iter()
-            .zip(values)
-            .map(|((rule, _), s)| (rule, Json::Float(s)))
-            .collect(),
-    ))
-}
-
-pub fn summary_line(summary: &Json) -> String {
-    Json::Object(
-        SUMMARY_KEYS
-            .iter()
-            .map(|k| {
-                (
-                    (*k).to_owned(),
-                    summary.get(k).cloned().unwrap_or(Json::Null),
-                )
-            })
-            .collect(),
-    )
-    .compact()
+    crate::json::compact(&line)
 }
 
 #[cfg(test)]
@@ -1019,6 +1292,7 @@ mod tests {
             slip_rear: 2,
             reference_speed: 7,
             rrsr: 8,
+            soc: 4,
         };
         let mut stats = Stats::new();
         // vehicle_speed, slip_front, slip_rear, torque_demand, soc, wheel speeds, reference, rrsr

@@ -1,8 +1,8 @@
 //! `hevcosim`: a native FMI 2.0 Co-Simulation master.
 //!
 //! - [`cosim`]: HevPlant.fmu coupled with HevController.fmu, the coupling, outputs and summary
-//!   of `scripts/cosim.py` (result.csv and summary.json alike, to the last digit where the
-//!   arithmetic is the same), without the Python interpreter in the loop.
+//!   of `scripts/cosim.py` (the same columns, keys and figures in result.csv and summary.json),
+//!   without the Python interpreter in the loop.
 //! - [`standalone`]: any single FMI 2.0 CS FMU run on its own, as `fmpy simulate` does.
 //!
 //! # The importer side and `unsafe`
@@ -22,7 +22,7 @@ pub mod constants;
 pub mod cosim;
 pub mod coupling;
 pub mod fmu;
-pub mod format;
+pub mod json;
 pub mod log;
 pub mod soak;
 pub mod standalone;

@@ -5,7 +5,6 @@
 //!          [--stop-time T] [--start-values NAME=VALUE ...] [--out DIR] [--plant P] [--controller C]
 //! hevcosim run X.fmu [--start-time T0] [--stop-time T] [--step H] [--output-interval I]
 //!          [--start-values NAME=VALUE ...] [--out DIR]
-//! hevcosim constants        # the coupling constants as JSON (checked against cosim.py)
 //! hevcosim soak [--runs N] [--cycle C] [--strategy S] [--plant P] [--controller C]
 //!                           # N co-simulations in this process, resident memory after each
 //! ```
@@ -68,8 +67,6 @@ enum Command {
     /// Run one FMI 2.0 Co-Simulation FMU alone (like `fmpy simulate`) and write a CSV of all
     /// its outputs.
     Run(RunArgs),
-    /// Print the coupling constants (strategies, signal names, SOC correction) as JSON.
-    Constants,
     /// Run the co-simulation N times back to back in this process (load, instantiate, run,
     /// free, unload) and print the resident memory after each run and its growth, as JSON.
     Soak(SoakArgs),
@@ -266,7 +263,7 @@ fn run_solo(args: RunArgs) -> Result<(), Error> {
         PathBuf::from("out").join(format!("run-{stem}"))
     });
     standalone::write_outputs(&result, &out)?;
-    println!("{}", result.summary.compact());
+    println!("{}", hevcosim::json::compact(&result.summary));
     Ok(())
 }
 
@@ -290,7 +287,7 @@ fn run_soak(args: SoakArgs) -> Result<(), Error> {
         args.runs,
         if args.quiet { None } else { Some(&mut report) },
     )?;
-    println!("{}", result.to_json().pretty());
+    print!("{}", result.to_json());
     Ok(())
 }
 
@@ -299,10 +296,6 @@ fn main() -> ExitCode {
     hevcosim::log::install();
     let result = match cli.command {
         Some(Command::Run(args)) => run_solo(args),
-        Some(Command::Constants) => {
-            println!("{}", hevcosim::constants::to_json().pretty());
-            Ok(())
-        }
         Some(Command::Soak(args)) => run_soak(args),
         None => run_cosim(cli.cosim),
     };

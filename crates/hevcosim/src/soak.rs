@@ -10,8 +10,7 @@
 use std::time::Instant;
 
 use crate::Error;
-use crate::cosim::{self, RunConfig};
-use crate::format::Json;
+use crate::cosim::{self, RunConfig, Summary};
 
 /// Called after each run with its number (from 1) and figures.
 pub type Progress<'a> = &'a mut dyn FnMut(usize, &SoakRun);
@@ -51,31 +50,26 @@ impl SoakReport {
     }
 
     /// The report as JSON (`runs`, `rss_kib` per run, `growth_kib`, `identical`, ...).
-    pub fn to_json(&self) -> Json {
-        let num = Json::Float;
-        Json::Object(vec![
-            ("runs".into(), Json::Int(self.runs.len() as i64)),
-            ("growth_kib".into(), Json::Int(self.growth_kib())),
-            ("peak_rss_kib".into(), Json::Int(self.peak_rss_kib() as i64)),
-            ("identical".into(), Json::Bool(self.identical)),
-            (
-                "rss_kib".into(),
-                Json::Array(
-                    self.runs
-                        .iter()
-                        .map(|r| Json::Int(r.rss_kib as i64))
-                        .collect(),
-                ),
-            ),
-            (
-                "wall_s".into(),
-                Json::Array(self.runs.iter().map(|r| num(r.wall_s)).collect()),
-            ),
-            (
-                "fuel_l_per_100km".into(),
-                Json::Array(self.runs.iter().map(|r| num(r.fuel_l_per_100km)).collect()),
-            ),
-        ])
+    pub fn to_json(&self) -> String {
+        #[derive(serde::Serialize)]
+        struct Report {
+            runs: usize,
+            growth_kib: i64,
+            peak_rss_kib: u64,
+            identical: bool,
+            rss_kib: Vec<u64>,
+            wall_s: Vec<f64>,
+            fuel_l_per_100km: Vec<f64>,
+        }
+        crate::json::pretty(&Report {
+            runs: self.runs.len(),
+            growth_kib: self.growth_kib(),
+            peak_rss_kib: self.peak_rss_kib(),
+            identical: self.identical,
+            rss_kib: self.runs.iter().map(|r| r.rss_kib).collect(),
+            wall_s: self.runs.iter().map(|r| r.wall_s).collect(),
+            fuel_l_per_100km: self.runs.iter().map(|r| r.fuel_l_per_100km).collect(),
+        })
     }
 }
 
@@ -91,20 +85,14 @@ pub fn rss_kib() -> Result<u64, Error> {
 }
 
 /// The summary without the keys that measure the machine.
-fn comparable(summary: &Json) -> String {
-    match summary {
-        Json::Object(fields) => Json::Object(
-            fields
-                .iter()
-                .filter(|(k, _)| {
-                    !matches!(k.as_str(), "wall_s" | "loop_wall_s" | "realtime_factor")
-                })
-                .cloned()
-                .collect(),
-        )
-        .compact(),
-        other => other.compact(),
+fn comparable(summary: &Summary) -> serde_json::Value {
+    let mut value = serde_json::to_value(summary).unwrap_or_default();
+    if let Some(fields) = value.as_object_mut() {
+        for key in ["wall_s", "loop_wall_s", "realtime_factor"] {
+            fields.remove(key);
+        }
     }
+    value
 }
 
 /// Runs `config` `runs` times back to back (summaries only, nothing written), calling
@@ -123,15 +111,12 @@ pub fn soak(
         runs: Vec::with_capacity(runs),
         identical: true,
     };
-    let mut first: Option<String> = None;
+    let mut first: Option<serde_json::Value> = None;
     for i in 0..runs {
         let start = Instant::now();
         let result = cosim::run(&config, None)?;
         let wall_s = start.elapsed().as_secs_f64();
-        let fuel = match result.summary.get("fuel_l_per_100km") {
-            Some(Json::Float(x)) => *x,
-            _ => f64::NAN,
-        };
+        let fuel = result.summary.fuel_l_per_100km;
         let key = comparable(&result.summary);
         match &first {
             None => first = Some(key),

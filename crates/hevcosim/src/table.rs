@@ -1,11 +1,16 @@
 //! The recorded table: rows of Reals and of Integers/Booleans in flat buffers reserved for the
 //! whole run (no allocation per row), written as CSV.
+//!
+//! Reals are written with Rust's `{}` for f64: the shortest decimal digits that read back as
+//! the same f64 (so a reader gets the recorded values exactly), in plain notation without an
+//! exponent (`0.1`, `1874`, `0.0000015`); NaN as `NaN`, infinities as `inf` and `-inf`, which
+//! pandas, numpy and Python's `float` read. Integers and Booleans (0/1) are written as integers.
 
+use std::fmt::Write as _;
 use std::io::{self, BufWriter, Write};
 use std::path::Path;
 
 use crate::Error;
-use crate::format::{push_g, push_repr};
 
 /// Where a column's values are in a row.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -36,15 +41,6 @@ impl Column {
             source: Source::Integer(index),
         }
     }
-}
-
-/// How Reals are written.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum RealFormat {
-    /// `%.10g`, as cosim.py's result.csv (pandas `float_format="%.10g"`).
-    G10,
-    /// Shortest round-trip digits (Python's `repr`), as fmpy writes its CSV.
-    Repr,
 }
 
 #[derive(Debug)]
@@ -104,7 +100,7 @@ impl Table {
     }
 
     /// Writes the header and the rows.
-    pub fn write_csv(&self, out: &mut dyn Write, format: RealFormat) -> io::Result<()> {
+    pub fn write_csv(&self, out: &mut dyn Write) -> io::Result<()> {
         let mut line = String::with_capacity(32 * self.columns.len());
         for (i, c) in self.columns.iter().enumerate() {
             if i > 0 {
@@ -122,16 +118,11 @@ impl Table {
                 if i > 0 {
                     line.push(',');
                 }
-                match c.source {
-                    Source::Real(j) => match format {
-                        RealFormat::G10 => push_g(&mut line, reals[j], 10),
-                        RealFormat::Repr => push_repr(&mut line, reals[j]),
-                    },
-                    Source::Integer(j) => {
-                        use std::fmt::Write as _;
-                        let _ = write!(line, "{}", ints[j]);
-                    }
-                }
+                // Writing into a String cannot fail.
+                let _ = match c.source {
+                    Source::Real(j) => write!(line, "{}", reals[j]),
+                    Source::Integer(j) => write!(line, "{}", ints[j]),
+                };
             }
             line.push('\n');
             out.write_all(line.as_bytes())?;
@@ -174,13 +165,23 @@ mod tests {
         let mut t = Table::new(columns, 2, 1, 2);
         t.push_row(&[&[0.0], &[1.5e-5]], &[&[3]]);
         t.push_row(&[&[0.1], &[2.0 / 3.0]], &[&[-1]]);
-        assert_eq!(t.rows(), 2);
-        assert_eq!(t.column("gear").unwrap(), vec![3.0, -1.0]);
+        t.push_row(&[&[0.2], &[f64::NAN]], &[&[0]]);
+        assert_eq!(t.rows(), 3);
+        assert_eq!(t.column("gear").unwrap(), vec![3.0, -1.0, 0.0]);
         let mut out = Vec::new();
-        t.write_csv(&mut out, RealFormat::G10).unwrap();
+        t.write_csv(&mut out).unwrap();
+        let text = String::from_utf8(out).unwrap();
         assert_eq!(
-            String::from_utf8(out).unwrap(),
-            "time,gear,v\n0,3,1.5e-05\n0.1,-1,0.6666666667\n"
+            text,
+            "time,gear,v\n0,3,0.000015\n0.1,-1,0.6666666666666666\n0.2,0,NaN\n"
         );
+        // Every Real reads back as the recorded f64.
+        let v: Vec<f64> = text
+            .lines()
+            .skip(1)
+            .map(|l| l.rsplit(',').next().unwrap().parse().unwrap())
+            .collect();
+        assert_eq!(v[..2], [1.5e-5, 2.0 / 3.0]);
+        assert!(v[2].is_nan());
     }
 }

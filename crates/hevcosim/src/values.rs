@@ -4,27 +4,15 @@
 use crate::Error;
 use crate::constants::STRATEGIES;
 use crate::fmu::{Fmu, Kind, Variable};
-use crate::format::Json;
 
-/// A typed start value.
-#[derive(Clone, Debug, PartialEq)]
+/// A typed start value (in `summary.json`'s `start_values` as the bare JSON value).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[serde(untagged)]
 pub enum Value {
     Real(f64),
     Integer(i32),
     Boolean(bool),
     String(String),
-}
-
-impl Value {
-    /// As cosim.py records it in `summary.json` (`start_values`).
-    pub fn to_json(&self) -> Json {
-        match self {
-            Value::Real(x) => Json::Float(*x),
-            Value::Integer(i) => Json::Int(i64::from(*i)),
-            Value::Boolean(b) => Json::Bool(*b),
-            Value::String(s) => Json::Str(s.clone()),
-        }
-    }
 }
 
 /// Python's `repr` of a str, enough for messages: single quotes.
@@ -237,11 +225,7 @@ pub fn apply(fmu: &mut Fmu, values: &Values) -> Result<(), Error> {
         };
         if result.is_err() {
             let shown = match value {
-                Value::Real(x) => {
-                    let mut s = String::new();
-                    crate::format::push_repr(&mut s, *x);
-                    s
-                }
+                Value::Real(x) => format!("{x:?}"),
                 Value::Integer(i) => i.to_string(),
                 Value::Boolean(b) => if *b { "True" } else { "False" }.to_owned(),
                 Value::String(s) => quoted(s),
