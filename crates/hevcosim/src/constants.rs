@@ -38,6 +38,7 @@ pub struct Constants {
     pub controller_integer_outputs: Vec<String>,
     /// Speed above which a sample counts for the mean slip (SPEC 9), m/s.
     pub slip_speed_min_m_per_s: f64,
+    /// km/h per m/s (the speed error is reported in km/h).
     pub kmh_per_mps: f64,
     /// Prefix of the controller's Real outputs that report a rule's active time, s (the
     /// summary's `rule_active_s` has one entry per such output, named by the rest of its name).

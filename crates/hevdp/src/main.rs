@@ -128,7 +128,13 @@ struct SdpArgs {
     /// Kernel of the Bellman and policy sweeps.
     #[arg(long, value_enum, default_value_t = KernelArg::Fast)]
     kernel: KernelArg,
-    /// Skip the value-iteration and modified-policy-iteration solves reported for comparison.
+    /// Forcing of the inexact policy iteration: each policy evaluation (BiCGSTAB with the
+    /// aggregation preconditioner) stops at this fraction of the preceding error bound; 0:
+    /// exact policy iteration with plain BiCGSTAB.
+    #[arg(long, default_value_t = sdp::defaults::FORCING)]
+    forcing: f64,
+    /// Skip the exact-policy-iteration, value-iteration and modified-policy-iteration solves
+    /// reported for comparison.
     #[arg(long)]
     no_comparison: bool,
     /// Folder for the PNG slices of the policy.
@@ -644,6 +650,7 @@ fn sdp(args: &SdpArgs) -> anyhow::Result<()> {
             cfg.markov.smoothing = args.smoothing;
             cfg.tolerance = args.tolerance;
             cfg.kernel = args.kernel.into();
+            cfg.algorithm = sdp::algorithm(args.forcing)?;
             let data = sdp::build(cfg)?;
             let result = sdp::solve(data, !args.no_comparison)?;
             let set = sdp::policy_tables(&result)?;

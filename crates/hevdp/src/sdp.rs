@@ -88,12 +88,15 @@ pub mod defaults {
     pub const TOLERANCE: f64 = 1e-6;
     /// Sweeps per evaluation of the modified policy iteration reported for comparison.
     pub const MPI_SWEEPS: usize = 30;
+    /// Forcing of the exported inexact policy iteration: each evaluation to 0.3 times the
+    /// preceding error bound (docs/sdp.md, "The solver": 637 operator applications in 19
+    /// improvements, against 663 in 18 at 0.2 and 750 in 15 at 0.1; the same policy).
+    pub const FORCING: f64 = 0.3;
     /// Algorithm of the exported policy: inexact policy iteration, each evaluation by BiCGSTAB
-    /// preconditioned by the operator aggregated over the driver states, to a tenth of the
-    /// preceding error bound (docs/sdp.md, "The solver").
+    /// preconditioned by the operator aggregated over the driver states.
     pub const ALGORITHM: super::Algorithm = super::Algorithm::InexactPolicyIteration {
         evaluation: super::Evaluation::AggregatedKrylov,
-        forcing: 0.1,
+        forcing: FORCING,
     };
 }
 
@@ -620,8 +623,25 @@ pub struct SdpResult {
     pub report: SdpReport,
 }
 
-/// Solves the problem by policy iteration (exported) and, if asked, by value iteration and
-/// modified policy iteration for comparison.
+/// The algorithm for a forcing: inexact policy iteration with the aggregation preconditioner,
+/// or for 0 exact policy iteration with plain BiCGSTAB.
+pub fn algorithm(forcing: f64) -> anyhow::Result<Algorithm> {
+    anyhow::ensure!(
+        (0.0..1.0).contains(&forcing),
+        "the forcing must be in [0, 1) (0: exact policy iteration), not {forcing}"
+    );
+    Ok(if forcing == 0.0 {
+        Algorithm::PolicyIteration(Evaluation::Krylov)
+    } else {
+        Algorithm::InexactPolicyIteration {
+            evaluation: Evaluation::AggregatedKrylov,
+            forcing,
+        }
+    })
+}
+
+/// Solves the problem by policy iteration (exported) and, if asked, by exact policy iteration,
+/// value iteration and modified policy iteration for comparison.
 pub fn solve(data: SdpData, compare: bool) -> anyhow::Result<SdpResult> {
     let c = &data.config;
     let problem = StochasticProblem::<1, 1>::builder()
