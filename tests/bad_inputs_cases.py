@@ -1640,7 +1640,9 @@ def _mutate_tables(kind, name="tables.json"):
         text = (ctx.dirs["controller"] / "resources" / name).read_text()
         doc = json.loads(text)
         if kind == "truncated":
-            return text[: len(text) // 2]
+            # Cut after a complete value near the middle: a cut inside a number ("0." or "1e")
+            # is an invalid number, not the truncation this case is about.
+            return text[: text.rindex(",", 0, len(text) // 2) + 1]
         if kind == "empty":
             return ""
         if kind == "version-3":
