@@ -257,14 +257,13 @@ where
     let (lo, _hi, inv_step, last) = ctx.geometry.axis0();
     let (lower, upper) = (-BOX_TOLERANCE_STEPS, last + BOX_TOLERANCE_STEPS);
     for u in ctx.inputs.iter() {
-        {
-            let mut out = RowOut {
-                next: next_buffers.each_mut().map(|v| &mut v[..n]),
-                cost: &mut cost_buffer[..n],
-            };
-            ctx.model
-                .eval_row(ctx.stage, ctx.k, u, Row { x0, rest }, &mut out);
-        }
+        eval_row_into(
+            ctx,
+            u,
+            Row { x0, rest },
+            next_buffers,
+            &mut cost_buffer[..n],
+        );
         let cost = &cost_buffer[..n];
         // The fast kernel skips an input the model marks infeasible for the whole row: it can
         // enter neither the minimum nor the reachable range, and no NaN check applies to it.
@@ -363,7 +362,6 @@ fn level_over_inputs<const NX: usize, const NU: usize, M>(
 where
     M: Model<NX, NU>,
 {
-    let (box_tolerance, level_tolerance) = tolerances;
     let geometry = ctx.geometry;
     let n = x0.len();
     let Scratch {
@@ -378,30 +376,28 @@ where
         level_table,
         table_key,
         table_outcome,
-        index: index_buffer,
-        weight: weight_buffer,
+        index,
+        weight,
         ..
     } = scratch;
-    let best = &mut best[..n];
-    let arg = &mut arg[..n];
-    let best_level = &mut best_level[..n];
-    let arg_level = &mut arg_level[..n];
-    let cost_at_level = &mut cost_at_level[..n];
-    best.fill(f64::INFINITY);
-    arg.fill(0.0);
-    best_level.fill(f64::INFINITY);
-    arg_level.fill(0.0);
-    cost_at_level.fill(f64::INFINITY);
-    let (lo, hi, inv_step, last) = geometry.axis0();
+    let mut state = LevelBest {
+        index: &mut index[..],
+        weight: &mut weight[..],
+        best: &mut best[..n],
+        arg: &mut arg[..n],
+        best_level: &mut best_level[..n],
+        arg_level: &mut arg_level[..n],
+        cost_at_level: &mut cost_at_level[..n],
+    };
+    state.reset();
     for u in ctx.inputs.iter() {
-        {
-            let mut out = RowOut {
-                next: next_buffers.each_mut().map(|v| &mut v[..n]),
-                cost: &mut cost_buffer[..n],
-            };
-            ctx.model
-                .eval_row(ctx.stage, ctx.k, u, Row { x0, rest }, &mut out);
-        }
+        eval_row_into(
+            ctx,
+            u,
+            Row { x0, rest },
+            next_buffers,
+            &mut cost_buffer[..n],
+        );
         let cost = &cost_buffer[..n];
         // A model marks an input it does not offer at this stage by an infeasible row: nothing
         // of it can enter the optimum, so skip the interpolation.
@@ -410,110 +406,177 @@ where
         }
         let next: [&[f64]; NX] = std::array::from_fn(|d| &next_buffers[d][..n]);
         let flat = u.flat as f64;
-        let mut nan_seen = false;
         let rest_next = constant_rest(&next);
         if let Some(rest_next) = rest_next {
             let key = (ctx.k, rest_next.map(f64::to_bits));
             if *table_key != Some(key) {
-                let built = geometry.slice(cost_values, &rest_next, false, cost_table)
-                    && match level {
-                        LevelSource::Window(_) => true,
-                        LevelSource::Grid { values, .. } => {
-                            geometry.slice(values, &rest_next, false, level_table)
-                        }
-                    };
-                // Outside the box in dimensions 1.. the general path handles the clamping.
-                *table_outcome = if built {
-                    SliceOutcome::Built
-                } else {
-                    SliceOutcome::Unsupported
-                };
+                *table_outcome = level_tables(
+                    geometry,
+                    cost_values,
+                    level,
+                    &rest_next,
+                    (cost_table, level_table),
+                );
                 *table_key = Some(key);
             }
         }
-        let fast = rest_next.filter(|_| *table_outcome == SliceOutcome::Built);
-        if let Some(rest_next) = fast {
-            let tables = LevelTables {
-                cost: &cost_table[..],
-                level: &level_table[..],
-            };
-            let axis = (lo, hi, inv_step, last);
-            let limits = (box_tolerance, level_tolerance);
-            let mut best_state = LevelBest {
-                index: &mut index_buffer[..],
-                weight: &mut weight_buffer[..],
-                best: &mut *best,
-                arg: &mut *arg,
-                best_level: &mut *best_level,
-                arg_level: &mut *arg_level,
-                cost_at_level: &mut *cost_at_level,
-            };
-            nan_seen = match level {
-                LevelSource::Window(window) => {
-                    let rest_level = (1..NX)
-                        .map(|d| window[d].level(rest_next[d]))
-                        .fold(f64::NEG_INFINITY, f64::max);
-                    level_row_fast::<true>(
-                        ctx.isa,
-                        cost,
-                        next[0],
-                        flat,
-                        axis,
-                        limits,
-                        &tables,
-                        (window[0], rest_level),
-                        &mut best_state,
-                    )
-                }
-                LevelSource::Grid { .. } => level_row_fast::<false>(
-                    ctx.isa,
-                    cost,
-                    next[0],
-                    flat,
-                    axis,
-                    limits,
-                    &tables,
-                    (crate::problem::Window::new(0.0, 0.0), 0.0),
-                    &mut best_state,
-                ),
-            };
-        } else {
-            let cost_cells = cost_cells.get();
-            for i in 0..n {
-                let c = cost[i];
-                let y: [f64; NX] = std::array::from_fn(|d| next[d][i]);
-                nan_seen |= c.is_nan() | y.iter().any(|v| v.is_nan());
-                let feasible = c < f64::INFINITY;
-                let (at, outside) = geometry.locate_clamped(&y);
-                let total = c + cell_value(cost_cells, &at);
-                let lv = level.level(&y, &at, outside);
-                let better_level = feasible & (lv < best_level[i]);
-                arg_level[i] = if better_level { flat } else { arg_level[i] };
-                cost_at_level[i] = if better_level {
-                    total
-                } else {
-                    cost_at_level[i]
+        let nan_seen = match rest_next.filter(|_| *table_outcome == SliceOutcome::Built) {
+            Some(rest_next) => {
+                let tables = LevelTables {
+                    cost: &cost_table[..],
+                    level: &level_table[..],
                 };
-                best_level[i] = if better_level { lv } else { best_level[i] };
-                let admissible = feasible
-                    & (outside <= box_tolerance)
-                    & (lv <= level_tolerance)
-                    & (total < best[i]);
-                arg[i] = if admissible { flat } else { arg[i] };
-                best[i] = if admissible { total } else { best[i] };
+                let row = (cost, next[0], flat);
+                level_row_on_tables(ctx, row, tolerances, &tables, level, &rest_next, &mut state)
             }
-        }
+            None => {
+                let at = (cost_cells.get(), level);
+                level_row_general(geometry, at, (cost, &next, flat), tolerances, &mut state)
+            }
+        };
         if nan_seen {
             check_nan(ctx.k, u, cost, &next)?;
         }
     }
-    for i in 0..n {
-        if best[i] == f64::INFINITY && best_level[i] < f64::INFINITY {
-            best[i] = cost_at_level[i];
-            arg[i] = arg_level[i];
-        }
-    }
+    state.fall_back_to_min_level();
     Ok(())
+}
+
+/// Evaluates input `u` of the context's stage over `row` into the scratch buffers (the first
+/// `cost.len()` entries of each).
+#[inline(always)]
+fn eval_row_into<const NX: usize, const NU: usize, M: Model<NX, NU>>(
+    ctx: &StageCtx<'_, NX, NU, M>,
+    u: InputRef<'_, NU>,
+    row: Row<'_, NX>,
+    next_buffers: &mut [Vec<f64>; NX],
+    cost: &mut [f64],
+) {
+    let n = cost.len();
+    let mut out = RowOut {
+        next: next_buffers.each_mut().map(|v| &mut v[..n]),
+        cost,
+    };
+    ctx.model.eval_row(ctx.stage, ctx.k, u, row, &mut out);
+}
+
+/// Builds the dimension-0 tables of the cost-to-go and (on the grid) the level set at the next
+/// values `rest_next` of dimensions 1..; `Unsupported` when they lie outside the box there, which
+/// the general path handles by clamping.
+#[inline(always)]
+fn level_tables<const NX: usize>(
+    geometry: &CellGeometry<NX>,
+    cost_values: &[f64],
+    level: &LevelSource<'_, NX>,
+    rest_next: &[f64; NX],
+    tables: (&mut Vec<[f64; 2]>, &mut Vec<[f64; 2]>),
+) -> SliceOutcome {
+    let (cost_table, level_table) = tables;
+    let built = geometry.slice(cost_values, rest_next, false, cost_table)
+        && match level {
+            LevelSource::Window(_) => true,
+            LevelSource::Grid { values, .. } => {
+                geometry.slice(values, rest_next, false, level_table)
+            }
+        };
+    if built {
+        SliceOutcome::Built
+    } else {
+        SliceOutcome::Unsupported
+    }
+}
+
+/// One input of the level-set kernel on the dimension-0 tables (`row`: its costs, next values of
+/// dimension 0 and flat index), for next values `rest_next` of dimensions 1.. inside the box.
+/// Returns whether a NaN was seen.
+#[inline(always)]
+fn level_row_on_tables<const NX: usize, const NU: usize, M: Model<NX, NU>>(
+    ctx: &StageCtx<'_, NX, NU, M>,
+    row: (&[f64], &[f64], f64),
+    tolerances: (f64, f64),
+    tables: &LevelTables<'_>,
+    level: &LevelSource<'_, NX>,
+    rest_next: &[f64; NX],
+    state: &mut LevelBest<'_>,
+) -> bool {
+    let (cost, next0, flat) = row;
+    let axis = ctx.geometry.axis0();
+    match level {
+        LevelSource::Window(window) => {
+            let rest_level = (1..NX)
+                .map(|d| window[d].level(rest_next[d]))
+                .fold(f64::NEG_INFINITY, f64::max);
+            level_row_fast::<true>(
+                ctx.isa,
+                cost,
+                next0,
+                flat,
+                axis,
+                tolerances,
+                tables,
+                (window[0], rest_level),
+                state,
+            )
+        }
+        LevelSource::Grid { .. } => level_row_fast::<false>(
+            ctx.isa,
+            cost,
+            next0,
+            flat,
+            axis,
+            tolerances,
+            tables,
+            (crate::problem::Window::new(0.0, 0.0), 0.0),
+            state,
+        ),
+    }
+}
+
+/// One input of the level-set kernel by cell interpolation in every dimension, with the clamping
+/// outside the box (`at`: the cost-to-go's cells and the level source; `row`: the input's costs,
+/// next states and flat index). Returns whether a NaN was seen.
+#[inline(always)]
+fn level_row_general<const NX: usize>(
+    geometry: &CellGeometry<NX>,
+    at: (&[f64], &LevelSource<'_, NX>),
+    row: (&[f64], &[&[f64]; NX], f64),
+    tolerances: (f64, f64),
+    state: &mut LevelBest<'_>,
+) -> bool {
+    let (cost_cells, level) = at;
+    let (cost, next, flat) = row;
+    let (box_tolerance, level_tolerance) = tolerances;
+    let LevelBest {
+        best,
+        arg,
+        best_level,
+        arg_level,
+        cost_at_level,
+        ..
+    } = state;
+    let mut nan_seen = false;
+    for i in 0..cost.len() {
+        let c = cost[i];
+        let y: [f64; NX] = std::array::from_fn(|d| next[d][i]);
+        nan_seen |= c.is_nan() | y.iter().any(|v| v.is_nan());
+        let feasible = c < f64::INFINITY;
+        let (at, outside) = geometry.locate_clamped(&y);
+        let total = c + cell_value(cost_cells, &at);
+        let lv = level.level(&y, &at, outside);
+        let better_level = feasible & (lv < best_level[i]);
+        arg_level[i] = if better_level { flat } else { arg_level[i] };
+        cost_at_level[i] = if better_level {
+            total
+        } else {
+            cost_at_level[i]
+        };
+        best_level[i] = if better_level { lv } else { best_level[i] };
+        let admissible =
+            feasible & (outside <= box_tolerance) & (lv <= level_tolerance) & (total < best[i]);
+        arg[i] = if admissible { flat } else { arg[i] };
+        best[i] = if admissible { total } else { best[i] };
+    }
+    nan_seen
 }
 
 /// Dimension-0 tables of the level-set fast path.
@@ -531,6 +594,29 @@ pub(crate) struct LevelBest<'a> {
     pub(crate) best_level: &'a mut [f64],
     pub(crate) arg_level: &'a mut [f64],
     pub(crate) cost_at_level: &'a mut [f64],
+}
+
+impl LevelBest<'_> {
+    /// No input seen yet.
+    #[inline(always)]
+    fn reset(&mut self) {
+        self.best.fill(f64::INFINITY);
+        self.arg.fill(0.0);
+        self.best_level.fill(f64::INFINITY);
+        self.arg_level.fill(0.0);
+        self.cost_at_level.fill(f64::INFINITY);
+    }
+
+    /// After the last input: a state with no admissible input takes the one of minimum level.
+    #[inline(always)]
+    fn fall_back_to_min_level(&mut self) {
+        for i in 0..self.best.len() {
+            if self.best[i] == f64::INFINITY && self.best_level[i] < f64::INFINITY {
+                self.best[i] = self.cost_at_level[i];
+                self.arg[i] = self.arg_level[i];
+            }
+        }
+    }
 }
 
 /// Level-set fast path for one input over a row whose next values in dimensions 1.. are fixed
@@ -770,6 +856,67 @@ fn copy_shared_rows(
             args.copy_within(src, dst);
         }
     }
+}
+
+/// A boundary line's point at one stage: its state, cost-to-go and input (`None`: no feasible
+/// input there).
+struct LineEnd {
+    x: f64,
+    cost: f64,
+    input: Option<usize>,
+}
+
+/// The boundary-line method's row kernel for one stage, over the grid of dimension 0 or at
+/// single states (counting the latter's evaluations).
+struct LineProbe<'a, const NX: usize, const NU: usize, M: Model<NX, NU>> {
+    ctx: StageCtx<'a, NX, NU, M>,
+    next_cost: LineCost<'a>,
+    reach_box: (f64, f64),
+    /// Buffers of the single-state evaluations.
+    scratch: Scratch<NX>,
+    evaluations: u64,
+}
+
+impl<const NX: usize, const NU: usize, M: Model<NX, NU>> LineProbe<'_, NX, NU, M> {
+    /// The minimum and the reachable range of dimension 0 for every state in `x0`.
+    fn row(&self, x0: &[f64], scratch: &mut Scratch<NX>) -> Result<(), DpError> {
+        line_row(&self.ctx, &self.next_cost, self.reach_box, x0, scratch)
+    }
+
+    /// At the state `x`: the minimum, its input, and the highest and lowest next value of
+    /// dimension 0 reached.
+    fn at(&mut self, x: f64) -> Result<(f64, u32, f64, f64), DpError> {
+        self.evaluations += self.ctx.inputs.len() as u64;
+        line_row(
+            &self.ctx,
+            &self.next_cost,
+            self.reach_box,
+            &[x],
+            &mut self.scratch,
+        )?;
+        let s = &self.scratch;
+        Ok((s.best[0], s.arg(0) as u32, s.reach_max[0], s.reach_min[0]))
+    }
+}
+
+fn line_row<const NX: usize, const NU: usize, M: Model<NX, NU>>(
+    ctx: &StageCtx<'_, NX, NU, M>,
+    next_cost: &LineCost<'_>,
+    reach_box: (f64, f64),
+    x0: &[f64],
+    scratch: &mut Scratch<NX>,
+) -> Result<(), DpError> {
+    with_kernel(
+        ctx.isa,
+        MinJob::<NX, NU, M, _, true> {
+            ctx,
+            x0,
+            rest: [0.0; NX],
+            next_cost,
+            reach_box,
+            scratch,
+        },
+    )
 }
 
 /// Owned per-solve state shared by the phases.
@@ -1180,58 +1327,49 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
     fn stage_line(&mut self, k: usize, stage: &M::Stage) -> Result<(), DpError> {
         let len = self.space().len();
         let grid = self.grid0();
-        let n = grid.len();
-        let penalty = self.penalty();
         let tolerance = BOX_TOLERANCE_STEPS * grid.step();
-        let reach_box = (grid.lo() - tolerance, grid.hi() + tolerance);
-        let n_inputs = self.problem.inputs.len() as u64;
-        let ctx = StageCtx {
-            model: self.model,
-            stage,
-            k,
-            inputs: &self.problem.inputs,
-            geometry: &self.geometry,
-            isa: self.isa,
-        };
-        let rest = [0.0; NX];
         let next_values = self.cost_to_go[(k + 1) * len..(k + 2) * len].to_vec();
-        let next_cost = self.line_cost(&next_values, k + 1);
-        let mut scratch = Scratch::new(n);
-        with_kernel(
-            ctx.isa,
-            MinJob::<NX, NU, M, _, true> {
-                ctx: &ctx,
-                x0: &self.grid_x0,
-                rest,
-                next_cost: &next_cost,
-                reach_box,
-                scratch: &mut scratch,
+        let mut probe = LineProbe {
+            ctx: StageCtx {
+                model: self.model,
+                stage,
+                k,
+                inputs: &self.problem.inputs,
+                geometry: &self.geometry,
+                isa: self.isa,
             },
-        )?;
-
-        let boundary_started = Instant::now();
-        let mut probe_scratch = Scratch::<NX>::new(1);
-        let mut probe_evaluations = 0u64;
-        let mut probe = |x: f64| -> Result<(f64, u32, f64, f64), DpError> {
-            probe_evaluations += n_inputs;
-            with_kernel(
-                ctx.isa,
-                MinJob::<NX, NU, M, _, true> {
-                    ctx: &ctx,
-                    x0: &[x],
-                    rest,
-                    next_cost: &next_cost,
-                    reach_box,
-                    scratch: &mut probe_scratch,
-                },
-            )?;
-            Ok((
-                probe_scratch.best[0],
-                probe_scratch.arg(0) as u32,
-                probe_scratch.reach_max[0],
-                probe_scratch.reach_min[0],
-            ))
+            next_cost: self.line_cost(&next_values, k + 1),
+            reach_box: (grid.lo() - tolerance, grid.hi() + tolerance),
+            scratch: Scratch::new(1),
+            evaluations: 0,
         };
+        let mut scratch = Scratch::new(grid.len());
+        probe.row(&self.grid_x0, &mut scratch)?;
+        let boundary_started = Instant::now();
+        let (lower, upper) = self.line_points(k, &scratch, &mut probe)?;
+        self.stats.boundary_evaluations += probe.evaluations;
+        self.stats.boundary_s += boundary_started.elapsed().as_secs_f64();
+        self.lines.lower[k] = lower.x;
+        self.lines.upper[k] = upper.x;
+        self.lines.lower_cost[k] = lower.cost;
+        self.lines.upper_cost[k] = upper.cost;
+        self.lines.lower_input[k] = lower.input;
+        self.lines.upper_input[k] = upper.input;
+        self.line_stage_on_grid(k, &scratch, &lower, &upper);
+        Ok(())
+    }
+
+    /// The lower and upper line points of stage `k`, from the grid evaluation in `scratch`
+    /// (reachable ranges) refined between grid points with `probe`.
+    fn line_points(
+        &self,
+        k: usize,
+        scratch: &Scratch<NX>,
+        probe: &mut LineProbe<'_, NX, NU, M>,
+    ) -> Result<(LineEnd, LineEnd), DpError> {
+        let grid = self.grid0();
+        let n = grid.len();
+        let tolerance = BOX_TOLERANCE_STEPS * grid.step();
         let iterations = self.problem.options.line_iterations;
         let target_lower = self.lines.lower[k + 1];
         let target_upper = self.lines.upper[k + 1];
@@ -1257,7 +1395,7 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
                     scratch.reach_max[first - 1] - target_lower,
                 ),
                 iterations,
-                |x| Ok(probe(x)?.2 - target_lower),
+                |x| Ok(probe.at(x)?.2 - target_lower),
             )?
         };
         // Upper line, mirrored.
@@ -1275,7 +1413,7 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
                     target_upper - scratch.reach_min[last + 1],
                 ),
                 iterations,
-                |x| Ok(target_upper - probe(x)?.3),
+                |x| Ok(target_upper - probe.at(x)?.3),
             )?
         };
         if lower_x > upper_x + tolerance {
@@ -1286,53 +1424,62 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
                 ),
             });
         }
-        let (lower_best, lower_arg, _, _) = probe(lower_x)?;
-        let (upper_best, upper_arg, _, _) = probe(upper_x)?;
-        let line_value = |best: f64| if best < penalty { best } else { penalty };
-        let lower_cost = line_value(lower_best);
-        let upper_cost = line_value(upper_best);
-        let lower_input = (lower_best < f64::INFINITY).then_some(lower_arg as usize);
-        let upper_input = (upper_best < f64::INFINITY).then_some(upper_arg as usize);
-        self.stats.boundary_evaluations += probe_evaluations;
-        self.stats.boundary_s += boundary_started.elapsed().as_secs_f64();
-        self.lines.lower[k] = lower_x;
-        self.lines.upper[k] = upper_x;
-        self.lines.lower_cost[k] = lower_cost;
-        self.lines.upper_cost[k] = upper_cost;
-        self.lines.lower_input[k] = lower_input;
-        self.lines.upper_input[k] = upper_input;
+        let penalty = self.penalty();
+        let mut line_end = |x: f64| -> Result<LineEnd, DpError> {
+            let (best, arg, _, _) = probe.at(x)?;
+            Ok(LineEnd {
+                x,
+                cost: if best < penalty { best } else { penalty },
+                input: (best < f64::INFINITY).then_some(arg as usize),
+            })
+        };
+        let lower = line_end(lower_x)?;
+        let upper = line_end(upper_x)?;
+        Ok((lower, upper))
+    }
 
-        // Cost-to-go and inputs on the grid: infeasible outside the lines; inside, the grid
-        // minimum, or (no discrete input lands between the next lines) the value on the segment
-        // joining the two line points.
+    /// Cost-to-go and inputs of stage `k` on the grid: infeasible outside the lines; inside, the
+    /// grid minimum in `scratch`, or (no discrete input lands between the next lines) the value
+    /// on the segment joining the two line points.
+    fn line_stage_on_grid(
+        &mut self,
+        k: usize,
+        scratch: &Scratch<NX>,
+        lower: &LineEnd,
+        upper: &LineEnd,
+    ) {
+        let len = self.space().len();
+        let grid = self.grid0();
+        let tolerance = BOX_TOLERANCE_STEPS * grid.step();
+        let penalty = self.penalty();
         let inputs = &self.problem.inputs;
         let input_of =
             |flat: Option<usize>, fallback: usize| inputs.value(flat.unwrap_or(fallback));
-        let lower_u = input_of(lower_input, 0);
-        let upper_u = input_of(upper_input, inputs.len() - 1);
-        let span = upper_x - lower_x;
+        let lower_u = input_of(lower.input, 0);
+        let upper_u = input_of(upper.input, inputs.len() - 1);
+        let span = upper.x - lower.x;
         let cost_now = &mut self.cost_to_go[k * len..(k + 1) * len];
         let mut stage_map = self
             .input_map
             .as_mut()
             .map(|map| &mut map[k * len * NU..(k + 1) * len * NU]);
-        for i in 0..n {
+        for i in 0..grid.len() {
             let x = grid.value(i);
-            let (cost, u) = if x < lower_x - tolerance {
+            let (cost, u) = if x < lower.x - tolerance {
                 (penalty, lower_u)
-            } else if x > upper_x + tolerance {
+            } else if x > upper.x + tolerance {
                 (penalty, upper_u)
             } else if scratch.best[i] < penalty {
                 (scratch.best[i], inputs.value(scratch.arg(i)))
             } else {
                 let w = if span > 0.0 {
-                    ((x - lower_x) / span).clamp(0.0, 1.0)
+                    ((x - lower.x) / span).clamp(0.0, 1.0)
                 } else {
                     0.0
                 };
                 let u: [f64; NU] =
                     std::array::from_fn(|d| lower_u[d] + w * (upper_u[d] - lower_u[d]));
-                (lower_cost + w * (upper_cost - lower_cost), u)
+                (lower.cost + w * (upper.cost - lower.cost), u)
             };
             cost_now[i] = cost;
             if let Some(map) = stage_map.as_mut() {
@@ -1341,7 +1488,6 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
                 }
             }
         }
-        Ok(())
     }
 
     /// Cost-to-go at the initial state; an error if the initial state is infeasible.

@@ -163,157 +163,220 @@ fn grid(lo: f64, hi: f64, n: usize) -> anyhow::Result<Grid> {
     Ok(Grid::new(lo, hi, n)?)
 }
 
+/// Stage length of the thesis problems, s.
+const STAGE_S: f64 = 1.0;
+
+/// The state and input grids of a solve.
+struct ProblemGrids {
+    soc: Grid,
+    rrsr: Grid,
+    tsr: Grid,
+    tsf: Grid,
+}
+
+impl ProblemGrids {
+    fn new(sizes: GridSizes) -> anyhow::Result<Self> {
+        Ok(Self {
+            soc: grid(SOC_RANGE.0, SOC_RANGE.1, sizes.soc)?,
+            rrsr: grid(RRSR_RANGE.0, RRSR_RANGE.1, sizes.rrsr)?,
+            tsr: grid(simplified::TSR_RANGE.0, simplified::TSR_RANGE.1, sizes.tsr)?,
+            tsf: grid(simplified::TSF_RANGE.0, simplified::TSF_RANGE.1, sizes.tsf)?,
+        })
+    }
+}
+
+/// A problem's optimum in the form of the trace: `[SOC, RRSR]` and `[TSR, TSF]` per stage (NaN
+/// for a state the problem does not have), with the tabulated model it was solved on.
+struct Optimum {
+    states: Vec<[f64; 2]>,
+    inputs: Vec<[f64; 2]>,
+    stage_costs: Vec<f64>,
+    boundary: BoundaryMethod,
+    evaluations: u64,
+    split: SplitModel,
+}
+
 /// Solves one of the thesis's problems.
 pub fn solve(cfg: &SolveConfig) -> anyhow::Result<SolveResult> {
     let started = Instant::now();
-    let veh = &cfg.vehicle;
-    let g = cfg.grid;
-    let dt = 1.0;
     let n = cfg.exo.len();
     anyhow::ensure!(n >= 2, "the cycle has {n} steps; the DP needs at least 2");
-    let soc_grid = grid(SOC_RANGE.0, SOC_RANGE.1, g.soc)?;
-    let rrsr_grid = grid(RRSR_RANGE.0, RRSR_RANGE.1, g.rrsr)?;
-    let tsr_grid = grid(simplified::TSR_RANGE.0, simplified::TSR_RANGE.1, g.tsr)?;
-    let tsf_grid = grid(simplified::TSF_RANGE.0, simplified::TSF_RANGE.1, g.tsf)?;
-    let tsf_static = veh.default_tsf;
-    let (inputs, states, stage_costs, boundary, evaluations, split);
-    match cfg.problem {
-        ProblemKind::Em => {
-            let m = SplitModel::new(veh, cfg.exo.clone(), tsr_grid.values(), true, dt);
-            let boundary_m = cfg.boundary.unwrap_or(BoundaryMethod::Line);
-            let problem = Problem::<1, 1>::builder()
-                .state_grids([soc_grid])
-                .input_grids([tsr_grid])
-                .stages(n)
-                .initial_state([cfg.soc_start])
-                .final_window([Window::new(SOC_FINAL.0, SOC_FINAL.1)])
-                .boundary(boundary_m)
-                .progress(cfg.progress)
-                .kernel(cfg.kernel)
-                .build()?;
-            let sol = problem.solve(&EmModel {
-                split: &m,
-                tsf: tsf_static,
-            })?;
-            inputs = sol
-                .inputs
-                .iter()
-                .map(|u| [u[0], tsf_static])
-                .collect::<Vec<_>>();
-            states = sol
-                .states
-                .iter()
-                .map(|x| [x[0], f64::NAN])
-                .collect::<Vec<_>>();
-            stage_costs = sol.stage_costs.clone();
-            evaluations = sol.stats.evaluations();
-            boundary = boundary_m;
-            split = m;
-        }
-        ProblemKind::Vsc => {
-            // The non-hybrid vehicle of thesis 3.4.3: engine only, no regeneration.
-            let m = SplitModel::new(veh, cfg.exo.clone(), vec![1.0], false, dt);
-            let boundary_m = cfg.boundary.unwrap_or(BoundaryMethod::Line);
-            let problem = Problem::<1, 1>::builder()
-                .state_grids([rrsr_grid])
-                .input_grids([tsf_grid])
-                .stages(n)
-                .initial_state([RRSR_START])
-                .final_window([Window::new(RRSR_FINAL.0, RRSR_FINAL.1)])
-                .boundary(boundary_m)
-                .progress(cfg.progress)
-                .kernel(cfg.kernel)
-                .build()?;
-            let sol = problem.solve(&VscModel { split: &m })?;
-            inputs = sol.inputs.iter().map(|u| [1.0, u[0]]).collect::<Vec<_>>();
-            states = sol
-                .states
-                .iter()
-                .map(|x| [f64::NAN, x[0]])
-                .collect::<Vec<_>>();
-            stage_costs = sol.stage_costs.clone();
-            evaluations = sol.stats.evaluations();
-            boundary = boundary_m;
-            split = m;
-        }
-        ProblemKind::VscHybrid => {
-            // The hybrid vehicle with its energy management held at the EM-only optimum: the
-            // stage's TSR is the EM optimum's, the split is free, the cost the regulated slip.
-            let em = solve(&SolveConfig {
-                problem: ProblemKind::Em,
-                progress: false,
-                ..cfg.clone()
-            })?;
-            let m = SplitModel::new(veh, cfg.exo.clone(), tsr_grid.values(), true, dt);
-            let tsr_index: Vec<usize> = em
-                .trace
-                .iter()
-                .map(|r| nearest_index(&m.tsr_values, r.tsr))
-                .collect();
-            let boundary_m = cfg.boundary.unwrap_or(BoundaryMethod::Line);
-            let problem = Problem::<1, 1>::builder()
-                .state_grids([rrsr_grid])
-                .input_grids([tsf_grid])
-                .stages(n)
-                .initial_state([RRSR_START])
-                .kernel(cfg.kernel)
-                .final_window([Window::new(RRSR_FINAL.0, RRSR_FINAL.1)])
-                .boundary(boundary_m)
-                .progress(cfg.progress)
-                .build()?;
-            let sol = problem.solve(&VscHybridModel {
-                split: &m,
-                tsr_index: &tsr_index,
-            })?;
-            inputs = (0..n)
-                .map(|k| [m.tsr_values[tsr_index[k]], sol.inputs[k][0]])
-                .collect::<Vec<_>>();
-            let rrsr: Vec<f64> = sol.states.iter().map(|x| x[0]).collect();
-            states = soc_along(&m, cfg.soc_start, &inputs, &tsr_index, &rrsr)
-                .into_iter()
-                .zip(&rrsr)
-                .map(|(soc, &r)| [soc, r])
-                .collect::<Vec<_>>();
-            stage_costs = sol.stage_costs.clone();
-            evaluations = sol.stats.evaluations() + em.summary.evaluations;
-            boundary = boundary_m;
-            split = m;
-        }
-        ProblemKind::Concurrent => {
-            let m = SplitModel::new(veh, cfg.exo.clone(), tsr_grid.values(), true, dt);
-            let boundary_m = cfg.boundary.unwrap_or(BoundaryMethod::LevelSet);
-            let problem = Problem::<2, 2>::builder()
-                .state_grids([soc_grid, rrsr_grid])
-                .input_grids([tsr_grid, tsf_grid])
-                .stages(n)
-                .initial_state([cfg.soc_start, RRSR_START])
-                .final_window([
-                    Window::new(SOC_FINAL.0, SOC_FINAL.1),
-                    Window::new(RRSR_FINAL.0, RRSR_FINAL.1),
-                ])
-                .boundary(boundary_m)
-                .progress(cfg.progress)
-                .kernel(cfg.kernel)
-                .build()?;
-            let model = ConcurrentModel {
-                split: &m,
-                slip_weight_g: cfg.slip_weight_g,
-                soc_grid: SocGridBattery::new(veh, soc_grid.values()),
-                rrsr_grid: rrsr_grid.values(),
-            };
-            let sol = problem.solve(&model)?;
-            inputs = sol.inputs.iter().map(|u| [u[0], u[1]]).collect::<Vec<_>>();
-            states = sol.states.iter().map(|x| [x[0], x[1]]).collect::<Vec<_>>();
-            stage_costs = sol.stage_costs.clone();
-            evaluations = sol.stats.evaluations();
-            boundary = boundary_m;
-            split = m;
-        }
-    }
+    let grids = ProblemGrids::new(cfg.grid)?;
+    let optimum = match cfg.problem {
+        ProblemKind::Em => solve_em(cfg, &grids)?,
+        ProblemKind::Vsc => solve_vsc(cfg, &grids)?,
+        ProblemKind::VscHybrid => solve_vsc_hybrid(cfg, &grids)?,
+        ProblemKind::Concurrent => solve_concurrent(cfg, &grids)?,
+    };
     let solve_s = started.elapsed().as_secs_f64();
-    let trace = build_trace(cfg, &split, &states, &inputs);
-    let fuel_g: f64 = trace.iter().map(|r| r.fuel_rate_g_per_s * dt).sum();
-    let distance_m: f64 = cfg.exo.iter().map(|e| e.speed_m_per_s * dt).sum();
+    let trace = build_trace(cfg, &optimum.split, &optimum.states, &optimum.inputs);
+    let summary = summarize(cfg, &optimum, &trace, solve_s);
+    Ok(SolveResult { summary, trace })
+}
+
+/// A one-state, one-input problem over the cycle of `cfg`.
+fn problem_1d(
+    cfg: &SolveConfig,
+    grids: (Grid, Grid),
+    start: f64,
+    window: (f64, f64),
+    boundary: BoundaryMethod,
+) -> anyhow::Result<Problem<1, 1>> {
+    Ok(Problem::<1, 1>::builder()
+        .state_grids([grids.0])
+        .input_grids([grids.1])
+        .stages(cfg.exo.len())
+        .initial_state([start])
+        .final_window([Window::new(window.0, window.1)])
+        .boundary(boundary)
+        .progress(cfg.progress)
+        .kernel(cfg.kernel)
+        .build()?)
+}
+
+/// Energy management alone: SOC the state, TSR the input, the vehicle's static TSF.
+fn solve_em(cfg: &SolveConfig, grids: &ProblemGrids) -> anyhow::Result<Optimum> {
+    let veh = &cfg.vehicle;
+    let tsf_static = veh.default_tsf;
+    let m = SplitModel::new(veh, cfg.exo.clone(), grids.tsr.values(), true, STAGE_S);
+    let boundary = cfg.boundary.unwrap_or(BoundaryMethod::Line);
+    let problem = problem_1d(
+        cfg,
+        (grids.soc, grids.tsr),
+        cfg.soc_start,
+        SOC_FINAL,
+        boundary,
+    )?;
+    let sol = problem.solve(&EmModel {
+        split: &m,
+        tsf: tsf_static,
+    })?;
+    Ok(Optimum {
+        states: sol.states.iter().map(|x| [x[0], f64::NAN]).collect(),
+        inputs: sol.inputs.iter().map(|u| [u[0], tsf_static]).collect(),
+        stage_costs: sol.stage_costs.clone(),
+        boundary,
+        evaluations: sol.stats.evaluations(),
+        split: m,
+    })
+}
+
+/// Stability control of the non-hybrid vehicle of thesis 3.4.3 (engine only, no
+/// regeneration): RRSR the state, TSF the input.
+fn solve_vsc(cfg: &SolveConfig, grids: &ProblemGrids) -> anyhow::Result<Optimum> {
+    let m = SplitModel::new(&cfg.vehicle, cfg.exo.clone(), vec![1.0], false, STAGE_S);
+    let boundary = cfg.boundary.unwrap_or(BoundaryMethod::Line);
+    let problem = problem_1d(
+        cfg,
+        (grids.rrsr, grids.tsf),
+        RRSR_START,
+        RRSR_FINAL,
+        boundary,
+    )?;
+    let sol = problem.solve(&VscModel { split: &m })?;
+    Ok(Optimum {
+        states: sol.states.iter().map(|x| [f64::NAN, x[0]]).collect(),
+        inputs: sol.inputs.iter().map(|u| [1.0, u[0]]).collect(),
+        stage_costs: sol.stage_costs.clone(),
+        boundary,
+        evaluations: sol.stats.evaluations(),
+        split: m,
+    })
+}
+
+/// The hybrid vehicle with its energy management held at the EM-only optimum: the stage's TSR
+/// is the EM optimum's, the split is free, the cost the regulated slip.
+fn solve_vsc_hybrid(cfg: &SolveConfig, grids: &ProblemGrids) -> anyhow::Result<Optimum> {
+    let em = solve(&SolveConfig {
+        problem: ProblemKind::Em,
+        progress: false,
+        ..cfg.clone()
+    })?;
+    let m = SplitModel::new(
+        &cfg.vehicle,
+        cfg.exo.clone(),
+        grids.tsr.values(),
+        true,
+        STAGE_S,
+    );
+    let tsr_index: Vec<usize> = em
+        .trace
+        .iter()
+        .map(|r| nearest_index(&m.tsr_values, r.tsr))
+        .collect();
+    let boundary = cfg.boundary.unwrap_or(BoundaryMethod::Line);
+    let problem = problem_1d(
+        cfg,
+        (grids.rrsr, grids.tsf),
+        RRSR_START,
+        RRSR_FINAL,
+        boundary,
+    )?;
+    let sol = problem.solve(&VscHybridModel {
+        split: &m,
+        tsr_index: &tsr_index,
+    })?;
+    let inputs: Vec<[f64; 2]> = (0..cfg.exo.len())
+        .map(|k| [m.tsr_values[tsr_index[k]], sol.inputs[k][0]])
+        .collect();
+    let rrsr: Vec<f64> = sol.states.iter().map(|x| x[0]).collect();
+    let states = soc_along(&m, cfg.soc_start, &inputs, &tsr_index, &rrsr)
+        .into_iter()
+        .zip(&rrsr)
+        .map(|(soc, &r)| [soc, r])
+        .collect();
+    Ok(Optimum {
+        states,
+        inputs,
+        stage_costs: sol.stage_costs.clone(),
+        boundary,
+        evaluations: sol.stats.evaluations() + em.summary.evaluations,
+        split: m,
+    })
+}
+
+/// Energy management and stability control together: SOC and RRSR the states, TSR and TSF the
+/// inputs.
+fn solve_concurrent(cfg: &SolveConfig, grids: &ProblemGrids) -> anyhow::Result<Optimum> {
+    let veh = &cfg.vehicle;
+    let m = SplitModel::new(veh, cfg.exo.clone(), grids.tsr.values(), true, STAGE_S);
+    let boundary = cfg.boundary.unwrap_or(BoundaryMethod::LevelSet);
+    let problem = Problem::<2, 2>::builder()
+        .state_grids([grids.soc, grids.rrsr])
+        .input_grids([grids.tsr, grids.tsf])
+        .stages(cfg.exo.len())
+        .initial_state([cfg.soc_start, RRSR_START])
+        .final_window([
+            Window::new(SOC_FINAL.0, SOC_FINAL.1),
+            Window::new(RRSR_FINAL.0, RRSR_FINAL.1),
+        ])
+        .boundary(boundary)
+        .progress(cfg.progress)
+        .kernel(cfg.kernel)
+        .build()?;
+    let model = ConcurrentModel {
+        split: &m,
+        slip_weight_g: cfg.slip_weight_g,
+        soc_grid: SocGridBattery::new(veh, grids.soc.values()),
+        rrsr_grid: grids.rrsr.values(),
+    };
+    let sol = problem.solve(&model)?;
+    Ok(Optimum {
+        states: sol.states,
+        inputs: sol.inputs,
+        stage_costs: sol.stage_costs,
+        boundary,
+        evaluations: sol.stats.evaluations(),
+        split: m,
+    })
+}
+
+/// The figures of a solve from its optimum and trace.
+fn summarize(cfg: &SolveConfig, optimum: &Optimum, trace: &[TraceRow], solve_s: f64) -> Summary {
+    let veh = &cfg.vehicle;
+    let g = cfg.grid;
+    let fuel_g: f64 = trace.iter().map(|r| r.fuel_rate_g_per_s * STAGE_S).sum();
+    let distance_m: f64 = cfg.exo.iter().map(|e| e.speed_m_per_s * STAGE_S).sum();
     let moving: Vec<&TraceRow> = trace
         .iter()
         .filter(|r| r.speed_mps > SLIP_METRIC_MIN_SPEED_M_PER_S)
@@ -326,20 +389,20 @@ pub fn solve(cfg: &SolveConfig) -> anyhow::Result<SolveResult> {
         ProblemKind::Vsc | ProblemKind::VscHybrid => ("s", None),
         ProblemKind::Concurrent => ("g-equivalent", Some(cfg.slip_weight_g)),
     };
-    let last = states.last().copied().unwrap_or([f64::NAN; 2]);
-    let summary = Summary {
+    let last = optimum.states.last().copied().unwrap_or([f64::NAN; 2]);
+    Summary {
         problem: cfg.problem.name().to_string(),
         cycle: cfg.cycle_name.clone(),
-        mu_mean: cfg.exo.iter().map(|e| e.mu).sum::<f64>() / n as f64,
+        mu_mean: cfg.exo.iter().map(|e| e.mu).sum::<f64>() / cfg.exo.len() as f64,
         grid: serde_json::json!({
             "soc": {"min": SOC_RANGE.0, "max": SOC_RANGE.1, "points": g.soc},
             "rrsr": {"min": RRSR_RANGE.0, "max": RRSR_RANGE.1, "points": g.rrsr},
             "tsr": {"min": simplified::TSR_RANGE.0, "max": simplified::TSR_RANGE.1, "points": g.tsr},
             "tsf": {"min": simplified::TSF_RANGE.0, "max": simplified::TSF_RANGE.1, "points": g.tsf},
         }),
-        boundary: format!("{boundary:?}").to_lowercase(),
+        boundary: format!("{:?}", optimum.boundary).to_lowercase(),
         slip_weight_g_per_s: slip_weight,
-        cost: stage_costs.iter().sum(),
+        cost: optimum.stage_costs.iter().sum(),
         cost_unit: cost_unit.to_string(),
         fuel_g,
         fuel_l_per_100km: fuel_g / 1000.0 * veh.litres_per_kg() / (distance_m / 1e5),
@@ -358,10 +421,9 @@ pub fn solve(cfg: &SolveConfig) -> anyhow::Result<SolveResult> {
         },
         distance_km: distance_m / 1000.0,
         solve_s,
-        evaluations,
+        evaluations: optimum.evaluations,
         kernel: kernel_label(cfg.kernel),
-    };
-    Ok(SolveResult { summary, trace })
+    }
 }
 
 fn nearest_index(values: &[f64], x: f64) -> usize {
