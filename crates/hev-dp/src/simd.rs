@@ -204,6 +204,33 @@ pub(crate) fn level_row_avx512(
     None
 }
 
+/// The level-set row update with AVX2 intrinsics (4 lanes), or `None` when the CPU has neither
+/// AVX2 nor AVX-512, `isa` is the baseline or the row has fewer than four states. Used where AVX-512 is missing: the portable
+/// loop compiled for AVX2 stays scalar, with a branch per state. Returns whether a NaN was seen.
+#[inline]
+pub(crate) fn level_row_avx2(
+    isa: Isa,
+    row: &LevelRow<'_>,
+    state: &mut LevelState<'_>,
+) -> Option<bool> {
+    #[cfg(target_arch = "x86_64")]
+    // Rows of fewer than four states (the forward pass's single state) take the portable loop.
+    if isa != Isa::Scalar && Isa::detect() != Isa::Scalar && row.cost.len() >= 4 {
+        let n = row.cost.len();
+        assert!(row.next0.len() >= n && !row.cost_table.is_empty());
+        assert!(row.level_table.is_none_or(|t| !t.is_empty()));
+        assert!(row.cost_table.len() <= i32::MAX as usize);
+        assert!(row.level_table.is_none_or(|t| t.len() <= i32::MAX as usize));
+        assert!(state.best.len() >= n && state.arg.len() >= n && state.best_level.len() >= n);
+        assert!(state.arg_level.len() >= n && state.cost_at_level.len() >= n);
+        // SAFETY: AVX2 and FMA were detected (`Isa::detect` is not `Scalar`); every slice was
+        // checked to hold `n` values and the table entries are clamped to the tables.
+        return Some(unsafe { avx2::level_row(row, state) });
+    }
+    let _ = (isa, row, state);
+    None
+}
+
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
     use super::{LevelRow, LevelState};
@@ -316,5 +343,166 @@ mod avx512 {
             i += 8;
         }
         nan != 0
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::{LevelRow, LevelState};
+    use std::arch::x86_64::*;
+
+    /// The five running optima of four row states.
+    struct Lanes {
+        best: __m256d,
+        arg: __m256d,
+        best_level: __m256d,
+        arg_level: __m256d,
+        cost_at_level: __m256d,
+    }
+
+    /// `[value, slope]` of `table` at `entry`, which the caller clamped to the table.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn pair(table: &[[f64; 2]], entry: i32) -> __m128d {
+        // SAFETY: `0 <= entry < table.len()` (the caller's clamp).
+        unsafe { _mm_loadu_pd(table.as_ptr().add(entry as usize).cast::<f64>()) }
+    }
+
+    /// `[value, slope]` of `table` at four entries (clamped to the table) as two vectors: the
+    /// pairs are adjacent in memory, so four 16-byte loads and two unpacks replace the gathers.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn lookup(table: &[[f64; 2]], entry: __m128i) -> (__m256d, __m256d) {
+        let top = _mm_set1_epi32(table.len() as i32 - 1);
+        let at = _mm_max_epi32(_mm_min_epi32(entry, top), _mm_setzero_si128());
+        let mut index = [0i32; 4];
+        // SAFETY: `index` holds four `i32`; each entry lies in `0..table.len()` after the clamp.
+        unsafe {
+            _mm_storeu_si128(index.as_mut_ptr().cast(), at);
+            let even = _mm256_set_m128d(pair(table, index[2]), pair(table, index[0]));
+            let odd = _mm256_set_m128d(pair(table, index[3]), pair(table, index[1]));
+            (_mm256_unpacklo_pd(even, odd), _mm256_unpackhi_pd(even, odd))
+        }
+    }
+
+    /// One input's update of four row states (`c` their costs, `y` their next values of
+    /// dimension 0), branch-free; returns the lanes that saw a NaN (all bits set).
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn update(row: &LevelRow<'_>, c: __m256d, y: __m256d, lanes: &mut Lanes) -> __m256d {
+        let (lo, hi, inv_step, last) = row.axis;
+        let (box_tolerance, level_tolerance) = row.limits;
+        let (window_lo, window_hi, rest_level) = row.window;
+        let zero = _mm256_setzero_pd();
+        let flat = _mm256_set1_pd(row.flat);
+        let nan = _mm256_or_pd(
+            _mm256_cmp_pd::<_CMP_UNORD_Q>(c, c),
+            _mm256_cmp_pd::<_CMP_UNORD_Q>(y, y),
+        );
+        let feasible = _mm256_cmp_pd::<_CMP_LT_OQ>(c, _mm256_set1_pd(f64::INFINITY));
+        // Operand order as in `f64::max`/`min`: a NaN first operand yields the second.
+        let t = _mm256_mul_pd(
+            _mm256_sub_pd(y, _mm256_set1_pd(lo)),
+            _mm256_set1_pd(inv_step),
+        );
+        let t = _mm256_min_pd(_mm256_max_pd(t, zero), _mm256_set1_pd(last));
+        let floor = _mm256_floor_pd(t);
+        let w = _mm256_sub_pd(t, floor);
+        let entry = _mm256_cvttpd_epi32(floor);
+        // SAFETY: `lookup` clamps the entries to the table.
+        let (a, b) = unsafe { lookup(row.cost_table, entry) };
+        let total = _mm256_add_pd(c, _mm256_add_pd(a, _mm256_mul_pd(w, b)));
+        let below = _mm256_sub_pd(_mm256_set1_pd(lo), y);
+        let above = _mm256_sub_pd(y, _mm256_set1_pd(hi));
+        let outside = _mm256_max_pd(_mm256_max_pd(below, above), zero);
+        let level = match row.level_table {
+            None => {
+                let below = _mm256_sub_pd(_mm256_set1_pd(window_lo), y);
+                let above = _mm256_sub_pd(y, _mm256_set1_pd(window_hi));
+                _mm256_max_pd(_mm256_max_pd(below, above), _mm256_set1_pd(rest_level))
+            }
+            Some(table) => {
+                // SAFETY: as above.
+                let (la, lb) = unsafe { lookup(table, entry) };
+                _mm256_add_pd(_mm256_add_pd(la, _mm256_mul_pd(w, lb)), outside)
+            }
+        };
+        let better_level = _mm256_and_pd(
+            feasible,
+            _mm256_cmp_pd::<_CMP_LT_OQ>(level, lanes.best_level),
+        );
+        lanes.arg_level = _mm256_blendv_pd(lanes.arg_level, flat, better_level);
+        lanes.cost_at_level = _mm256_blendv_pd(lanes.cost_at_level, total, better_level);
+        lanes.best_level = _mm256_blendv_pd(lanes.best_level, level, better_level);
+        let in_box = _mm256_cmp_pd::<_CMP_LE_OQ>(outside, _mm256_set1_pd(box_tolerance));
+        let reaches = _mm256_cmp_pd::<_CMP_LE_OQ>(level, _mm256_set1_pd(level_tolerance));
+        let cheaper = _mm256_cmp_pd::<_CMP_LT_OQ>(total, lanes.best);
+        let admissible = _mm256_and_pd(
+            _mm256_and_pd(feasible, in_box),
+            _mm256_and_pd(reaches, cheaper),
+        );
+        lanes.arg = _mm256_blendv_pd(lanes.arg, flat, admissible);
+        lanes.best = _mm256_blendv_pd(lanes.best, total, admissible);
+        nan
+    }
+
+    /// Lanes `i..i + 4` of `s`.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn load(s: &[f64], i: usize) -> __m256d {
+        // SAFETY: the caller guarantees `i + 4 <= s.len()`.
+        unsafe { _mm256_loadu_pd(s.as_ptr().add(i)) }
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn store(s: &mut [f64], i: usize, v: __m256d) {
+        // SAFETY: as for `load`.
+        unsafe { _mm256_storeu_pd(s.as_mut_ptr().add(i), v) }
+    }
+
+    /// One input's update of the four row states `i..i + 4`.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn update_at(row: &LevelRow<'_>, state: &mut LevelState<'_>, i: usize) -> __m256d {
+        // SAFETY (all loads and stores): the caller guarantees `i + 4 <= n`, and every slice
+        // holds `n` values.
+        unsafe {
+            let mut lanes = Lanes {
+                best: load(state.best, i),
+                arg: load(state.arg, i),
+                best_level: load(state.best_level, i),
+                arg_level: load(state.arg_level, i),
+                cost_at_level: load(state.cost_at_level, i),
+            };
+            let seen = update(row, load(row.cost, i), load(row.next0, i), &mut lanes);
+            store(state.best, i, lanes.best);
+            store(state.arg, i, lanes.arg);
+            store(state.best_level, i, lanes.best_level);
+            store(state.arg_level, i, lanes.arg_level);
+            store(state.cost_at_level, i, lanes.cost_at_level);
+            seen
+        }
+    }
+
+    /// See [`super::level_row_avx2`]; the caller checked the CPU and that the row has at least
+    /// four states. The last `n % 4` states are updated by a block of the last four, overlapping
+    /// the one before: updating a state twice with the same input changes nothing the second
+    /// time (every comparison is strict or already settled), so the overlap gives the same bits.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn level_row(row: &LevelRow<'_>, state: &mut LevelState<'_>) -> bool {
+        let n = row.cost.len();
+        let mut nan = _mm256_setzero_pd();
+        let mut i = 0;
+        while i + 4 <= n {
+            // SAFETY: `i + 4 <= n`.
+            nan = _mm256_or_pd(nan, unsafe { update_at(row, state, i) });
+            i += 4;
+        }
+        if i < n {
+            // SAFETY: `n >= 4`, so `n - 4 + 4 <= n`.
+            nan = _mm256_or_pd(nan, unsafe { update_at(row, state, n - 4) });
+        }
+        _mm256_movemask_pd(nan) != 0
     }
 }

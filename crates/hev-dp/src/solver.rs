@@ -742,6 +742,9 @@ pub(crate) fn level_row_fused<const WINDOW: bool>(
     if let Some(nan_seen) = simd::level_row_avx512(isa, &row, &mut lanes) {
         return nan_seen;
     }
+    if let Some(nan_seen) = simd::level_row_avx2(isa, &row, &mut lanes) {
+        return nan_seen;
+    }
     let cost_table = tables.cost;
     let level_table = if WINDOW { tables.cost } else { tables.level };
     assert!(!cost_table.is_empty() && !level_table.is_empty());
@@ -839,6 +842,15 @@ fn progress_bar(on: bool, stages: usize) -> ProgressBar {
     bar
 }
 
+/// The row, if only one of a stage's rows is to be solved (see `Solver::row_representatives`).
+fn single_row(representatives: &[usize]) -> Option<usize> {
+    let mut solved = (0..representatives.len()).filter(|&row| representatives[row] == row);
+    match (solved.next(), solved.next()) {
+        (Some(row), None) => Some(row),
+        _ => None,
+    }
+}
+
 /// Copies the results of each representative row (see `Solver::row_representatives`) to the
 /// rows that share it, in every per-state array of the stage (`n0` states a row).
 fn copy_shared_rows(
@@ -933,6 +945,8 @@ struct Solver<'a, const NX: usize, const NU: usize, M: Model<NX, NU>> {
     box_tolerance: f64,
     level_tolerance: f64,
     isa: Option<Isa>,
+    /// Buffers of a stage solved on the calling thread (one distinct row).
+    row_scratch: Scratch<NX>,
 }
 
 pub(crate) fn solve<const NX: usize, const NU: usize, M: Model<NX, NU>>(
@@ -973,6 +987,7 @@ pub(crate) fn solve<const NX: usize, const NU: usize, M: Model<NX, NU>>(
         box_tolerance: BOX_TOLERANCE_STEPS * min_step,
         level_tolerance: BOX_TOLERANCE_STEPS * min_step,
         isa: (problem.options.kernel == Kernel::Fast).then(Isa::detect),
+        row_scratch: Scratch::new(space.grids()[0].len()),
     };
     let backward_started = Instant::now();
     solver.terminal();
@@ -1152,35 +1167,48 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
         };
         let space = &self.problem.space;
         let x0 = &self.grid_x0;
-        cost_now
-            .par_chunks_mut(n0)
-            .zip(args.par_chunks_mut(n0))
-            .enumerate()
-            .try_for_each_init(
-                || Scratch::new(n0),
-                |scratch, (row, (cost_row, arg_row))| {
-                    // A row sharing another's key is copied afterwards.
-                    if representatives[row] != row {
-                        return Ok(());
-                    }
-                    with_kernel(
-                        ctx.isa,
-                        MinJob::<NX, NU, M, _, false> {
-                            ctx: &ctx,
-                            x0,
-                            rest: space.row_rest(row),
-                            next_cost: &next_cost,
-                            reach_box: (0.0, 0.0),
-                            scratch,
-                        },
-                    )?;
-                    for i in 0..n0 {
-                        cost_row[i] = scratch.best[i].min(penalty);
-                        arg_row[i] = scratch.arg(i) as u32;
-                    }
-                    Ok(())
+        let solve_row = |scratch: &mut Scratch<NX>,
+                         row: usize,
+                         cost_row: &mut [f64],
+                         arg_row: &mut [u32]|
+         -> Result<(), DpError> {
+            with_kernel(
+                ctx.isa,
+                MinJob::<NX, NU, M, _, false> {
+                    ctx: &ctx,
+                    x0,
+                    rest: space.row_rest(row),
+                    next_cost: &next_cost,
+                    reach_box: (0.0, 0.0),
+                    scratch,
                 },
             )?;
+            for i in 0..n0 {
+                cost_row[i] = scratch.best[i].min(penalty);
+                arg_row[i] = scratch.arg(i) as u32;
+            }
+            Ok(())
+        };
+        if let Some(row) = single_row(&representatives) {
+            let span = row * n0..(row + 1) * n0;
+            let scratch = &mut self.row_scratch;
+            solve_row(scratch, row, &mut cost_now[span.clone()], &mut args[span])?;
+        } else {
+            cost_now
+                .par_chunks_mut(n0)
+                .zip(args.par_chunks_mut(n0))
+                .enumerate()
+                .try_for_each_init(
+                    || Scratch::new(n0),
+                    |scratch, (row, (cost_row, arg_row))| {
+                        // A row sharing another's key is copied afterwards.
+                        if representatives[row] != row {
+                            return Ok(());
+                        }
+                        solve_row(scratch, row, cost_row, arg_row)
+                    },
+                )?;
+        }
         copy_shared_rows(&representatives, n0, &mut [&mut *cost_now], args);
         if cost_now.iter().all(|&j| j >= penalty) {
             return Err(DpError::Infeasible {
@@ -1234,38 +1262,52 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
                 values: level_next,
             }
         };
-        cost_now
-            .par_chunks_mut(n0)
-            .zip(level_now.par_chunks_mut(n0))
-            .zip(args.par_chunks_mut(n0))
-            .enumerate()
-            .try_for_each_init(
-                || Scratch::new(n0),
-                |scratch, (row, ((cost_row, level_row), arg_row))| {
-                    if representatives[row] != row {
-                        return Ok(());
-                    }
-                    with_kernel(
-                        ctx.isa,
-                        LevelJob {
-                            ctx: &ctx,
-                            x0,
-                            rest: space.row_rest(row),
-                            cost_cells: &cost_cells,
-                            cost_values: next_values,
-                            level: &level,
-                            tolerances,
-                            scratch,
-                        },
-                    )?;
-                    for i in 0..n0 {
-                        cost_row[i] = scratch.best[i].min(penalty);
-                        level_row[i] = scratch.best_level[i].min(penalty);
-                        arg_row[i] = scratch.arg(i) as u32;
-                    }
-                    Ok(())
+        let solve_row = |scratch: &mut Scratch<NX>,
+                         row: usize,
+                         (cost_row, level_row): (&mut [f64], &mut [f64]),
+                         arg_row: &mut [u32]|
+         -> Result<(), DpError> {
+            with_kernel(
+                ctx.isa,
+                LevelJob {
+                    ctx: &ctx,
+                    x0,
+                    rest: space.row_rest(row),
+                    cost_cells: &cost_cells,
+                    cost_values: next_values,
+                    level: &level,
+                    tolerances,
+                    scratch,
                 },
             )?;
+            for i in 0..n0 {
+                cost_row[i] = scratch.best[i].min(penalty);
+                level_row[i] = scratch.best_level[i].min(penalty);
+                arg_row[i] = scratch.arg(i) as u32;
+            }
+            Ok(())
+        };
+        if let Some(row) = single_row(&representatives) {
+            // One distinct row (most stages of the concurrent model): no thread to wake.
+            let span = row * n0..(row + 1) * n0;
+            let rows = (&mut cost_now[span.clone()], &mut level_now[span.clone()]);
+            solve_row(&mut self.row_scratch, row, rows, &mut args[span])?;
+        } else {
+            cost_now
+                .par_chunks_mut(n0)
+                .zip(level_now.par_chunks_mut(n0))
+                .zip(args.par_chunks_mut(n0))
+                .enumerate()
+                .try_for_each_init(
+                    || Scratch::new(n0),
+                    |scratch, (row, ((cost_row, level_row), arg_row))| {
+                        if representatives[row] != row {
+                            return Ok(());
+                        }
+                        solve_row(scratch, row, (cost_row, level_row), arg_row)
+                    },
+                )?;
+        }
         copy_shared_rows(
             &representatives,
             n0,
