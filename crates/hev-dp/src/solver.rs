@@ -200,11 +200,17 @@ fn check_nan<const NX: usize, const NU: usize>(
 
 /// The next values of dimensions `1..NX` if they are the same (bitwise, not NaN) for every
 /// state of the row: then the cost-to-go reduces to a dimension-0 lookup table.
+/// The comparison runs over the whole row without an early exit, so that it vectorises: the
+/// rows of a model whose next values are constant (the concurrent model's RRSR) are compared to
+/// the end anyway.
+#[inline(always)]
 fn constant_rest<const NX: usize>(next: &[&[f64]; NX]) -> Option<[f64; NX]> {
     let mut rest = [0.0; NX];
     for d in 1..NX {
         let first = *next[d].first()?;
-        if first.is_nan() || next[d].iter().any(|v| v.to_bits() != first.to_bits()) {
+        let bits = first.to_bits();
+        let differing = next[d].iter().fold(0, |acc, v| acc | (v.to_bits() ^ bits));
+        if first.is_nan() || differing != 0 {
             return None;
         }
         rest[d] = first;

@@ -448,6 +448,24 @@ pub struct ConcurrentModel<'a> {
     pub rrsr_grid: Vec<f64>,
 }
 
+/// The index of the point of the ascending `grid` whose bits are those of `x`. The grids here
+/// are uniform, so the nearest index from the spacing is tried first (called once per row and
+/// input of the backward pass); the binary search decides where that guess misses.
+#[inline]
+fn grid_point(grid: &[f64], x: f64) -> Option<usize> {
+    if let [lo, .., hi] = grid {
+        // Rounded to the nearest index by truncation of a non-negative position.
+        let position = (x - lo) / (hi - lo) * (grid.len() - 1) as f64 + 0.5;
+        if position >= 0.0 {
+            let i = position as usize;
+            if grid.get(i).is_some_and(|v| v.to_bits() == x.to_bits()) {
+                return Some(i);
+            }
+        }
+    }
+    grid.binary_search_by(|v| v.total_cmp(&x)).ok()
+}
+
 /// The clutch's response of one stage of the concurrent problem, `(split_mean, rrsr_next)` per
 /// RRSR grid point and TSF, computed once per distinct split at the start of the stage
 /// ([`SplitModel::rrsr_key`]) rather than once per TSR and row.
@@ -485,10 +503,10 @@ impl ClutchStage {
         }
     }
 
-    /// `(split_mean, rrsr_next)` for RRSR `rrsr` if it is a point of `rrsr_grid`.
+    /// `(split_mean, rrsr_next)` for RRSR `rrsr` if it is a point of `rrsr_grid` (bitwise).
     #[inline]
     fn get(&self, rrsr_grid: &[f64], rrsr: f64, tsf_index: usize) -> Option<(f64, f64)> {
-        let i = rrsr_grid.binary_search_by(|v| v.total_cmp(&rrsr)).ok()?;
+        let i = grid_point(rrsr_grid, rrsr)?;
         self.response
             .get(self.block[i] * self.tsf_points + tsf_index)
             .copied()
@@ -650,5 +668,27 @@ pub fn trace_mode(split: &SplitModel, k: usize, tsr: f64, motor_power_w: f64) ->
         Mode::RegenerativeBraking
     } else {
         Mode::FrictionBraking
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grid_point_finds_what_the_binary_search_finds() {
+        let search = |grid: &[f64], x: f64| grid.binary_search_by(|v| v.total_cmp(&x)).ok();
+        for n in 1..=61 {
+            let grid = hev_dp::Grid::new(0.3, 0.7, n.max(2)).unwrap().values();
+            let grid = &grid[..n];
+            let mut probes: Vec<f64> = grid.to_vec();
+            // Off the grid by one unit in the last place, between points, outside, NaN.
+            probes.extend(grid.iter().map(|v| f64::from_bits(v.to_bits() + 1)));
+            probes.extend(grid.windows(2).map(|w| 0.5 * (w[0] + w[1])));
+            probes.extend([0.0, 0.29, 0.71, 1.0, -0.0, f64::NAN, f64::INFINITY]);
+            for &x in &probes {
+                assert_eq!(grid_point(grid, x), search(grid, x), "n = {n}, x = {x}");
+            }
+        }
     }
 }
