@@ -8,11 +8,9 @@ use std::path::Path;
 use fmi2_export::{
     BaseType, Context, FmuError, FmuModel, InstantiateContext, ModelInfo, StepOutcome, times_match,
 };
-use hev_physics::cycle::Cycle;
-use hev_physics::params::{Vehicle, VehicleParams};
-use hev_physics::plant::{PlantInit, PlantOutputs, PlantState, StepConstants};
+use hev_physics::plant::{PlantInit, PlantOutputs};
 use hev_physics::run::{PlantRun, RunSummary, SplitCommand};
-use serde::{Deserialize, Deserializer, Serialize, Serializer};
+use serde::{Deserialize, Serialize};
 
 use crate::clock::TickClock;
 use crate::setup::{self, Overrides};
@@ -83,92 +81,16 @@ fn start_string(value_reference: u32) -> &'static str {
 
 /// A plant run in progress.
 ///
-/// `hev_physics::Vehicle` (the validated parameters plus the tables derived from them) has no
-/// serde form, so the FMU state stores the vehicle's [`VehicleParams`] (overrides already
-/// applied) and deserialization derives the `Vehicle` again with [`Vehicle::new`]. That is a
-/// pure function of the parameters, so a restored state continues bit for bit like the run it
-/// was saved from, without reading any file again. The cycle is stored whole for the same
-/// reason: the state does not depend on files that may have changed since.
-#[derive(Debug, Clone)]
+/// Its serde form is [`PlantRun`]'s: the vehicle's parameters (overrides already applied), the
+/// cycle whole and the state, from which deserialization derives the `Vehicle` again and which
+/// it validates ([`PlantRun::validate`]). So a restored state continues bit for bit like the
+/// run it was saved from, without reading any file again, and does not depend on files that may
+/// have changed since.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(transparent)]
 pub struct Sim {
     /// The run.
     pub run: PlantRun,
-}
-
-/// The serialized form of [`Sim`] (field order matters: the FMU state format is positional).
-#[derive(Serialize)]
-struct SimRef<'a> {
-    vehicle_params: &'a VehicleParams,
-    cycle: &'a Cycle,
-    default_mu: f64,
-    max_step_s: f64,
-    soc_start: f64,
-    state: &'a PlantState,
-}
-
-/// Owned twin of [`SimRef`], for deserialization.
-#[derive(Deserialize)]
-struct SimOwned {
-    vehicle_params: VehicleParams,
-    cycle: Cycle,
-    default_mu: f64,
-    max_step_s: f64,
-    soc_start: f64,
-    state: PlantState,
-}
-
-impl Serialize for Sim {
-    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        let r = &self.run;
-        SimRef {
-            vehicle_params: &r.veh.params,
-            cycle: &r.cycle,
-            default_mu: r.default_mu,
-            max_step_s: r.max_step_s,
-            soc_start: r.soc_start,
-            state: &r.state,
-        }
-        .serialize(serializer)
-    }
-}
-
-impl<'de> Deserialize<'de> for Sim {
-    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
-        let o = SimOwned::deserialize(deserializer)?;
-        let veh = Vehicle::new(o.vehicle_params).map_err(|e| {
-            serde::de::Error::custom(format!("the saved vehicle is not valid: {e}"))
-        })?;
-        // A state is foreign input: check what the step loop relies on before accepting it.
-        if !(o.max_step_s > 0.0 && o.max_step_s <= hev_physics::plant::MAX_STEP_S) {
-            return Err(serde::de::Error::custom(format!(
-                "the saved internal step {} s is outside (0, {}] s",
-                o.max_step_s,
-                hev_physics::plant::MAX_STEP_S
-            )));
-        }
-        if !o.state.hold.is_sane(&veh) {
-            return Err(serde::de::Error::custom(
-                "the saved powertrain terms are not finite or out of range",
-            ));
-        }
-        if !(o.default_mu > 0.0 && o.default_mu <= 1.5 && (0.0..=1.0).contains(&o.soc_start)) {
-            return Err(serde::de::Error::custom(
-                "the saved road friction or initial SOC is out of range",
-            ));
-        }
-        let constants = StepConstants::new(&veh);
-        Ok(Sim {
-            run: PlantRun {
-                veh,
-                cycle: o.cycle,
-                default_mu: o.default_mu,
-                max_step_s: o.max_step_s,
-                soc_start: o.soc_start,
-                state: o.state,
-                constants,
-            },
-        })
-    }
 }
 
 impl Sim {
@@ -490,6 +412,8 @@ impl FmuModel for HevPlant {
 mod tests {
     use super::*;
     use fmi2_export::{GlueState, Snapshot, deserialize_snapshot, serialize_snapshot};
+    use hev_physics::cycle::Cycle;
+    use hev_physics::params::Vehicle;
 
     fn plant_on_udds() -> HevPlant {
         let veh = Vehicle::default_vehicle();
@@ -547,26 +471,30 @@ mod tests {
         assert_eq!(plant.params, restored.params);
     }
 
+    /// The serialized state of the plant after 5 s on UDDS, with `edit` made to its run first.
+    fn blob_with(edit: impl FnOnce(&mut PlantRun)) -> Vec<u8> {
+        let mut plant = plant_on_udds();
+        advance(&mut plant, 5);
+        let run = &mut plant.sim.as_mut().expect("running").run;
+        assert!(run.state.hold.valid, "the run has sampled its powertrain");
+        edit(run);
+        let snapshot = Snapshot {
+            glue: GlueState::instantiated(),
+            model: plant,
+        };
+        serialize_snapshot(&snapshot, &INFO.guid()).expect("serialize")
+    }
+
+    // postcard reports custom deserialization errors without their text, so only the refusal
+    // itself can be checked here; hev_physics::run's tests check the message names the field.
+    fn assert_refused(blob: &[u8]) {
+        let e = deserialize_snapshot::<HevPlant>(blob, &INFO.guid()).unwrap_err();
+        assert!(e.contains("cannot be decoded"), "{e}");
+    }
+
     #[test]
     fn a_state_with_broken_held_powertrain_terms_is_refused() {
-        let blob_with = |edit: fn(&mut hev_physics::plant::PowertrainHold)| {
-            let mut plant = plant_on_udds();
-            advance(&mut plant, 5);
-            if let Some(sim) = plant.sim.as_mut() {
-                assert!(
-                    sim.run.state.hold.valid,
-                    "the run has sampled its powertrain"
-                );
-                edit(&mut sim.run.state.hold);
-            }
-            let snapshot = Snapshot {
-                glue: GlueState::instantiated(),
-                model: plant,
-            };
-            serialize_snapshot(&snapshot, &INFO.guid()).expect("serialize")
-        };
-        let intact = blob_with(|_| {});
-        assert!(deserialize_snapshot::<HevPlant>(&intact, &INFO.guid()).is_ok());
+        assert!(deserialize_snapshot::<HevPlant>(&blob_with(|_| {}), &INFO.guid()).is_ok());
         for edit in [
             (|h| h.engine_torque_nm = f64::NAN) as fn(&mut hev_physics::plant::PowertrainHold),
             |h| h.fuel_rate_g_per_s = -1.0,
@@ -575,25 +503,29 @@ mod tests {
             |h| h.elapsed_s = 1e300,
             |h| h.motor_torque_nm = 1e6,
         ] {
-            let e = deserialize_snapshot::<HevPlant>(&blob_with(edit), &INFO.guid()).unwrap_err();
-            assert!(e.contains("cannot be decoded"), "{e}");
+            assert_refused(&blob_with(|run| edit(&mut run.state.hold)));
+        }
+    }
+
+    #[test]
+    fn a_state_with_an_internal_step_friction_or_soc_out_of_range_is_refused() {
+        for edit in [
+            (|r| r.max_step_s = 0.0) as fn(&mut PlantRun),
+            |r| r.max_step_s = -1e-3,
+            |r| r.max_step_s = 1.5e-3,
+            |r| r.default_mu = 0.0,
+            |r| r.default_mu = f64::NAN,
+            |r| r.default_mu = 1.6,
+            |r| r.soc_start = -1e-9,
+            |r| r.soc_start = 1.5,
+        ] {
+            assert_refused(&blob_with(edit));
         }
     }
 
     #[test]
     fn a_state_with_an_invalid_vehicle_is_refused() {
-        let mut plant = plant_on_udds();
-        if let Some(sim) = plant.sim.as_mut() {
-            sim.run.veh.params.final_drive.ratio = -1.0;
-        }
-        let snapshot = Snapshot {
-            glue: GlueState::instantiated(),
-            model: plant,
-        };
-        let blob = serialize_snapshot(&snapshot, &INFO.guid()).expect("serialize");
-        // postcard reports custom deserialization errors without their text, so only the
-        // refusal itself can be checked here.
-        let e = deserialize_snapshot::<HevPlant>(&blob, &INFO.guid()).unwrap_err();
-        assert!(e.contains("cannot be decoded"), "{e}");
+        assert_refused(&blob_with(|run| run.veh.params.final_drive.ratio = -1.0));
+        assert_refused(&blob_with(|run| run.veh.params.format_version = 2));
     }
 }

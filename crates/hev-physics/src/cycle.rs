@@ -36,7 +36,7 @@ const MPS_PER_KMH: f64 = 1.0 / 3.6;
 /// m/s per mph (1 mile = 1609.344 m exactly).
 const MPS_PER_MPH: f64 = 0.44704;
 /// Upper bound of the accepted road friction coefficient (dry asphalt peaks near 1.2).
-const MU_MAX: f64 = 1.5;
+pub const MU_MAX: f64 = 1.5;
 /// A cycle file larger than this is rejected before it is read (a long 10 Hz cycle is ~1 MB).
 const MAX_FILE_BYTES: u64 = 256 * 1024 * 1024;
 /// Most samples a resampled cycle may have, so a tiny step cannot exhaust memory.

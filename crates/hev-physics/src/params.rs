@@ -267,7 +267,13 @@ pub struct DriverParams {
 
 /// A validated vehicle: the parameters plus everything derived from them once (tables, masses,
 /// static loads, the tyre curve's peak). Every model function takes `&Vehicle`.
-#[derive(Debug, Clone)]
+///
+/// Its serde form is its [`VehicleParams`]: deserializing validates them and derives the rest
+/// again with [`Vehicle::new`], a pure function of the parameters, so a vehicle read back is
+/// the one written, bit for bit, and an invalid one is refused with the [`ParamError`] naming
+/// the field.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(try_from = "VehicleParams", into = "VehicleParams")]
 pub struct Vehicle {
     /// The parameters as loaded.
     pub params: VehicleParams,
@@ -755,6 +761,20 @@ fn check_final_drive_to_driver(p: &VehicleParams) -> Result<(), ParamError> {
     Ok(())
 }
 
+impl TryFrom<VehicleParams> for Vehicle {
+    type Error = ParamError;
+
+    fn try_from(params: VehicleParams) -> Result<Self, ParamError> {
+        Self::new(params)
+    }
+}
+
+impl From<Vehicle> for VehicleParams {
+    fn from(vehicle: Vehicle) -> Self {
+        vehicle.params
+    }
+}
+
 impl Vehicle {
     /// The default vehicle (compiled in).
     ///
@@ -973,6 +993,26 @@ mod tests {
         let e = Vehicle::from_toml_path(Path::new("/nonexistent/vehicle.toml")).unwrap_err();
         assert!(matches!(e, ParamError::Io { .. }), "{e}");
         assert!(e.to_string().contains("/nonexistent/vehicle.toml"));
+    }
+
+    #[test]
+    fn the_serde_form_is_the_parameters_and_reading_it_validates_them() {
+        let v = Vehicle::default_vehicle();
+        let text = serde_json::to_string(&v).unwrap();
+        assert_eq!(text, serde_json::to_string(&v.params).unwrap());
+        let back: Vehicle = serde_json::from_str(&text).unwrap();
+        assert_eq!(back.params, v.params);
+        assert_eq!(back.mass_kg.to_bits(), v.mass_kg.to_bits());
+        assert_eq!(back.default_tsf.to_bits(), v.default_tsf.to_bits());
+        let mut params = v.params.clone();
+        params.chassis.wheelbase_m = -2.7;
+        let e = serde_json::from_str::<Vehicle>(&serde_json::to_string(&params).unwrap())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("parameter chassis.wheelbase_m: must be > 0"),
+            "{e}"
+        );
     }
 
     #[test]

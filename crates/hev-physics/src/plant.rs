@@ -270,41 +270,88 @@ pub struct PowertrainHold {
     pub charge_resistance_ohm: f64,
 }
 
+/// A held term of a [`PowertrainHold`] that no run of the vehicle produces.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{term}: {reason}")]
+pub struct HoldError {
+    /// The field of [`PowertrainHold`], e.g. `engine_torque_nm`.
+    pub term: &'static str,
+    /// What is wrong with it.
+    pub reason: String,
+}
+
 impl PowertrainHold {
     /// Whether the held values are what a run of `veh` can produce: finite, the time since the
     /// update at most a period and an internal step, the torques within the engine's and the
     /// motor's curves, the rates and resistances positive (a restored state is foreign input).
-    pub fn is_sane(&self, veh: &Vehicle) -> bool {
+    /// The error names the first term that is not.
+    pub fn check(&self, veh: &Vehicle) -> Result<(), HoldError> {
         if !self.valid {
-            return true;
+            return Ok(());
         }
-        let finite = [
-            self.elapsed_s,
-            self.tsr,
-            self.tsf,
-            self.torque_reduction,
-            self.demand_nm,
-            self.applied_nm,
-            self.engine_torque_nm,
-            self.motor_torque_nm,
-            self.fuel_rate_g_per_s,
-            self.motor_loss_w,
-            self.discharge_resistance_ohm,
-            self.charge_resistance_ohm,
-        ]
-        .iter()
-        .all(|x| x.is_finite());
+        let refuse = |term: &'static str, reason: String| Err(HoldError { term, reason });
+        for (term, value) in [
+            ("elapsed_s", self.elapsed_s),
+            ("tsr", self.tsr),
+            ("tsf", self.tsf),
+            ("torque_reduction", self.torque_reduction),
+            ("demand_nm", self.demand_nm),
+            ("applied_nm", self.applied_nm),
+            ("engine_torque_nm", self.engine_torque_nm),
+            ("motor_torque_nm", self.motor_torque_nm),
+            ("fuel_rate_g_per_s", self.fuel_rate_g_per_s),
+            ("motor_loss_w", self.motor_loss_w),
+            ("discharge_resistance_ohm", self.discharge_resistance_ohm),
+            ("charge_resistance_ohm", self.charge_resistance_ohm),
+        ] {
+            if !value.is_finite() {
+                return refuse(term, format!("must be finite, is {value}"));
+            }
+        }
+        let longest_s = POWERTRAIN_PERIOD_S + MAX_STEP_S;
+        if !(0.0..=longest_s).contains(&self.elapsed_s) {
+            return refuse(
+                "elapsed_s",
+                format!("must be in [0, {longest_s}] s, is {}", self.elapsed_s),
+            );
+        }
         let largest = |values: &[f64]| values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let engine_limit =
             largest(veh.engine_max_torque.ys()).max(largest(veh.engine_drag_torque.ys()));
+        if self.engine_torque_nm.abs() > engine_limit * (1.0 + 1e-9) {
+            return refuse(
+                "engine_torque_nm",
+                format!(
+                    "{} N*m is beyond the engine's curves (at most {engine_limit} N*m)",
+                    self.engine_torque_nm
+                ),
+            );
+        }
         let motor_limit = veh.params.motor.peak_torque_nm;
-        finite
-            && (0.0..=POWERTRAIN_PERIOD_S + MAX_STEP_S).contains(&self.elapsed_s)
-            && self.engine_torque_nm.abs() <= engine_limit * (1.0 + 1e-9)
-            && self.motor_torque_nm.abs() <= motor_limit * (1.0 + 1e-9)
-            && self.fuel_rate_g_per_s >= 0.0
-            && self.discharge_resistance_ohm > 0.0
-            && self.charge_resistance_ohm > 0.0
+        if self.motor_torque_nm.abs() > motor_limit * (1.0 + 1e-9) {
+            return refuse(
+                "motor_torque_nm",
+                format!(
+                    "{} N*m is beyond the motor's peak torque {motor_limit} N*m",
+                    self.motor_torque_nm
+                ),
+            );
+        }
+        if self.fuel_rate_g_per_s < 0.0 {
+            return refuse(
+                "fuel_rate_g_per_s",
+                format!("must be >= 0, is {}", self.fuel_rate_g_per_s),
+            );
+        }
+        for (term, ohm) in [
+            ("discharge_resistance_ohm", self.discharge_resistance_ohm),
+            ("charge_resistance_ohm", self.charge_resistance_ohm),
+        ] {
+            if ohm <= 0.0 {
+                return refuse(term, format!("must be > 0, is {ohm}"));
+            }
+        }
+        Ok(())
     }
 }
 

@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::cycle::Cycle;
+use crate::cycle::{Cycle, MU_MAX};
 use crate::params::Vehicle;
 use crate::plant::{self, MAX_STEP_S, PlantInit, PlantInput, PlantState, StepConstants};
 
@@ -187,8 +187,52 @@ pub struct RunSummary {
     pub simulated_s: f64,
 }
 
+/// A field of a [`PlantRun`] that a run cannot continue from (see [`PlantRun::validate`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("run field {field}: {reason}")]
+pub struct RunError {
+    /// Path of the field in [`PlantRunData`], e.g. `max_step_s` or `state.hold.tsr`.
+    pub field: String,
+    /// What is wrong with it.
+    pub reason: String,
+}
+
+impl RunError {
+    fn new(field: impl Into<String>, reason: impl Into<String>) -> Self {
+        Self {
+            field: field.into(),
+            reason: reason.into(),
+        }
+    }
+}
+
+/// The serde form of a [`PlantRun`]: what a saved run holds (the FMU state of the plant). The
+/// vehicle is stored as its parameters and the cycle whole, so that a run read back depends on
+/// no file; the [`StepConstants`] are derived again. Field order is the format (postcard is
+/// positional).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct PlantRunData {
+    /// The vehicle (as its parameters).
+    pub vehicle: Vehicle,
+    /// The cycle the driver follows.
+    pub cycle: Cycle,
+    /// Road friction where the cycle has none.
+    pub default_mu: f64,
+    /// Largest internal step, s.
+    pub max_step_s: f64,
+    /// SOC at the start.
+    pub soc_start: f64,
+    /// The plant's state.
+    pub state: PlantState,
+}
+
 /// A plant driven along a cycle.
-#[derive(Debug, Clone)]
+///
+/// Serialized as [`PlantRunData`]; deserializing validates the vehicle ([`Vehicle::new`]) and
+/// then the run ([`PlantRun::validate`]), so a foreign or corrupted saved run is refused with
+/// the field that is wrong rather than stepped.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(try_from = "PlantRunData", into = "PlantRunData")]
 pub struct PlantRun {
     /// The vehicle.
     pub veh: Vehicle,
@@ -206,6 +250,37 @@ pub struct PlantRun {
     pub constants: StepConstants,
 }
 
+impl TryFrom<PlantRunData> for PlantRun {
+    type Error = RunError;
+
+    fn try_from(data: PlantRunData) -> Result<Self, RunError> {
+        let run = PlantRun {
+            constants: StepConstants::new(&data.vehicle),
+            veh: data.vehicle,
+            cycle: data.cycle,
+            default_mu: data.default_mu,
+            max_step_s: data.max_step_s,
+            soc_start: data.soc_start,
+            state: data.state,
+        };
+        run.validate()?;
+        Ok(run)
+    }
+}
+
+impl From<PlantRun> for PlantRunData {
+    fn from(run: PlantRun) -> Self {
+        PlantRunData {
+            vehicle: run.veh,
+            cycle: run.cycle,
+            default_mu: run.default_mu,
+            max_step_s: run.max_step_s,
+            soc_start: run.soc_start,
+            state: run.state,
+        }
+    }
+}
+
 impl PlantRun {
     /// A run at rest at t = 0.
     pub fn new(veh: Vehicle, cycle: Cycle, default_mu: f64, init: PlantInit) -> Self {
@@ -220,6 +295,36 @@ impl PlantRun {
             state,
             constants,
         }
+    }
+
+    /// Checks what stepping and reporting the run rely on beyond the vehicle, which is valid by
+    /// construction: the internal step in (0, [`MAX_STEP_S`]] (a step of 0 never ends), the
+    /// default road friction in (0, [`MU_MAX`]], the initial SOC in [0, 1], and the powertrain
+    /// terms held between samples ([`plant::PowertrainHold::check`]). A run built by
+    /// [`PlantRun::new`] passes; a deserialized one must.
+    pub fn validate(&self) -> Result<(), RunError> {
+        if !(self.max_step_s > 0.0 && self.max_step_s <= MAX_STEP_S) {
+            return Err(RunError::new(
+                "max_step_s",
+                format!("{} s is outside (0, {MAX_STEP_S}] s", self.max_step_s),
+            ));
+        }
+        if !(self.default_mu > 0.0 && self.default_mu <= MU_MAX) {
+            return Err(RunError::new(
+                "default_mu",
+                format!("{} is outside (0, {MU_MAX}]", self.default_mu),
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.soc_start) {
+            return Err(RunError::new(
+                "soc_start",
+                format!("{} is outside [0, 1]", self.soc_start),
+            ));
+        }
+        self.state
+            .hold
+            .check(&self.veh)
+            .map_err(|e| RunError::new(format!("state.hold.{}", e.term), e.reason))
     }
 
     /// Number of internal steps a communication step `h_s` takes: the fewest of at most
@@ -296,6 +401,100 @@ impl PlantRun {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The default vehicle on UDDS after `seconds`, with the motor assisting.
+    fn run_on_udds(seconds: usize) -> PlantRun {
+        let veh = Vehicle::default_vehicle();
+        let init = PlantInit::from_vehicle(&veh, 0.55);
+        let mut run = PlantRun::new(veh, Cycle::builtin("udds").unwrap(), 0.9, init);
+        advance(&mut run, seconds);
+        run
+    }
+
+    fn advance(run: &mut PlantRun, seconds: usize) {
+        let command = SplitCommand {
+            tsr: 0.7,
+            tsf: run.veh.default_tsf,
+            regen_enabled: true,
+            torque_reduction: 0.0,
+        };
+        for _ in 0..seconds {
+            run.advance(1.0, &command);
+        }
+    }
+
+    #[test]
+    fn a_run_read_back_from_its_serde_form_continues_bit_for_bit() {
+        let mut run = run_on_udds(40);
+        assert!(run.state.hold.valid && run.state.speed_m_per_s > 1.0);
+        let text = serde_json::to_string(&run).unwrap();
+        let mut restored: PlantRun = serde_json::from_str(&text).unwrap();
+        assert_eq!(restored.constants, run.constants);
+        advance(&mut run, 20);
+        advance(&mut restored, 20);
+        assert_eq!(restored.state, run.state);
+        assert_eq!(restored.veh.params, run.veh.params);
+        assert_eq!(restored.cycle, run.cycle);
+        assert_eq!(
+            serde_json::to_string(&restored).unwrap(),
+            serde_json::to_string(&run).unwrap()
+        );
+    }
+
+    /// Every check of `validate` refuses a saved run with an error naming the field, both
+    /// called directly and when the run is read back.
+    #[test]
+    fn a_saved_run_that_cannot_continue_is_refused_naming_the_field() {
+        type Edit = fn(&mut PlantRun);
+        let edits: [(Edit, &str); 9] = [
+            (|r| r.max_step_s = 0.0, "max_step_s"),
+            (|r| r.max_step_s = 2e-3, "max_step_s"),
+            (|r| r.max_step_s = f64::NAN, "max_step_s"),
+            (|r| r.default_mu = 0.0, "default_mu"),
+            (|r| r.default_mu = 1.6, "default_mu"),
+            (|r| r.soc_start = -0.1, "soc_start"),
+            (|r| r.state.hold.elapsed_s = 1.0, "state.hold.elapsed_s"),
+            (|r| r.state.hold.tsr = f64::INFINITY, "state.hold.tsr"),
+            (
+                |r| r.state.hold.motor_torque_nm = 1e6,
+                "state.hold.motor_torque_nm",
+            ),
+        ];
+        let intact = run_on_udds(5);
+        assert_eq!(intact.validate(), Ok(()));
+        let mut read_back = 0;
+        for (edit, field) in edits {
+            let mut run = intact.clone();
+            edit(&mut run);
+            let e = run.validate().unwrap_err();
+            assert_eq!(e.field, field, "{e}");
+            // JSON writes NaN and infinity as null, which reads back as no number at all.
+            let text = serde_json::to_string(&PlantRunData::from(run)).unwrap();
+            if let Ok(data) = serde_json::from_str::<PlantRunData>(&text) {
+                let e = PlantRun::try_from(data.clone()).unwrap_err();
+                assert_eq!(e.field, field, "{e}");
+                let e = serde_json::from_str::<PlantRun>(&text)
+                    .unwrap_err()
+                    .to_string();
+                assert!(e.contains(&format!("run field {field}:")), "{e}");
+                read_back += 1;
+            }
+        }
+        assert_eq!(read_back, 7);
+    }
+
+    #[test]
+    fn a_saved_run_with_an_invalid_vehicle_is_refused_naming_the_field() {
+        let mut run = run_on_udds(1);
+        run.veh.params.final_drive.ratio = -1.0;
+        let e = serde_json::from_str::<PlantRun>(&serde_json::to_string(&run).unwrap())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("parameter final_drive.ratio: must be > 0"),
+            "{e}"
+        );
+    }
 
     /// The cursor of the internal steps gives exactly what `reference_at` gives, on a cycle
     /// with irregular times and a mu column, and on a built-in one, for times that walk
