@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 use crate::clock::TickClock;
 use crate::setup::{self, Overrides};
 use crate::variables::vr::{real, string};
-use crate::variables::{INFO, LOG_PLANT, TSF_START, access};
+use crate::variables::{INFO, LOG_PLANT, TSF_START, VEHICLE_OVERRIDES, access};
 
 /// Distance below which `fuel_consumption` reads 0: over the first metres the litres per
 /// 100 km of a car that idled while standing are millions, which no plot or master wants.
@@ -49,7 +49,7 @@ impl Parameters {
             mu: start_real(real::mu),
             soc_init: start_real(real::soc_init),
             overrides: Overrides {
-                values_si: setup::VEHICLE_OVERRIDES
+                values_si: VEHICLE_OVERRIDES
                     .each_ref()
                     .map(|o| start_real(o.value_reference)),
             },

@@ -6,74 +6,10 @@ use std::path::{Path, PathBuf};
 use hev_physics::cycle::Cycle;
 use hev_physics::params::{ParamError, Vehicle, VehicleParams};
 
-use crate::variables::vr::real;
+use crate::variables::{OVERRIDE_COUNT, VEHICLE_OVERRIDES};
 
 /// Folder of the built-in cycles inside the FMU's resources.
 pub const CYCLES_DIR: &str = "cycles";
-
-/// One vehicle parameter that an FMU parameter can override.
-pub struct VehicleOverride {
-    /// Value reference of the FMU parameter (Real).
-    pub value_reference: u32,
-    /// Dotted path of the parameter-file field, as in `ParamError` messages.
-    pub field: &'static str,
-    /// The field in the parameters.
-    pub slot: fn(&mut VehicleParams) -> &mut f64,
-}
-
-/// The overrides, in the order of [`Overrides::values_si`]. Each is applied when its FMU
-/// parameter is not 0 (0 means "the vehicle file's value", the convention the parameter file
-/// itself uses for `transfer_case.static_front_share`).
-pub static VEHICLE_OVERRIDES: [VehicleOverride; OVERRIDE_COUNT] = [
-    VehicleOverride {
-        value_reference: real::body_mass,
-        field: "chassis.body_mass_kg",
-        slot: |p| &mut p.chassis.body_mass_kg,
-    },
-    VehicleOverride {
-        value_reference: real::driver_mass,
-        field: "chassis.driver_mass_kg",
-        slot: |p| &mut p.chassis.driver_mass_kg,
-    },
-    VehicleOverride {
-        value_reference: real::drag_area,
-        field: "chassis.drag_area_m2",
-        slot: |p| &mut p.chassis.drag_area_m2,
-    },
-    VehicleOverride {
-        value_reference: real::rolling_resistance,
-        field: "chassis.rolling_resistance_coeff",
-        slot: |p| &mut p.chassis.rolling_resistance_coeff,
-    },
-    VehicleOverride {
-        value_reference: real::final_drive_ratio,
-        field: "final_drive.ratio",
-        slot: |p| &mut p.final_drive.ratio,
-    },
-    VehicleOverride {
-        value_reference: real::transfer_case_response_time,
-        field: "transfer_case.response_time_s",
-        slot: |p| &mut p.transfer_case.response_time_s,
-    },
-    VehicleOverride {
-        value_reference: real::coolant_temperature_init,
-        field: "engine.thermal.initial_coolant_temperature_k",
-        slot: |p| &mut p.engine.thermal.initial_coolant_temperature_k,
-    },
-    VehicleOverride {
-        value_reference: real::battery_temperature_init,
-        field: "battery.thermal.initial_temperature_k",
-        slot: |p| &mut p.battery.thermal.initial_temperature_k,
-    },
-    VehicleOverride {
-        value_reference: real::ambient_temperature,
-        field: "battery.thermal.ambient_temperature_k",
-        slot: |p| &mut p.battery.thermal.ambient_temperature_k,
-    },
-];
-
-/// Number of vehicle overrides.
-pub const OVERRIDE_COUNT: usize = 9;
 
 /// Index of an override in [`VEHICLE_OVERRIDES`] by value reference.
 pub fn override_index(value_reference: u32) -> Option<usize> {
@@ -323,6 +259,20 @@ mod tests {
         }
     }
 
+    /// The field path of each override is the field its slot writes: a value no field accepts
+    /// written through the slot is refused naming that path.
+    #[test]
+    fn each_override_names_the_field_its_slot_writes() {
+        for o in &VEHICLE_OVERRIDES {
+            let mut params = Vehicle::default_vehicle().params;
+            *(o.slot)(&mut params) = -1e9;
+            match Vehicle::new(params) {
+                Err(ParamError::Invalid { field, .. }) => assert_eq!(field, o.field),
+                other => panic!("{}: {other:?}", o.field),
+            }
+        }
+    }
+
     #[test]
     fn cycle_names_and_paths() {
         let dir = tempfile::tempdir().unwrap();
@@ -359,7 +309,7 @@ mod tests {
     #[test]
     fn a_bad_override_names_the_parameter_and_the_field() {
         let mut overrides = Overrides::NONE;
-        let i = override_index(real::coolant_temperature_init).unwrap();
+        let i = override_index(crate::variables::vr::real::coolant_temperature_init).unwrap();
         overrides.values_si[i] = 100.0;
         let dir = tempfile::tempdir().unwrap();
         let e = resolve("x.csv", "", &overrides, Some(dir.path())).unwrap_err();

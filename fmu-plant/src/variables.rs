@@ -5,11 +5,15 @@
 //!
 //! Each variable is declared once, in [`fmi2_export::fmu_variables!`]: its value reference,
 //! name, attributes and accessors. Value references are unique per base type (FMI allows Real 1
-//! and Integer 1 side by side); [`vr`] names them after the variables.
+//! and Integer 1 side by side); [`vr`] names them after the variables. The vehicle overrides
+//! have, besides their entry, one row each in `vehicle_overrides!`: the vehicle-file field they
+//! override and what it is, from which come their description and [`VEHICLE_OVERRIDES`], the
+//! slot [`crate::setup`] writes them into.
 
 use fmi2_export::{
     DefaultExperiment, Exponents, LogCategory, ModelInfo, UnitDefinition, Variability,
 };
+use hev_physics::params::VehicleParams;
 
 #[allow(unused_imports)] // used by the accessors of `access`
 use crate::model::{FUEL_CONSUMPTION_MIN_DISTANCE_M, HevPlant, RealView};
@@ -35,16 +39,69 @@ pub static EXTRA_UNITS: &[UnitDefinition] = &[UnitDefinition {
     display_units: &[],
 }];
 
-/// Description suffix shared by the vehicle overrides.
-macro_rules! override_doc {
-    ($what:literal, $field:literal) => {
-        concat!(
-            $what,
-            "; overrides ",
-            $field,
-            " of the vehicle file; 0 keeps the file's value"
-        )
+/// One FMU parameter that overrides a field of the vehicle file.
+pub struct VehicleOverride {
+    /// Value reference of the FMU parameter (Real).
+    pub value_reference: u32,
+    /// Dotted path of the parameter-file field, as in `ParamError` messages.
+    pub field: &'static str,
+    /// The field in the parameters.
+    pub slot: fn(&mut VehicleParams) -> &mut f64,
+}
+
+/// Declares the vehicle overrides, one row each: the FMU parameter (declared below, with its
+/// unit and range), the vehicle-file field it overrides, and what the field is. From the rows
+/// come [`VEHICLE_OVERRIDES`] (value reference, field path and slot), [`OVERRIDE_COUNT`] and
+/// `override_doc!(name)`, the parameter's description naming the field.
+macro_rules! vehicle_overrides {
+    ($($name:ident => $($field:ident).+: $what:literal;)+) => {
+        /// Number of vehicle overrides.
+        pub const OVERRIDE_COUNT: usize = [$(stringify!($name)),+].len();
+
+        /// The overrides, in the order of [`crate::setup::Overrides::values_si`]. Each is
+        /// applied when its FMU parameter is not 0 (0 means "the vehicle file's value", the
+        /// convention the parameter file itself uses for `transfer_case.static_front_share`).
+        pub static VEHICLE_OVERRIDES: [VehicleOverride; OVERRIDE_COUNT] = [$(
+            VehicleOverride {
+                value_reference: vr::real::$name,
+                field: stringify!($($field).+),
+                slot: |p| &mut p.$($field).+,
+            },
+        )+];
+
+        /// The description of an override parameter.
+        macro_rules! override_doc {$(
+            ($name) => {
+                concat!(
+                    $what,
+                    "; overrides ",
+                    stringify!($($field).+),
+                    " of the vehicle file; 0 keeps the file's value"
+                )
+            };
+        )+}
     };
+}
+
+vehicle_overrides! {
+    body_mass => chassis.body_mass_kg:
+        "body mass (test mass = body + engine + pack + motor + rest + driver)";
+    driver_mass => chassis.driver_mass_kg:
+        "driver and payload mass";
+    drag_area => chassis.drag_area_m2:
+        "aerodynamic drag area Cd*A";
+    rolling_resistance => chassis.rolling_resistance_coeff:
+        "rolling resistance coefficient";
+    final_drive_ratio => final_drive.ratio:
+        "final drive ratio, front and rear";
+    transfer_case_response_time => transfer_case.response_time_s:
+        "time constant of the transfer-case clutch following a TSF command";
+    coolant_temperature_init => engine.thermal.initial_coolant_temperature_k:
+        "engine coolant temperature at the start (cold start below the thermostat temperature)";
+    battery_temperature_init => battery.thermal.initial_temperature_k:
+        "battery pack temperature at the start";
+    ambient_temperature => battery.thermal.ambient_temperature_k:
+        "ambient temperature seen by the pack and the engine";
 }
 
 fmi2_export::fmu_variables! {
@@ -54,8 +111,8 @@ fmi2_export::fmu_variables! {
     pub mod vr;
     /// Get/set of the variables: Reals are read through a [`RealView`] (the outputs and the
     /// running figures shared by the references of one `fmi2GetReal`), the rest from the plant.
-    /// The vehicle overrides have no accessor here: [`crate::setup::VEHICLE_OVERRIDES`] maps
-    /// them (the model falls back to it).
+    /// The vehicle overrides have no accessor here: [`VEHICLE_OVERRIDES`] maps them (the model
+    /// falls back to it).
     pub(crate) mod access {
         real(get v: &RealView<'_>, set m: &mut HevPlant, value);
         integer(get m: &HevPlant, set m: &mut HevPlant, value);
@@ -102,82 +159,55 @@ fmi2_export::fmu_variables! {
             .start_real(0.0)
             .unit("kg")
             .range(0.0, 20000.0)
-            .describe(override_doc!(
-                "body mass (test mass = body + engine + pack + motor + rest + driver)",
-                "chassis.body_mass_kg"
-            ));
+            .describe(override_doc!(body_mass));
         real driver_mass = 4
             .parameter(Variability::Fixed)
             .start_real(0.0)
             .unit("kg")
             .range(0.0, 5000.0)
-            .describe(override_doc!(
-                "driver and payload mass",
-                "chassis.driver_mass_kg"
-            ));
+            .describe(override_doc!(driver_mass));
         real drag_area = 5
             .parameter(Variability::Fixed)
             .start_real(0.0)
             .unit("m2")
             .range(0.0, 20.0)
-            .describe(override_doc!(
-                "aerodynamic drag area Cd*A",
-                "chassis.drag_area_m2"
-            ));
+            .describe(override_doc!(drag_area));
         real rolling_resistance = 6
             .parameter(Variability::Fixed)
             .start_real(0.0)
             .unit("1")
             .range(0.0, 0.1)
-            .describe(override_doc!(
-                "rolling resistance coefficient",
-                "chassis.rolling_resistance_coeff"
-            ));
+            .describe(override_doc!(rolling_resistance));
         real final_drive_ratio = 7
             .parameter(Variability::Fixed)
             .start_real(0.0)
             .unit("1")
             .range(0.0, 20.0)
-            .describe(override_doc!(
-                "final drive ratio, front and rear",
-                "final_drive.ratio"
-            ));
+            .describe(override_doc!(final_drive_ratio));
         real transfer_case_response_time = 8
             .parameter(Variability::Fixed)
             .start_real(0.0)
             .unit("s")
             .range(0.0, 10.0)
-            .describe(override_doc!(
-                "time constant of the transfer-case clutch following a TSF command",
-                "transfer_case.response_time_s"
-            ));
+            .describe(override_doc!(transfer_case_response_time));
         real coolant_temperature_init = 9
             .parameter(Variability::Fixed)
             .start_real(0.0)
             .unit("K")
             .range(0.0, 400.0)
-            .describe(override_doc!(
-                "engine coolant temperature at the start (cold start below the thermostat temperature)",
-                "engine.thermal.initial_coolant_temperature_k"
-            ));
+            .describe(override_doc!(coolant_temperature_init));
         real battery_temperature_init = 10
             .parameter(Variability::Fixed)
             .start_real(0.0)
             .unit("K")
             .range(0.0, 340.0)
-            .describe(override_doc!(
-                "battery pack temperature at the start",
-                "battery.thermal.initial_temperature_k"
-            ));
+            .describe(override_doc!(battery_temperature_init));
         real ambient_temperature = 11
             .parameter(Variability::Fixed)
             .start_real(0.0)
             .unit("K")
             .range(0.0, 330.0)
-            .describe(override_doc!(
-                "ambient temperature seen by the pack and the engine",
-                "battery.thermal.ambient_temperature_k"
-            ));
+            .describe(override_doc!(ambient_temperature));
         real vehicle_mass = 12
             .calculated_parameter(Variability::Fixed)
             .unit("kg")
