@@ -144,7 +144,7 @@ fmi2_export::fmu_variables! {
             .parameter(Variability::Fixed)
             .start_real(0.9)
             .unit("1")
-            .range(0.05, 1.5)
+            .range(0.05, hev_physics::cycle::MU_MAX)
             .describe("tyre-road friction coefficient where the cycle has no mu column"),
             get v.plant.params.mu, set m.params.mu = value;
         real soc_init = 2

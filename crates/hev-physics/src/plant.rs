@@ -22,6 +22,7 @@ use serde::{Deserialize, Serialize};
 use crate::battery;
 use crate::brakes::friction_brake_forces_n;
 use crate::chassis;
+use crate::cycle::MU_MAX;
 use crate::driveline::{self, final_drive_loss_torque_nm, gearbox_loss_torque_nm};
 use crate::driver::{self, DriverState};
 use crate::engine;
@@ -817,7 +818,7 @@ impl Command {
             tsf: sane(input.tsf, 0.0, 1.0, veh.default_tsf),
             regen_enabled: input.regen_enabled,
             reduction: sane(input.torque_reduction, 0.0, 1.0, 0.0),
-            mu: sane(input.mu, 0.05, 1.5, 0.9),
+            mu: sane(input.mu, 0.05, MU_MAX, 0.9),
             v_ref: sane(input.reference_speed_m_per_s, 0.0, 100.0, 0.0),
             a_ref: sane(input.reference_accel_m_per_s2, -20.0, 20.0, 0.0),
         }
