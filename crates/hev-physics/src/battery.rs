@@ -2,6 +2,8 @@
 //! current and power limits, and a lumped thermal state (thesis 2.2.2.3, eqs. 2.22-2.24;
 //! 2.3.2.3).
 
+use serde::{Deserialize, Serialize};
+
 use crate::params::Vehicle;
 
 /// Reference temperature of the resistance tables, K.
@@ -93,6 +95,49 @@ pub fn temperature_rate_k_per_s(veh: &Vehicle, temp_k: f64, heat_w: f64) -> f64 
     let th = &veh.params.battery.thermal;
     (heat_w - th.cooling_conductance_w_per_k * (temp_k - th.ambient_temperature_k))
         / th.heat_capacity_j_per_k
+}
+
+/// The traction battery's state.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct BatteryState {
+    /// State of charge.
+    pub soc: f64,
+    /// Pack temperature, K.
+    pub temperature_k: f64,
+}
+
+impl BatteryState {
+    /// Delivers `terminal_power_w` at the terminals for `dt` from open-circuit voltage `voc`
+    /// through the discharging or the charging resistance of `(r_dis, r_chg)`, updating the
+    /// SOC; returns the current, the resistance it flowed through and the energy lost in the
+    /// pack, J.
+    #[inline(always)]
+    pub fn deliver(
+        &mut self,
+        veh: &Vehicle,
+        terminal_power_w: f64,
+        voc: f64,
+        (r_dis, r_chg): (f64, f64),
+        dt: f64,
+    ) -> (f64, f64, f64) {
+        let r_batt = if terminal_power_w < 0.0 { r_chg } else { r_dis };
+        // Beyond Voc^2/4R no current can deliver the power: the pack sags to its maximum power
+        // transfer; the shortfall never happens within the power limits but is guarded for
+        // safety.
+        let current =
+            current_for_power_a(voc, r_batt, terminal_power_w).unwrap_or(voc / (2.0 * r_batt));
+        let soc_new = soc_after(veh, self.soc, current, dt);
+        let stored_release = stored_energy_j(veh, self.soc) - stored_energy_j(veh, soc_new);
+        let delivered = (voc - current * r_batt) * current * dt;
+        self.soc = soc_new;
+        (current, r_batt, stored_release - delivered)
+    }
+
+    /// Advances the pack's temperature over `elapsed_s` with the pack's heat `heat_w`.
+    #[inline(always)]
+    pub fn warm(&mut self, veh: &Vehicle, elapsed_s: f64, heat_w: f64) {
+        self.temperature_k += elapsed_s * temperature_rate_k_per_s(veh, self.temperature_k, heat_w);
+    }
 }
 
 #[cfg(test)]

@@ -4,7 +4,16 @@
 //! The fuel map is over brake (output) torque, so the friction loss `P_loss,eng` of eq. 2.21 is
 //! inside the map; the drag curve is that loss when the engine is dragged with fuel cut.
 
+use serde::{Deserialize, Serialize};
+
 use crate::params::Vehicle;
+
+/// Time over which the motor supplies an engine start's energy (cranking), s.
+pub const CRANK_TIME_S: f64 = 0.3;
+
+/// Efficiency with which the engine's own fuel raises its speed to the shaft's before the
+/// clutch closes (rev matching after idling declutched).
+pub const REV_MATCH_EFFICIENCY: f64 = 0.25;
 
 /// Reference temperature of the cold-start fuel penalty (the FTP-75 start), K.
 pub const COLD_REFERENCE_TEMPERATURE_K: f64 = 293.15;
@@ -100,6 +109,114 @@ pub fn coolant_temperature_rate_k_per_s(
         th.radiator_conductance_w_per_k * (coolant_k - th.thermostat_temperature_k).max(0.0);
     let ambient = th.ambient_conductance_w_per_k * (coolant_k - ambient_k);
     (heat_in - radiator - ambient) / th.coolant_heat_capacity_j_per_k
+}
+
+/// Engine state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum EngineState {
+    /// Stopped.
+    Off,
+    /// Running at idle speed with the clutch open (or slipping at launch).
+    Idling,
+    /// Clutch closed: engine turns with the shaft.
+    Coupled,
+}
+
+/// The engine's state in the plant (`PlantState::engine`): what runs it, how often it started, and the start energy
+/// the motor still owes it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EngineStatus {
+    /// Off, idling declutched or coupled.
+    pub state: EngineState,
+    /// Engine starts so far.
+    pub starts: u32,
+    /// Start energy the motor still owes the engine (drawn over [`CRANK_TIME_S`]), J.
+    pub crank_energy_pending_j: f64,
+}
+
+impl Default for EngineStatus {
+    fn default() -> Self {
+        Self {
+            state: EngineState::Off,
+            starts: 0,
+            crank_energy_pending_j: 0.0,
+        }
+    }
+}
+
+impl EngineStatus {
+    /// Starts, stops, couples or declutches the engine for the command (`engine_wanted`: a
+    /// torque split ratio above 0) in gear `gear` at shaft speed `shaft` (rad/s); returns the
+    /// energy the change dissipates (net of what starting and rev matching put into the
+    /// engine's inertia), J, and the fuel burnt to rev-match the engine to the shaft, J.
+    #[inline(always)]
+    pub fn change_state(
+        &mut self,
+        veh: &Vehicle,
+        gear: u8,
+        shaft: f64,
+        engine_wanted: bool,
+        traction: bool,
+    ) -> (f64, f64) {
+        let je = veh.params.engine.inertia_kg_m2;
+        let idle = veh.params.engine.idle_speed_rad_s;
+        let mut rev_match_fuel_j = 0.0;
+        let ke_before_engine = engine_kinetic_energy_j(veh, self.state, gear, shaft);
+        let mut crank_added_j = 0.0;
+        match (self.state, engine_wanted) {
+            (EngineState::Off, true) => {
+                self.starts += 1;
+                self.state = if traction && gear > 0 && shaft >= idle {
+                    EngineState::Coupled
+                } else {
+                    EngineState::Idling
+                };
+                let w = if self.state == EngineState::Coupled {
+                    shaft
+                } else {
+                    idle
+                };
+                crank_added_j = 0.5 * je * w * w;
+                self.crank_energy_pending_j += crank_added_j;
+            }
+            (EngineState::Idling, true) if traction && gear > 0 && shaft >= idle => {
+                self.state = EngineState::Coupled;
+                rev_match_fuel_j =
+                    (0.5 * je * (shaft * shaft - idle * idle)).max(0.0) / REV_MATCH_EFFICIENCY;
+            }
+            (EngineState::Coupled, true) => {
+                let too_slow = if traction {
+                    shaft < idle
+                } else {
+                    !fuel_cut_possible(veh, shaft)
+                };
+                if too_slow || gear == 0 {
+                    self.state = EngineState::Idling;
+                }
+            }
+            (_, false) => self.state = EngineState::Off,
+            _ => {}
+        }
+        let ke_after_engine = engine_kinetic_energy_j(veh, self.state, gear, shaft);
+        // Starting (crank) and rev-matching put energy into the engine's inertia; stopping and
+        // declutching above idle take it out (a loss).
+        let event_loss_j = ke_before_engine - ke_after_engine
+            + crank_added_j
+            + rev_match_fuel_j * REV_MATCH_EFFICIENCY;
+        (event_loss_j, rev_match_fuel_j)
+    }
+}
+
+/// Kinetic energy of the engine alone, J: its share of the shaft's while coupled, at idle speed
+/// while idling declutched, none when off.
+fn engine_kinetic_energy_j(veh: &Vehicle, engine: EngineState, gear: u8, shaft_rad_s: f64) -> f64 {
+    let je = veh.params.engine.inertia_kg_m2;
+    match engine {
+        EngineState::Off => 0.0,
+        EngineState::Idling => 0.5 * je * veh.params.engine.idle_speed_rad_s.powi(2),
+        EngineState::Coupled if gear > 0 => 0.5 * je * shaft_rad_s * shaft_rad_s,
+        EngineState::Coupled => 0.0,
+    }
 }
 
 #[cfg(test)]

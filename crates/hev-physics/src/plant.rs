@@ -19,13 +19,13 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::battery;
+use crate::battery::{self, BatteryState};
 use crate::brakes::friction_brake_forces_n;
 use crate::chassis;
 use crate::cycle::MU_MAX;
 use crate::driveline::{self, final_drive_loss_torque_nm, gearbox_loss_torque_nm};
 use crate::driver::{self, DriverState};
-use crate::engine;
+use crate::engine::{self, CRANK_TIME_S, EngineState, EngineStatus, REV_MATCH_EFFICIENCY};
 use crate::motor;
 use crate::params::Vehicle;
 use crate::simplified::Mode;
@@ -40,13 +40,6 @@ pub const MAX_STEP_S: f64 = 1e-3;
 /// clutch, the brakes and the energy ledger run at every internal step. A new command from the
 /// controller is taken at the next internal step, not at the next period.
 pub const POWERTRAIN_PERIOD_S: f64 = 0.01;
-
-/// Time over which the motor supplies an engine start's energy (cranking), s.
-pub const CRANK_TIME_S: f64 = 0.3;
-
-/// Efficiency with which the engine's own fuel raises its speed to the shaft's before the
-/// clutch closes (rev matching after idling declutched).
-pub const REV_MATCH_EFFICIENCY: f64 = 0.25;
 
 /// Speed above which samples count for the mean slip (SPEC 9), m/s.
 pub const SLIP_METRIC_MIN_SPEED_M_PER_S: f64 = 1.0;
@@ -68,147 +61,6 @@ pub struct PlantInput {
     pub reference_accel_m_per_s2: f64,
     /// Road friction coefficient.
     pub mu: f64,
-}
-
-/// Engine state.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum EngineState {
-    /// Stopped.
-    Off,
-    /// Running at idle speed with the clutch open (or slipping at launch).
-    Idling,
-    /// Clutch closed: engine turns with the shaft.
-    Coupled,
-}
-
-/// The engine's state in the plant: what runs it, how often it started, and the start energy
-/// the motor still owes it.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct EngineStatus {
-    /// Off, idling declutched or coupled.
-    pub state: EngineState,
-    /// Engine starts so far.
-    pub starts: u32,
-    /// Start energy the motor still owes the engine (drawn over [`CRANK_TIME_S`]), J.
-    pub crank_energy_pending_j: f64,
-}
-
-impl Default for EngineStatus {
-    fn default() -> Self {
-        Self {
-            state: EngineState::Off,
-            starts: 0,
-            crank_energy_pending_j: 0.0,
-        }
-    }
-}
-
-impl EngineStatus {
-    /// Starts, stops, couples or declutches the engine for the command (`engine_wanted`: a
-    /// torque split ratio above 0) in gear `gear` at shaft speed `shaft` (rad/s); returns the
-    /// energy the change dissipates (net of what starting and rev matching put into the
-    /// engine's inertia), J, and the fuel burnt to rev-match the engine to the shaft, J.
-    #[inline(always)]
-    fn change_state(
-        &mut self,
-        veh: &Vehicle,
-        gear: u8,
-        shaft: f64,
-        engine_wanted: bool,
-        traction: bool,
-    ) -> (f64, f64) {
-        let je = veh.params.engine.inertia_kg_m2;
-        let idle = veh.params.engine.idle_speed_rad_s;
-        let mut rev_match_fuel_j = 0.0;
-        let ke_before_engine = engine_kinetic_energy_j(veh, self.state, gear, shaft);
-        let mut crank_added_j = 0.0;
-        match (self.state, engine_wanted) {
-            (EngineState::Off, true) => {
-                self.starts += 1;
-                self.state = if traction && gear > 0 && shaft >= idle {
-                    EngineState::Coupled
-                } else {
-                    EngineState::Idling
-                };
-                let w = if self.state == EngineState::Coupled {
-                    shaft
-                } else {
-                    idle
-                };
-                crank_added_j = 0.5 * je * w * w;
-                self.crank_energy_pending_j += crank_added_j;
-            }
-            (EngineState::Idling, true) if traction && gear > 0 && shaft >= idle => {
-                self.state = EngineState::Coupled;
-                rev_match_fuel_j =
-                    (0.5 * je * (shaft * shaft - idle * idle)).max(0.0) / REV_MATCH_EFFICIENCY;
-            }
-            (EngineState::Coupled, true) => {
-                let too_slow = if traction {
-                    shaft < idle
-                } else {
-                    !engine::fuel_cut_possible(veh, shaft)
-                };
-                if too_slow || gear == 0 {
-                    self.state = EngineState::Idling;
-                }
-            }
-            (_, false) => self.state = EngineState::Off,
-            _ => {}
-        }
-        let ke_after_engine = engine_kinetic_energy_j(veh, self.state, gear, shaft);
-        // Starting (crank) and rev-matching put energy into the engine's inertia; stopping and
-        // declutching above idle take it out (a loss).
-        let event_loss_j = ke_before_engine - ke_after_engine
-            + crank_added_j
-            + rev_match_fuel_j * REV_MATCH_EFFICIENCY;
-        (event_loss_j, rev_match_fuel_j)
-    }
-}
-
-/// The traction battery's state.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct BatteryState {
-    /// State of charge.
-    pub soc: f64,
-    /// Pack temperature, K.
-    pub temperature_k: f64,
-}
-
-impl BatteryState {
-    /// Delivers `terminal_power_w` at the terminals for `dt` from open-circuit voltage `voc`
-    /// through the discharging or the charging resistance of `(r_dis, r_chg)`, updating the
-    /// SOC; returns the current, the resistance it flowed through and the energy lost in the
-    /// pack, J.
-    #[inline(always)]
-    fn deliver(
-        &mut self,
-        veh: &Vehicle,
-        terminal_power_w: f64,
-        voc: f64,
-        (r_dis, r_chg): (f64, f64),
-        dt: f64,
-    ) -> (f64, f64, f64) {
-        let r_batt = if terminal_power_w < 0.0 { r_chg } else { r_dis };
-        // Beyond Voc^2/4R no current can deliver the power: the pack sags to its maximum power
-        // transfer; the shortfall never happens within the power limits but is guarded for
-        // safety.
-        let current = battery::current_for_power_a(voc, r_batt, terminal_power_w)
-            .unwrap_or(voc / (2.0 * r_batt));
-        let soc_new = battery::soc_after(veh, self.soc, current, dt);
-        let stored_release =
-            battery::stored_energy_j(veh, self.soc) - battery::stored_energy_j(veh, soc_new);
-        let delivered = (voc - current * r_batt) * current * dt;
-        self.soc = soc_new;
-        (current, r_batt, stored_release - delivered)
-    }
-
-    /// Advances the pack's temperature over `elapsed_s` with the pack's heat `heat_w`.
-    #[inline(always)]
-    fn warm(&mut self, veh: &Vehicle, elapsed_s: f64, heat_w: f64) {
-        self.temperature_k +=
-            elapsed_s * battery::temperature_rate_k_per_s(veh, self.temperature_k, heat_w);
-    }
 }
 
 /// Energy ledger, J, accumulated since the start.
@@ -518,18 +370,6 @@ fn shaft_inertia(veh: &Vehicle, s: &PlantState) -> f64 {
 
 /// Realised split within this of the command counts as settled (the clutch has converged).
 const SPLIT_SETTLED: f64 = 1e-12;
-
-/// Kinetic energy of the engine alone, J: its share of the shaft's while coupled, at idle speed
-/// while idling declutched, none when off.
-fn engine_kinetic_energy_j(veh: &Vehicle, engine: EngineState, gear: u8, shaft_rad_s: f64) -> f64 {
-    let je = veh.params.engine.inertia_kg_m2;
-    match engine {
-        EngineState::Off => 0.0,
-        EngineState::Idling => 0.5 * je * veh.params.engine.idle_speed_rad_s.powi(2),
-        EngineState::Coupled if gear > 0 => 0.5 * je * shaft_rad_s * shaft_rad_s,
-        EngineState::Coupled => 0.0,
-    }
-}
 
 /// Kinetic energy of the axles and the shaft, J: the part a gear or split change moves.
 fn driveline_kinetic_energy_j(veh: &Vehicle, s: &PlantState) -> f64 {
