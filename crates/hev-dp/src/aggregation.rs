@@ -18,63 +18,7 @@
 //! constant as an eigenvector of eigenvalue 1 instead of `1 - gamma`. It only changes the path of
 //! the Krylov iteration: convergence is still judged on the true residual.
 
-/// A row-major dense LU factorisation with partial pivoting.
-#[derive(Debug, Clone)]
-pub(crate) struct DenseLu {
-    n: usize,
-    lu: Vec<f64>,
-    pivot: Vec<usize>,
-}
-
-impl DenseLu {
-    /// Factorises the `n x n` row-major `a`; `None` when it is singular to working precision.
-    pub fn new(n: usize, mut a: Vec<f64>) -> Option<Self> {
-        assert_eq!(a.len(), n * n, "matrix of {n} x {n}");
-        let mut pivot = vec![0; n];
-        for k in 0..n {
-            let (p, largest) = (k..n)
-                .map(|i| (i, a[i * n + k].abs()))
-                .fold((k, -1.0), |best, c| if c.1 > best.1 { c } else { best });
-            // No usable pivot (all zero, or NaN entries, which the fold never picks).
-            if largest.is_nan() || largest <= 0.0 || largest.is_infinite() {
-                return None;
-            }
-            pivot[k] = p;
-            if p != k {
-                for c in 0..n {
-                    a.swap(k * n + c, p * n + c);
-                }
-            }
-            let inv = 1.0 / a[k * n + k];
-            for i in k + 1..n {
-                let l = a[i * n + k] * inv;
-                a[i * n + k] = l;
-                if l != 0.0 {
-                    for c in k + 1..n {
-                        a[i * n + c] -= l * a[k * n + c];
-                    }
-                }
-            }
-        }
-        Some(Self { n, lu: a, pivot })
-    }
-
-    /// Solves `A x = b` in place.
-    pub fn solve_in_place(&self, b: &mut [f64]) {
-        let (n, a) = (self.n, &self.lu);
-        for k in 0..n {
-            b.swap(k, self.pivot[k]);
-        }
-        for i in 0..n {
-            let s: f64 = (0..i).map(|c| a[i * n + c] * b[c]).sum();
-            b[i] -= s;
-        }
-        for i in (0..n).rev() {
-            let s: f64 = (i + 1..n).map(|c| a[i * n + c] * b[c]).sum();
-            b[i] = (b[i] - s) / a[i * n + i];
-        }
-    }
-}
+use nalgebra::{DMatrix, DVectorViewMut, Dyn, LU};
 
 /// Stationary distribution of a lazy Markov chain walk (`mu <- (mu + mu P) / 2`, which has the
 /// same stationary distribution as `P` and no periodicity), from the uniform distribution, to
@@ -110,22 +54,18 @@ pub(crate) fn stationary_distribution<'c>(
 pub(crate) struct CoarseCorrection<'w> {
     weights: &'w [f64],
     n: usize,
-    lu: DenseLu,
+    lu: LU<f64, Dyn, Dyn>,
 }
 
 impl<'w> CoarseCorrection<'w> {
     /// From the aggregated transition matrix `p_coarse` (`n x n`, row-major, rows summing to 1)
     /// and the exogenous weights; `None` when `I - gamma P_c` is singular.
-    pub fn new(weights: &'w [f64], n: usize, gamma: f64, mut p_coarse: Vec<f64>) -> Option<Self> {
-        for (i, row) in p_coarse.chunks_mut(n).enumerate() {
-            row.iter_mut().for_each(|v| *v *= -gamma);
-            row[i] += 1.0;
-        }
-        Some(Self {
-            weights,
-            n,
-            lu: DenseLu::new(n, p_coarse)?,
-        })
+    pub fn new(weights: &'w [f64], n: usize, gamma: f64, p_coarse: Vec<f64>) -> Option<Self> {
+        let a = DMatrix::from_row_slice(n, n, &p_coarse) * -gamma + DMatrix::identity(n, n);
+        let lu = a.lu();
+        // An exactly singular or non-finite system cannot precondition; the caller goes without.
+        let usable = lu.is_invertible() && lu.u().iter().all(|v| v.is_finite());
+        usable.then_some(Self { weights, n, lu })
     }
 
     /// Length of the scratch that [`Self::apply`] needs.
@@ -142,7 +82,9 @@ impl<'w> CoarseCorrection<'w> {
             coarse.iter_mut().zip(y_z).for_each(|(c, &v)| *c += w * v);
         }
         restricted.copy_from_slice(coarse);
-        self.lu.solve_in_place(coarse);
+        let mut column = DVectorViewMut::from_slice(coarse, n);
+        // Invertible by construction (checked in `new`), so the solve cannot fail.
+        let _ = self.lu.solve_mut(&mut column);
         coarse
             .iter_mut()
             .zip(restricted.iter())
@@ -161,22 +103,11 @@ mod tests {
     use super::*;
 
     #[test]
-    fn lu_solves_a_pivoting_system() {
-        // The first pivot is 0: row exchange needed.
-        let a = vec![0.0, 2.0, 1.0, 1.0, 1.0, 0.0, 3.0, 0.0, 1.0];
-        let x = [1.0, -2.0, 3.0];
-        let mut b: Vec<f64> = (0..3)
-            .map(|i| (0..3).map(|j| a[i * 3 + j] * x[j]).sum())
-            .collect();
-        DenseLu::new(3, a).unwrap().solve_in_place(&mut b);
-        for (bi, xi) in b.iter().zip(x) {
-            assert!((bi - xi).abs() < 1e-12, "{b:?}");
-        }
-    }
-
-    #[test]
-    fn lu_refuses_a_singular_matrix() {
-        assert!(DenseLu::new(2, vec![1.0, 2.0, 2.0, 4.0]).is_none());
+    fn a_singular_coarse_system_is_refused() {
+        // gamma = 1 with a stochastic P: I - P is singular (the constant is in its kernel).
+        let weights = [0.5, 0.5];
+        assert!(CoarseCorrection::new(&weights, 2, 1.0, vec![0.5, 0.5, 0.5, 0.5]).is_none());
+        assert!(CoarseCorrection::new(&weights, 2, 0.9, vec![f64::NAN, 0.5, 0.5, 0.5]).is_none());
     }
 
     #[test]

@@ -89,8 +89,8 @@ pub mod defaults {
     /// Sweeps per evaluation of the modified policy iteration reported for comparison.
     pub const MPI_SWEEPS: usize = 30;
     /// Forcing of the exported inexact policy iteration: each evaluation to 0.3 times the
-    /// preceding error bound (docs/sdp.md, "The solver": 637 operator applications in 19
-    /// improvements, against 663 in 18 at 0.2 and 750 in 15 at 0.1; the same policy).
+    /// preceding error bound (docs/sdp.md, "The solver": 646 operator applications in 19
+    /// improvements, against 651 in 18 at 0.2 and 806 in 15 at 0.1; the same policy).
     pub const FORCING: f64 = 0.3;
     /// Algorithm of the exported policy: inexact policy iteration, each evaluation by BiCGSTAB
     /// preconditioned by the operator aggregated over the driver states.
