@@ -300,7 +300,37 @@ pub(crate) trait NextCost<const NX: usize>: Sync {
     fn slice(&self, _rest: &[f64; NX], _table: &mut Vec<[f64; 2]>) -> SliceOutcome {
         SliceOutcome::Unsupported
     }
+
+    /// `eval` of every next state of a row whose dimensions `1..NX` do not matter, given the
+    /// next values of dimension 0, into `out` (`index` is a buffer of the same length); `false`
+    /// if this cost does not support it.
+    fn eval_dim0_row(&self, _next0: &[f64], _index: &mut [u32], _out: &mut [f64]) -> bool {
+        false
+    }
 }
+
+/// Adding 1.5 * 2^52 rounds a small non-negative `f64` to an integer that then sits in the low
+/// mantissa bits: a float-to-index conversion without the saturating scalar `as` cast, so the
+/// loop around it vectorises.
+const ROUND_MAGIC: f64 = 6_755_399_441_055_744.0;
+
+/// Splits a table position `s >= 0` into `floor(s)` as an entry index and the weight
+/// `s - floor(s)` in `[0, 1)`. Rounding `s - 0.5` to nearest gives the floor except at exact
+/// integers rounded down by ties-to-even, which the carry corrects.
+#[inline(always)]
+pub(crate) fn split_position(s: f64) -> (u32, f64) {
+    let rounded = (s - 0.5) + ROUND_MAGIC;
+    let entry = rounded - ROUND_MAGIC;
+    let carry = s - entry >= 1.0;
+    let entry = if carry { entry + 1.0 } else { entry };
+    (
+        (rounded.to_bits() as u32).wrapping_add(u32::from(carry)),
+        s - entry,
+    )
+}
+
+/// `LineCost::eval_row_selecting`'s mark of a state not between two inner grid points.
+const NOT_BETWEEN: u32 = u32::MAX;
 
 /// Plain multilinear interpolation on the grid; next states outside the box are infeasible.
 pub(crate) struct CellCost<'a, const NX: usize> {
@@ -439,6 +469,83 @@ impl<'a> LineCost<'a> {
     }
 }
 
+impl LineCost<'_> {
+    /// [`NextCost::eval`] of every `y` in `next0`, the same bits, without a branch per state:
+    /// every case of `interpolate_field` is computed and the right one selected, so that the
+    /// loop vectorises (the state-by-state version branches on each comparison).
+    #[inline(always)]
+    fn eval_row_selecting(&self, next0: &[f64], index: &mut [u32], out: &mut [f64]) {
+        let (a, b) = (self.lower.x, self.upper.x);
+        let (lower_cost, upper_cost) = (self.lower.cost, self.upper.cost);
+        let (inside_lo, inside_hi) = (a - self.tolerance, b + self.tolerance);
+        let outside = |y: f64| if y.is_nan() { f64::NAN } else { f64::INFINITY };
+        let Some((first, last)) = self.inner else {
+            for (o, &y) in out.iter_mut().zip(next0) {
+                let yc = y.max(a).min(b);
+                let value = if b > a {
+                    lower_cost + (yc - a) / (b - a) * (upper_cost - lower_cost)
+                } else {
+                    lower_cost
+                };
+                let inside = (y >= inside_lo) & (y <= inside_hi);
+                *o = if inside { value } else { outside(y) };
+            }
+            return;
+        };
+        let field = &self.values[..=last];
+        let (x_first, x_last) = (self.grid_x(first), self.grid_x(last));
+        let (value_first, value_last) = (field[first], field[last]);
+        let (span_lower, span_upper) = (x_first - a, b - x_last);
+        let (grid_lo, inv_step) = (self.grid.lo(), self.inv_step);
+        let (first_f, last_f) = (first as f64, last as f64);
+        // First pass, no memory gather: the value of states outside the inner grid points, and
+        // for those between them the grid interval (in `index`) and the weight (in `out`).
+        let states = out.iter_mut().zip(index.iter_mut()).zip(next0);
+        for ((o, interval), &y) in states {
+            let yc = y.max(a).min(b);
+            let below = if span_lower > 0.0 {
+                lower_cost + (yc - a) / span_lower * (value_first - lower_cost)
+            } else {
+                value_first
+            };
+            let above = if span_upper > 0.0 {
+                value_last + (yc - x_last) / span_upper * (upper_cost - value_last)
+            } else {
+                value_last
+            };
+            // `t` lies in [first, last]: its floor is the state loop's `t as usize`.
+            let t = ((yc - grid_lo) * inv_step).max(first_f).min(last_f);
+            let (entry, weight) = split_position(t);
+            let (is_below, is_above) = (yc < x_first, yc > x_last);
+            let value = if is_below {
+                below
+            } else if is_above {
+                above
+            } else {
+                weight
+            };
+            let inside = (y >= inside_lo) & (y <= inside_hi);
+            *o = if inside { value } else { outside(y) };
+            *interval = if inside & !is_below & !is_above {
+                entry
+            } else {
+                NOT_BETWEEN
+            };
+        }
+        // Second pass: interpolation between the grid values of the states that need it.
+        for (o, &interval) in out.iter_mut().zip(index.iter()) {
+            let i = (interval as usize).min(last);
+            let (left, right) = (field[i], field[(i + 1).min(last)]);
+            let between = if i == last {
+                value_last
+            } else {
+                left + *o * (right - left)
+            };
+            *o = if interval == NOT_BETWEEN { *o } else { between };
+        }
+    }
+}
+
 /// Only dimension 0 is read: the boundary-line method is validated to have one state.
 impl<const NX: usize> NextCost<NX> for LineCost<'_> {
     #[inline(always)]
@@ -448,6 +555,12 @@ impl<const NX: usize> NextCost<NX> for LineCost<'_> {
             return if y.is_nan() { f64::NAN } else { f64::INFINITY };
         }
         self.interpolate_field(self.values, self.lower.cost, self.upper.cost, y)
+    }
+
+    #[inline(always)]
+    fn eval_dim0_row(&self, next0: &[f64], index: &mut [u32], out: &mut [f64]) -> bool {
+        self.eval_row_selecting(next0, index, out);
+        true
     }
 }
 
@@ -515,6 +628,45 @@ mod tests {
             });
             assert!((weights - 1.0).abs() < 1e-12, "{y:?}");
             assert!((sum - cell_value(&cells, &at)).abs() < 1e-12, "{y:?}");
+        }
+    }
+
+    /// The row version of the boundary-line cost gives `eval`'s bits at every state: inside and
+    /// outside the lines, at grid points and line points, NaN, with and without inner grid
+    /// points, and with lines on grid points (empty end segments).
+    #[test]
+    fn line_cost_row_matches_the_state_by_state_eval_bit_for_bit() {
+        let grid = Grid::new(0.4, 0.7, 13).unwrap();
+        let values: Vec<f64> = (0..grid.len())
+            .map(|i| 0.3 + 0.01 * (i as f64).sin() + if i == 6 { f64::INFINITY } else { 0.0 })
+            .collect();
+        let point = |x: f64, cost: f64| LinePoint { x, cost };
+        let lines = [
+            (point(0.4137, 0.41), point(0.6712, 0.29)),
+            (point(0.4, 0.41), point(0.7, 0.29)),
+            (point(grid.value(3), 0.5), point(grid.value(9), 0.2)),
+            (point(0.5012, 0.4), point(0.5123, 0.3)),
+            (point(0.55, 0.4), point(0.55, 0.3)),
+        ];
+        let mut states: Vec<f64> = (0..=600).map(|i| 0.38 + 0.34 * i as f64 / 600.0).collect();
+        states.extend((0..grid.len()).map(|i| grid.value(i)));
+        states.extend([f64::NAN, f64::INFINITY, f64::NEG_INFINITY, -1.0, 2.0]);
+        for (lower, upper) in lines {
+            states.extend([lower.x, upper.x, lower.x - 1e-12, upper.x + 1e-12]);
+            let cost = LineCost::new(&values, grid, lower, upper);
+            let mut index = vec![0; states.len()];
+            let mut row = vec![0.0; states.len()];
+            assert!(NextCost::<1>::eval_dim0_row(
+                &cost, &states, &mut index, &mut row
+            ));
+            for (&y, &v) in states.iter().zip(&row) {
+                let expected = NextCost::<1>::eval(&cost, &[y]);
+                assert_eq!(
+                    v.to_bits(),
+                    expected.to_bits(),
+                    "y = {y}, lines {lower:?} {upper:?}"
+                );
+            }
         }
     }
 }

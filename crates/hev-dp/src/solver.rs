@@ -10,7 +10,7 @@ use crate::grid::{BOX_TOLERANCE_STEPS, Grid, StateSpace};
 use crate::input::{InputRef, InputSet};
 use crate::interp::{
     CellCost, CellGeometry, LazyCells, LevelSource, LineCost, LinePoint, NextCost, SliceOutcome,
-    cell_value,
+    cell_value, split_position,
 };
 use crate::model::{Model, Row, RowOut};
 use crate::problem::{BoundaryMethod, ForwardMode, Kernel, Problem};
@@ -66,26 +66,6 @@ impl<const NX: usize> Scratch<NX> {
     fn arg(&self, i: usize) -> usize {
         self.arg[i] as usize
     }
-}
-
-/// Adding 1.5 * 2^52 rounds a small non-negative `f64` to an integer that then sits in the low
-/// mantissa bits: a float-to-index conversion without the saturating scalar `as` cast, so the
-/// loop around it vectorises.
-const ROUND_MAGIC: f64 = 6_755_399_441_055_744.0;
-
-/// Splits a table position `s >= 0` into `floor(s)` as an entry index and the weight
-/// `s - floor(s)` in `[0, 1)`. Rounding `s - 0.5` to nearest gives the floor except at exact
-/// integers rounded down by ties-to-even, which the carry corrects.
-#[inline(always)]
-fn split_position(s: f64) -> (u32, f64) {
-    let rounded = (s - 0.5) + ROUND_MAGIC;
-    let entry = rounded - ROUND_MAGIC;
-    let carry = s - entry >= 1.0;
-    let entry = if carry { entry + 1.0 } else { entry };
-    (
-        (rounded.to_bits() as u32).wrapping_add(u32::from(carry)),
-        s - entry,
-    )
 }
 
 /// Everything a row kernel needs about the current stage.
@@ -328,6 +308,32 @@ where
         } else if outcome == SliceOutcome::Outside {
             // Dimensions 1.. leave the box: no state of the row can use this input.
             nan_seen = cost.iter().any(|c| c.is_nan());
+        } else if TRACK
+            && ctx.isa.is_some()
+            && next_cost.eval_dim0_row(next[0], &mut index_buffer[..n], &mut weight_buffer[..n])
+        {
+            // The boundary-line method's row in two passes without a branch per state: the
+            // next cost-to-go of the whole row, then the minimum and the reachable range.
+            let line = &weight_buffer[..n];
+            for i in 0..n {
+                let (c, y) = (cost[i], next[0][i]);
+                let total = c + line[i];
+                let better = total < best[i];
+                arg[i] = if better { flat } else { arg[i] };
+                best[i] = if better { total } else { best[i] };
+                nan_seen |= total.is_nan();
+                let reached = (c < f64::INFINITY) & (y >= reach_box.0) & (y <= reach_box.1);
+                reach_max[i] = if reached {
+                    reach_max[i].max(y)
+                } else {
+                    reach_max[i]
+                };
+                reach_min[i] = if reached {
+                    reach_min[i].min(y)
+                } else {
+                    reach_min[i]
+                };
+            }
         } else {
             for i in 0..n {
                 let c = cost[i];
