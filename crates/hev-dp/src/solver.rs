@@ -959,6 +959,8 @@ struct Solver<'a, const NX: usize, const NU: usize, M: Model<NX, NU>> {
     isa: Option<Isa>,
     /// Buffers of a stage solved on the calling thread (one distinct row).
     row_scratch: Scratch<NX>,
+    /// Buffers of the boundary-line method's single-state evaluations.
+    state_scratch: Scratch<NX>,
 }
 
 pub(crate) fn solve<const NX: usize, const NU: usize, M: Model<NX, NU>>(
@@ -1000,6 +1002,7 @@ pub(crate) fn solve<const NX: usize, const NU: usize, M: Model<NX, NU>>(
         level_tolerance: BOX_TOLERANCE_STEPS * min_step,
         isa: (problem.options.kernel == Kernel::Fast).then(Isa::detect),
         row_scratch: Scratch::new(space.grids()[0].len()),
+        state_scratch: Scratch::new(1),
     };
     let backward_started = Instant::now();
     solver.terminal();
@@ -1394,14 +1397,16 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
             },
             next_cost: self.line_cost(&next_values, k + 1),
             reach_box: (grid.lo() - tolerance, grid.hi() + tolerance),
-            scratch: Scratch::new(1),
+            // The solver's buffers, lent for the stage: no allocation per stage.
+            scratch: std::mem::replace(&mut self.state_scratch, Scratch::new(0)),
             evaluations: 0,
         };
-        let mut scratch = Scratch::new(grid.len());
+        let mut scratch = std::mem::replace(&mut self.row_scratch, Scratch::new(0));
         probe.row(&self.grid_x0, &mut scratch)?;
         let boundary_started = Instant::now();
         let (lower, upper) = self.line_points(k, &scratch, &mut probe)?;
         self.stats.boundary_evaluations += probe.evaluations;
+        self.state_scratch = probe.scratch;
         self.stats.boundary_s += boundary_started.elapsed().as_secs_f64();
         self.lines.lower[k] = lower.x;
         self.lines.upper[k] = upper.x;
@@ -1410,6 +1415,7 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
         self.lines.lower_input[k] = lower.input;
         self.lines.upper_input[k] = upper.input;
         self.line_stage_on_grid(k, &scratch, &lower, &upper);
+        self.row_scratch = scratch;
         Ok(())
     }
 
