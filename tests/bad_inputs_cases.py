@@ -97,6 +97,8 @@ REACHABLE = ["instantiated", "initializationMode", "stepComplete", "stepFailed",
 #: is the phase's variant index, in the order of the standard's columns).
 PHASE_INDEX = {s: i for i, s in enumerate(STATES)}
 STATE_HEADER = 64
+#: The format version both FMUs write and accept (fmi2_export::STATE_FORMAT_VERSION).
+STATE_FORMAT_VERSION = 2
 
 
 # =================================================================================================
@@ -393,8 +395,8 @@ class Inst:
             self.last_lines, self.last_status = saved
 
 
-def make_blob(guid: str, payload: bytes, version=1, magic=b"FMI2RSST", length=None,
-              checksum=None) -> bytes:
+def make_blob(guid: str, payload: bytes, version=STATE_FORMAT_VERSION, magic=b"FMI2RSST",
+              length=None, checksum=None) -> bytes:
     """A serialized FMU state in the format of docs/fmi2-glue.md section 8."""
     length = len(payload) if length is None else length
     checksum = hashlib.sha256(payload).digest()[:8] if checksum is None else checksum
@@ -1995,8 +1997,10 @@ def _state_cases(key):
     blob_case("ten-bytes", lambda ctx, b: b[:10], r"serialized state of 10 bytes is shorter")
     blob_case("header-only", lambda ctx, b: b[:STATE_HEADER], r"does not match its header")
     blob_case("wrong-magic", lambda ctx, b: b"XMI2RSST" + b[8:], r"wrong magic bytes")
-    blob_case("version-2", lambda ctx, b: b[:8] + struct.pack("<I", 2) + b[12:],
-              r"serialized state has format version 2; this FMU reads version 1")
+    blob_case("version-1", lambda ctx, b: b[:8] + struct.pack("<I", 1) + b[12:],
+              r"serialized state has format version 1; this FMU reads version 2")
+    blob_case("version-3", lambda ctx, b: b[:8] + struct.pack("<I", 3) + b[12:],
+              r"serialized state has format version 3; this FMU reads version 2")
     blob_case("version-0", lambda ctx, b: b[:8] + struct.pack("<I", 0) + b[12:],
               r"format version 0")
     blob_case("other-guid", lambda ctx, b: b[:12] + b"00000000-0000-8000-8000-000000000000" + b[48:],

@@ -322,7 +322,7 @@ impl FmuModel for HevPlant {
                 MAX_INTERNAL_STEPS_PER_CALL * run.max_step_s
             )));
         }
-        run.state.time_s = t_plant;
+        run.state.motion.time_s = t_plant;
         if within_cycle {
             run.advance(h, &self.inputs);
             self.clock.advance(h, run.max_step_s);
@@ -463,7 +463,10 @@ mod tests {
             &plant.sim.as_ref().expect("sim").run,
             &restored.sim.as_ref().expect("sim").run,
         );
-        assert!(a.state.speed_m_per_s > 1.0, "the comparison covers driving");
+        assert!(
+            a.state.motion.speed_m_per_s > 1.0,
+            "the comparison covers driving"
+        );
         assert_eq!(a.state, b.state);
         assert_eq!(a.veh.params, b.veh.params);
         assert_eq!(a.veh.mass_kg.to_bits(), b.veh.mass_kg.to_bits());

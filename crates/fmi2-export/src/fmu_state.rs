@@ -1,17 +1,19 @@
 //! FMU states: what `fmi2GetFMUstate` copies, and the byte format of `fmi2SerializeFMUstate`.
 //!
-//! Byte format, version 1 (all integers little-endian):
+//! Byte format, version 2 (all integers little-endian):
 //!
 //! | offset | size | content |
 //! |---|---|---|
 //! | 0 | 8 | magic `b"FMI2RSST"` |
-//! | 8 | 4 | format version (`u32`, = 1) |
+//! | 8 | 4 | format version (`u32`, = 2) |
 //! | 12 | 36 | GUID of the table, ASCII |
 //! | 48 | 8 | payload length `n` (`u64`) |
 //! | 56 | 8 | first 8 bytes of SHA-256 of the payload |
 //! | 64 | n | payload: `postcard` encoding of [`Snapshot`] |
 //!
 //! A blob is accepted only if its size is exactly `64 + n` and every header field matches.
+//! postcard is positional: a change of the layout of a model's state changes the version
+//! (2: the plant's state grouped by component; version 1 states are refused).
 
 use crate::state_machine::Phase;
 use serde::{Deserialize, Serialize};
@@ -19,8 +21,8 @@ use sha2::{Digest, Sha256};
 
 /// The magic bytes at the start of a serialized state.
 pub const STATE_MAGIC: [u8; 8] = *b"FMI2RSST";
-/// The format version written and accepted.
-pub const STATE_FORMAT_VERSION: u32 = 1;
+/// The format version written and accepted (shared by both FMUs).
+pub const STATE_FORMAT_VERSION: u32 = 2;
 /// Size of the header before the payload.
 pub const STATE_HEADER_LEN: usize = 64;
 
@@ -216,8 +218,11 @@ mod tests {
         magic[0] = b'X';
         check(&magic, "magic");
         let mut version = bytes.clone();
-        version[8] = 2;
-        check(&version, "format version 2");
+        version[8] = 1;
+        check(
+            &version,
+            "serialized state has format version 1; this FMU reads version 2",
+        );
         let other = deserialize_snapshot::<Model>(&bytes, "ffffffff-89ab-8def-8123-456789abcdef")
             .unwrap_err();
         assert!(other.contains("GUID"), "{other}");

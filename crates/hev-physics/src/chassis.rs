@@ -1,7 +1,21 @@
 //! Longitudinal vehicle dynamics: road load and the bicycle model's axle loads with weight
 //! transfer (thesis 2.2.1, eqs. 2.1-2.11).
 
+use serde::{Deserialize, Serialize};
+
 use crate::params::Vehicle;
+
+/// The vehicle's motion in the plant (`PlantState::motion`): the plant's clock and the car's
+/// speed, distance and acceleration.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Motion {
+    /// Time since the start of the run, s.
+    pub time_s: f64,
+    pub speed_m_per_s: f64,
+    pub distance_m: f64,
+    /// Acceleration over the last step, m/s^2 (it sets the weight transfer of the next).
+    pub accel_m_per_s2: f64,
+}
 
 /// Speed scale of the rolling-resistance onset, m/s: rolling resistance is `c_rr m g tanh(v / this)`
 /// so that a car at rest feels none and the plant needs no switching logic at standstill.

@@ -7,7 +7,25 @@
 //! rotation, so the same equations hold for traction and for regeneration while the vehicle
 //! moves forward.
 
+use serde::{Deserialize, Serialize};
+
 use crate::params::Vehicle;
+
+/// The gearbox's state in the plant (`PlantState::gearbox`).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct GearboxState {
+    /// Engaged gear, 0 for neutral.
+    pub gear: u8,
+    /// Shaft (motor) speed, rad/s: follows the axles in gear, 0 in neutral.
+    pub shaft_speed_rad_s: f64,
+}
+
+/// The transfer case's state in the plant (`PlantState::transfer_case`).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct TransferCaseState {
+    /// Realised front share of the clutch (it follows the commanded TSF, first order).
+    pub split_front: f64,
+}
 
 /// Angular speed scale below which the constant loss torques fade out (`tanh(w / this)`), rad/s,
 /// so that a shaft at rest has no loss torque and the plant needs no stick-slip logic.

@@ -122,8 +122,8 @@ pub enum EngineState {
     Coupled,
 }
 
-/// The engine's state in the plant (`PlantState::engine`): what runs it, how often it started, and the start energy
-/// the motor still owes it.
+/// The engine's state in the plant (`PlantState::engine`): what runs it, how often it started,
+/// the start energy the motor still owes it, its coolant temperature and the fuel it burnt.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EngineStatus {
     /// Off, idling declutched or coupled.
@@ -132,6 +132,10 @@ pub struct EngineStatus {
     pub starts: u32,
     /// Start energy the motor still owes the engine (drawn over [`CRANK_TIME_S`]), J.
     pub crank_energy_pending_j: f64,
+    /// Coolant temperature, K.
+    pub coolant_temperature_k: f64,
+    /// Fuel burnt since the start, kg.
+    pub fuel_mass_kg: f64,
 }
 
 impl Default for EngineStatus {
@@ -140,11 +144,27 @@ impl Default for EngineStatus {
             state: EngineState::Off,
             starts: 0,
             crank_energy_pending_j: 0.0,
+            coolant_temperature_k: 0.0,
+            fuel_mass_kg: 0.0,
         }
     }
 }
 
 impl EngineStatus {
+    /// Advances the coolant temperature over `elapsed_s` with fuel power `fuel_power_w` in and
+    /// brake power `brake_power_w` (>= 0) out, towards the ambient temperature.
+    #[inline(always)]
+    pub fn warm(&mut self, veh: &Vehicle, elapsed_s: f64, fuel_power_w: f64, brake_power_w: f64) {
+        self.coolant_temperature_k += elapsed_s
+            * coolant_temperature_rate_k_per_s(
+                veh,
+                self.coolant_temperature_k,
+                fuel_power_w,
+                brake_power_w,
+                veh.params.battery.thermal.ambient_temperature_k,
+            );
+    }
+
     /// Starts, stops, couples or declutches the engine for the command (`engine_wanted`: a
     /// torque split ratio above 0) in gear `gear` at shaft speed `shaft` (rad/s); returns the
     /// energy the change dissipates (net of what starting and rev matching put into the

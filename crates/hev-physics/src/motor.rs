@@ -1,8 +1,29 @@
 //! Permanent-magnet motor with inverter: peak and continuous torque, heat index, loss map and
 //! electrical limit (thesis 2.2.2.4, eqs. 2.25-2.28; 2.3.2.4).
 
+use serde::{Deserialize, Serialize};
+
 use crate::maps::solve_monotone;
 use crate::params::Vehicle;
+
+/// The motor's state in the plant (`PlantState::motor`).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct MotorState {
+    /// Heat index (thesis eq. 2.27), in [0, 1]: derates the peak torque towards the
+    /// continuous one.
+    pub heat_index: f64,
+}
+
+impl MotorState {
+    /// Advances the heat index over `elapsed_s` at shaft speed `speed_rad_s` and torque
+    /// `torque_nm`, within [0, 1].
+    #[inline(always)]
+    pub fn heat(&mut self, veh: &Vehicle, elapsed_s: f64, speed_rad_s: f64, torque_nm: f64) {
+        self.heat_index = (self.heat_index
+            + elapsed_s * heat_index_rate_per_s(veh, speed_rad_s, torque_nm))
+        .clamp(0.0, 1.0);
+    }
+}
 
 /// Peak torque at `speed`, N*m: constant to the base speed, then constant power; 0 above the
 /// maximum speed.

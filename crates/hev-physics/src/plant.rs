@@ -21,14 +21,17 @@ use serde::{Deserialize, Serialize};
 
 use crate::battery::{self, BatteryState};
 use crate::brakes::friction_brake_forces_n;
-use crate::chassis;
+use crate::chassis::{self, Motion};
 use crate::cycle::MU_MAX;
-use crate::driveline::{self, final_drive_loss_torque_nm, gearbox_loss_torque_nm};
+use crate::driveline::{
+    self, GearboxState, TransferCaseState, final_drive_loss_torque_nm, gearbox_loss_torque_nm,
+};
 use crate::driver::{self, DriverState};
 use crate::engine::{self, CRANK_TIME_S, EngineState, EngineStatus, REV_MATCH_EFFICIENCY};
-use crate::motor;
+use crate::motor::{self, MotorState};
 use crate::params::Vehicle;
 use crate::simplified::Mode;
+use crate::tyre::WheelState;
 
 /// Largest internal step the plant accepts, s (wheel dynamics).
 pub const MAX_STEP_S: f64 = 1e-3;
@@ -212,24 +215,18 @@ impl PowertrainHold {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[allow(missing_docs)]
 pub struct PlantState {
-    pub time_s: f64,
-    pub speed_m_per_s: f64,
-    pub distance_m: f64,
-    pub axle_speed_rad_s: (f64, f64),
-    /// Shaft (motor) speed, rad/s: follows the axles in gear, 0 in neutral.
-    pub shaft_speed_rad_s: f64,
-    /// Realised transfer-case front share.
-    pub split_front: f64,
+    /// The plant's clock and the car's speed, distance and acceleration.
+    pub motion: Motion,
+    pub wheels: WheelState,
+    pub gearbox: GearboxState,
+    pub transfer_case: TransferCaseState,
     /// The pack's SOC and temperature.
     pub battery: BatteryState,
-    pub coolant_temperature_k: f64,
-    pub heat_index: f64,
-    pub gear: u8,
-    /// The engine's state, its starts and the start energy the motor still owes it.
+    /// The engine's state, its starts, the start energy the motor still owes it, its coolant
+    /// temperature and its fuel.
     pub engine: EngineStatus,
+    pub motor: MotorState,
     pub driver: DriverState,
-    pub accel_m_per_s2: f64,
-    pub fuel_mass_kg: f64,
     pub ledger: EnergyLedger,
     /// The run's slip and speed-error metrics.
     pub metrics: RunMetrics,
@@ -306,23 +303,22 @@ impl PlantState {
     /// The vehicle at rest.
     pub fn at_rest(veh: &Vehicle, init: &PlantInit) -> Self {
         let mut s = Self {
-            time_s: 0.0,
-            speed_m_per_s: 0.0,
-            distance_m: 0.0,
-            axle_speed_rad_s: (0.0, 0.0),
-            shaft_speed_rad_s: 0.0,
-            split_front: init.split_front.clamp(0.0, 1.0),
+            motion: Motion::default(),
+            wheels: WheelState::default(),
+            gearbox: GearboxState::default(),
+            transfer_case: TransferCaseState {
+                split_front: init.split_front.clamp(0.0, 1.0),
+            },
             battery: BatteryState {
                 soc: init.soc,
                 temperature_k: init.battery_temperature_k,
             },
-            coolant_temperature_k: init.coolant_temperature_k,
-            heat_index: 0.0,
-            gear: 0,
-            engine: EngineStatus::default(),
+            engine: EngineStatus {
+                coolant_temperature_k: init.coolant_temperature_k,
+                ..EngineStatus::default()
+            },
+            motor: MotorState::default(),
             driver: DriverState::default(),
-            accel_m_per_s2: 0.0,
-            fuel_mass_kg: 0.0,
             ledger: EnergyLedger::default(),
             metrics: RunMetrics::default(),
             last: PlantOutputs::default(),
@@ -333,8 +329,8 @@ impl PlantState {
         s.last.soc = s.battery.soc;
         s.last.rrsr = 0.5;
         s.last.battery_temperature_k = s.battery.temperature_k;
-        s.last.coolant_temperature_k = s.coolant_temperature_k;
-        s.last.split_front = s.split_front;
+        s.last.coolant_temperature_k = s.engine.coolant_temperature_k;
+        s.last.split_front = s.transfer_case.split_front;
         s.last.battery_voltage_v = battery::open_circuit_voltage_v(veh, s.battery.soc);
         s
     }
@@ -351,8 +347,8 @@ impl PlantState {
 
     /// RMS of the speed error so far, km/h.
     pub fn speed_rms_error_kmh(&self) -> f64 {
-        if self.time_s > 0.0 {
-            3.6 * (self.metrics.speed_error_sq_integral / self.time_s).sqrt()
+        if self.motion.time_s > 0.0 {
+            3.6 * (self.metrics.speed_error_sq_integral / self.motion.time_s).sqrt()
         } else {
             0.0
         }
@@ -361,7 +357,7 @@ impl PlantState {
 
 /// Shaft inertia now, kg m^2 (the engine's only while coupled).
 fn shaft_inertia(veh: &Vehicle, s: &PlantState) -> f64 {
-    if s.gear == 0 {
+    if s.gearbox.gear == 0 {
         0.0
     } else {
         veh.shaft_inertia_kg_m2(s.engine.state == EngineState::Coupled)
@@ -374,15 +370,15 @@ const SPLIT_SETTLED: f64 = 1e-12;
 /// Kinetic energy of the axles and the shaft, J: the part a gear or split change moves.
 fn driveline_kinetic_energy_j(veh: &Vehicle, s: &PlantState) -> f64 {
     let ja = veh.axle_inertia_kg_m2();
-    let (wf, wr) = s.axle_speed_rad_s;
+    let (wf, wr) = s.wheels.axle_speed_rad_s;
     0.5 * ja * (wf * wf + wr * wr)
-        + 0.5 * shaft_inertia(veh, s) * s.shaft_speed_rad_s * s.shaft_speed_rad_s
+        + 0.5 * shaft_inertia(veh, s) * s.gearbox.shaft_speed_rad_s * s.gearbox.shaft_speed_rad_s
 }
 
 /// Kinetic energy of the vehicle and all rotating parts, J.
 pub fn kinetic_energy_j(veh: &Vehicle, s: &PlantState) -> f64 {
     let mut e =
-        chassis::kinetic_energy_j(veh, s.speed_m_per_s) + driveline_kinetic_energy_j(veh, s);
+        chassis::kinetic_energy_j(veh, s.motion.speed_m_per_s) + driveline_kinetic_energy_j(veh, s);
     if s.engine.state == EngineState::Idling {
         let w = veh.params.engine.idle_speed_rad_s;
         e += 0.5 * veh.params.engine.inertia_kg_m2 * w * w;
@@ -512,13 +508,13 @@ fn powertrain_torques(
 ) -> (f64, f64) {
     let p = &veh.params;
     let r = p.chassis.wheel_radius_m;
-    let shaft = s.shaft_speed_rad_s;
+    let shaft = s.gearbox.shaft_speed_rad_s;
     let applied = command.applied_nm;
     let tsr = command.tsr;
-    if s.gear == 0 {
+    if s.gearbox.gear == 0 {
         return (0.0, 0.0);
     }
-    let t_mech = motor::mechanical_torque_limit_nm(veh, shaft, s.heat_index);
+    let t_mech = motor::mechanical_torque_limit_nm(veh, shaft, s.motor.heat_index);
     // The electrical limits invert the loss map: evaluate only the one a request can reach.
     let generating_limit =
         || motor::generating_torque_limit_nm(veh, shaft, motor_p_charge_w, t_mech);
@@ -529,8 +525,13 @@ fn powertrain_torques(
     };
     let mut engine_torque = 0.0;
     if applied > 0.0 {
-        let shaft_req =
-            driveline::shaft_torque_for_axles_nm(veh, s.gear, applied, shaft, s.axle_speed_rad_s);
+        let shaft_req = driveline::shaft_torque_for_axles_nm(
+            veh,
+            s.gearbox.gear,
+            applied,
+            shaft,
+            s.wheels.axle_speed_rad_s,
+        );
         if s.engine.state != EngineState::Off {
             engine_torque = (tsr * shaft_req).clamp(0.0, engine::max_torque_nm(veh, engine_speed));
         }
@@ -550,19 +551,24 @@ fn powertrain_torques(
         // Braking: regeneration up to the motor's and the battery's limits and each axle's
         // regeneration adhesion margin; the coupled engine adds its drag.
         let lambda = p.tyre.regen_adhesion_fraction * command.mu;
-        let cap_f = if s.split_front > 1e-12 {
-            lambda * loads_n.0 * r / s.split_front
+        let cap_f = if s.transfer_case.split_front > 1e-12 {
+            lambda * loads_n.0 * r / s.transfer_case.split_front
         } else {
             f64::INFINITY
         };
-        let cap_r = if s.split_front < 1.0 - 1e-12 {
-            lambda * loads_n.1 * r / (1.0 - s.split_front)
+        let cap_r = if s.transfer_case.split_front < 1.0 - 1e-12 {
+            lambda * loads_n.1 * r / (1.0 - s.transfer_case.split_front)
         } else {
             f64::INFINITY
         };
         let target = applied.max(-cap_f.min(cap_r));
-        let shaft_target =
-            driveline::shaft_torque_for_axles_nm(veh, s.gear, target, shaft, s.axle_speed_rad_s);
+        let shaft_target = driveline::shaft_torque_for_axles_nm(
+            veh,
+            s.gearbox.gear,
+            target,
+            shaft,
+            s.wheels.axle_speed_rad_s,
+        );
         if s.engine.state == EngineState::Coupled {
             // drag with fuel cut, or throttled to brake less when less is needed
             engine_torque = shaft_target
@@ -702,20 +708,27 @@ pub fn advance_in_place(
     let traction = applied > 0.0;
     let c = gearbox_and_transfer_case_step(veh, consts, s, cmd.tsf, update, applied, dt);
     let rev_match_fuel_j = engine_state_step(veh, s, cmd.tsr > 0.0, traction, update);
-    let v = s.speed_m_per_s;
-    let (load_f, load_r) = chassis::axle_loads_n(veh, s.accel_m_per_s2);
+    let v = s.motion.speed_m_per_s;
+    let (load_f, load_r) = chassis::axle_loads_n(veh, s.motion.accel_m_per_s2);
     let loads = (load_f.max(1.0), load_r.max(1.0));
     // Standing in neutral (the engine, if running, declutched), the driver holding the brakes
     // and nothing turning, no force can move the car (no drive torque, no slip, no road
     // load): the mechanical states stay at zero and the step books only the engine's and the
     // battery's flows. (The update steps take the full path.)
-    let (wf, wr) = s.axle_speed_rad_s;
-    let at_rest = !update && !traction && s.gear == 0 && v == 0.0 && wf == 0.0 && wr == 0.0;
+    let (wf, wr) = s.wheels.axle_speed_rad_s;
+    let at_rest = !update && !traction && s.gearbox.gear == 0 && v == 0.0 && wf == 0.0 && wr == 0.0;
     let voc = battery::open_circuit_voltage_v(veh, s.battery.soc);
     let crank_power = crank_power_w(veh, s.engine.crank_energy_pending_j, dt);
     let torques = sampled_torques(veh, s, &cmd, update, applied, loads, voc, crank_power);
     let drive = driveline_torques(veh, s, c, torques.engine_nm, torques.motor_nm);
-    let brakes = brake_torques(veh, s.split_front, applied, traction, &drive, loads);
+    let brakes = brake_torques(
+        veh,
+        s.transfer_case.split_front,
+        applied,
+        traction,
+        &drive,
+        loads,
+    );
     let mechanics = if at_rest {
         LinearisedStep::default()
     } else {
@@ -735,7 +748,7 @@ pub fn advance_in_place(
         dt,
     );
     commit_mechanics(veh, s, &mechanics, c, brakes, traction, mid.v, dt, dt_s);
-    s.fuel_mass_kg += engine.fuel_rate * 1e-3 * dt;
+    s.engine.fuel_mass_kg += engine.fuel_rate * 1e-3 * dt;
     thermal_step(
         veh,
         s,
@@ -754,8 +767,13 @@ pub fn advance_in_place(
         &electrical,
         dt,
     );
-    s.metrics
-        .accumulate(veh, s.speed_m_per_s, s.axle_speed_rad_s, cmd.v_ref, dt);
+    s.metrics.accumulate(
+        veh,
+        s.motion.speed_m_per_s,
+        s.wheels.axle_speed_rad_s,
+        cmd.v_ref,
+        dt,
+    );
     StepRecord {
         dt_s,
         v_ref: cmd.v_ref,
@@ -809,8 +827,8 @@ fn driver_demand(
         &s.driver,
         cmd.v_ref,
         cmd.a_ref,
-        s.speed_m_per_s,
-        s.gear,
+        s.motion.speed_m_per_s,
+        s.gearbox.gear,
         sample_dt,
     );
     s.driver = drv;
@@ -841,22 +859,26 @@ fn gearbox_and_transfer_case_step(
     dt: f64,
 ) -> (f64, f64) {
     let new_gear = if update {
-        driveline::next_gear(veh, s.gear, s.speed_m_per_s, applied)
+        driveline::next_gear(veh, s.gearbox.gear, s.motion.speed_m_per_s, applied)
     } else {
-        s.gear
+        s.gearbox.gear
     };
-    let mut new_split = if (s.split_front - tsf).abs() < SPLIT_SETTLED {
+    let mut new_split = if (s.transfer_case.split_front - tsf).abs() < SPLIT_SETTLED {
         tsf
     } else {
-        driveline::clutch_response_with_decay(s.split_front, tsf, consts.clutch_decay(veh, dt))
+        driveline::clutch_response_with_decay(
+            s.transfer_case.split_front,
+            tsf,
+            consts.clutch_decay(veh, dt),
+        )
     };
     if (new_split - tsf).abs() < SPLIT_SETTLED {
         new_split = tsf;
     }
-    let shifted = new_gear != s.gear;
+    let shifted = new_gear != s.gearbox.gear;
     let g = veh.overall_ratio(new_gear);
     let c = (g * new_split, g * (1.0 - new_split));
-    if shifted || new_split != s.split_front {
+    if shifted || new_split != s.transfer_case.split_front {
         driveline_event(veh, s, new_gear, new_split, shifted, c);
     }
     c
@@ -874,20 +896,22 @@ fn driveline_event(
     c: (f64, f64),
 ) {
     let ke_before_events = driveline_kinetic_energy_j(veh, s);
-    let shaft_old = s.shaft_speed_rad_s;
+    let shaft_old = s.gearbox.shaft_speed_rad_s;
     let js_old = shaft_inertia(veh, s);
-    s.gear = new_gear;
-    s.split_front = new_split;
-    if s.gear == 0 {
-        s.shaft_speed_rad_s = 0.0;
+    s.gearbox.gear = new_gear;
+    s.transfer_case.split_front = new_split;
+    if s.gearbox.gear == 0 {
+        s.gearbox.shaft_speed_rad_s = 0.0;
     } else if shifted || js_old <= 0.0 {
-        s.shaft_speed_rad_s = (c.0 * s.axle_speed_rad_s.0 + c.1 * s.axle_speed_rad_s.1).max(0.0);
+        s.gearbox.shaft_speed_rad_s =
+            (c.0 * s.wheels.axle_speed_rad_s.0 + c.1 * s.wheels.axle_speed_rad_s.1).max(0.0);
     } else {
         // The same gear and engine state (they change elsewhere): the same shaft inertia.
         let ja = veh.axle_inertia_kg_m2();
-        let (axle, shaft) = impose_shaft_constraint(ja, js_old, s.axle_speed_rad_s, shaft_old, c);
-        s.axle_speed_rad_s = (axle.0.max(0.0), axle.1.max(0.0));
-        s.shaft_speed_rad_s = shaft.max(0.0);
+        let (axle, shaft) =
+            impose_shaft_constraint(ja, js_old, s.wheels.axle_speed_rad_s, shaft_old, c);
+        s.wheels.axle_speed_rad_s = (axle.0.max(0.0), axle.1.max(0.0));
+        s.gearbox.shaft_speed_rad_s = shaft.max(0.0);
     }
     let event_energy = ke_before_events - driveline_kinetic_energy_j(veh, s);
     if event_energy >= 0.0 {
@@ -911,16 +935,21 @@ fn engine_state_step(
 ) -> f64 {
     let mut rev_match_fuel_j = 0.0;
     if update {
-        let (event_loss_j, rev_match_j) =
-            s.engine
-                .change_state(veh, s.gear, s.shaft_speed_rad_s, engine_wanted, traction);
+        let (event_loss_j, rev_match_j) = s.engine.change_state(
+            veh,
+            s.gearbox.gear,
+            s.gearbox.shaft_speed_rad_s,
+            engine_wanted,
+            traction,
+        );
         s.ledger.event_loss_j += event_loss_j;
         rev_match_fuel_j = rev_match_j;
     }
     if rev_match_fuel_j > 0.0 {
         s.ledger.fuel_j += rev_match_fuel_j;
         s.ledger.engine_loss_j += rev_match_fuel_j * (1.0 - REV_MATCH_EFFICIENCY);
-        s.fuel_mass_kg += rev_match_fuel_j / veh.params.engine.fuel_lower_heating_value_j_per_kg;
+        s.engine.fuel_mass_kg +=
+            rev_match_fuel_j / veh.params.engine.fuel_lower_heating_value_j_per_kg;
     }
     rev_match_fuel_j
 }
@@ -1022,22 +1051,22 @@ fn driveline_torques(
     engine_torque: f64,
     motor_torque: f64,
 ) -> DriveTorques {
-    let shaft = s.shaft_speed_rad_s;
-    let (wf, wr) = s.axle_speed_rad_s;
-    let gb_loss = if s.gear > 0 {
-        gearbox_loss_torque_nm(veh, s.gear, shaft)
+    let shaft = s.gearbox.shaft_speed_rad_s;
+    let (wf, wr) = s.wheels.axle_speed_rad_s;
+    let gb_loss = if s.gearbox.gear > 0 {
+        gearbox_loss_torque_nm(veh, s.gearbox.gear, shaft)
     } else {
         0.0
     };
     let shaft_net = engine_torque + motor_torque - gb_loss;
     let fd_f = final_drive_loss_torque_nm(veh, wf);
     let fd_r = final_drive_loss_torque_nm(veh, wr);
-    let pt_axle_f = if s.gear > 0 {
+    let pt_axle_f = if s.gearbox.gear > 0 {
         c.0 * shaft_net - fd_f
     } else {
         -fd_f
     };
-    let pt_axle_r = if s.gear > 0 {
+    let pt_axle_r = if s.gearbox.gear > 0 {
         c.1 * shaft_net - fd_r
     } else {
         -fd_r
@@ -1094,8 +1123,8 @@ fn wheels_and_tyres_step(
     let p = &veh.params;
     let r = p.chassis.wheel_radius_m;
     let ja = veh.axle_inertia_kg_m2();
-    let v = s.speed_m_per_s;
-    let (wf, wr) = s.axle_speed_rad_s;
+    let v = s.motion.speed_m_per_s;
+    let (wf, wr) = s.wheels.axle_speed_rad_s;
     let (sf, dsf_dw, dsf_dv) = slip(veh, wf, v);
     let (sr, dsr_dw, dsr_dv) = slip(veh, wr, v);
     let (ratio_f, slope_f) = veh.tyre_table.force_ratio_and_slope(sf);
@@ -1166,14 +1195,14 @@ impl MidSpeeds {
     /// The means of the state's speeds (before the commit) and the solve's new ones.
     #[inline(always)]
     fn of(s: &PlantState, m: &LinearisedStep, c: (f64, f64)) -> Self {
-        let (wf, wr) = s.axle_speed_rad_s;
+        let (wf, wr) = s.wheels.axle_speed_rad_s;
         let wf_mid = 0.5 * (wf + m.wf_new_raw);
         let wr_mid = 0.5 * (wr + m.wr_new_raw);
         Self {
-            v: 0.5 * (s.speed_m_per_s + m.v_new_raw),
+            v: 0.5 * (s.motion.speed_m_per_s + m.v_new_raw),
             wf: wf_mid,
             wr: wr_mid,
-            shaft: if s.gear > 0 {
+            shaft: if s.gearbox.gear > 0 {
                 c.0 * wf_mid + c.1 * wr_mid
             } else {
                 0.0
@@ -1240,7 +1269,7 @@ fn engine_flows(
                 engine::coupled_fuel_rate_g_per_s(veh, shaft_mid.max(idle), engine_torque)
             }
         };
-        hot_fuel * engine::cold_fuel_factor(veh, s.coolant_temperature_k)
+        hot_fuel * engine::cold_fuel_factor(veh, s.engine.coolant_temperature_k)
     } else {
         s.hold.fuel_rate_g_per_s
     };
@@ -1295,7 +1324,7 @@ fn motor_and_battery_step(
     dt: f64,
 ) -> Electrical {
     let aux = veh.params.battery.aux_power_w;
-    let motor_loss = if s.gear == 0 {
+    let motor_loss = if s.gearbox.gear == 0 {
         0.0
     } else if update {
         motor::loss_w(veh, shaft_mid, motor_torque)
@@ -1303,7 +1332,7 @@ fn motor_and_battery_step(
         s.hold.motor_loss_w
     };
     // as `motor::electric_power_w`, with the loss sampled
-    let motor_electric = if s.gear > 0 {
+    let motor_electric = if s.gearbox.gear > 0 {
         motor_torque * shaft_mid + motor_loss
     } else {
         0.0
@@ -1348,7 +1377,7 @@ fn commit_mechanics(
     dt_s: f64,
 ) {
     let ja = veh.axle_inertia_kg_m2();
-    let v = s.speed_m_per_s;
+    let v = s.motion.speed_m_per_s;
     let v_new = m.v_new_raw.max(0.0);
     let mut wf_new = m.wf_new_raw;
     let mut wr_new = m.wr_new_raw;
@@ -1362,7 +1391,11 @@ fn commit_mechanics(
     let clamped = v_new != m.v_new_raw || wf_new != m.wf_new_raw || wr_new != m.wr_new_raw;
     let js_now = shaft_inertia(veh, s);
     let kinetic = |v: f64, wf: f64, wr: f64| {
-        let sh = if s.gear > 0 { c.0 * wf + c.1 * wr } else { 0.0 };
+        let sh = if s.gearbox.gear > 0 {
+            c.0 * wf + c.1 * wr
+        } else {
+            0.0
+        };
         0.5 * veh.mass_kg * v * v + 0.5 * ja * (wf * wf + wr * wr) + 0.5 * js_now * sh * sh
     };
     if clamped {
@@ -1370,16 +1403,16 @@ fn commit_mechanics(
         s.ledger.brake_loss_j +=
             kinetic(m.v_new_raw, m.wf_new_raw, m.wr_new_raw) - kinetic(v_new, wf_new, wr_new);
     }
-    s.speed_m_per_s = v_new;
-    s.axle_speed_rad_s = (wf_new, wr_new);
-    s.shaft_speed_rad_s = if s.gear > 0 {
+    s.motion.speed_m_per_s = v_new;
+    s.wheels.axle_speed_rad_s = (wf_new, wr_new);
+    s.gearbox.shaft_speed_rad_s = if s.gearbox.gear > 0 {
         c.0 * wf_new + c.1 * wr_new
     } else {
         0.0
     };
-    s.accel_m_per_s2 = (v_new - v) / dt;
-    s.distance_m += v_mid.max(0.0) * dt;
-    s.time_s += dt_s;
+    s.motion.accel_m_per_s2 = (v_new - v) / dt;
+    s.motion.distance_m += v_mid.max(0.0) * dt;
+    s.motion.time_s += dt_s;
 }
 
 /// Thermal states: the coolant's and the pack's temperatures and the motor's heat index (time
@@ -1398,18 +1431,10 @@ fn thermal_step(
         return;
     }
     let elapsed = s.hold.elapsed_s;
-    s.coolant_temperature_k += elapsed
-        * engine::coolant_temperature_rate_k_per_s(
-            veh,
-            s.coolant_temperature_k,
-            engine.fuel_power,
-            engine.brake_power.max(0.0),
-            veh.params.battery.thermal.ambient_temperature_k,
-        );
+    s.engine
+        .warm(veh, elapsed, engine.fuel_power, engine.brake_power.max(0.0));
     s.battery.warm(veh, elapsed, battery_heat);
-    s.heat_index = (s.heat_index
-        + elapsed * motor::heat_index_rate_per_s(veh, shaft_mid, motor_torque))
-    .clamp(0.0, 1.0);
+    s.motor.heat(veh, elapsed, shaft_mid, motor_torque);
 }
 
 /// What the sampled part holds until its next update.
@@ -1478,8 +1503,8 @@ impl StepRecord {
     /// The plant's outputs after the step that gave this record, from the state it left.
     pub fn outputs(&self, veh: &Vehicle, s: &PlantState) -> PlantOutputs {
         let p = &veh.params;
-        let v_new = s.speed_m_per_s;
-        let (wf_new, wr_new) = s.axle_speed_rad_s;
+        let v_new = s.motion.speed_m_per_s;
+        let (wf_new, wr_new) = s.wheels.axle_speed_rad_s;
         let (slip_f, slip_r) = (slip(veh, wf_new, v_new).0, slip(veh, wr_new, v_new).0);
         let traction = self.traction;
         let mode = if v_new < 0.05 && !traction {
@@ -1510,25 +1535,25 @@ impl StepRecord {
             fuel_rate_g_per_s: self.fuel_rate_g_per_s
                 + self.rev_match_fuel_j / p.engine.fuel_lower_heating_value_j_per_kg * 1e3
                     / self.dt_s,
-            fuel_mass_kg: s.fuel_mass_kg,
-            distance_m: s.distance_m,
+            fuel_mass_kg: s.engine.fuel_mass_kg,
+            distance_m: s.motion.distance_m,
             engine_torque_nm: self.engine_torque_nm,
             engine_speed_rad_s: self.engine_speed_mid,
             motor_torque_nm: self.motor_torque_nm,
             motor_speed_rad_s: self.shaft_mid,
-            gear: s.gear,
+            gear: s.gearbox.gear,
             battery_current_a: e.current,
             battery_voltage_v: e.voc - e.current * e.r_batt,
             battery_power_w: e.terminal_power,
             battery_temperature_k: s.battery.temperature_k,
-            coolant_temperature_k: s.coolant_temperature_k,
+            coolant_temperature_k: s.engine.coolant_temperature_k,
             brake_torque_front_nm: self.brakes_nm.0,
             brake_torque_rear_nm: self.brakes_nm.1,
-            split_front: s.split_front,
-            heat_index: s.heat_index,
+            split_front: s.transfer_case.split_front,
+            heat_index: s.motor.heat_index,
             engine_on: s.engine.state != EngineState::Off,
             mode: mode as u8,
-            accel_m_per_s2: s.accel_m_per_s2,
+            accel_m_per_s2: s.motion.accel_m_per_s2,
         }
     }
 }

@@ -343,7 +343,7 @@ impl PlantRun {
     pub fn advance(&mut self, h_s: f64, command: &SplitCommand) {
         let n = self.substeps(h_s);
         let dt = h_s / n as f64;
-        let t0 = self.state.time_s;
+        let t0 = self.state.motion.time_s;
         let mut reference = ReferenceCursor::new(&self.cycle, self.default_mu);
         for i in 0..n {
             // reference at the start of the internal step, from the exact time grid
@@ -365,17 +365,17 @@ impl PlantRun {
                 self.state.last = record.outputs(&self.veh, &self.state);
             }
         }
-        self.state.time_s = t0 + h_s;
+        self.state.motion.time_s = t0 + h_s;
     }
 
     /// The run's figures so far.
     pub fn summary(&self) -> RunSummary {
         let s = &self.state;
-        let distance_km = s.distance_m / 1000.0;
-        let fuel_l = s.fuel_mass_kg * self.veh.litres_per_kg();
+        let distance_km = s.motion.distance_m / 1000.0;
+        let fuel_l = s.engine.fuel_mass_kg * self.veh.litres_per_kg();
         RunSummary {
             distance_km,
-            fuel_kg: s.fuel_mass_kg,
+            fuel_kg: s.engine.fuel_mass_kg,
             fuel_l_per_100km: if distance_km > 0.0 {
                 fuel_l / (distance_km / 100.0)
             } else {
@@ -393,7 +393,7 @@ impl PlantRun {
             braking_energy_j: s.ledger.braking_energy_j,
             friction_brake_energy_j: s.ledger.brake_loss_j,
             slip_power_loss_j: s.ledger.tyre_slip_loss_j,
-            simulated_s: s.time_s,
+            simulated_s: s.motion.time_s,
         }
     }
 }
@@ -426,7 +426,7 @@ mod tests {
     #[test]
     fn a_run_read_back_from_its_serde_form_continues_bit_for_bit() {
         let mut run = run_on_udds(40);
-        assert!(run.state.hold.valid && run.state.speed_m_per_s > 1.0);
+        assert!(run.state.hold.valid && run.state.motion.speed_m_per_s > 1.0);
         let text = serde_json::to_string(&run).unwrap();
         let mut restored: PlantRun = serde_json::from_str(&text).unwrap();
         assert_eq!(restored.constants, run.constants);

@@ -6,9 +6,17 @@
 //! slip on the stable branch `|s| <= s*`; a ratio of 1 or more cannot be carried (the wheel
 //! spins or locks): the quasi-static model calls that pair infeasible.
 
+use serde::{Deserialize, Serialize};
 use std::f64::consts::FRAC_PI_2;
 
 use crate::params::ParamError;
+
+/// The wheels' state in the plant (`PlantState::wheels`).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct WheelState {
+    /// Front and rear axle speeds, rad/s.
+    pub axle_speed_rad_s: (f64, f64),
+}
 
 /// The normalised Magic Formula curve with its peak slip precomputed.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -81,9 +81,14 @@ fn starts_from_rest_smoothly_on_every_cycle() {
                     .max(r.state.last.slip_front.abs())
                     .max(r.state.last.slip_rear.abs());
             }
-            assert!(r.state.speed_m_per_s.is_finite() && r.state.speed_m_per_s >= 0.0);
+            assert!(
+                r.state.motion.speed_m_per_s.is_finite() && r.state.motion.speed_m_per_s >= 0.0
+            );
         }
-        assert!(r.state.speed_m_per_s > 0.5, "{name}: did not move off");
+        assert!(
+            r.state.motion.speed_m_per_s > 0.5,
+            "{name}: did not move off"
+        );
         // no oscillation: the acceleration stays close to its 100 ms moving average
         let mut rough = 0.0f64;
         for i in 10..accel.len() {
@@ -225,7 +230,7 @@ fn cold_start_burns_more_than_hot() {
         for _ in 0..505 {
             r.advance(1.0, &cmd);
         }
-        (r.summary().fuel_kg, r.state.coolant_temperature_k)
+        (r.summary().fuel_kg, r.state.engine.coolant_temperature_k)
     };
     let (cold, t_end) = fuel(293.15);
     let (hot, _) = fuel(363.15);
@@ -246,8 +251,8 @@ fn low_friction_scenarios_are_followed_and_slip_more_than_dry() {
     let drive = |cycle: Cycle| {
         let end = cycle.duration_s();
         let mut r = PlantRun::new(veh.clone(), cycle, 0.9, PlantInit::from_vehicle(&veh, 0.55));
-        while r.state.time_s < end - 1e-9 {
-            r.advance(0.1_f64.min(end - r.state.time_s), &cmd);
+        while r.state.motion.time_s < end - 1e-9 {
+            r.advance(0.1_f64.min(end - r.state.motion.time_s), &cmd);
         }
         r.summary()
     };

@@ -131,7 +131,7 @@ fn main() -> Result<()> {
             writeln!(
                 f,
                 "{},{:.4},{:.4},{:.2},{:.6},{},{:.2},{:.2},{:.2},{:.5},{:.6},{:.6},{:.6},{:.1},{:.1},{:.2},{:.2}",
-                run.state.time_s,
+                run.state.motion.time_s,
                 o.speed_m_per_s,
                 o.reference_speed_m_per_s,
                 o.torque_demand_nm,
