@@ -720,7 +720,14 @@ pub fn advance_in_place(
     let voc = battery::open_circuit_voltage_v(veh, s.battery.soc);
     let crank_power = crank_power_w(veh, s.engine.crank_energy_pending_j, dt);
     let torques = sampled_torques(veh, s, &cmd, update, applied, loads, voc, crank_power);
-    let drive = driveline_torques(veh, s, c, torques.engine_nm, torques.motor_nm);
+    let drive = driveline_torques(
+        veh,
+        &s.gearbox,
+        &s.wheels,
+        c,
+        torques.engine_nm,
+        torques.motor_nm,
+    );
     let brakes = brake_torques(
         veh,
         s.transfer_case.split_front,
@@ -1046,27 +1053,29 @@ struct DriveTorques {
 #[inline(always)]
 fn driveline_torques(
     veh: &Vehicle,
-    s: &PlantState,
+    gearbox: &GearboxState,
+    wheels: &WheelState,
     c: (f64, f64),
     engine_torque: f64,
     motor_torque: f64,
 ) -> DriveTorques {
-    let shaft = s.gearbox.shaft_speed_rad_s;
-    let (wf, wr) = s.wheels.axle_speed_rad_s;
-    let gb_loss = if s.gearbox.gear > 0 {
-        gearbox_loss_torque_nm(veh, s.gearbox.gear, shaft)
+    let gear = gearbox.gear;
+    let shaft = gearbox.shaft_speed_rad_s;
+    let (wf, wr) = wheels.axle_speed_rad_s;
+    let gb_loss = if gear > 0 {
+        gearbox_loss_torque_nm(veh, gear, shaft)
     } else {
         0.0
     };
     let shaft_net = engine_torque + motor_torque - gb_loss;
     let fd_f = final_drive_loss_torque_nm(veh, wf);
     let fd_r = final_drive_loss_torque_nm(veh, wr);
-    let pt_axle_f = if s.gearbox.gear > 0 {
+    let pt_axle_f = if gear > 0 {
         c.0 * shaft_net - fd_f
     } else {
         -fd_f
     };
-    let pt_axle_r = if s.gearbox.gear > 0 {
+    let pt_axle_r = if gear > 0 {
         c.1 * shaft_net - fd_r
     } else {
         -fd_r
