@@ -180,6 +180,47 @@ pub(crate) struct LevelState<'a> {
     pub cost_at_level: &'a mut [f64],
 }
 
+impl LevelState<'_> {
+    /// The portable loops' update of state `i` by input `flat`: the lowest level of the
+    /// feasible inputs (with its input and total), and the lowest total among the inputs inside
+    /// the box and the level tolerance; selects, so the loops stay free of branches.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub fn record(
+        &mut self,
+        i: usize,
+        flat: f64,
+        feasible: bool,
+        total: f64,
+        level: f64,
+        outside: f64,
+        (box_tolerance, level_tolerance): (f64, f64),
+    ) {
+        let better_level = feasible & (level < self.best_level[i]);
+        self.arg_level[i] = if better_level {
+            flat
+        } else {
+            self.arg_level[i]
+        };
+        self.cost_at_level[i] = if better_level {
+            total
+        } else {
+            self.cost_at_level[i]
+        };
+        self.best_level[i] = if better_level {
+            level
+        } else {
+            self.best_level[i]
+        };
+        let admissible = feasible
+            & (outside <= box_tolerance)
+            & (level <= level_tolerance)
+            & (total < self.best[i]);
+        self.arg[i] = if admissible { flat } else { self.arg[i] };
+        self.best[i] = if admissible { total } else { self.best[i] };
+    }
+}
+
 /// The level-set row update with AVX-512 intrinsics (8 lanes, gathers from the tables), or
 /// `None` when the CPU has no AVX-512 (the caller then runs the portable loop). Returns whether
 /// a NaN was seen.

@@ -557,15 +557,13 @@ fn level_row_general<const NX: usize>(
 ) -> bool {
     let (cost_cells, level) = at;
     let (cost, next, flat) = row;
-    let (box_tolerance, level_tolerance) = tolerances;
-    let LevelBest {
-        best,
-        arg,
-        best_level,
-        arg_level,
-        cost_at_level,
-        ..
-    } = state;
+    let mut lanes = simd::LevelState {
+        best: &mut *state.best,
+        arg: &mut *state.arg,
+        best_level: &mut *state.best_level,
+        arg_level: &mut *state.arg_level,
+        cost_at_level: &mut *state.cost_at_level,
+    };
     let mut nan_seen = false;
     for i in 0..cost.len() {
         let c = cost[i];
@@ -575,18 +573,7 @@ fn level_row_general<const NX: usize>(
         let (at, outside) = geometry.locate_clamped(&y);
         let total = c + cell_value(cost_cells, &at);
         let lv = level.level(&y, &at, outside);
-        let better_level = feasible & (lv < best_level[i]);
-        arg_level[i] = if better_level { flat } else { arg_level[i] };
-        cost_at_level[i] = if better_level {
-            total
-        } else {
-            cost_at_level[i]
-        };
-        best_level[i] = if better_level { lv } else { best_level[i] };
-        let admissible =
-            feasible & (outside <= box_tolerance) & (lv <= level_tolerance) & (total < best[i]);
-        arg[i] = if admissible { flat } else { arg[i] };
-        best[i] = if admissible { total } else { best[i] };
+        lanes.record(i, flat, feasible, total, lv, outside, tolerances);
     }
     nan_seen
 }
@@ -725,7 +712,6 @@ pub(crate) fn level_row_fused<const WINDOW: bool>(
     state: &mut LevelBest<'_>,
 ) -> bool {
     let (lo, hi, inv_step, last) = axis;
-    let (box_tolerance, level_tolerance) = limits;
     let (window0, rest_level) = window;
     let n = cost.len();
     let next0 = &next0[..n];
@@ -779,18 +765,7 @@ pub(crate) fn level_row_fused<const WINDOW: bool>(
             let [la, lb] = level_table[entry.min(level_top)];
             la + w * lb + outside
         };
-        let better_level = feasible & (lv < best_level[i]);
-        arg_level[i] = if better_level { flat } else { arg_level[i] };
-        cost_at_level[i] = if better_level {
-            total
-        } else {
-            cost_at_level[i]
-        };
-        best_level[i] = if better_level { lv } else { best_level[i] };
-        let admissible =
-            feasible & (outside <= box_tolerance) & (lv <= level_tolerance) & (total < best[i]);
-        arg[i] = if admissible { flat } else { arg[i] };
-        best[i] = if admissible { total } else { best[i] };
+        lanes.record(i, flat, feasible, total, lv, outside, limits);
     }
     nan_seen
 }
