@@ -234,6 +234,23 @@ fn problem_1d(
         .build()?)
 }
 
+/// The stability-control problem of `vsc` and `vsc_hybrid`: RRSR the state, TSF the input,
+/// with the boundary method it is solved by.
+fn stability_problem(
+    cfg: &SolveConfig,
+    grids: &ProblemGrids,
+) -> anyhow::Result<(Problem<1, 1>, BoundaryMethod)> {
+    let boundary = cfg.boundary.unwrap_or(BoundaryMethod::Line);
+    let problem = problem_1d(
+        cfg,
+        (grids.rrsr, grids.tsf),
+        RRSR_START,
+        RRSR_FINAL,
+        boundary,
+    )?;
+    Ok((problem, boundary))
+}
+
 /// Energy management alone: SOC the state, TSR the input, the vehicle's static TSF.
 fn solve_em(cfg: &SolveConfig, grids: &ProblemGrids) -> anyhow::Result<Optimum> {
     let veh = &cfg.vehicle;
@@ -265,14 +282,7 @@ fn solve_em(cfg: &SolveConfig, grids: &ProblemGrids) -> anyhow::Result<Optimum> 
 /// regeneration): RRSR the state, TSF the input.
 fn solve_vsc(cfg: &SolveConfig, grids: &ProblemGrids) -> anyhow::Result<Optimum> {
     let m = SplitModel::new(&cfg.vehicle, cfg.exo.clone(), vec![1.0], false, STAGE_S);
-    let boundary = cfg.boundary.unwrap_or(BoundaryMethod::Line);
-    let problem = problem_1d(
-        cfg,
-        (grids.rrsr, grids.tsf),
-        RRSR_START,
-        RRSR_FINAL,
-        boundary,
-    )?;
+    let (problem, boundary) = stability_problem(cfg, grids)?;
     let sol = problem.solve(&VscModel { split: &m })?;
     Ok(Optimum {
         states: sol.states.iter().map(|x| [f64::NAN, x[0]]).collect(),
@@ -304,14 +314,7 @@ fn solve_vsc_hybrid(cfg: &SolveConfig, grids: &ProblemGrids) -> anyhow::Result<O
         .iter()
         .map(|r| nearest_index(&m.tsr_values, r.tsr))
         .collect();
-    let boundary = cfg.boundary.unwrap_or(BoundaryMethod::Line);
-    let problem = problem_1d(
-        cfg,
-        (grids.rrsr, grids.tsf),
-        RRSR_START,
-        RRSR_FINAL,
-        boundary,
-    )?;
+    let (problem, boundary) = stability_problem(cfg, grids)?;
     let sol = problem.solve(&VscHybridModel {
         split: &m,
         tsr_index: &tsr_index,
