@@ -83,12 +83,11 @@ import tomllib
 from typing import Callable, Iterable, Mapping, Sequence
 
 import numpy as np
-from fmpy import calloc, extract, free, read_model_description
+from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (FMU2Slave, fmi2Boolean, fmi2CallbackAllocateMemoryTYPE,
-                       fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE,
-                       fmi2Integer, fmi2Real, fmi2ValueReference)
-from fmpy.logging import addLoggerProxy
+from fmpy.fmi2 import FMU2Slave, fmi2Boolean, fmi2Integer, fmi2Real, fmi2ValueReference
+
+import fmi_logger
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 DIST = ROOT / "dist"
@@ -263,30 +262,20 @@ STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal", "pending")
 
 
 class _LogRouter:
-    """The FMI logger callbacks of one run, shared by its instances.
-
-    fmpy's native logger proxy (which formats the variadic message) forwards to the Python
-    logger registered last in the process, whichever instance logs; so one logger serves both
-    instances and files each message under its instance name."""
+    """The FMI log of one run's instances, filed under each instance's name. Its callback table
+    (``fmi_logger.Callbacks``) routes the messages of this run's instances here alone, and must
+    outlive them: the FMUs call it until they are freed."""
 
     def __init__(self) -> None:
         self.logs: dict[str, collections.deque[str]] = {}
-        # The callbacks must outlive the instances: the FMUs call them until freed.
-        self.callbacks = fmi2CallbackFunctions()
-        self.callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
-        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(ctypes.byref(self.callbacks))
+        self.callbacks = fmi_logger.Callbacks(self._log)
 
     def log_of(self, instance: str) -> collections.deque[str]:
         return self.logs.setdefault(instance, collections.deque(maxlen=20))
 
-    def _log(self, _env, instance, status, category, message) -> None:
-        name = instance.decode("utf-8", "replace") if instance else ""
-        text = message.decode("utf-8", "replace") if message else ""
-        cat = category.decode("utf-8", "replace") if category else ""
+    def _log(self, instance: str, status: int, category: str, text: str) -> None:
         label = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
-        self.log_of(name).append(f"[{label}] {cat}: {text}")
+        self.log_of(instance).append(f"[{label}] {category}: {text}")
 
 
 class _Fmu:
@@ -306,7 +295,7 @@ class _Fmu:
             raise UsageError(f"{label} FMU {fmu_path} has no Co-Simulation interface")
         self.name = self.md.coSimulation.modelIdentifier
         self.variables = {v.name: v for v in self.md.modelVariables}
-        self.callbacks = router.callbacks
+        self.callbacks = router.callbacks.table
         self.log = router.log_of(label)
         self.instantiated = False
         self.initialized = False
@@ -527,6 +516,7 @@ def run(config: RunConfig, progress: Callable[[float, float], None] | None = Non
         finally:
             for fmu in reversed(fmus):
                 fmu.free()
+            router.callbacks.close()
 
 
 def _run(config: RunConfig, plant: _Fmu, controller: _Fmu, links: Coupling, plant_values: dict,

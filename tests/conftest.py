@@ -2,6 +2,7 @@
 import os
 import pathlib
 import subprocess
+import sys
 
 import pytest
 
@@ -69,6 +70,9 @@ def plant_dir(plant_fmu, tmp_path_factory) -> pathlib.Path:
 
 # --- the coupled system: both FMUs, the SSP, the co-simulation scripts ---------------------------
 SCRIPTS = ROOT / "scripts"
+# The scripts' modules (cosim, fmi_logger, ...) import by name in the tests.
+if str(SCRIPTS) not in sys.path:
+    sys.path.insert(0, str(SCRIPTS))
 
 
 @pytest.fixture(scope="session")
@@ -97,10 +101,7 @@ def system_ssp(system_fmus) -> pathlib.Path:
 
 def _import_script(name: str):
     import importlib
-    import sys
 
-    if str(SCRIPTS) not in sys.path:
-        sys.path.insert(0, str(SCRIPTS))
     return importlib.import_module(name)
 
 

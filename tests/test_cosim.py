@@ -321,3 +321,37 @@ def test_coupling_follows_the_names_and_refuses_an_undriven_input(cosim):
                      ("regen", "output", "Boolean"))
     with pytest.raises(cosim.CosimError, match="P input 'tsr' has no C output"):
         cosim.coupling("P", plant, "C", wrong_type)
+
+
+# Run in a fresh process: the failure it guards against is a crash, which would take pytest down.
+AFTER_A_RUN = """
+import gc, sys
+sys.path.insert(0, {scripts!r})
+import cosim
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+cosim.run(cosim.RunConfig(cycle="ftp75", stop_time=2.0))
+gc.collect()
+md = read_model_description({plant!r})
+later = FMU2Slave(guid=md.guid, unzipDirectory=extract({plant!r}), instanceName="later",
+                  modelIdentifier=md.coSimulation.modelIdentifier)
+later.instantiate()
+try:
+    later.setReal([999999], [1.0])
+except FMICallException as e:
+    print("status", e.status)
+later.freeInstance()
+"""
+
+
+def test_an_fmu_loaded_after_a_run_can_still_log(system_fmus):
+    """After cosim.run returns, another FMU in the same process, made with fmpy's default
+    callbacks, logs an error: fmpy routes every message through the logger registered last, which
+    must not be one the run has freed (scripts/fmi_logger.py)."""
+    code = AFTER_A_RUN.format(scripts=str(ROOT / "scripts"), plant=str(system_fmus[0]))
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, f"the process died ({done.returncode}): {done.stderr[-2000:]}"
+    assert "unknown Real value reference 999999" in done.stdout
+    assert done.stdout.split()[-1] == "3", "fmi2Error, and the process lives on"

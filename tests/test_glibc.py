@@ -84,9 +84,7 @@ def test_a_panic_in_a_zig_linked_library_is_caught(tmp_path):
                    cwd=ROOT, env=env, check=True)
     library = f"{target_dir}/{TARGET}/release/examples/libfirst_order.so"
     assert max(glibc_versions(library)) <= OLDEST_GLIBC
-    # In a fresh process: in this one, after the many FMU loads and unloads of other tests, a
-    # panic aborts (SIGILL) whatever linker built the library, GNU ld as well as zig; see
-    # docs/fmi2-glue.md, "Building for older Linux".
+    # In a fresh process, so that an abort fails this test instead of ending the session.
     done = subprocess.run([sys.executable, __file__, library, str(tmp_path / "fmu")], cwd=ROOT,
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, f"the process died ({done.returncode}): {done.stderr[-2000:]}"

@@ -1,20 +1,12 @@
 """HevPlant.fmu driven call by call through fmpy's FMU2Slave (which raises on error statuses) and
 raw ctypes: illegal use gives the expected status and a log line and never crashes; FMU state
 round trips continue exactly."""
-from ctypes import byref
-
 import pytest
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (
-    FMU2Slave,
-    fmi2CallbackAllocateMemoryTYPE,
-    fmi2CallbackFreeMemoryTYPE,
-    fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
-)
-from fmpy.logging import addLoggerProxy
+from fmpy.fmi2 import FMU2Slave
 
+import fmi_logger
 from fmi2_ctypes import fmi2Real, fmi2ValueReference, load_library
 
 FMI2_OK, FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL = range(5)
@@ -28,20 +20,16 @@ class Plant:
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
         self.messages = []
 
-        def logger(env, instance, status, category, message):
-            self.messages.append((status, category.decode(), message.decode()))
+        def sink(instance, status, category, message):
+            self.messages.append((status, category, message))
 
-        # Keep the callbacks alive as long as the instance: the FMU calls them later.
-        self.callbacks = fmi2CallbackFunctions()
-        self.callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(lambda n, s: None)
-        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(lambda p: None)
-        addLoggerProxy(byref(self.callbacks))
+        # Kept as long as the instance: the FMU logs through it until freed.
+        self.callbacks = fmi_logger.Callbacks(sink)
         self.fmu = FMU2Slave(guid=guid or md.guid, unzipDirectory=str(directory),
                              modelIdentifier="HevPlant", instanceName=name)
 
     def instantiate(self):
-        self.fmu.instantiate(callbacks=self.callbacks, loggingOn=True)
+        self.fmu.instantiate(callbacks=self.callbacks.table, loggingOn=True)
         return self
 
     def initialize(self, reals=None, strings=None):
@@ -63,6 +51,7 @@ class Plant:
 
     def free(self):
         self.fmu.freeInstance()
+        self.callbacks.close()
 
 
 def expect_status(status, call, *args):
