@@ -27,12 +27,11 @@ fn tables() -> Fixture {
     }
 }
 
-/// Inputs for a wheel power `power` at 10 m/s.
-fn at_power(power: f64, soc: f64) -> ControllerInputs {
-    let v = 10.0;
+/// Inputs at torque demand `torque` N*m, SOC and speed `v` m/s, both axles rolling without slip.
+fn rolling(torque: f64, soc: f64, v: f64) -> ControllerInputs {
     let w = v / 0.31;
     ControllerInputs {
-        torque_demand_nm: power / w,
+        torque_demand_nm: torque,
         soc,
         vehicle_speed_m_per_s: v,
         wheel_speed_front_rad_s: w,
@@ -41,6 +40,12 @@ fn at_power(power: f64, soc: f64) -> ControllerInputs {
         slip_rear: 0.0,
         rrsr: 0.5,
     }
+}
+
+/// Inputs for a wheel power `power` at 10 m/s.
+fn at_power(power: f64, soc: f64) -> ControllerInputs {
+    let v = 10.0;
+    rolling(power / (v / 0.31), soc, v)
 }
 
 fn params() -> ControllerParams {
@@ -178,18 +183,11 @@ fn outputs_stay_in_range_for_any_inputs() {
     let mut s = ControllerState::new(&p);
     for k in 0..3000 {
         let x = f64::from(k);
-        let v = 45.0 * (x * 0.013).sin().abs();
-        let w = v / 0.31;
-        let i = ControllerInputs {
-            torque_demand_nm: 3000.0 * (x * 0.37).sin(),
-            soc: 0.2 + 0.7 * (x * 0.011).sin().abs(),
-            vehicle_speed_m_per_s: v,
-            wheel_speed_front_rad_s: w,
-            wheel_speed_rear_rad_s: w,
-            slip_front: 0.0,
-            slip_rear: 0.0,
-            rrsr: 0.5,
-        };
+        let i = rolling(
+            3000.0 * (x * 0.37).sin(),
+            0.2 + 0.7 * (x * 0.011).sin().abs(),
+            45.0 * (x * 0.013).sin().abs(),
+        );
         let (s2, o) = controller_step(&p, t.plan(&p), &s, &i, 0.01);
         assert!((0.0..=2.0).contains(&o.tsr), "{o:?}");
         assert_eq!(s2.engine_on, o.tsr > 0.0);

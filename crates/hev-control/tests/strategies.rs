@@ -4,8 +4,8 @@ mod common;
 
 use common::{Rules, table_set, tables};
 use hev_control::{
-    AXIS_TORQUE_DEMAND, ControllerInputs, ControllerParams, ControllerState, ControllerTables,
-    EmMode, Plan, RULES, RuleSet, Strategy, Thresholds, controller_step, modes,
+    AXIS_TORQUE_DEMAND, ControllerInputs, ControllerOutputs, ControllerParams, ControllerState,
+    ControllerTables, EmMode, Plan, RULES, RuleSet, Strategy, Thresholds, controller_step, modes,
 };
 use hev_tables::{Axis, Table};
 
@@ -40,19 +40,28 @@ fn params(strategy: Strategy) -> ControllerParams {
     }
 }
 
-fn step(
+/// One 10-ms step of `p`'s strategy over `t` (no SDP policy) from state `s`.
+fn step_from(
     p: &ControllerParams,
     t: &ControllerTables,
+    s: &ControllerState,
     i: &ControllerInputs,
-) -> hev_control::ControllerOutputs {
-    controller_step(
-        p,
-        common::plan(p, t, None),
-        &ControllerState::new(p),
-        i,
-        0.01,
-    )
-    .1
+) -> (ControllerState, ControllerOutputs) {
+    controller_step(p, common::plan(p, t, None), s, i, 0.01)
+}
+
+/// One 10-ms step from the initial state.
+fn step(p: &ControllerParams, t: &ControllerTables, i: &ControllerInputs) -> ControllerOutputs {
+    step_from(p, t, &ControllerState::new(p), i).1
+}
+
+/// One 10-ms step of the baseline (which reads no table) from state `s`.
+fn baseline_step(
+    p: &ControllerParams,
+    s: &ControllerState,
+    i: &ControllerInputs,
+) -> (ControllerState, ControllerOutputs) {
+    controller_step(p, Plan::Baseline, s, i, 0.01)
 }
 
 #[test]
@@ -98,13 +107,13 @@ fn engine_start_has_hysteresis() {
     let mut s = ControllerState::new(&p);
     let w = 10.0 / 0.31;
     let at = |power: f64| inputs(power / w, 0.55, 10.0, 0.5);
-    let (s1, o1) = controller_step(&p, Plan::Baseline, &s, &at(12_000.0), 0.01);
+    let (s1, o1) = baseline_step(&p, &s, &at(12_000.0));
     assert!(o1.tsr > 0.0);
     s = s1;
     // between off and on thresholds it stays on
-    let (s2, o2) = controller_step(&p, Plan::Baseline, &s, &at(8_000.0), 0.01);
+    let (s2, o2) = baseline_step(&p, &s, &at(8_000.0));
     assert!(o2.tsr > 0.0);
-    let (_, o3) = controller_step(&p, Plan::Baseline, &s2, &at(4_000.0), 0.01);
+    let (_, o3) = baseline_step(&p, &s2, &at(4_000.0));
     assert_eq!(o3.tsr, 0.0);
 }
 
@@ -117,13 +126,7 @@ fn engine_keeps_running_its_minimum_time_and_through_coasting() {
     let mut was_on = false;
     for i in 0..1000 {
         let torque = if i % 2 == 0 { 0.5 } else { -0.5 };
-        let (s2, o) = controller_step(
-            &p,
-            Plan::Baseline,
-            &s,
-            &inputs(torque, 0.55, 20.0, 0.5),
-            0.01,
-        );
+        let (s2, o) = baseline_step(&p, &s, &inputs(torque, 0.55, 20.0, 0.5));
         let on = o.tsr > 0.0;
         starts += (on && !was_on) as u32;
         was_on = on;
@@ -132,33 +135,21 @@ fn engine_keeps_running_its_minimum_time_and_through_coasting() {
     assert_eq!(starts, 1, "the engine chattered");
     // a start at low speed is kept for engine_min_on_s even when the power drops at once
     let mut s = ControllerState::new(&p);
-    let (s1, o) = controller_step(
-        &p,
-        Plan::Baseline,
-        &s,
-        &inputs(12_000.0 / (8.0 / 0.31), 0.55, 8.0, 0.5),
-        0.01,
-    );
+    let (s1, o) = baseline_step(&p, &s, &inputs(12_000.0 / (8.0 / 0.31), 0.55, 8.0, 0.5));
     assert!(o.tsr > 0.0);
     s = s1;
     let low = inputs(2_000.0 / (8.0 / 0.31), 0.55, 8.0, 0.5);
     for _ in 0..150 {
-        let (s2, o) = controller_step(&p, Plan::Baseline, &s, &low, 0.01);
+        let (s2, o) = baseline_step(&p, &s, &low);
         assert!(o.tsr > 0.0, "stopped before engine_min_on_s");
         s = s2;
     }
     for _ in 0..100 {
-        s = controller_step(&p, Plan::Baseline, &s, &low, 0.01).0;
+        s = baseline_step(&p, &s, &low).0;
     }
-    assert!(controller_step(&p, Plan::Baseline, &s, &low, 0.01).1.tsr == 0.0);
+    assert!(baseline_step(&p, &s, &low).1.tsr == 0.0);
     // hard braking stops it at once
-    let (_, o) = controller_step(
-        &p,
-        Plan::Baseline,
-        &s1,
-        &inputs(-800.0, 0.55, 8.0, 0.5),
-        0.01,
-    );
+    let (_, o) = baseline_step(&p, &s1, &inputs(-800.0, 0.55, 8.0, 0.5));
     assert_eq!(o.tsr, 0.0);
 }
 
@@ -201,22 +192,16 @@ fn em_only_runs_the_engine_where_the_dp_did_at_the_dps_tsr() {
     let w = 10.0 / 0.31;
     let at = |power: f64| inputs(power / w, 0.55, 10.0, 0.5);
     // 12 kW: the baseline would start the engine (above 10 kW), the DP's rule does not
-    let (s, o) = controller_step(
-        &p,
-        common::plan(&p, &t, None),
-        &ControllerState::new(&p),
-        &at(12_000.0),
-        0.01,
-    );
+    let (s, o) = step_from(&p, &t, &ControllerState::new(&p), &at(12_000.0));
     assert_eq!(o.tsr, 0.0);
     assert_eq!(o.mode, modes::MOTOR_ONLY);
-    let (s, o) = controller_step(&p, common::plan(&p, &t, None), &s, &at(20_000.0), 0.01);
+    let (s, o) = step_from(&p, &t, &s, &at(20_000.0));
     assert_eq!(o.tsr, 1.3);
     assert_eq!(o.mode, modes::CHARGING);
     // hysteresis: the share at 15 kW is 0.5, within 0.5 +- em_hysteresis: stays on
-    let (s, o) = controller_step(&p, common::plan(&p, &t, None), &s, &at(15_000.0), 0.01);
+    let (s, o) = step_from(&p, &t, &s, &at(15_000.0));
     assert_eq!(o.tsr, 1.3);
-    let (_, o) = controller_step(&p, common::plan(&p, &t, None), &s, &at(5_000.0), 0.01);
+    let (_, o) = step_from(&p, &t, &s, &at(5_000.0));
     assert_eq!(o.tsr, 0.0);
     // below soc_min the engine runs whatever the rule says
     let o = step(&p, &t, &inputs(100.0, 0.41, 10.0, 0.5));
@@ -233,36 +218,18 @@ fn em_task_runs_at_its_own_period() {
     let t = flat_tables(0.60, 0.0005);
     let mut s = ControllerState::new(&p);
     // first call runs the EM task: SOC in range -> normal
-    let (s1, o) = controller_step(
-        &p,
-        common::plan(&p, &t, None),
-        &s,
-        &inputs(300.0, 0.55, 10.0, 0.5),
-        0.01,
-    );
+    let (s1, o) = step_from(&p, &t, &s, &inputs(300.0, 0.55, 10.0, 0.5));
     assert_eq!(o.em_mode, EmMode::Normal);
     s = s1;
     // SOC drops, but the EM task waits for its period
     for _ in 0..50 {
-        let (s2, o) = controller_step(
-            &p,
-            common::plan(&p, &t, None),
-            &s,
-            &inputs(300.0, 0.40, 10.0, 0.5),
-            0.01,
-        );
+        let (s2, o) = step_from(&p, &t, &s, &inputs(300.0, 0.40, 10.0, 0.5));
         assert_eq!(o.em_mode, EmMode::Normal);
         s = s2;
     }
     let mut switched = false;
     for _ in 0..60 {
-        let (s2, o) = controller_step(
-            &p,
-            common::plan(&p, &t, None),
-            &s,
-            &inputs(300.0, 0.40, 10.0, 0.5),
-            0.01,
-        );
+        let (s2, o) = step_from(&p, &t, &s, &inputs(300.0, 0.40, 10.0, 0.5));
         switched |= o.em_mode == EmMode::Charging;
         s = s2;
     }
@@ -314,17 +281,13 @@ fn vsc_starts_from_the_dps_split_and_corrects_in_the_direction_of_the_split_mode
 
 #[test]
 fn the_dps_split_may_vary_with_the_signals() {
+    // The DP's split 0.6 at the start of `axis` and 0.5 at its end.
+    let tsf_along =
+        |axis: Axis| Table::new("tsf_desired", "1", "test", vec![axis], vec![0.6, 0.5]).unwrap();
     let mut set = table_set(Rules::default());
     set.insert(
         "vsc.tsf_desired",
-        Table::new(
-            "tsf_desired",
-            "1",
-            "test",
-            vec![Axis::new(AXIS_TORQUE_DEMAND, "N.m", vec![0.0, 2000.0])],
-            vec![0.6, 0.5],
-        )
-        .unwrap(),
+        tsf_along(Axis::new(AXIS_TORQUE_DEMAND, "N.m", vec![0.0, 2000.0])),
     );
     let t = ControllerTables::from_set(&set).unwrap();
     let p = params(Strategy::VscOnly);
@@ -333,14 +296,7 @@ fn the_dps_split_may_vary_with_the_signals() {
     // an axis that is not a measured signal is refused, naming it
     set.insert(
         "vsc.tsf_desired",
-        Table::new(
-            "tsf_desired",
-            "1",
-            "test",
-            vec![Axis::new("gear", "1", vec![1.0, 5.0])],
-            vec![0.6, 0.5],
-        )
-        .unwrap(),
+        tsf_along(Axis::new("gear", "1", vec![1.0, 5.0])),
     );
     let e = ControllerTables::from_set(&set).unwrap_err().to_string();
     assert!(
@@ -403,14 +359,7 @@ fn the_rules_active_time_is_booked_over_the_steps_it_held() {
     let index = |name: &str| RULES.iter().position(|r| *r == name).unwrap();
     // 100 steps of 10 ms braking at high slip with SOC far above the desired SOC
     for _ in 0..=100 {
-        s = controller_step(
-            &p,
-            common::plan(&p, &t, None),
-            &s,
-            &inputs(-800.0, 0.62, 10.0, 0.56),
-            0.01,
-        )
-        .0;
+        s = step_from(&p, &t, &s, &inputs(-800.0, 0.62, 10.0, 0.56)).0;
     }
     let active = |name: &str| s.rule_active_s[index(name)];
     assert!(
@@ -428,14 +377,7 @@ fn the_rules_active_time_is_booked_over_the_steps_it_held() {
     let b = params(Strategy::Baseline);
     let mut s = ControllerState::new(&b);
     for _ in 0..100 {
-        s = controller_step(
-            &b,
-            common::plan(&b, &t, None),
-            &s,
-            &inputs(-800.0, 0.62, 10.0, 0.56),
-            0.01,
-        )
-        .0;
+        s = step_from(&b, &t, &s, &inputs(-800.0, 0.62, 10.0, 0.56)).0;
     }
     assert!(s.rule_active_s.iter().all(|&x| x == 0.0));
 }

@@ -50,6 +50,10 @@ impl Default for Rules {
     }
 }
 
+/// The families with an energy manager's tables, and those with a stability controller's.
+const EM_FAMILIES: [&str; 2] = [names::EM, names::CONCURRENT];
+const VSC_FAMILIES: [&str; 2] = [names::VSC, names::CONCURRENT];
+
 fn constant(quantity: &str, value: f64) -> Table {
     Table::new(quantity, "1", "test", vec![], vec![value]).unwrap()
 }
@@ -71,29 +75,28 @@ pub fn table_set(rules: Rules) -> TableSet {
         vec![0.0, 0.0, 1.0, 1.0],
     )
     .unwrap();
-    for family in [names::EM, names::CONCURRENT] {
+    for family in EM_FAMILIES {
         set.insert(
             format!("{family}.{}", names::ENGINE_ON_SHARE),
             share.clone(),
         );
-        set.insert(
-            format!("{family}.{}", names::TSR_RUNNING),
-            constant("tsr", rules.tsr_running),
-        );
-        set.insert(
-            format!("{family}.{}", names::SOC_DESIRED),
-            constant("soc_desired", rules.soc),
-        );
     }
-    for family in [names::VSC, names::CONCURRENT] {
-        set.insert(
-            format!("{family}.{}", names::TSF_DESIRED),
-            constant("tsf_desired", rules.tsf),
-        );
-        set.insert(
-            format!("{family}.{}", names::SLIP_DESIRED),
-            constant("slip_desired", rules.slip),
-        );
+    // (the families that read it, table name, quantity, value)
+    let constants = [
+        (EM_FAMILIES, names::TSR_RUNNING, "tsr", rules.tsr_running),
+        (EM_FAMILIES, names::SOC_DESIRED, "soc_desired", rules.soc),
+        (VSC_FAMILIES, names::TSF_DESIRED, "tsf_desired", rules.tsf),
+        (
+            VSC_FAMILIES,
+            names::SLIP_DESIRED,
+            "slip_desired",
+            rules.slip,
+        ),
+    ];
+    for (families, name, quantity, value) in constants {
+        for family in families {
+            set.insert(format!("{family}.{name}"), constant(quantity, value));
+        }
     }
     set
 }
