@@ -197,6 +197,15 @@ fn cycle_title(cycle: &str) -> String {
     }
 }
 
+/// The title of a figure of one solve: its problem, its cycle and `what` the figure shows.
+fn solve_title(summary: &Summary, what: &str) -> String {
+    format!(
+        "{} on {}: {what}",
+        problem_title(&summary.problem),
+        cycle_title(&summary.cycle)
+    )
+}
+
 fn grid_note(summary: &Summary) -> String {
     let points = |name: &str| {
         summary
@@ -349,6 +358,15 @@ fn format_tick(v: f64, decimals: usize) -> String {
     }
 }
 
+/// The points with both coordinates finite (the others are gaps, not drawn).
+fn finite_points(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    points
+        .iter()
+        .copied()
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+        .collect()
+}
+
 /// The finite runs of a line, so that a gap is not bridged.
 fn runs(points: &[(f64, f64)]) -> Vec<Vec<(f64, f64)>> {
     let mut out = Vec::new();
@@ -492,12 +510,7 @@ fn draw_panel(area: &DrawingArea<BitMapBackend<'_>, Shift>, panel: &Panel) -> Dr
                 }
             }
             Mark::Dot(r) => {
-                let pts: Vec<_> = s
-                    .points
-                    .iter()
-                    .copied()
-                    .filter(|(x, y)| x.is_finite() && y.is_finite())
-                    .collect();
+                let pts = finite_points(&s.points);
                 let anno = chart
                     .draw_series(pts.into_iter().map(|p| Circle::new(p, r, color.filled())))?;
                 if let Some(l) = &s.label {
@@ -509,12 +522,7 @@ fn draw_panel(area: &DrawingArea<BitMapBackend<'_>, Shift>, panel: &Panel) -> Dr
             }
             Mark::Plus(r) => {
                 let style = color.stroke_width(2);
-                let pts: Vec<_> = s
-                    .points
-                    .iter()
-                    .copied()
-                    .filter(|(x, y)| x.is_finite() && y.is_finite())
-                    .collect();
+                let pts = finite_points(&s.points);
                 let anno = chart.draw_series(pts.into_iter().map(|p| {
                     EmptyElement::at(p)
                         + PathElement::new(vec![(-r, 0), (r, 0)], style)
@@ -676,28 +684,38 @@ fn reference(y: f64, x_range: &Range<f64>, label: Option<&str>) -> Series {
     }
 }
 
-fn torque_range(traces: &[&[TraceRow]]) -> Range<f64> {
+/// The axis range of `value` over the moving steps of `traces`, with 0 in it.
+fn moving_range(traces: &[&[TraceRow]], value: impl Fn(&TraceRow) -> f64) -> Range<f64> {
     range_of(
-        traces
-            .iter()
-            .flat_map(|t| moving(t).map(|r| r.torque_demand_nm)),
+        traces.iter().flat_map(|t| moving(t).map(&value)),
         &[0.0],
         0.04,
     )
 }
 
+fn torque_range(traces: &[&[TraceRow]]) -> Range<f64> {
+    moving_range(traces, |r| r.torque_demand_nm)
+}
+
 fn shaft_range(traces: &[&[TraceRow]]) -> Range<f64> {
-    range_of(
-        traces
-            .iter()
-            .flat_map(|t| moving(t).map(|r| r.shaft_speed_rad_s)),
-        &[0.0],
-        0.04,
-    )
+    moving_range(traces, |r| r.shaft_speed_rad_s)
 }
 
 fn check_dir(dir: &Path) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))
+}
+
+/// Draws each (file name, figure) into `dir`, in order, and returns the files written.
+fn render_into<const N: usize>(
+    dir: &Path,
+    figures: [(&str, Figure); N],
+) -> anyhow::Result<Vec<PlotFile>> {
+    ensure_font()?;
+    check_dir(dir)?;
+    figures
+        .iter()
+        .map(|(name, fig)| render(&dir.join(name), fig))
+        .collect()
 }
 
 // ------------------------------------------------------------------------------------------------
@@ -709,22 +727,14 @@ pub fn solve_plots(
     summary: &Summary,
     trace: &[TraceRow],
 ) -> anyhow::Result<Vec<PlotFile>> {
-    ensure_font()?;
-    check_dir(dir)?;
-    Ok(vec![
-        render(
-            &dir.join("operating_points.png"),
-            &operating_points(summary, trace),
-        )?,
-        render(
-            &dir.join("soc_slip_time.png"),
-            &soc_slip_time(summary, trace),
-        )?,
-        render(
-            &dir.join("fuel_rate_time.png"),
-            &fuel_rate_time(summary, trace),
-        )?,
-    ])
+    render_into(
+        dir,
+        [
+            ("operating_points.png", operating_points(summary, trace)),
+            ("soc_slip_time.png", soc_slip_time(summary, trace)),
+            ("fuel_rate_time.png", fuel_rate_time(summary, trace)),
+        ],
+    )
 }
 
 fn operating_points(summary: &Summary, trace: &[TraceRow]) -> Figure {
@@ -778,11 +788,7 @@ fn operating_points(summary: &Summary, trace: &[TraceRow]) -> Figure {
         _ => "optimal operating points",
     };
     Figure {
-        title: format!(
-            "{} on {}: {what} of the DP-optimal trace",
-            problem_title(&summary.problem),
-            cycle_title(&summary.cycle)
-        ),
+        title: solve_title(summary, &format!("{what} of the DP-optimal trace")),
         footnote: vec![
             format!(
                 "One dot per 1 s step while moving ({n_moving} of {}; standstill omitted).{}{}",
@@ -903,11 +909,7 @@ fn soc_slip_time(summary: &Summary, trace: &[TraceRow]) -> Figure {
         "SOC, RRSR and wheel slip"
     };
     Figure {
-        title: format!(
-            "{} on {}: {what} over time",
-            problem_title(&summary.problem),
-            cycle_title(&summary.cycle)
-        ),
+        title: solve_title(summary, &format!("{what} over time")),
         footnote: vec![figures_note(summary)],
         height: if summary.problem == "vsc" { 900 } else { 1050 },
         panels,
@@ -994,11 +996,7 @@ fn fuel_rate_time(summary: &Summary, trace: &[TraceRow]) -> Figure {
         cumulative(trace, |r| r.fuel_rate_g_per_s),
     )];
     Figure {
-        title: format!(
-            "{} on {}: fuel rate over time",
-            problem_title(&summary.problem),
-            cycle_title(&summary.cycle)
-        ),
+        title: solve_title(summary, "fuel rate over time"),
         footnote: vec![figures_note(summary)],
         height: 900,
         panels: rate_panels(
@@ -1028,22 +1026,17 @@ pub fn compare_plots(
     vsc: Solved<'_>,
     concurrent: Solved<'_>,
 ) -> anyhow::Result<Vec<PlotFile>> {
-    ensure_font()?;
-    check_dir(dir)?;
-    Ok(vec![
-        render(
-            &dir.join("compare_operating_points.png"),
-            &compare_operating_points(em, vsc, concurrent),
-        )?,
-        render(
-            &dir.join("compare_slip.png"),
-            &compare_slip(vsc, concurrent),
-        )?,
-        render(
-            &dir.join("compare_fuel_rate.png"),
-            &compare_fuel_rate(em, concurrent),
-        )?,
-    ])
+    render_into(
+        dir,
+        [
+            (
+                "compare_operating_points.png",
+                compare_operating_points(em, vsc, concurrent),
+            ),
+            ("compare_slip.png", compare_slip(vsc, concurrent)),
+            ("compare_fuel_rate.png", compare_fuel_rate(em, concurrent)),
+        ],
+    )
 }
 
 fn cycle_of(cases: &[Solved<'_>]) -> String {
