@@ -303,6 +303,26 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def table_head(title: str, columns: list[str], labels: list[str]) -> list[str]:
+    """A section's heading and the head of its table: `columns`, then one column per strategy
+    label and one for the SDP on the DP's model."""
+    names = columns + labels + ["SDP on the DP's model"]
+    return ["", f"## {title}", "", "| " + " | ".join(names) + " |", "|" + "---|" * len(names)]
+
+
+def mean_gap_rows(result: dict, temp: str, labels: list[str], key: str, dp_column: bool) -> list[str]:
+    """The table rows of the mean gap `key` over the training and over the test cycles, at the
+    `temp` start and of the SDP on the DP's model (the DP's own cell empty where the table has one)."""
+    lead = "| " if dp_column else ""
+    out = []
+    for role in ("train", "test"):
+        m = result["mean_gaps_pct"][role]
+        cells = [fmt_pct(m[temp][lb][key]) for lb in labels]
+        cells.append(fmt_pct(m["simplified"]["SDP"][key]))
+        out.append(f"| mean gap | {role} | {lead}" + " | ".join(cells) + " |")
+    return out
+
+
 def markdown(result: dict, temps) -> str:
     rows = result["cycles"]
     labels = [label for _, label in STRATEGIES]
@@ -317,9 +337,8 @@ def markdown(result: dict, temps) -> str:
         lines.append(f"\n**Co-simulations cut at {result['stop_time']} s: their gaps are not "
                      "computed.**")
     for temp, _ in temps:
-        lines += ["", f"## Fuel, l/100 km, SOC-corrected ({temp} start), and gap to the DP", ""]
-        lines.append("| cycle | set | DP | " + " | ".join(labels) + " | SDP on the DP's model |")
-        lines.append("|---|---|---|" + "---|" * len(labels) + "---|")
+        lines += table_head(f"Fuel, l/100 km, SOC-corrected ({temp} start), and gap to the DP",
+                            ["cycle", "set", "DP"], labels)
         for r in rows:
             g = r["gaps"]
             cells = [f"{fmt(g[temp][lb]['fuel_l_per_100km'])} ({fmt_pct(g[temp][lb]['gap_soc_corrected_pct'])})"
@@ -328,27 +347,17 @@ def markdown(result: dict, temps) -> str:
             cells.append(f"{fmt(sim['fuel_l_per_100km'])} ({fmt_pct(sim['gap_soc_corrected_pct'])})")
             lines.append(f"| {r['cycle']} | {r['role']} | {fmt(r['dp']['fuel_l_per_100km'])} | "
                          + " | ".join(cells) + " |")
-        for role in ("train", "test"):
-            m = result["mean_gaps_pct"][role]
-            cells = [fmt_pct(m[temp][lb]["gap_soc_corrected_pct"]) for lb in labels]
-            cells.append(fmt_pct(m["simplified"]["SDP"]["gap_soc_corrected_pct"]))
-            lines.append(f"| mean gap | {role} | | " + " | ".join(cells) + " |")
-        lines += ["", f"## Gap to the DP at equal battery energy change ({temp} start)", ""]
-        lines.append("| cycle | set | " + " | ".join(labels) + " | SDP on the DP's model |")
-        lines.append("|---|---|" + "---|" * len(labels) + "---|")
+        lines += mean_gap_rows(result, temp, labels, "gap_soc_corrected_pct", dp_column=True)
+        lines += table_head(f"Gap to the DP at equal battery energy change ({temp} start)",
+                            ["cycle", "set"], labels)
         for r in rows:
             g = r["gaps"]
             cells = [fmt_pct(g[temp][lb]["gap_equal_energy_pct"]) for lb in labels]
             cells.append(fmt_pct(g["simplified"]["SDP"]["gap_equal_energy_pct"]))
             lines.append(f"| {r['cycle']} | {r['role']} | " + " | ".join(cells) + " |")
-        for role in ("train", "test"):
-            m = result["mean_gaps_pct"][role]
-            cells = [fmt_pct(m[temp][lb]["gap_equal_energy_pct"]) for lb in labels]
-            cells.append(fmt_pct(m["simplified"]["SDP"]["gap_equal_energy_pct"]))
-            lines.append(f"| mean gap | {role} | " + " | ".join(cells) + " |")
-        lines += ["", f"## SOC at the end (from 0.55) and engine starts ({temp} start)", ""]
-        lines.append("| cycle | DP | " + " | ".join(labels) + " | SDP on the DP's model |")
-        lines.append("|---|---|" + "---|" * len(labels) + "---|")
+        lines += mean_gap_rows(result, temp, labels, "gap_equal_energy_pct", dp_column=False)
+        lines += table_head(f"SOC at the end (from 0.55) and engine starts ({temp} start)",
+                            ["cycle", "DP"], labels)
         for r in rows:
             g = r["gaps"]
             cells = [f"{fmt(g[temp][lb]['soc_end'])} / {g[temp][lb]['engine_starts']}" for lb in labels]
