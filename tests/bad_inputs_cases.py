@@ -551,6 +551,23 @@ def reach(ctx: Context, key: str, state: str) -> Inst:
     raise ValueError(state)
 
 
+def call_case(key, category, label, pattern, with_state=False):
+    """An Error case `key.category.label`: the decorated call on an instance at stepComplete
+    (given a state of it, freed after, if `with_state`), and the status and log of that call."""
+    def register(call):
+        @case(f"{key}.{category}.{label}", category, "Error", pattern)
+        def run(ctx):
+            inst = reach(ctx, key, "stepComplete")
+            state = inst.get_state() if with_state else None
+            call(inst, state)
+            out = status_outcome(inst)
+            if with_state:
+                inst.free_state(state)
+            return out
+        return call
+    return register
+
+
 class Invoker:
     """Calls any instance function with valid arguments (buffers, a state handle of the same
     instance), on `handle` (which may be NULL or dangling: then nothing but the handle is used)."""
@@ -956,38 +973,30 @@ def _vr_cases(key):
             statuses = {inst.call(f"fmi2{direction}{t}", None, 0, None) for t in TYPES}
             return Outcome("/".join(STATUS_NAMES[s] for s in sorted(statuses)), checks=4)
 
-        @case(f"{key}.vr.{direction.lower()}-null-vr-array", "vr", "Error",
-              rf"fmi2{direction}Real: argument vr\[\] is NULL or misaligned")
-        def _null_vr(ctx, direction=direction):
-            inst = reach(ctx, key, "stepComplete")
+        @call_case(key, "vr", f"{direction.lower()}-null-vr-array",
+                   rf"fmi2{direction}Real: argument vr\[\] is NULL or misaligned")
+        def _null_vr(inst, _, direction=direction):
             inst.call(f"fmi2{direction}Real", None, 1, (fmi2Real * 1)())
-            return status_outcome(inst)
 
-        @case(f"{key}.vr.{direction.lower()}-null-value-array", "vr", "Error",
-              rf"fmi2{direction}Real: argument value\[\] is NULL or misaligned")
-        def _null_value(ctx, direction=direction):
-            inst = reach(ctx, key, "stepComplete")
+        @call_case(key, "vr", f"{direction.lower()}-null-value-array",
+                   rf"fmi2{direction}Real: argument value\[\] is NULL or misaligned")
+        def _null_value(inst, _, direction=direction):
             inst.call(f"fmi2{direction}Real", (fmi2ValueReference * 1)(0), 1, None)
-            return status_outcome(inst)
 
-        @case(f"{key}.vr.{direction.lower()}-misaligned-value-array", "vr", "Error",
-              rf"fmi2{direction}Real: argument value\[\] is NULL or misaligned")
-        def _misaligned(ctx, direction=direction):
-            inst = reach(ctx, key, "stepComplete")
+        @call_case(key, "vr", f"{direction.lower()}-misaligned-value-array",
+                   rf"fmi2{direction}Real: argument value\[\] is NULL or misaligned")
+        def _misaligned(inst, _, direction=direction):
             raw = (ctypes.c_uint8 * 32)()
             ptr = ctypes.cast(ctypes.addressof(raw) + (8 - ctypes.addressof(raw) % 8) + 1,
                               POINTER(fmi2Real))
             inst.call(f"fmi2{direction}Real", (fmi2ValueReference * 1)(0), 1, ptr)
-            return status_outcome(inst)
 
-        @case(f"{key}.vr.{direction.lower()}-nvr-size-max", "vr", "Error",
-              rf"fmi2{direction}Real: argument vr\[\] is NULL or misaligned")
-        def _nvr_max(ctx, direction=direction):
+        @call_case(key, "vr", f"{direction.lower()}-nvr-size-max",
+                   rf"fmi2{direction}Real: argument vr\[\] is NULL or misaligned")
+        def _nvr_max(inst, _, direction=direction):
             """nvr = SIZE_MAX: no buffer can hold it; refused before any element is read."""
-            inst = reach(ctx, key, "stepComplete")
             inst.call(f"fmi2{direction}Real", (fmi2ValueReference * 1)(0), 2 ** 64 - 1,
                       (fmi2Real * 1)())
-            return status_outcome(inst)
 
 
 for _key in FMU_KEYS:
@@ -1835,28 +1844,29 @@ def _state_cases(key):
     def sc(label, expect, pattern, defect=None, timeout=60.0):
         return case(f"{key}.state.{label}", "state", expect, pattern, timeout, defect)
 
-    @sc("set-null", "Error", r"fmi2SetFMUstate: FMUstate is NULL or not an FMU state of this FMU")
-    def _set_null(ctx):
-        inst = reach(ctx, key, "stepComplete")
-        inst.call("fmi2SetFMUstate", None)
-        return status_outcome(inst)
+    def serialized_size(inst, state) -> int:
+        size = c_size_t()
+        inst.call("fmi2SerializedFMUstateSize", state, byref(size))
+        return size.value
 
-    @sc("set-zeroed-memory", "Error",
-        r"fmi2SetFMUstate: FMUstate is NULL or not an FMU state of this FMU")
-    def _set_zeroed(ctx):
-        inst = reach(ctx, key, "stepComplete")
+    @call_case(key, "state", "set-null",
+               r"fmi2SetFMUstate: FMUstate is NULL or not an FMU state of this FMU")
+    def _set_null(inst, _):
+        inst.call("fmi2SetFMUstate", None)
+
+    @call_case(key, "state", "set-zeroed-memory",
+               r"fmi2SetFMUstate: FMUstate is NULL or not an FMU state of this FMU")
+    def _set_zeroed(inst, _):
         fake = (ctypes.c_uint64 * 64)()
         inst.call("fmi2SetFMUstate", ctypes.addressof(fake))
-        return status_outcome(inst)
 
-    @sc("set-freed", "Error", r"fmi2SetFMUstate: FMUstate is NULL or not an FMU state of this FMU")
-    def _set_freed(ctx):
-        inst = reach(ctx, key, "stepComplete")
+    @call_case(key, "state", "set-freed",
+               r"fmi2SetFMUstate: FMUstate is NULL or not an FMU state of this FMU")
+    def _set_freed(inst, _):
         state = inst.get_state()
         stale = state.value
         assert inst.free_state(state) == OK and not state.value
         inst.call("fmi2SetFMUstate", stale)
-        return status_outcome(inst)
 
     @sc("free-twice", "OK", None)
     def _free_twice(ctx):
@@ -1866,35 +1876,30 @@ def _state_cases(key):
         assert inst.free_state(state) == OK
         return status_outcome(inst.free_state(state), inst.messages())
 
-    @sc("free-stale-copy", "Error", r"fmi2FreeFMUstate: \*FMUstate is not an FMU state of this FMU")
-    def _free_stale(ctx):
-        inst = reach(ctx, key, "stepComplete")
+    @call_case(key, "state", "free-stale-copy",
+               r"fmi2FreeFMUstate: \*FMUstate is not an FMU state of this FMU")
+    def _free_stale(inst, _):
         state = inst.get_state()
         copy = fmi2FMUstate(state.value)
         assert inst.free_state(state) == OK
         inst.free_state(copy)
-        return status_outcome(inst)
 
-    @sc("free-null-pointer", "Error", r"fmi2FreeFMUstate: argument FMUstate is NULL or misaligned")
-    def _free_nullptr(ctx):
-        inst = reach(ctx, key, "stepComplete")
+    @call_case(key, "state", "free-null-pointer",
+               r"fmi2FreeFMUstate: argument FMUstate is NULL or misaligned")
+    def _free_nullptr(inst, _):
         inst.call("fmi2FreeFMUstate", None)
-        return status_outcome(inst)
 
-    @sc("get-null-pointer", "Error", r"fmi2GetFMUstate: argument FMUstate is NULL or misaligned")
-    def _get_nullptr(ctx):
-        inst = reach(ctx, key, "stepComplete")
+    @call_case(key, "state", "get-null-pointer",
+               r"fmi2GetFMUstate: argument FMUstate is NULL or misaligned")
+    def _get_nullptr(inst, _):
         inst.call("fmi2GetFMUstate", None)
-        return status_outcome(inst)
 
-    @sc("get-into-foreign-slot", "Error",
-        r"fmi2GetFMUstate: \*FMUstate is neither NULL nor an FMU state of this FMU")
-    def _get_foreign(ctx):
-        inst = reach(ctx, key, "stepComplete")
+    @call_case(key, "state", "get-into-foreign-slot",
+               r"fmi2GetFMUstate: \*FMUstate is neither NULL nor an FMU state of this FMU")
+    def _get_foreign(inst, _):
         fake = (ctypes.c_uint64 * 64)()
         slot = fmi2FMUstate(ctypes.addressof(fake))
         inst.call("fmi2GetFMUstate", byref(slot))
-        return status_outcome(inst)
 
     @sc("get-reuses-slot", "OK", None)
     def _get_reuse(ctx):
@@ -1914,66 +1919,45 @@ def _state_cases(key):
         inst.free_state(state)
         return status_outcome(status, checks=3)
 
-    @sc("size-null-pointer", "Error",
-        r"fmi2SerializedFMUstateSize: argument size is NULL or misaligned")
-    def _size_null(ctx):
-        inst = reach(ctx, key, "stepComplete")
-        state = inst.get_state()
+    @call_case(key, "state", "size-null-pointer",
+               r"fmi2SerializedFMUstateSize: argument size is NULL or misaligned",
+               with_state=True)
+    def _size_null(inst, state):
         inst.call("fmi2SerializedFMUstateSize", state, None)
-        out = status_outcome(inst)
-        inst.free_state(state)
-        return out
 
-    @sc("size-null-state", "Error",
-        r"fmi2SerializedFMUstateSize: FMUstate is NULL or not an FMU state of this FMU")
-    def _size_null_state(ctx):
-        inst = reach(ctx, key, "stepComplete")
-        size = c_size_t()
-        inst.call("fmi2SerializedFMUstateSize", None, byref(size))
-        return status_outcome(inst)
+    @call_case(key, "state", "size-null-state",
+               r"fmi2SerializedFMUstateSize: FMUstate is NULL or not an FMU state of this FMU")
+    def _size_null_state(inst, _):
+        serialized_size(inst, None)
 
     for delta in (-1, 1):
-        @sc(f"serialize-size{delta:+d}", "Error",
-            r"fmi2SerializeFMUstate: size \d+ differs from fmi2SerializedFMUstateSize = \d+")
-        def _wrong_size(ctx, delta=delta):
-            inst = reach(ctx, key, "stepComplete")
-            state = inst.get_state()
-            size = c_size_t()
-            inst.call("fmi2SerializedFMUstateSize", state, byref(size))
-            buf = (fmi2Byte * (size.value + 1))()
-            inst.call("fmi2SerializeFMUstate", state, buf, size.value + delta)
-            out = status_outcome(inst)
-            inst.free_state(state)
-            return out
+        @call_case(
+            key, "state", f"serialize-size{delta:+d}",
+            r"fmi2SerializeFMUstate: size \d+ differs from fmi2SerializedFMUstateSize = \d+",
+            with_state=True)
+        def _wrong_size(inst, state, delta=delta):
+            size = serialized_size(inst, state)
+            buf = (fmi2Byte * (size + 1))()
+            inst.call("fmi2SerializeFMUstate", state, buf, size + delta)
 
-    @sc("serialize-null-buffer", "Error",
-        r"fmi2SerializeFMUstate: argument serializedState\[\] is NULL or misaligned")
-    def _ser_null(ctx):
-        inst = reach(ctx, key, "stepComplete")
-        state = inst.get_state()
-        size = c_size_t()
-        inst.call("fmi2SerializedFMUstateSize", state, byref(size))
-        inst.call("fmi2SerializeFMUstate", state, None, size.value)
-        out = status_outcome(inst)
-        inst.free_state(state)
-        return out
+    @call_case(key, "state", "serialize-null-buffer",
+               r"fmi2SerializeFMUstate: argument serializedState\[\] is NULL or misaligned",
+               with_state=True)
+    def _ser_null(inst, state):
+        inst.call("fmi2SerializeFMUstate", state, None, serialized_size(inst, state))
 
-    @sc("deserialize-null-buffer", "Error",
-        r"fmi2DeSerializeFMUstate: argument serializedState\[\] is NULL or misaligned")
-    def _de_null(ctx):
-        inst = reach(ctx, key, "stepComplete")
+    @call_case(key, "state", "deserialize-null-buffer",
+               r"fmi2DeSerializeFMUstate: argument serializedState\[\] is NULL or misaligned")
+    def _de_null(inst, _):
         state = fmi2FMUstate()
         inst.call("fmi2DeSerializeFMUstate", None, 100, byref(state))
-        return status_outcome(inst)
 
-    @sc("deserialize-null-slot", "Error",
-        r"fmi2DeSerializeFMUstate: argument FMUstate is NULL or misaligned")
-    def _de_null_slot(ctx):
-        inst = reach(ctx, key, "stepComplete")
+    @call_case(key, "state", "deserialize-null-slot",
+               r"fmi2DeSerializeFMUstate: argument FMUstate is NULL or misaligned")
+    def _de_null_slot(inst, _):
         blob = inst.serialize()
         buf = (fmi2Byte * len(blob)).from_buffer_copy(blob)
         inst.call("fmi2DeSerializeFMUstate", buf, len(blob), None)
-        return status_outcome(inst)
 
     def blob_case(label, mutate, pattern, defect=None, after=None, timeout=60.0, expect="Error"):
         @sc(f"deserialize-{label}", expect, pattern, defect, timeout)
