@@ -104,6 +104,23 @@ def _import_script(name: str):
     return importlib.import_module(name)
 
 
+#: Command lines that both co-simulation masters, scripts/cosim.py and hevcosim, refuse with exit
+#: status 2, and the fragments that the message of each names.
+BAD_COSIM_ARGS = [
+    (["--strategy", "turbo"], ["unknown strategy 'turbo'", "baseline", "concurrent", "concurrent_sdp"]),
+    (["--start-values", "no_such_variable=1"], ["no_such_variable", "neither HevPlant nor HevController"]),
+    (["--start-values", "mu=abc"], ["mu", "is a Real", "'abc' is not a number"]),
+    (["--start-values", "tsf=0.3"], ["tsf is an input of HevPlant driven by the HevController output"]),
+    (["--start-values", "plant.soc=0.5"], ["soc", "output of the plant"]),
+    (["--mu", "0.5", "--start-values", "mu=0.6"], ["mu is given twice"]),
+    (["--mu", "5"], ["HevPlant rejected mu = 5.0"]),
+    (["--stop-time", "5000"], ["past the end of the cycle (1874 s)"]),
+    (["--output-interval", "0.015"], ["whole multiple of --step"]),
+    (["--cycle", "no/such/cycle.csv"], ["cycle file 'no/such/cycle.csv' does not exist"]),
+    (["--plant", "no-such.fmu"], ["no-such.fmu does not exist"]),
+]
+
+
 @pytest.fixture(scope="session")
 def cosim():
     """scripts/cosim.py as a module."""

@@ -16,7 +16,7 @@ import types
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from conftest import BAD_COSIM_ARGS, ROOT
 
 COSIM = ROOT / "scripts" / "cosim.py"
 PYTHON = ROOT / ".venv" / "bin" / "python"
@@ -169,26 +169,15 @@ def test_cli_writes_result_and_summary(system_fmus, tmp_path):
     assert (out / "result.csv").is_file()
 
 
-@pytest.mark.parametrize("argv, fragments", [
-    (["--strategy", "turbo"], ["unknown strategy 'turbo'", "baseline", "concurrent"]),
+@pytest.mark.parametrize("argv, fragments", BAD_COSIM_ARGS + [
     (["--strategy", "7"], ["unknown strategy '7'"]),
-    (["--start-values", "no_such_variable=1"], ["no_such_variable", "neither HevPlant nor HevController"]),
-    (["--start-values", "mu=abc"], ["mu", "is a Real", "'abc' is not a number"]),
     (["--start-values", "strategy=2.5"], ["strategy", "Integer"]),
     (["--start-values", "regen_enable=maybe"], ["regen_enable", "Boolean"]),
     (["--start-values", "vehicle_speed=3"], ["vehicle_speed is an input of HevController driven by the HevPlant output"]),
-    (["--start-values", "tsf=0.3"], ["tsf is an input of HevPlant driven by the HevController output"]),
     (["--start-values", "time=3"], ["time", "neither HevPlant nor HevController has"]),
-    (["--start-values", "plant.soc=0.5"], ["soc", "output of the plant"]),
     (["--start-values", "controller.cycle=udds"], ["controller has no variable 'cycle'"]),
     (["--start-values", "mu"], ["expected NAME=VALUE"]),
-    (["--mu", "0.5", "--start-values", "mu=0.6"], ["mu is given twice"]),
-    (["--mu", "5"], ["HevPlant rejected mu = 5.0"]),
-    (["--stop-time", "5000"], ["past the end of the cycle (1874 s)"]),
     (["--stop-time", "-1"], ["must be after the start time"]),
-    (["--output-interval", "0.015"], ["whole multiple of --step"]),
-    (["--cycle", "no/such/cycle.csv"], ["cycle file 'no/such/cycle.csv' does not exist"]),
-    (["--plant", "no-such.fmu"], ["no-such.fmu does not exist"]),
 ])
 def test_bad_input_exits_2_with_a_clear_message(cosim, system_fmus, capsys, argv, fragments):
     before = leftover_workdirs()

@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import ROOT, _import_script
+from conftest import BAD_COSIM_ARGS, ROOT, _import_script
 
 #: Summary keys that measure the machine, not the run.
 TIMING_KEYS = {"wall_s", "realtime_factor", "loop_wall_s"}
@@ -193,19 +193,7 @@ def test_concurrent_sdp_is_strategy_5(hevcosim_bin, cosim, dist_fmus, tmp_path):
     assert cosim.strategy_code("concurrent_sdp") == 5
 
 
-@pytest.mark.parametrize("argv, fragments", [
-    (["--strategy", "turbo"], ["unknown strategy 'turbo'", "baseline", "concurrent", "concurrent_sdp"]),
-    (["--start-values", "no_such_variable=1"], ["neither HevPlant nor HevController"]),
-    (["--start-values", "mu=abc"], ["mu", "is a Real", "'abc' is not a number"]),
-    (["--start-values", "tsf=0.3"], ["tsf is an input of HevPlant driven by the HevController output"]),
-    (["--start-values", "plant.soc=0.5"], ["soc", "output of the plant"]),
-    (["--mu", "0.5", "--start-values", "mu=0.6"], ["mu is given twice"]),
-    (["--mu", "5"], ["HevPlant rejected mu = 5.0"]),
-    (["--stop-time", "5000"], ["past the end of the cycle (1874 s)"]),
-    (["--output-interval", "0.015"], ["whole multiple of --step"]),
-    (["--cycle", "no/such/cycle.csv"], ["cycle file 'no/such/cycle.csv' does not exist"]),
-    (["--plant", "no-such.fmu"], ["no-such.fmu does not exist"]),
-])
+@pytest.mark.parametrize("argv, fragments", BAD_COSIM_ARGS)
 def test_bad_input_exits_2_like_cosim_py(hevcosim_bin, dist_fmus, tmp_path, argv, fragments):
     stop = ["--stop-time", "1"] * ("--stop-time" not in argv)
     fmus = ["--controller", dist_fmus[1]] + ["--plant", dist_fmus[0]] * ("--plant" not in argv)
