@@ -617,6 +617,23 @@ def _run(config: RunConfig, plant: _Fmu, controller: _Fmu, links: Coupling, plan
     rec_cb = np.empty((n_rows, n_c_b), dtype=np.int64)
     rec_ci = np.empty((n_rows, n_c_i), dtype=np.int64)
 
+    def keep_sample(k: int) -> None:
+        """The per-step samples at t_k from the output buffers."""
+        fine[k] = p_r_np[:n_fine]
+        fine_c[k] = c_r_np
+        fine_ci[k] = c_i_np
+        fine_cb[k] = c_b_np
+
+    def record_row(row: int, t: float) -> None:
+        """Row `row` of the recorded table, at time t, from the output buffers."""
+        rec_t[row] = t
+        rec_pr[row] = p_r_np
+        rec_pi[row, :n_p_i] = p_i_np[:n_p_i]
+        rec_pb[row, :n_p_b] = p_b_np[:n_p_b]
+        rec_cr[row] = c_r_np
+        rec_cb[row] = c_b_np
+        rec_ci[row] = c_i_np
+
     # Bound methods of FMU2Slave's FMI functions (each checks the status and raises).
     pc, cc = plant.slave.component, controller.slave.component
     ps, cs = plant.slave, controller.slave
@@ -648,22 +665,13 @@ def _run(config: RunConfig, plant: _Fmu, controller: _Fmu, links: Coupling, plan
             c_get_b(cc, c_b_vr, n_c_b, c_b)
             c_get_i(cc, c_i_vr, n_c_i, c_i)
             who = plant
-            fine[k] = p_r_np[:n_fine]
-            fine_c[k] = c_r_np
-            fine_ci[k] = c_i_np
-            fine_cb[k] = c_b_np
+            keep_sample(k)
             if k % every == 0:
                 if n_p_i:
                     p_get_i(pc, p_i_vr, n_p_i, p_i)
                 if n_p_b:
                     p_get_b(pc, p_b_vr, n_p_b, p_b)
-                rec_t[row] = t
-                rec_pr[row] = p_r_np
-                rec_pi[row, :n_p_i] = p_i_np[:n_p_i]
-                rec_pb[row, :n_p_b] = p_b_np[:n_p_b]
-                rec_cr[row] = c_r_np
-                rec_cb[row] = c_b_np
-                rec_ci[row] = c_i_np
+                record_row(row, t)
                 row += 1
             p_set_r(pc, p_in_r_vr, n_c_to_p, c_r)
             p_set_b(pc, p_in_b_vr, n_c_b, c_b)
@@ -686,17 +694,8 @@ def _run(config: RunConfig, plant: _Fmu, controller: _Fmu, links: Coupling, plan
         raise CosimError(f"{who.name}: {e.function} returned status {e.status}{detail} in the "
                          f"step from t = {t:.6g} s (step {k}): {who.last_log()}") from e
     loop_wall = time.perf_counter() - loop_start
-    fine[n_steps] = p_r_np[:n_fine]
-    fine_c[n_steps] = c_r_np
-    fine_ci[n_steps] = c_i_np
-    fine_cb[n_steps] = c_b_np
-    rec_t[row] = t
-    rec_pr[row] = p_r_np
-    rec_pi[row, :n_p_i] = p_i_np[:n_p_i]
-    rec_pb[row, :n_p_b] = p_b_np[:n_p_b]
-    rec_cr[row] = c_r_np
-    rec_cb[row] = c_b_np
-    rec_ci[row] = c_i_np
+    keep_sample(n_steps)
+    record_row(row, t)
     row += 1
     assert row == n_rows, (row, n_rows)
     if progress is not None:
@@ -892,21 +891,22 @@ def parse_start_values(items: Iterable[str]) -> dict[str, str]:
     return values
 
 
-def _positive_float(text: str) -> float:
+def _number(text: str) -> float:
     try:
-        value = float(text)
+        return float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+
+
+def _positive_float(text: str) -> float:
+    value = _number(text)
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"{text!r} must be a positive number")
     return value
 
 
 def _float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    value = _number(text)
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
     return value
