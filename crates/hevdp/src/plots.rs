@@ -635,7 +635,7 @@ const TSR_RANGE: Range<f64> = -0.06..2.06;
 const TSF_RANGE: Range<f64> = -0.04..1.04;
 
 fn speed_panel(rows: &[TraceRow], x_range: Range<f64>) -> Panel {
-    let pts: Vec<_> = rows.iter().map(|r| (r.time_s, r.speed_mps * 3.6)).collect();
+    let pts = over_time(rows, |r| r.speed_mps * 3.6);
     let y_range = range_of(pts.iter().map(|p| p.1), &[0.0], 0.06);
     Panel {
         x_desc: None,
@@ -816,7 +816,7 @@ fn soc_slip_time(summary: &Summary, trace: &[TraceRow]) -> Figure {
     let color = problem_color(&summary.problem);
     let mut panels = vec![speed_panel(trace, x_range.clone())];
     if summary.problem != "vsc" {
-        let pts: Vec<_> = trace.iter().map(|r| (r.time_s, r.soc)).collect();
+        let pts = over_time(trace, |r| r.soc);
         let series = vec![
             Series::new("SOC", color.to_rgba(), Mark::Line(2), pts),
             reference(
@@ -841,7 +841,7 @@ fn soc_slip_time(summary: &Summary, trace: &[TraceRow]) -> Figure {
             weight: 3,
         });
     }
-    let rrsr: Vec<_> = trace.iter().map(|r| (r.time_s, r.rrsr)).collect();
+    let rrsr = over_time(trace, |r| r.rrsr);
     let series = vec![
         Series::new("RRSR", color.to_rgba(), Mark::Line(2), rrsr),
         reference(0.5, &x_range, Some("0.5: equal axle speeds")),
@@ -862,34 +862,25 @@ fn soc_slip_time(summary: &Summary, trace: &[TraceRow]) -> Figure {
             "front axle (signed)",
             SKY.mix(0.75),
             Mark::Line(1),
-            trace
-                .iter()
-                .map(|r| (r.time_s, 100.0 * r.slip_front))
-                .collect(),
+            over_time(trace, |r| 100.0 * r.slip_front),
         ),
         Series::new(
             "rear axle (signed)",
             ORANGE.mix(0.75),
             Mark::Line(1),
-            trace
-                .iter()
-                .map(|r| (r.time_s, 100.0 * r.slip_rear))
-                .collect(),
+            over_time(trace, |r| 100.0 * r.slip_rear),
         ),
         Series::new(
             "mean |slip| of both axles",
             color.to_rgba(),
             Mark::Line(2),
-            trace.iter().map(|r| (r.time_s, 100.0 * r.slip)).collect(),
+            over_time(trace, |r| 100.0 * r.slip),
         ),
         Series::new(
             "|RRSR - 0.5| (regulated)",
             GREY.to_rgba(),
             Mark::Line(1),
-            trace
-                .iter()
-                .map(|r| (r.time_s, 100.0 * r.rrsr_slip))
-                .collect(),
+            over_time(trace, |r| 100.0 * r.rrsr_slip),
         ),
     ];
     panels.push(Panel {
@@ -914,6 +905,11 @@ fn soc_slip_time(summary: &Summary, trace: &[TraceRow]) -> Figure {
         height: if summary.problem == "vsc" { 900 } else { 1050 },
         panels,
     }
+}
+
+/// `f` of each row against its time, s.
+fn over_time(trace: &[TraceRow], f: impl Fn(&TraceRow) -> f64) -> Vec<(f64, f64)> {
+    trace.iter().map(|r| (r.time_s, f(r))).collect()
 }
 
 fn cumulative(trace: &[TraceRow], f: impl Fn(&TraceRow) -> f64) -> Vec<(f64, f64)> {
@@ -979,10 +975,7 @@ fn rate_panels(
 fn fuel_rate_time(summary: &Summary, trace: &[TraceRow]) -> Figure {
     let x_range = time_range(&[trace]);
     let color = problem_color(&summary.problem);
-    let rate: Vec<_> = trace
-        .iter()
-        .map(|r| (r.time_s, r.fuel_rate_g_per_s))
-        .collect();
+    let rate = over_time(trace, |r| r.fuel_rate_g_per_s);
     let rate_series = vec![Series::new(
         "fuel rate",
         color.to_rgba(),
@@ -1177,7 +1170,7 @@ fn two_lines(
                 problem_title(&s.problem),
                 problem_color(&s.problem).mix(if i == 0 { 0.9 } else { 0.8 }),
                 Mark::Line(width),
-                t.iter().map(|r| (r.time_s, f(r))).collect(),
+                over_time(t, &f),
             )
         })
         .collect()
