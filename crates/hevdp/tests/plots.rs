@@ -11,12 +11,13 @@ use hevdp::problems::{Summary, TraceRow};
 
 const PNG_SIGNATURE: [u8; 8] = [0x89, b'P', b'N', b'G', b'\r', b'\n', 0x1a, b'\n'];
 
-fn font_or_skip(test: &str) -> bool {
+/// A scratch folder for the plots of `test`, or None, with a notice, where the font is absent.
+fn scratch_or_skip(test: &str) -> Option<tempfile::TempDir> {
     match plots::font_path() {
-        Ok(_) => true,
+        Ok(_) => Some(tempfile::tempdir().unwrap()),
         Err(why) => {
             println!("SKIPPED {test}: {why}");
-            false
+            None
         }
     }
 }
@@ -183,10 +184,9 @@ fn summary(problem: &str, trace: &[TraceRow]) -> Summary {
 
 #[test]
 fn solve_plots_are_pngs_of_the_reported_size() {
-    if !font_or_skip("solve_plots_are_pngs_of_the_reported_size") {
+    let Some(tmp) = scratch_or_skip("solve_plots_are_pngs_of_the_reported_size") else {
         return;
-    }
-    let tmp = tempfile::tempdir().unwrap();
+    };
     for (problem, op_h, soc_h) in [
         ("em", 800, 1050),
         ("vsc", 800, 900),
@@ -209,10 +209,9 @@ fn solve_plots_are_pngs_of_the_reported_size() {
 
 #[test]
 fn compare_plots_are_pngs_of_the_reported_size() {
-    if !font_or_skip("compare_plots_are_pngs_of_the_reported_size") {
+    let Some(tmp) = scratch_or_skip("compare_plots_are_pngs_of_the_reported_size") else {
         return;
-    }
-    let tmp = tempfile::tempdir().unwrap();
+    };
     let traces: Vec<_> = ["em", "vsc", "concurrent"]
         .iter()
         .map(|p| {
@@ -235,10 +234,9 @@ fn compare_plots_are_pngs_of_the_reported_size() {
 
 #[test]
 fn degenerate_traces_still_plot() {
-    if !font_or_skip("degenerate_traces_still_plot") {
+    let Some(tmp) = scratch_or_skip("degenerate_traces_still_plot") else {
         return;
-    }
-    let tmp = tempfile::tempdir().unwrap();
+    };
     // At rest throughout (no operating point to scatter, flat lines), with a gap in RRSR.
     let mut trace = synthetic_trace("concurrent");
     trace.truncate(4);
