@@ -197,6 +197,15 @@ fn cycle_title(cycle: &str) -> String {
     }
 }
 
+/// The title of a figure of one solve: its problem, its cycle and `what` the figure shows.
+fn solve_title(summary: &Summary, what: &str) -> String {
+    format!(
+        "{} on {}: {what}",
+        problem_title(&summary.problem),
+        cycle_title(&summary.cycle)
+    )
+}
+
 fn grid_note(summary: &Summary) -> String {
     let points = |name: &str| {
         summary
@@ -349,6 +358,15 @@ fn format_tick(v: f64, decimals: usize) -> String {
     }
 }
 
+/// The points with both coordinates finite (the others are gaps, not drawn).
+fn finite_points(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    points
+        .iter()
+        .copied()
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+        .collect()
+}
+
 /// The finite runs of a line, so that a gap is not bridged.
 fn runs(points: &[(f64, f64)]) -> Vec<Vec<(f64, f64)>> {
     let mut out = Vec::new();
@@ -492,12 +510,7 @@ fn draw_panel(area: &DrawingArea<BitMapBackend<'_>, Shift>, panel: &Panel) -> Dr
                 }
             }
             Mark::Dot(r) => {
-                let pts: Vec<_> = s
-                    .points
-                    .iter()
-                    .copied()
-                    .filter(|(x, y)| x.is_finite() && y.is_finite())
-                    .collect();
+                let pts = finite_points(&s.points);
                 let anno = chart
                     .draw_series(pts.into_iter().map(|p| Circle::new(p, r, color.filled())))?;
                 if let Some(l) = &s.label {
@@ -509,12 +522,7 @@ fn draw_panel(area: &DrawingArea<BitMapBackend<'_>, Shift>, panel: &Panel) -> Dr
             }
             Mark::Plus(r) => {
                 let style = color.stroke_width(2);
-                let pts: Vec<_> = s
-                    .points
-                    .iter()
-                    .copied()
-                    .filter(|(x, y)| x.is_finite() && y.is_finite())
-                    .collect();
+                let pts = finite_points(&s.points);
                 let anno = chart.draw_series(pts.into_iter().map(|p| {
                     EmptyElement::at(p)
                         + PathElement::new(vec![(-r, 0), (r, 0)], style)
@@ -627,7 +635,7 @@ const TSR_RANGE: Range<f64> = -0.06..2.06;
 const TSF_RANGE: Range<f64> = -0.04..1.04;
 
 fn speed_panel(rows: &[TraceRow], x_range: Range<f64>) -> Panel {
-    let pts: Vec<_> = rows.iter().map(|r| (r.time_s, r.speed_mps * 3.6)).collect();
+    let pts = over_time(rows, |r| r.speed_mps * 3.6);
     let y_range = range_of(pts.iter().map(|p| p.1), &[0.0], 0.06);
     Panel {
         x_desc: None,
@@ -676,28 +684,38 @@ fn reference(y: f64, x_range: &Range<f64>, label: Option<&str>) -> Series {
     }
 }
 
-fn torque_range(traces: &[&[TraceRow]]) -> Range<f64> {
+/// The axis range of `value` over the moving steps of `traces`, with 0 in it.
+fn moving_range(traces: &[&[TraceRow]], value: impl Fn(&TraceRow) -> f64) -> Range<f64> {
     range_of(
-        traces
-            .iter()
-            .flat_map(|t| moving(t).map(|r| r.torque_demand_nm)),
+        traces.iter().flat_map(|t| moving(t).map(&value)),
         &[0.0],
         0.04,
     )
 }
 
+fn torque_range(traces: &[&[TraceRow]]) -> Range<f64> {
+    moving_range(traces, |r| r.torque_demand_nm)
+}
+
 fn shaft_range(traces: &[&[TraceRow]]) -> Range<f64> {
-    range_of(
-        traces
-            .iter()
-            .flat_map(|t| moving(t).map(|r| r.shaft_speed_rad_s)),
-        &[0.0],
-        0.04,
-    )
+    moving_range(traces, |r| r.shaft_speed_rad_s)
 }
 
 fn check_dir(dir: &Path) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))
+}
+
+/// Draws each (file name, figure) into `dir`, in order, and returns the files written.
+fn render_into<const N: usize>(
+    dir: &Path,
+    figures: [(&str, Figure); N],
+) -> anyhow::Result<Vec<PlotFile>> {
+    ensure_font()?;
+    check_dir(dir)?;
+    figures
+        .iter()
+        .map(|(name, fig)| render(&dir.join(name), fig))
+        .collect()
 }
 
 // ------------------------------------------------------------------------------------------------
@@ -709,22 +727,14 @@ pub fn solve_plots(
     summary: &Summary,
     trace: &[TraceRow],
 ) -> anyhow::Result<Vec<PlotFile>> {
-    ensure_font()?;
-    check_dir(dir)?;
-    Ok(vec![
-        render(
-            &dir.join("operating_points.png"),
-            &operating_points(summary, trace),
-        )?,
-        render(
-            &dir.join("soc_slip_time.png"),
-            &soc_slip_time(summary, trace),
-        )?,
-        render(
-            &dir.join("fuel_rate_time.png"),
-            &fuel_rate_time(summary, trace),
-        )?,
-    ])
+    render_into(
+        dir,
+        [
+            ("operating_points.png", operating_points(summary, trace)),
+            ("soc_slip_time.png", soc_slip_time(summary, trace)),
+            ("fuel_rate_time.png", fuel_rate_time(summary, trace)),
+        ],
+    )
 }
 
 fn operating_points(summary: &Summary, trace: &[TraceRow]) -> Figure {
@@ -778,11 +788,7 @@ fn operating_points(summary: &Summary, trace: &[TraceRow]) -> Figure {
         _ => "optimal operating points",
     };
     Figure {
-        title: format!(
-            "{} on {}: {what} of the DP-optimal trace",
-            problem_title(&summary.problem),
-            cycle_title(&summary.cycle)
-        ),
+        title: solve_title(summary, &format!("{what} of the DP-optimal trace")),
         footnote: vec![
             format!(
                 "One dot per 1 s step while moving ({n_moving} of {}; standstill omitted).{}{}",
@@ -810,7 +816,7 @@ fn soc_slip_time(summary: &Summary, trace: &[TraceRow]) -> Figure {
     let color = problem_color(&summary.problem);
     let mut panels = vec![speed_panel(trace, x_range.clone())];
     if summary.problem != "vsc" {
-        let pts: Vec<_> = trace.iter().map(|r| (r.time_s, r.soc)).collect();
+        let pts = over_time(trace, |r| r.soc);
         let series = vec![
             Series::new("SOC", color.to_rgba(), Mark::Line(2), pts),
             reference(
@@ -835,7 +841,7 @@ fn soc_slip_time(summary: &Summary, trace: &[TraceRow]) -> Figure {
             weight: 3,
         });
     }
-    let rrsr: Vec<_> = trace.iter().map(|r| (r.time_s, r.rrsr)).collect();
+    let rrsr = over_time(trace, |r| r.rrsr);
     let series = vec![
         Series::new("RRSR", color.to_rgba(), Mark::Line(2), rrsr),
         reference(0.5, &x_range, Some("0.5: equal axle speeds")),
@@ -856,34 +862,25 @@ fn soc_slip_time(summary: &Summary, trace: &[TraceRow]) -> Figure {
             "front axle (signed)",
             SKY.mix(0.75),
             Mark::Line(1),
-            trace
-                .iter()
-                .map(|r| (r.time_s, 100.0 * r.slip_front))
-                .collect(),
+            over_time(trace, |r| 100.0 * r.slip_front),
         ),
         Series::new(
             "rear axle (signed)",
             ORANGE.mix(0.75),
             Mark::Line(1),
-            trace
-                .iter()
-                .map(|r| (r.time_s, 100.0 * r.slip_rear))
-                .collect(),
+            over_time(trace, |r| 100.0 * r.slip_rear),
         ),
         Series::new(
             "mean |slip| of both axles",
             color.to_rgba(),
             Mark::Line(2),
-            trace.iter().map(|r| (r.time_s, 100.0 * r.slip)).collect(),
+            over_time(trace, |r| 100.0 * r.slip),
         ),
         Series::new(
             "|RRSR - 0.5| (regulated)",
             GREY.to_rgba(),
             Mark::Line(1),
-            trace
-                .iter()
-                .map(|r| (r.time_s, 100.0 * r.rrsr_slip))
-                .collect(),
+            over_time(trace, |r| 100.0 * r.rrsr_slip),
         ),
     ];
     panels.push(Panel {
@@ -903,15 +900,16 @@ fn soc_slip_time(summary: &Summary, trace: &[TraceRow]) -> Figure {
         "SOC, RRSR and wheel slip"
     };
     Figure {
-        title: format!(
-            "{} on {}: {what} over time",
-            problem_title(&summary.problem),
-            cycle_title(&summary.cycle)
-        ),
+        title: solve_title(summary, &format!("{what} over time")),
         footnote: vec![figures_note(summary)],
         height: if summary.problem == "vsc" { 900 } else { 1050 },
         panels,
     }
+}
+
+/// `f` of each row against its time, s.
+fn over_time(trace: &[TraceRow], f: impl Fn(&TraceRow) -> f64) -> Vec<(f64, f64)> {
+    trace.iter().map(|r| (r.time_s, f(r))).collect()
 }
 
 fn cumulative(trace: &[TraceRow], f: impl Fn(&TraceRow) -> f64) -> Vec<(f64, f64)> {
@@ -977,10 +975,7 @@ fn rate_panels(
 fn fuel_rate_time(summary: &Summary, trace: &[TraceRow]) -> Figure {
     let x_range = time_range(&[trace]);
     let color = problem_color(&summary.problem);
-    let rate: Vec<_> = trace
-        .iter()
-        .map(|r| (r.time_s, r.fuel_rate_g_per_s))
-        .collect();
+    let rate = over_time(trace, |r| r.fuel_rate_g_per_s);
     let rate_series = vec![Series::new(
         "fuel rate",
         color.to_rgba(),
@@ -994,11 +989,7 @@ fn fuel_rate_time(summary: &Summary, trace: &[TraceRow]) -> Figure {
         cumulative(trace, |r| r.fuel_rate_g_per_s),
     )];
     Figure {
-        title: format!(
-            "{} on {}: fuel rate over time",
-            problem_title(&summary.problem),
-            cycle_title(&summary.cycle)
-        ),
+        title: solve_title(summary, "fuel rate over time"),
         footnote: vec![figures_note(summary)],
         height: 900,
         panels: rate_panels(
@@ -1028,22 +1019,17 @@ pub fn compare_plots(
     vsc: Solved<'_>,
     concurrent: Solved<'_>,
 ) -> anyhow::Result<Vec<PlotFile>> {
-    ensure_font()?;
-    check_dir(dir)?;
-    Ok(vec![
-        render(
-            &dir.join("compare_operating_points.png"),
-            &compare_operating_points(em, vsc, concurrent),
-        )?,
-        render(
-            &dir.join("compare_slip.png"),
-            &compare_slip(vsc, concurrent),
-        )?,
-        render(
-            &dir.join("compare_fuel_rate.png"),
-            &compare_fuel_rate(em, concurrent),
-        )?,
-    ])
+    render_into(
+        dir,
+        [
+            (
+                "compare_operating_points.png",
+                compare_operating_points(em, vsc, concurrent),
+            ),
+            ("compare_slip.png", compare_slip(vsc, concurrent)),
+            ("compare_fuel_rate.png", compare_fuel_rate(em, concurrent)),
+        ],
+    )
 }
 
 fn cycle_of(cases: &[Solved<'_>]) -> String {
@@ -1184,7 +1170,7 @@ fn two_lines(
                 problem_title(&s.problem),
                 problem_color(&s.problem).mix(if i == 0 { 0.9 } else { 0.8 }),
                 Mark::Line(width),
-                t.iter().map(|r| (r.time_s, f(r))).collect(),
+                over_time(t, &f),
             )
         })
         .collect()
