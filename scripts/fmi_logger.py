@@ -42,9 +42,25 @@ def _dispatch(env, instance, status, category, message) -> None:
 
 
 # Module globals: never freed while the process runs (see the module's docstring).
-_LOGGER = fmi2CallbackLoggerTYPE(_dispatch)
+#: The one logger callback. A table of another ctypes declaration of the FMI types takes it as
+#: ``ctypes.cast(LOGGER, ThatLoggerType)`` and then goes through ``addLoggerProxy`` as well.
+LOGGER = fmi2CallbackLoggerTYPE(_dispatch)
 _ALLOCATE = fmi2CallbackAllocateMemoryTYPE(calloc)
 _FREE = fmi2CallbackFreeMemoryTYPE(free)
+
+
+def add_sink(sink: Sink) -> int:
+    """Routes the messages of instances whose componentEnvironment is the returned key to
+    `sink`, until ``drop_sink(key)``."""
+    key = next(_keys)
+    with _lock:
+        _sinks[key] = sink
+    return key
+
+
+def drop_sink(key: int) -> None:
+    with _lock:
+        _sinks.pop(key, None)
 
 
 class Callbacks:
@@ -53,21 +69,18 @@ class Callbacks:
     with it are freed; ``close()`` (or the end of a ``with`` block) then drops the sink."""
 
     def __init__(self, sink: Sink):
-        self.key = next(_keys)
-        with _lock:
-            _sinks[self.key] = sink
+        self.key = add_sink(sink)
         self.table = fmi2CallbackFunctions()
-        self.table.logger = _LOGGER
+        self.table.logger = LOGGER
         self.table.allocateMemory = _ALLOCATE
         self.table.freeMemory = _FREE
         self.table.componentEnvironment = ctypes.c_void_p(self.key)
-        # Registers _LOGGER (the same object every time) and puts fmpy's formatting proxy in
+        # Registers LOGGER (the same object every time) and puts fmpy's formatting proxy in
         # the table.
         addLoggerProxy(ctypes.byref(self.table))
 
     def close(self) -> None:
-        with _lock:
-            _sinks.pop(self.key, None)
+        drop_sink(self.key)
 
     def __enter__(self) -> "Callbacks":
         return self

@@ -31,6 +31,7 @@ import pathlib
 import re
 import shutil
 import struct
+import sys
 from ctypes import POINTER, Structure, byref, c_double, c_size_t
 from typing import Callable
 
@@ -39,6 +40,10 @@ from fmi2_ctypes import (DISCARD, DO_STEP_STATUS, ERROR, FATAL, INSTANCE_FUNCTIO
                          WARNING, fmi2Boolean, fmi2Byte, fmi2CallbackFunctions, fmi2CallbackLogger,
                          fmi2FMUstate, fmi2Integer, fmi2Real, fmi2Status, fmi2String,
                          fmi2ValueReference, load_library)
+
+# The process's one FMI logger (scripts/fmi_logger.py), also when this runs outside pytest.
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent / "scripts"))
+import fmi_logger  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
@@ -164,24 +169,22 @@ MODELS = {key: read_variables(ident) for key, ident in FMU_KEYS.items()}
 # =================================================================================================
 
 class Recorder:
-    """Receives every log line of the process (fmpy's proxy is one per process) and files it
-    under the componentEnvironment the instance was created with."""
+    """Receives the log lines of the instances made with its callback tables and files each under
+    the componentEnvironment the instance was created with. The logger is the process's one
+    (scripts/fmi_logger.py): fmpy's proxy forwards every message to a single callback."""
 
     def __init__(self):
         self.lines: list[tuple[int | None, int, str, str]] = []
-        self.next_env = 1000
-        self.callback = fmi2CallbackLogger(self._log)
-
-    def _log(self, env, instance, status, category, message):
-        self.lines.append((env, status, (category or b"").decode("utf-8", "replace"),
-                           (message or b"").decode("utf-8", "replace")))
+        self.callback = ctypes.cast(fmi_logger.LOGGER, fmi2CallbackLogger)
 
     def callbacks(self, logger=True) -> fmi2CallbackFunctions:
         from fmpy.logging import addLoggerProxy
 
         cb = fmi2CallbackFunctions()
-        self.next_env += 1
-        cb.componentEnvironment = self.next_env
+        env = fmi_logger.add_sink(
+            lambda _instance, status, category, message: self.lines.append(
+                (env, status, category, message)))
+        cb.componentEnvironment = env
         if logger:
             cb.logger = self.callback
             addLoggerProxy(byref(cb))
