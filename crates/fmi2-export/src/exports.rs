@@ -305,100 +305,48 @@ pub unsafe fn reset<M: FmuModel>(c: fmi2Component) -> fmi2Status {
     with_instance::<M>(c, FmiFunction::Reset, |i| i.reset())
 }
 
-macro_rules! getter {
-    ($(#[$doc:meta])* $name:ident, $function:ident, $value:ty, $method:ident) => {
-        $(#[$doc])*
-        pub unsafe fn $name<M: FmuModel>(
-            c: fmi2Component,
-            vr: *const fmi2ValueReference,
-            nvr: usize,
-            value: *mut $value,
-        ) -> fmi2Status {
-            let f = FmiFunction::$function;
-            with_instance::<M>(c, f, |i| {
-                // SAFETY: FMI: `vr` holds `nvr` value references and `value` has room for `nvr`
-                // values; both are the importer's buffers, distinct from the instance.
-                let (vrs, out) = unsafe { (input_array(vr, nvr), output_array(value, nvr)) };
-                match (vrs, out) {
-                    (Some(vrs), Some(out)) => i.$method(vrs, out),
-                    (None, _) => null_argument(i, f, "vr[]"),
-                    (_, None) => null_argument(i, f, "value[]"),
-                }
-            })
-        }
+/// The `fmi2Get{Real,Integer,Boolean,String}` and `fmi2Set{Real,Integer,Boolean,String}` shims,
+/// one per entry `$name($function, $value_ptr, $values_from)`: `$values_from` turns the value
+/// pointer into the getter's writable slice or the setter's values, which `Instance::$name`
+/// takes with the value references.
+macro_rules! value_array_functions {
+    ($($name:ident($function:ident, $value_ptr:ty, $values_from:ident);)*) => {
+        $(
+            #[doc = concat!("`fmi2", stringify!($function), "`.")]
+            pub unsafe fn $name<M: FmuModel>(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                nvr: usize,
+                value: $value_ptr,
+            ) -> fmi2Status {
+                let f = FmiFunction::$function;
+                with_instance::<M>(c, f, |i| {
+                    // SAFETY: FMI: `vr` holds `nvr` value references; `value` has room for `nvr`
+                    // values (getters) or holds `nvr` values (setters; for fmi2SetString each a
+                    // NULL-terminated string); all are the importer's buffers, distinct from the
+                    // instance.
+                    let (vrs, values) =
+                        unsafe { (input_array(vr, nvr), $values_from(value, nvr)) };
+                    match (vrs, values) {
+                        (Some(vrs), Some(values)) => i.$name(vrs, values),
+                        (None, _) => null_argument(i, f, "vr[]"),
+                        (_, None) => null_argument(i, f, "value[]"),
+                    }
+                })
+            }
+        )*
     };
 }
 
-getter!(
-    /// `fmi2GetReal`.
-    get_real, GetReal, fmi2Real, get_real
-);
-getter!(
-    /// `fmi2GetInteger`.
-    get_integer, GetInteger, fmi2Integer, get_integer
-);
-getter!(
-    /// `fmi2GetBoolean`.
-    get_boolean, GetBoolean, fmi2Boolean, get_boolean
-);
-getter!(
-    /// `fmi2GetString`.
-    get_string, GetString, fmi2String, get_string
-);
-
-macro_rules! setter {
-    ($(#[$doc:meta])* $name:ident, $function:ident, $value:ty, $method:ident) => {
-        $(#[$doc])*
-        pub unsafe fn $name<M: FmuModel>(
-            c: fmi2Component,
-            vr: *const fmi2ValueReference,
-            nvr: usize,
-            value: *const $value,
-        ) -> fmi2Status {
-            let f = FmiFunction::$function;
-            with_instance::<M>(c, f, |i| {
-                // SAFETY: FMI: `vr` and `value` hold `nvr` elements each.
-                let (vrs, values) = unsafe { (input_array(vr, nvr), input_array(value, nvr)) };
-                match (vrs, values) {
-                    (Some(vrs), Some(values)) => i.$method(vrs, values),
-                    (None, _) => null_argument(i, f, "vr[]"),
-                    (_, None) => null_argument(i, f, "value[]"),
-                }
-            })
-        }
-    };
-}
-
-setter!(
-    /// `fmi2SetReal`.
-    set_real, SetReal, fmi2Real, set_real
-);
-setter!(
-    /// `fmi2SetInteger`.
-    set_integer, SetInteger, fmi2Integer, set_integer
-);
-setter!(
-    /// `fmi2SetBoolean`.
-    set_boolean, SetBoolean, fmi2Boolean, set_boolean
-);
-
-/// `fmi2SetString`.
-pub unsafe fn set_string<M: FmuModel>(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *const fmi2String,
-) -> fmi2Status {
-    let f = FmiFunction::SetString;
-    with_instance::<M>(c, f, |i| {
-        // SAFETY: FMI: `vr` and `value` hold `nvr` elements, each string NULL-terminated.
-        let (vrs, values) = unsafe { (input_array(vr, nvr), c_string_array(value, nvr)) };
-        match (vrs, values) {
-            (Some(vrs), Some(values)) => i.set_string(vrs, &values),
-            (None, _) => null_argument(i, f, "vr[]"),
-            (_, None) => null_argument(i, f, "value[]"),
-        }
-    })
+value_array_functions! {
+    get_real(GetReal, *mut fmi2Real, output_array);
+    get_integer(GetInteger, *mut fmi2Integer, output_array);
+    get_boolean(GetBoolean, *mut fmi2Boolean, output_array);
+    get_string(GetString, *mut fmi2String, output_array);
+    set_real(SetReal, *const fmi2Real, input_array);
+    set_integer(SetInteger, *const fmi2Integer, input_array);
+    set_boolean(SetBoolean, *const fmi2Boolean, input_array);
+    set_string(SetString, *const fmi2String, c_string_array);
 }
 
 /// Stores `new_box` into `*slot`: a fresh allocation when `*slot` is NULL, otherwise in place of
@@ -571,22 +519,42 @@ pub unsafe fn deserialize_fmu_state<M: FmuModel>(
     })
 }
 
-/// `fmi2GetDirectionalDerivative` (not provided).
-pub unsafe fn get_directional_derivative<M: FmuModel>(c: fmi2Component) -> fmi2Status {
+/// `fmi2GetDirectionalDerivative` (not provided; only the handle is read).
+pub unsafe fn get_directional_derivative<M: FmuModel>(
+    c: fmi2Component,
+    _unknown_refs: *const fmi2ValueReference,
+    _n_unknown: usize,
+    _known_refs: *const fmi2ValueReference,
+    _n_known: usize,
+    _known_deltas: *const fmi2Real,
+    _unknown_deltas: *mut fmi2Real,
+) -> fmi2Status {
     let f = FmiFunction::GetDirectionalDerivative;
     with_instance::<M>(c, f, |i| {
         i.unsupported(f, "providesDirectionalDerivative=false")
     })
 }
 
-/// `fmi2SetRealInputDerivatives` (not provided).
-pub unsafe fn set_real_input_derivatives<M: FmuModel>(c: fmi2Component) -> fmi2Status {
+/// `fmi2SetRealInputDerivatives` (not provided; only the handle is read).
+pub unsafe fn set_real_input_derivatives<M: FmuModel>(
+    c: fmi2Component,
+    _vr: *const fmi2ValueReference,
+    _nvr: usize,
+    _order: *const fmi2Integer,
+    _value: *const fmi2Real,
+) -> fmi2Status {
     let f = FmiFunction::SetRealInputDerivatives;
     with_instance::<M>(c, f, |i| i.unsupported(f, "canInterpolateInputs=false"))
 }
 
-/// `fmi2GetRealOutputDerivatives` (not provided).
-pub unsafe fn get_real_output_derivatives<M: FmuModel>(c: fmi2Component) -> fmi2Status {
+/// `fmi2GetRealOutputDerivatives` (not provided; only the handle is read).
+pub unsafe fn get_real_output_derivatives<M: FmuModel>(
+    c: fmi2Component,
+    _vr: *const fmi2ValueReference,
+    _nvr: usize,
+    _order: *const fmi2Integer,
+    _value: *mut fmi2Real,
+) -> fmi2Status {
     let f = FmiFunction::GetRealOutputDerivatives;
     with_instance::<M>(c, f, |i| i.unsupported(f, "maxOutputDerivativeOrder=0"))
 }
@@ -610,82 +578,34 @@ pub unsafe fn cancel_step<M: FmuModel>(c: fmi2Component) -> fmi2Status {
     with_instance::<M>(c, f, |i| i.unsupported(f, "canRunAsynchronuously=false"))
 }
 
-/// `fmi2GetStatus`.
-pub unsafe fn get_status<M: FmuModel>(
-    c: fmi2Component,
-    kind: fmi2StatusKind,
-    value: *mut fmi2Status,
-) -> fmi2Status {
-    let f = FmiFunction::GetStatus;
-    with_instance::<M>(c, f, |i| {
-        // SAFETY: FMI: `value` points to the importer's status variable.
-        match unsafe { output_value(value) } {
-            Some(_) => i.get_status(kind),
-            None => null_argument(i, f, "value"),
-        }
-    })
+/// The `fmi2Get*Status` shims, one per entry `$name($function, $value)`: `Instance::$name`
+/// answers the question `kind` into the importer's variable `*value`.
+macro_rules! status_functions {
+    ($($name:ident($function:ident, $value:ty);)*) => {
+        $(
+            #[doc = concat!("`fmi2", stringify!($function), "`.")]
+            pub unsafe fn $name<M: FmuModel>(
+                c: fmi2Component,
+                kind: fmi2StatusKind,
+                value: *mut $value,
+            ) -> fmi2Status {
+                let f = FmiFunction::$function;
+                with_instance::<M>(c, f, |i| {
+                    // SAFETY: FMI: `value` points to the importer's variable.
+                    match unsafe { output_value(value) } {
+                        Some(out) => i.$name(kind, out),
+                        None => null_argument(i, f, "value"),
+                    }
+                })
+            }
+        )*
+    };
 }
 
-/// `fmi2GetRealStatus`.
-pub unsafe fn get_real_status<M: FmuModel>(
-    c: fmi2Component,
-    kind: fmi2StatusKind,
-    value: *mut fmi2Real,
-) -> fmi2Status {
-    let f = FmiFunction::GetRealStatus;
-    with_instance::<M>(c, f, |i| {
-        // SAFETY: FMI: `value` points to the importer's variable.
-        match unsafe { output_value(value) } {
-            Some(out) => i.get_real_status(kind, out),
-            None => null_argument(i, f, "value"),
-        }
-    })
-}
-
-/// `fmi2GetIntegerStatus`.
-pub unsafe fn get_integer_status<M: FmuModel>(
-    c: fmi2Component,
-    kind: fmi2StatusKind,
-    value: *mut fmi2Integer,
-) -> fmi2Status {
-    let f = FmiFunction::GetIntegerStatus;
-    with_instance::<M>(c, f, |i| {
-        // SAFETY: FMI: `value` points to the importer's variable.
-        match unsafe { output_value(value) } {
-            Some(_) => i.get_integer_status(kind),
-            None => null_argument(i, f, "value"),
-        }
-    })
-}
-
-/// `fmi2GetBooleanStatus`.
-pub unsafe fn get_boolean_status<M: FmuModel>(
-    c: fmi2Component,
-    kind: fmi2StatusKind,
-    value: *mut fmi2Boolean,
-) -> fmi2Status {
-    let f = FmiFunction::GetBooleanStatus;
-    with_instance::<M>(c, f, |i| {
-        // SAFETY: FMI: `value` points to the importer's variable.
-        match unsafe { output_value(value) } {
-            Some(out) => i.get_boolean_status(kind, out),
-            None => null_argument(i, f, "value"),
-        }
-    })
-}
-
-/// `fmi2GetStringStatus`.
-pub unsafe fn get_string_status<M: FmuModel>(
-    c: fmi2Component,
-    kind: fmi2StatusKind,
-    value: *mut fmi2String,
-) -> fmi2Status {
-    let f = FmiFunction::GetStringStatus;
-    with_instance::<M>(c, f, |i| {
-        // SAFETY: FMI: `value` points to the importer's variable.
-        match unsafe { output_value(value) } {
-            Some(_) => i.get_string_status(kind),
-            None => null_argument(i, f, "value"),
-        }
-    })
+status_functions! {
+    get_status(GetStatus, fmi2Status);
+    get_real_status(GetRealStatus, fmi2Real);
+    get_integer_status(GetIntegerStatus, fmi2Integer);
+    get_boolean_status(GetBooleanStatus, fmi2Boolean);
+    get_string_status(GetStringStatus, fmi2String);
 }

@@ -346,22 +346,37 @@ impl<M: FmuModel> Instance<M> {
 
     // ---- logging, setup, lifecycle ---------------------------------------------------------
 
+    /// The texts of the C string array argument `what`, or the error naming its first element
+    /// that is NULL or not UTF-8.
+    fn texts<'s>(
+        &self,
+        function: FmiFunction,
+        what: &str,
+        strings: &[Option<&'s CStr>],
+    ) -> Result<Vec<&'s str>, fmi2Status> {
+        let mut texts = Vec::with_capacity(strings.len());
+        for (i, s) in strings.iter().enumerate() {
+            match s.map(CStr::to_str) {
+                None => return Err(self.error(function, &format!("{what}[{i}] is NULL"))),
+                Some(Err(_)) => {
+                    return Err(self.error(function, &format!("{what}[{i}] is not valid UTF-8")));
+                }
+                Some(Ok(text)) => texts.push(text),
+            }
+        }
+        Ok(texts)
+    }
+
     pub(crate) fn set_debug_logging(
         &mut self,
         logging_on: bool,
         categories: &[Option<&CStr>],
     ) -> fmi2Status {
         let function = FmiFunction::SetDebugLogging;
-        let mut names = Vec::with_capacity(categories.len());
-        for (i, c) in categories.iter().enumerate() {
-            match c.map(CStr::to_str) {
-                None => return self.error(function, &format!("categories[{i}] is NULL")),
-                Some(Err(_)) => {
-                    return self.error(function, &format!("categories[{i}] is not valid UTF-8"));
-                }
-                Some(Ok(name)) => names.push(name.to_owned()),
-            }
-        }
+        let names: Vec<String> = match self.texts(function, "categories", categories) {
+            Ok(texts) => texts.into_iter().map(str::to_owned).collect(),
+            Err(rejected) => return rejected,
+        };
         match self.logger.settings.set_debug_logging(logging_on, &names) {
             Ok(()) => {
                 self.trace(|| {
@@ -418,45 +433,57 @@ impl<M: FmuModel> Instance<M> {
         status
     }
 
-    pub(crate) fn enter_initialization_mode(&mut self) -> fmi2Status {
-        let function = FmiFunction::EnterInitializationMode;
-        self.trace(|| "fmi2EnterInitializationMode()".to_owned());
-        match self.lifecycle(function, |m, ctx| m.enter_initialization_mode(ctx)) {
+    /// A lifecycle function without arguments: its trace line, the model's callback, and on
+    /// success `enter`, which moves the instance into the new phase.
+    fn transition(
+        &mut self,
+        function: FmiFunction,
+        call: impl FnOnce(&mut M, &Context<'_>) -> Result<(), FmuError>,
+        enter: impl FnOnce(&mut Self),
+    ) -> fmi2Status {
+        self.trace(|| format!("{}()", function.name()));
+        match self.lifecycle(function, call) {
             Ok(status) => {
-                self.current.glue.phase = Phase::InitializationMode;
-                self.event("entered initialization mode");
+                enter(self);
                 status
             }
             Err(status) => status,
         }
+    }
+
+    pub(crate) fn enter_initialization_mode(&mut self) -> fmi2Status {
+        self.transition(
+            FmiFunction::EnterInitializationMode,
+            |m, ctx| m.enter_initialization_mode(ctx),
+            |i| {
+                i.current.glue.phase = Phase::InitializationMode;
+                i.event("entered initialization mode");
+            },
+        )
     }
 
     pub(crate) fn exit_initialization_mode(&mut self) -> fmi2Status {
-        let function = FmiFunction::ExitInitializationMode;
-        self.trace(|| "fmi2ExitInitializationMode()".to_owned());
-        match self.lifecycle(function, |m, ctx| m.exit_initialization_mode(ctx)) {
-            Ok(status) => {
-                let glue = &mut self.current.glue;
+        self.transition(
+            FmiFunction::ExitInitializationMode,
+            |m, ctx| m.exit_initialization_mode(ctx),
+            |i| {
+                let glue = &mut i.current.glue;
                 glue.phase = Phase::StepComplete;
                 glue.last_successful_time = glue.time;
-                self.event(&format!("initialized at t = {}", self.current.glue.time));
-                status
-            }
-            Err(status) => status,
-        }
+                i.event(&format!("initialized at t = {}", i.current.glue.time));
+            },
+        )
     }
 
     pub(crate) fn terminate(&mut self) -> fmi2Status {
-        let function = FmiFunction::Terminate;
-        self.trace(|| "fmi2Terminate()".to_owned());
-        match self.lifecycle(function, |m, ctx| m.terminate(ctx)) {
-            Ok(status) => {
-                self.current.glue.phase = Phase::Terminated;
-                self.event(&format!("terminated at t = {}", self.current.glue.time));
-                status
-            }
-            Err(status) => status,
-        }
+        self.transition(
+            FmiFunction::Terminate,
+            |m, ctx| m.terminate(ctx),
+            |i| {
+                i.current.glue.phase = Phase::Terminated;
+                i.event(&format!("terminated at t = {}", i.current.glue.time));
+            },
+        )
     }
 
     pub(crate) fn reset(&mut self) -> fmi2Status {
@@ -726,18 +753,14 @@ impl<M: FmuModel> Instance<M> {
         )
     }
 
-    pub(crate) fn set_string(&mut self, vrs: &[u32], values: &[Option<&CStr>]) -> fmi2Status {
+    /// `fmi2SetString`, with the strings as read from the importer's array (`None`: a NULL
+    /// element).
+    pub(crate) fn set_string(&mut self, vrs: &[u32], values: Vec<Option<&CStr>>) -> fmi2Status {
         let function = FmiFunction::SetString;
-        let mut texts = Vec::with_capacity(values.len());
-        for (i, v) in values.iter().enumerate() {
-            match v.map(CStr::to_str) {
-                None => return self.error(function, &format!("value[{i}] is NULL")),
-                Some(Err(_)) => {
-                    return self.error(function, &format!("value[{i}] is not valid UTF-8"));
-                }
-                Some(Ok(text)) => texts.push(text),
-            }
-        }
+        let texts = match self.texts(function, "value", &values) {
+            Ok(texts) => texts,
+            Err(rejected) => return rejected,
+        };
         let indices: Vec<usize> = (0..texts.len()).collect();
         self.set_values(
             function,
@@ -864,7 +887,10 @@ impl<M: FmuModel> Instance<M> {
         fmi2Status::fmi2Discard
     }
 
-    pub(crate) fn get_status(&self, kind: fmi2StatusKind) -> fmi2Status {
+    // The status getters all take the importer's variable (`out`), so that one shim serves them;
+    // those that never answer leave it alone.
+
+    pub(crate) fn get_status(&self, kind: fmi2StatusKind, _out: &mut fmi2Status) -> fmi2Status {
         let why = if kind == fmi2StatusKind::fmi2DoStepStatus {
             "steps are synchronous, no fmi2DoStep ever returned fmi2Pending"
         } else {
@@ -885,7 +911,7 @@ impl<M: FmuModel> Instance<M> {
         )
     }
 
-    pub(crate) fn get_integer_status(&self, kind: fmi2StatusKind) -> fmi2Status {
+    pub(crate) fn get_integer_status(&self, kind: fmi2StatusKind, _out: &mut i32) -> fmi2Status {
         self.status_unavailable(
             FmiFunction::GetIntegerStatus,
             kind,
@@ -913,7 +939,11 @@ impl<M: FmuModel> Instance<M> {
         )
     }
 
-    pub(crate) fn get_string_status(&self, kind: fmi2StatusKind) -> fmi2Status {
+    pub(crate) fn get_string_status(
+        &self,
+        kind: fmi2StatusKind,
+        _out: &mut fmi2String,
+    ) -> fmi2Status {
         let why = if kind == fmi2StatusKind::fmi2PendingStatus {
             "steps are synchronous, nothing is ever pending"
         } else {

@@ -165,338 +165,127 @@ macro_rules! export_fmu {
             $crate::exports::get_version()
         }
 
-        /// FMI 2.0 `fmi2SetDebugLogging`.
-        ///
-        /// # Safety
-        /// The FMI 2.0 calling conventions (valid handle and arrays).
-        #[unsafe(no_mangle)]
-        #[allow(non_snake_case)]
-        pub unsafe extern "C" fn fmi2SetDebugLogging(
-            c: $crate::ffi::fmi2Component,
-            loggingOn: $crate::ffi::fmi2Boolean,
-            nCategories: usize,
-            categories: *const $crate::ffi::fmi2String,
-        ) -> $crate::ffi::fmi2Status {
-            // SAFETY: forwarded unchanged; the shim checks every pointer.
-            unsafe {
-                $crate::exports::set_debug_logging::<$model>(c, loggingOn, nCategories, categories)
-            }
+        // The 32 functions that take the model type: each forwards its arguments to its shim in
+        // `exports`.
+        $crate::__export_forwarding! {
+            $model;
+            fn fmi2SetDebugLogging(
+                c: $crate::ffi::fmi2Component,
+                loggingOn: $crate::ffi::fmi2Boolean,
+                nCategories: usize,
+                categories: *const $crate::ffi::fmi2String,
+            ) -> $crate::ffi::fmi2Status = set_debug_logging;
+            fn fmi2Instantiate(
+                instanceName: $crate::ffi::fmi2String,
+                fmuType: $crate::ffi::fmi2Type,
+                fmuGUID: $crate::ffi::fmi2String,
+                fmuResourceLocation: $crate::ffi::fmi2String,
+                functions: *const $crate::ffi::fmi2CallbackFunctions,
+                visible: $crate::ffi::fmi2Boolean,
+                loggingOn: $crate::ffi::fmi2Boolean,
+            ) -> $crate::ffi::fmi2Component = instantiate;
+            fn fmi2FreeInstance(c: $crate::ffi::fmi2Component) = free_instance;
+            fn fmi2SetupExperiment(
+                c: $crate::ffi::fmi2Component,
+                toleranceDefined: $crate::ffi::fmi2Boolean,
+                tolerance: $crate::ffi::fmi2Real,
+                startTime: $crate::ffi::fmi2Real,
+                stopTimeDefined: $crate::ffi::fmi2Boolean,
+                stopTime: $crate::ffi::fmi2Real,
+            ) -> $crate::ffi::fmi2Status = setup_experiment;
+            fn fmi2EnterInitializationMode(c: $crate::ffi::fmi2Component)
+                -> $crate::ffi::fmi2Status = enter_initialization_mode;
+            fn fmi2ExitInitializationMode(c: $crate::ffi::fmi2Component)
+                -> $crate::ffi::fmi2Status = exit_initialization_mode;
+            fn fmi2Terminate(c: $crate::ffi::fmi2Component) -> $crate::ffi::fmi2Status = terminate;
+            fn fmi2Reset(c: $crate::ffi::fmi2Component) -> $crate::ffi::fmi2Status = reset;
+            fn fmi2GetFMUstate(
+                c: $crate::ffi::fmi2Component,
+                FMUstate: *mut $crate::ffi::fmi2FMUstate,
+            ) -> $crate::ffi::fmi2Status = get_fmu_state;
+            fn fmi2SetFMUstate(
+                c: $crate::ffi::fmi2Component,
+                FMUstate: $crate::ffi::fmi2FMUstate,
+            ) -> $crate::ffi::fmi2Status = set_fmu_state;
+            fn fmi2FreeFMUstate(
+                c: $crate::ffi::fmi2Component,
+                FMUstate: *mut $crate::ffi::fmi2FMUstate,
+            ) -> $crate::ffi::fmi2Status = free_fmu_state;
+            fn fmi2SerializedFMUstateSize(
+                c: $crate::ffi::fmi2Component,
+                FMUstate: $crate::ffi::fmi2FMUstate,
+                size: *mut usize,
+            ) -> $crate::ffi::fmi2Status = serialized_fmu_state_size;
+            fn fmi2SerializeFMUstate(
+                c: $crate::ffi::fmi2Component,
+                FMUstate: $crate::ffi::fmi2FMUstate,
+                serializedState: *mut $crate::ffi::fmi2Byte,
+                size: usize,
+            ) -> $crate::ffi::fmi2Status = serialize_fmu_state;
+            fn fmi2DeSerializeFMUstate(
+                c: $crate::ffi::fmi2Component,
+                serializedState: *const $crate::ffi::fmi2Byte,
+                size: usize,
+                FMUstate: *mut $crate::ffi::fmi2FMUstate,
+            ) -> $crate::ffi::fmi2Status = deserialize_fmu_state;
+            /// Not provided: returns `fmi2Error`.
+            fn fmi2GetDirectionalDerivative(
+                c: $crate::ffi::fmi2Component,
+                vUnknown_ref: *const $crate::ffi::fmi2ValueReference,
+                nUnknown: usize,
+                vKnown_ref: *const $crate::ffi::fmi2ValueReference,
+                nKnown: usize,
+                dvKnown: *const $crate::ffi::fmi2Real,
+                dvUnknown: *mut $crate::ffi::fmi2Real,
+            ) -> $crate::ffi::fmi2Status = get_directional_derivative;
+            /// Not provided: returns `fmi2Error`.
+            fn fmi2SetRealInputDerivatives(
+                c: $crate::ffi::fmi2Component,
+                vr: *const $crate::ffi::fmi2ValueReference,
+                nvr: usize,
+                order: *const $crate::ffi::fmi2Integer,
+                value: *const $crate::ffi::fmi2Real,
+            ) -> $crate::ffi::fmi2Status = set_real_input_derivatives;
+            /// Not provided: returns `fmi2Error`.
+            fn fmi2GetRealOutputDerivatives(
+                c: $crate::ffi::fmi2Component,
+                vr: *const $crate::ffi::fmi2ValueReference,
+                nvr: usize,
+                order: *const $crate::ffi::fmi2Integer,
+                value: *mut $crate::ffi::fmi2Real,
+            ) -> $crate::ffi::fmi2Status = get_real_output_derivatives;
+            fn fmi2DoStep(
+                c: $crate::ffi::fmi2Component,
+                currentCommunicationPoint: $crate::ffi::fmi2Real,
+                communicationStepSize: $crate::ffi::fmi2Real,
+                noSetFMUStatePriorToCurrentPoint: $crate::ffi::fmi2Boolean,
+            ) -> $crate::ffi::fmi2Status = do_step;
+            fn fmi2CancelStep(c: $crate::ffi::fmi2Component) -> $crate::ffi::fmi2Status = cancel_step;
         }
 
-        /// FMI 2.0 `fmi2Instantiate`.
-        ///
-        /// # Safety
-        /// The FMI 2.0 calling conventions (NUL-terminated strings, valid callback struct).
-        #[unsafe(no_mangle)]
-        #[allow(non_snake_case)]
-        pub unsafe extern "C" fn fmi2Instantiate(
-            instanceName: $crate::ffi::fmi2String,
-            fmuType: $crate::ffi::fmi2Type,
-            fmuGUID: $crate::ffi::fmi2String,
-            fmuResourceLocation: $crate::ffi::fmi2String,
-            functions: *const $crate::ffi::fmi2CallbackFunctions,
-            visible: $crate::ffi::fmi2Boolean,
-            loggingOn: $crate::ffi::fmi2Boolean,
-        ) -> $crate::ffi::fmi2Component {
-            // SAFETY: forwarded unchanged; the shim checks every pointer.
-            unsafe {
-                $crate::exports::instantiate::<$model>(
-                    instanceName,
-                    fmuType,
-                    fmuGUID,
-                    fmuResourceLocation,
-                    functions,
-                    visible,
-                    loggingOn,
-                )
-            }
+        $crate::__export_value_arrays! {
+            $model;
+            fmi2GetReal(*mut $crate::ffi::fmi2Real) = get_real;
+            fmi2GetInteger(*mut $crate::ffi::fmi2Integer) = get_integer;
+            fmi2GetBoolean(*mut $crate::ffi::fmi2Boolean) = get_boolean;
+            fmi2GetString(*mut $crate::ffi::fmi2String) = get_string;
+            fmi2SetReal(*const $crate::ffi::fmi2Real) = set_real;
+            fmi2SetInteger(*const $crate::ffi::fmi2Integer) = set_integer;
+            fmi2SetBoolean(*const $crate::ffi::fmi2Boolean) = set_boolean;
+            fmi2SetString(*const $crate::ffi::fmi2String) = set_string;
         }
-
-        /// FMI 2.0 `fmi2FreeInstance`.
-        ///
-        /// # Safety
-        /// The FMI 2.0 calling conventions.
-        #[unsafe(no_mangle)]
-        #[allow(non_snake_case)]
-        pub unsafe extern "C" fn fmi2FreeInstance(c: $crate::ffi::fmi2Component) {
-            // SAFETY: forwarded unchanged; the shim checks the handle.
-            unsafe { $crate::exports::free_instance::<$model>(c) }
+        $crate::__export_statuses! {
+            $model;
+            fmi2GetStatus($crate::ffi::fmi2Status) = get_status;
+            fmi2GetRealStatus($crate::ffi::fmi2Real) = get_real_status;
+            fmi2GetIntegerStatus($crate::ffi::fmi2Integer) = get_integer_status;
+            fmi2GetBooleanStatus($crate::ffi::fmi2Boolean) = get_boolean_status;
+            fmi2GetStringStatus($crate::ffi::fmi2String) = get_string_status;
         }
-
-        /// FMI 2.0 `fmi2SetupExperiment`.
-        ///
-        /// # Safety
-        /// The FMI 2.0 calling conventions.
-        #[unsafe(no_mangle)]
-        #[allow(non_snake_case)]
-        pub unsafe extern "C" fn fmi2SetupExperiment(
-            c: $crate::ffi::fmi2Component,
-            toleranceDefined: $crate::ffi::fmi2Boolean,
-            tolerance: $crate::ffi::fmi2Real,
-            startTime: $crate::ffi::fmi2Real,
-            stopTimeDefined: $crate::ffi::fmi2Boolean,
-            stopTime: $crate::ffi::fmi2Real,
-        ) -> $crate::ffi::fmi2Status {
-            // SAFETY: forwarded unchanged; the shim checks the handle.
-            unsafe {
-                $crate::exports::setup_experiment::<$model>(
-                    c,
-                    toleranceDefined,
-                    tolerance,
-                    startTime,
-                    stopTimeDefined,
-                    stopTime,
-                )
-            }
-        }
-
-        $crate::__export_simple!(
-            $model,
-            fmi2EnterInitializationMode,
-            enter_initialization_mode
-        );
-        $crate::__export_simple!($model, fmi2ExitInitializationMode, exit_initialization_mode);
-        $crate::__export_simple!($model, fmi2Terminate, terminate);
-        $crate::__export_simple!($model, fmi2Reset, reset);
-        $crate::__export_simple!($model, fmi2CancelStep, cancel_step);
-
-        $crate::__export_array!($model, fmi2GetReal, get_real, *mut $crate::ffi::fmi2Real);
-        $crate::__export_array!(
-            $model,
-            fmi2GetInteger,
-            get_integer,
-            *mut $crate::ffi::fmi2Integer
-        );
-        $crate::__export_array!(
-            $model,
-            fmi2GetBoolean,
-            get_boolean,
-            *mut $crate::ffi::fmi2Boolean
-        );
-        $crate::__export_array!(
-            $model,
-            fmi2GetString,
-            get_string,
-            *mut $crate::ffi::fmi2String
-        );
-        $crate::__export_array!($model, fmi2SetReal, set_real, *const $crate::ffi::fmi2Real);
-        $crate::__export_array!(
-            $model,
-            fmi2SetInteger,
-            set_integer,
-            *const $crate::ffi::fmi2Integer
-        );
-        $crate::__export_array!(
-            $model,
-            fmi2SetBoolean,
-            set_boolean,
-            *const $crate::ffi::fmi2Boolean
-        );
-        $crate::__export_array!(
-            $model,
-            fmi2SetString,
-            set_string,
-            *const $crate::ffi::fmi2String
-        );
-
-        /// FMI 2.0 `fmi2GetFMUstate`.
-        ///
-        /// # Safety
-        /// The FMI 2.0 calling conventions.
-        #[unsafe(no_mangle)]
-        #[allow(non_snake_case)]
-        pub unsafe extern "C" fn fmi2GetFMUstate(
-            c: $crate::ffi::fmi2Component,
-            FMUstate: *mut $crate::ffi::fmi2FMUstate,
-        ) -> $crate::ffi::fmi2Status {
-            // SAFETY: forwarded unchanged; the shim checks every pointer.
-            unsafe { $crate::exports::get_fmu_state::<$model>(c, FMUstate) }
-        }
-
-        /// FMI 2.0 `fmi2SetFMUstate`.
-        ///
-        /// # Safety
-        /// The FMI 2.0 calling conventions.
-        #[unsafe(no_mangle)]
-        #[allow(non_snake_case)]
-        pub unsafe extern "C" fn fmi2SetFMUstate(
-            c: $crate::ffi::fmi2Component,
-            FMUstate: $crate::ffi::fmi2FMUstate,
-        ) -> $crate::ffi::fmi2Status {
-            // SAFETY: forwarded unchanged; the shim checks every pointer.
-            unsafe { $crate::exports::set_fmu_state::<$model>(c, FMUstate) }
-        }
-
-        /// FMI 2.0 `fmi2FreeFMUstate`.
-        ///
-        /// # Safety
-        /// The FMI 2.0 calling conventions.
-        #[unsafe(no_mangle)]
-        #[allow(non_snake_case)]
-        pub unsafe extern "C" fn fmi2FreeFMUstate(
-            c: $crate::ffi::fmi2Component,
-            FMUstate: *mut $crate::ffi::fmi2FMUstate,
-        ) -> $crate::ffi::fmi2Status {
-            // SAFETY: forwarded unchanged; the shim checks every pointer.
-            unsafe { $crate::exports::free_fmu_state::<$model>(c, FMUstate) }
-        }
-
-        /// FMI 2.0 `fmi2SerializedFMUstateSize`.
-        ///
-        /// # Safety
-        /// The FMI 2.0 calling conventions.
-        #[unsafe(no_mangle)]
-        #[allow(non_snake_case)]
-        pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
-            c: $crate::ffi::fmi2Component,
-            FMUstate: $crate::ffi::fmi2FMUstate,
-            size: *mut usize,
-        ) -> $crate::ffi::fmi2Status {
-            // SAFETY: forwarded unchanged; the shim checks every pointer.
-            unsafe { $crate::exports::serialized_fmu_state_size::<$model>(c, FMUstate, size) }
-        }
-
-        /// FMI 2.0 `fmi2SerializeFMUstate`.
-        ///
-        /// # Safety
-        /// The FMI 2.0 calling conventions.
-        #[unsafe(no_mangle)]
-        #[allow(non_snake_case)]
-        pub unsafe extern "C" fn fmi2SerializeFMUstate(
-            c: $crate::ffi::fmi2Component,
-            FMUstate: $crate::ffi::fmi2FMUstate,
-            serializedState: *mut $crate::ffi::fmi2Byte,
-            size: usize,
-        ) -> $crate::ffi::fmi2Status {
-            // SAFETY: forwarded unchanged; the shim checks every pointer.
-            unsafe {
-                $crate::exports::serialize_fmu_state::<$model>(c, FMUstate, serializedState, size)
-            }
-        }
-
-        /// FMI 2.0 `fmi2DeSerializeFMUstate`.
-        ///
-        /// # Safety
-        /// The FMI 2.0 calling conventions.
-        #[unsafe(no_mangle)]
-        #[allow(non_snake_case)]
-        pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
-            c: $crate::ffi::fmi2Component,
-            serializedState: *const $crate::ffi::fmi2Byte,
-            size: usize,
-            FMUstate: *mut $crate::ffi::fmi2FMUstate,
-        ) -> $crate::ffi::fmi2Status {
-            // SAFETY: forwarded unchanged; the shim checks every pointer.
-            unsafe {
-                $crate::exports::deserialize_fmu_state::<$model>(c, serializedState, size, FMUstate)
-            }
-        }
-
-        /// FMI 2.0 `fmi2GetDirectionalDerivative` (not provided: returns `fmi2Error`).
-        ///
-        /// # Safety
-        /// The FMI 2.0 calling conventions.
-        #[unsafe(no_mangle)]
-        #[allow(non_snake_case)]
-        pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
-            c: $crate::ffi::fmi2Component,
-            _vUnknown_ref: *const $crate::ffi::fmi2ValueReference,
-            _nUnknown: usize,
-            _vKnown_ref: *const $crate::ffi::fmi2ValueReference,
-            _nKnown: usize,
-            _dvKnown: *const $crate::ffi::fmi2Real,
-            _dvUnknown: *mut $crate::ffi::fmi2Real,
-        ) -> $crate::ffi::fmi2Status {
-            // SAFETY: only the handle is used, and checked.
-            unsafe { $crate::exports::get_directional_derivative::<$model>(c) }
-        }
-
-        /// FMI 2.0 `fmi2SetRealInputDerivatives` (not provided: returns `fmi2Error`).
-        ///
-        /// # Safety
-        /// The FMI 2.0 calling conventions.
-        #[unsafe(no_mangle)]
-        #[allow(non_snake_case)]
-        pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
-            c: $crate::ffi::fmi2Component,
-            _vr: *const $crate::ffi::fmi2ValueReference,
-            _nvr: usize,
-            _order: *const $crate::ffi::fmi2Integer,
-            _value: *const $crate::ffi::fmi2Real,
-        ) -> $crate::ffi::fmi2Status {
-            // SAFETY: only the handle is used, and checked.
-            unsafe { $crate::exports::set_real_input_derivatives::<$model>(c) }
-        }
-
-        /// FMI 2.0 `fmi2GetRealOutputDerivatives` (not provided: returns `fmi2Error`).
-        ///
-        /// # Safety
-        /// The FMI 2.0 calling conventions.
-        #[unsafe(no_mangle)]
-        #[allow(non_snake_case)]
-        pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
-            c: $crate::ffi::fmi2Component,
-            _vr: *const $crate::ffi::fmi2ValueReference,
-            _nvr: usize,
-            _order: *const $crate::ffi::fmi2Integer,
-            _value: *mut $crate::ffi::fmi2Real,
-        ) -> $crate::ffi::fmi2Status {
-            // SAFETY: only the handle is used, and checked.
-            unsafe { $crate::exports::get_real_output_derivatives::<$model>(c) }
-        }
-
-        /// FMI 2.0 `fmi2DoStep`.
-        ///
-        /// # Safety
-        /// The FMI 2.0 calling conventions.
-        #[unsafe(no_mangle)]
-        #[allow(non_snake_case)]
-        pub unsafe extern "C" fn fmi2DoStep(
-            c: $crate::ffi::fmi2Component,
-            currentCommunicationPoint: $crate::ffi::fmi2Real,
-            communicationStepSize: $crate::ffi::fmi2Real,
-            noSetFMUStatePriorToCurrentPoint: $crate::ffi::fmi2Boolean,
-        ) -> $crate::ffi::fmi2Status {
-            // SAFETY: forwarded unchanged; the shim checks the handle.
-            unsafe {
-                $crate::exports::do_step::<$model>(
-                    c,
-                    currentCommunicationPoint,
-                    communicationStepSize,
-                    noSetFMUStatePriorToCurrentPoint,
-                )
-            }
-        }
-
-        $crate::__export_status!($model, fmi2GetStatus, get_status, $crate::ffi::fmi2Status);
-        $crate::__export_status!(
-            $model,
-            fmi2GetRealStatus,
-            get_real_status,
-            $crate::ffi::fmi2Real
-        );
-        $crate::__export_status!(
-            $model,
-            fmi2GetIntegerStatus,
-            get_integer_status,
-            $crate::ffi::fmi2Integer
-        );
-        $crate::__export_status!(
-            $model,
-            fmi2GetBooleanStatus,
-            get_boolean_status,
-            $crate::ffi::fmi2Boolean
-        );
-        $crate::__export_status!(
-            $model,
-            fmi2GetStringStatus,
-            get_string_status,
-            $crate::ffi::fmi2String
-        );
 
         // The functions above have the header's signatures: this table does not compile
         // otherwise (evaluated at compile time, nothing of it is in the binary).
-const _: $crate::ffi::Fmi2Functions = $crate::fmi2_functions!(@prefix);
+        const _: $crate::ffi::Fmi2Functions = $crate::fmi2_functions!(@prefix);
     };
 }
 
@@ -549,65 +338,66 @@ macro_rules! fmi2_functions {
     };
 }
 
-/// Helper of [`export_fmu!`]: a function taking only the instance.
+/// Helper of [`export_fmu!`]: per entry, the `extern "C"` function of that C name and signature,
+/// which hands its arguments unchanged to the shim `exports::$shim` for the model type.
 #[doc(hidden)]
 #[macro_export]
-macro_rules! __export_simple {
-    ($model:ty, $c_name:ident, $shim:ident) => {
-        #[doc = concat!("FMI 2.0 `", stringify!($c_name), "`.")]
-        ///
-        /// # Safety
-        /// The FMI 2.0 calling conventions.
-        #[unsafe(no_mangle)]
-        #[allow(non_snake_case)]
-        pub unsafe extern "C" fn $c_name(c: $crate::ffi::fmi2Component) -> $crate::ffi::fmi2Status {
-            // SAFETY: forwarded unchanged; the shim checks the handle.
-            unsafe { $crate::exports::$shim::<$model>(c) }
+macro_rules! __export_forwarding {
+    ($model:ty; $(
+        $(#[$doc:meta])*
+        fn $c_name:ident($($param:ident: $param_ty:ty),* $(,)?) $(-> $ret:ty)? = $shim:ident;
+    )*) => {
+        $(
+            #[doc = concat!("FMI 2.0 `", stringify!($c_name), "`.")]
+            $(#[$doc])*
+            ///
+            /// # Safety
+            /// The FMI 2.0 calling conventions.
+            #[unsafe(no_mangle)]
+            #[allow(non_snake_case)]
+            pub unsafe extern "C" fn $c_name($($param: $param_ty),*) $(-> $ret)? {
+                // SAFETY: forwarded unchanged; the shim checks the handle and every pointer it
+                // reads or writes.
+                unsafe { $crate::exports::$shim::<$model>($($param),*) }
+            }
+        )*
+    };
+}
+
+/// Helper of [`export_fmu!`]: `fmi2Get*` / `fmi2Set*`, which differ only in the value array's
+/// type.
+#[doc(hidden)]
+#[macro_export]
+macro_rules! __export_value_arrays {
+    ($model:ty; $($c_name:ident($value:ty) = $shim:ident;)*) => {
+        $crate::__export_forwarding! {
+            $model;
+            $(
+                fn $c_name(
+                    c: $crate::ffi::fmi2Component,
+                    vr: *const $crate::ffi::fmi2ValueReference,
+                    nvr: usize,
+                    value: $value,
+                ) -> $crate::ffi::fmi2Status = $shim;
+            )*
         }
     };
 }
 
-/// Helper of [`export_fmu!`]: `fmi2Get*` / `fmi2Set*`.
+/// Helper of [`export_fmu!`]: `fmi2Get*Status`, which differ only in the answer's type.
 #[doc(hidden)]
 #[macro_export]
-macro_rules! __export_array {
-    ($model:ty, $c_name:ident, $shim:ident, $value:ty) => {
-        #[doc = concat!("FMI 2.0 `", stringify!($c_name), "`.")]
-        ///
-        /// # Safety
-        /// The FMI 2.0 calling conventions (`vr` and `value` hold `nvr` elements).
-        #[unsafe(no_mangle)]
-        #[allow(non_snake_case)]
-        pub unsafe extern "C" fn $c_name(
-            c: $crate::ffi::fmi2Component,
-            vr: *const $crate::ffi::fmi2ValueReference,
-            nvr: usize,
-            value: $value,
-        ) -> $crate::ffi::fmi2Status {
-            // SAFETY: forwarded unchanged; the shim checks every pointer.
-            unsafe { $crate::exports::$shim::<$model>(c, vr, nvr, value) }
-        }
-    };
-}
-
-/// Helper of [`export_fmu!`]: `fmi2Get*Status`.
-#[doc(hidden)]
-#[macro_export]
-macro_rules! __export_status {
-    ($model:ty, $c_name:ident, $shim:ident, $value:ty) => {
-        #[doc = concat!("FMI 2.0 `", stringify!($c_name), "`.")]
-        ///
-        /// # Safety
-        /// The FMI 2.0 calling conventions.
-        #[unsafe(no_mangle)]
-        #[allow(non_snake_case)]
-        pub unsafe extern "C" fn $c_name(
-            c: $crate::ffi::fmi2Component,
-            s: $crate::ffi::fmi2StatusKind,
-            value: *mut $value,
-        ) -> $crate::ffi::fmi2Status {
-            // SAFETY: forwarded unchanged; the shim checks every pointer.
-            unsafe { $crate::exports::$shim::<$model>(c, s, value) }
+macro_rules! __export_statuses {
+    ($model:ty; $($c_name:ident($value:ty) = $shim:ident;)*) => {
+        $crate::__export_forwarding! {
+            $model;
+            $(
+                fn $c_name(
+                    c: $crate::ffi::fmi2Component,
+                    s: $crate::ffi::fmi2StatusKind,
+                    value: *mut $value,
+                ) -> $crate::ffi::fmi2Status = $shim;
+            )*
         }
     };
 }
