@@ -123,25 +123,10 @@ pub fn check_real_value(variable: &Variable, value: f64) -> Result<f64, FmuError
             variable.name
         )));
     }
-    if let VariableType::Real { min, max, .. } = variable.kind {
-        if let Some(lo) = min
-            && value < lo
-        {
-            return Err(FmuError::error(format!(
-                "{} = {value} rejected: below min = {lo}",
-                variable.name
-            )));
-        }
-        if let Some(hi) = max
-            && value > hi
-        {
-            return Err(FmuError::error(format!(
-                "{} = {value} rejected: above max = {hi}",
-                variable.name
-            )));
-        }
+    match variable.kind {
+        VariableType::Real { min, max, .. } => check_bounds(variable, value, min, max),
+        _ => Ok(value),
     }
-    Ok(value)
 }
 
 /// Checks an Integer value against the variable's `min`/`max`, with a [`FmuError::Error`] naming
@@ -154,23 +139,35 @@ pub fn check_real_value(variable: &Variable, value: f64) -> Result<f64, FmuError
 /// assert!(check_integer_value(&GEAR, 6).is_err());
 /// ```
 pub fn check_integer_value(variable: &Variable, value: i32) -> Result<i32, FmuError> {
-    if let VariableType::Integer { min, max, .. } = variable.kind {
-        if let Some(lo) = min
-            && value < lo
-        {
-            return Err(FmuError::error(format!(
-                "{} = {value} rejected: below min = {lo}",
-                variable.name
-            )));
-        }
-        if let Some(hi) = max
-            && value > hi
-        {
-            return Err(FmuError::error(format!(
-                "{} = {value} rejected: above max = {hi}",
-                variable.name
-            )));
-        }
+    match variable.kind {
+        VariableType::Integer { min, max, .. } => check_bounds(variable, value, min, max),
+        _ => Ok(value),
+    }
+}
+
+/// `value` if it is within `min` and `max` (each optional), else the error naming the variable
+/// and the bound it crosses.
+fn check_bounds<T: PartialOrd + std::fmt::Display>(
+    variable: &Variable,
+    value: T,
+    min: Option<T>,
+    max: Option<T>,
+) -> Result<T, FmuError> {
+    if let Some(lo) = min
+        && value < lo
+    {
+        return Err(FmuError::error(format!(
+            "{} = {value} rejected: below min = {lo}",
+            variable.name
+        )));
+    }
+    if let Some(hi) = max
+        && value > hi
+    {
+        return Err(FmuError::error(format!(
+            "{} = {value} rejected: above max = {hi}",
+            variable.name
+        )));
     }
     Ok(value)
 }
