@@ -159,6 +159,17 @@ mod tests {
         }
     }
 
+    /// Each URI is rejected with a message that contains its text.
+    fn assert_rejected(cases: &[(&str, &str)]) {
+        for (uri, expected) in cases {
+            let message = err(uri);
+            assert!(
+                message.contains(expected),
+                "{uri:?}: {message:?} does not say {expected:?}"
+            );
+        }
+    }
+
     #[test]
     fn triple_slash() {
         assert_eq!(
@@ -220,13 +231,15 @@ mod tests {
 
     #[test]
     fn rejects_other_schemes_hosts_and_relative_paths() {
-        assert!(err("http://example.org/resources").contains("scheme 'http'"));
-        assert!(err("file://server/share/r").contains("host 'server'"));
-        assert!(err("file:resources").contains("not absolute"));
-        assert!(err("file://").contains("not absolute"));
-        assert!(err("/tmp/r").contains("no scheme"));
-        assert!(err("resources/").contains("no scheme"));
-        assert!(err("").contains("empty"));
+        assert_rejected(&[
+            ("http://example.org/resources", "scheme 'http'"),
+            ("file://server/share/r", "host 'server'"),
+            ("file:resources", "not absolute"),
+            ("file://", "not absolute"),
+            ("/tmp/r", "no scheme"),
+            ("resources/", "no scheme"),
+            ("", "empty"),
+        ]);
     }
 
     proptest::proptest! {
@@ -258,21 +271,25 @@ mod tests {
 
     #[test]
     fn rejects_bad_escapes_queries_and_fragments() {
-        assert!(err("file:///tmp/a%2").contains("truncated"));
-        assert!(err("file:///tmp/a%zz").contains("malformed"));
-        assert!(err("file:///tmp/a%+1").contains("malformed"));
-        assert!(err("file:///tmp/a%00b").contains("NUL"));
-        assert!(err("file:///tmp/r?x=1").contains("query"));
-        assert!(err("file:///tmp/r#top").contains("fragment"));
+        assert_rejected(&[
+            ("file:///tmp/a%2", "truncated"),
+            ("file:///tmp/a%zz", "malformed"),
+            ("file:///tmp/a%+1", "malformed"),
+            ("file:///tmp/a%00b", "NUL"),
+            ("file:///tmp/r?x=1", "query"),
+            ("file:///tmp/r#top", "fragment"),
+        ]);
     }
 
     #[test]
     fn rejects_what_the_url_parser_would_drop() {
-        assert!(err(" file:///tmp/r").contains("leading or trailing spaces"));
-        assert!(err("file:///tmp/r ").contains("leading or trailing spaces"));
-        assert!(err("file:///tmp/a\tb").contains("control characters"));
-        assert!(err("\x01\x02 %zz ::: ").contains("control characters"));
-        assert!(err("file://localhost").contains("not absolute"));
-        assert!(err("file://ser ver/r").contains("not a URI"));
+        assert_rejected(&[
+            (" file:///tmp/r", "leading or trailing spaces"),
+            ("file:///tmp/r ", "leading or trailing spaces"),
+            ("file:///tmp/a\tb", "control characters"),
+            ("\x01\x02 %zz ::: ", "control characters"),
+            ("file://localhost", "not absolute"),
+            ("file://ser ver/r", "not a URI"),
+        ]);
     }
 }
