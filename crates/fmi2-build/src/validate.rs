@@ -242,33 +242,35 @@ fn check_start(v: &Variable, problems: &mut Vec<String>) {
                     problems.push(format!("'{}': {what} is not finite", v.name));
                 }
             }
-            if let (Some(lo), Some(hi)) = (min, max)
-                && lo > hi
-            {
-                problems.push(format!("'{}': min > max", v.name));
-            }
-            if let Some(s) = start
-                && (min.is_some_and(|lo| s < lo) || max.is_some_and(|hi| s > hi))
-            {
-                problems.push(format!("'{}': start {s} is outside [min, max]", v.name));
-            }
+            check_range(v, min, max, start, problems);
         }
         VariableType::Integer { min, max, start } => {
-            if let (Some(lo), Some(hi)) = (min, max)
-                && lo > hi
-            {
-                problems.push(format!("'{}': min > max", v.name));
-            }
-            if let Some(s) = start
-                && (min.is_some_and(|lo| s < lo) || max.is_some_and(|hi| s > hi))
-            {
-                problems.push(format!("'{}': start {s} is outside [min, max]", v.name));
-            }
+            check_range(v, min, max, start, problems);
         }
         VariableType::String { start: Some(s) } if s.contains('\0') => {
             problems.push(format!("'{}': the String start value contains NUL", v.name));
         }
         _ => {}
+    }
+}
+
+/// The problems of a Real's or Integer's `min`, `max` and `start` taken together.
+fn check_range<T: PartialOrd + Copy + std::fmt::Display>(
+    v: &Variable,
+    min: Option<T>,
+    max: Option<T>,
+    start: Option<T>,
+    problems: &mut Vec<String>,
+) {
+    if let (Some(lo), Some(hi)) = (min, max)
+        && lo > hi
+    {
+        problems.push(format!("'{}': min > max", v.name));
+    }
+    if let Some(s) = start
+        && (min.is_some_and(|lo| s < lo) || max.is_some_and(|hi| s > hi))
+    {
+        problems.push(format!("'{}': start {s} is outside [min, max]", v.name));
     }
 }
 
