@@ -143,6 +143,19 @@ pub struct Fmu {
     failed: bool,
 }
 
+/// The array getters and setters of [`Fmu`]: each calls the instance's function of the same
+/// name and names the FMI function (`$c_name`) in its error.
+macro_rules! value_calls {
+    ($($name:ident($values:ty) => $c_name:literal;)*) => {
+        $(
+            #[inline]
+            pub fn $name(&mut self, vrs: &[u32], values: $values) -> Result<(), CallError> {
+                let r = self.instance().$name(vrs, values);
+                check($c_name, r)
+            }
+        )*
+    };
+}
 impl Fmu {
     /// Unzips and reads the FMU at `path`; `label` ("plant", "controller", or the model
     /// identifier) names it in messages and is the base of the instance name.
@@ -321,40 +334,13 @@ impl Fmu {
         Ok(())
     }
 
-    #[inline]
-    pub fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), CallError> {
-        let r = self.instance().get_real(vrs, values);
-        check("fmi2GetReal", r)
-    }
-
-    #[inline]
-    pub fn get_integer(&mut self, vrs: &[u32], values: &mut [i32]) -> Result<(), CallError> {
-        let r = self.instance().get_integer(vrs, values);
-        check("fmi2GetInteger", r)
-    }
-
-    #[inline]
-    pub fn get_boolean(&mut self, vrs: &[u32], values: &mut [i32]) -> Result<(), CallError> {
-        let r = self.instance().get_boolean(vrs, values);
-        check("fmi2GetBoolean", r)
-    }
-
-    #[inline]
-    pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), CallError> {
-        let r = self.instance().set_real(vrs, values);
-        check("fmi2SetReal", r)
-    }
-
-    #[inline]
-    pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<(), CallError> {
-        let r = self.instance().set_integer(vrs, values);
-        check("fmi2SetInteger", r)
-    }
-
-    #[inline]
-    pub fn set_boolean(&mut self, vrs: &[u32], values: &[i32]) -> Result<(), CallError> {
-        let r = self.instance().set_boolean(vrs, values);
-        check("fmi2SetBoolean", r)
+    value_calls! {
+        get_real(&mut [f64]) => "fmi2GetReal";
+        get_integer(&mut [i32]) => "fmi2GetInteger";
+        get_boolean(&mut [i32]) => "fmi2GetBoolean";
+        set_real(&[f64]) => "fmi2SetReal";
+        set_integer(&[i32]) => "fmi2SetInteger";
+        set_boolean(&[i32]) => "fmi2SetBoolean";
     }
 
     /// One String value.
