@@ -284,28 +284,26 @@ fn a_restored_state_continues_like_the_uninterrupted_run() {
         "coolant_temperature",
     ];
     let h = 0.1;
-    let mut t = step(&mut inst, 0.0, 30.0, h);
+    // 50 steps from `t` with a changing input (the saved state must include the run only): the
+    // outputs after each step, and the time reached.
+    let run_on = |inst: &mut InstanceCS, mut t: f64| {
+        let mut outputs = Vec::new();
+        for k in 0..50 {
+            let tsr = if k < 25 { 1.0 } else { 0.4 };
+            Common::set_real(inst, &[vr(&import, "tsr")], &[tsr]).expect("tsr");
+            t = step(inst, t, t + h, h);
+            outputs.push(reals(&import, inst, &names));
+        }
+        (outputs, t)
+    };
+    let t = step(&mut inst, 0.0, 30.0, h);
     let saved = inst.get_fmu_state().expect("get state");
     let blob = inst.serialize_fmu_state(&saved).expect("serialize");
-    let mut reference = Vec::new();
-    // A changing input over the compared stretch: the saved state must include the run only.
-    for k in 0..50 {
-        let tsr = if k < 25 { 1.0 } else { 0.4 };
-        Common::set_real(&mut inst, &[vr(&import, "tsr")], &[tsr]).expect("tsr");
-        t = step(&mut inst, t, t + h, h);
-        reference.push(reals(&import, &mut inst, &names));
-    }
+    let (reference, t) = run_on(&mut inst, t);
     // Restore the copy in the same instance ...
     Common::set_real(&mut inst, &[vr(&import, "tsr")], &[1.0]).expect("tsr");
     inst.set_fmu_state(&saved).ok().expect("set state");
-    let mut again = Vec::new();
-    let mut t2 = 30.0;
-    for k in 0..50 {
-        let tsr = if k < 25 { 1.0 } else { 0.4 };
-        Common::set_real(&mut inst, &[vr(&import, "tsr")], &[tsr]).expect("tsr");
-        t2 = step(&mut inst, t2, t2 + h, h);
-        again.push(reals(&import, &mut inst, &names));
-    }
+    let (again, t2) = run_on(&mut inst, 30.0);
     assert_eq!(reference, again, "restored copy continues bit for bit");
     assert!((t - t2).abs() < 1e-12);
 
@@ -315,14 +313,7 @@ fn a_restored_state_continues_like_the_uninterrupted_run() {
         .expect("instantiate");
     let restored = other.deserialize_fmu_state(&blob).expect("deserialize");
     other.set_fmu_state(&restored).ok().expect("set state");
-    let mut third = Vec::new();
-    let mut t3 = 30.0;
-    for k in 0..50 {
-        let tsr = if k < 25 { 1.0 } else { 0.4 };
-        Common::set_real(&mut other, &[vr(&import, "tsr")], &[tsr]).expect("tsr");
-        t3 = step(&mut other, t3, t3 + h, h);
-        third.push(reals(&import, &mut other, &names));
-    }
+    let (third, _) = run_on(&mut other, 30.0);
     assert_eq!(reference, third, "deserialized state continues bit for bit");
 }
 
