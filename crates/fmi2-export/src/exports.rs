@@ -519,42 +519,22 @@ pub unsafe fn deserialize_fmu_state<M: FmuModel>(
     })
 }
 
-/// `fmi2GetDirectionalDerivative` (not provided; only the handle is read).
-pub unsafe fn get_directional_derivative<M: FmuModel>(
-    c: fmi2Component,
-    _unknown_refs: *const fmi2ValueReference,
-    _n_unknown: usize,
-    _known_refs: *const fmi2ValueReference,
-    _n_known: usize,
-    _known_deltas: *const fmi2Real,
-    _unknown_deltas: *mut fmi2Real,
-) -> fmi2Status {
+/// `fmi2GetDirectionalDerivative` (not provided).
+pub unsafe fn get_directional_derivative<M: FmuModel>(c: fmi2Component) -> fmi2Status {
     let f = FmiFunction::GetDirectionalDerivative;
     with_instance::<M>(c, f, |i| {
         i.unsupported(f, "providesDirectionalDerivative=false")
     })
 }
 
-/// `fmi2SetRealInputDerivatives` (not provided; only the handle is read).
-pub unsafe fn set_real_input_derivatives<M: FmuModel>(
-    c: fmi2Component,
-    _vr: *const fmi2ValueReference,
-    _nvr: usize,
-    _order: *const fmi2Integer,
-    _value: *const fmi2Real,
-) -> fmi2Status {
+/// `fmi2SetRealInputDerivatives` (not provided).
+pub unsafe fn set_real_input_derivatives<M: FmuModel>(c: fmi2Component) -> fmi2Status {
     let f = FmiFunction::SetRealInputDerivatives;
     with_instance::<M>(c, f, |i| i.unsupported(f, "canInterpolateInputs=false"))
 }
 
-/// `fmi2GetRealOutputDerivatives` (not provided; only the handle is read).
-pub unsafe fn get_real_output_derivatives<M: FmuModel>(
-    c: fmi2Component,
-    _vr: *const fmi2ValueReference,
-    _nvr: usize,
-    _order: *const fmi2Integer,
-    _value: *mut fmi2Real,
-) -> fmi2Status {
+/// `fmi2GetRealOutputDerivatives` (not provided).
+pub unsafe fn get_real_output_derivatives<M: FmuModel>(c: fmi2Component) -> fmi2Status {
     let f = FmiFunction::GetRealOutputDerivatives;
     with_instance::<M>(c, f, |i| i.unsupported(f, "maxOutputDerivativeOrder=0"))
 }

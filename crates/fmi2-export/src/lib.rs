@@ -230,29 +230,29 @@ macro_rules! export_fmu {
             ) -> $crate::ffi::fmi2Status = deserialize_fmu_state;
             /// Not provided: returns `fmi2Error`.
             fn fmi2GetDirectionalDerivative(
-                c: $crate::ffi::fmi2Component,
-                vUnknown_ref: *const $crate::ffi::fmi2ValueReference,
-                nUnknown: usize,
-                vKnown_ref: *const $crate::ffi::fmi2ValueReference,
-                nKnown: usize,
-                dvKnown: *const $crate::ffi::fmi2Real,
-                dvUnknown: *mut $crate::ffi::fmi2Real,
+                c: $crate::ffi::fmi2Component;
+                _vUnknown_ref: *const $crate::ffi::fmi2ValueReference,
+                _nUnknown: usize,
+                _vKnown_ref: *const $crate::ffi::fmi2ValueReference,
+                _nKnown: usize,
+                _dvKnown: *const $crate::ffi::fmi2Real,
+                _dvUnknown: *mut $crate::ffi::fmi2Real,
             ) -> $crate::ffi::fmi2Status = get_directional_derivative;
             /// Not provided: returns `fmi2Error`.
             fn fmi2SetRealInputDerivatives(
-                c: $crate::ffi::fmi2Component,
-                vr: *const $crate::ffi::fmi2ValueReference,
-                nvr: usize,
-                order: *const $crate::ffi::fmi2Integer,
-                value: *const $crate::ffi::fmi2Real,
+                c: $crate::ffi::fmi2Component;
+                _vr: *const $crate::ffi::fmi2ValueReference,
+                _nvr: usize,
+                _order: *const $crate::ffi::fmi2Integer,
+                _value: *const $crate::ffi::fmi2Real,
             ) -> $crate::ffi::fmi2Status = set_real_input_derivatives;
             /// Not provided: returns `fmi2Error`.
             fn fmi2GetRealOutputDerivatives(
-                c: $crate::ffi::fmi2Component,
-                vr: *const $crate::ffi::fmi2ValueReference,
-                nvr: usize,
-                order: *const $crate::ffi::fmi2Integer,
-                value: *mut $crate::ffi::fmi2Real,
+                c: $crate::ffi::fmi2Component;
+                _vr: *const $crate::ffi::fmi2ValueReference,
+                _nvr: usize,
+                _order: *const $crate::ffi::fmi2Integer,
+                _value: *mut $crate::ffi::fmi2Real,
             ) -> $crate::ffi::fmi2Status = get_real_output_derivatives;
             fn fmi2DoStep(
                 c: $crate::ffi::fmi2Component,
@@ -339,13 +339,17 @@ macro_rules! fmi2_functions {
 }
 
 /// Helper of [`export_fmu!`]: per entry, the `extern "C"` function of that C name and signature,
-/// which hands its arguments unchanged to the shim `exports::$shim` for the model type.
+/// which hands its arguments unchanged to the shim `exports::$shim` for the model type; the
+/// parameters after a `;` are not handed on (functions this FMU does not provide).
 #[doc(hidden)]
 #[macro_export]
 macro_rules! __export_forwarding {
     ($model:ty; $(
         $(#[$doc:meta])*
-        fn $c_name:ident($($param:ident: $param_ty:ty),* $(,)?) $(-> $ret:ty)? = $shim:ident;
+        fn $c_name:ident(
+            $($param:ident: $param_ty:ty),*
+            $(; $($unused:ident: $unused_ty:ty),*)? $(,)?
+        ) $(-> $ret:ty)? = $shim:ident;
     )*) => {
         $(
             #[doc = concat!("FMI 2.0 `", stringify!($c_name), "`.")]
@@ -355,9 +359,12 @@ macro_rules! __export_forwarding {
             /// The FMI 2.0 calling conventions.
             #[unsafe(no_mangle)]
             #[allow(non_snake_case)]
-            pub unsafe extern "C" fn $c_name($($param: $param_ty),*) $(-> $ret)? {
-                // SAFETY: forwarded unchanged; the shim checks the handle and every pointer it
-                // reads or writes.
+            pub unsafe extern "C" fn $c_name(
+                $($param: $param_ty,)*
+                $($($unused: $unused_ty,)*)?
+            ) $(-> $ret)? {
+                // SAFETY: the arguments the shim takes are forwarded unchanged; it checks the
+                // handle and every pointer it reads or writes.
                 unsafe { $crate::exports::$shim::<$model>($($param),*) }
             }
         )*
