@@ -100,54 +100,39 @@ macro_rules! fmu_variables {
             #[allow(unused_imports)]
             use super::*;
 
-            /// The Real getter of the entry with this value reference.
-            pub fn get_real($rg: $rgt, vr: u32) -> Option<f64> {
-                $($crate::__fmu_if!(real $ty { $( if vr == $value_reference { return Some($get); } )? });)*
-                None
-            }
-            /// The Real setter of the entry with this value reference.
-            pub fn set_real($rs: $rst, vr: u32, $rv: f64) -> Option<Result<(), $crate::FmuError>> {
-                $($crate::__fmu_if!(real $ty { $( if vr == $value_reference {
-                    return Some((|| -> Result<(), $crate::FmuError> { $set; Ok(()) })());
-                } )? });)*
-                None
-            }
-            /// The Integer getter of the entry with this value reference.
-            pub fn get_integer($ig: $igt, vr: u32) -> Option<i32> {
-                $($crate::__fmu_if!(integer $ty { $( if vr == $value_reference { return Some($get); } )? });)*
-                None
-            }
-            /// The Integer setter of the entry with this value reference.
-            pub fn set_integer($is: $ist, vr: u32, $iv: i32) -> Option<Result<(), $crate::FmuError>> {
-                $($crate::__fmu_if!(integer $ty { $( if vr == $value_reference {
-                    return Some((|| -> Result<(), $crate::FmuError> { $set; Ok(()) })());
-                } )? });)*
-                None
-            }
-            /// The Boolean getter of the entry with this value reference.
-            pub fn get_boolean($bg: $bgt, vr: u32) -> Option<bool> {
-                $($crate::__fmu_if!(boolean $ty { $( if vr == $value_reference { return Some($get); } )? });)*
-                None
-            }
-            /// The Boolean setter of the entry with this value reference.
-            pub fn set_boolean($bs: $bst, vr: u32, $bv: bool) -> Option<Result<(), $crate::FmuError>> {
-                $($crate::__fmu_if!(boolean $ty { $( if vr == $value_reference {
-                    return Some((|| -> Result<(), $crate::FmuError> { $set; Ok(()) })());
-                } )? });)*
-                None
-            }
-            /// The String getter of the entry with this value reference.
-            pub fn get_string($sg: $sgt, vr: u32) -> Option<String> {
-                $($crate::__fmu_if!(string $ty { $( if vr == $value_reference { return Some($get); } )? });)*
-                None
-            }
-            /// The String setter of the entry with this value reference.
-            pub fn set_string($ss: $sst, vr: u32, $sv: &str) -> Option<Result<(), $crate::FmuError>> {
-                $($crate::__fmu_if!(string $ty { $( if vr == $value_reference {
-                    return Some((|| -> Result<(), $crate::FmuError> { $set; Ok(()) })());
-                } )? });)*
-                None
-            }
+            $crate::__fmu_accessors!(real "Real", get_real -> f64, set_real(f64), $rg: $rgt, $rs: $rst, $rv;
+                $($ty $value_reference [$($get)?] [$($set)?])*);
+            $crate::__fmu_accessors!(integer "Integer", get_integer -> i32, set_integer(i32), $ig: $igt, $is: $ist, $iv;
+                $($ty $value_reference [$($get)?] [$($set)?])*);
+            $crate::__fmu_accessors!(boolean "Boolean", get_boolean -> bool, set_boolean(bool), $bg: $bgt, $bs: $bst, $bv;
+                $($ty $value_reference [$($get)?] [$($set)?])*);
+            $crate::__fmu_accessors!(string "String", get_string -> String, set_string(&str), $sg: $sgt, $ss: $sst, $sv;
+                $($ty $value_reference [$($get)?] [$($set)?])*);
+        }
+    };
+}
+
+/// Helper of [`fmu_variables!`]: the getter and the setter of one base type, each a chain of
+/// value-reference tests over the entries of that type (`[]`: the entry has no such accessor).
+#[doc(hidden)]
+#[macro_export]
+macro_rules! __fmu_accessors {
+    (
+        $base:ident $type_name:literal, $get_fn:ident -> $value:ty, $set_fn:ident($set_value:ty),
+        $g:ident: $gt:ty, $s:ident: $st:ty, $v:ident;
+        $($ty:ident $value_reference:literal [$($get:expr)?] [$($set:expr)?])*
+    ) => {
+        #[doc = concat!("The ", $type_name, " getter of the entry with this value reference.")]
+        pub fn $get_fn($g: $gt, vr: u32) -> Option<$value> {
+            $($crate::__fmu_if!($base $ty { $( if vr == $value_reference { return Some($get); } )? });)*
+            None
+        }
+        #[doc = concat!("The ", $type_name, " setter of the entry with this value reference.")]
+        pub fn $set_fn($s: $st, vr: u32, $v: $set_value) -> Option<Result<(), $crate::FmuError>> {
+            $($crate::__fmu_if!($base $ty { $( if vr == $value_reference {
+                return Some((|| -> Result<(), $crate::FmuError> { $set; Ok(()) })());
+            } )? });)*
+            None
         }
     };
 }
