@@ -321,7 +321,10 @@ fn null_or_foreign_instance_is_an_error_and_no_crash() {
 #[test]
 fn instantiate_rejects_bad_arguments_with_a_log_line() {
     let guid = guid();
-    let check = |options: InstantiateOptions<'_>, needle: &str| {
+    // Each case spoils one argument of a good call.
+    let check = |spoil: &dyn Fn(&mut InstantiateOptions<'_>), needle: &str| {
+        let mut options = InstantiateOptions::new(&guid);
+        spoil(&mut options);
         let (fmu, log) = instantiate_with(api(), &options);
         assert!(fmu.is_none(), "instantiated despite: {needle}");
         assert!(
@@ -329,69 +332,21 @@ fn instantiate_rejects_bad_arguments_with_a_log_line() {
             "no '{needle}' in {log:#?}"
         );
     };
+    check(&|o| o.guid = Some("{not-the-guid}"), "GUID mismatch");
+    check(&|o| o.guid = None, "fmuGUID is NULL");
     check(
-        InstantiateOptions {
-            guid: Some("{not-the-guid}"),
-            ..InstantiateOptions::new(&guid)
-        },
-        "GUID mismatch",
-    );
-    check(
-        InstantiateOptions {
-            guid: None,
-            ..InstantiateOptions::new(&guid)
-        },
-        "fmuGUID is NULL",
-    );
-    check(
-        InstantiateOptions {
-            fmu_type: fmi2Type::fmi2ModelExchange,
-            ..InstantiateOptions::new(&guid)
-        },
+        &|o| o.fmu_type = fmi2Type::fmi2ModelExchange,
         "Co-Simulation",
     );
+    check(&|o| o.fmu_type = fmi2Type(7), "fmuType 7");
+    check(&|o| o.name = None, "instanceName");
+    check(&|o| o.name = Some(""), "instanceName");
     check(
-        InstantiateOptions {
-            fmu_type: fmi2Type(7),
-            ..InstantiateOptions::new(&guid)
-        },
-        "fmuType 7",
-    );
-    check(
-        InstantiateOptions {
-            name: None,
-            ..InstantiateOptions::new(&guid)
-        },
-        "instanceName",
-    );
-    check(
-        InstantiateOptions {
-            name: Some(""),
-            ..InstantiateOptions::new(&guid)
-        },
-        "instanceName",
-    );
-    check(
-        InstantiateOptions {
-            resource_location: Some("http://example.org/r"),
-            ..InstantiateOptions::new(&guid)
-        },
+        &|o| o.resource_location = Some("http://example.org/r"),
         "scheme 'http'",
     );
-    check(
-        InstantiateOptions {
-            resource_location: Some("resources"),
-            ..InstantiateOptions::new(&guid)
-        },
-        "no scheme",
-    );
-    check(
-        InstantiateOptions {
-            resource_location: Some(""),
-            ..InstantiateOptions::new(&guid)
-        },
-        "empty",
-    );
+    check(&|o| o.resource_location = Some("resources"), "no scheme");
+    check(&|o| o.resource_location = Some(""), "empty");
     // NULL callbacks: nothing to log with, just NULL.
     let name = c"x";
     let g = std::ffi::CString::new(guid.clone()).unwrap();
