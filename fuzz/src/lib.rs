@@ -305,6 +305,26 @@ macro_rules! fmi_api {
     };
 }
 
+/// A whole `calls_*` target, at the root of a `#![no_main]` binary: random call sequences on the
+/// FMU crate's exported functions through one [`Driver`] kept across inputs
+/// (`calls_target!(hev_plant_fmu, HevPlant, true)`; the flag as in [`fmi_api!`]).
+#[macro_export]
+macro_rules! calls_target {
+    ($krate:ident, $model:ident, $costly:expr) => {
+        static API: $crate::Api = $crate::fmi_api!($krate, $costly);
+
+        thread_local! {
+            static DRIVER: ::std::cell::RefCell<$crate::Driver<$krate::$model>> =
+                ::std::cell::RefCell::new($crate::Driver::new(&API));
+        }
+
+        libfuzzer_sys::fuzz_target!(|input: $crate::Input| {
+            $crate::inquiries(&API);
+            DRIVER.with(|d| d.borrow_mut().run(&input));
+        });
+    };
+}
+
 /// The functions of the FMI 2.0 CS state table that take an instance.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[allow(missing_docs)]
