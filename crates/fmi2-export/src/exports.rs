@@ -54,6 +54,16 @@ unsafe fn instance_from_handle<'a, M: FmuModel>(c: fmi2Component) -> Option<&'a 
     Some(unsafe { &mut *p })
 }
 
+/// Whether `len > 0` elements at `p` meet the preconditions of a slice that the pointer itself
+/// shows: non-NULL, aligned, and a size within `isize::MAX`.
+fn can_be_slice<T>(p: *const T, len: usize) -> bool {
+    !p.is_null()
+        && is_aligned(p)
+        && len
+            .checked_mul(std::mem::size_of::<T>())
+            .is_some_and(|n| n <= isize::MAX as usize)
+}
+
 /// A read-only array argument: empty when `len == 0` (the pointer may then be NULL), `None` if
 /// the pointer is NULL or misaligned while `len > 0`, or the length is impossible.
 ///
@@ -63,12 +73,7 @@ unsafe fn input_array<'a, T>(p: *const T, len: usize) -> Option<&'a [T]> {
     if len == 0 {
         return Some(&[]);
     }
-    if p.is_null()
-        || !is_aligned(p)
-        || len
-            .checked_mul(std::mem::size_of::<T>())
-            .is_none_or(|n| n > isize::MAX as usize)
-    {
+    if !can_be_slice(p, len) {
         return None;
     }
     // SAFETY: non-NULL, aligned, size within isize::MAX, and valid for `len` reads by contract.
@@ -83,12 +88,7 @@ unsafe fn output_array<'a, T>(p: *mut T, len: usize) -> Option<&'a mut [T]> {
     if len == 0 {
         return Some(&mut []);
     }
-    if p.is_null()
-        || !is_aligned(p)
-        || len
-            .checked_mul(std::mem::size_of::<T>())
-            .is_none_or(|n| n > isize::MAX as usize)
-    {
+    if !can_be_slice(p, len) {
         return None;
     }
     // SAFETY: as in `input_array`, and the importer does not alias output buffers.
