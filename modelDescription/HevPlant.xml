@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="HevPlant" guid="a1b03b72-8cd1-8f57-8ea0-e5ad4b5bdc95" description="Parallel hybrid electric vehicle with a transfer case to both axles, driven along a drive cycle by a PI driver: dynamic plant of the concurrent energy-management and stability control study (thesis 2.3)" version="0.1.0" license="Apache-2.0" generationTool="fmi2-export 0.1.0 (Rust)" generationDateAndTime="2026-12-18T00:00:00Z" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="HevPlant" guid="c9d9b045-2c0f-8d9a-87f3-3948352a2711" description="Parallel hybrid electric vehicle with a transfer case to both axles, driven along a drive cycle by a PI driver: dynamic plant of the concurrent energy-management and stability control study (thesis 2.3)" version="0.1.0" license="Apache-2.0" generationTool="fmi2-export 0.1.0 (Rust)" generationDateAndTime="2026-12-18T00:00:00Z" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="HevPlant" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -19,6 +19,9 @@
     <Unit name="K">
       <BaseUnit K="1"/>
       <DisplayUnit name="degC" factor="1.0" offset="-273.15"/>
+    </Unit>
+    <Unit name="kg/m3">
+      <BaseUnit kg="1" m="-3"/>
     </Unit>
     <Unit name="m/s">
       <BaseUnit m="1" s="-1"/>
@@ -133,181 +136,184 @@
       <Real unit="s"/>
     </ScalarVariable>
     <!-- index 16 -->
+    <ScalarVariable name="fuel_density" valueReference="17" description="fuel density of the simulated vehicle (engine.fuel_density_kg_per_l of the vehicle file), with which fuel_consumption and the masters turn the fuel mass into litres" causality="calculatedParameter" variability="fixed" initial="calculated">
+      <Real unit="kg/m3"/>
+    </ScalarVariable>
+    <!-- index 17 -->
     <ScalarVariable name="tsr" valueReference="14" description="torque split ratio: engine torque / total torque at the wheels in traction; 0 motor only, (0,1) assist, 1 engine only, &gt;1 the engine also charges (thesis 3.29)" causality="input" variability="continuous">
       <Real unit="1" min="0.0" max="2.0" start="1.0"/>
     </ScalarVariable>
-    <!-- index 17 -->
+    <!-- index 18 -->
     <ScalarVariable name="tsf" valueReference="15" description="torque split factor: front axle torque / total axle torque, 0 rear only, 1 front only (thesis 3.38); start: the static front load share l2/l of the default vehicle" causality="input" variability="continuous">
       <Real unit="1" min="0.0" max="1.0" start="0.5925925925925926"/>
     </ScalarVariable>
-    <!-- index 18 -->
+    <!-- index 19 -->
     <ScalarVariable name="regen_enable" valueReference="0" description="regenerative braking allowed (false: friction brakes and engine drag only)" causality="input" variability="discrete">
       <Boolean start="true"/>
     </ScalarVariable>
-    <!-- index 19 -->
+    <!-- index 20 -->
     <ScalarVariable name="torque_reduction" valueReference="16" description="share of the driver&apos;s traction demand removed by the stability controller" causality="input" variability="continuous">
       <Real unit="1" min="0.0" max="1.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 20 -->
+    <!-- index 21 -->
     <ScalarVariable name="vehicle_speed" valueReference="20" description="longitudinal vehicle speed" causality="output" variability="continuous" initial="calculated">
       <Real unit="m/s" displayUnit="km/h"/>
     </ScalarVariable>
-    <!-- index 21 -->
+    <!-- index 22 -->
     <ScalarVariable name="reference_speed" valueReference="21" description="drive-cycle speed the driver follows" causality="output" variability="continuous" initial="calculated">
       <Real unit="m/s" displayUnit="km/h"/>
     </ScalarVariable>
-    <!-- index 22 -->
+    <!-- index 23 -->
     <ScalarVariable name="acceleration" valueReference="22" description="longitudinal vehicle acceleration" causality="output" variability="continuous" initial="calculated">
       <Real unit="m/s2"/>
     </ScalarVariable>
-    <!-- index 23 -->
+    <!-- index 24 -->
     <ScalarVariable name="torque_demand" valueReference="23" description="driver&apos;s total wheel torque demand (negative: braking), before any reduction" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- index 24 -->
+    <!-- index 25 -->
     <ScalarVariable name="torque_applied" valueReference="24" description="wheel torque demand after the traction torque reduction" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- index 25 -->
+    <!-- index 26 -->
     <ScalarVariable name="soc" valueReference="25" description="battery state of charge, (Voc - 250 V) / (400 V - 250 V) (thesis 2.23)" causality="output" variability="continuous" initial="calculated">
       <Real unit="1"/>
     </ScalarVariable>
-    <!-- index 26 -->
+    <!-- index 27 -->
     <ScalarVariable name="wheel_speed_front" valueReference="26" description="front axle (wheel) speed" causality="output" variability="continuous" initial="calculated">
       <Real unit="rad/s" displayUnit="rpm"/>
     </ScalarVariable>
-    <!-- index 27 -->
+    <!-- index 28 -->
     <ScalarVariable name="wheel_speed_rear" valueReference="27" description="rear axle (wheel) speed" causality="output" variability="continuous" initial="calculated">
       <Real unit="rad/s" displayUnit="rpm"/>
     </ScalarVariable>
-    <!-- index 28 -->
+    <!-- index 29 -->
     <ScalarVariable name="slip_front" valueReference="28" description="front wheel slip (w r - v) / v, denominator floored at low speed" causality="output" variability="continuous" initial="calculated">
       <Real unit="1" displayUnit="%"/>
     </ScalarVariable>
-    <!-- index 29 -->
+    <!-- index 30 -->
     <ScalarVariable name="slip_rear" valueReference="29" description="rear wheel slip (w r - v) / v, denominator floored at low speed" causality="output" variability="continuous" initial="calculated">
       <Real unit="1" displayUnit="%"/>
     </ScalarVariable>
-    <!-- index 30 -->
+    <!-- index 31 -->
     <ScalarVariable name="rrsr" valueReference="30" description="rear rotational speed ratio 0.5 + (w_r - w_f) / ((w_f + w_r) / 2); 0.5 when both axles turn alike (thesis 2.15)" causality="output" variability="continuous" initial="calculated">
       <Real unit="1"/>
     </ScalarVariable>
-    <!-- index 31 -->
+    <!-- index 32 -->
     <ScalarVariable name="split_front" valueReference="31" description="realised transfer-case front share (follows tsf with the clutch response time)" causality="output" variability="continuous" initial="calculated">
       <Real unit="1"/>
     </ScalarVariable>
-    <!-- index 32 -->
+    <!-- index 33 -->
     <ScalarVariable name="fuel_rate" valueReference="32" description="engine fuel mass flow, cold-start penalty included" causality="output" variability="continuous" initial="calculated">
       <Real unit="kg/s" displayUnit="g/s"/>
     </ScalarVariable>
-    <!-- index 33 -->
+    <!-- index 34 -->
     <ScalarVariable name="fuel_mass" valueReference="33" description="fuel burnt since the start" causality="output" variability="continuous" initial="calculated">
       <Real unit="kg" displayUnit="g"/>
     </ScalarVariable>
-    <!-- index 34 -->
+    <!-- index 35 -->
     <ScalarVariable name="distance" valueReference="34" description="distance driven since the start" causality="output" variability="continuous" initial="calculated">
       <Real unit="m" displayUnit="km"/>
     </ScalarVariable>
-    <!-- index 35 -->
+    <!-- index 36 -->
     <ScalarVariable name="engine_torque" valueReference="35" description="engine torque delivered to the shaft (negative: drag when motored)" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- index 36 -->
+    <!-- index 37 -->
     <ScalarVariable name="engine_speed" valueReference="36" description="engine speed (0 when off, idle speed when declutched)" causality="output" variability="continuous" initial="calculated">
       <Real unit="rad/s" displayUnit="rpm"/>
     </ScalarVariable>
-    <!-- index 37 -->
+    <!-- index 38 -->
     <ScalarVariable name="motor_torque" valueReference="37" description="motor shaft torque (negative: generating)" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- index 38 -->
+    <!-- index 39 -->
     <ScalarVariable name="motor_speed" valueReference="38" description="motor (shaft) speed" causality="output" variability="continuous" initial="calculated">
       <Real unit="rad/s" displayUnit="rpm"/>
     </ScalarVariable>
-    <!-- index 39 -->
+    <!-- index 40 -->
     <ScalarVariable name="battery_current" valueReference="39" description="battery current (positive: discharging)" causality="output" variability="continuous" initial="calculated">
       <Real unit="A"/>
     </ScalarVariable>
-    <!-- index 40 -->
+    <!-- index 41 -->
     <ScalarVariable name="battery_voltage" valueReference="40" description="battery terminal voltage" causality="output" variability="continuous" initial="calculated">
       <Real unit="V"/>
     </ScalarVariable>
-    <!-- index 41 -->
+    <!-- index 42 -->
     <ScalarVariable name="battery_power" valueReference="41" description="battery terminal power: motor, auxiliaries and engine cranking (positive: discharging)" causality="output" variability="continuous" initial="calculated">
       <Real unit="W" displayUnit="kW"/>
     </ScalarVariable>
-    <!-- index 42 -->
+    <!-- index 43 -->
     <ScalarVariable name="battery_temperature" valueReference="42" description="battery pack temperature" causality="output" variability="continuous" initial="calculated">
       <Real unit="K" displayUnit="degC"/>
     </ScalarVariable>
-    <!-- index 43 -->
+    <!-- index 44 -->
     <ScalarVariable name="coolant_temperature" valueReference="43" description="engine coolant temperature" causality="output" variability="continuous" initial="calculated">
       <Real unit="K" displayUnit="degC"/>
     </ScalarVariable>
-    <!-- index 44 -->
+    <!-- index 45 -->
     <ScalarVariable name="brake_torque_front" valueReference="44" description="friction brake torque on the front axle" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- index 45 -->
+    <!-- index 46 -->
     <ScalarVariable name="brake_torque_rear" valueReference="45" description="friction brake torque on the rear axle" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- index 46 -->
+    <!-- index 47 -->
     <ScalarVariable name="heat_index" valueReference="46" description="motor heat index in [0, 1]; 1 limits the motor to its continuous torque (thesis 2.27)" causality="output" variability="continuous" initial="calculated">
       <Real unit="1"/>
     </ScalarVariable>
-    <!-- index 47 -->
+    <!-- index 48 -->
     <ScalarVariable name="mean_slip" valueReference="47" description="mean of (|slip_front| + |slip_rear|) / 2 so far, over the time above 1 m/s" causality="output" variability="continuous" initial="calculated">
       <Real unit="1" displayUnit="%"/>
     </ScalarVariable>
-    <!-- index 48 -->
+    <!-- index 49 -->
     <ScalarVariable name="speed_rms_error" valueReference="48" description="RMS of reference_speed - vehicle_speed so far" causality="output" variability="continuous" initial="calculated">
       <Real unit="m/s" displayUnit="km/h"/>
     </ScalarVariable>
-    <!-- index 49 -->
+    <!-- index 50 -->
     <ScalarVariable name="energy_balance_error" valueReference="49" description="energy supplied (fuel + battery release) minus road work, losses and kinetic energy change, relative to the energy supplied, so far" causality="output" variability="continuous" initial="calculated">
       <Real unit="1" displayUnit="%"/>
     </ScalarVariable>
-    <!-- index 50 -->
+    <!-- index 51 -->
     <ScalarVariable name="fuel_consumption" valueReference="50" description="raw fuel consumption so far (not corrected for the SOC change); 0 until the first 100 m are driven" causality="output" variability="continuous" initial="calculated">
       <Real unit="l/100km"/>
     </ScalarVariable>
-    <!-- index 51 -->
+    <!-- index 52 -->
     <ScalarVariable name="regen_energy" valueReference="51" description="electrical energy recovered by regenerative braking so far" causality="output" variability="continuous" initial="calculated">
       <Real unit="J" displayUnit="kWh"/>
     </ScalarVariable>
-    <!-- index 52 -->
+    <!-- index 53 -->
     <ScalarVariable name="battery_energy_change" valueReference="52" description="stored battery energy now minus at the start" causality="output" variability="continuous" initial="calculated">
       <Real unit="J" displayUnit="kWh"/>
     </ScalarVariable>
-    <!-- index 53 -->
+    <!-- index 54 -->
     <ScalarVariable name="braking_energy" valueReference="53" description="energy the tyres took out of the car&apos;s motion while braking so far (bounds regen_energy)" causality="output" variability="continuous" initial="calculated">
       <Real unit="J" displayUnit="kWh"/>
     </ScalarVariable>
-    <!-- index 54 -->
+    <!-- index 55 -->
     <ScalarVariable name="slip_power_loss" valueReference="54" description="energy lost to tyre slip so far: the integral of the sum over both axles of F_x (w r - v) = F_x v s, traction and braking" causality="output" variability="continuous" initial="calculated">
       <Real unit="J" displayUnit="kWh"/>
     </ScalarVariable>
-    <!-- index 55 -->
+    <!-- index 56 -->
     <ScalarVariable name="gear" valueReference="0" description="engaged gear, 0 = neutral" causality="output" variability="discrete" initial="calculated">
       <Integer min="0" max="10"/>
     </ScalarVariable>
-    <!-- index 56 -->
+    <!-- index 57 -->
     <ScalarVariable name="mode" valueReference="1" description="operating mode: 0 standstill, 1 motor only, 2 torque assist, 3 engine only, 4 engine charging, 5 regenerative braking, 6 friction braking (thesis Tables 3.1, 3.2)" causality="output" variability="discrete" initial="calculated">
       <Integer min="0" max="6"/>
     </ScalarVariable>
-    <!-- index 57 -->
+    <!-- index 58 -->
     <ScalarVariable name="engine_starts" valueReference="2" description="engine starts so far" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
-    <!-- index 58 -->
+    <!-- index 59 -->
     <ScalarVariable name="engine_on" valueReference="1" description="engine running (idling or coupled)" causality="output" variability="discrete" initial="calculated">
       <Boolean/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="20"/>
       <Unknown index="21"/>
       <Unknown index="22"/>
       <Unknown index="23"/>
@@ -346,11 +352,12 @@
       <Unknown index="56"/>
       <Unknown index="57"/>
       <Unknown index="58"/>
+      <Unknown index="59"/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="14"/>
       <Unknown index="15"/>
-      <Unknown index="20"/>
+      <Unknown index="16"/>
       <Unknown index="21"/>
       <Unknown index="22"/>
       <Unknown index="23"/>
@@ -389,6 +396,7 @@
       <Unknown index="56"/>
       <Unknown index="57"/>
       <Unknown index="58"/>
+      <Unknown index="59"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -43,7 +43,9 @@ energy change dE (the plant's ``battery_energy_change``, J, stored energy at the
 start, from the battery's open-circuit-voltage curve) at one fixed equivalence factor k::
 
     fuel_kg_corrected  = fuel_kg - k * dE
-    fuel_l_per_100km   = fuel_kg_corrected / FUEL_DENSITY_KG_PER_L / (distance_km / 100)
+    fuel_l_per_100km   = fuel_kg_corrected / fuel_density_kg_per_l / (distance_km / 100)
+
+with the plant's fuel density (its ``fuel_density``, the vehicle file's).
 
 k is the slope d(fuel_kg)/d(dE) of the SAE J1711-style linear fit of fuel mass against dE over
 runs of the baseline controller on FTP-75 from several initial SOCs (the reference method; the
@@ -119,8 +121,9 @@ CONTROLLER_REAL_OUTPUTS: tuple[str, ...] = tuple(CONSTANTS["controller_real_outp
 #: Controller Integer outputs recorded at every communication point.
 CONTROLLER_INTEGER_OUTPUTS: tuple[str, ...] = tuple(CONSTANTS["controller_integer_outputs"])
 
-#: Fuel density, kg/l: the plant's own, the default vehicle's ``engine.fuel_density_kg_per_l``
-#: (the plant's ``fuel_consumption`` uses it).
+#: Fuel density, kg/l, of the default vehicle (``engine.fuel_density_kg_per_l``), for scripts
+#: that post-process default-vehicle summaries. A run does not use it: it reads the plant's own
+#: (:func:`plant_fuel_density_kg_per_l`), which follows the ``vehicle_file`` parameter.
 VEHICLE_PATH = ROOT / "data" / "vehicle" / "default.toml"
 FUEL_DENSITY_KG_PER_L: float = tomllib.loads(VEHICLE_PATH.read_text())["engine"][
     "fuel_density_kg_per_l"]
@@ -740,6 +743,7 @@ def _run(config: RunConfig, plant: _Fmu, controller: _Fmu, links: Coupling, plan
     cycle = str(plant_values.get("cycle", plant.variables["cycle"].start))
     summary = summarize(samples, final, strategy=strategy, cycle=cycle, soc_start=soc_start,
                         step=h, start_time=t0, stop_time=stop,
+                        fuel_density_kg_per_l=plant_fuel_density_kg_per_l(plant),
                         k=config.soc_correction_kg_per_j)
     summary.update({
         "mu": float(plant_values.get("mu", plant.variables["mu"].start)),
@@ -769,12 +773,19 @@ def rule_active_times(controller: _Fmu) -> dict[str, float]:
     return {rule: float(x) for (rule, _), x in zip(rules, values)}
 
 
+def plant_fuel_density_kg_per_l(plant: _Fmu) -> float:
+    """The fuel density of the plant's vehicle, kg/l, from its ``fuel_density`` (kg/m3, set at
+    initialisation from the vehicle file)."""
+    return plant.slave.getReal([plant.vr("fuel_density")])[0] / 1e3
+
+
 def summarize(samples: Mapping[str, np.ndarray], final: Mapping[str, float], *, strategy: int,
               cycle: str, soc_start: float, step: float, start_time: float, stop_time: float,
-              k: float = SOC_CORRECTION_KG_PER_J) -> dict:
+              fuel_density_kg_per_l: float, k: float = SOC_CORRECTION_KG_PER_J) -> dict:
     """The summary of a run from its per-step samples (t_0 .. t_N) and the plant's outputs at the
     end. The slip and speed figures are computed over t_1 .. t_N from the samples; the plant's own
-    running figures are reported beside them (``*_plant``)."""
+    running figures are reported beside them (``*_plant``). The fuel mass is turned into litres
+    with the plant's ``fuel_density_kg_per_l``."""
     v = samples["vehicle_speed"][1:]
     moving = v > SLIP_SPEED_MIN_M_PER_S
     slip = 0.5 * (np.abs(samples["slip_front"][1:]) + np.abs(samples["slip_rear"][1:]))
@@ -807,8 +818,8 @@ def summarize(samples: Mapping[str, np.ndarray], final: Mapping[str, float], *, 
         "distance_km": distance_km,
         "fuel_kg": fuel_kg,
         "fuel_kg_corrected": fuel_corrected,
-        "fuel_l_per_100km": fuel_corrected / FUEL_DENSITY_KG_PER_L * per_100km,
-        "fuel_l_per_100km_raw": fuel_kg / FUEL_DENSITY_KG_PER_L * per_100km,
+        "fuel_l_per_100km": fuel_corrected / fuel_density_kg_per_l * per_100km,
+        "fuel_l_per_100km_raw": fuel_kg / fuel_density_kg_per_l * per_100km,
         "fuel_l_per_100km_raw_plant": final["fuel_consumption"],
         "soc_correction_kg_per_j": k,
         "battery_energy_change_j": d_energy,

@@ -2,7 +2,7 @@
 and against fmpy.
 
 - both masters take their constants from the one file, data/cosim/constants.json, and the fuel
-  density from the plant's default vehicle;
+  density from the plant (its vehicle file's, also when that is not the default vehicle);
 - the coupled run equals cosim.py's on every column of result.csv and every numeric key of
   summary.json (60 s of FTP-75, two strategies), to 1e-9 relative (the numbers are compared, not
   the text: each master writes its numbers its own way);
@@ -68,7 +68,7 @@ def test_both_masters_read_the_one_constants_file(hevcosim_bin, cosim, dist_fmus
     compiled in (its unit test keeps the generated strategy names current). A short run of each
     shows the file's entries in what it writes: the summary line's keys, the mode names, the SOC
     correction, the regulated slip, the strategy's name; and both divide by the plant's fuel
-    density."""
+    density (the default vehicle's here)."""
     constants = json.loads((ROOT / "data" / "cosim" / "constants.json").read_text())
     assert cosim.CONSTANTS == constants
     density = tomllib.loads((ROOT / "data" / "vehicle" / "default.toml").read_text())[
@@ -90,6 +90,42 @@ def test_both_masters_read_the_one_constants_file(hevcosim_bin, cosim, dist_fmus
         assert s["distance_km"] > 0.1
         assert s["fuel_l_per_100km_raw"] == pytest.approx(
             s["fuel_kg"] / density * 100.0 / s["distance_km"], rel=1e-15), out
+
+
+
+def test_both_masters_convert_fuel_with_the_density_of_the_plants_vehicle_file(
+        hevcosim_bin, cosim, dist_fmus, tmp_path):
+    """A run whose plant reads another vehicle file, with another fuel density, reports the
+    litres of that density in both masters (the plant's `fuel_density`, not the default's)."""
+    text = (ROOT / "data" / "vehicle" / "default.toml").read_text()
+    default_density = tomllib.loads(text)["engine"]["fuel_density_kg_per_l"]
+    density = 0.82
+    assert density != default_density
+    line = f"fuel_density_kg_per_l = {default_density}"
+    assert text.count(line) == 1
+    vehicle = tmp_path / "dense_fuel.toml"
+    vehicle.write_text(text.replace(line, f"fuel_density_kg_per_l = {density}"))
+    plant, controller = dist_fmus
+    argv = ["--strategy", "baseline", "--cycle", "udds", "--stop-time", "40", "--quiet",
+            "--plant", str(plant), "--controller", str(controller),
+            "--start-values", f"vehicle_file={vehicle}"]
+    py_out, rs_out = tmp_path / "cosim", tmp_path / "hevcosim"
+    assert cosim.main(argv + ["--out", str(py_out)]) == 0
+    run_hevcosim(hevcosim_bin, argv + ["--out", rs_out], tmp_path)
+    for out in (py_out, rs_out):
+        s = json.loads((out / "summary.json").read_text())
+        assert s["start_values"]["plant.vehicle_file"] == str(vehicle), out
+        assert s["distance_km"] > 0.1 and s["fuel_kg"] > 0, out
+        per_100km = 100.0 / s["distance_km"]
+        assert s["fuel_l_per_100km_raw"] == pytest.approx(
+            s["fuel_kg"] / density * per_100km, rel=1e-15), out
+        assert s["fuel_l_per_100km"] == pytest.approx(
+            s["fuel_kg_corrected"] / density * per_100km, rel=1e-15), out
+        # the plant's own figure uses the same density
+        assert s["fuel_l_per_100km_raw"] == pytest.approx(s["fuel_l_per_100km_raw_plant"],
+                                                          rel=1e-9), out
+        assert s["fuel_l_per_100km_raw"] != pytest.approx(
+            s["fuel_kg"] / default_density * per_100km, rel=1e-3), out
 
 
 CASES = {

@@ -218,6 +218,15 @@ fmi2_export::fmu_variables! {
             .unit("s")
             .describe("duration of the drive cycle; a step past its end stops the simulation there"),
             get v.sim().map_or(0.0, |s| s.run.cycle.duration_s());
+        real fuel_density = 17
+            .calculated_parameter(Variability::Fixed)
+            .unit("kg/m3")
+            .describe(
+                "fuel density of the simulated vehicle (engine.fuel_density_kg_per_l of the vehicle \
+                file), with which fuel_consumption and the masters turn the fuel mass into litres",
+            ),
+            // the file gives kg/l; 1 kg/l = 1000 kg/m3
+            get v.sim().map_or(0.0, |s| s.run.veh.params.engine.fuel_density_kg_per_l * 1e3);
         // --- inputs: the controller's outputs (SPEC 7) --------------------------------------------
         real tsr = 14
             .input()

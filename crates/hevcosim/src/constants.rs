@@ -5,8 +5,8 @@
 //! cosim.py with `json.load`, so each is written once. Its `strategies` entry is generated from
 //! the controller library's [`hev_control::Strategy::NAMES`], the one declaration of the
 //! strategy names (this crate uses those directly); `HEV_BLESS=1 cargo test -p hevcosim`
-//! rewrites it and the test fails when it is stale. The fuel density is the plant's: the default
-//! vehicle's `engine.fuel_density_kg_per_l` (`data/vehicle/default.toml`, read by hev-physics).
+//! rewrites it and the test fails when it is stale. The fuel density is not among them: the
+//! plant reports its vehicle's (its `fuel_density` parameter), which the run reads.
 
 use std::sync::LazyLock;
 
@@ -62,14 +62,6 @@ pub struct Constants {
 pub static CONSTANTS: LazyLock<Constants> = LazyLock::new(|| {
     serde_json::from_str(CONSTANTS_JSON)
         .unwrap_or_else(|e| panic!("{CONSTANTS_PATH} as compiled in is invalid: {e}"))
-});
-
-/// Fuel density, kg/l: the default vehicle's, which the plant's `fuel_consumption` uses.
-pub static FUEL_DENSITY_KG_PER_L: LazyLock<f64> = LazyLock::new(|| {
-    hev_physics::Vehicle::default_vehicle()
-        .params
-        .engine
-        .fuel_density_kg_per_l
 });
 
 /// The file's text as it should be: its constants with the strategies of [`STRATEGIES`].

@@ -23,7 +23,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use crate::Error;
-use crate::constants::{CONSTANTS, CONSTANTS_PATH, FUEL_DENSITY_KG_PER_L, STRATEGIES};
+use crate::constants::{CONSTANTS, CONSTANTS_PATH, STRATEGIES};
 use crate::coupling::Coupling;
 use crate::fmu::{CallError, Causality, Fmu, Kind, Status};
 use crate::json::Ordered;
@@ -1111,6 +1111,8 @@ struct RunFacts {
     strategy_code: i64,
     cycle_value: String,
     vehicle_mass_kg: f64,
+    /// The plant's fuel density (its vehicle file's), kg/l.
+    fuel_density_kg_per_l: f64,
     tables_provenance: String,
     rule_active_s: Ordered<f64>,
 }
@@ -1136,10 +1138,14 @@ impl CoupledRun<'_> {
                 plant.get_string(vr).map_err(|e| call_error(plant, e))?
             }
         };
-        let mut mass = [f64::NAN];
+        let mut mass_and_density = [f64::NAN; 2];
         plant
-            .get_real(&[plant.vr("vehicle_mass")?], &mut mass)
+            .get_real(
+                &[plant.vr("vehicle_mass")?, plant.vr("fuel_density")?],
+                &mut mass_and_density,
+            )
             .map_err(|e| call_error(plant, e))?;
+        let [vehicle_mass_kg, fuel_density_kg_per_m3] = mass_and_density;
         let provenance_vr = controller.vr("tables_provenance")?;
         let tables_provenance = controller
             .get_string(provenance_vr)
@@ -1147,7 +1153,9 @@ impl CoupledRun<'_> {
         Ok(RunFacts {
             strategy_code,
             cycle_value,
-            vehicle_mass_kg: mass[0],
+            vehicle_mass_kg,
+            // the plant reports SI, kg/m3: 1000 of them per kg/l
+            fuel_density_kg_per_l: fuel_density_kg_per_m3 / 1e3,
             tables_provenance,
             rule_active_s: rule_active_times(controller)?,
         })
@@ -1204,8 +1212,8 @@ impl CoupledRun<'_> {
             distance_km,
             fuel_kg,
             fuel_kg_corrected: fuel_corrected,
-            fuel_l_per_100km: fuel_corrected / *FUEL_DENSITY_KG_PER_L * per_100km,
-            fuel_l_per_100km_raw: fuel_kg / *FUEL_DENSITY_KG_PER_L * per_100km,
+            fuel_l_per_100km: fuel_corrected / facts.fuel_density_kg_per_l * per_100km,
+            fuel_l_per_100km_raw: fuel_kg / facts.fuel_density_kg_per_l * per_100km,
             fuel_l_per_100km_raw_plant: real("fuel_consumption"),
             soc_correction_kg_per_j: k_corr,
             battery_energy_change_j: d_energy,
