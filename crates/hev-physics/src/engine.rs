@@ -6,6 +6,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::driveline::GearboxState;
 use crate::params::Vehicle;
 
 /// Time over which the motor supplies an engine start's energy (cranking), s.
@@ -224,6 +225,121 @@ impl EngineStatus {
             + crank_added_j
             + rev_match_fuel_j * REV_MATCH_EFFICIENCY;
         (event_loss_j, rev_match_fuel_j)
+    }
+}
+
+/// What an engine state change booked, J: the energy the change dissipated, and the fuel burnt
+/// to rev-match the engine to the shaft with the part of it that is lost.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EngineStateChange {
+    /// Energy the start, stop, coupling or declutching dissipated (net of what cranking and
+    /// rev matching put into the engine's inertia), J.
+    pub event_loss_j: f64,
+    /// Fuel energy burnt to rev-match the engine to the shaft, J.
+    pub rev_match_fuel_j: f64,
+    /// Its part not turned into the engine's kinetic energy, J.
+    pub rev_match_loss_j: f64,
+}
+
+/// The engine's flows over an internal step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EngineFlows {
+    /// Fuel rate including the cold-engine factor, g/s.
+    pub fuel_rate_g_per_s: f64,
+    /// Fuel power, W.
+    pub fuel_power_w: f64,
+    /// Mean engine speed, rad/s.
+    pub speed_mid_rad_s: f64,
+    /// Brake power, W.
+    pub brake_power_w: f64,
+    /// Fuel energy burnt, J.
+    pub fuel_j: f64,
+    /// Fuel energy not delivered as brake work, J.
+    pub engine_loss_j: f64,
+    /// Work the slipping clutch dissipated (engine speed above the shaft's), J.
+    pub clutch_loss_j: f64,
+}
+
+impl EngineStatus {
+    /// The engine's state and clutch ([`EngineStatus::change_state`]) at the sampled part's
+    /// updates (`update`), for the gearbox's gear and shaft speed; the rev-match fuel is added
+    /// to the fuel burnt. Returns what the change booked.
+    #[inline(always)]
+    pub fn sampled_state_step(
+        &mut self,
+        veh: &Vehicle,
+        gearbox: &GearboxState,
+        engine_wanted: bool,
+        traction: bool,
+        update: bool,
+    ) -> EngineStateChange {
+        if !update {
+            return EngineStateChange::default();
+        }
+        let (event_loss_j, rev_match_j) = self.change_state(
+            veh,
+            gearbox.gear,
+            gearbox.shaft_speed_rad_s,
+            engine_wanted,
+            traction,
+        );
+        let (rev_match_fuel_j, rev_match_loss_j) = if rev_match_j > 0.0 {
+            self.fuel_mass_kg += rev_match_j / veh.params.engine.fuel_lower_heating_value_j_per_kg;
+            (rev_match_j, rev_match_j * (1.0 - REV_MATCH_EFFICIENCY))
+        } else {
+            (0.0, 0.0)
+        };
+        EngineStateChange {
+            event_loss_j,
+            rev_match_fuel_j,
+            rev_match_loss_j,
+        }
+    }
+
+    /// Fuel in (sampled: the fuel map at the update step's mean shaft speed `shaft_mid`, else
+    /// `held_fuel_rate_g_per_s`), brake work out through the clutch at `torque_nm`, over `dt`;
+    /// the fuel is added to the fuel burnt.
+    #[inline(always)]
+    pub fn step_flows(
+        &mut self,
+        veh: &Vehicle,
+        update: bool,
+        held_fuel_rate_g_per_s: f64,
+        torque_nm: f64,
+        shaft_mid: f64,
+        dt: f64,
+    ) -> EngineFlows {
+        let idle = veh.params.engine.idle_speed_rad_s;
+        let fuel_rate = if update {
+            let hot_fuel = match self.state {
+                EngineState::Off => 0.0,
+                EngineState::Idling if torque_nm <= 0.0 => idle_fuel_rate_g_per_s(veh),
+                EngineState::Idling => hot_fuel_rate_g_per_s(veh, idle, torque_nm),
+                EngineState::Coupled => {
+                    coupled_fuel_rate_g_per_s(veh, shaft_mid.max(idle), torque_nm)
+                }
+            };
+            hot_fuel * cold_fuel_factor(veh, self.coolant_temperature_k)
+        } else {
+            held_fuel_rate_g_per_s
+        };
+        let fuel_power = fuel_power_w(veh, fuel_rate);
+        let speed_mid = match self.state {
+            EngineState::Off => 0.0,
+            EngineState::Idling => idle,
+            EngineState::Coupled => shaft_mid,
+        };
+        let brake_power = torque_nm * speed_mid;
+        self.fuel_mass_kg += fuel_rate * 1e-3 * dt;
+        EngineFlows {
+            fuel_rate_g_per_s: fuel_rate,
+            fuel_power_w: fuel_power,
+            speed_mid_rad_s: speed_mid,
+            brake_power_w: brake_power,
+            fuel_j: fuel_power * dt,
+            engine_loss_j: (fuel_power - brake_power) * dt,
+            clutch_loss_j: torque_nm * (speed_mid - shaft_mid) * dt,
+        }
     }
 }
 

@@ -27,7 +27,9 @@ use crate::driveline::{
     self, GearboxState, TransferCaseState, final_drive_loss_torque_nm, gearbox_loss_torque_nm,
 };
 use crate::driver::{self, DriverState};
-use crate::engine::{self, CRANK_TIME_S, EngineState, EngineStatus, REV_MATCH_EFFICIENCY};
+use crate::engine::{
+    self, CRANK_TIME_S, EngineFlows, EngineState, EngineStateChange, EngineStatus,
+};
 use crate::motor::{self, MotorState};
 use crate::params::Vehicle;
 use crate::simplified::Mode;
@@ -355,12 +357,12 @@ impl PlantState {
     }
 }
 
-/// Shaft inertia now, kg m^2 (the engine's only while coupled).
-fn shaft_inertia(veh: &Vehicle, s: &PlantState) -> f64 {
-    if s.gearbox.gear == 0 {
+/// Shaft inertia now, kg m^2: none in neutral, the engine's only while coupled.
+fn shaft_inertia(veh: &Vehicle, gearbox: &GearboxState, engine: EngineState) -> f64 {
+    if gearbox.gear == 0 {
         0.0
     } else {
-        veh.shaft_inertia_kg_m2(s.engine.state == EngineState::Coupled)
+        veh.shaft_inertia_kg_m2(engine == EngineState::Coupled)
     }
 }
 
@@ -368,17 +370,25 @@ fn shaft_inertia(veh: &Vehicle, s: &PlantState) -> f64 {
 const SPLIT_SETTLED: f64 = 1e-12;
 
 /// Kinetic energy of the axles and the shaft, J: the part a gear or split change moves.
-fn driveline_kinetic_energy_j(veh: &Vehicle, s: &PlantState) -> f64 {
+fn driveline_kinetic_energy_j(
+    veh: &Vehicle,
+    wheels: &WheelState,
+    gearbox: &GearboxState,
+    engine: EngineState,
+) -> f64 {
     let ja = veh.axle_inertia_kg_m2();
-    let (wf, wr) = s.wheels.axle_speed_rad_s;
+    let (wf, wr) = wheels.axle_speed_rad_s;
     0.5 * ja * (wf * wf + wr * wr)
-        + 0.5 * shaft_inertia(veh, s) * s.gearbox.shaft_speed_rad_s * s.gearbox.shaft_speed_rad_s
+        + 0.5
+            * shaft_inertia(veh, gearbox, engine)
+            * gearbox.shaft_speed_rad_s
+            * gearbox.shaft_speed_rad_s
 }
 
 /// Kinetic energy of the vehicle and all rotating parts, J.
 pub fn kinetic_energy_j(veh: &Vehicle, s: &PlantState) -> f64 {
-    let mut e =
-        chassis::kinetic_energy_j(veh, s.motion.speed_m_per_s) + driveline_kinetic_energy_j(veh, s);
+    let mut e = chassis::kinetic_energy_j(veh, s.motion.speed_m_per_s)
+        + driveline_kinetic_energy_j(veh, &s.wheels, &s.gearbox, s.engine.state);
     if s.engine.state == EngineState::Idling {
         let w = veh.params.engine.idle_speed_rad_s;
         e += 0.5 * veh.params.engine.inertia_kg_m2 * w * w;
@@ -485,6 +495,16 @@ struct LinearisedStep {
     rolling: f64,
 }
 
+/// The component states the torque split reads.
+#[derive(Clone, Copy)]
+struct SplitStates<'a> {
+    gearbox: &'a GearboxState,
+    transfer_case: &'a TransferCaseState,
+    wheels: &'a WheelState,
+    engine: &'a EngineStatus,
+    motor: &'a MotorState,
+}
+
 /// The sampled part's command: what the torque split acts on.
 #[derive(Clone, Copy)]
 struct SampledCommand {
@@ -500,7 +520,7 @@ struct SampledCommand {
 /// each axle's regeneration adhesion margin.
 fn powertrain_torques(
     veh: &Vehicle,
-    s: &PlantState,
+    s: SplitStates<'_>,
     command: SampledCommand,
     loads_n: (f64, f64),
     motor_p_max_w: f64,
@@ -692,7 +712,8 @@ pub struct StepRecord {
 
 /// One step of the plant, as [`plant_step_in_place`], without reporting: the run reports (with
 /// [`StepRecord::outputs`]) only after the last internal step of a communication step, as the
-/// others' outputs would be overwritten unread. The step reads as the components' steps in turn.
+/// others' outputs would be overwritten unread. The step reads as the components' steps in turn;
+/// each returns what it booked, and [`EnergyLedger::book`] adds it all at the end.
 #[inline(always)]
 pub fn advance_in_place(
     veh: &Vehicle,
@@ -704,10 +725,47 @@ pub fn advance_in_place(
     let dt = dt_s.clamp(1e-9, MAX_STEP_S);
     let cmd = Command::sanitised(veh, input);
     let (update, sample_dt) = sampled_part_due(&s.hold, &cmd, dt);
-    let (demand, applied) = driver_demand(veh, s, &cmd, update, sample_dt);
+    let (demand, applied) = driver_demand(
+        veh,
+        &mut s.driver,
+        &s.hold,
+        &s.motion,
+        &s.gearbox,
+        &cmd,
+        update,
+        sample_dt,
+    );
     let traction = applied > 0.0;
-    let c = gearbox_and_transfer_case_step(veh, consts, s, cmd.tsf, update, applied, dt);
-    let rev_match_fuel_j = engine_state_step(veh, s, cmd.tsr > 0.0, traction, update);
+    let constraint = next_shaft_constraint(
+        veh,
+        consts,
+        &s.gearbox,
+        &s.transfer_case,
+        &s.motion,
+        cmd.tsf,
+        update,
+        applied,
+        dt,
+    );
+    let c = constraint.c;
+    let driveline_event_energy = if constraint.changes(&s.gearbox, &s.transfer_case) {
+        driveline_event(
+            veh,
+            &mut s.gearbox,
+            &mut s.transfer_case,
+            &mut s.wheels,
+            s.engine.state,
+            &constraint,
+        )
+    } else {
+        DrivelineEventEnergy::default()
+    };
+    // a downshift's synchronisation is owed by the motor, as an engine start's energy
+    s.engine.crank_energy_pending_j += driveline_event_energy.synchronisation_j;
+    let engine_change =
+        s.engine
+            .sampled_state_step(veh, &s.gearbox, cmd.tsr > 0.0, traction, update);
+    let js = shaft_inertia(veh, &s.gearbox, s.engine.state);
     let v = s.motion.speed_m_per_s;
     let (load_f, load_r) = chassis::axle_loads_n(veh, s.motion.accel_m_per_s2);
     let loads = (load_f.max(1.0), load_r.max(1.0));
@@ -719,7 +777,24 @@ pub fn advance_in_place(
     let at_rest = !update && !traction && s.gearbox.gear == 0 && v == 0.0 && wf == 0.0 && wr == 0.0;
     let voc = battery::open_circuit_voltage_v(veh, s.battery.soc);
     let crank_power = crank_power_w(veh, s.engine.crank_energy_pending_j, dt);
-    let torques = sampled_torques(veh, s, &cmd, update, applied, loads, voc, crank_power);
+    let split_states = SplitStates {
+        gearbox: &s.gearbox,
+        transfer_case: &s.transfer_case,
+        wheels: &s.wheels,
+        engine: &s.engine,
+        motor: &s.motor,
+    };
+    let torques = sampled_torques(
+        veh,
+        &s.hold,
+        &s.battery,
+        split_states,
+        &cmd,
+        update,
+        applied,
+        loads,
+        (voc, crank_power),
+    );
     let drive = driveline_torques(
         veh,
         &s.gearbox,
@@ -739,33 +814,60 @@ pub fn advance_in_place(
     let mechanics = if at_rest {
         LinearisedStep::default()
     } else {
-        wheels_and_tyres_step(veh, s, c, cmd.mu, loads, &drive, brakes, dt)
+        wheels_and_tyres_step(
+            veh,
+            &s.motion,
+            &s.wheels,
+            (c, js),
+            (cmd.mu, loads),
+            &drive,
+            brakes,
+            dt,
+        )
     };
-    let mid = MidSpeeds::of(s, &mechanics, c);
-    book_road_and_driveline(veh, &mut s.ledger, &mechanics, &mid, &drive, brakes, dt);
-    let engine = engine_flows(veh, s, update, torques.engine_nm, mid.shaft, dt);
+    let mid = MidSpeeds::of(&s.motion, &s.wheels, &s.gearbox, &mechanics, c);
+    let road = road_and_driveline_energy(veh, &mechanics, &mid, &drive, brakes, dt);
+    let engine = s.engine.step_flows(
+        veh,
+        update,
+        s.hold.fuel_rate_g_per_s,
+        torques.engine_nm,
+        mid.shaft,
+        dt,
+    );
     let electrical = motor_and_battery_step(
         veh,
-        s,
-        update,
+        &s.gearbox,
+        &mut s.engine,
+        &mut s.battery,
+        (update, s.hold.motor_loss_w),
         traction,
         (torques.motor_nm, mid.shaft),
         (voc, crank_power),
         (torques.r_dis, torques.r_chg),
         dt,
     );
-    commit_mechanics(veh, s, &mechanics, c, brakes, traction, mid.v, dt, dt_s);
-    s.engine.fuel_mass_kg += engine.fuel_rate * 1e-3 * dt;
+    let held_at_rest_j = commit_mechanics(
+        veh,
+        (&mut s.motion, &mut s.wheels, &mut s.gearbox),
+        &mechanics,
+        (c, js),
+        brakes,
+        traction,
+        mid.v,
+        (dt, dt_s),
+    );
     thermal_step(
         veh,
-        s,
+        (&mut s.engine, &mut s.battery, &mut s.motor),
+        &s.hold,
         update,
         &engine,
         electrical.battery_heat,
         (mid.shaft, torques.motor_nm),
     );
     hold_update(
-        s,
+        &mut s.hold,
         update,
         &cmd,
         (demand, applied),
@@ -774,6 +876,14 @@ pub fn advance_in_place(
         &electrical,
         dt,
     );
+    s.ledger.book(&StepBookings {
+        driveline_event: driveline_event_energy,
+        engine_change,
+        road,
+        engine: &engine,
+        electrical: &electrical,
+        held_at_rest_j,
+    });
     s.metrics.accumulate(
         veh,
         s.motion.speed_m_per_s,
@@ -788,14 +898,61 @@ pub fn advance_in_place(
         traction,
         demand_nm: demand,
         applied_nm: applied,
-        fuel_rate_g_per_s: engine.fuel_rate,
-        rev_match_fuel_j,
+        fuel_rate_g_per_s: engine.fuel_rate_g_per_s,
+        rev_match_fuel_j: engine_change.rev_match_fuel_j,
         engine_torque_nm: torques.engine_nm,
-        engine_speed_mid: engine.speed_mid,
+        engine_speed_mid: engine.speed_mid_rad_s,
         motor_torque_nm: torques.motor_nm,
         shaft_mid: mid.shaft,
         electrical,
         brakes_nm: brakes,
+    }
+}
+
+/// What the components booked over one internal step, J.
+struct StepBookings<'a> {
+    /// The gear or split change.
+    driveline_event: DrivelineEventEnergy,
+    /// The engine's state change and rev matching.
+    engine_change: EngineStateChange,
+    /// The road, the tyres, the brakes, the final drives and the gearbox.
+    road: RoadAndDrivelineEnergy,
+    /// The engine's fuel, its and the clutch's losses.
+    engine: &'a EngineFlows,
+    /// The motor's, the battery's and the auxiliaries' flows and the regeneration.
+    electrical: &'a Electrical,
+    /// What the brakes absorbed holding the car and the axles at rest.
+    held_at_rest_j: f64,
+}
+
+impl EnergyLedger {
+    /// Adds what the components booked over a step. A field booked by two components gets
+    /// their terms one after the other, in the order the step computed them; a component that
+    /// booked nothing gives +0.0, which leaves a total unchanged to the bit (no total is -0.0).
+    #[inline(always)]
+    fn book(&mut self, b: &StepBookings<'_>) {
+        self.event_loss_j += b.driveline_event.event_loss_j;
+        self.synchronisation_j += b.driveline_event.synchronisation_j;
+        self.event_loss_j += b.engine_change.event_loss_j;
+        self.fuel_j += b.engine_change.rev_match_fuel_j;
+        self.engine_loss_j += b.engine_change.rev_match_loss_j;
+        let road = &b.road;
+        self.aero_j += road.aero_j;
+        self.rolling_j += road.rolling_j;
+        self.tyre_slip_loss_j += road.tyre_slip_loss_j;
+        self.braking_energy_j += road.braking_energy_j;
+        self.final_drive_loss_j += road.final_drive_loss_j;
+        self.gearbox_loss_j += road.gearbox_loss_j;
+        self.brake_loss_j += road.brake_loss_j;
+        self.fuel_j += b.engine.fuel_j;
+        self.engine_loss_j += b.engine.engine_loss_j;
+        self.clutch_loss_j += b.engine.clutch_loss_j;
+        let e = b.electrical;
+        self.motor_loss_j += e.motor_loss_j;
+        self.regen_j += e.regen_j;
+        self.battery_loss_j += e.battery_loss_j;
+        self.aux_j += e.aux_j;
+        self.brake_loss_j += b.held_at_rest_j;
     }
 }
 
@@ -817,28 +974,33 @@ fn sampled_part_due(hold: &PowertrainHold, cmd: &Command, dt: f64) -> (bool, f64
     (update, sample_dt)
 }
 
-/// Driver (sampled): the wheel torque demand, and after the stability controller's reduction.
+/// Driver (sampled): the wheel torque demand, and after the stability controller's reduction;
+/// between updates, what the last one holds.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn driver_demand(
     veh: &Vehicle,
-    s: &mut PlantState,
+    driver: &mut DriverState,
+    hold: &PowertrainHold,
+    motion: &Motion,
+    gearbox: &GearboxState,
     cmd: &Command,
     update: bool,
     sample_dt: f64,
 ) -> (f64, f64) {
     if !update {
-        return (s.hold.demand_nm, s.hold.applied_nm);
+        return (hold.demand_nm, hold.applied_nm);
     }
     let (drv, demand) = driver::driver_step(
         veh,
-        &s.driver,
+        driver,
         cmd.v_ref,
         cmd.a_ref,
-        s.motion.speed_m_per_s,
-        s.gearbox.gear,
+        motion.speed_m_per_s,
+        gearbox.gear,
         sample_dt,
     );
-    s.driver = drv;
+    *driver = drv;
     let applied = if demand > 0.0 {
         demand * (1.0 - cmd.reduction)
     } else {
@@ -847,34 +1009,47 @@ fn driver_demand(
     (demand, applied)
 }
 
-/// Gearbox (shift schedule, sampled) and transfer case (first-order clutch towards `tsf`),
-/// returning the shaft constraint `w_s = c . w` of the new gear and split.
-///
-/// A gear shift synchronises the shaft to the new gear's speed with the clutch open: the
-/// wheels do not feel it. An upshift's surplus shaft energy is dissipated in the synchroniser;
-/// a downshift's deficit is supplied by the motor (rev matching), drawn from the battery like
-/// an engine start. A split change moves the shaft constraint a little every step; it is
-/// imposed as a plastic impact that conserves angular momentum.
+/// The gear and split a step ends with, and the shaft constraint `w_s = c . w` they give.
+#[derive(Clone, Copy)]
+struct ShaftConstraint {
+    gear: u8,
+    split_front: f64,
+    c: (f64, f64),
+}
+
+impl ShaftConstraint {
+    /// Whether it shifts the gear or moves the split of the gearbox and transfer case.
+    #[inline(always)]
+    fn changes(&self, gearbox: &GearboxState, transfer_case: &TransferCaseState) -> bool {
+        self.gear != gearbox.gear || self.split_front != transfer_case.split_front
+    }
+}
+
+/// Gearbox (shift schedule, sampled) and transfer case (first-order clutch towards `tsf`): the
+/// new gear and split and their shaft constraint ([`driveline_event`] imposes a change).
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn gearbox_and_transfer_case_step(
+fn next_shaft_constraint(
     veh: &Vehicle,
     consts: &StepConstants,
-    s: &mut PlantState,
+    gearbox: &GearboxState,
+    transfer_case: &TransferCaseState,
+    motion: &Motion,
     tsf: f64,
     update: bool,
     applied: f64,
     dt: f64,
-) -> (f64, f64) {
+) -> ShaftConstraint {
     let new_gear = if update {
-        driveline::next_gear(veh, s.gearbox.gear, s.motion.speed_m_per_s, applied)
+        driveline::next_gear(veh, gearbox.gear, motion.speed_m_per_s, applied)
     } else {
-        s.gearbox.gear
+        gearbox.gear
     };
-    let mut new_split = if (s.transfer_case.split_front - tsf).abs() < SPLIT_SETTLED {
+    let mut new_split = if (transfer_case.split_front - tsf).abs() < SPLIT_SETTLED {
         tsf
     } else {
         driveline::clutch_response_with_decay(
-            s.transfer_case.split_front,
+            transfer_case.split_front,
             tsf,
             consts.clutch_decay(veh, dt),
         )
@@ -882,83 +1057,73 @@ fn gearbox_and_transfer_case_step(
     if (new_split - tsf).abs() < SPLIT_SETTLED {
         new_split = tsf;
     }
-    let shifted = new_gear != s.gearbox.gear;
     let g = veh.overall_ratio(new_gear);
-    let c = (g * new_split, g * (1.0 - new_split));
-    if shifted || new_split != s.transfer_case.split_front {
-        driveline_event(veh, s, new_gear, new_split, shifted, c);
+    ShaftConstraint {
+        gear: new_gear,
+        split_front: new_split,
+        c: (g * new_split, g * (1.0 - new_split)),
     }
-    c
 }
 
-/// A gear or split change: the new shaft constraint imposed, its energy booked (the vehicle's
-/// speed and the engine's state do not change here).
+/// What a gear or split change booked, J.
+#[derive(Clone, Copy, Default)]
+struct DrivelineEventEnergy {
+    /// An upshift's or a split change's loss.
+    event_loss_j: f64,
+    /// The energy a downshift's synchronisation needs (the motor supplies it).
+    synchronisation_j: f64,
+}
+
+/// A gear or split change of the gearbox and the transfer case: the new shaft constraint
+/// imposed on the axles and the shaft (the vehicle's speed and the engine's state do not change
+/// here); returns its energy.
+///
+/// A gear shift synchronises the shaft to the new gear's speed with the clutch open: the
+/// wheels do not feel it. An upshift's surplus shaft energy is dissipated in the synchroniser;
+/// a downshift's deficit is supplied by the motor (rev matching), drawn from the battery like
+/// an engine start. A split change moves the shaft constraint a little every step; it is
+/// imposed as a plastic impact that conserves angular momentum.
 #[inline(always)]
 fn driveline_event(
     veh: &Vehicle,
-    s: &mut PlantState,
-    new_gear: u8,
-    new_split: f64,
-    shifted: bool,
-    c: (f64, f64),
-) {
-    let ke_before_events = driveline_kinetic_energy_j(veh, s);
-    let shaft_old = s.gearbox.shaft_speed_rad_s;
-    let js_old = shaft_inertia(veh, s);
-    s.gearbox.gear = new_gear;
-    s.transfer_case.split_front = new_split;
-    if s.gearbox.gear == 0 {
-        s.gearbox.shaft_speed_rad_s = 0.0;
+    gearbox: &mut GearboxState,
+    transfer_case: &mut TransferCaseState,
+    wheels: &mut WheelState,
+    engine: EngineState,
+    new: &ShaftConstraint,
+) -> DrivelineEventEnergy {
+    let c = new.c;
+    let shifted = new.gear != gearbox.gear;
+    let ke_before_events = driveline_kinetic_energy_j(veh, wheels, gearbox, engine);
+    let shaft_old = gearbox.shaft_speed_rad_s;
+    let js_old = shaft_inertia(veh, gearbox, engine);
+    gearbox.gear = new.gear;
+    transfer_case.split_front = new.split_front;
+    if gearbox.gear == 0 {
+        gearbox.shaft_speed_rad_s = 0.0;
     } else if shifted || js_old <= 0.0 {
-        s.gearbox.shaft_speed_rad_s =
-            (c.0 * s.wheels.axle_speed_rad_s.0 + c.1 * s.wheels.axle_speed_rad_s.1).max(0.0);
+        gearbox.shaft_speed_rad_s =
+            (c.0 * wheels.axle_speed_rad_s.0 + c.1 * wheels.axle_speed_rad_s.1).max(0.0);
     } else {
         // The same gear and engine state (they change elsewhere): the same shaft inertia.
         let ja = veh.axle_inertia_kg_m2();
         let (axle, shaft) =
-            impose_shaft_constraint(ja, js_old, s.wheels.axle_speed_rad_s, shaft_old, c);
-        s.wheels.axle_speed_rad_s = (axle.0.max(0.0), axle.1.max(0.0));
-        s.gearbox.shaft_speed_rad_s = shaft.max(0.0);
+            impose_shaft_constraint(ja, js_old, wheels.axle_speed_rad_s, shaft_old, c);
+        wheels.axle_speed_rad_s = (axle.0.max(0.0), axle.1.max(0.0));
+        gearbox.shaft_speed_rad_s = shaft.max(0.0);
     }
-    let event_energy = ke_before_events - driveline_kinetic_energy_j(veh, s);
+    let event_energy = ke_before_events - driveline_kinetic_energy_j(veh, wheels, gearbox, engine);
     if event_energy >= 0.0 {
-        s.ledger.event_loss_j += event_energy;
+        DrivelineEventEnergy {
+            event_loss_j: event_energy,
+            synchronisation_j: 0.0,
+        }
     } else {
-        s.engine.crank_energy_pending_j += -event_energy;
-        s.ledger.synchronisation_j += -event_energy;
+        DrivelineEventEnergy {
+            event_loss_j: 0.0,
+            synchronisation_j: -event_energy,
+        }
     }
-}
-
-/// Engine state and clutch ([`EngineStatus::change_state`]), changed only at the sampled
-/// part's updates, with their energy booked; returns the fuel burnt to rev-match the engine to
-/// the shaft when its clutch closes, J.
-#[inline(always)]
-fn engine_state_step(
-    veh: &Vehicle,
-    s: &mut PlantState,
-    engine_wanted: bool,
-    traction: bool,
-    update: bool,
-) -> f64 {
-    let mut rev_match_fuel_j = 0.0;
-    if update {
-        let (event_loss_j, rev_match_j) = s.engine.change_state(
-            veh,
-            s.gearbox.gear,
-            s.gearbox.shaft_speed_rad_s,
-            engine_wanted,
-            traction,
-        );
-        s.ledger.event_loss_j += event_loss_j;
-        rev_match_fuel_j = rev_match_j;
-    }
-    if rev_match_fuel_j > 0.0 {
-        s.ledger.fuel_j += rev_match_fuel_j;
-        s.ledger.engine_loss_j += rev_match_fuel_j * (1.0 - REV_MATCH_EFFICIENCY);
-        s.engine.fuel_mass_kg +=
-            rev_match_fuel_j / veh.params.engine.fuel_lower_heating_value_j_per_kg;
-    }
-    rev_match_fuel_j
 }
 
 /// Power the motor supplies to crank the engine this step, W: the start energy it still owes
@@ -986,21 +1151,22 @@ struct SampledTorques {
 }
 
 /// Battery limits and powertrain torques (sampled): at an update, the pack's power limits and
-/// resistances and the torque split within them; otherwise what the last update holds.
+/// resistances at its SOC and temperature and the torque split within them; otherwise what the
+/// last update holds.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn sampled_torques(
     veh: &Vehicle,
-    s: &PlantState,
+    hold: &PowertrainHold,
+    battery: &BatteryState,
+    split_states: SplitStates<'_>,
     cmd: &Command,
     update: bool,
     applied: f64,
     loads: (f64, f64),
-    voc: f64,
-    crank_power: f64,
+    (voc, crank_power): (f64, f64),
 ) -> SampledTorques {
     if !update {
-        let hold = &s.hold;
         return SampledTorques {
             engine_nm: hold.engine_torque_nm,
             motor_nm: hold.motor_torque_nm,
@@ -1010,10 +1176,9 @@ fn sampled_torques(
     }
     let p = &veh.params;
     let aux = p.battery.aux_power_w;
-    let (p_dis_lim, p_chg_lim) =
-        battery::power_limits_w(veh, s.battery.soc, s.battery.temperature_k);
-    let r_dis = battery::resistance_ohm(veh, s.battery.soc, false, s.battery.temperature_k);
-    let r_chg = battery::resistance_ohm(veh, s.battery.soc, true, s.battery.temperature_k);
+    let (p_dis_lim, p_chg_lim) = battery::power_limits_w(veh, battery.soc, battery.temperature_k);
+    let r_dis = battery::resistance_ohm(veh, battery.soc, false, battery.temperature_k);
+    let r_chg = battery::resistance_ohm(veh, battery.soc, true, battery.temperature_k);
     let v_out_est = (voc - r_dis * p.motor.max_current_a * 0.5).max(0.5 * voc);
     let motor_p_max = (p_dis_lim - aux - crank_power)
         .min(p.motor.max_current_a * v_out_est)
@@ -1021,7 +1186,7 @@ fn sampled_torques(
     let motor_p_charge = (p_chg_lim + aux + crank_power).max(0.0);
     let (engine_nm, motor_nm) = powertrain_torques(
         veh,
-        s,
+        split_states,
         SampledCommand {
             tsr: cmd.tsr,
             applied_nm: applied,
@@ -1116,15 +1281,16 @@ fn brake_torques(
     )
 }
 
-/// Wheels, tyres and vehicle: the linearly implicit Euler step on (v, w_f, w_r).
+/// Wheels, tyres and vehicle: the linearly implicit Euler step on (v, w_f, w_r), with the shaft
+/// (constraint `c`, inertia `js`) on the axles, friction `mu` and axle loads `loads`.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn wheels_and_tyres_step(
     veh: &Vehicle,
-    s: &PlantState,
-    c: (f64, f64),
-    mu: f64,
-    loads: (f64, f64),
+    motion: &Motion,
+    wheels: &WheelState,
+    (c, js): ((f64, f64), f64),
+    (mu, loads): (f64, (f64, f64)),
     drive: &DriveTorques,
     brakes: (f64, f64),
     dt: f64,
@@ -1132,15 +1298,14 @@ fn wheels_and_tyres_step(
     let p = &veh.params;
     let r = p.chassis.wheel_radius_m;
     let ja = veh.axle_inertia_kg_m2();
-    let v = s.motion.speed_m_per_s;
-    let (wf, wr) = s.wheels.axle_speed_rad_s;
+    let v = motion.speed_m_per_s;
+    let (wf, wr) = wheels.axle_speed_rad_s;
     let (sf, dsf_dw, dsf_dv) = slip(veh, wf, v);
     let (sr, dsr_dw, dsr_dv) = slip(veh, wr, v);
     let (ratio_f, slope_f) = veh.tyre_table.force_ratio_and_slope(sf);
     let (ratio_r, slope_r) = veh.tyre_table.force_ratio_and_slope(sr);
     let (ff, kf) = (mu * loads.0 * ratio_f, mu * loads.0 * slope_f);
     let (fr, kr) = (mu * loads.1 * ratio_r, mu * loads.1 * slope_r);
-    let js = shaft_inertia(veh, s);
     let m11 = ja + js * c.0 * c.0;
     let m12 = js * c.0 * c.1;
     let m22 = ja + js * c.1 * c.1;
@@ -1201,17 +1366,23 @@ struct MidSpeeds {
 }
 
 impl MidSpeeds {
-    /// The means of the state's speeds (before the commit) and the solve's new ones.
+    /// The means of the speeds before the commit and the solve's new ones.
     #[inline(always)]
-    fn of(s: &PlantState, m: &LinearisedStep, c: (f64, f64)) -> Self {
-        let (wf, wr) = s.wheels.axle_speed_rad_s;
+    fn of(
+        motion: &Motion,
+        wheels: &WheelState,
+        gearbox: &GearboxState,
+        m: &LinearisedStep,
+        c: (f64, f64),
+    ) -> Self {
+        let (wf, wr) = wheels.axle_speed_rad_s;
         let wf_mid = 0.5 * (wf + m.wf_new_raw);
         let wr_mid = 0.5 * (wr + m.wr_new_raw);
         Self {
-            v: 0.5 * (s.motion.speed_m_per_s + m.v_new_raw),
+            v: 0.5 * (motion.speed_m_per_s + m.v_new_raw),
             wf: wf_mid,
             wr: wr_mid,
-            shaft: if s.gearbox.gear > 0 {
+            shaft: if gearbox.gear > 0 {
                 c.0 * wf_mid + c.1 * wr_mid
             } else {
                 0.0
@@ -1220,88 +1391,44 @@ impl MidSpeeds {
     }
 }
 
-/// Ledger of the road, the tyres, the brakes, the final drives and the gearbox, from the forces
-/// the solve used and the mean speeds.
+/// What the road, the tyres, the brakes, the final drives and the gearbox booked over a step, J.
+#[derive(Clone, Copy)]
+struct RoadAndDrivelineEnergy {
+    aero_j: f64,
+    rolling_j: f64,
+    tyre_slip_loss_j: f64,
+    braking_energy_j: f64,
+    final_drive_loss_j: f64,
+    gearbox_loss_j: f64,
+    brake_loss_j: f64,
+}
+
+/// The energy of the road, the tyres, the brakes, the final drives and the gearbox, from the
+/// forces the solve used and the mean speeds.
 #[inline(always)]
-fn book_road_and_driveline(
+fn road_and_driveline_energy(
     veh: &Vehicle,
-    l: &mut EnergyLedger,
     m: &LinearisedStep,
     mid: &MidSpeeds,
     drive: &DriveTorques,
     brakes: (f64, f64),
     dt: f64,
-) {
+) -> RoadAndDrivelineEnergy {
     let r = veh.params.chassis.wheel_radius_m;
     let (v_mid, wf_mid, wr_mid) = (mid.v, mid.wf, mid.wr);
     let (fd_f, fd_r) = drive.final_drive_loss;
-    l.aero_j += m.aero_eff * v_mid * dt;
-    l.rolling_j += m.rolling * v_mid * dt;
-    l.tyre_slip_loss_j += (m.ff_eff * (wf_mid * r - v_mid) + m.fr_eff * (wr_mid * r - v_mid)) * dt;
-    l.braking_energy_j += (-(m.ff_eff + m.fr_eff) * v_mid).max(0.0) * dt;
-    l.final_drive_loss_j += (fd_f * wf_mid + fd_r * wr_mid) * dt;
-    l.gearbox_loss_j += drive.gearbox_loss * mid.shaft * dt;
-    l.brake_loss_j += (brakes.0 * wf_mid + brakes.1 * wr_mid) * dt;
-}
-
-/// The engine's flows over a step.
-#[derive(Clone, Copy)]
-struct EngineFlows {
-    /// Fuel rate including the cold-engine factor, g/s.
-    fuel_rate: f64,
-    /// Fuel power, W.
-    fuel_power: f64,
-    /// Mean engine speed, rad/s.
-    speed_mid: f64,
-    /// Brake power, W.
-    brake_power: f64,
-}
-
-/// Engine: fuel in (sampled: the fuel map at the update step's mean speed), brake work out
-/// through the clutch; books the fuel, the engine's and the clutch's losses.
-#[inline(always)]
-fn engine_flows(
-    veh: &Vehicle,
-    s: &mut PlantState,
-    update: bool,
-    engine_torque: f64,
-    shaft_mid: f64,
-    dt: f64,
-) -> EngineFlows {
-    let idle = veh.params.engine.idle_speed_rad_s;
-    let fuel_rate = if update {
-        let hot_fuel = match s.engine.state {
-            EngineState::Off => 0.0,
-            EngineState::Idling if engine_torque <= 0.0 => engine::idle_fuel_rate_g_per_s(veh),
-            EngineState::Idling => engine::hot_fuel_rate_g_per_s(veh, idle, engine_torque),
-            EngineState::Coupled => {
-                engine::coupled_fuel_rate_g_per_s(veh, shaft_mid.max(idle), engine_torque)
-            }
-        };
-        hot_fuel * engine::cold_fuel_factor(veh, s.engine.coolant_temperature_k)
-    } else {
-        s.hold.fuel_rate_g_per_s
-    };
-    let fuel_power = engine::fuel_power_w(veh, fuel_rate);
-    let engine_speed_mid = match s.engine.state {
-        EngineState::Off => 0.0,
-        EngineState::Idling => idle,
-        EngineState::Coupled => shaft_mid,
-    };
-    let engine_brake_power = engine_torque * engine_speed_mid;
-    let l = &mut s.ledger;
-    l.fuel_j += fuel_power * dt;
-    l.engine_loss_j += (fuel_power - engine_brake_power) * dt;
-    l.clutch_loss_j += engine_torque * (engine_speed_mid - shaft_mid) * dt;
-    EngineFlows {
-        fuel_rate,
-        fuel_power,
-        speed_mid: engine_speed_mid,
-        brake_power: engine_brake_power,
+    RoadAndDrivelineEnergy {
+        aero_j: m.aero_eff * v_mid * dt,
+        rolling_j: m.rolling * v_mid * dt,
+        tyre_slip_loss_j: (m.ff_eff * (wf_mid * r - v_mid) + m.fr_eff * (wr_mid * r - v_mid)) * dt,
+        braking_energy_j: (-(m.ff_eff + m.fr_eff) * v_mid).max(0.0) * dt,
+        final_drive_loss_j: (fd_f * wf_mid + fd_r * wr_mid) * dt,
+        gearbox_loss_j: drive.gearbox_loss * mid.shaft * dt,
+        brake_loss_j: (brakes.0 * wf_mid + brakes.1 * wr_mid) * dt,
     }
 }
 
-/// The motor's and the battery's electrical terms of a step.
+/// The motor's and the battery's electrical terms of a step, and what they booked.
 #[derive(Clone, Copy)]
 struct Electrical {
     /// Motor loss (sampled), W.
@@ -1315,17 +1442,24 @@ struct Electrical {
     terminal_power: f64,
     /// Heat the pack's resistance dissipated, W.
     battery_heat: f64,
+    /// Motor loss, regenerated electrical energy, pack loss and auxiliaries' energy, J.
+    motor_loss_j: f64,
+    regen_j: f64,
+    battery_loss_j: f64,
+    aux_j: f64,
 }
 
-/// Motor and battery: the motor's electrical power (its loss sampled), the crank energy and the
-/// auxiliaries drawn from the pack, the pack's current and SOC; books the motor's, the
-/// battery's and the auxiliaries' flows and the regeneration.
+/// Motor and battery: the motor's electrical power (its loss sampled at an update, else
+/// `held_motor_loss_w`), the crank energy the engine is owed and the auxiliaries drawn from the
+/// pack, the pack's current and SOC.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn motor_and_battery_step(
     veh: &Vehicle,
-    s: &mut PlantState,
-    update: bool,
+    gearbox: &GearboxState,
+    engine: &mut EngineStatus,
+    battery: &mut BatteryState,
+    (update, held_motor_loss_w): (bool, f64),
     traction: bool,
     (motor_torque, shaft_mid): (f64, f64),
     (voc, crank_power): (f64, f64),
@@ -1333,33 +1467,29 @@ fn motor_and_battery_step(
     dt: f64,
 ) -> Electrical {
     let aux = veh.params.battery.aux_power_w;
-    let motor_loss = if s.gearbox.gear == 0 {
+    let motor_loss = if gearbox.gear == 0 {
         0.0
     } else if update {
         motor::loss_w(veh, shaft_mid, motor_torque)
     } else {
-        s.hold.motor_loss_w
+        held_motor_loss_w
     };
     // as `motor::electric_power_w`, with the loss sampled
-    let motor_electric = if s.gearbox.gear > 0 {
+    let motor_electric = if gearbox.gear > 0 {
         motor_torque * shaft_mid + motor_loss
     } else {
         0.0
     };
-    let l = &mut s.ledger;
-    l.motor_loss_j += (motor_electric - motor_torque * shaft_mid) * dt;
-    if motor_torque < 0.0 && !traction {
-        l.regen_j += -motor_electric.min(0.0) * dt;
-    }
-    let crank_j = (crank_power * dt).min(s.engine.crank_energy_pending_j);
-    s.engine.crank_energy_pending_j -= crank_j;
+    let motor_loss_j = (motor_electric - motor_torque * shaft_mid) * dt;
+    let regen_j = if motor_torque < 0.0 && !traction {
+        -motor_electric.min(0.0) * dt
+    } else {
+        0.0
+    };
+    let crank_j = (crank_power * dt).min(engine.crank_energy_pending_j);
+    engine.crank_energy_pending_j -= crank_j;
     let terminal_power = motor_electric + aux + crank_j / dt;
-    let (current, r_batt, loss_j) = s
-        .battery
-        .deliver(veh, terminal_power, voc, (r_dis, r_chg), dt);
-    let l = &mut s.ledger;
-    l.battery_loss_j += loss_j;
-    l.aux_j += aux * dt;
+    let (current, r_batt, loss_j) = battery.deliver(veh, terminal_power, voc, (r_dis, r_chg), dt);
     Electrical {
         motor_loss,
         current,
@@ -1367,26 +1497,31 @@ fn motor_and_battery_step(
         voc,
         terminal_power,
         battery_heat: loss_j / dt,
+        motor_loss_j,
+        regen_j,
+        battery_loss_j: loss_j,
+        aux_j: aux * dt,
     }
 }
 
-/// Commits the solve's speeds: the brakes hold the car and the axles at rest (the clamp's
-/// energy booked as brake loss), the shaft follows the axles in gear; distance and time.
+/// Commits the solve's speeds to the vehicle, the axles and the shaft: the brakes hold the car
+/// and the axles at rest, the shaft (constraint `c`, inertia `js`) follows the axles in gear;
+/// distance and time. Returns the energy the hold at rest takes out (the brakes' and the
+/// road's), J.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn commit_mechanics(
     veh: &Vehicle,
-    s: &mut PlantState,
+    (motion, wheels, gearbox): (&mut Motion, &mut WheelState, &mut GearboxState),
     m: &LinearisedStep,
-    c: (f64, f64),
+    (c, js): ((f64, f64), f64),
     brakes: (f64, f64),
     traction: bool,
     v_mid: f64,
-    dt: f64,
-    dt_s: f64,
-) {
+    (dt, dt_s): (f64, f64),
+) -> f64 {
     let ja = veh.axle_inertia_kg_m2();
-    let v = s.motion.speed_m_per_s;
+    let v = motion.speed_m_per_s;
     let v_new = m.v_new_raw.max(0.0);
     let mut wf_new = m.wf_new_raw;
     let mut wr_new = m.wr_new_raw;
@@ -1398,59 +1533,61 @@ fn commit_mechanics(
         wr_new = 0.0;
     }
     let clamped = v_new != m.v_new_raw || wf_new != m.wf_new_raw || wr_new != m.wr_new_raw;
-    let js_now = shaft_inertia(veh, s);
+    let in_gear = gearbox.gear > 0;
     let kinetic = |v: f64, wf: f64, wr: f64| {
-        let sh = if s.gearbox.gear > 0 {
-            c.0 * wf + c.1 * wr
-        } else {
-            0.0
-        };
-        0.5 * veh.mass_kg * v * v + 0.5 * ja * (wf * wf + wr * wr) + 0.5 * js_now * sh * sh
+        let sh = if in_gear { c.0 * wf + c.1 * wr } else { 0.0 };
+        0.5 * veh.mass_kg * v * v + 0.5 * ja * (wf * wf + wr * wr) + 0.5 * js * sh * sh
     };
-    if clamped {
-        // holding at rest: the brakes (and the road) absorb what the clamp removes
-        s.ledger.brake_loss_j +=
-            kinetic(m.v_new_raw, m.wf_new_raw, m.wr_new_raw) - kinetic(v_new, wf_new, wr_new);
-    }
-    s.motion.speed_m_per_s = v_new;
-    s.wheels.axle_speed_rad_s = (wf_new, wr_new);
-    s.gearbox.shaft_speed_rad_s = if s.gearbox.gear > 0 {
+    let held_at_rest_j = if clamped {
+        kinetic(m.v_new_raw, m.wf_new_raw, m.wr_new_raw) - kinetic(v_new, wf_new, wr_new)
+    } else {
+        0.0
+    };
+    motion.speed_m_per_s = v_new;
+    wheels.axle_speed_rad_s = (wf_new, wr_new);
+    gearbox.shaft_speed_rad_s = if in_gear {
         c.0 * wf_new + c.1 * wr_new
     } else {
         0.0
     };
-    s.motion.accel_m_per_s2 = (v_new - v) / dt;
-    s.motion.distance_m += v_mid.max(0.0) * dt;
-    s.motion.time_s += dt_s;
+    motion.accel_m_per_s2 = (v_new - v) / dt;
+    motion.distance_m += v_mid.max(0.0) * dt;
+    motion.time_s += dt_s;
+    held_at_rest_j
 }
 
 /// Thermal states: the coolant's and the pack's temperatures and the motor's heat index (time
 /// constants of minutes) advance at the sampled part's updates, over the time since the
-/// previous one, at the rates of this step: every internal step's time is counted once.
+/// previous one (`hold`), at the rates of this step: every internal step's time is counted once.
 #[inline(always)]
 fn thermal_step(
     veh: &Vehicle,
-    s: &mut PlantState,
+    (engine, battery, motor): (&mut EngineStatus, &mut BatteryState, &mut MotorState),
+    hold: &PowertrainHold,
     update: bool,
-    engine: &EngineFlows,
+    flows: &EngineFlows,
     battery_heat: f64,
     (shaft_mid, motor_torque): (f64, f64),
 ) {
-    if !(update && s.hold.valid) {
+    if !(update && hold.valid) {
         return;
     }
-    let elapsed = s.hold.elapsed_s;
-    s.engine
-        .warm(veh, elapsed, engine.fuel_power, engine.brake_power.max(0.0));
-    s.battery.warm(veh, elapsed, battery_heat);
-    s.motor.heat(veh, elapsed, shaft_mid, motor_torque);
+    let elapsed = hold.elapsed_s;
+    engine.warm(
+        veh,
+        elapsed,
+        flows.fuel_power_w,
+        flows.brake_power_w.max(0.0),
+    );
+    battery.warm(veh, elapsed, battery_heat);
+    motor.heat(veh, elapsed, shaft_mid, motor_torque);
 }
 
 /// What the sampled part holds until its next update.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn hold_update(
-    s: &mut PlantState,
+    hold: &mut PowertrainHold,
     update: bool,
     cmd: &Command,
     (demand, applied): (f64, f64),
@@ -1460,7 +1597,7 @@ fn hold_update(
     dt: f64,
 ) {
     if update {
-        s.hold = PowertrainHold {
+        *hold = PowertrainHold {
             valid: true,
             elapsed_s: dt,
             tsr: cmd.tsr,
@@ -1471,13 +1608,13 @@ fn hold_update(
             applied_nm: applied,
             engine_torque_nm: torques.engine_nm,
             motor_torque_nm: torques.motor_nm,
-            fuel_rate_g_per_s: engine.fuel_rate,
+            fuel_rate_g_per_s: engine.fuel_rate_g_per_s,
             motor_loss_w: electrical.motor_loss,
             discharge_resistance_ohm: torques.r_dis,
             charge_resistance_ohm: torques.r_chg,
         };
     } else {
-        s.hold.elapsed_s += dt;
+        hold.elapsed_s += dt;
     }
 }
 
