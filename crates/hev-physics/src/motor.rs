@@ -30,22 +30,30 @@ impl MotorState {
 #[inline]
 pub fn peak_torque_nm(veh: &Vehicle, speed_rad_s: f64) -> f64 {
     let m = &veh.params.motor;
-    if speed_rad_s.abs() > m.max_speed_rad_s * (1.0 + 1e-9) {
-        return 0.0;
-    }
-    m.peak_torque_nm
-        .min(m.peak_power_w / speed_rad_s.abs().max(1e-9))
+    torque_curve_nm(veh, m.peak_torque_nm, m.peak_power_w, speed_rad_s)
 }
 
-/// Continuous (thermally sustainable) torque at `speed`, N*m.
+/// Continuous (thermally sustainable) torque at `speed`, N*m: the same shape at the continuous
+/// torque and power.
 #[inline]
 pub fn continuous_torque_nm(veh: &Vehicle, speed_rad_s: f64) -> f64 {
     let m = &veh.params.motor;
-    if speed_rad_s.abs() > m.max_speed_rad_s * (1.0 + 1e-9) {
+    torque_curve_nm(
+        veh,
+        m.continuous_torque_nm,
+        m.continuous_power_w,
+        speed_rad_s,
+    )
+}
+
+/// A torque curve of the motor at `speed`, N*m: `torque_nm` to the base speed, then `power_w`;
+/// 0 above the maximum speed.
+#[inline(always)]
+fn torque_curve_nm(veh: &Vehicle, torque_nm: f64, power_w: f64, speed_rad_s: f64) -> f64 {
+    if speed_rad_s.abs() > veh.params.motor.max_speed_rad_s * (1.0 + 1e-9) {
         return 0.0;
     }
-    m.continuous_torque_nm
-        .min(m.continuous_power_w / speed_rad_s.abs().max(1e-9))
+    torque_nm.min(power_w / speed_rad_s.abs().max(1e-9))
 }
 
 /// Mechanical torque limit with heat index `hi` in [0, 1] (eq. 2.27):

@@ -7,6 +7,10 @@ use std::path::{Path, PathBuf};
 use hev_physics::cycle::{Cycle, CycleColumn, CycleError};
 use proptest::prelude::*;
 
+#[path = "../../hev-tables/tests/support/scratch_dir.rs"]
+mod scratch_dir;
+use scratch_dir::ScratchDir;
+
 const MPS_PER_MPH: f64 = 0.44704;
 
 fn repo_root() -> PathBuf {
@@ -102,23 +106,13 @@ fn parse_err(text: &str) -> CycleError {
     }
 }
 
-/// A directory of its own under the system temp dir, removed on drop.
-struct ScratchDir(PathBuf);
-
-impl ScratchDir {
-    fn new(label: &str) -> Self {
-        let path =
-            std::env::temp_dir().join(format!("hev-physics-cycles-{label}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&path);
-        std::fs::create_dir_all(&path).expect("create scratch dir");
-        ScratchDir(path)
-    }
-}
-
-impl Drop for ScratchDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
+/// Parses `$text`, which must fail with an error matching `$pattern`; gives the error.
+macro_rules! parse_error_matching {
+    ($text:expr, $pattern:pat) => {{
+        let error = parse_err($text);
+        assert!(matches!(error, $pattern), "{error:?}");
+        error
+    }};
 }
 
 // --- the shipped cycles ---------------------------------------------------------------------
@@ -440,115 +434,97 @@ fn empty_text_is_rejected() {
 
 #[test]
 fn header_only_or_one_sample_is_too_few() {
-    let error = parse_err("time_s,speed_mps\n");
-    assert!(
-        matches!(error, CycleError::TooFewSamples { samples: 0, .. }),
-        "{error:?}"
+    parse_error_matching!(
+        "time_s,speed_mps\n",
+        CycleError::TooFewSamples { samples: 0, .. }
     );
-    let error = parse_err("time_s,speed_mps\n0,0\n");
-    assert!(
-        matches!(error, CycleError::TooFewSamples { samples: 1, .. }),
-        "{error:?}"
+    parse_error_matching!(
+        "time_s,speed_mps\n0,0\n",
+        CycleError::TooFewSamples { samples: 1, .. }
     );
 }
 
 #[test]
-fn missing_time_column_lists_the_columns_found() {
-    let error = parse_err("# comment\nseconds,speed_mps\n0,0\n1,1\n");
-    match &error {
-        CycleError::MissingColumn {
-            line,
-            column,
-            found,
-            ..
-        } => {
-            assert_eq!(*line, 2);
-            assert_eq!(*column, CycleColumn::Time);
-            assert_eq!(found, "seconds, speed_mps");
+fn a_missing_column_lists_the_columns_found() {
+    // text, header line, the missing column, the columns found, what the message names
+    let cases = [
+        (
+            "# comment\nseconds,speed_mps\n0,0\n1,1\n",
+            2,
+            CycleColumn::Time,
+            "seconds, speed_mps",
+            ["test.csv:2:", "time_s"],
+        ),
+        (
+            "time_s,velocity,grade\n0,0,0\n1,1,0\n",
+            1,
+            CycleColumn::Speed,
+            "time_s, velocity, grade",
+            ["test.csv:1:", "speed_kmh"],
+        ),
+    ];
+    for (text, header_line, missing, columns, named) in cases {
+        let error = parse_err(text);
+        match &error {
+            CycleError::MissingColumn {
+                line,
+                column,
+                found,
+                ..
+            } => {
+                assert_eq!(*line, header_line, "{text:?}");
+                assert_eq!(*column, missing, "{text:?}");
+                assert_eq!(found, columns, "{text:?}");
+            }
+            other => panic!("{other:?}"),
         }
-        other => panic!("{other:?}"),
+        let message = error.to_string();
+        assert!(message.starts_with(named[0]), "{message}");
+        assert!(
+            message.contains(columns) && message.contains(named[1]),
+            "{message}"
+        );
     }
-    let message = error.to_string();
-    assert!(message.starts_with("test.csv:2:"), "{message}");
-    assert!(
-        message.contains("seconds, speed_mps") && message.contains("time_s"),
-        "{message}"
-    );
-}
-
-#[test]
-fn missing_speed_column_lists_the_columns_found() {
-    let error = parse_err("time_s,velocity,grade\n0,0,0\n1,1,0\n");
-    match &error {
-        CycleError::MissingColumn {
-            line,
-            column,
-            found,
-            ..
-        } => {
-            assert_eq!(*line, 1);
-            assert_eq!(*column, CycleColumn::Speed);
-            assert_eq!(found, "time_s, velocity, grade");
-        }
-        other => panic!("{other:?}"),
-    }
-    assert!(error.to_string().contains("speed_kmh"), "{error}");
 }
 
 #[test]
 fn two_columns_for_one_quantity_are_rejected() {
-    let error = parse_err("time,t,speed\n0,0,0\n1,1,1\n");
-    assert!(
-        matches!(
-            &error,
-            CycleError::DuplicateColumn {
-                line: 1,
-                column: CycleColumn::Time,
-                ..
-            }
-        ),
-        "{error:?}"
+    parse_error_matching!(
+        "time,t,speed\n0,0,0\n1,1,1\n",
+        CycleError::DuplicateColumn {
+            line: 1,
+            column: CycleColumn::Time,
+            ..
+        }
     );
-    let error = parse_err("time_s,speed_mps,speed_kmh\n0,0,0\n1,1,3.6\n");
-    assert!(
-        matches!(
-            &error,
-            CycleError::DuplicateColumn {
-                column: CycleColumn::Speed,
-                ..
-            }
-        ),
-        "{error:?}"
+    parse_error_matching!(
+        "time_s,speed_mps,speed_kmh\n0,0,0\n1,1,3.6\n",
+        CycleError::DuplicateColumn {
+            column: CycleColumn::Speed,
+            ..
+        }
     );
 }
 
 #[test]
 fn wrong_field_count_names_the_line() {
-    let error = parse_err("time_s,speed_mps\n0,0\n# comment\n\n1,1,9\n2,2\n");
-    assert!(
-        matches!(
-            error,
-            CycleError::FieldCount {
-                line: 5,
-                expected: 2,
-                found: 3,
-                ..
-            }
-        ),
-        "{error:?}"
+    let error = parse_error_matching!(
+        "time_s,speed_mps\n0,0\n# comment\n\n1,1,9\n2,2\n",
+        CycleError::FieldCount {
+            line: 5,
+            expected: 2,
+            found: 3,
+            ..
+        }
     );
     assert!(error.to_string().starts_with("test.csv:5:"), "{error}");
-    let error = parse_err("time_s,speed_mps\n0,0\n1\n");
-    assert!(
-        matches!(
-            error,
-            CycleError::FieldCount {
-                line: 3,
-                found: 1,
-                ..
-            }
-        ),
-        "{error:?}"
+    parse_error_matching!(
+        "time_s,speed_mps\n0,0\n1\n",
+        CycleError::FieldCount {
+            line: 3,
+            found: 1,
+            ..
+        }
     );
 }
 
@@ -602,15 +578,13 @@ fn non_finite_values_are_rejected() {
 
 #[test]
 fn time_must_increase_strictly() {
-    let error = parse_err("time_s,speed_mps\n0,0\n1,1\n1,2\n");
-    assert!(
-        matches!(error, CycleError::TimeNotIncreasing { line: 4, .. }),
-        "{error:?}"
+    parse_error_matching!(
+        "time_s,speed_mps\n0,0\n1,1\n1,2\n",
+        CycleError::TimeNotIncreasing { line: 4, .. }
     );
-    let error = parse_err("time_s,speed_mps\n0,0\n2,1\n1.5,2\n");
-    assert!(
-        matches!(error, CycleError::TimeNotIncreasing { line: 4, .. }),
-        "{error:?}"
+    let error = parse_error_matching!(
+        "time_s,speed_mps\n0,0\n2,1\n1.5,2\n",
+        CycleError::TimeNotIncreasing { line: 4, .. }
     );
     assert!(error.to_string().contains("1.5"), "{error}");
 }
@@ -647,16 +621,15 @@ fn mu_outside_range_is_rejected() {
 
 #[test]
 fn time_must_start_at_zero() {
-    let error = parse_err("time_s,speed_mps\n# shifted\n5,0\n6,1\n");
-    assert!(
-        matches!(error, CycleError::TimeNotZero { line: 3, .. }),
-        "{error:?}"
+    parse_error_matching!(
+        "time_s,speed_mps\n# shifted\n5,0\n6,1\n",
+        CycleError::TimeNotZero { line: 3, .. }
     );
 }
 
 #[test]
 fn file_errors_are_clear() {
-    let scratch = ScratchDir::new("files");
+    let scratch = ScratchDir::new("hev-physics-cycles-files");
 
     let missing = scratch.0.join("missing.csv");
     let error = Cycle::from_csv_path(&missing).expect_err("missing");
@@ -666,22 +639,21 @@ fn file_errors_are_clear() {
     let error = Cycle::from_csv_path(&scratch.0).expect_err("directory");
     assert!(matches!(error, CycleError::IsDirectory { .. }), "{error:?}");
 
-    let binary = scratch.0.join("binary.csv");
-    std::fs::write(&binary, b"time_s,speed_mps\n0,0\n\x00\x01\x02").expect("write");
-    let error = Cycle::from_csv_path(&binary).expect_err("binary");
-    assert!(
-        matches!(error, CycleError::NotText { line: 3, .. }),
-        "{error:?}"
-    );
-
-    let latin1 = scratch.0.join("latin1.csv");
-    std::fs::write(&latin1, b"time_s,speed_mps\n0,0\n1,1 \xe9\n").expect("write");
-    let error = Cycle::from_csv_path(&latin1).expect_err("not utf-8");
-    assert!(
-        matches!(error, CycleError::NotText { line: 3, .. }),
-        "{error:?}"
-    );
-    assert!(error.to_string().contains("latin1.csv:3:"), "{error}");
+    // a binary file and a Latin-1 one: not text, from line 3
+    let not_text: [(&str, &[u8]); 2] = [
+        ("binary.csv", b"time_s,speed_mps\n0,0\n\x00\x01\x02"),
+        ("latin1.csv", b"time_s,speed_mps\n0,0\n1,1 \xe9\n"),
+    ];
+    for (name, bytes) in not_text {
+        let path = scratch.0.join(name);
+        std::fs::write(&path, bytes).expect("write");
+        let error = Cycle::from_csv_path(&path).expect_err(name);
+        assert!(
+            matches!(error, CycleError::NotText { line: 3, .. }),
+            "{error:?}"
+        );
+        assert!(error.to_string().contains(&format!("{name}:3:")), "{error}");
+    }
 
     let good = scratch.0.join("good_route.csv");
     std::fs::write(&good, "time_s,speed_mps\n0,0\n1,2\n").expect("write");

@@ -3,9 +3,15 @@
 use hev_physics::Vehicle;
 use hev_physics::cycle::Cycle;
 use hev_physics::simplified::{
-    self, Exogenous, Infeasibility, Mode, SimplifiedState, SplitInput, exogenous_from_cycle,
-    simplified_step,
+    self, Exogenous, Infeasibility, Mode, SimplifiedOutput, SimplifiedState, SplitInput,
+    exogenous_from_cycle, simplified_step,
 };
+
+/// One 1 s step at the steady point `exo` (the next step's the same) from SOC 0.55 and `rrsr`.
+fn step_at(veh: &Vehicle, exo: &Exogenous, rrsr: f64, input: SplitInput) -> SimplifiedOutput {
+    let state = SimplifiedState { soc: 0.55, rrsr };
+    simplified_step(veh, &state, &input, exo, exo, 1.0)
+}
 
 struct Run {
     fuel_l_per_100km: f64,
@@ -103,17 +109,7 @@ fn constant_speed_on_dry_road_has_almost_no_slip() {
         gear: 5,
         mu: 0.9,
     };
-    let out = simplified_step(
-        &veh,
-        &SimplifiedState {
-            soc: 0.55,
-            rrsr: 0.5,
-        },
-        &SplitInput { tsr: 1.0, tsf: 0.6 },
-        &exo,
-        &exo,
-        1.0,
-    );
+    let out = step_at(&veh, &exo, 0.5, SplitInput { tsr: 1.0, tsf: 0.6 });
     assert!(out.infeasible.is_none());
     assert!(out.mean_abs_slip < 0.002, "{}", out.mean_abs_slip);
     assert!((out.next.rrsr - 0.5).abs() < 0.002);
@@ -128,26 +124,8 @@ fn motor_only_drains_and_charging_fills_the_battery() {
         gear: 3,
         mu: 0.9,
     };
-    let s = SimplifiedState {
-        soc: 0.55,
-        rrsr: 0.5,
-    };
-    let ev = simplified_step(
-        &veh,
-        &s,
-        &SplitInput { tsr: 0.0, tsf: 0.6 },
-        &exo,
-        &exo,
-        1.0,
-    );
-    let chg = simplified_step(
-        &veh,
-        &s,
-        &SplitInput { tsr: 1.6, tsf: 0.6 },
-        &exo,
-        &exo,
-        1.0,
-    );
+    let ev = step_at(&veh, &exo, 0.5, SplitInput { tsr: 0.0, tsf: 0.6 });
+    let chg = step_at(&veh, &exo, 0.5, SplitInput { tsr: 1.6, tsf: 0.6 });
     assert!(
         ev.infeasible.is_none() && chg.infeasible.is_none(),
         "{:?} {:?}",
@@ -171,12 +149,8 @@ fn braking_regenerates_and_tsf_changes_what_is_recovered() {
         gear: 3,
         mu: 0.4,
     };
-    let s = SimplifiedState {
-        soc: 0.55,
-        rrsr: 0.5,
-    };
     let soc_gain = |tsf: f64| {
-        let o = simplified_step(&veh, &s, &SplitInput { tsr: 0.0, tsf }, &exo, &exo, 1.0);
+        let o = step_at(&veh, &exo, 0.5, SplitInput { tsr: 0.0, tsf });
         assert!(o.infeasible.is_none(), "{:?}", o.infeasible);
         assert_eq!(o.powertrain.mode, Mode::RegenerativeBraking);
         o.next.soc - 0.55
@@ -196,17 +170,7 @@ fn too_hard_acceleration_is_infeasible() {
         gear: 1,
         mu: 0.3,
     };
-    let out = simplified_step(
-        &veh,
-        &SimplifiedState {
-            soc: 0.55,
-            rrsr: 0.5,
-        },
-        &SplitInput { tsr: 1.0, tsf: 0.5 },
-        &exo,
-        &exo,
-        1.0,
-    );
+    let out = step_at(&veh, &exo, 0.5, SplitInput { tsr: 1.0, tsf: 0.5 });
     assert!(matches!(
         out.infeasible,
         Some(Infeasibility::Acceleration) | Some(Infeasibility::Adhesion)
@@ -229,28 +193,8 @@ fn rrsr_is_a_genuine_state() {
         simplified::rrsr_at_split(&veh, &exo, 0.9),
         simplified::rrsr_at_split(&veh, &exo, 0.1),
     );
-    let a = simplified_step(
-        &veh,
-        &SimplifiedState {
-            soc: 0.55,
-            rrsr: lo,
-        },
-        &input,
-        &exo,
-        &exo,
-        1.0,
-    );
-    let b = simplified_step(
-        &veh,
-        &SimplifiedState {
-            soc: 0.55,
-            rrsr: hi,
-        },
-        &input,
-        &exo,
-        &exo,
-        1.0,
-    );
+    let a = step_at(&veh, &exo, lo, input);
+    let b = step_at(&veh, &exo, hi, input);
     eprintln!(
         "rrsr range {lo:.5}..{hi:.5}: next {:.5} vs {:.5}; slip {:.5} vs {:.5}",
         a.next.rrsr, b.next.rrsr, a.mean_abs_slip, b.mean_abs_slip

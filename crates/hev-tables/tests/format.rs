@@ -2,12 +2,16 @@
 //! file and the table.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use hev_tables::{
     Axis, FORMAT, FORMAT_VERSION, Provenance, Table, TableError, TableProblem, TableSet, names,
 };
 use proptest::prelude::*;
+
+#[path = "support/scratch_dir.rs"]
+mod scratch_dir;
+use scratch_dir::ScratchDir;
 
 fn provenance() -> Provenance {
     let mut grid = BTreeMap::new();
@@ -92,23 +96,6 @@ fn table_problem(error: TableError, table: &str) -> TableProblem {
     }
 }
 
-struct ScratchDir(PathBuf);
-
-impl ScratchDir {
-    fn new(label: &str) -> Self {
-        let path = std::env::temp_dir().join(format!("hev-tables-{label}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&path);
-        std::fs::create_dir_all(&path).expect("create scratch dir");
-        ScratchDir(path)
-    }
-}
-
-impl Drop for ScratchDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
 // --- the documented format ---------------------------------------------------------------------
 
 #[test]
@@ -175,7 +162,7 @@ fn notes_are_optional() {
 
 #[test]
 fn save_and_load_round_trip() {
-    let scratch = ScratchDir::new("save");
+    let scratch = ScratchDir::new("hev-tables-save");
     let path = scratch.0.join("tables.json");
     let set = sample_set();
     set.save(&path).expect("save");
@@ -186,7 +173,7 @@ fn save_and_load_round_trip() {
 
 #[test]
 fn save_refuses_an_invalid_set() {
-    let scratch = ScratchDir::new("save-invalid");
+    let scratch = ScratchDir::new("hev-tables-save-invalid");
     let path = scratch.0.join("bad.json");
     let mut set = sample_set();
     set.tables
@@ -203,7 +190,7 @@ fn save_refuses_an_invalid_set() {
 
 #[test]
 fn file_errors_name_the_path() {
-    let scratch = ScratchDir::new("files");
+    let scratch = ScratchDir::new("hev-tables-files");
     let missing = scratch.0.join("missing.json");
     let error = TableSet::load(&missing).expect_err("missing");
     assert!(matches!(error, TableError::NotFound { .. }), "{error:?}");
