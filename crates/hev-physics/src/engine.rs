@@ -230,7 +230,7 @@ impl EngineStatus {
 
 /// What an engine state change booked, J: the energy the change dissipated, and the fuel burnt
 /// to rev-match the engine to the shaft with the part of it that is lost.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EngineStateChange {
     /// Energy the start, stop, coupling or declutching dissipated (net of what cranking and
     /// rev matching put into the engine's inertia), J.
@@ -263,7 +263,7 @@ pub struct EngineFlows {
 impl EngineStatus {
     /// The engine's state and clutch ([`EngineStatus::change_state`]) at the sampled part's
     /// updates (`update`), for the gearbox's gear and shaft speed; the rev-match fuel is added
-    /// to the fuel burnt. Returns what the change booked.
+    /// to the fuel burnt. Returns what the change booked (nothing between updates).
     #[inline(always)]
     pub fn sampled_state_step(
         &mut self,
@@ -272,9 +272,9 @@ impl EngineStatus {
         engine_wanted: bool,
         traction: bool,
         update: bool,
-    ) -> EngineStateChange {
+    ) -> Option<EngineStateChange> {
         if !update {
-            return EngineStateChange::default();
+            return None;
         }
         let (event_loss_j, rev_match_j) = self.change_state(
             veh,
@@ -289,11 +289,11 @@ impl EngineStatus {
         } else {
             (0.0, 0.0)
         };
-        EngineStateChange {
+        Some(EngineStateChange {
             event_loss_j,
             rev_match_fuel_j,
             rev_match_loss_j,
-        }
+        })
     }
 
     /// Fuel in (sampled: the fuel map at the update step's mean shaft speed `shaft_mid`, else

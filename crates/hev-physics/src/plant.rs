@@ -749,19 +749,20 @@ pub fn advance_in_place(
     );
     let c = constraint.c;
     let driveline_event_energy = if constraint.changes(&s.gearbox, &s.transfer_case) {
-        driveline_event(
+        let energy = driveline_event(
             veh,
             &mut s.gearbox,
             &mut s.transfer_case,
             &mut s.wheels,
             s.engine.state,
             &constraint,
-        )
+        );
+        // a downshift's synchronisation is owed by the motor, as an engine start's energy
+        s.engine.crank_energy_pending_j += energy.synchronisation_j;
+        Some(energy)
     } else {
-        DrivelineEventEnergy::default()
+        None
     };
-    // a downshift's synchronisation is owed by the motor, as an engine start's energy
-    s.engine.crank_energy_pending_j += driveline_event_energy.synchronisation_j;
     let engine_change =
         s.engine
             .sampled_state_step(veh, &s.gearbox, cmd.tsr > 0.0, traction, update);
@@ -777,24 +778,26 @@ pub fn advance_in_place(
     let at_rest = !update && !traction && s.gearbox.gear == 0 && v == 0.0 && wf == 0.0 && wr == 0.0;
     let voc = battery::open_circuit_voltage_v(veh, s.battery.soc);
     let crank_power = crank_power_w(veh, s.engine.crank_energy_pending_j, dt);
-    let split_states = SplitStates {
-        gearbox: &s.gearbox,
-        transfer_case: &s.transfer_case,
-        wheels: &s.wheels,
-        engine: &s.engine,
-        motor: &s.motor,
+    let torques = if update {
+        let split_states = SplitStates {
+            gearbox: &s.gearbox,
+            transfer_case: &s.transfer_case,
+            wheels: &s.wheels,
+            engine: &s.engine,
+            motor: &s.motor,
+        };
+        sampled_torques(
+            veh,
+            &s.battery,
+            split_states,
+            &cmd,
+            applied,
+            loads,
+            (voc, crank_power),
+        )
+    } else {
+        SampledTorques::held(&s.hold)
     };
-    let torques = sampled_torques(
-        veh,
-        &s.hold,
-        &s.battery,
-        split_states,
-        &cmd,
-        update,
-        applied,
-        loads,
-        (voc, crank_power),
-    );
     let drive = driveline_torques(
         veh,
         &s.gearbox,
@@ -835,7 +838,7 @@ pub fn advance_in_place(
         mid.shaft,
         dt,
     );
-    let electrical = motor_and_battery_step(
+    let (electrical, electrical_energy) = motor_and_battery_step(
         veh,
         &s.gearbox,
         &mut s.engine,
@@ -881,7 +884,7 @@ pub fn advance_in_place(
         engine_change,
         road,
         engine: &engine,
-        electrical: &electrical,
+        electrical: electrical_energy,
         held_at_rest_j,
     });
     s.metrics.accumulate(
@@ -899,7 +902,7 @@ pub fn advance_in_place(
         demand_nm: demand,
         applied_nm: applied,
         fuel_rate_g_per_s: engine.fuel_rate_g_per_s,
-        rev_match_fuel_j: engine_change.rev_match_fuel_j,
+        rev_match_fuel_j: engine_change.map_or(0.0, |c| c.rev_match_fuel_j),
         engine_torque_nm: torques.engine_nm,
         engine_speed_mid: engine.speed_mid_rad_s,
         motor_torque_nm: torques.motor_nm,
@@ -911,16 +914,16 @@ pub fn advance_in_place(
 
 /// What the components booked over one internal step, J.
 struct StepBookings<'a> {
-    /// The gear or split change.
-    driveline_event: DrivelineEventEnergy,
-    /// The engine's state change and rev matching.
-    engine_change: EngineStateChange,
+    /// The gear or split change, if there was one.
+    driveline_event: Option<DrivelineEventEnergy>,
+    /// The engine's state change and rev matching, at an update of the sampled part.
+    engine_change: Option<EngineStateChange>,
     /// The road, the tyres, the brakes, the final drives and the gearbox.
     road: RoadAndDrivelineEnergy,
     /// The engine's fuel, its and the clutch's losses.
     engine: &'a EngineFlows,
     /// The motor's, the battery's and the auxiliaries' flows and the regeneration.
-    electrical: &'a Electrical,
+    electrical: ElectricalEnergy,
     /// What the brakes absorbed holding the car and the axles at rest.
     held_at_rest_j: f64,
 }
@@ -928,14 +931,20 @@ struct StepBookings<'a> {
 impl EnergyLedger {
     /// Adds what the components booked over a step. A field booked by two components gets
     /// their terms one after the other, in the order the step computed them; a component that
-    /// booked nothing gives +0.0, which leaves a total unchanged to the bit (no total is -0.0).
+    /// booked nothing gives +0.0, which leaves a total unchanged to the bit (no total is -0.0),
+    /// and the rare bookings (a gear or split change, an engine state change) are skipped
+    /// when there was none.
     #[inline(always)]
     fn book(&mut self, b: &StepBookings<'_>) {
-        self.event_loss_j += b.driveline_event.event_loss_j;
-        self.synchronisation_j += b.driveline_event.synchronisation_j;
-        self.event_loss_j += b.engine_change.event_loss_j;
-        self.fuel_j += b.engine_change.rev_match_fuel_j;
-        self.engine_loss_j += b.engine_change.rev_match_loss_j;
+        if let Some(event) = &b.driveline_event {
+            self.event_loss_j += event.event_loss_j;
+            self.synchronisation_j += event.synchronisation_j;
+        }
+        if let Some(change) = &b.engine_change {
+            self.event_loss_j += change.event_loss_j;
+            self.fuel_j += change.rev_match_fuel_j;
+            self.engine_loss_j += change.rev_match_loss_j;
+        }
         let road = &b.road;
         self.aero_j += road.aero_j;
         self.rolling_j += road.rolling_j;
@@ -947,7 +956,7 @@ impl EnergyLedger {
         self.fuel_j += b.engine.fuel_j;
         self.engine_loss_j += b.engine.engine_loss_j;
         self.clutch_loss_j += b.engine.clutch_loss_j;
-        let e = b.electrical;
+        let e = &b.electrical;
         self.motor_loss_j += e.motor_loss_j;
         self.regen_j += e.regen_j;
         self.battery_loss_j += e.battery_loss_j;
@@ -1066,7 +1075,7 @@ fn next_shaft_constraint(
 }
 
 /// What a gear or split change booked, J.
-#[derive(Clone, Copy, Default)]
+#[derive(Clone, Copy)]
 struct DrivelineEventEnergy {
     /// An upshift's or a split change's loss.
     event_loss_j: f64,
@@ -1150,30 +1159,31 @@ struct SampledTorques {
     r_chg: f64,
 }
 
-/// Battery limits and powertrain torques (sampled): at an update, the pack's power limits and
-/// resistances at its SOC and temperature and the torque split within them; otherwise what the
-/// last update holds.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn sampled_torques(
-    veh: &Vehicle,
-    hold: &PowertrainHold,
-    battery: &BatteryState,
-    split_states: SplitStates<'_>,
-    cmd: &Command,
-    update: bool,
-    applied: f64,
-    loads: (f64, f64),
-    (voc, crank_power): (f64, f64),
-) -> SampledTorques {
-    if !update {
-        return SampledTorques {
+impl SampledTorques {
+    /// What the last update holds.
+    #[inline(always)]
+    fn held(hold: &PowertrainHold) -> Self {
+        Self {
             engine_nm: hold.engine_torque_nm,
             motor_nm: hold.motor_torque_nm,
             r_dis: hold.discharge_resistance_ohm,
             r_chg: hold.charge_resistance_ohm,
-        };
+        }
     }
+}
+
+/// Battery limits and powertrain torques (sampled, at an update): the pack's power limits and
+/// resistances at its SOC and temperature and the torque split within them.
+#[inline(always)]
+fn sampled_torques(
+    veh: &Vehicle,
+    battery: &BatteryState,
+    split_states: SplitStates<'_>,
+    cmd: &Command,
+    applied: f64,
+    loads: (f64, f64),
+    (voc, crank_power): (f64, f64),
+) -> SampledTorques {
     let p = &veh.params;
     let aux = p.battery.aux_power_w;
     let (p_dis_lim, p_chg_lim) = battery::power_limits_w(veh, battery.soc, battery.temperature_k);
@@ -1428,7 +1438,7 @@ fn road_and_driveline_energy(
     }
 }
 
-/// The motor's and the battery's electrical terms of a step, and what they booked.
+/// The motor's and the battery's electrical terms of a step.
 #[derive(Clone, Copy)]
 struct Electrical {
     /// Motor loss (sampled), W.
@@ -1442,8 +1452,13 @@ struct Electrical {
     terminal_power: f64,
     /// Heat the pack's resistance dissipated, W.
     battery_heat: f64,
-    /// Motor loss, regenerated electrical energy, pack loss and auxiliaries' energy, J.
+}
+
+/// What the motor, the battery and the auxiliaries booked over a step, J.
+#[derive(Clone, Copy)]
+struct ElectricalEnergy {
     motor_loss_j: f64,
+    /// Electrical energy regenerated braking.
     regen_j: f64,
     battery_loss_j: f64,
     aux_j: f64,
@@ -1465,7 +1480,7 @@ fn motor_and_battery_step(
     (voc, crank_power): (f64, f64),
     (r_dis, r_chg): (f64, f64),
     dt: f64,
-) -> Electrical {
+) -> (Electrical, ElectricalEnergy) {
     let aux = veh.params.battery.aux_power_w;
     let motor_loss = if gearbox.gear == 0 {
         0.0
@@ -1490,18 +1505,22 @@ fn motor_and_battery_step(
     engine.crank_energy_pending_j -= crank_j;
     let terminal_power = motor_electric + aux + crank_j / dt;
     let (current, r_batt, loss_j) = battery.deliver(veh, terminal_power, voc, (r_dis, r_chg), dt);
-    Electrical {
-        motor_loss,
-        current,
-        r_batt,
-        voc,
-        terminal_power,
-        battery_heat: loss_j / dt,
-        motor_loss_j,
-        regen_j,
-        battery_loss_j: loss_j,
-        aux_j: aux * dt,
-    }
+    (
+        Electrical {
+            motor_loss,
+            current,
+            r_batt,
+            voc,
+            terminal_power,
+            battery_heat: loss_j / dt,
+        },
+        ElectricalEnergy {
+            motor_loss_j,
+            regen_j,
+            battery_loss_j: loss_j,
+            aux_j: aux * dt,
+        },
+    )
 }
 
 /// Commits the solve's speeds to the vehicle, the axles and the shaft: the brakes hold the car
