@@ -121,52 +121,18 @@ impl<const NX: usize> CellGeometry<NX> {
         sentinels: bool,
         table: &mut Vec<[f64; 2]>,
     ) -> bool {
-        let mut base = 0usize;
-        let mut weight = [0.0; NX];
-        let mut index = [0usize; NX];
-        for d in 1..NX {
-            let t = (rest[d] - self.lo[d]) * self.inv_step[d];
-            if !(t >= -BOX_TOLERANCE_STEPS && t <= self.last[d] + BOX_TOLERANCE_STEPS) {
-                return false;
-            }
-            let t = t.max(0.0).min(self.last[d]);
-            let i = (t as i32).min(self.max_cell[d]);
-            weight[d] = t - f64::from(i);
-            index[d] = i as usize;
-            base += index[d] * self.state_stride[d];
-        }
-        let n0 = self.dims[0];
-        let at = |j: usize| -> f64 {
-            if NX == 1 {
-                return values[j];
-            }
-            let mut sum = 0.0;
-            for corner in 0..(1usize << (NX - 1)) {
-                let mut p = 1.0;
-                let mut offset = 0usize;
-                let dims = weight.iter().zip(&self.state_stride).skip(1);
-                for (bit, (wd, stride)) in dims.enumerate() {
-                    if corner >> bit & 1 == 1 {
-                        p *= wd;
-                        offset += stride;
-                    } else {
-                        p *= 1.0 - wd;
-                    }
-                }
-                if p != 0.0 {
-                    sum += p * values[base + offset + j];
-                }
-            }
-            sum
+        let Some(at) = self.slice_at(rest) else {
+            return false;
         };
+        let n0 = self.dims[0];
         table.clear();
         table.reserve(n0 + 2);
         if sentinels {
             table.push([f64::INFINITY, 0.0]);
         }
-        let mut previous = at(0);
+        let mut previous = at.value(values, 0);
         for j in 1..n0 {
-            let current = at(j);
+            let current = at.value(values, j);
             table.push([previous, current - previous]);
             previous = current;
         }
@@ -175,6 +141,39 @@ impl<const NX: usize> CellGeometry<NX> {
             table.push([f64::INFINITY, 0.0]);
         }
         true
+    }
+
+    /// Entry `entry` alone of the table [`CellGeometry::slice`] builds without sentinels, the same
+    /// bits (for a single state, which reads one entry of each table); `None` outside the box.
+    pub fn slice_entry(&self, values: &[f64], rest: &[f64; NX], entry: usize) -> Option<[f64; 2]> {
+        let at = self.slice_at(rest)?;
+        let value = at.value(values, entry);
+        Some(if entry + 1 < self.dims[0] {
+            [value, at.value(values, entry + 1) - value]
+        } else {
+            [value, 0.0]
+        })
+    }
+
+    /// Where the dimension-0 tables at `rest[1..]` read `values`; `None` outside the box.
+    fn slice_at(&self, rest: &[f64; NX]) -> Option<SliceAt<'_, NX>> {
+        let mut base = 0usize;
+        let mut weight = [0.0; NX];
+        for d in 1..NX {
+            let t = (rest[d] - self.lo[d]) * self.inv_step[d];
+            if !(t >= -BOX_TOLERANCE_STEPS && t <= self.last[d] + BOX_TOLERANCE_STEPS) {
+                return None;
+            }
+            let t = t.max(0.0).min(self.last[d]);
+            let i = (t as i32).min(self.max_cell[d]);
+            weight[d] = t - f64::from(i);
+            base += i as usize * self.state_stride[d];
+        }
+        Some(SliceAt {
+            geometry: self,
+            base,
+            weight,
+        })
     }
 
     /// Grid parameters of dimension 0: (lo, hi, 1/step, last index).
@@ -222,6 +221,42 @@ impl<const NX: usize> CellGeometry<NX> {
             cell += i as usize * self.cell_stride[d];
         }
         (Location { cell, weight }, outside)
+    }
+}
+
+/// The fixed coordinates of a dimension-0 table: the first state of their cell and their weights
+/// in dimensions 1.. (see [`CellGeometry::slice`]).
+struct SliceAt<'a, const NX: usize> {
+    geometry: &'a CellGeometry<NX>,
+    base: usize,
+    weight: [f64; NX],
+}
+
+impl<const NX: usize> SliceAt<'_, NX> {
+    /// `values` interpolated at grid point `j` of dimension 0 and the fixed coordinates.
+    #[inline]
+    fn value(&self, values: &[f64], j: usize) -> f64 {
+        if NX == 1 {
+            return values[j];
+        }
+        let mut sum = 0.0;
+        for corner in 0..(1usize << (NX - 1)) {
+            let mut p = 1.0;
+            let mut offset = 0usize;
+            let dims = self.weight.iter().zip(&self.geometry.state_stride).skip(1);
+            for (bit, (wd, stride)) in dims.enumerate() {
+                if corner >> bit & 1 == 1 {
+                    p *= wd;
+                    offset += stride;
+                } else {
+                    p *= 1.0 - wd;
+                }
+            }
+            if p != 0.0 {
+                sum += p * values[self.base + offset + j];
+            }
+        }
+        sum
     }
 }
 

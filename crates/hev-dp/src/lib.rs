@@ -64,6 +64,7 @@ mod error;
 mod grid;
 mod input;
 mod interp;
+mod memory;
 mod model;
 mod problem;
 pub mod roofline;

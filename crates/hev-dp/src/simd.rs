@@ -1,6 +1,6 @@
 //! Runtime selection of the instruction set the fast kernel is compiled for.
 //!
-//! This is the crate's only `unsafe` code. The fast kernel is ordinary Rust written so that it
+//! With `memory`'s one system call, this is the crate's only `unsafe` code. The fast kernel is ordinary Rust written so that it
 //! auto-vectorises (structure-of-arrays, branch-free selects, no early exits); what makes it fast
 //! is compiling it, together with the model's `#[inline]` row evaluation, for the widest vector
 //! unit of the machine it runs on. Release builds target baseline x86-64 (SSE2), so the kernel is

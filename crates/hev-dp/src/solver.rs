@@ -12,6 +12,7 @@ use crate::interp::{
     CellCost, CellGeometry, LazyCells, LevelSource, LineCost, LinePoint, NextCost, SliceOutcome,
     cell_value, split_position,
 };
+use crate::memory;
 use crate::model::{Model, Row, RowOut};
 use crate::problem::{BoundaryMethod, ForwardMode, Kernel, Problem};
 use crate::simd::{self, Isa, Task};
@@ -421,14 +422,18 @@ where
         let rest_next = constant_rest(&next);
         if let Some(rest_next) = rest_next {
             let key = (ctx.k, rest_next.map(f64::to_bits));
-            if *table_key != Some(key) {
-                *table_outcome = level_tables(
-                    geometry,
-                    cost_values,
-                    level,
-                    &rest_next,
-                    (cost_table, level_table),
-                );
+            let tables = (&mut *cost_table, &mut *level_table);
+            if n == 1 {
+                // A single state (the forward pass) reads one entry of each table: build that
+                // one only, for every input, and keep no key for the half-built tables.
+                let (entry, _) = table_position(geometry.axis0(), next[0][0]);
+                let entry = Some(entry as usize);
+                *table_outcome =
+                    level_tables(geometry, cost_values, level, &rest_next, entry, tables);
+                *table_key = None;
+            } else if *table_key != Some(key) {
+                *table_outcome =
+                    level_tables(geometry, cost_values, level, &rest_next, None, tables);
                 *table_key = Some(key);
             }
         }
@@ -473,29 +478,47 @@ fn eval_row_into<const NX: usize, const NU: usize, M: Model<NX, NU>>(
 }
 
 /// Builds the dimension-0 tables of the cost-to-go and (on the grid) the level set at the next
-/// values `rest_next` of dimensions 1..; `Unsupported` when they lie outside the box there, which
-/// the general path handles by clamping.
+/// values `rest_next` of dimensions 1.., whole or (`entry`) that entry only; `Unsupported` when
+/// they lie outside the box there, which the general path handles by clamping.
 #[inline(always)]
 fn level_tables<const NX: usize>(
     geometry: &CellGeometry<NX>,
     cost_values: &[f64],
     level: &LevelSource<'_, NX>,
     rest_next: &[f64; NX],
+    entry: Option<usize>,
     tables: (&mut Vec<[f64; 2]>, &mut Vec<[f64; 2]>),
 ) -> SliceOutcome {
     let (cost_table, level_table) = tables;
-    let built = geometry.slice(cost_values, rest_next, false, cost_table)
+    let slice = |values: &[f64], table: &mut Vec<[f64; 2]>| match entry {
+        // The table ends at `entry`: a position clamped to its last entry reads this one.
+        Some(entry) => geometry
+            .slice_entry(values, rest_next, entry)
+            .map(|pair| {
+                table.resize(entry + 1, [0.0; 2]);
+                table[entry] = pair;
+            })
+            .is_some(),
+        None => geometry.slice(values, rest_next, false, table),
+    };
+    let built = slice(cost_values, cost_table)
         && match level {
             LevelSource::Window(_) => true,
-            LevelSource::Grid { values, .. } => {
-                geometry.slice(values, rest_next, false, level_table)
-            }
+            LevelSource::Grid { values, .. } => slice(values, level_table),
         };
     if built {
         SliceOutcome::Built
     } else {
         SliceOutcome::Unsupported
     }
+}
+
+/// The entry of a dimension-0 table (no sentinels) for next value `y` of dimension 0, and the
+/// weight within it: `t` clamped to `[0, last]` (`axis`: lo, hi, 1/step, last).
+#[inline(always)]
+fn table_position(axis: (f64, f64, f64, f64), y: f64) -> (u32, f64) {
+    let (lo, _, inv_step, last) = axis;
+    split_position(((y - lo) * inv_step).max(0.0).min(last))
 }
 
 /// One input of the level-set kernel on the dimension-0 tables (`row`: its costs, next values of
@@ -636,7 +659,7 @@ fn level_row_fast<const WINDOW: bool>(
     window: (crate::problem::Window, f64),
     state: &mut LevelBest<'_>,
 ) -> bool {
-    let (lo, hi, inv_step, last) = axis;
+    let (lo, hi, _, _) = axis;
     let (box_tolerance, level_tolerance) = limits;
     let (window0, rest_level) = window;
     let n = cost.len();
@@ -659,7 +682,7 @@ fn level_row_fast<const WINDOW: bool>(
     // Pass 1 (vectorises): table positions.
     for i in 0..n {
         let y = next0[i];
-        let (entry, w) = split_position(((y - lo) * inv_step).max(0.0).min(last));
+        let (entry, w) = table_position(axis, y);
         index[i] = entry;
         weight[i] = w;
         nan_seen |= y.is_nan();
@@ -711,7 +734,7 @@ pub(crate) fn level_row_fused<const WINDOW: bool>(
     window: (crate::problem::Window, f64),
     state: &mut LevelBest<'_>,
 ) -> bool {
-    let (lo, hi, inv_step, last) = axis;
+    let (lo, hi, _, _) = axis;
     let (window0, rest_level) = window;
     let n = cost.len();
     let next0 = &next0[..n];
@@ -754,7 +777,7 @@ pub(crate) fn level_row_fused<const WINDOW: bool>(
         let y = next0[i];
         nan_seen |= c.is_nan() | y.is_nan();
         let feasible = c < f64::INFINITY;
-        let (entry, w) = split_position(((y - lo) * inv_step).max(0.0).min(last));
+        let (entry, w) = table_position(axis, y);
         let entry = entry as usize;
         let [a, b] = cost_table[entry.min(top)];
         let total = c + (a + w * b);
@@ -957,13 +980,13 @@ pub(crate) fn solve<const NX: usize, const NU: usize, M: Model<NX, NU>>(
         model,
         geometry: CellGeometry::new(space),
         grid_x0: space.grids()[0].values(),
-        cost_to_go: vec![0.0; (stages + 1) * len],
+        cost_to_go: memory::zeroed_f64((stages + 1) * len),
         level_set: (problem.options.boundary == BoundaryMethod::LevelSet)
-            .then(|| vec![0.0; (stages + 1) * len]),
+            .then(|| memory::zeroed_f64((stages + 1) * len)),
         input_map: problem
             .options
             .store_input_map
-            .then(|| vec![0.0f32; stages * len * NU]),
+            .then(|| memory::zeroed_f32(stages * len * NU)),
         lines: BoundaryLines {
             lower: vec![0.0; if is_line { stages + 1 } else { 0 }],
             upper: vec![0.0; if is_line { stages + 1 } else { 0 }],
