@@ -62,26 +62,24 @@ impl ProblemKind {
     }
 }
 
-/// Tabulated split model of one stage.
+/// Tabulated split model of one stage; its powertrain points are in [`SplitModel::points`].
 #[derive(Debug, Clone)]
 pub struct StageTables {
     /// The step needs traction (RRSR depends on the split).
     pub traction: bool,
     /// RRSR per split grid point (traction steps; 0.5 otherwise), NaN where infeasible.
-    pub rrsr: Vec<f64>,
+    pub rrsr: [f64; SPLIT_POINTS],
     /// Lowest and highest feasible split grid index (traction), `None` if no split is feasible.
     pub feasible_range: Option<(usize, usize)>,
-    /// Per TSR (row) and split (column): fuel, g.
-    pub fuel_g: Vec<f64>,
-    /// Battery terminal power, W.
-    pub battery_power_w: Vec<f64>,
-    /// Motor electric power, W.
-    pub motor_power_w: Vec<f64>,
-    /// Regulated slip |RRSR - 0.5| at the realised split (thesis eq. 2.16).
-    pub rrsr_slip: Vec<f64>,
-    /// Feasible (wheel and powertrain side).
-    pub feasible: Vec<bool>,
+    /// The stage's first point in [`SplitModel::points`]: its tabulated TSRs follow as rows of
+    /// [`SPLIT_POINTS`] splits.
+    pub first_point: usize,
 }
+
+/// One tabulated (TSR, split) point: fuel g, battery terminal power W, motor electric power W,
+/// and the regulated slip |RRSR - 0.5| at the realised split (thesis eq. 2.16). One array per
+/// point, so that an interpolation reads the two points it needs from one or two cache lines.
+pub type SplitPoint = [f64; 4];
 
 /// The exogenous data and the tabulated split model of a whole cycle.
 #[derive(Debug, Clone)]
@@ -96,6 +94,13 @@ pub struct SplitModel {
     pub regen_enabled: bool,
     /// Tables per stage.
     pub stages: Vec<StageTables>,
+    /// The points of every stage, stage after stage (see [`StageTables::first_point`]).
+    pub points: Vec<SplitPoint>,
+    /// Feasible (wheel and powertrain side), per point.
+    pub feasible: Vec<bool>,
+    /// Per TSR, its row among the tabulated ones of a stage off traction, `None` if it is not
+    /// tabulated there (see [`off_traction_rows`]).
+    pub off_traction_rows: Vec<Option<usize>>,
     /// Step length, s.
     pub dt_s: f64,
 }
@@ -107,7 +112,8 @@ pub fn split_value(j: usize) -> f64 {
 }
 
 impl SplitModel {
-    /// Tabulates every stage (in parallel).
+    /// Tabulates every stage (in parallel), into one allocation for all stages: tens of MB that
+    /// otherwise grow two allocator arenas in small steps, each growth a system call.
     pub fn new(
         veh: &Vehicle,
         exo: Vec<Exogenous>,
@@ -115,9 +121,42 @@ impl SplitModel {
         regen_enabled: bool,
         dt_s: f64,
     ) -> Self {
-        let stages = (0..exo.len())
+        let off_traction_rows = off_traction_rows(&tsr_values);
+        let off_traction_len = off_traction_rows.iter().flatten().count();
+        let stage_len = |e: &Exogenous| {
+            let rows = if simplified::is_traction(veh, e) {
+                tsr_values.len()
+            } else {
+                off_traction_len
+            };
+            rows * SPLIT_POINTS
+        };
+        let total: usize = exo.iter().map(stage_len).sum();
+        let mut points = vec![[0.0; 4]; total];
+        let mut feasible = vec![false; total];
+        let mut parts = Vec::with_capacity(exo.len());
+        let (mut points_left, mut feasible_left) = (&mut points[..], &mut feasible[..]);
+        let mut first_point = 0;
+        for e in &exo {
+            let len = stage_len(e);
+            let (p, rest) = std::mem::take(&mut points_left).split_at_mut(len);
+            points_left = rest;
+            let (f, rest) = std::mem::take(&mut feasible_left).split_at_mut(len);
+            feasible_left = rest;
+            parts.push((first_point, p, f));
+            first_point += len;
+        }
+        let tabulation = Tabulation {
+            veh,
+            tsr_values: &tsr_values,
+            off_traction_rows: &off_traction_rows,
+            regen: regen_enabled,
+            dt_s,
+        };
+        let stages = parts
             .into_par_iter()
-            .map(|k| tabulate_stage(veh, &exo[k], &tsr_values, regen_enabled, dt_s))
+            .zip(&exo)
+            .map(|((first, p, f), e)| tabulation.stage(e, first, p, f))
             .collect();
         Self {
             veh: veh.clone(),
@@ -125,6 +164,9 @@ impl SplitModel {
             tsr_values,
             regen_enabled,
             stages,
+            points,
+            feasible,
+            off_traction_rows,
             dt_s,
         }
     }
@@ -199,28 +241,30 @@ impl SplitModel {
     #[inline]
     pub fn lookup(&self, k: usize, t: usize, split: f64) -> Option<(f64, f64, f64, f64)> {
         let st = &self.stages[k];
+        // Off traction only some TSRs are tabulated; the others are infeasible there.
+        let row = if st.traction {
+            t
+        } else {
+            self.off_traction_rows[t]?
+        };
         let x = split.clamp(0.0, 1.0) * (SPLIT_POINTS - 1) as f64;
         let j = (x.floor() as usize).min(SPLIT_POINTS - 2);
         let w = x - j as f64;
-        let a = t * SPLIT_POINTS + j;
+        let a = st.first_point + row * SPLIT_POINTS + j;
         let b = a + 1;
         let need_b = w > 1e-12;
-        if !st.feasible[a] || (need_b && !st.feasible[b]) {
+        if !self.feasible[a] || (need_b && !self.feasible[b]) {
             return None;
         }
-        let lerp = |v: &[f64]| {
+        let (pa, pb) = (&self.points[a], &self.points[b]);
+        let lerp = |q: usize| {
             if need_b {
-                v[a] + w * (v[b] - v[a])
+                pa[q] + w * (pb[q] - pa[q])
             } else {
-                v[a]
+                pa[q]
             }
         };
-        Some((
-            lerp(&st.fuel_g),
-            lerp(&st.battery_power_w),
-            lerp(&st.motor_power_w),
-            lerp(&st.rrsr_slip),
-        ))
+        Some((lerp(0), lerp(1), lerp(2), lerp(3)))
     }
 
     /// One transition of the tabulated model: `(next soc, next rrsr, fuel g, regulated slip)` or
@@ -271,81 +315,111 @@ pub fn battery_soc_next(
     }
 }
 
-fn tabulate_stage(
-    veh: &Vehicle,
-    exo: &Exogenous,
-    tsr_values: &[f64],
+/// Which TSRs a stage off traction tabulates, as their rows there: off traction, TSR only says
+/// whether the engine runs, so every positive TSR gives the same step. The first positive one
+/// stands for them (the solver then evaluates no duplicates); the others are not tabulated and
+/// infeasible.
+pub fn off_traction_rows(tsr_values: &[f64]) -> Vec<Option<usize>> {
+    let first_on = tsr_values.iter().position(|&v| v > 0.0);
+    let mut rows = 0;
+    (0..tsr_values.len())
+        .map(|t| {
+            (tsr_values[t] <= 0.0 || first_on == Some(t)).then(|| {
+                rows += 1;
+                rows - 1
+            })
+        })
+        .collect()
+}
+
+/// What the tabulation of every stage shares.
+struct Tabulation<'a> {
+    veh: &'a Vehicle,
+    tsr_values: &'a [f64],
+    off_traction_rows: &'a [Option<usize>],
     regen: bool,
     dt_s: f64,
-) -> StageTables {
-    let n = tsr_values.len() * SPLIT_POINTS;
-    let mut st = StageTables {
-        traction: simplified::is_traction(veh, exo),
-        rrsr: vec![0.5; SPLIT_POINTS],
-        feasible_range: None,
-        fuel_g: vec![0.0; n],
-        battery_power_w: vec![0.0; n],
-        motor_power_w: vec![0.0; n],
-        rrsr_slip: vec![0.0; n],
-        feasible: vec![false; n],
-    };
-    let charge_max = veh.params.battery.charge_power_max_w;
-    // Wheel sides do not depend on TSR on traction steps, and only on whether the engine stays
-    // coupled (TSR > 0) when braking.
-    let wheel = |split: f64, tsr: f64| {
-        let min_shaft = simplified::braking_min_shaft_torque_nm(veh, exo, tsr, regen, charge_max);
-        simplified::wheel_side(veh, exo, split, min_shaft)
-    };
-    let wheels_engine_off: Vec<_> = (0..SPLIT_POINTS)
-        .map(|j| wheel(split_value(j), 0.0))
-        .collect();
-    let wheels_engine_on: Vec<_> = if st.traction {
-        wheels_engine_off.clone()
-    } else {
-        (0..SPLIT_POINTS)
-            .map(|j| wheel(split_value(j), 1.0))
-            .collect()
-    };
-    if st.traction {
-        let ok: Vec<bool> = wheels_engine_off.iter().map(wheel_ok).collect();
-        let lo = ok.iter().position(|&o| o);
-        let hi = ok.iter().rposition(|&o| o);
-        if let (Some(lo), Some(hi)) = (lo, hi) {
-            st.feasible_range = Some((lo, hi));
+}
+
+impl Tabulation<'_> {
+    /// Tabulates the stage of `exo` into its `points` and `feasible` (all zero and false on
+    /// entry), which start at `first_point` of the whole model's.
+    fn stage(
+        &self,
+        exo: &Exogenous,
+        first_point: usize,
+        points: &mut [SplitPoint],
+        feasible: &mut [bool],
+    ) -> StageTables {
+        let (veh, regen) = (self.veh, self.regen);
+        let mut st = StageTables {
+            traction: simplified::is_traction(veh, exo),
+            rrsr: [0.5; SPLIT_POINTS],
+            feasible_range: None,
+            first_point,
+        };
+        let charge_max = veh.params.battery.charge_power_max_w;
+        // Wheel sides do not depend on TSR on traction steps, and only on whether the engine
+        // stays coupled (TSR > 0) when braking.
+        let wheel = |split: f64, tsr: f64| {
+            let min_shaft =
+                simplified::braking_min_shaft_torque_nm(veh, exo, tsr, regen, charge_max);
+            simplified::wheel_side(veh, exo, split, min_shaft)
+        };
+        let wheels_engine_off: Vec<_> = (0..SPLIT_POINTS)
+            .map(|j| wheel(split_value(j), 0.0))
+            .collect();
+        let wheels_engine_on: Vec<_> = if st.traction {
+            wheels_engine_off.clone()
+        } else {
+            (0..SPLIT_POINTS)
+                .map(|j| wheel(split_value(j), 1.0))
+                .collect()
+        };
+        if st.traction {
+            let ok: Vec<bool> = wheels_engine_off.iter().map(wheel_ok).collect();
+            let lo = ok.iter().position(|&o| o);
+            let hi = ok.iter().rposition(|&o| o);
+            if let (Some(lo), Some(hi)) = (lo, hi) {
+                st.feasible_range = Some((lo, hi));
+            }
+            for (j, w) in wheels_engine_off.iter().enumerate() {
+                st.rrsr[j] = if ok[j] { w.rrsr } else { f64::NAN };
+            }
         }
-        for (j, w) in wheels_engine_off.iter().enumerate() {
-            st.rrsr[j] = if ok[j] { w.rrsr } else { f64::NAN };
-        }
-    }
-    // Off traction, TSR only says whether the engine runs: every positive TSR gives the same
-    // step. Offer the first positive one only, so the solver does not evaluate duplicates (the
-    // others stay infeasible, their values unread).
-    let first_on = tsr_values.iter().position(|&v| v > 0.0);
-    for (t, &tsr) in tsr_values.iter().enumerate() {
-        if !st.traction && tsr > 0.0 && first_on != Some(t) {
-            continue;
-        }
-        for j in 0..SPLIT_POINTS {
-            let ws = if tsr > 0.0 {
-                &wheels_engine_on[j]
+        for (t, &tsr) in self.tsr_values.iter().enumerate() {
+            let row = if st.traction {
+                t
+            } else if let Some(row) = self.off_traction_rows[t] {
+                row
             } else {
-                &wheels_engine_off[j]
+                continue;
             };
-            let i = t * SPLIT_POINTS + j;
-            let pt = simplified::powertrain_side(veh, ws, tsr);
-            // The VSC problem's engine-only vehicle has no motor: a step that needs one to brake
-            // is infeasible. The few N*m the quasi-static balance leaves at the shaft when the
-            // car creeps in first gear (inertia against driveline drag) go to the clutch and
-            // brakes instead.
-            let regen_blocked = !regen && pt.motor_torque_nm.abs() > NON_HYBRID_SHAFT_BALANCE_NM;
-            st.feasible[i] = wheel_ok(ws) && pt.infeasible.is_none() && !regen_blocked;
-            st.fuel_g[i] = pt.fuel_rate_g_per_s * dt_s;
-            st.battery_power_w[i] = pt.battery_power_w;
-            st.motor_power_w[i] = pt.motor_electric_power_w;
-            st.rrsr_slip[i] = driveline::wheel_slip_from_rrsr(ws.rrsr).abs();
+            for j in 0..SPLIT_POINTS {
+                let ws = if tsr > 0.0 {
+                    &wheels_engine_on[j]
+                } else {
+                    &wheels_engine_off[j]
+                };
+                let i = row * SPLIT_POINTS + j;
+                let pt = simplified::powertrain_side(veh, ws, tsr);
+                // The VSC problem's engine-only vehicle has no motor: a step that needs one to
+                // brake is infeasible. The few N*m the quasi-static balance leaves at the shaft
+                // when the car creeps in first gear (inertia against driveline drag) go to the
+                // clutch and brakes instead.
+                let regen_blocked =
+                    !regen && pt.motor_torque_nm.abs() > NON_HYBRID_SHAFT_BALANCE_NM;
+                feasible[i] = wheel_ok(ws) && pt.infeasible.is_none() && !regen_blocked;
+                points[i] = [
+                    pt.fuel_rate_g_per_s * self.dt_s,
+                    pt.battery_power_w,
+                    pt.motor_electric_power_w,
+                    driveline::wheel_slip_from_rrsr(ws.rrsr).abs(),
+                ];
+            }
         }
+        st
     }
-    st
 }
 
 fn wheel_ok(w: &simplified::WheelSide) -> bool {
