@@ -980,13 +980,13 @@ pub(crate) fn solve<const NX: usize, const NU: usize, M: Model<NX, NU>>(
         model,
         geometry: CellGeometry::new(space),
         grid_x0: space.grids()[0].values(),
-        cost_to_go: memory::zeroed_f64((stages + 1) * len),
+        cost_to_go: vec![0.0; (stages + 1) * len],
         level_set: (problem.options.boundary == BoundaryMethod::LevelSet)
-            .then(|| memory::zeroed_f64((stages + 1) * len)),
+            .then(|| vec![0.0; (stages + 1) * len]),
         input_map: problem
             .options
             .store_input_map
-            .then(|| memory::zeroed_f32(stages * len * NU)),
+            .then(|| vec![0.0f32; stages * len * NU]),
         lines: BoundaryLines {
             lower: vec![0.0; if is_line { stages + 1 } else { 0 }],
             upper: vec![0.0; if is_line { stages + 1 } else { 0 }],
@@ -1003,8 +1003,14 @@ pub(crate) fn solve<const NX: usize, const NU: usize, M: Model<NX, NU>>(
         state_scratch: Scratch::new(1),
     };
     let backward_started = Instant::now();
-    solver.terminal();
-    solver.backward()?;
+    let prefault = solver.prefault();
+    // The pages come in on a pool thread while the backward pass runs (on the calling thread
+    // for most stages); the scope ends with both.
+    rayon::scope(|scope| {
+        scope.spawn(|_| prefault.run());
+        solver.terminal();
+        solver.backward()
+    })?;
     solver.stats.backward_s = backward_started.elapsed().as_secs_f64();
     let cost_to_go_at_start = solver.check_start()?;
     let forward_started = Instant::now();
@@ -1076,6 +1082,20 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
                 },
             )
             .collect()
+    }
+
+    /// The per-stage arrays of the backward pass, to fault in ahead of it (see `memory`).
+    fn prefault(&self) -> memory::Prefault {
+        let len = self.space().len();
+        let mut prefault = memory::Prefault::new(self.problem.stages);
+        prefault.add(&self.cost_to_go, len);
+        if let Some(levels) = &self.level_set {
+            prefault.add(levels, len);
+        }
+        if let Some(map) = &self.input_map {
+            prefault.add(map, len * NU);
+        }
+        prefault
     }
 
     fn grid0(&self) -> Grid {
