@@ -187,22 +187,31 @@ impl<const NX: usize> StateSpace<NX> {
             weight[d] = t - i as f64;
             base += i * self.strides[d];
         }
-        let mut sum = 0.0;
-        for corner in 0..(1usize << NX) {
-            let mut w = 1.0;
-            let mut offset = 0usize;
-            for (d, (wd, stride)) in weight.iter().zip(&self.strides).enumerate() {
-                if corner >> d & 1 == 1 {
-                    w *= wd;
-                    offset += stride;
-                } else {
-                    w *= 1.0 - wd;
-                }
-            }
-            if w != 0.0 {
-                sum += w * values[base + offset];
+        corner_sum(values, base, &weight, &self.strides)
+    }
+}
+
+/// The multilinear interpolation in one cell: the sum over its `2^dims` corners of the value at
+/// the corner times the product of the weights `w_d` (upper side) or `1 - w_d` (lower side), with
+/// `base` the cell's first state, `strides` the state strides of the dimensions of `weight`, and
+/// corners of weight 0 skipped (they may lie outside the field).
+#[inline]
+pub(crate) fn corner_sum(values: &[f64], base: usize, weight: &[f64], strides: &[usize]) -> f64 {
+    let mut sum = 0.0;
+    for corner in 0..(1usize << weight.len()) {
+        let mut w = 1.0;
+        let mut offset = 0usize;
+        for (d, (wd, stride)) in weight.iter().zip(strides).enumerate() {
+            if corner >> d & 1 == 1 {
+                w *= wd;
+                offset += stride;
+            } else {
+                w *= 1.0 - wd;
             }
         }
-        sum
+        if w != 0.0 {
+            sum += w * values[base + offset];
+        }
     }
+    sum
 }

@@ -4,7 +4,7 @@
 //! the `2^NX` corner values are stored contiguously, so one lookup costs one bounds check and the
 //! corner reads are statically in range.
 
-use crate::grid::{BOX_TOLERANCE_STEPS, Grid, StateSpace};
+use crate::grid::{BOX_TOLERANCE_STEPS, Grid, StateSpace, corner_sum};
 use crate::problem::Window;
 
 /// Location of a point in the cell layout: cell index and per-dimension weights in `[0, 1]`.
@@ -236,27 +236,12 @@ impl<const NX: usize> SliceAt<'_, NX> {
     /// `values` interpolated at grid point `j` of dimension 0 and the fixed coordinates.
     #[inline]
     fn value(&self, values: &[f64], j: usize) -> f64 {
+        // One dimension: the value itself (the corner sum would turn -0.0 into 0.0).
         if NX == 1 {
             return values[j];
         }
-        let mut sum = 0.0;
-        for corner in 0..(1usize << (NX - 1)) {
-            let mut p = 1.0;
-            let mut offset = 0usize;
-            let dims = self.weight.iter().zip(&self.geometry.state_stride).skip(1);
-            for (bit, (wd, stride)) in dims.enumerate() {
-                if corner >> bit & 1 == 1 {
-                    p *= wd;
-                    offset += stride;
-                } else {
-                    p *= 1.0 - wd;
-                }
-            }
-            if p != 0.0 {
-                sum += p * values[self.base + offset + j];
-            }
-        }
-        sum
+        let strides = &self.geometry.state_stride[1..];
+        corner_sum(values, self.base + j, &self.weight[1..], strides)
     }
 }
 

@@ -162,3 +162,27 @@ pub struct RowOut<'a, const NX: usize> {
     /// Stage cost of row state `i` (`f64::INFINITY` = infeasible).
     pub cost: &'a mut [f64],
 }
+
+/// Owned buffers of [`RowOut`]: next states and stage costs of `len` row states (or of several
+/// rows side by side).
+pub(crate) struct RowBuffers<const NX: usize> {
+    pub next: [Vec<f64>; NX],
+    pub cost: Vec<f64>,
+}
+
+impl<const NX: usize> RowBuffers<NX> {
+    pub fn new(len: usize) -> Self {
+        Self {
+            next: std::array::from_fn(|_| vec![0.0; len]),
+            cost: vec![0.0; len],
+        }
+    }
+
+    /// The part `range` of every buffer, for [`Model::eval_row`].
+    pub fn out(&mut self, range: std::ops::Range<usize>) -> RowOut<'_, NX> {
+        RowOut {
+            next: self.next.each_mut().map(|v| &mut v[range.clone()]),
+            cost: &mut self.cost[range],
+        }
+    }
+}

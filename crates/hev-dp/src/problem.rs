@@ -187,6 +187,13 @@ impl<const NX: usize, const NU: usize> Problem<NX, NU> {
     pub fn options(&self) -> &Options {
         &self.options
     }
+
+    /// The same problem, solved with `kernel`.
+    pub fn with_kernel(&self, kernel: Kernel) -> Self {
+        let mut problem = self.clone();
+        problem.options.kernel = kernel;
+        problem
+    }
 }
 
 /// Builder of a [`Problem`]; [`ProblemBuilder::build`] validates everything.

@@ -17,9 +17,8 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use crate::problem::Window;
-use crate::simd::{self, Isa, Task};
-use crate::solver::{LevelBest, LevelTables, level_row_fused};
+use crate::simd::{self, Isa, LevelRow, Task};
+use crate::solver::{LevelBest, level_row_fused};
 
 /// States per row and inputs per row of the measurement (the concurrent problem's sizes).
 const ROW_STATES: usize = 61;
@@ -94,34 +93,21 @@ impl Task for UpdateRows<'_> {
         let mut lanes: [Vec<f64>; 5] = std::array::from_fn(|_| vec![f64::INFINITY; n]);
         let mut index = vec![0u32; n];
         let mut weight = vec![0.0; n];
-        let tables = LevelTables {
-            cost: &self.data.table,
-            level: &self.data.level,
-        };
         let axis = (0.4, 0.7, (n - 1) as f64 / 0.3, (n - 1) as f64);
         for _ in 0..self.rows {
             for input in 0..ROW_INPUTS {
-                let [best, arg, best_level, arg_level, cost_at_level] = &mut lanes;
-                let mut state = LevelBest {
-                    index: &mut index,
-                    weight: &mut weight,
-                    best,
-                    arg,
-                    best_level,
-                    arg_level,
-                    cost_at_level,
-                };
-                black_box(level_row_fused::<false>(
-                    self.isa,
-                    black_box(&self.data.cost),
-                    black_box(&self.data.next0),
-                    input as f64,
+                let mut state = LevelBest::over(&mut lanes, &mut index, &mut weight);
+                let row = LevelRow {
+                    cost: black_box(&self.data.cost),
+                    next0: black_box(&self.data.next0),
+                    flat: input as f64,
                     axis,
-                    (1e-9, 1e-9),
-                    &tables,
-                    (Window::new(0.0, 0.0), 0.0),
-                    &mut state,
-                ));
+                    limits: (1e-9, 1e-9),
+                    cost_table: &self.data.table,
+                    level_table: Some(&self.data.level),
+                    window: (0.0, 0.0, 0.0),
+                };
+                black_box(level_row_fused(self.isa, &row, &mut state));
             }
         }
         lanes[0].iter().sum()

@@ -221,6 +221,17 @@ impl LevelState<'_> {
     }
 }
 
+/// What the intrinsics' loads and stores rely on: every input and running optimum holds the
+/// row's states, and the tables are not empty.
+#[cfg(target_arch = "x86_64")]
+fn check_lengths(row: &LevelRow<'_>, state: &LevelState<'_>) {
+    let n = row.cost.len();
+    assert!(row.next0.len() >= n && !row.cost_table.is_empty());
+    assert!(row.level_table.is_none_or(|t| !t.is_empty()));
+    assert!(state.best.len() >= n && state.arg.len() >= n && state.best_level.len() >= n);
+    assert!(state.arg_level.len() >= n && state.cost_at_level.len() >= n);
+}
+
 /// The level-set row update with AVX-512 intrinsics (8 lanes, gathers from the tables), or
 /// `None` when the CPU has no AVX-512 (the caller then runs the portable loop). Returns whether
 /// a NaN was seen.
@@ -232,11 +243,7 @@ pub(crate) fn level_row_avx512(
 ) -> Option<bool> {
     #[cfg(target_arch = "x86_64")]
     if isa == Isa::Avx512 && Isa::detect() == Isa::Avx512 {
-        let n = row.cost.len();
-        assert!(row.next0.len() >= n && !row.cost_table.is_empty());
-        assert!(row.level_table.is_none_or(|t| !t.is_empty()));
-        assert!(state.best.len() >= n && state.arg.len() >= n && state.best_level.len() >= n);
-        assert!(state.arg_level.len() >= n && state.cost_at_level.len() >= n);
+        check_lengths(row, state);
         // SAFETY: AVX-512 F/VL/DQ/BW were detected; every slice was checked to hold `n` values
         // and the gathers' indices are clamped to the tables' last entries.
         return Some(unsafe { avx512::level_row(row, state) });
@@ -257,13 +264,9 @@ pub(crate) fn level_row_avx2(
     #[cfg(target_arch = "x86_64")]
     // Rows of fewer than four states (the forward pass's single state) take the portable loop.
     if isa != Isa::Scalar && Isa::detect() != Isa::Scalar && row.cost.len() >= 4 {
-        let n = row.cost.len();
-        assert!(row.next0.len() >= n && !row.cost_table.is_empty());
-        assert!(row.level_table.is_none_or(|t| !t.is_empty()));
+        check_lengths(row, state);
         assert!(row.cost_table.len() <= i32::MAX as usize);
         assert!(row.level_table.is_none_or(|t| t.len() <= i32::MAX as usize));
-        assert!(state.best.len() >= n && state.arg.len() >= n && state.best_level.len() >= n);
-        assert!(state.arg_level.len() >= n && state.cost_at_level.len() >= n);
         // SAFETY: AVX2 and FMA were detected (`Isa::detect` is not `Scalar`); every slice was
         // checked to hold `n` values and the table entries are clamped to the tables.
         return Some(unsafe { avx2::level_row(row, state) });

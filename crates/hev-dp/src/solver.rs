@@ -13,7 +13,7 @@ use crate::interp::{
     cell_value, split_position,
 };
 use crate::memory;
-use crate::model::{Model, Row, RowOut};
+use crate::model::{Model, Row, RowBuffers, RowOut};
 use crate::problem::{BoundaryMethod, ForwardMode, Kernel, Problem};
 use crate::simd::{self, Isa, Task};
 use crate::solution::{BoundaryLines, Solution, SolveStats, ValueMaps};
@@ -22,8 +22,7 @@ use crate::solution::{BoundaryLines, Solution, SolveStats, ValueMaps};
 /// never inside the loops over inputs and states. Input indices are kept as `f64` inside the
 /// kernels so that the argmin update compiles to SSE selects rather than branches.
 struct Scratch<const NX: usize> {
-    next: [Vec<f64>; NX],
-    cost: Vec<f64>,
+    rows: RowBuffers<NX>,
     best: Vec<f64>,
     arg: Vec<f64>,
     best_level: Vec<f64>,
@@ -45,8 +44,7 @@ struct Scratch<const NX: usize> {
 impl<const NX: usize> Scratch<NX> {
     fn new(n: usize) -> Self {
         Self {
-            next: std::array::from_fn(|_| vec![0.0; n]),
-            cost: vec![0.0; n],
+            rows: RowBuffers::new(n),
             best: vec![0.0; n],
             arg: vec![0.0; n],
             best_level: vec![0.0; n],
@@ -218,8 +216,7 @@ where
 {
     let n = x0.len();
     let Scratch {
-        next: next_buffers,
-        cost: cost_buffer,
+        rows,
         best,
         arg,
         reach_max,
@@ -244,20 +241,12 @@ where
     let (lo, _hi, inv_step, last) = ctx.geometry.axis0();
     let (lower, upper) = (-BOX_TOLERANCE_STEPS, last + BOX_TOLERANCE_STEPS);
     for u in ctx.inputs.iter() {
-        eval_row_into(
-            ctx,
-            u,
-            Row { x0, rest },
-            next_buffers,
-            &mut cost_buffer[..n],
-        );
-        let cost = &cost_buffer[..n];
         // The fast kernel skips an input the model marks infeasible for the whole row: it can
         // enter neither the minimum nor the reachable range, and no NaN check applies to it.
-        if ctx.isa.is_some() && cost.iter().all(|&c| c == f64::INFINITY) {
+        let row = Row { x0, rest };
+        let Some((cost, next)) = eval_input(ctx, u, row, rows, ctx.isa.is_some()) else {
             continue;
-        }
-        let next: [&[f64]; NX] = std::array::from_fn(|d| &next_buffers[d][..n]);
+        };
         let flat = u.flat as f64;
         let mut nan_seen = false;
         let rest_next = if TRACK { None } else { constant_rest(&next) };
@@ -378,8 +367,7 @@ where
     let geometry = ctx.geometry;
     let n = x0.len();
     let Scratch {
-        next: next_buffers,
-        cost: cost_buffer,
+        rows,
         best,
         arg,
         best_level,
@@ -404,20 +392,11 @@ where
     };
     state.reset();
     for u in ctx.inputs.iter() {
-        eval_row_into(
-            ctx,
-            u,
-            Row { x0, rest },
-            next_buffers,
-            &mut cost_buffer[..n],
-        );
-        let cost = &cost_buffer[..n];
         // A model marks an input it does not offer at this stage by an infeasible row: nothing
         // of it can enter the optimum, so skip the interpolation.
-        if cost.iter().all(|&c| c == f64::INFINITY) {
+        let Some((cost, next)) = eval_input(ctx, u, Row { x0, rest }, rows, true) else {
             continue;
-        }
-        let next: [&[f64]; NX] = std::array::from_fn(|d| &next_buffers[d][..n]);
+        };
         let flat = u.flat as f64;
         let rest_next = constant_rest(&next);
         if let Some(rest_next) = rest_next {
@@ -459,22 +438,25 @@ where
     Ok(())
 }
 
-/// Evaluates input `u` of the context's stage over `row` into the scratch buffers (the first
-/// `cost.len()` entries of each).
+/// Evaluates input `u` of the context's stage over `row` into the first `row.x0.len()` entries
+/// of `rows`: the stage costs and next states, or `None` if `skip_infeasible` and the model marks
+/// the input infeasible for the whole row.
 #[inline(always)]
-fn eval_row_into<const NX: usize, const NU: usize, M: Model<NX, NU>>(
+fn eval_input<'r, const NX: usize, const NU: usize, M: Model<NX, NU>>(
     ctx: &StageCtx<'_, NX, NU, M>,
     u: InputRef<'_, NU>,
     row: Row<'_, NX>,
-    next_buffers: &mut [Vec<f64>; NX],
-    cost: &mut [f64],
-) {
-    let n = cost.len();
-    let mut out = RowOut {
-        next: next_buffers.each_mut().map(|v| &mut v[..n]),
-        cost,
-    };
-    ctx.model.eval_row(ctx.stage, ctx.k, u, row, &mut out);
+    rows: &'r mut RowBuffers<NX>,
+    skip_infeasible: bool,
+) -> Option<(&'r [f64], [&'r [f64]; NX])> {
+    let n = row.x0.len();
+    ctx.model
+        .eval_row(ctx.stage, ctx.k, u, row, &mut rows.out(0..n));
+    let cost = &rows.cost[..n];
+    if skip_infeasible && cost.iter().all(|&c| c == f64::INFINITY) {
+        return None;
+    }
+    Some((cost, std::array::from_fn(|d| &rows.next[d][..n])))
 }
 
 /// Builds the dimension-0 tables of the cost-to-go and (on the grid) the level set at the next
@@ -535,36 +517,27 @@ fn level_row_on_tables<const NX: usize, const NU: usize, M: Model<NX, NU>>(
     state: &mut LevelBest<'_>,
 ) -> bool {
     let (cost, next0, flat) = row;
-    let axis = ctx.geometry.axis0();
-    match level {
+    // At the last stage the level is the final window's distance, not a table.
+    let (level_table, window) = match level {
         LevelSource::Window(window) => {
             let rest_level = (1..NX)
                 .map(|d| window[d].level(rest_next[d]))
                 .fold(f64::NEG_INFINITY, f64::max);
-            level_row_fast::<true>(
-                ctx.isa,
-                cost,
-                next0,
-                flat,
-                axis,
-                tolerances,
-                tables,
-                (window[0], rest_level),
-                state,
-            )
+            (None, (window[0].lo, window[0].hi, rest_level))
         }
-        LevelSource::Grid { .. } => level_row_fast::<false>(
-            ctx.isa,
-            cost,
-            next0,
-            flat,
-            axis,
-            tolerances,
-            tables,
-            (crate::problem::Window::new(0.0, 0.0), 0.0),
-            state,
-        ),
-    }
+        LevelSource::Grid { .. } => (Some(tables.level), (0.0, 0.0, 0.0)),
+    };
+    let row = simd::LevelRow {
+        cost,
+        next0,
+        flat,
+        axis: ctx.geometry.axis0(),
+        limits: tolerances,
+        cost_table: tables.cost,
+        level_table,
+        window,
+    };
+    level_row_fast(ctx.isa, &row, state)
 }
 
 /// One input of the level-set kernel by cell interpolation in every dimension, with the clamping
@@ -580,13 +553,7 @@ fn level_row_general<const NX: usize>(
 ) -> bool {
     let (cost_cells, level) = at;
     let (cost, next, flat) = row;
-    let mut lanes = simd::LevelState {
-        best: &mut *state.best,
-        arg: &mut *state.arg,
-        best_level: &mut *state.best_level,
-        arg_level: &mut *state.arg_level,
-        cost_at_level: &mut *state.cost_at_level,
-    };
+    let mut lanes = state.lanes(cost.len());
     let mut nan_seen = false;
     for i in 0..cost.len() {
         let c = cost[i];
@@ -618,7 +585,38 @@ pub(crate) struct LevelBest<'a> {
     pub(crate) cost_at_level: &'a mut [f64],
 }
 
-impl LevelBest<'_> {
+impl<'a> LevelBest<'a> {
+    /// Over the five running optima `[best, arg, best_level, arg_level, cost_at_level]` and the
+    /// reference kernel's position buffers (the roofline and the tests).
+    pub(crate) fn over(
+        optima: &'a mut [Vec<f64>; 5],
+        index: &'a mut [u32],
+        weight: &'a mut [f64],
+    ) -> Self {
+        let [best, arg, best_level, arg_level, cost_at_level] = optima;
+        Self {
+            index,
+            weight,
+            best,
+            arg,
+            best_level,
+            arg_level,
+            cost_at_level,
+        }
+    }
+
+    /// The running optima of the first `n` states, as the row updates take them.
+    #[inline(always)]
+    fn lanes(&mut self, n: usize) -> simd::LevelState<'_> {
+        simd::LevelState {
+            best: &mut self.best[..n],
+            arg: &mut self.arg[..n],
+            best_level: &mut self.best_level[..n],
+            arg_level: &mut self.arg_level[..n],
+            cost_at_level: &mut self.cost_at_level[..n],
+        }
+    }
+
     /// No input seen yet.
     #[inline(always)]
     fn reset(&mut self) {
@@ -642,47 +640,37 @@ impl LevelBest<'_> {
 }
 
 /// Level-set fast path for one input over a row whose next values in dimensions 1.. are fixed
-/// and inside the box. `WINDOW`: the level is the exact final-window distance (`window0` for
-/// dimension 0, `rest_level` for the others); otherwise it comes from `tables.level`, extended
-/// outside the box by the distance to it. Returns whether a NaN was seen. With `isa` (the fast
-/// kernel) the work is done by [`level_row_fused`], else by the reference kernel's two passes.
-#[allow(clippy::too_many_arguments)]
+/// and inside the box. The level is the exact final-window distance where `row.level_table` is
+/// `None` (`row.window`: the window of dimension 0 and the level of the others); otherwise it
+/// comes from the table, extended outside the box by the distance to it. Returns whether a NaN
+/// was seen. With `isa` (the fast kernel) the work is done by [`level_row_fused`], else by the
+/// reference kernel's two passes.
 #[inline(always)]
-fn level_row_fast<const WINDOW: bool>(
-    isa: Option<Isa>,
-    cost: &[f64],
-    next0: &[f64],
-    flat: f64,
-    axis: (f64, f64, f64, f64),
-    limits: (f64, f64),
-    tables: &LevelTables<'_>,
-    window: (crate::problem::Window, f64),
-    state: &mut LevelBest<'_>,
-) -> bool {
-    let (lo, hi, _, _) = axis;
-    let (box_tolerance, level_tolerance) = limits;
-    let (window0, rest_level) = window;
-    let n = cost.len();
-    let next0 = &next0[..n];
-    let best = &mut state.best[..n];
-    let arg = &mut state.arg[..n];
-    let best_level = &mut state.best_level[..n];
-    let arg_level = &mut state.arg_level[..n];
-    let cost_at_level = &mut state.cost_at_level[..n];
-    let top = tables.cost.len() - 1;
-    let level_top = tables.level.len().max(1) - 1;
+fn level_row_fast(isa: Option<Isa>, row: &simd::LevelRow<'_>, state: &mut LevelBest<'_>) -> bool {
     if let Some(isa) = isa {
-        return level_row_fused::<WINDOW>(
-            isa, cost, next0, flat, axis, limits, tables, window, state,
-        );
+        return level_row_fused(isa, row, state);
     }
+    let (lo, hi, _, _) = row.axis;
+    let (box_tolerance, level_tolerance) = row.limits;
+    let (window_lo, window_hi, rest_level) = row.window;
+    let n = row.cost.len();
+    let (cost, next0) = (row.cost, &row.next0[..n]);
+    let top = row.cost_table.len() - 1;
     let mut nan_seen = false;
-    let index = &mut state.index[..n];
-    let weight = &mut state.weight[..n];
+    let LevelBest {
+        index,
+        weight,
+        best,
+        arg,
+        best_level,
+        arg_level,
+        cost_at_level,
+    } = state;
+    let (index, weight) = (&mut index[..n], &mut weight[..n]);
     // Pass 1 (vectorises): table positions.
     for i in 0..n {
         let y = next0[i];
-        let (entry, w) = table_position(axis, y);
+        let (entry, w) = table_position(row.axis, y);
         index[i] = entry;
         weight[i] = w;
         nan_seen |= y.is_nan();
@@ -695,22 +683,23 @@ fn level_row_fast<const WINDOW: bool>(
         let feasible = c < f64::INFINITY;
         let entry = index[i] as usize;
         let w = weight[i];
-        let [a, b] = tables.cost[entry.min(top)];
+        let [a, b] = row.cost_table[entry.min(top)];
         let total = c + (a + w * b);
         let outside = (lo - y).max(y - hi).max(0.0);
-        let lv = if WINDOW {
-            window0.level(y).max(rest_level)
-        } else {
-            let [la, lb] = tables.level[entry.min(level_top)];
-            la + w * lb + outside
+        let lv = match row.level_table {
+            None => (window_lo - y).max(y - window_hi).max(rest_level),
+            Some(table) => {
+                let [la, lb] = table[entry.min(table.len() - 1)];
+                la + w * lb + outside
+            }
         };
         if feasible & (lv < best_level[i]) {
-            arg_level[i] = flat;
+            arg_level[i] = row.flat;
             cost_at_level[i] = total;
             best_level[i] = lv;
         }
         if feasible & (outside <= box_tolerance) & (lv <= level_tolerance) & (total < best[i]) {
-            arg[i] = flat;
+            arg[i] = row.flat;
             best[i] = total;
         }
     }
@@ -721,74 +710,44 @@ fn level_row_fast<const WINDOW: bool>(
 /// position by a plain cast (a vector conversion once compiled for AVX2/AVX-512), the lookups as
 /// gathers. It computes the same values: `t` is clamped to `[0, last]`, where truncation is the
 /// floor that `split_position` finds.
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub(crate) fn level_row_fused<const WINDOW: bool>(
+pub(crate) fn level_row_fused(
     isa: Isa,
-    cost: &[f64],
-    next0: &[f64],
-    flat: f64,
-    axis: (f64, f64, f64, f64),
-    limits: (f64, f64),
-    tables: &LevelTables<'_>,
-    window: (crate::problem::Window, f64),
+    row: &simd::LevelRow<'_>,
     state: &mut LevelBest<'_>,
 ) -> bool {
-    let (lo, hi, _, _) = axis;
-    let (window0, rest_level) = window;
-    let n = cost.len();
-    let next0 = &next0[..n];
-    let best = &mut state.best[..n];
-    let arg = &mut state.arg[..n];
-    let best_level = &mut state.best_level[..n];
-    let arg_level = &mut state.arg_level[..n];
-    let cost_at_level = &mut state.cost_at_level[..n];
-    let row = simd::LevelRow {
-        cost,
-        next0,
-        flat,
-        axis,
-        limits,
-        cost_table: tables.cost,
-        level_table: (!WINDOW).then_some(tables.level),
-        window: (window0.lo, window0.hi, rest_level),
-    };
-    let mut lanes = simd::LevelState {
-        best: &mut *best,
-        arg: &mut *arg,
-        best_level: &mut *best_level,
-        arg_level: &mut *arg_level,
-        cost_at_level: &mut *cost_at_level,
-    };
-    if let Some(nan_seen) = simd::level_row_avx512(isa, &row, &mut lanes) {
+    let n = row.cost.len();
+    let mut lanes = state.lanes(n);
+    if let Some(nan_seen) = simd::level_row_avx512(isa, row, &mut lanes) {
         return nan_seen;
     }
-    if let Some(nan_seen) = simd::level_row_avx2(isa, &row, &mut lanes) {
+    if let Some(nan_seen) = simd::level_row_avx2(isa, row, &mut lanes) {
         return nan_seen;
     }
-    let cost_table = tables.cost;
-    let level_table = if WINDOW { tables.cost } else { tables.level };
-    assert!(!cost_table.is_empty() && !level_table.is_empty());
+    let (lo, hi, _, _) = row.axis;
+    let (window_lo, window_hi, rest_level) = row.window;
+    let cost_table = row.cost_table;
+    assert!(!cost_table.is_empty() && row.level_table.is_none_or(|t| !t.is_empty()));
     let top = cost_table.len() - 1;
-    let level_top = level_table.len() - 1;
     let mut nan_seen = false;
     for i in 0..n {
-        let c = cost[i];
-        let y = next0[i];
+        let c = row.cost[i];
+        let y = row.next0[i];
         nan_seen |= c.is_nan() | y.is_nan();
         let feasible = c < f64::INFINITY;
-        let (entry, w) = table_position(axis, y);
+        let (entry, w) = table_position(row.axis, y);
         let entry = entry as usize;
         let [a, b] = cost_table[entry.min(top)];
         let total = c + (a + w * b);
         let outside = (lo - y).max(y - hi).max(0.0);
-        let lv = if WINDOW {
-            (window0.lo - y).max(y - window0.hi).max(rest_level)
-        } else {
-            let [la, lb] = level_table[entry.min(level_top)];
-            la + w * lb + outside
+        let lv = match row.level_table {
+            None => (window_lo - y).max(y - window_hi).max(rest_level),
+            Some(table) => {
+                let [la, lb] = table[entry.min(table.len() - 1)];
+                la + w * lb + outside
+            }
         };
-        lanes.record(i, flat, feasible, total, lv, outside, limits);
+        lanes.record(i, row.flat, feasible, total, lv, outside, row.limits);
     }
     nan_seen
 }
@@ -919,6 +878,27 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> LineProbe<'_, NX, NU, M
         let s = &self.scratch;
         Ok((s.best[0], s.arg(0) as u32, s.reach_max[0], s.reach_min[0]))
     }
+}
+
+/// The minimum over the inputs at the single state `x` (the forward pass of the penalty and the
+/// boundary-line method).
+fn min_at<const NX: usize, const NU: usize, M: Model<NX, NU>, C: NextCost<NX>>(
+    ctx: &StageCtx<'_, NX, NU, M>,
+    x: &[f64; NX],
+    next_cost: &C,
+    scratch: &mut Scratch<NX>,
+) -> Result<(), DpError> {
+    with_kernel(
+        ctx.isa,
+        MinJob::<NX, NU, M, C, false> {
+            ctx,
+            x0: &x[..1],
+            rest: *x,
+            next_cost,
+            reach_box: (0.0, 0.0),
+            scratch,
+        },
+    )
 }
 
 fn line_row<const NX: usize, const NU: usize, M: Model<NX, NU>>(
@@ -1738,31 +1718,10 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
                     cells: &cost_cells,
                     values: next_values,
                 };
-                with_kernel(
-                    ctx.isa,
-                    MinJob::<NX, NU, M, _, false> {
-                        ctx: &ctx,
-                        x0: &x[..1],
-                        rest: *x,
-                        next_cost: &next_cost,
-                        reach_box: (0.0, 0.0),
-                        scratch,
-                    },
-                )?;
+                min_at(&ctx, x, &next_cost, scratch)?;
             }
             BoundaryMethod::Line => {
-                let next_cost = self.line_cost(next_values, k + 1);
-                with_kernel(
-                    ctx.isa,
-                    MinJob::<NX, NU, M, _, false> {
-                        ctx: &ctx,
-                        x0: &x[..1],
-                        rest: *x,
-                        next_cost: &next_cost,
-                        reach_box: (0.0, 0.0),
-                        scratch,
-                    },
-                )?;
+                min_at(&ctx, x, &self.line_cost(next_values, k + 1), scratch)?;
             }
             BoundaryMethod::LevelSet => {
                 let tolerances = (self.box_tolerance, self.level_tolerance);
@@ -1885,40 +1844,18 @@ mod tests {
         let (mut index, mut weight) = (vec![0u32; n], vec![0.0; n]);
         let mut nan = false;
         for (flat, (cost, next0)) in rows.iter().enumerate() {
-            let [best, arg, best_level, arg_level, cost_at_level] = &mut lanes;
-            let mut state = LevelBest {
-                index: &mut index,
-                weight: &mut weight,
-                best,
-                arg,
-                best_level,
-                arg_level,
-                cost_at_level,
+            let mut state = LevelBest::over(&mut lanes, &mut index, &mut weight);
+            let row = simd::LevelRow {
+                cost,
+                next0,
+                flat: flat as f64,
+                axis: (0.4, 0.7, (n - 1) as f64 / 0.3, (n - 1) as f64),
+                limits: (1e-4, 1e-4),
+                cost_table: tables.cost,
+                level_table: (!WINDOW).then_some(tables.level),
+                window: (0.55, 0.56, -0.01),
             };
-            let args = (
-                cost.as_slice(),
-                next0.as_slice(),
-                flat as f64,
-                (0.4, 0.7, (n - 1) as f64 / 0.3, (n - 1) as f64),
-                (1e-4, 1e-4),
-            );
-            let window = (crate::problem::Window::new(0.55, 0.56), -0.01);
-            nan |= match isa {
-                Some(isa) => level_row_fast::<WINDOW>(
-                    Some(isa),
-                    args.0,
-                    args.1,
-                    args.2,
-                    args.3,
-                    args.4,
-                    tables,
-                    window,
-                    &mut state,
-                ),
-                None => level_row_fast::<WINDOW>(
-                    None, args.0, args.1, args.2, args.3, args.4, tables, window, &mut state,
-                ),
-            };
+            nan |= level_row_fast(isa, &row, &mut state);
         }
         (lanes, nan)
     }

@@ -94,7 +94,7 @@ use crate::error::DpError;
 use crate::grid::{Grid, StateSpace};
 use crate::input::InputSet;
 use crate::interp::{CellGeometry, Location, cell_value};
-use crate::model::{Model, Row, RowOut};
+use crate::model::{Model, Row, RowBuffers};
 use crate::problem::{Kernel, MAX_STATES};
 use crate::simd::{self, Isa, Task};
 
@@ -503,8 +503,7 @@ impl<const NX: usize, const NU: usize> StochasticProblem<NX, NU> {
                         let rest = self.space.row_rest(r);
                         for u in self.inputs.iter() {
                             let range = u.flat * n0..(u.flat + 1) * n0;
-                            let (next, cost) = buf.slices(range);
-                            let mut out = RowOut { next, cost };
+                            let mut out = buf.out(range);
                             model.eval_row(&stage, z, u, Row { x0: &x0, rest }, &mut out);
                         }
                         for i in 0..n0 {
@@ -582,27 +581,6 @@ impl<const NX: usize, const NU: usize> StochasticProblem<NX, NU> {
         algorithm: Algorithm,
     ) -> Result<StochasticSolution<NX, NU>, StochasticError> {
         Ok(self.tabulate(model)?.solve(algorithm))
-    }
-}
-
-/// Output buffers of `eval_row` for every input of one row.
-struct RowBuffers<const NX: usize> {
-    next: [Vec<f64>; NX],
-    cost: Vec<f64>,
-}
-
-impl<const NX: usize> RowBuffers<NX> {
-    fn new(len: usize) -> Self {
-        Self {
-            next: std::array::from_fn(|_| vec![0.0; len]),
-            cost: vec![0.0; len],
-        }
-    }
-
-    fn slices(&mut self, range: std::ops::Range<usize>) -> ([&mut [f64]; NX], &mut [f64]) {
-        let mut it = self.next.iter_mut();
-        let next = std::array::from_fn(|_| &mut it.next().expect("NX buffers")[range.clone()]);
-        (next, &mut self.cost[range])
     }
 }
 
@@ -733,55 +711,49 @@ impl<const NX: usize, const NU: usize> StochasticSolution<NX, NU> {
     }
 }
 
-/// One exogenous state's Bellman sweep as a [`Task`] (compiled for the fast kernel's ISA).
-struct BellmanSweep<'t, 'a, 's, const NX: usize, const NU: usize> {
+/// What one exogenous state's sweep computes.
+enum SweepKind<'t, 's, const NX: usize> {
+    /// A Bellman sweep ([`Tabulated::bellman`]): the greedy choices, kept unless another is
+    /// better by more than `keep_margin`.
+    Bellman {
+        choice_z: &'s mut [u32],
+        keep_margin: f64,
+    },
+    /// An application of `policy` ([`Tabulated::apply_policy`]), the stage cost weighted by `c`.
+    Policy { policy: &'t Policy<'t, NX>, c: f64 },
+}
+
+/// One exogenous state's sweep as a [`Task`] (compiled for the fast kernel's ISA).
+struct Sweep<'t, 'a, 's, const NX: usize, const NU: usize> {
     table: &'t Tabulated<'a, NX, NU>,
     z: usize,
     j: &'t [f64],
     out_z: &'s mut [f64],
-    choice_z: &'s mut [u32],
-    keep_margin: f64,
+    kind: SweepKind<'t, 's, NX>,
     scratch: &'s mut Scratch,
 }
 
-impl<const NX: usize, const NU: usize> Task for BellmanSweep<'_, '_, '_, NX, NU> {
+impl<const NX: usize, const NU: usize> Task for Sweep<'_, '_, '_, NX, NU> {
     type Output = SweepStats;
     #[inline(always)]
     fn run(self) -> SweepStats {
-        self.table.bellman_z(
-            self.z,
-            self.j,
-            self.out_z,
-            self.choice_z,
-            self.keep_margin,
-            self.scratch,
-        )
-    }
-}
-
-/// One exogenous state's policy sweep as a [`Task`].
-struct PolicySweep<'t, 'a, 's, const NX: usize, const NU: usize> {
-    table: &'t Tabulated<'a, NX, NU>,
-    z: usize,
-    j: &'t [f64],
-    out_z: &'s mut [f64],
-    policy: &'t Policy<'t, NX>,
-    c: f64,
-    scratch: &'s mut Scratch,
-}
-
-impl<const NX: usize, const NU: usize> Task for PolicySweep<'_, '_, '_, NX, NU> {
-    type Output = SweepStats;
-    #[inline(always)]
-    fn run(self) -> SweepStats {
-        self.table.apply_policy_z(
-            self.z,
-            self.j,
-            self.out_z,
-            self.policy,
-            self.c,
-            self.scratch,
-        )
+        let Self {
+            table,
+            z,
+            j,
+            out_z,
+            kind,
+            scratch,
+        } = self;
+        table.expectation(z, j, scratch);
+        let at = (z, j, &scratch.cells[..]);
+        match kind {
+            SweepKind::Bellman {
+                choice_z,
+                keep_margin,
+            } => table.bellman_z(at, out_z, choice_z, keep_margin),
+            SweepKind::Policy { policy, c } => table.apply_policy_z(at, out_z, policy, c),
+        }
     }
 }
 
@@ -885,6 +857,29 @@ impl<const NX: usize, const NU: usize> Tabulated<'_, NX, NU> {
         }
     }
 
+    /// The sweep `kind` of exogenous state `z` with the table's kernel.
+    fn sweep<'t, 's>(
+        &'t self,
+        z: usize,
+        j: &'t [f64],
+        out_z: &'s mut [f64],
+        kind: SweepKind<'t, 's, NX>,
+        scratch: &'s mut Scratch,
+    ) -> SweepStats {
+        let sweep = Sweep {
+            table: self,
+            z,
+            j,
+            out_z,
+            kind,
+            scratch,
+        };
+        match self.isa() {
+            Some(isa) => simd::run(isa, sweep),
+            None => sweep.run(),
+        }
+    }
+
     /// One Bellman sweep: `out = T j`, `choice` the greedy entry per state (an entry keeps its
     /// current choice unless another is better by more than `keep_margin`). Returns the
     /// statistics of `out - j` and the number of changed choices.
@@ -902,19 +897,11 @@ impl<const NX: usize, const NU: usize> Tabulated<'_, NX, NU> {
             .map_init(
                 || self.scratch(),
                 |scratch, (z, (out_z, choice_z))| {
-                    let sweep = BellmanSweep {
-                        table: self,
-                        z,
-                        j,
-                        out_z,
+                    let kind = SweepKind::Bellman {
                         choice_z,
                         keep_margin,
-                        scratch,
                     };
-                    match self.isa() {
-                        Some(isa) => simd::run(isa, sweep),
-                        None => sweep.run(),
-                    }
+                    self.sweep(z, j, out_z, kind, scratch)
                 },
             )
             .reduce(|| SweepStats::EMPTY, SweepStats::merge)
@@ -930,41 +917,32 @@ impl<const NX: usize, const NU: usize> Tabulated<'_, NX, NU> {
             .map_init(
                 || self.scratch(),
                 |scratch, (z, out_z)| {
-                    let sweep = PolicySweep {
-                        table: self,
-                        z,
-                        j,
-                        out_z,
-                        policy,
-                        c,
-                        scratch,
-                    };
-                    match self.isa() {
-                        Some(isa) => simd::run(isa, sweep),
-                        None => sweep.run(),
-                    }
+                    self.sweep(z, j, out_z, SweepKind::Policy { policy, c }, scratch)
                 },
             )
             .reduce(|| SweepStats::EMPTY, SweepStats::merge)
     }
 
-    /// The Bellman sweep of exogenous state `z` (see [`Tabulated::bellman`]).
+    /// What every sweep of one exogenous state uses: the states per exogenous state, the
+    /// discount and the value of a state without an input.
+    #[inline(always)]
+    fn sweep_constants(&self) -> (usize, f64, f64) {
+        let options = &self.problem.options;
+        (self.nx(), options.discount, options.no_input_cost)
+    }
+
+    /// The Bellman sweep of exogenous state `z` (see [`Tabulated::bellman`]), with `cells` the
+    /// expectation of `j` ([`Tabulated::expectation`]).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn bellman_z(
         &self,
-        z: usize,
-        j: &[f64],
+        (z, j, cells): (usize, &[f64], &[f64]),
         out_z: &mut [f64],
         choice_z: &mut [u32],
         keep_margin: f64,
-        scratch: &mut Scratch,
     ) -> SweepStats {
-        let n = self.nx();
-        let gamma = self.problem.options.discount;
-        let no_input = self.problem.options.no_input_cost;
-        self.expectation(z, j, scratch);
-        let cells = &scratch.cells;
+        let (n, gamma, no_input) = self.sweep_constants();
         let mut st = SweepStats::EMPTY;
         for x in 0..n {
             let s = z * n + x;
@@ -1004,23 +982,18 @@ impl<const NX: usize, const NU: usize> Tabulated<'_, NX, NU> {
         st
     }
 
-    /// The policy sweep of exogenous state `z` (see [`Tabulated::apply_policy`]).
+    /// The policy sweep of exogenous state `z` (see [`Tabulated::apply_policy`]), with `cells`
+    /// the expectation of `j`.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn apply_policy_z(
         &self,
-        z: usize,
-        j: &[f64],
+        (z, j, cells): (usize, &[f64], &[f64]),
         out_z: &mut [f64],
         policy: &Policy<NX>,
         c: f64,
-        scratch: &mut Scratch,
     ) -> SweepStats {
-        let n = self.nx();
-        let gamma = self.problem.options.discount;
-        let no_input = self.problem.options.no_input_cost;
-        self.expectation(z, j, scratch);
-        let cells = &scratch.cells;
+        let (n, gamma, no_input) = self.sweep_constants();
         let mut st = SweepStats::EMPTY;
         for (x, slot) in out_z.iter_mut().enumerate() {
             let s = z * n + x;

@@ -121,20 +121,10 @@ fn problem_definition_is_validated() {
         builder().final_window([narrow]).build(),
         Err(DpError::InvalidWindow { .. })
     ));
-    assert!(
-        builder()
-            .final_window([narrow])
-            .boundary(BoundaryMethod::Line)
-            .build()
-            .is_ok()
-    );
-    assert!(
-        builder()
-            .final_window([narrow])
-            .boundary(BoundaryMethod::LevelSet)
-            .build()
-            .is_ok()
-    );
+    for method in [BoundaryMethod::Line, BoundaryMethod::LevelSet] {
+        let problem = builder().final_window([narrow]).boundary(method).build();
+        assert!(problem.is_ok(), "{method:?}");
+    }
     for penalty in [0.0, -1.0, f64::INFINITY, f64::NAN] {
         assert!(matches!(
             builder().penalty(penalty).build(),
@@ -178,47 +168,23 @@ fn options_replace_all_settings() {
     assert_eq!(Options::default().line_iterations, 5);
 }
 
-#[test]
-fn unreachable_window_is_an_error_not_nan() {
-    for method in [
-        BoundaryMethod::None,
-        BoundaryMethod::Line,
-        BoundaryMethod::LevelSet,
-    ] {
-        let problem = builder()
-            .initial_state([0.0])
-            .final_window([Window::new(8.0, 10.0)])
-            .boundary(method)
-            .build()
-            .unwrap();
-        match problem.solve(&Integrator::plain()) {
-            Err(DpError::Infeasible { stage, reason }) => {
-                // The feasible set exists at every stage but excludes x0 = 0.
-                assert_eq!(stage, 0, "{method:?}: {reason}");
-            }
-            other => panic!(
-                "{method:?}: expected Infeasible, got {:?}",
-                other.map(|s| s.cost)
-            ),
-        }
-    }
-}
+const METHODS: [BoundaryMethod; 3] = [
+    BoundaryMethod::None,
+    BoundaryMethod::Line,
+    BoundaryMethod::LevelSet,
+];
 
-#[test]
-fn vanishing_feasible_set_names_its_stage() {
-    for method in [
-        BoundaryMethod::None,
-        BoundaryMethod::Line,
-        BoundaryMethod::LevelSet,
-    ] {
-        let problem = builder().boundary(method).build().unwrap();
-        let model = Integrator {
-            blocked_stage: Some(2),
-            nan_at: None,
-        };
-        match problem.solve(&model) {
-            Err(DpError::Infeasible { stage, reason }) => {
-                assert_eq!(stage, 2, "{method:?}: {reason}");
+/// With every boundary method, `problem(method)` solved for `model` fails as infeasible at
+/// `stage`, with a reason.
+fn assert_infeasible_at(
+    problem: impl Fn(BoundaryMethod) -> Problem<1, 1>,
+    model: &Integrator,
+    stage: usize,
+) {
+    for method in METHODS {
+        match problem(method).solve(model) {
+            Err(DpError::Infeasible { stage: at, reason }) => {
+                assert_eq!(at, stage, "{method:?}: {reason}");
                 assert!(!reason.is_empty());
             }
             other => panic!(
@@ -230,12 +196,35 @@ fn vanishing_feasible_set_names_its_stage() {
 }
 
 #[test]
+fn unreachable_window_is_an_error_not_nan() {
+    // The feasible set exists at every stage but excludes x0 = 0.
+    let problem = |method| {
+        builder()
+            .initial_state([0.0])
+            .final_window([Window::new(8.0, 10.0)])
+            .boundary(method)
+            .build()
+            .unwrap()
+    };
+    assert_infeasible_at(problem, &Integrator::plain(), 0);
+}
+
+#[test]
+fn vanishing_feasible_set_names_its_stage() {
+    let model = Integrator {
+        blocked_stage: Some(2),
+        nan_at: None,
+    };
+    assert_infeasible_at(
+        |method| builder().boundary(method).build().unwrap(),
+        &model,
+        2,
+    );
+}
+
+#[test]
 fn nan_from_the_model_names_stage_and_input() {
-    for method in [
-        BoundaryMethod::None,
-        BoundaryMethod::Line,
-        BoundaryMethod::LevelSet,
-    ] {
+    for method in METHODS {
         for as_cost in [true, false] {
             let problem = builder().boundary(method).build().unwrap();
             let model = Integrator {

@@ -3,8 +3,8 @@
 //! when the dynamics land on grid points), and monotone problems have monotone cost-to-go.
 
 use hev_dp::{
-    BoundaryMethod, DpError, ForwardMode, Grid, InputRef, Kernel, Model, Options, PointModel,
-    Problem, Solution, Window,
+    BoundaryMethod, DpError, ForwardMode, Grid, InputRef, Kernel, Model, PointModel, Problem,
+    Solution, Window,
 };
 use proptest::prelude::*;
 
@@ -64,6 +64,26 @@ fn random1(stages: usize) -> impl Strategy<Value = Random1> {
             target,
             slope,
         })
+}
+
+/// The one-state problem of the random models: `n` states on [0, 1], `m` inputs on [-1, 1].
+fn random_problem(
+    stages: usize,
+    (n, m): (usize, usize),
+    x0: f64,
+    window: Window,
+    (method, forward): (BoundaryMethod, ForwardMode),
+) -> Problem<1, 1> {
+    Problem::<1, 1>::builder()
+        .state_grids([Grid::new(0.0, 1.0, n).unwrap()])
+        .input_grids([Grid::new(-1.0, 1.0, m).unwrap()])
+        .stages(stages)
+        .initial_state([x0])
+        .final_window([window])
+        .boundary(method)
+        .forward(forward)
+        .build()
+        .unwrap()
 }
 
 /// Checks that hold for every solution.
@@ -129,16 +149,7 @@ proptest! {
         let window = Window::new(window_lo, (window_lo + width_steps as f64 * step).min(1.0));
         for method in METHODS {
             for forward in FORWARDS {
-                let problem = Problem::<1, 1>::builder()
-                    .state_grids([Grid::new(0.0, 1.0, n).unwrap()])
-                    .input_grids([Grid::new(-1.0, 1.0, m).unwrap()])
-                    .stages(stages)
-                    .initial_state([x0])
-                    .final_window([window])
-                    .boundary(method)
-                    .forward(forward)
-                    .build()
-                    .unwrap();
+                let problem = random_problem(stages, (n, m), x0, window, (method, forward));
                 match problem.solve(&model) {
                     Ok(solution) => check_trace(&problem, &solution, |k, x, u| {
                         let (next, cost) = model.step(k, x[0], u[0]);
@@ -301,22 +312,7 @@ fn kernels_agree<const NX: usize, const NU: usize, M: Model<NX, NU>>(
     problem: &Problem<NX, NU>,
     model: &M,
 ) -> Result<(), TestCaseError> {
-    let with = |kernel| {
-        let options = Options {
-            kernel,
-            ..problem.options().clone()
-        };
-        Problem::<NX, NU>::builder()
-            .state_grids(*problem.state_grids())
-            .input_grids(*problem.input_grids())
-            .stages(problem.stages())
-            .initial_state(problem.initial_state())
-            .final_window(*problem.final_window())
-            .options(options)
-            .build()
-            .unwrap()
-            .solve(model)
-    };
+    let with = |kernel| problem.with_kernel(kernel).solve(model);
     let close = |a: f64, b: f64| a == b || (a - b).abs() <= 1e-9 * a.abs().max(b.abs());
     match (with(Kernel::Reference), with(Kernel::Fast)) {
         (Ok(r), Ok(f)) => {
@@ -375,16 +371,7 @@ proptest! {
         let window = Window::new(window_lo, (window_lo + width_steps as f64 * step).min(1.0));
         for method in METHODS {
             for forward in FORWARDS {
-                let problem = Problem::<1, 1>::builder()
-                    .state_grids([Grid::new(0.0, 1.0, n).unwrap()])
-                    .input_grids([Grid::new(-1.0, 1.0, m).unwrap()])
-                    .stages(stages)
-                    .initial_state([x0])
-                    .final_window([window])
-                    .boundary(method)
-                    .forward(forward)
-                    .build()
-                    .unwrap();
+                let problem = random_problem(stages, (n, m), x0, window, (method, forward));
                 kernels_agree(&problem, &model)?;
             }
         }

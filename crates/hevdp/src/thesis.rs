@@ -315,6 +315,26 @@ pub fn battery_soc_next(
     }
 }
 
+/// The battery side over the SOC states `soc` of a row at battery and motor power `powers_w`
+/// (W): the next SOC and `cost` where feasible, the SOC itself at infinite cost where not.
+#[inline(always)]
+fn battery_row<const NX: usize>(
+    split: &SplitModel,
+    soc: &[f64],
+    powers_w: (f64, f64),
+    cost: f64,
+    out: &mut RowOut<'_, NX>,
+) {
+    let (p_batt_w, p_motor_w) = powers_w;
+    for (i, &x) in soc.iter().enumerate() {
+        let next = battery_soc_next(&split.veh, x, p_batt_w, p_motor_w, split.dt_s);
+        (out.next[0][i], out.cost[i]) = match next {
+            Some(next) => (next, cost),
+            None => (x, f64::INFINITY),
+        };
+    }
+}
+
 /// Which TSRs a stage off traction tabulates, as their rows there: off traction, TSR only says
 /// whether the engine runs, so every positive TSR gives the same step. The first positive one
 /// stands for them (the solver then evaluates no duplicates); the others are not tabulated and
@@ -453,19 +473,7 @@ impl Model<1, 1> for EmModel<'_> {
             out.next[0].fill(0.0);
             return;
         };
-        let veh = &self.split.veh;
-        for (i, &soc) in row.x0.iter().enumerate() {
-            match battery_soc_next(veh, soc, p_batt, p_motor, self.split.dt_s) {
-                Some(next) => {
-                    out.next[0][i] = next;
-                    out.cost[i] = fuel;
-                }
-                None => {
-                    out.next[0][i] = soc;
-                    out.cost[i] = f64::INFINITY;
-                }
-            }
-        }
+        battery_row(self.split, row.x0, (p_batt, p_motor), fuel, out);
     }
 }
 
@@ -704,18 +712,7 @@ impl Model<2, 2> for ConcurrentModel<'_> {
                 *cost_out = if ok { cost } else { f64::INFINITY };
             }
         } else {
-            for (i, &soc) in row.x0.iter().enumerate() {
-                match battery_soc_next(veh, soc, p_batt, p_motor, dt) {
-                    Some(next) => {
-                        out.next[0][i] = next;
-                        out.cost[i] = cost;
-                    }
-                    None => {
-                        out.next[0][i] = soc;
-                        out.cost[i] = f64::INFINITY;
-                    }
-                }
-            }
+            battery_row(self.split, row.x0, (p_batt, p_motor), cost, out);
         }
     }
 

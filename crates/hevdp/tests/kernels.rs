@@ -7,20 +7,16 @@ use hev_physics::Vehicle;
 use hev_physics::cycle::Cycle;
 use hev_physics::simplified::{self, exogenous_from_cycle};
 use hevdp::dpm_bench::{self, BenchConfig};
-use hevdp::problems::{self, GridSizes, SolveConfig};
+use hevdp::problems::{self, SolveConfig};
 use hevdp::thesis::{ConcurrentModel, EmModel, ProblemKind, SocGridBattery, SplitModel, VscModel};
+
+mod support;
 
 const COST_RELATIVE: f64 = 1e-4;
 const FUEL_RELATIVE: f64 = 1e-4;
 
 fn cycle(seconds: usize) -> Cycle {
-    let c = Cycle::builtin("ftp75").unwrap();
-    Cycle {
-        name: format!("ftp75-{seconds}s"),
-        time_s: c.time_s[..=seconds].to_vec(),
-        speed_mps: c.speed_mps[..=seconds].to_vec(),
-        mu: None,
-    }
+    support::cycle_start("ftp75", seconds)
 }
 
 fn relative(a: f64, b: f64) -> f64 {
@@ -37,20 +33,7 @@ fn both<const NX: usize, const NU: usize, M: Model<NX, NU>>(
     model: &M,
     label: &str,
 ) -> [Solution<NX, NU>; 2] {
-    let with = |kernel| {
-        let mut options = problem.options().clone();
-        options.kernel = kernel;
-        let p = Problem::<NX, NU>::builder()
-            .state_grids(*problem.state_grids())
-            .input_grids(*problem.input_grids())
-            .stages(problem.stages())
-            .initial_state(problem.initial_state())
-            .final_window(*problem.final_window())
-            .options(options)
-            .build()
-            .unwrap();
-        p.solve(model).unwrap()
-    };
+    let with = |kernel| problem.with_kernel(kernel).solve(model).unwrap();
     let reference = with(Kernel::Reference);
     let fast = with(Kernel::Fast);
     let mut worst = 0.0f64;
@@ -75,6 +58,24 @@ fn grid(range: (f64, f64), n: usize) -> Grid {
     Grid::new(range.0, range.1, n).unwrap()
 }
 
+/// A one-state problem of `stages` stages on the (state, input) `grids`, by the boundary line.
+fn line_problem(
+    grids: (Grid, Grid),
+    stages: usize,
+    start: f64,
+    window: (f64, f64),
+) -> Problem<1, 1> {
+    Problem::<1, 1>::builder()
+        .state_grids([grids.0])
+        .input_grids([grids.1])
+        .stages(stages)
+        .initial_state([start])
+        .final_window([Window::new(window.0, window.1)])
+        .boundary(BoundaryMethod::Line)
+        .build()
+        .unwrap()
+}
+
 #[test]
 fn thesis_problems_agree_in_cost_to_go() {
     let vehicle = Vehicle::default_vehicle();
@@ -89,15 +90,7 @@ fn thesis_problems_agree_in_cost_to_go() {
         grid(simplified::TSF_RANGE, 6),
     );
     let split = SplitModel::new(&vehicle, exo.clone(), tsr.values(), true, 1.0);
-    let em = Problem::<1, 1>::builder()
-        .state_grids([soc])
-        .input_grids([tsr])
-        .stages(n)
-        .initial_state([problems::SOC_START])
-        .final_window([Window::new(problems::SOC_FINAL.0, problems::SOC_FINAL.1)])
-        .boundary(BoundaryMethod::Line)
-        .build()
-        .unwrap();
+    let em = line_problem((soc, tsr), n, problems::SOC_START, problems::SOC_FINAL);
     let em_model = EmModel {
         split: &split,
         tsf: vehicle.default_tsf,
@@ -105,15 +98,7 @@ fn thesis_problems_agree_in_cost_to_go() {
     both(&em, &em_model, "EM, boundary line");
 
     let vsc_split = SplitModel::new(&vehicle, exo.clone(), vec![1.0], false, 1.0);
-    let vsc = Problem::<1, 1>::builder()
-        .state_grids([rrsr])
-        .input_grids([tsf])
-        .stages(n)
-        .initial_state([problems::RRSR_START])
-        .final_window([Window::new(problems::RRSR_FINAL.0, problems::RRSR_FINAL.1)])
-        .boundary(BoundaryMethod::Line)
-        .build()
-        .unwrap();
+    let vsc = line_problem((rrsr, tsf), n, problems::RRSR_START, problems::RRSR_FINAL);
     both(&vsc, &VscModel { split: &vsc_split }, "VSC, boundary line");
 
     let concurrent_model = ConcurrentModel {
@@ -182,25 +167,10 @@ fn thesis_problems_agree_in_fuel() {
     let exo = exogenous_from_cycle(&vehicle, &c, 1.0, 0.9).unwrap();
     for problem in [ProblemKind::Em, ProblemKind::Vsc, ProblemKind::Concurrent] {
         let solve = |kernel| {
-            problems::solve(&SolveConfig {
-                problem,
-                vehicle: vehicle.clone(),
-                cycle_name: c.name.clone(),
-                exo: exo.clone(),
-                slip_weight_g: problems::DEFAULT_SLIP_WEIGHT_G,
-                soc_start: problems::SOC_START,
-                grid: GridSizes {
-                    soc: 61,
-                    rrsr: 41,
-                    tsr: 11,
-                    tsf: 6,
-                },
-                boundary: None,
-                progress: false,
-                kernel,
-            })
-            .unwrap()
-            .summary
+            let cfg = support::solve_config(problem, &vehicle, &c.name, exo.clone());
+            problems::solve(&SolveConfig { kernel, ..cfg })
+                .unwrap()
+                .summary
         };
         let (reference, fast) = (solve(Kernel::Reference), solve(Kernel::Fast));
         assert_eq!(reference.kernel, "reference");

@@ -1,6 +1,6 @@
 //! Invariants of the thesis problems on the simplified model (SPEC 5, issue tests).
 
-use hev_dp::{BoundaryMethod, Grid, Kernel, Problem, Window};
+use hev_dp::{BoundaryMethod, Grid, Problem, Window};
 use hev_physics::Vehicle;
 use hev_physics::cycle::Cycle;
 use hev_physics::simplified::{SimplifiedState, SplitInput, exogenous_from_cycle, simplified_step};
@@ -8,14 +8,10 @@ use hevdp::extract::{CaseSolutions, derive_tables};
 use hevdp::problems::{self, GridSizes, SolveConfig};
 use hevdp::thesis::{EmModel, ProblemKind, SplitModel};
 
+mod support;
+
 fn short_cycle(seconds: usize) -> Cycle {
-    let c = Cycle::builtin("udds").unwrap();
-    Cycle {
-        name: format!("udds-{seconds}s"),
-        time_s: c.time_s[..=seconds].to_vec(),
-        speed_mps: c.speed_mps[..=seconds].to_vec(),
-        mu: None,
-    }
+    support::cycle_start("udds", seconds)
 }
 
 fn config(
@@ -27,16 +23,9 @@ fn config(
     let vehicle = Vehicle::default_vehicle();
     let exo = exogenous_from_cycle(&vehicle, cycle, 1.0, 0.9).unwrap();
     SolveConfig {
-        problem,
-        vehicle,
-        cycle_name: cycle.name.clone(),
-        exo,
-        slip_weight_g: problems::DEFAULT_SLIP_WEIGHT_G,
-        soc_start: problems::SOC_START,
         grid,
         boundary,
-        progress: false,
-        kernel: Kernel::default(),
+        ..support::solve_config(problem, &vehicle, &cycle.name, exo)
     }
 }
 
@@ -87,13 +76,7 @@ fn em_cost_to_go_does_not_rise_with_soc() {
 fn forward_traces_respect_every_bound() {
     let cycle = short_cycle(400);
     for problem in [ProblemKind::Em, ProblemKind::Vsc, ProblemKind::Concurrent] {
-        let grid = GridSizes {
-            soc: 61,
-            rrsr: 41,
-            tsr: 11,
-            tsf: 6,
-        };
-        let r = problems::solve(&config(problem, &cycle, grid, None)).unwrap();
+        let r = problems::solve(&config(problem, &cycle, support::TEST_GRID, None)).unwrap();
         for row in &r.trace {
             assert!(
                 (0.4..=0.7).contains(&row.soc),
@@ -132,27 +115,22 @@ fn infeasible_cycle_is_a_clear_error_not_nan() {
     let vehicle = Vehicle::default_vehicle();
     let exo = exogenous_from_cycle(&vehicle, &cycle, 1.0, 0.3).unwrap();
     for problem in [ProblemKind::Em, ProblemKind::Vsc, ProblemKind::Concurrent] {
-        let cfg = SolveConfig {
-            problem,
-            vehicle: vehicle.clone(),
-            cycle_name: cycle.name.clone(),
-            exo: exo.clone(),
-            slip_weight_g: 20.0,
-            soc_start: problems::SOC_START,
-            grid: GridSizes {
-                soc: 61,
-                rrsr: 41,
-                tsr: 11,
-                tsf: 6,
-            },
-            boundary: None,
-            progress: false,
-            kernel: Kernel::default(),
-        };
+        let cfg = support::solve_config(problem, &vehicle, &cycle.name, exo.clone());
         let e = problems::solve(&cfg).unwrap_err().to_string();
         assert!(e.contains("no feasible path"), "{problem:?}: {e}");
         assert!(!e.contains("NaN"), "{e}");
     }
+}
+
+/// The fuel of `what` with the boundary line at 61 SOC points within `limit` (relative) of
+/// the fuel at 241 points.
+fn assert_converged(what: &str, (coarse, fine): (f64, f64), limit: f64) {
+    let rel = (coarse - fine).abs() / fine;
+    eprintln!(
+        "{what}, boundary line: 61 points {coarse:.6}, 241 points {fine:.6} ({:.3} %)",
+        100.0 * rel
+    );
+    assert!(rel < limit, "{what}: {coarse} vs {fine}");
 }
 
 #[test]
@@ -166,13 +144,7 @@ fn boundary_line_at_61_points_agrees_with_241_points() {
         };
         hevdp::dpm_bench::run(&cfg).unwrap().fuel_kg
     };
-    let (coarse, fine) = (fuel(61), fuel(241));
-    let rel = (coarse - fine).abs() / fine;
-    eprintln!(
-        "dpm benchmark on UDDS with the boundary line: 61 points {coarse:.6} kg, 241 points {fine:.6} kg ({:.3} %)",
-        100.0 * rel
-    );
-    assert!(rel < 0.002, "{coarse} vs {fine}");
+    assert_converged("dpm benchmark on UDDS, kg", (fuel(61), fuel(241)), 0.002);
     // The thesis EM problem converges more slowly (its cost-to-go bends more, with the idle and
     // fuel-cut operating points): measured 0.29 % at 61 points; keep it within 0.5 %.
     let cycle = Cycle::builtin("udds").unwrap();
@@ -191,13 +163,7 @@ fn boundary_line_at_61_points_agrees_with_241_points() {
         .summary
         .fuel_g
     };
-    let (coarse, fine) = (em(61), em(241));
-    let rel = (coarse - fine).abs() / fine;
-    eprintln!(
-        "EM problem on UDDS with the boundary line: 61 points {coarse:.3} g, 241 points {fine:.3} g ({:.3} %)",
-        100.0 * rel
-    );
-    assert!(rel < 0.005, "{coarse} vs {fine}");
+    assert_converged("EM problem on UDDS, g", (em(61), em(241)), 0.005);
 }
 
 #[test]
