@@ -820,6 +820,51 @@ fn single_row(representatives: &[usize]) -> Option<usize> {
     }
 }
 
+/// Solves the rows of a stage that `representatives` marks as their own (`rows`: the marks and
+/// the states a row) by `solve_row(scratch, row, parts, args)`, `parts` the row's parts of every
+/// per-state array in `values`: on the calling thread with `own` when there is one (most stages
+/// of the concurrent model: no thread to wake), else in parallel over rows; then copies them to
+/// the rows that share them.
+fn solve_rows<const NX: usize, const V: usize>(
+    (representatives, n0): (&[usize], usize),
+    mut values: [&mut [f64]; V],
+    args: &mut [u32],
+    own: &mut Scratch<NX>,
+    solve_row: impl Fn(&mut Scratch<NX>, usize, [&mut [f64]; V], &mut [u32]) -> Result<(), DpError>
+    + Sync,
+) -> Result<(), DpError> {
+    if let Some(row) = single_row(representatives) {
+        let span = row * n0..(row + 1) * n0;
+        let parts = values.each_mut().map(|v| &mut v[span.clone()]);
+        solve_row(own, row, parts, &mut args[span])?;
+    } else {
+        let mut chunks = values.each_mut().map(|v| v.chunks_mut(n0));
+        let rows: Vec<_> = args
+            .chunks_mut(n0)
+            .map(|arg_row| {
+                (
+                    chunks
+                        .each_mut()
+                        .map(|c| c.next().expect("n0 states a row")),
+                    arg_row,
+                )
+            })
+            .collect();
+        rows.into_par_iter().enumerate().try_for_each_init(
+            || Scratch::new(n0),
+            |scratch, (row, (parts, arg_row))| {
+                // A row sharing another's key is copied afterwards.
+                if representatives[row] != row {
+                    return Ok(());
+                }
+                solve_row(scratch, row, parts, arg_row)
+            },
+        )?;
+    }
+    copy_shared_rows(representatives, n0, &mut values, args);
+    Ok(())
+}
+
 /// Copies the results of each representative row (see `Solver::row_representatives`) to the
 /// rows that share it, in every per-state array of the stage (`n0` states a row).
 fn copy_shared_rows(
@@ -1182,7 +1227,7 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
         let x0 = &self.grid_x0;
         let solve_row = |scratch: &mut Scratch<NX>,
                          row: usize,
-                         cost_row: &mut [f64],
+                         [cost_row]: [&mut [f64]; 1],
                          arg_row: &mut [u32]|
          -> Result<(), DpError> {
             with_kernel(
@@ -1202,27 +1247,9 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
             }
             Ok(())
         };
-        if let Some(row) = single_row(&representatives) {
-            let span = row * n0..(row + 1) * n0;
-            let scratch = &mut self.row_scratch;
-            solve_row(scratch, row, &mut cost_now[span.clone()], &mut args[span])?;
-        } else {
-            cost_now
-                .par_chunks_mut(n0)
-                .zip(args.par_chunks_mut(n0))
-                .enumerate()
-                .try_for_each_init(
-                    || Scratch::new(n0),
-                    |scratch, (row, (cost_row, arg_row))| {
-                        // A row sharing another's key is copied afterwards.
-                        if representatives[row] != row {
-                            return Ok(());
-                        }
-                        solve_row(scratch, row, cost_row, arg_row)
-                    },
-                )?;
-        }
-        copy_shared_rows(&representatives, n0, &mut [&mut *cost_now], args);
+        let rows = (&representatives[..], n0);
+        let own = &mut self.row_scratch;
+        solve_rows(rows, [&mut *cost_now], args, own, solve_row)?;
         if cost_now.iter().all(|&j| j >= penalty) {
             return Err(DpError::Infeasible {
                 stage: k,
@@ -1277,7 +1304,7 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
         };
         let solve_row = |scratch: &mut Scratch<NX>,
                          row: usize,
-                         (cost_row, level_row): (&mut [f64], &mut [f64]),
+                         [cost_row, level_row]: [&mut [f64]; 2],
                          arg_row: &mut [u32]|
          -> Result<(), DpError> {
             with_kernel(
@@ -1300,33 +1327,9 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
             }
             Ok(())
         };
-        if let Some(row) = single_row(&representatives) {
-            // One distinct row (most stages of the concurrent model): no thread to wake.
-            let span = row * n0..(row + 1) * n0;
-            let rows = (&mut cost_now[span.clone()], &mut level_now[span.clone()]);
-            solve_row(&mut self.row_scratch, row, rows, &mut args[span])?;
-        } else {
-            cost_now
-                .par_chunks_mut(n0)
-                .zip(level_now.par_chunks_mut(n0))
-                .zip(args.par_chunks_mut(n0))
-                .enumerate()
-                .try_for_each_init(
-                    || Scratch::new(n0),
-                    |scratch, (row, ((cost_row, level_row), arg_row))| {
-                        if representatives[row] != row {
-                            return Ok(());
-                        }
-                        solve_row(scratch, row, (cost_row, level_row), arg_row)
-                    },
-                )?;
-        }
-        copy_shared_rows(
-            &representatives,
-            n0,
-            &mut [&mut *cost_now, &mut *level_now],
-            args,
-        );
+        let rows = (&representatives[..], n0);
+        let values = [&mut *cost_now, &mut *level_now];
+        solve_rows(rows, values, args, &mut self.row_scratch, solve_row)?;
         if level_now.iter().all(|&l| l > self.level_tolerance) {
             return Err(DpError::Infeasible {
                 stage: k,
