@@ -78,6 +78,32 @@ struct StageCtx<'a, const NX: usize, const NU: usize, M: Model<NX, NU>> {
     isa: Option<Isa>,
 }
 
+impl<'a, const NX: usize, const NU: usize, M: Model<NX, NU>> StageCtx<'a, NX, NU, M> {
+    fn new(
+        model: &'a M,
+        inputs: &'a InputSet<NU>,
+        geometry: &'a CellGeometry<NX>,
+        isa: Option<Isa>,
+        stage: &'a M::Stage,
+        k: usize,
+    ) -> Self {
+        Self {
+            model,
+            stage,
+            k,
+            inputs,
+            geometry,
+            isa,
+        }
+    }
+}
+
+/// Stage `k`'s part of a per-stage array of `len` values a stage, to write, and stage `k + 1`'s.
+fn stage_and_next(values: &mut [f64], k: usize, len: usize) -> (&mut [f64], &[f64]) {
+    let (head, tail) = values.split_at_mut((k + 1) * len);
+    (&mut head[k * len..], &tail[..len])
+}
+
 /// Runs a row job with the solve's kernel: as it is for the reference kernel, compiled for the
 /// CPU's widest vector unit for the fast one.
 #[inline(always)]
@@ -1206,23 +1232,21 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
         let n0 = self.grid0().len();
         let penalty = self.penalty();
         let representatives = self.row_representatives(k, stage);
-        let (head, tail) = self.cost_to_go.split_at_mut((k + 1) * len);
-        let cost_now = &mut head[k * len..];
-        let next_values = &tail[..len];
+        let (cost_now, next_values) = stage_and_next(&mut self.cost_to_go, k, len);
         let cost_cells = LazyCells::new(&self.geometry, next_values);
         let next_cost = CellCost {
             geometry: &self.geometry,
             cells: &cost_cells,
             values: next_values,
         };
-        let ctx = StageCtx {
-            model: self.model,
+        let ctx = StageCtx::new(
+            self.model,
+            &self.problem.inputs,
+            &self.geometry,
+            self.isa,
             stage,
             k,
-            inputs: &self.problem.inputs,
-            geometry: &self.geometry,
-            isa: self.isa,
-        };
+        );
         let space = &self.problem.space;
         let x0 = &self.grid_x0;
         let solve_row = |scratch: &mut Scratch<NX>,
@@ -1271,25 +1295,21 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
         let penalty = self.penalty();
         let stages = self.problem.stages;
         let representatives = self.row_representatives(k, stage);
-        let (head, tail) = self.cost_to_go.split_at_mut((k + 1) * len);
-        let cost_now = &mut head[k * len..];
-        let next_values = &tail[..len];
+        let (cost_now, next_values) = stage_and_next(&mut self.cost_to_go, k, len);
         let cost_cells = LazyCells::new(&self.geometry, next_values);
         let Some(levels) = self.level_set.as_mut() else {
             return Err(DpError::InvalidOption("level-set storage missing"));
         };
-        let (level_head, level_tail) = levels.split_at_mut((k + 1) * len);
-        let level_now = &mut level_head[k * len..];
-        let level_next = &level_tail[..len];
+        let (level_now, level_next) = stage_and_next(levels, k, len);
         let level_cells = LazyCells::new(&self.geometry, level_next);
-        let ctx = StageCtx {
-            model: self.model,
+        let ctx = StageCtx::new(
+            self.model,
+            &self.problem.inputs,
+            &self.geometry,
+            self.isa,
             stage,
             k,
-            inputs: &self.problem.inputs,
-            geometry: &self.geometry,
-            isa: self.isa,
-        };
+        );
         let space = &self.problem.space;
         let x0 = &self.grid_x0;
         let tolerances = (self.box_tolerance, self.level_tolerance);
@@ -1388,14 +1408,14 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
         let tolerance = BOX_TOLERANCE_STEPS * grid.step();
         let next_values = self.cost_to_go[(k + 1) * len..(k + 2) * len].to_vec();
         let mut probe = LineProbe {
-            ctx: StageCtx {
-                model: self.model,
+            ctx: StageCtx::new(
+                self.model,
+                &self.problem.inputs,
+                &self.geometry,
+                self.isa,
                 stage,
                 k,
-                inputs: &self.problem.inputs,
-                geometry: &self.geometry,
-                isa: self.isa,
-            },
+            ),
             next_cost: self.line_cost(&next_values, k + 1),
             reach_box: (grid.lo() - tolerance, grid.hi() + tolerance),
             // The solver's buffers, lent for the stage: no allocation per stage.
@@ -1700,14 +1720,14 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
     ) -> Result<usize, DpError> {
         let len = self.space().len();
         let n_inputs = self.problem.inputs.len() as u64;
-        let ctx = StageCtx {
-            model: self.model,
+        let ctx = StageCtx::new(
+            self.model,
+            &self.problem.inputs,
+            &self.geometry,
+            self.isa,
             stage,
             k,
-            inputs: &self.problem.inputs,
-            geometry: &self.geometry,
-            isa: self.isa,
-        };
+        );
         let next_values = &self.cost_to_go[(k + 1) * len..(k + 2) * len];
         let no_input = || DpError::Infeasible {
             stage: k,
