@@ -81,7 +81,7 @@ struct StageCtx<'a, const NX: usize, const NU: usize, M: Model<NX, NU>> {
 impl<'a, const NX: usize, const NU: usize, M: Model<NX, NU>> StageCtx<'a, NX, NU, M> {
     fn new(
         model: &'a M,
-        inputs: &'a InputSet<NU>,
+        problem: &'a Problem<NX, NU>,
         geometry: &'a CellGeometry<NX>,
         isa: Option<Isa>,
         stage: &'a M::Stage,
@@ -91,7 +91,7 @@ impl<'a, const NX: usize, const NU: usize, M: Model<NX, NU>> StageCtx<'a, NX, NU
             model,
             stage,
             k,
-            inputs,
+            inputs: &problem.inputs,
             geometry,
             isa,
         }
@@ -1239,14 +1239,7 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
             cells: &cost_cells,
             values: next_values,
         };
-        let ctx = StageCtx::new(
-            self.model,
-            &self.problem.inputs,
-            &self.geometry,
-            self.isa,
-            stage,
-            k,
-        );
+        let ctx = StageCtx::new(self.model, self.problem, &self.geometry, self.isa, stage, k);
         let space = &self.problem.space;
         let x0 = &self.grid_x0;
         let solve_row = |scratch: &mut Scratch<NX>,
@@ -1302,14 +1295,7 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
         };
         let (level_now, level_next) = stage_and_next(levels, k, len);
         let level_cells = LazyCells::new(&self.geometry, level_next);
-        let ctx = StageCtx::new(
-            self.model,
-            &self.problem.inputs,
-            &self.geometry,
-            self.isa,
-            stage,
-            k,
-        );
+        let ctx = StageCtx::new(self.model, self.problem, &self.geometry, self.isa, stage, k);
         let space = &self.problem.space;
         let x0 = &self.grid_x0;
         let tolerances = (self.box_tolerance, self.level_tolerance);
@@ -1408,14 +1394,7 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
         let tolerance = BOX_TOLERANCE_STEPS * grid.step();
         let next_values = self.cost_to_go[(k + 1) * len..(k + 2) * len].to_vec();
         let mut probe = LineProbe {
-            ctx: StageCtx::new(
-                self.model,
-                &self.problem.inputs,
-                &self.geometry,
-                self.isa,
-                stage,
-                k,
-            ),
+            ctx: StageCtx::new(self.model, self.problem, &self.geometry, self.isa, stage, k),
             next_cost: self.line_cost(&next_values, k + 1),
             reach_box: (grid.lo() - tolerance, grid.hi() + tolerance),
             // The solver's buffers, lent for the stage: no allocation per stage.
@@ -1720,14 +1699,7 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
     ) -> Result<usize, DpError> {
         let len = self.space().len();
         let n_inputs = self.problem.inputs.len() as u64;
-        let ctx = StageCtx::new(
-            self.model,
-            &self.problem.inputs,
-            &self.geometry,
-            self.isa,
-            stage,
-            k,
-        );
+        let ctx = StageCtx::new(self.model, self.problem, &self.geometry, self.isa, stage, k);
         let next_values = &self.cost_to_go[(k + 1) * len..(k + 2) * len];
         let no_input = || DpError::Infeasible {
             stage: k,
