@@ -12,7 +12,8 @@ use crate::interp::{
     CellCost, CellGeometry, LazyCells, LevelSource, LineCost, LinePoint, NextCost, SliceOutcome,
     cell_value, split_position,
 };
-use crate::model::{Model, Row, RowOut};
+use crate::memory;
+use crate::model::{Model, Row, RowBuffers, RowOut};
 use crate::problem::{BoundaryMethod, ForwardMode, Kernel, Problem};
 use crate::simd::{self, Isa, Task};
 use crate::solution::{BoundaryLines, Solution, SolveStats, ValueMaps};
@@ -21,8 +22,7 @@ use crate::solution::{BoundaryLines, Solution, SolveStats, ValueMaps};
 /// never inside the loops over inputs and states. Input indices are kept as `f64` inside the
 /// kernels so that the argmin update compiles to SSE selects rather than branches.
 struct Scratch<const NX: usize> {
-    next: [Vec<f64>; NX],
-    cost: Vec<f64>,
+    rows: RowBuffers<NX>,
     best: Vec<f64>,
     arg: Vec<f64>,
     best_level: Vec<f64>,
@@ -44,8 +44,7 @@ struct Scratch<const NX: usize> {
 impl<const NX: usize> Scratch<NX> {
     fn new(n: usize) -> Self {
         Self {
-            next: std::array::from_fn(|_| vec![0.0; n]),
-            cost: vec![0.0; n],
+            rows: RowBuffers::new(n),
             best: vec![0.0; n],
             arg: vec![0.0; n],
             best_level: vec![0.0; n],
@@ -77,6 +76,32 @@ struct StageCtx<'a, const NX: usize, const NU: usize, M: Model<NX, NU>> {
     geometry: &'a CellGeometry<NX>,
     /// The instruction set of the fast kernel; `None` for the reference kernel.
     isa: Option<Isa>,
+}
+
+impl<'a, const NX: usize, const NU: usize, M: Model<NX, NU>> StageCtx<'a, NX, NU, M> {
+    fn new(
+        model: &'a M,
+        problem: &'a Problem<NX, NU>,
+        geometry: &'a CellGeometry<NX>,
+        isa: Option<Isa>,
+        stage: &'a M::Stage,
+        k: usize,
+    ) -> Self {
+        Self {
+            model,
+            stage,
+            k,
+            inputs: &problem.inputs,
+            geometry,
+            isa,
+        }
+    }
+}
+
+/// Stage `k`'s part of a per-stage array of `len` values a stage, to write, and stage `k + 1`'s.
+fn stage_and_next(values: &mut [f64], k: usize, len: usize) -> (&mut [f64], &[f64]) {
+    let (head, tail) = values.split_at_mut((k + 1) * len);
+    (&mut head[k * len..], &tail[..len])
 }
 
 /// Runs a row job with the solve's kernel: as it is for the reference kernel, compiled for the
@@ -217,8 +242,7 @@ where
 {
     let n = x0.len();
     let Scratch {
-        next: next_buffers,
-        cost: cost_buffer,
+        rows,
         best,
         arg,
         reach_max,
@@ -243,20 +267,12 @@ where
     let (lo, _hi, inv_step, last) = ctx.geometry.axis0();
     let (lower, upper) = (-BOX_TOLERANCE_STEPS, last + BOX_TOLERANCE_STEPS);
     for u in ctx.inputs.iter() {
-        eval_row_into(
-            ctx,
-            u,
-            Row { x0, rest },
-            next_buffers,
-            &mut cost_buffer[..n],
-        );
-        let cost = &cost_buffer[..n];
         // The fast kernel skips an input the model marks infeasible for the whole row: it can
         // enter neither the minimum nor the reachable range, and no NaN check applies to it.
-        if ctx.isa.is_some() && cost.iter().all(|&c| c == f64::INFINITY) {
+        let row = Row { x0, rest };
+        let Some((cost, next)) = eval_input(ctx, u, row, rows, ctx.isa.is_some()) else {
             continue;
-        }
-        let next: [&[f64]; NX] = std::array::from_fn(|d| &next_buffers[d][..n]);
+        };
         let flat = u.flat as f64;
         let mut nan_seen = false;
         let rest_next = if TRACK { None } else { constant_rest(&next) };
@@ -377,8 +393,7 @@ where
     let geometry = ctx.geometry;
     let n = x0.len();
     let Scratch {
-        next: next_buffers,
-        cost: cost_buffer,
+        rows,
         best,
         arg,
         best_level,
@@ -403,32 +418,27 @@ where
     };
     state.reset();
     for u in ctx.inputs.iter() {
-        eval_row_into(
-            ctx,
-            u,
-            Row { x0, rest },
-            next_buffers,
-            &mut cost_buffer[..n],
-        );
-        let cost = &cost_buffer[..n];
         // A model marks an input it does not offer at this stage by an infeasible row: nothing
         // of it can enter the optimum, so skip the interpolation.
-        if cost.iter().all(|&c| c == f64::INFINITY) {
+        let Some((cost, next)) = eval_input(ctx, u, Row { x0, rest }, rows, true) else {
             continue;
-        }
-        let next: [&[f64]; NX] = std::array::from_fn(|d| &next_buffers[d][..n]);
+        };
         let flat = u.flat as f64;
         let rest_next = constant_rest(&next);
         if let Some(rest_next) = rest_next {
             let key = (ctx.k, rest_next.map(f64::to_bits));
-            if *table_key != Some(key) {
-                *table_outcome = level_tables(
-                    geometry,
-                    cost_values,
-                    level,
-                    &rest_next,
-                    (cost_table, level_table),
-                );
+            let tables = (&mut *cost_table, &mut *level_table);
+            if n == 1 {
+                // A single state (the forward pass) reads one entry of each table: build that
+                // one only, for every input, and keep no key for the half-built tables.
+                let (entry, _) = table_position(geometry.axis0(), next[0][0]);
+                let entry = Some(entry as usize);
+                *table_outcome =
+                    level_tables(geometry, cost_values, level, &rest_next, entry, tables);
+                *table_key = None;
+            } else if *table_key != Some(key) {
+                *table_outcome =
+                    level_tables(geometry, cost_values, level, &rest_next, None, tables);
                 *table_key = Some(key);
             }
         }
@@ -454,48 +464,69 @@ where
     Ok(())
 }
 
-/// Evaluates input `u` of the context's stage over `row` into the scratch buffers (the first
-/// `cost.len()` entries of each).
+/// Evaluates input `u` of the context's stage over `row` into the first `row.x0.len()` entries
+/// of `rows`: the stage costs and next states, or `None` if `skip_infeasible` and the model marks
+/// the input infeasible for the whole row.
 #[inline(always)]
-fn eval_row_into<const NX: usize, const NU: usize, M: Model<NX, NU>>(
+fn eval_input<'r, const NX: usize, const NU: usize, M: Model<NX, NU>>(
     ctx: &StageCtx<'_, NX, NU, M>,
     u: InputRef<'_, NU>,
     row: Row<'_, NX>,
-    next_buffers: &mut [Vec<f64>; NX],
-    cost: &mut [f64],
-) {
-    let n = cost.len();
-    let mut out = RowOut {
-        next: next_buffers.each_mut().map(|v| &mut v[..n]),
-        cost,
-    };
-    ctx.model.eval_row(ctx.stage, ctx.k, u, row, &mut out);
+    rows: &'r mut RowBuffers<NX>,
+    skip_infeasible: bool,
+) -> Option<(&'r [f64], [&'r [f64]; NX])> {
+    let n = row.x0.len();
+    ctx.model
+        .eval_row(ctx.stage, ctx.k, u, row, &mut rows.out(0..n));
+    let cost = &rows.cost[..n];
+    if skip_infeasible && cost.iter().all(|&c| c == f64::INFINITY) {
+        return None;
+    }
+    Some((cost, std::array::from_fn(|d| &rows.next[d][..n])))
 }
 
 /// Builds the dimension-0 tables of the cost-to-go and (on the grid) the level set at the next
-/// values `rest_next` of dimensions 1..; `Unsupported` when they lie outside the box there, which
-/// the general path handles by clamping.
+/// values `rest_next` of dimensions 1.., whole or (`entry`) that entry only; `Unsupported` when
+/// they lie outside the box there, which the general path handles by clamping.
 #[inline(always)]
 fn level_tables<const NX: usize>(
     geometry: &CellGeometry<NX>,
     cost_values: &[f64],
     level: &LevelSource<'_, NX>,
     rest_next: &[f64; NX],
+    entry: Option<usize>,
     tables: (&mut Vec<[f64; 2]>, &mut Vec<[f64; 2]>),
 ) -> SliceOutcome {
     let (cost_table, level_table) = tables;
-    let built = geometry.slice(cost_values, rest_next, false, cost_table)
+    let slice = |values: &[f64], table: &mut Vec<[f64; 2]>| match entry {
+        // The table ends at `entry`: a position clamped to its last entry reads this one.
+        Some(entry) => geometry
+            .slice_entry(values, rest_next, entry)
+            .map(|pair| {
+                table.resize(entry + 1, [0.0; 2]);
+                table[entry] = pair;
+            })
+            .is_some(),
+        None => geometry.slice(values, rest_next, false, table),
+    };
+    let built = slice(cost_values, cost_table)
         && match level {
             LevelSource::Window(_) => true,
-            LevelSource::Grid { values, .. } => {
-                geometry.slice(values, rest_next, false, level_table)
-            }
+            LevelSource::Grid { values, .. } => slice(values, level_table),
         };
     if built {
         SliceOutcome::Built
     } else {
         SliceOutcome::Unsupported
     }
+}
+
+/// The entry of a dimension-0 table (no sentinels) for next value `y` of dimension 0, and the
+/// weight within it: `t` clamped to `[0, last]` (`axis`: lo, hi, 1/step, last).
+#[inline(always)]
+fn table_position(axis: (f64, f64, f64, f64), y: f64) -> (u32, f64) {
+    let (lo, _, inv_step, last) = axis;
+    split_position(((y - lo) * inv_step).max(0.0).min(last))
 }
 
 /// One input of the level-set kernel on the dimension-0 tables (`row`: its costs, next values of
@@ -512,36 +543,27 @@ fn level_row_on_tables<const NX: usize, const NU: usize, M: Model<NX, NU>>(
     state: &mut LevelBest<'_>,
 ) -> bool {
     let (cost, next0, flat) = row;
-    let axis = ctx.geometry.axis0();
-    match level {
+    // At the last stage the level is the final window's distance, not a table.
+    let (level_table, window) = match level {
         LevelSource::Window(window) => {
             let rest_level = (1..NX)
                 .map(|d| window[d].level(rest_next[d]))
                 .fold(f64::NEG_INFINITY, f64::max);
-            level_row_fast::<true>(
-                ctx.isa,
-                cost,
-                next0,
-                flat,
-                axis,
-                tolerances,
-                tables,
-                (window[0], rest_level),
-                state,
-            )
+            (None, (window[0].lo, window[0].hi, rest_level))
         }
-        LevelSource::Grid { .. } => level_row_fast::<false>(
-            ctx.isa,
-            cost,
-            next0,
-            flat,
-            axis,
-            tolerances,
-            tables,
-            (crate::problem::Window::new(0.0, 0.0), 0.0),
-            state,
-        ),
-    }
+        LevelSource::Grid { .. } => (Some(tables.level), (0.0, 0.0, 0.0)),
+    };
+    let row = simd::LevelRow {
+        cost,
+        next0,
+        flat,
+        axis: ctx.geometry.axis0(),
+        limits: tolerances,
+        cost_table: tables.cost,
+        level_table,
+        window,
+    };
+    level_row_fast(ctx.isa, &row, state)
 }
 
 /// One input of the level-set kernel by cell interpolation in every dimension, with the clamping
@@ -557,13 +579,7 @@ fn level_row_general<const NX: usize>(
 ) -> bool {
     let (cost_cells, level) = at;
     let (cost, next, flat) = row;
-    let mut lanes = simd::LevelState {
-        best: &mut *state.best,
-        arg: &mut *state.arg,
-        best_level: &mut *state.best_level,
-        arg_level: &mut *state.arg_level,
-        cost_at_level: &mut *state.cost_at_level,
-    };
+    let mut lanes = state.lanes(cost.len());
     let mut nan_seen = false;
     for i in 0..cost.len() {
         let c = cost[i];
@@ -595,7 +611,38 @@ pub(crate) struct LevelBest<'a> {
     pub(crate) cost_at_level: &'a mut [f64],
 }
 
-impl LevelBest<'_> {
+impl<'a> LevelBest<'a> {
+    /// Over the five running optima `[best, arg, best_level, arg_level, cost_at_level]` and the
+    /// reference kernel's position buffers (the roofline and the tests).
+    pub(crate) fn over(
+        optima: &'a mut [Vec<f64>; 5],
+        index: &'a mut [u32],
+        weight: &'a mut [f64],
+    ) -> Self {
+        let [best, arg, best_level, arg_level, cost_at_level] = optima;
+        Self {
+            index,
+            weight,
+            best,
+            arg,
+            best_level,
+            arg_level,
+            cost_at_level,
+        }
+    }
+
+    /// The running optima of the first `n` states, as the row updates take them.
+    #[inline(always)]
+    fn lanes(&mut self, n: usize) -> simd::LevelState<'_> {
+        simd::LevelState {
+            best: &mut self.best[..n],
+            arg: &mut self.arg[..n],
+            best_level: &mut self.best_level[..n],
+            arg_level: &mut self.arg_level[..n],
+            cost_at_level: &mut self.cost_at_level[..n],
+        }
+    }
+
     /// No input seen yet.
     #[inline(always)]
     fn reset(&mut self) {
@@ -619,47 +666,37 @@ impl LevelBest<'_> {
 }
 
 /// Level-set fast path for one input over a row whose next values in dimensions 1.. are fixed
-/// and inside the box. `WINDOW`: the level is the exact final-window distance (`window0` for
-/// dimension 0, `rest_level` for the others); otherwise it comes from `tables.level`, extended
-/// outside the box by the distance to it. Returns whether a NaN was seen. With `isa` (the fast
-/// kernel) the work is done by [`level_row_fused`], else by the reference kernel's two passes.
-#[allow(clippy::too_many_arguments)]
+/// and inside the box. The level is the exact final-window distance where `row.level_table` is
+/// `None` (`row.window`: the window of dimension 0 and the level of the others); otherwise it
+/// comes from the table, extended outside the box by the distance to it. Returns whether a NaN
+/// was seen. With `isa` (the fast kernel) the work is done by [`level_row_fused`], else by the
+/// reference kernel's two passes.
 #[inline(always)]
-fn level_row_fast<const WINDOW: bool>(
-    isa: Option<Isa>,
-    cost: &[f64],
-    next0: &[f64],
-    flat: f64,
-    axis: (f64, f64, f64, f64),
-    limits: (f64, f64),
-    tables: &LevelTables<'_>,
-    window: (crate::problem::Window, f64),
-    state: &mut LevelBest<'_>,
-) -> bool {
-    let (lo, hi, inv_step, last) = axis;
-    let (box_tolerance, level_tolerance) = limits;
-    let (window0, rest_level) = window;
-    let n = cost.len();
-    let next0 = &next0[..n];
-    let best = &mut state.best[..n];
-    let arg = &mut state.arg[..n];
-    let best_level = &mut state.best_level[..n];
-    let arg_level = &mut state.arg_level[..n];
-    let cost_at_level = &mut state.cost_at_level[..n];
-    let top = tables.cost.len() - 1;
-    let level_top = tables.level.len().max(1) - 1;
+fn level_row_fast(isa: Option<Isa>, row: &simd::LevelRow<'_>, state: &mut LevelBest<'_>) -> bool {
     if let Some(isa) = isa {
-        return level_row_fused::<WINDOW>(
-            isa, cost, next0, flat, axis, limits, tables, window, state,
-        );
+        return level_row_fused(isa, row, state);
     }
+    let (lo, hi, _, _) = row.axis;
+    let (box_tolerance, level_tolerance) = row.limits;
+    let (window_lo, window_hi, rest_level) = row.window;
+    let n = row.cost.len();
+    let (cost, next0) = (row.cost, &row.next0[..n]);
+    let top = row.cost_table.len() - 1;
     let mut nan_seen = false;
-    let index = &mut state.index[..n];
-    let weight = &mut state.weight[..n];
+    let LevelBest {
+        index,
+        weight,
+        best,
+        arg,
+        best_level,
+        arg_level,
+        cost_at_level,
+    } = state;
+    let (index, weight) = (&mut index[..n], &mut weight[..n]);
     // Pass 1 (vectorises): table positions.
     for i in 0..n {
         let y = next0[i];
-        let (entry, w) = split_position(((y - lo) * inv_step).max(0.0).min(last));
+        let (entry, w) = table_position(row.axis, y);
         index[i] = entry;
         weight[i] = w;
         nan_seen |= y.is_nan();
@@ -672,22 +709,23 @@ fn level_row_fast<const WINDOW: bool>(
         let feasible = c < f64::INFINITY;
         let entry = index[i] as usize;
         let w = weight[i];
-        let [a, b] = tables.cost[entry.min(top)];
+        let [a, b] = row.cost_table[entry.min(top)];
         let total = c + (a + w * b);
         let outside = (lo - y).max(y - hi).max(0.0);
-        let lv = if WINDOW {
-            window0.level(y).max(rest_level)
-        } else {
-            let [la, lb] = tables.level[entry.min(level_top)];
-            la + w * lb + outside
+        let lv = match row.level_table {
+            None => (window_lo - y).max(y - window_hi).max(rest_level),
+            Some(table) => {
+                let [la, lb] = table[entry.min(table.len() - 1)];
+                la + w * lb + outside
+            }
         };
         if feasible & (lv < best_level[i]) {
-            arg_level[i] = flat;
+            arg_level[i] = row.flat;
             cost_at_level[i] = total;
             best_level[i] = lv;
         }
         if feasible & (outside <= box_tolerance) & (lv <= level_tolerance) & (total < best[i]) {
-            arg[i] = flat;
+            arg[i] = row.flat;
             best[i] = total;
         }
     }
@@ -698,74 +736,44 @@ fn level_row_fast<const WINDOW: bool>(
 /// position by a plain cast (a vector conversion once compiled for AVX2/AVX-512), the lookups as
 /// gathers. It computes the same values: `t` is clamped to `[0, last]`, where truncation is the
 /// floor that `split_position` finds.
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub(crate) fn level_row_fused<const WINDOW: bool>(
+pub(crate) fn level_row_fused(
     isa: Isa,
-    cost: &[f64],
-    next0: &[f64],
-    flat: f64,
-    axis: (f64, f64, f64, f64),
-    limits: (f64, f64),
-    tables: &LevelTables<'_>,
-    window: (crate::problem::Window, f64),
+    row: &simd::LevelRow<'_>,
     state: &mut LevelBest<'_>,
 ) -> bool {
-    let (lo, hi, inv_step, last) = axis;
-    let (window0, rest_level) = window;
-    let n = cost.len();
-    let next0 = &next0[..n];
-    let best = &mut state.best[..n];
-    let arg = &mut state.arg[..n];
-    let best_level = &mut state.best_level[..n];
-    let arg_level = &mut state.arg_level[..n];
-    let cost_at_level = &mut state.cost_at_level[..n];
-    let row = simd::LevelRow {
-        cost,
-        next0,
-        flat,
-        axis,
-        limits,
-        cost_table: tables.cost,
-        level_table: (!WINDOW).then_some(tables.level),
-        window: (window0.lo, window0.hi, rest_level),
-    };
-    let mut lanes = simd::LevelState {
-        best: &mut *best,
-        arg: &mut *arg,
-        best_level: &mut *best_level,
-        arg_level: &mut *arg_level,
-        cost_at_level: &mut *cost_at_level,
-    };
-    if let Some(nan_seen) = simd::level_row_avx512(isa, &row, &mut lanes) {
+    let n = row.cost.len();
+    let mut lanes = state.lanes(n);
+    if let Some(nan_seen) = simd::level_row_avx512(isa, row, &mut lanes) {
         return nan_seen;
     }
-    if let Some(nan_seen) = simd::level_row_avx2(isa, &row, &mut lanes) {
+    if let Some(nan_seen) = simd::level_row_avx2(isa, row, &mut lanes) {
         return nan_seen;
     }
-    let cost_table = tables.cost;
-    let level_table = if WINDOW { tables.cost } else { tables.level };
-    assert!(!cost_table.is_empty() && !level_table.is_empty());
+    let (lo, hi, _, _) = row.axis;
+    let (window_lo, window_hi, rest_level) = row.window;
+    let cost_table = row.cost_table;
+    assert!(!cost_table.is_empty() && row.level_table.is_none_or(|t| !t.is_empty()));
     let top = cost_table.len() - 1;
-    let level_top = level_table.len() - 1;
     let mut nan_seen = false;
     for i in 0..n {
-        let c = cost[i];
-        let y = next0[i];
+        let c = row.cost[i];
+        let y = row.next0[i];
         nan_seen |= c.is_nan() | y.is_nan();
         let feasible = c < f64::INFINITY;
-        let (entry, w) = split_position(((y - lo) * inv_step).max(0.0).min(last));
+        let (entry, w) = table_position(row.axis, y);
         let entry = entry as usize;
         let [a, b] = cost_table[entry.min(top)];
         let total = c + (a + w * b);
         let outside = (lo - y).max(y - hi).max(0.0);
-        let lv = if WINDOW {
-            (window0.lo - y).max(y - window0.hi).max(rest_level)
-        } else {
-            let [la, lb] = level_table[entry.min(level_top)];
-            la + w * lb + outside
+        let lv = match row.level_table {
+            None => (window_lo - y).max(y - window_hi).max(rest_level),
+            Some(table) => {
+                let [la, lb] = table[entry.min(table.len() - 1)];
+                la + w * lb + outside
+            }
         };
-        lanes.record(i, flat, feasible, total, lv, outside, limits);
+        lanes.record(i, row.flat, feasible, total, lv, outside, row.limits);
     }
     nan_seen
 }
@@ -838,6 +846,51 @@ fn single_row(representatives: &[usize]) -> Option<usize> {
     }
 }
 
+/// Solves the rows of a stage that `representatives` marks as their own (`rows`: the marks and
+/// the states a row) by `solve_row(scratch, row, parts, args)`, `parts` the row's parts of every
+/// per-state array in `values`: on the calling thread with `own` when there is one (most stages
+/// of the concurrent model: no thread to wake), else in parallel over rows; then copies them to
+/// the rows that share them.
+fn solve_rows<const NX: usize, const V: usize>(
+    (representatives, n0): (&[usize], usize),
+    mut values: [&mut [f64]; V],
+    args: &mut [u32],
+    own: &mut Scratch<NX>,
+    solve_row: impl Fn(&mut Scratch<NX>, usize, [&mut [f64]; V], &mut [u32]) -> Result<(), DpError>
+    + Sync,
+) -> Result<(), DpError> {
+    if let Some(row) = single_row(representatives) {
+        let span = row * n0..(row + 1) * n0;
+        let parts = values.each_mut().map(|v| &mut v[span.clone()]);
+        solve_row(own, row, parts, &mut args[span])?;
+    } else {
+        let mut chunks = values.each_mut().map(|v| v.chunks_mut(n0));
+        let rows: Vec<_> = args
+            .chunks_mut(n0)
+            .map(|arg_row| {
+                (
+                    chunks
+                        .each_mut()
+                        .map(|c| c.next().expect("n0 states a row")),
+                    arg_row,
+                )
+            })
+            .collect();
+        rows.into_par_iter().enumerate().try_for_each_init(
+            || Scratch::new(n0),
+            |scratch, (row, (parts, arg_row))| {
+                // A row sharing another's key is copied afterwards.
+                if representatives[row] != row {
+                    return Ok(());
+                }
+                solve_row(scratch, row, parts, arg_row)
+            },
+        )?;
+    }
+    copy_shared_rows(representatives, n0, &mut values, args);
+    Ok(())
+}
+
 /// Copies the results of each representative row (see `Solver::row_representatives`) to the
 /// rows that share it, in every per-state array of the stage (`n0` states a row).
 fn copy_shared_rows(
@@ -896,6 +949,27 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> LineProbe<'_, NX, NU, M
         let s = &self.scratch;
         Ok((s.best[0], s.arg(0) as u32, s.reach_max[0], s.reach_min[0]))
     }
+}
+
+/// The minimum over the inputs at the single state `x` (the forward pass of the penalty and the
+/// boundary-line method).
+fn min_at<const NX: usize, const NU: usize, M: Model<NX, NU>, C: NextCost<NX>>(
+    ctx: &StageCtx<'_, NX, NU, M>,
+    x: &[f64; NX],
+    next_cost: &C,
+    scratch: &mut Scratch<NX>,
+) -> Result<(), DpError> {
+    with_kernel(
+        ctx.isa,
+        MinJob::<NX, NU, M, C, false> {
+            ctx,
+            x0: &x[..1],
+            rest: *x,
+            next_cost,
+            reach_box: (0.0, 0.0),
+            scratch,
+        },
+    )
 }
 
 fn line_row<const NX: usize, const NU: usize, M: Model<NX, NU>>(
@@ -980,8 +1054,14 @@ pub(crate) fn solve<const NX: usize, const NU: usize, M: Model<NX, NU>>(
         state_scratch: Scratch::new(1),
     };
     let backward_started = Instant::now();
-    solver.terminal();
-    solver.backward()?;
+    let prefault = solver.prefault();
+    // The pages come in on a pool thread while the backward pass runs (on the calling thread
+    // for most stages); the scope ends with both.
+    rayon::scope(|scope| {
+        scope.spawn(|_| prefault.run());
+        solver.terminal();
+        solver.backward()
+    })?;
     solver.stats.backward_s = backward_started.elapsed().as_secs_f64();
     let cost_to_go_at_start = solver.check_start()?;
     let forward_started = Instant::now();
@@ -1053,6 +1133,20 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
                 },
             )
             .collect()
+    }
+
+    /// The per-stage arrays of the backward pass, to fault in ahead of it (see `memory`).
+    fn prefault(&self) -> memory::Prefault {
+        let len = self.space().len();
+        let mut prefault = memory::Prefault::new(self.problem.stages);
+        prefault.add(&self.cost_to_go, len);
+        if let Some(levels) = &self.level_set {
+            prefault.add(levels, len);
+        }
+        if let Some(map) = &self.input_map {
+            prefault.add(map, len * NU);
+        }
+        prefault
     }
 
     fn grid0(&self) -> Grid {
@@ -1138,28 +1232,19 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
         let n0 = self.grid0().len();
         let penalty = self.penalty();
         let representatives = self.row_representatives(k, stage);
-        let (head, tail) = self.cost_to_go.split_at_mut((k + 1) * len);
-        let cost_now = &mut head[k * len..];
-        let next_values = &tail[..len];
+        let (cost_now, next_values) = stage_and_next(&mut self.cost_to_go, k, len);
         let cost_cells = LazyCells::new(&self.geometry, next_values);
         let next_cost = CellCost {
             geometry: &self.geometry,
             cells: &cost_cells,
             values: next_values,
         };
-        let ctx = StageCtx {
-            model: self.model,
-            stage,
-            k,
-            inputs: &self.problem.inputs,
-            geometry: &self.geometry,
-            isa: self.isa,
-        };
+        let ctx = StageCtx::new(self.model, self.problem, &self.geometry, self.isa, stage, k);
         let space = &self.problem.space;
         let x0 = &self.grid_x0;
         let solve_row = |scratch: &mut Scratch<NX>,
                          row: usize,
-                         cost_row: &mut [f64],
+                         [cost_row]: [&mut [f64]; 1],
                          arg_row: &mut [u32]|
          -> Result<(), DpError> {
             with_kernel(
@@ -1179,27 +1264,9 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
             }
             Ok(())
         };
-        if let Some(row) = single_row(&representatives) {
-            let span = row * n0..(row + 1) * n0;
-            let scratch = &mut self.row_scratch;
-            solve_row(scratch, row, &mut cost_now[span.clone()], &mut args[span])?;
-        } else {
-            cost_now
-                .par_chunks_mut(n0)
-                .zip(args.par_chunks_mut(n0))
-                .enumerate()
-                .try_for_each_init(
-                    || Scratch::new(n0),
-                    |scratch, (row, (cost_row, arg_row))| {
-                        // A row sharing another's key is copied afterwards.
-                        if representatives[row] != row {
-                            return Ok(());
-                        }
-                        solve_row(scratch, row, cost_row, arg_row)
-                    },
-                )?;
-        }
-        copy_shared_rows(&representatives, n0, &mut [&mut *cost_now], args);
+        let rows = (&representatives[..], n0);
+        let own = &mut self.row_scratch;
+        solve_rows(rows, [&mut *cost_now], args, own, solve_row)?;
         if cost_now.iter().all(|&j| j >= penalty) {
             return Err(DpError::Infeasible {
                 stage: k,
@@ -1221,25 +1288,14 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
         let penalty = self.penalty();
         let stages = self.problem.stages;
         let representatives = self.row_representatives(k, stage);
-        let (head, tail) = self.cost_to_go.split_at_mut((k + 1) * len);
-        let cost_now = &mut head[k * len..];
-        let next_values = &tail[..len];
+        let (cost_now, next_values) = stage_and_next(&mut self.cost_to_go, k, len);
         let cost_cells = LazyCells::new(&self.geometry, next_values);
         let Some(levels) = self.level_set.as_mut() else {
             return Err(DpError::InvalidOption("level-set storage missing"));
         };
-        let (level_head, level_tail) = levels.split_at_mut((k + 1) * len);
-        let level_now = &mut level_head[k * len..];
-        let level_next = &level_tail[..len];
+        let (level_now, level_next) = stage_and_next(levels, k, len);
         let level_cells = LazyCells::new(&self.geometry, level_next);
-        let ctx = StageCtx {
-            model: self.model,
-            stage,
-            k,
-            inputs: &self.problem.inputs,
-            geometry: &self.geometry,
-            isa: self.isa,
-        };
+        let ctx = StageCtx::new(self.model, self.problem, &self.geometry, self.isa, stage, k);
         let space = &self.problem.space;
         let x0 = &self.grid_x0;
         let tolerances = (self.box_tolerance, self.level_tolerance);
@@ -1254,7 +1310,7 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
         };
         let solve_row = |scratch: &mut Scratch<NX>,
                          row: usize,
-                         (cost_row, level_row): (&mut [f64], &mut [f64]),
+                         [cost_row, level_row]: [&mut [f64]; 2],
                          arg_row: &mut [u32]|
          -> Result<(), DpError> {
             with_kernel(
@@ -1277,33 +1333,9 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
             }
             Ok(())
         };
-        if let Some(row) = single_row(&representatives) {
-            // One distinct row (most stages of the concurrent model): no thread to wake.
-            let span = row * n0..(row + 1) * n0;
-            let rows = (&mut cost_now[span.clone()], &mut level_now[span.clone()]);
-            solve_row(&mut self.row_scratch, row, rows, &mut args[span])?;
-        } else {
-            cost_now
-                .par_chunks_mut(n0)
-                .zip(level_now.par_chunks_mut(n0))
-                .zip(args.par_chunks_mut(n0))
-                .enumerate()
-                .try_for_each_init(
-                    || Scratch::new(n0),
-                    |scratch, (row, ((cost_row, level_row), arg_row))| {
-                        if representatives[row] != row {
-                            return Ok(());
-                        }
-                        solve_row(scratch, row, (cost_row, level_row), arg_row)
-                    },
-                )?;
-        }
-        copy_shared_rows(
-            &representatives,
-            n0,
-            &mut [&mut *cost_now, &mut *level_now],
-            args,
-        );
+        let rows = (&representatives[..], n0);
+        let values = [&mut *cost_now, &mut *level_now];
+        solve_rows(rows, values, args, &mut self.row_scratch, solve_row)?;
         if level_now.iter().all(|&l| l > self.level_tolerance) {
             return Err(DpError::Infeasible {
                 stage: k,
@@ -1362,14 +1394,7 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
         let tolerance = BOX_TOLERANCE_STEPS * grid.step();
         let next_values = self.cost_to_go[(k + 1) * len..(k + 2) * len].to_vec();
         let mut probe = LineProbe {
-            ctx: StageCtx {
-                model: self.model,
-                stage,
-                k,
-                inputs: &self.problem.inputs,
-                geometry: &self.geometry,
-                isa: self.isa,
-            },
+            ctx: StageCtx::new(self.model, self.problem, &self.geometry, self.isa, stage, k),
             next_cost: self.line_cost(&next_values, k + 1),
             reach_box: (grid.lo() - tolerance, grid.hi() + tolerance),
             // The solver's buffers, lent for the stage: no allocation per stage.
@@ -1674,14 +1699,7 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
     ) -> Result<usize, DpError> {
         let len = self.space().len();
         let n_inputs = self.problem.inputs.len() as u64;
-        let ctx = StageCtx {
-            model: self.model,
-            stage,
-            k,
-            inputs: &self.problem.inputs,
-            geometry: &self.geometry,
-            isa: self.isa,
-        };
+        let ctx = StageCtx::new(self.model, self.problem, &self.geometry, self.isa, stage, k);
         let next_values = &self.cost_to_go[(k + 1) * len..(k + 2) * len];
         let no_input = || DpError::Infeasible {
             stage: k,
@@ -1695,31 +1713,10 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
                     cells: &cost_cells,
                     values: next_values,
                 };
-                with_kernel(
-                    ctx.isa,
-                    MinJob::<NX, NU, M, _, false> {
-                        ctx: &ctx,
-                        x0: &x[..1],
-                        rest: *x,
-                        next_cost: &next_cost,
-                        reach_box: (0.0, 0.0),
-                        scratch,
-                    },
-                )?;
+                min_at(&ctx, x, &next_cost, scratch)?;
             }
             BoundaryMethod::Line => {
-                let next_cost = self.line_cost(next_values, k + 1);
-                with_kernel(
-                    ctx.isa,
-                    MinJob::<NX, NU, M, _, false> {
-                        ctx: &ctx,
-                        x0: &x[..1],
-                        rest: *x,
-                        next_cost: &next_cost,
-                        reach_box: (0.0, 0.0),
-                        scratch,
-                    },
-                )?;
+                min_at(&ctx, x, &self.line_cost(next_values, k + 1), scratch)?;
             }
             BoundaryMethod::LevelSet => {
                 let tolerances = (self.box_tolerance, self.level_tolerance);
@@ -1842,40 +1839,18 @@ mod tests {
         let (mut index, mut weight) = (vec![0u32; n], vec![0.0; n]);
         let mut nan = false;
         for (flat, (cost, next0)) in rows.iter().enumerate() {
-            let [best, arg, best_level, arg_level, cost_at_level] = &mut lanes;
-            let mut state = LevelBest {
-                index: &mut index,
-                weight: &mut weight,
-                best,
-                arg,
-                best_level,
-                arg_level,
-                cost_at_level,
+            let mut state = LevelBest::over(&mut lanes, &mut index, &mut weight);
+            let row = simd::LevelRow {
+                cost,
+                next0,
+                flat: flat as f64,
+                axis: (0.4, 0.7, (n - 1) as f64 / 0.3, (n - 1) as f64),
+                limits: (1e-4, 1e-4),
+                cost_table: tables.cost,
+                level_table: (!WINDOW).then_some(tables.level),
+                window: (0.55, 0.56, -0.01),
             };
-            let args = (
-                cost.as_slice(),
-                next0.as_slice(),
-                flat as f64,
-                (0.4, 0.7, (n - 1) as f64 / 0.3, (n - 1) as f64),
-                (1e-4, 1e-4),
-            );
-            let window = (crate::problem::Window::new(0.55, 0.56), -0.01);
-            nan |= match isa {
-                Some(isa) => level_row_fast::<WINDOW>(
-                    Some(isa),
-                    args.0,
-                    args.1,
-                    args.2,
-                    args.3,
-                    args.4,
-                    tables,
-                    window,
-                    &mut state,
-                ),
-                None => level_row_fast::<WINDOW>(
-                    None, args.0, args.1, args.2, args.3, args.4, tables, window, &mut state,
-                ),
-            };
+            nan |= level_row_fast(isa, &row, &mut state);
         }
         (lanes, nan)
     }
