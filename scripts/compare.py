@@ -93,7 +93,8 @@ def run_one(cycle: str, strategy: str, options: Mapping, out_dir: str | None,
     return result.summary
 
 
-def j1711_fit(points: Sequence[tuple[float, float, float]], distance_km: float) -> dict:
+def j1711_fit(points: Sequence[tuple[float, float, float]], distance_km: float,
+              fuel_density_kg_per_l: float) -> dict:
     """SAE J1711-style fit of fuel mass (kg) against net battery energy change (J) over runs from
     several initial SOCs: ``points`` are (soc_init, dE_J, fuel_kg). Returns the slope (kg/J), the
     fuel at dE = 0 and its l/100 km over ``distance_km``, and the fit's largest residual."""
@@ -108,7 +109,7 @@ def j1711_fit(points: Sequence[tuple[float, float, float]], distance_km: float) 
         "j1711_slope_kg_per_j": float(slope),
         "j1711_fuel_kg_at_zero": float(intercept),
         "j1711_max_residual_kg": float(np.abs(residual).max()),
-        "fuel_l_per_100km_j1711": float(intercept / cosim.FUEL_DENSITY_KG_PER_L / (distance_km / 100.0)),
+        "fuel_l_per_100km_j1711": float(intercept / fuel_density_kg_per_l / (distance_km / 100.0)),
     }
 
 
@@ -418,7 +419,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 points += [(soc, results[(name, strategy, soc)]["battery_energy_change_j"],
                             results[(name, strategy, soc)]["fuel_kg"]) for soc in fit_socs]
                 points.sort()
-                summary.update(j1711_fit(points, summary["distance_km"]))
+                summary.update(j1711_fit(points, summary["distance_km"],
+                                         summary["fuel_density_kg_per_l"]))
             cycles_out[name][strategy] = summary
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "compare.json").write_text(

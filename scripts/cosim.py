@@ -81,7 +81,6 @@ import pathlib
 import sys
 import tempfile
 import time
-import tomllib
 from typing import Callable, Iterable, Mapping, Sequence
 
 import numpy as np
@@ -120,12 +119,6 @@ CONTROLLER_REAL_OUTPUTS: tuple[str, ...] = tuple(CONSTANTS["controller_real_outp
 #: Controller Integer outputs recorded at every communication point.
 CONTROLLER_INTEGER_OUTPUTS: tuple[str, ...] = tuple(CONSTANTS["controller_integer_outputs"])
 
-#: Fuel density, kg/l, of the default vehicle (``engine.fuel_density_kg_per_l``), for scripts
-#: that post-process default-vehicle summaries. A run does not use it: it reads the plant's own
-#: (:func:`plant_fuel_density_kg_per_l`), which follows the ``vehicle_file`` parameter.
-VEHICLE_PATH = ROOT / "data" / "vehicle" / "default.toml"
-FUEL_DENSITY_KG_PER_L: float = tomllib.loads(VEHICLE_PATH.read_text())["engine"][
-    "fuel_density_kg_per_l"]
 #: Speed above which a sample counts for the mean slip (SPEC 9), m/s.
 SLIP_SPEED_MIN_M_PER_S: float = CONSTANTS["slip_speed_min_m_per_s"]
 #: The slip quantity the stability control regulates: "rrsr", thesis eq. 2.16's wheel slip
@@ -768,6 +761,22 @@ def plant_fuel_density_kg_per_l(plant: _Fmu) -> float:
     return plant.slave.getReal([plant.vr("fuel_density")])[0] / 1e3
 
 
+def fuel_density_of(summaries: Sequence[Mapping]) -> float:
+    """The fuel density, kg/l, of runs whose fuel is fitted together: their plant's, which must
+    be one. Raises :class:`UsageError` for a summary without it (written before the plant
+    reported it) or for runs of vehicles with different fuels."""
+    densities = set()
+    for s in summaries:
+        if "fuel_density_kg_per_l" not in s:
+            raise UsageError(f"the summary of {s.get('cycle', '?')} {s.get('strategy', '?')} has "
+                             "no fuel_density_kg_per_l (an older run): run it again")
+        densities.add(s["fuel_density_kg_per_l"])
+    if len(densities) != 1:
+        raise UsageError(f"the runs fitted together have different fuel densities: "
+                         f"{sorted(densities)} kg/l")
+    return densities.pop()
+
+
 def summarize(samples: Mapping[str, np.ndarray], final: Mapping[str, float], *, strategy: int,
               cycle: str, soc_start: float, step: float, start_time: float, stop_time: float,
               fuel_density_kg_per_l: float, k: float = SOC_CORRECTION_KG_PER_J) -> dict:
@@ -810,6 +819,7 @@ def summarize(samples: Mapping[str, np.ndarray], final: Mapping[str, float], *, 
         "fuel_l_per_100km": fuel_corrected / fuel_density_kg_per_l * per_100km,
         "fuel_l_per_100km_raw": fuel_kg / fuel_density_kg_per_l * per_100km,
         "fuel_l_per_100km_raw_plant": final["fuel_consumption"],
+        "fuel_density_kg_per_l": fuel_density_kg_per_l,
         "soc_correction_kg_per_j": k,
         "battery_energy_change_j": d_energy,
         "regen_energy_j": final["regen_energy"],

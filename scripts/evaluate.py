@@ -131,7 +131,7 @@ def j1711_fuel_l_per_100km(runs: list[dict]) -> float:
     slope = sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sxx if sxx > 0 else 0.0
     fuel0 = my - slope * mx
     km = sum(r["distance_km"] for r in runs) / n
-    return fuel0 / cosim.FUEL_DENSITY_KG_PER_L * 100.0 / km
+    return fuel0 / cosim.fuel_density_of(runs) * 100.0 / km
 
 
 def metrics(cases: list[dict]) -> dict:

@@ -241,7 +241,7 @@ def main(argv: list[str] | None = None) -> int:
                 nominal = next(s for soc, s in pts if abs(soc - 0.55) < 1e-9)
                 fits.append({
                     "cycle": name_of(c), "strategy": label, "slope_g_per_mj": slope * 1e9,
-                    "fuel_l_per_100km_at_zero_energy": intercept / cosim.FUEL_DENSITY_KG_PER_L / (km / 100),
+                    "fuel_l_per_100km_at_zero_energy": intercept / cosim.fuel_density_of([s for _, s in pts]) / (km / 100),
                     "fuel_l_per_100km_corrected_from_055": nominal["fuel_l_per_100km"],
                     "points": [{"soc_init": soc, "soc_end": s["soc_end"],
                                 "battery_energy_change_j": s["battery_energy_change_j"],

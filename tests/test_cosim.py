@@ -344,3 +344,14 @@ def test_an_fmu_loaded_after_a_run_can_still_log(system_fmus):
     assert done.returncode == 0, f"the process died ({done.returncode}): {done.stderr[-2000:]}"
     assert "unknown Real value reference 999999" in done.stdout
     assert done.stdout.split()[-1] == "3", "fmi2Error, and the process lives on"
+
+
+def test_fits_over_runs_take_the_density_their_summaries_report(cosim):
+    """compare.py's, evaluate.py's and sdp_eval.py's fits turn fuel mass into litres with the
+    density the runs' plant reported; runs without it, or of different fuels, are refused."""
+    runs = [{"cycle": "udds", "strategy": "baseline", "fuel_density_kg_per_l": 0.82}] * 3
+    assert cosim.fuel_density_of(runs) == 0.82
+    with pytest.raises(cosim.UsageError, match="udds baseline has no fuel_density_kg_per_l"):
+        cosim.fuel_density_of(runs + [{"cycle": "udds", "strategy": "baseline"}])
+    with pytest.raises(cosim.UsageError, match=r"different fuel densities: \[0.745, 0.82\]"):
+        cosim.fuel_density_of(runs + [{"fuel_density_kg_per_l": 0.745}])

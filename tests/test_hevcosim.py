@@ -115,6 +115,7 @@ def test_both_masters_convert_fuel_with_the_density_of_the_plants_vehicle_file(
     for out in (py_out, rs_out):
         s = json.loads((out / "summary.json").read_text())
         assert s["start_values"]["plant.vehicle_file"] == str(vehicle), out
+        assert s["fuel_density_kg_per_l"] == density, out
         assert s["distance_km"] > 0.1 and s["fuel_kg"] > 0, out
         per_100km = 100.0 / s["distance_km"]
         assert s["fuel_l_per_100km_raw"] == pytest.approx(

@@ -146,6 +146,8 @@ pub struct Summary {
     pub fuel_l_per_100km: f64,
     pub fuel_l_per_100km_raw: f64,
     pub fuel_l_per_100km_raw_plant: f64,
+    /// The plant's fuel density (its `fuel_density`), kg/l: the litres above are fuel mass over it.
+    pub fuel_density_kg_per_l: f64,
     pub soc_correction_kg_per_j: f64,
     pub battery_energy_change_j: f64,
     pub regen_energy_j: f64,
@@ -1215,6 +1217,7 @@ impl CoupledRun<'_> {
             fuel_l_per_100km: fuel_corrected / facts.fuel_density_kg_per_l * per_100km,
             fuel_l_per_100km_raw: fuel_kg / facts.fuel_density_kg_per_l * per_100km,
             fuel_l_per_100km_raw_plant: real("fuel_consumption"),
+            fuel_density_kg_per_l: facts.fuel_density_kg_per_l,
             soc_correction_kg_per_j: k_corr,
             battery_energy_change_j: d_energy,
             regen_energy_j: real("regen_energy"),

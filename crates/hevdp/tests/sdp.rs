@@ -6,15 +6,9 @@ use hev_physics::Vehicle;
 use hev_physics::cycle::Cycle;
 use hevdp::sdp::{self, AXES, SdpConfig, TSR_TABLE};
 
-fn short(name: &str, seconds: usize) -> Cycle {
-    let c = Cycle::builtin(name).unwrap();
-    Cycle {
-        name: format!("{name}-{seconds}s"),
-        time_s: c.time_s[..=seconds].to_vec(),
-        speed_mps: c.speed_mps[..=seconds].to_vec(),
-        mu: None,
-    }
-}
+#[allow(dead_code)] // the other tests' helpers
+mod support;
+use support::cycle_start as short;
 
 /// A small problem that solves in a second even in a debug build.
 fn small() -> SdpConfig {
