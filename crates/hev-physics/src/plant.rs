@@ -736,33 +736,8 @@ pub fn advance_in_place(
         sample_dt,
     );
     let traction = applied > 0.0;
-    let constraint = next_shaft_constraint(
-        veh,
-        consts,
-        &s.gearbox,
-        &s.transfer_case,
-        &s.motion,
-        cmd.tsf,
-        update,
-        applied,
-        dt,
-    );
-    let c = constraint.c;
-    let driveline_event_energy = if constraint.changes(&s.gearbox, &s.transfer_case) {
-        let energy = driveline_event(
-            veh,
-            &mut s.gearbox,
-            &mut s.transfer_case,
-            &mut s.wheels,
-            s.engine.state,
-            &constraint,
-        );
-        // a downshift's synchronisation is owed by the motor, as an engine start's energy
-        s.engine.crank_energy_pending_j += energy.synchronisation_j;
-        Some(energy)
-    } else {
-        None
-    };
+    let (c, driveline_event_energy) =
+        gearbox_and_transfer_case_step(veh, consts, s, cmd.tsf, update, applied, dt);
     let engine_change =
         s.engine
             .sampled_state_step(veh, &s.gearbox, cmd.tsr > 0.0, traction, update);
@@ -778,26 +753,7 @@ pub fn advance_in_place(
     let at_rest = !update && !traction && s.gearbox.gear == 0 && v == 0.0 && wf == 0.0 && wr == 0.0;
     let voc = battery::open_circuit_voltage_v(veh, s.battery.soc);
     let crank_power = crank_power_w(veh, s.engine.crank_energy_pending_j, dt);
-    let torques = if update {
-        let split_states = SplitStates {
-            gearbox: &s.gearbox,
-            transfer_case: &s.transfer_case,
-            wheels: &s.wheels,
-            engine: &s.engine,
-            motor: &s.motor,
-        };
-        sampled_torques(
-            veh,
-            &s.battery,
-            split_states,
-            &cmd,
-            applied,
-            loads,
-            (voc, crank_power),
-        )
-    } else {
-        SampledTorques::held(&s.hold)
-    };
+    let torques = powertrain_torques_now(veh, s, &cmd, update, applied, loads, (voc, crank_power));
     let drive = driveline_torques(
         veh,
         &s.gearbox,
@@ -910,6 +866,78 @@ pub fn advance_in_place(
         electrical,
         brakes_nm: brakes,
     }
+}
+
+/// The gearbox's and the transfer case's step: the shaft constraint for this step and, when the
+/// gear or the split changes, the event with what it booked. A downshift's synchronisation is
+/// owed by the motor, as an engine start's energy.
+#[inline(always)]
+fn gearbox_and_transfer_case_step(
+    veh: &Vehicle,
+    consts: &StepConstants,
+    s: &mut PlantState,
+    tsf: f64,
+    update: bool,
+    applied: f64,
+    dt: f64,
+) -> ((f64, f64), Option<DrivelineEventEnergy>) {
+    let constraint = next_shaft_constraint(
+        veh,
+        consts,
+        &s.gearbox,
+        &s.transfer_case,
+        &s.motion,
+        tsf,
+        update,
+        applied,
+        dt,
+    );
+    if !constraint.changes(&s.gearbox, &s.transfer_case) {
+        return (constraint.c, None);
+    }
+    let energy = driveline_event(
+        veh,
+        &mut s.gearbox,
+        &mut s.transfer_case,
+        &mut s.wheels,
+        s.engine.state,
+        &constraint,
+    );
+    s.engine.crank_energy_pending_j += energy.synchronisation_j;
+    (constraint.c, Some(energy))
+}
+
+/// The engine's and the motor's torques: split anew at an update of the sampled part, held
+/// otherwise.
+#[inline(always)]
+fn powertrain_torques_now(
+    veh: &Vehicle,
+    s: &PlantState,
+    cmd: &Command,
+    update: bool,
+    applied: f64,
+    loads: (f64, f64),
+    (voc, crank_power): (f64, f64),
+) -> SampledTorques {
+    if !update {
+        return SampledTorques::held(&s.hold);
+    }
+    let split_states = SplitStates {
+        gearbox: &s.gearbox,
+        transfer_case: &s.transfer_case,
+        wheels: &s.wheels,
+        engine: &s.engine,
+        motor: &s.motor,
+    };
+    sampled_torques(
+        veh,
+        &s.battery,
+        split_states,
+        cmd,
+        applied,
+        loads,
+        (voc, crank_power),
+    )
 }
 
 /// What the components booked over one internal step, J.
