@@ -1803,6 +1803,18 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
                     },
                 });
             }
+            // The level-set method's least-infeasible input (where no input is admissible at the
+            // continuous state) may leave the grid box: a trace through it breaks the state
+            // bounds, so there is no feasible path from here.
+            if !self.space().contains(&next) {
+                return Err(DpError::Infeasible {
+                    stage: k,
+                    reason: format!(
+                        "no input at the state {x:?} reached at stage {k} keeps the next state in \
+                         the grid (the least infeasible one leads to {next:?})"
+                    ),
+                });
+            }
             trace.inputs.push(u);
             trace.stage_costs.push(cost);
             x = next;
