@@ -285,7 +285,11 @@ def main(argv=None) -> int:
                 print(f"evaluate.py: {f} is missing (run scripts/build-fmus)", file=sys.stderr)
                 return 2
         cases = run_all(build_cases(args.out), args.workers, args.scheduler)
-    m = metrics(cases)
+    try:
+        m = metrics(cases)
+    except cosim.UsageError as e:  # e.g. --cached runs written before summaries had the density
+        print(f"evaluate.py: error: {e}", file=sys.stderr)
+        return 2
     args.out.mkdir(parents=True, exist_ok=True)
     store.write_text(json.dumps({"cases": cases, "metrics": m, "checks": checks(m)}, indent=1)
                      + "\n")

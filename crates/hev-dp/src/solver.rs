@@ -1788,6 +1788,19 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
                     let flat = self.best_input_at(k, &stage, &x, &mut scratch)?;
                     let u = self.problem.inputs.get(flat);
                     let (next, cost) = self.evaluate_at(&stage, k, u, &x);
+                    // The level-set method's least-infeasible input (where no input is admissible
+                    // at the continuous state) may leave the grid box: a trace through it breaks
+                    // the state bounds, so there is no feasible path from here. (An interpolated
+                    // input has passed `acceptable`, which checks the same.)
+                    if !self.space().contains(&next) {
+                        return Err(DpError::Infeasible {
+                            stage: k,
+                            reason: format!(
+                                "no input at the state {x:?} reached at stage {k} keeps the next \
+                                 state in the grid (the least infeasible one leads to {next:?})"
+                            ),
+                        });
+                    }
                     (*u.value, next, cost)
                 }
             };
@@ -1801,18 +1814,6 @@ impl<const NX: usize, const NU: usize, M: Model<NX, NU>> Solver<'_, NX, NU, M> {
                     } else {
                         "next state"
                     },
-                });
-            }
-            // The level-set method's least-infeasible input (where no input is admissible at the
-            // continuous state) may leave the grid box: a trace through it breaks the state
-            // bounds, so there is no feasible path from here.
-            if !self.space().contains(&next) {
-                return Err(DpError::Infeasible {
-                    stage: k,
-                    reason: format!(
-                        "no input at the state {x:?} reached at stage {k} keeps the next state in \
-                         the grid (the least infeasible one leads to {next:?})"
-                    ),
                 });
             }
             trace.inputs.push(u);
