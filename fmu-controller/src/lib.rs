@@ -16,8 +16,8 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use fmi2_export::{
-    Context, DefaultExperiment, FmuError, FmuModel, InstantiateContext, LogCategory, ModelInfo,
-    StepOutcome, Variability,
+    Context, FmuError, FmuModel, InstantiateContext, LogCategory, ModelInfo, StepOutcome,
+    Variability,
 };
 use hev_control::{
     ControllerInputs, ControllerOutputs, ControllerParams, ControllerState, ControllerTables,
@@ -346,17 +346,7 @@ static LOG_CATEGORIES: &[LogCategory] = &[LogCategory {
 
 /// The model description data.
 pub static INFO: ModelInfo = ModelInfo {
-    version: Some(env!("CARGO_PKG_VERSION")),
-    license: Some("Apache-2.0"),
-    // the interface's revision date, fixed here so that builds are reproducible
-    generation_date_and_time: Some("2026-12-18T00:00:00Z"),
     log_categories: LOG_CATEGORIES,
-    default_experiment: Some(DefaultExperiment {
-        start_time: Some(0.0),
-        stop_time: Some(10.0),
-        tolerance: None,
-        step_size: Some(0.01),
-    }),
     requires_resources: true,
     ..ModelInfo::new(
         "HevController",
@@ -364,6 +354,9 @@ pub static INFO: ModelInfo = ModelInfo {
         "Supervisory controller of a parallel hybrid vehicle: baseline, energy management, stability control and their concurrent design (DP-derived rules)",
         VARIABLES,
     )
+    // the interface's revision date, fixed here so that builds are reproducible
+    .released(env!("CARGO_PKG_VERSION"), "Apache-2.0", "2026-12-18T00:00:00Z")
+    .fixed_step_experiment(10.0, 0.01)
 };
 
 /// The controller FMU's state: parameters, tables, the strategy state and the last signals.

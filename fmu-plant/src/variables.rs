@@ -10,9 +10,7 @@
 //! override and what it is, from which come their description and [`VEHICLE_OVERRIDES`], the
 //! slot [`crate::setup`] writes them into.
 
-use fmi2_export::{
-    DefaultExperiment, Exponents, LogCategory, ModelInfo, UnitDefinition, Variability,
-};
+use fmi2_export::{Exponents, LogCategory, ModelInfo, UnitDefinition, Variability};
 use hev_physics::params::VehicleParams;
 
 #[allow(unused_imports)] // used by the accessors of `access`
@@ -503,17 +501,7 @@ pub static LOG_CATEGORIES: &[LogCategory] = &[LogCategory {
 
 /// The interface of `HevPlant`.
 pub static INFO: ModelInfo = ModelInfo {
-    version: Some(env!("CARGO_PKG_VERSION")),
-    license: Some("Apache-2.0"),
-    // the interface's revision date, fixed here so that builds are reproducible
-    generation_date_and_time: Some("2026-12-18T00:00:00Z"),
     log_categories: LOG_CATEGORIES,
-    default_experiment: Some(DefaultExperiment {
-        start_time: Some(0.0),
-        stop_time: Some(FTP75_DURATION_S),
-        tolerance: None,
-        step_size: Some(0.01),
-    }),
     extra_units: EXTRA_UNITS,
     requires_resources: true,
     ..ModelInfo::new(
@@ -524,4 +512,11 @@ pub static INFO: ModelInfo = ModelInfo {
          control study (thesis 2.3)",
         VARIABLES,
     )
+    // the interface's revision date, fixed here so that builds are reproducible
+    .released(
+        env!("CARGO_PKG_VERSION"),
+        "Apache-2.0",
+        "2026-12-18T00:00:00Z",
+    )
+    .fixed_step_experiment(FTP75_DURATION_S, 0.01)
 };

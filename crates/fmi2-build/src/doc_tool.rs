@@ -8,7 +8,7 @@ use std::path::Path;
 
 use crate::html::documentation_html;
 use crate::read_back::checked_model_description;
-use fmi2_export::{ModelInfo, StartValue, Variable, VariableType};
+use fmi2_export::{ModelInfo, StartValue, Variable};
 
 /// Marker line before the generated table of `info` in a markdown document.
 pub fn markdown_begin_marker(info: &ModelInfo) -> String {
@@ -33,32 +33,28 @@ fn start_text(v: &Variable) -> String {
     }
 }
 
-fn range_text<T: std::fmt::Display>(min: Option<T>, max: Option<T>) -> String {
+fn range_text(min: Option<String>, max: Option<String>) -> String {
     match (min, max) {
         (Some(lo), Some(hi)) => format!("[{lo}, {hi}]"),
         _ => String::new(),
     }
 }
 
-fn unit_and_range(v: &Variable) -> (String, String) {
-    match v.kind {
-        VariableType::Real {
-            unit,
-            display_unit,
-            min,
-            max,
-            ..
-        } => (
-            match (unit, display_unit) {
-                (Some(u), Some(d)) => format!("{u} ({d})"),
-                (Some(u), None) => u.to_owned(),
-                _ => String::new(),
-            },
-            range_text(min, max),
-        ),
-        VariableType::Integer { min, max, .. } => (String::new(), range_text(min, max)),
-        _ => (String::new(), String::new()),
+/// The unit column: `unit`, with its display unit as `with_display` writes the two.
+pub(crate) fn unit_text(v: &Variable, with_display: impl Fn(&str, &str) -> String) -> String {
+    match v.kind.units() {
+        (Some(u), Some(d)) => with_display(u, d),
+        (Some(u), None) => u.to_owned(),
+        _ => String::new(),
     }
+}
+
+fn unit_and_range(v: &Variable) -> (String, String) {
+    let (min, max) = v.kind.bounds_text(|x| x.to_string());
+    (
+        unit_text(v, |u, d| format!("{u} ({d})")),
+        range_text(min, max),
+    )
 }
 
 /// Escapes text for a markdown table cell (pipes split cells, angle brackets read as HTML).

@@ -1,5 +1,6 @@
 //! `documentation/index.html`: a self-contained page generated from the table.
 
+use crate::doc_tool::unit_text;
 use crate::xml::GENERATION_TOOL;
 use fmi2_export::{ModelInfo, StartValue, VariableType};
 use std::fmt::Write as _;
@@ -100,27 +101,9 @@ pub fn documentation_html(info: &ModelInfo, extra_html: &str) -> String {
              <th>Start</th><th>Range</th><th>Value ref.</th><th>Description</th></tr>"
         );
         for v in members {
-            let (unit, range) = match v.kind {
-                VariableType::Real {
-                    unit,
-                    display_unit,
-                    min,
-                    max,
-                    ..
-                } => (
-                    match (unit, display_unit) {
-                        (Some(u), Some(d)) => format!("{u} (shown in {d})"),
-                        (Some(u), None) => u.to_owned(),
-                        _ => String::new(),
-                    },
-                    range_text(min.map(|x| format!("{x:?}")), max.map(|x| format!("{x:?}"))),
-                ),
-                VariableType::Integer { min, max, .. } => (
-                    String::new(),
-                    range_text(min.map(|x| x.to_string()), max.map(|x| x.to_string())),
-                ),
-                _ => (String::new(), String::new()),
-            };
+            let unit = unit_text(v, |u, d| format!("{u} (shown in {d})"));
+            let (min, max) = v.kind.bounds_text(|x| format!("{x:?}"));
+            let range = range_text(min, max);
             let _ = writeln!(
                 h,
                 "<tr><td><code>{}</code></td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>\

@@ -32,6 +32,8 @@ mod doc_tool;
 mod html;
 mod read_back;
 mod sync_files;
+#[cfg(test)]
+mod test_tables;
 pub mod units;
 mod validate;
 mod xml;

@@ -127,27 +127,7 @@ pub fn read_back_check(info: &ModelInfo, xml: &str) -> Result<(), Vec<String>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use fmi2_export::{Variability, Variable};
-
-    static VARS: &[Variable] = &[
-        Variable::real("time", 0).independent(),
-        Variable::real("k", 1)
-            .parameter(Variability::Fixed)
-            .start_real(0.1),
-        Variable::real("k_db", 2)
-            .calculated_parameter(Variability::Fixed)
-            .unit("1"),
-        Variable::real("u", 3).input().start_real(0.0).unit("m/s"),
-        Variable::real("y", 4)
-            .output()
-            .unit("m/s")
-            .display_unit("km/h"),
-        Variable::integer("n", 0).output(),
-        Variable::boolean("b", 0).input().start_bool(false),
-        Variable::string("s", 0)
-            .parameter(Variability::Fixed)
-            .start_string("x"),
-    ];
+    use crate::test_tables::VARS;
 
     #[test]
     fn a_generated_description_reads_back_as_its_table() {
@@ -164,7 +144,7 @@ mod tests {
         assert!(
             problems
                 .iter()
-                .any(|p| p.contains("4 ScalarVariables for 8")),
+                .any(|p| p.contains("4 ScalarVariables for 9")),
             "{problems:?}"
         );
         assert!(read_back_check(&info, "<fmiModelDescription").is_err());

@@ -315,25 +315,7 @@ mod tests {
 
     #[test]
     fn a_good_table_passes() {
-        static VARS: &[Variable] = &[
-            Variable::real("time", 0).independent(),
-            Variable::real("k", 1)
-                .parameter(Variability::Fixed)
-                .start_real(1.0)
-                .unit("1"),
-            Variable::real("u", 2)
-                .input()
-                .start_real(0.0)
-                .unit("m/s")
-                .display_unit("km/h"),
-            Variable::real("y", 3).output().unit("m/s"),
-            Variable::integer("n", 0).output(),
-            Variable::boolean("b", 0).input().start_bool(false),
-            Variable::string("s", 0)
-                .parameter(Variability::Fixed)
-                .start_string("x"),
-        ];
-        assert_eq!(problems(VARS), Vec::<String>::new());
+        assert_eq!(problems(crate::test_tables::VARS), Vec::<String>::new());
     }
 
     #[test]

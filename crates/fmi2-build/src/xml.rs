@@ -276,38 +276,17 @@ fn write_variables(w: &mut Writer<Vec<u8>>, info: &ModelInfo) -> io::Result<()> 
 }
 
 fn write_type_element(w: &mut Writer<Vec<u8>>, v: &fmi2_export::Variable) -> io::Result<()> {
-    let mut attributes: Vec<(&str, String)> = Vec::new();
-    match v.kind {
-        VariableType::Real {
-            unit,
-            display_unit,
-            min,
-            max,
-            ..
-        } => {
-            if let Some(u) = unit {
-                attributes.push(("unit", u.to_owned()));
-            }
-            if let Some(d) = display_unit {
-                attributes.push(("displayUnit", d.to_owned()));
-            }
-            if let Some(x) = min {
-                attributes.push(("min", xs_double(x)));
-            }
-            if let Some(x) = max {
-                attributes.push(("max", xs_double(x)));
-            }
-        }
-        VariableType::Integer { min, max, .. } => {
-            if let Some(x) = min {
-                attributes.push(("min", x.to_string()));
-            }
-            if let Some(x) = max {
-                attributes.push(("max", x.to_string()));
-            }
-        }
-        VariableType::Boolean { .. } | VariableType::String { .. } => {}
-    }
+    let (unit, display_unit) = v.kind.units();
+    let (min, max) = v.kind.bounds_text(xs_double);
+    let mut attributes: Vec<(&str, String)> = [
+        ("unit", unit.map(str::to_owned)),
+        ("displayUnit", display_unit.map(str::to_owned)),
+        ("min", min),
+        ("max", max),
+    ]
+    .into_iter()
+    .filter_map(|(name, value)| Some((name, value?)))
+    .collect();
     match v.start() {
         Some(StartValue::Real(x)) => attributes.push(("start", xs_double(x))),
         Some(StartValue::Integer(x)) => attributes.push(("start", x.to_string())),
@@ -353,35 +332,7 @@ fn write_model_structure(w: &mut Writer<Vec<u8>>, info: &ModelInfo) -> io::Resul
 #[cfg(test)]
 mod tests {
     use super::*;
-    use fmi2_export::{Variability, Variable};
-
-    static VARS: &[Variable] = &[
-        Variable::real("time", 0).independent(),
-        Variable::real("k", 1)
-            .parameter(Variability::Fixed)
-            .start_real(0.1)
-            .describe("gain <&> \"quoted\""),
-        Variable::real("k_db", 2)
-            .calculated_parameter(Variability::Fixed)
-            .unit("1"),
-        Variable::real("u", 3)
-            .input()
-            .start_real(0.0)
-            .unit("m/s")
-            .display_unit("km/h"),
-        Variable::real("y", 4)
-            .output()
-            .unit("m/s")
-            .display_unit("km/h"),
-        Variable::integer("version", 0)
-            .output()
-            .variability(Variability::Constant)
-            .start_integer(3),
-        Variable::real("T", 5)
-            .output()
-            .unit("K")
-            .display_unit("degC"),
-    ];
+    use crate::test_tables::VARS;
 
     #[test]
     fn structure_indices_follow_the_rules() {

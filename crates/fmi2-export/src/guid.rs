@@ -81,14 +81,9 @@ pub fn canonical_rendering(info: &ModelInfo) -> String {
             v.initial.map(|i| i.xml_name()).unwrap_or("-"),
             v.description,
         );
+        let (unit, display_unit) = v.kind.units();
         match v.kind {
-            VariableType::Real {
-                unit,
-                display_unit,
-                min,
-                max,
-                ..
-            } => {
+            VariableType::Real { min, max, .. } => {
                 let _ = write!(
                     out,
                     " unit={unit:?} displayUnit={display_unit:?} min={} max={}",

@@ -194,6 +194,28 @@ impl VariableType {
         }
     }
 
+    /// `unit` and `displayUnit` (none but on Real variables).
+    pub const fn units(&self) -> (Option<&'static str>, Option<&'static str>) {
+        match *self {
+            VariableType::Real {
+                unit, display_unit, ..
+            } => (unit, display_unit),
+            _ => (None, None),
+        }
+    }
+
+    /// `min` and `max` as text, Real bounds written by `real` (none on Boolean and String
+    /// variables).
+    pub fn bounds_text(&self, real: impl Fn(f64) -> String) -> (Option<String>, Option<String>) {
+        match *self {
+            VariableType::Real { min, max, .. } => (min.map(&real), max.map(&real)),
+            VariableType::Integer { min, max, .. } => {
+                (min.map(|x| x.to_string()), max.map(|x| x.to_string()))
+            }
+            _ => (None, None),
+        }
+    }
+
     const fn has_start(&self) -> bool {
         match self {
             VariableType::Real { start, .. } => start.is_some(),
@@ -680,6 +702,36 @@ impl ModelInfo {
             capabilities: Capabilities::FULL,
             extra_units: &[],
             requires_resources: false,
+        }
+    }
+
+    /// The same table with the model's `version`, `license` and `generationDateAndTime` (a
+    /// fixed date written in the model's source, so that the same sources give the same FMU).
+    pub const fn released(
+        self,
+        version: &'static str,
+        license: &'static str,
+        generation_date_and_time: &'static str,
+    ) -> Self {
+        ModelInfo {
+            version: Some(version),
+            license: Some(license),
+            generation_date_and_time: Some(generation_date_and_time),
+            ..self
+        }
+    }
+
+    /// The same table with a `DefaultExperiment` from 0 to `stop_time` s in communication
+    /// steps of `step_size` s, without a tolerance.
+    pub const fn fixed_step_experiment(self, stop_time: f64, step_size: f64) -> Self {
+        ModelInfo {
+            default_experiment: Some(DefaultExperiment {
+                start_time: Some(0.0),
+                stop_time: Some(stop_time),
+                tolerance: None,
+                step_size: Some(step_size),
+            }),
+            ..self
         }
     }
 
