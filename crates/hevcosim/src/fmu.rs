@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 
 use fmi::fmi2::import::Fmi2Import;
 use fmi::fmi2::instance::{CoSimulation, Common, InstanceCS};
-use fmi::fmi2::schema::{self, ScalarVariableElement};
+use fmi::fmi2::schema::ScalarVariableElement;
 use fmi::fmi2::{Fmi2Error, Fmi2Res};
 use fmi::traits::FmiImport;
 
@@ -44,34 +44,9 @@ impl Kind {
     }
 }
 
-/// The causality of a variable, spelt as in the model description.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Causality {
-    Parameter,
-    CalculatedParameter,
-    Input,
-    Output,
-    Local,
-    Independent,
-}
-
-impl Causality {
-    pub fn name(self) -> &'static str {
-        match self {
-            Causality::Parameter => "parameter",
-            Causality::CalculatedParameter => "calculatedParameter",
-            Causality::Input => "input",
-            Causality::Output => "output",
-            Causality::Local => "local",
-            Causality::Independent => "independent",
-        }
-    }
-
-    /// A start value may be given (cosim.py: causality parameter or input).
-    pub fn settable(self) -> bool {
-        matches!(self, Causality::Parameter | Causality::Input)
-    }
-}
+/// The causality of a variable as fmi-schema reads it (`Display` spells it as in the model
+/// description).
+pub use fmi::fmi2::schema::Causality;
 
 /// A scalar variable of the model description.
 #[derive(Clone, Debug)]
@@ -82,6 +57,13 @@ pub struct Variable {
     pub kind: Kind,
     /// The start value of a Real, Integer or Boolean (the schema does not keep String starts).
     pub start: Option<f64>,
+}
+
+impl Variable {
+    /// A start value may be given (cosim.py: causality parameter or input).
+    pub fn settable(&self) -> bool {
+        matches!(self.causality, Causality::Parameter | Causality::Input)
+    }
 }
 
 /// The status of a failed call.
@@ -197,14 +179,7 @@ impl Fmu {
                 Variable {
                     name: v.name.clone(),
                     vr: v.value_reference,
-                    causality: match v.causality {
-                        schema::Causality::Parameter => Causality::Parameter,
-                        schema::Causality::CalculatedParameter => Causality::CalculatedParameter,
-                        schema::Causality::Input => Causality::Input,
-                        schema::Causality::Output => Causality::Output,
-                        schema::Causality::Local => Causality::Local,
-                        schema::Causality::Independent => Causality::Independent,
-                    },
+                    causality: v.causality.clone(),
                     kind,
                     start,
                 }

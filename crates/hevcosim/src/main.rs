@@ -72,33 +72,9 @@ enum Command {
     Soak(SoakArgs),
 }
 
+/// The coupled system of a co-simulation: the two FMUs, the cycle and the strategy.
 #[derive(Args, Debug)]
-struct SoakArgs {
-    /// Number of co-simulations.
-    #[arg(long, default_value_t = 50)]
-    runs: usize,
-    /// Plant `cycle` (default: the plant's start value, ftp75).
-    #[arg(long)]
-    cycle: Option<String>,
-    /// Controller strategy (default: baseline).
-    #[arg(long)]
-    strategy: Option<String>,
-    /// End of each run, s (default: the cycle's duration).
-    #[arg(long, value_parser = finite, allow_hyphen_values = true)]
-    stop_time: Option<f64>,
-    /// Plant FMU [default: <workspace>/dist/HevPlant.fmu].
-    #[arg(long)]
-    plant: Option<PathBuf>,
-    /// Controller FMU [default: <workspace>/dist/HevController.fmu].
-    #[arg(long)]
-    controller: Option<PathBuf>,
-    /// No line per run on stderr.
-    #[arg(long)]
-    quiet: bool,
-}
-
-#[derive(Args, Debug)]
-struct CosimArgs {
+struct SystemArgs {
     /// Plant `cycle`: a built-in name (ftp75, udds, hwfet, us06, wltc3b, nedc, or a low-friction
     /// scenario: ftp75_winter, us06_snow, udds_ice, wltc3b_snow, launch_ice) or a CSV path
     /// (time_s,speed_mps[,mu]); default: the plant's start value (ftp75).
@@ -108,6 +84,33 @@ struct CosimArgs {
     /// controller's start value, 0 baseline).
     #[arg(long)]
     strategy: Option<String>,
+    /// Plant FMU [default: <workspace>/dist/HevPlant.fmu].
+    #[arg(long)]
+    plant: Option<PathBuf>,
+    /// Controller FMU [default: <workspace>/dist/HevController.fmu].
+    #[arg(long)]
+    controller: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+struct SoakArgs {
+    #[command(flatten)]
+    system: SystemArgs,
+    /// Number of co-simulations.
+    #[arg(long, default_value_t = 50)]
+    runs: usize,
+    /// End of each run, s (default: the cycle's duration).
+    #[arg(long, value_parser = finite, allow_hyphen_values = true)]
+    stop_time: Option<f64>,
+    /// No line per run on stderr.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(Args, Debug)]
+struct CosimArgs {
+    #[command(flatten)]
+    system: SystemArgs,
     /// Road friction where the cycle has no mu column (default: the plant's start value, 0.9).
     #[arg(long, value_parser = finite, allow_hyphen_values = true)]
     mu: Option<f64>,
@@ -130,12 +133,6 @@ struct CosimArgs {
     /// Output folder for result.csv and summary.json [default: <workspace>/out/hevcosim].
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Plant FMU [default: <workspace>/dist/HevPlant.fmu].
-    #[arg(long)]
-    plant: Option<PathBuf>,
-    /// Controller FMU [default: <workspace>/dist/HevController.fmu].
-    #[arg(long)]
-    controller: Option<PathBuf>,
     /// Write summary.json only (no result.csv; the rows are not even recorded), for sweeps.
     #[arg(long)]
     summary_only: bool,
@@ -189,32 +186,26 @@ fn stderr_progress(label: String) -> impl FnMut(f64, f64) {
 }
 
 /// The co-simulation of the given (or the workspace's) FMUs, cycle and strategy.
-fn base_config(
-    plant: Option<PathBuf>,
-    controller: Option<PathBuf>,
-    cycle: Option<String>,
-    strategy: Option<&str>,
-) -> Result<RunConfig, Error> {
+fn base_config(system: SystemArgs) -> Result<RunConfig, Error> {
     let root = workspace();
     let mut config = RunConfig::new(
-        plant.unwrap_or_else(|| root.join("dist/HevPlant.fmu")),
-        controller.unwrap_or_else(|| root.join("dist/HevController.fmu")),
+        system
+            .plant
+            .unwrap_or_else(|| root.join("dist/HevPlant.fmu")),
+        system
+            .controller
+            .unwrap_or_else(|| root.join("dist/HevController.fmu")),
     );
-    config.cycle = cycle;
-    if let Some(s) = strategy {
-        config.strategy = Some(values::strategy_code(s)?.to_string());
+    config.cycle = system.cycle;
+    if let Some(s) = system.strategy {
+        config.strategy = Some(values::strategy_code(&s)?.to_string());
     }
     Ok(config)
 }
 
 fn run_cosim(args: CosimArgs) -> Result<(), Error> {
     let root = workspace();
-    let mut config = base_config(
-        args.plant,
-        args.controller,
-        args.cycle,
-        args.strategy.as_deref(),
-    )?;
+    let mut config = base_config(args.system)?;
     config.mu = args.mu;
     config.soc_init = args.soc_init;
     config.step = args.step;
@@ -268,12 +259,7 @@ fn run_solo(args: RunArgs) -> Result<(), Error> {
 }
 
 fn run_soak(args: SoakArgs) -> Result<(), Error> {
-    let mut config = base_config(
-        args.plant,
-        args.controller,
-        args.cycle,
-        args.strategy.as_deref(),
-    )?;
+    let mut config = base_config(args.system)?;
     config.stop_time = args.stop_time;
     let total = args.runs;
     let mut report = |i: usize, run: &hevcosim::soak::SoakRun| {

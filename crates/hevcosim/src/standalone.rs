@@ -157,10 +157,10 @@ fn typed_start_values(config: &SoloConfig, fmu: &Fmu) -> Result<Values, Error> {
                 quoted(name)
             )));
         };
-        if !variable.causality.settable() {
+        if !variable.settable() {
             return Err(Error::Usage(format!(
                 "{origin}: {name} is a {} of {}, not a parameter or input",
-                variable.causality.name(),
+                variable.causality,
                 fmu.id()
             )));
         }

@@ -148,10 +148,8 @@ pub fn route(
         } else {
             (None, key.as_str())
         };
-        let in_plant = plant.variable(name).is_some_and(|v| v.causality.settable());
-        let in_controller = controller
-            .variable(name)
-            .is_some_and(|v| v.causality.settable());
+        let in_plant = plant.variable(name).is_some_and(|v| v.settable());
+        let in_controller = controller.variable(name).is_some_and(|v| v.settable());
         let origin_key = format!("{origin} {}", quoted(key));
         let target = match target {
             Some(t) => {
@@ -164,7 +162,7 @@ pub fn route(
                     return Err(Error::Usage(match fmu.variable(name) {
                         Some(v) => format!(
                             "{origin_key}: {name} is a {} of the {t}, not a parameter or input",
-                            v.causality.name()
+                            v.causality
                         ),
                         None => format!("{origin_key}: the {t} has no variable {}", quoted(name)),
                     }));
@@ -183,7 +181,7 @@ pub fn route(
                         if let Some(v) = fmu.variable(name) {
                             return Err(Error::Usage(format!(
                                 "{origin_key}: {name} is a {} of the {label}, not a parameter or input",
-                                v.causality.name()
+                                v.causality
                             )));
                         }
                     }
