@@ -29,6 +29,7 @@
 use std::fmt;
 use std::path::Path;
 
+pub use hev_files::FileError;
 use serde::{Deserialize, Serialize};
 
 /// m/s per km/h.
@@ -131,12 +132,9 @@ impl fmt::Display for CycleColumn {
 /// 1-based line of the file.
 #[derive(Debug, thiserror::Error)]
 pub enum CycleError {
-    /// The path does not exist.
-    #[error("{file}: no such file")]
-    NotFound {
-        /// The path.
-        file: String,
-    },
+    /// The file could not be read: no such file, a directory, a device, too large or refused.
+    #[error(transparent)]
+    File(#[from] FileError),
     /// `Cycle::load` got something that is neither a built-in name nor an existing file.
     #[error("cycle '{name}': not a built-in cycle ({known}) and no such file")]
     NotBuiltinOrFile {
@@ -152,37 +150,6 @@ pub enum CycleError {
         name: String,
         /// The built-in names, comma-separated.
         known: String,
-    },
-    /// The path is a directory.
-    #[error("{file}: is a directory, not a cycle CSV file")]
-    IsDirectory {
-        /// The path.
-        file: String,
-    },
-    /// The path is a device, socket or pipe.
-    #[error("{file}: not a regular file")]
-    NotRegularFile {
-        /// The path.
-        file: String,
-    },
-    /// The file is too large to be a drive cycle.
-    #[error("{file}: {bytes} bytes is too large for a cycle CSV (limit {limit} bytes)")]
-    TooLarge {
-        /// The path.
-        file: String,
-        /// File size, bytes.
-        bytes: u64,
-        /// Limit, bytes.
-        limit: u64,
-    },
-    /// The operating system refused to read the file.
-    #[error("{file}: cannot read: {io}")]
-    Read {
-        /// The path.
-        file: String,
-        /// The underlying error.
-        #[source]
-        io: std::io::Error,
     },
     /// The file is binary or not UTF-8.
     #[error("{file}:{line}: not a text file ({reason})")]
@@ -674,30 +641,7 @@ impl Cycle {
     /// each give their own error naming the path.
     pub fn from_csv_path(path: &Path) -> Result<Self, CycleError> {
         let file = path.display().to_string();
-        let metadata = std::fs::metadata(path).map_err(|io| match io.kind() {
-            std::io::ErrorKind::NotFound => CycleError::NotFound { file: file.clone() },
-            _ => CycleError::Read {
-                file: file.clone(),
-                io,
-            },
-        })?;
-        if metadata.is_dir() {
-            return Err(CycleError::IsDirectory { file });
-        }
-        if !metadata.is_file() {
-            return Err(CycleError::NotRegularFile { file });
-        }
-        if metadata.len() > MAX_FILE_BYTES {
-            return Err(CycleError::TooLarge {
-                file,
-                bytes: metadata.len(),
-                limit: MAX_FILE_BYTES,
-            });
-        }
-        let bytes = std::fs::read(path).map_err(|io| CycleError::Read {
-            file: file.clone(),
-            io,
-        })?;
+        let bytes = hev_files::read_bounded(path, "cycle CSV file", MAX_FILE_BYTES)?;
         let line_of = |offset: usize| bytes[..offset].iter().filter(|&&b| b == b'\n').count() + 1;
         if let Some(offset) = bytes.iter().position(|&b| b == 0) {
             return Err(CycleError::NotText {
@@ -756,10 +700,12 @@ impl Cycle {
             return Self::builtin(name_or_path);
         }
         match Self::from_csv_path(Path::new(name_or_path)) {
-            Err(CycleError::NotFound { .. }) => Err(CycleError::NotBuiltinOrFile {
-                name: name_or_path.to_owned(),
-                known: known_builtins(),
-            }),
+            Err(CycleError::File(FileError::NotFound { .. })) => {
+                Err(CycleError::NotBuiltinOrFile {
+                    name: name_or_path.to_owned(),
+                    known: known_builtins(),
+                })
+            }
             other => other,
         }
     }

@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use hev_physics::cycle::{Cycle, CycleColumn, CycleError};
+use hev_physics::cycle::{Cycle, CycleColumn, CycleError, FileError};
 use proptest::prelude::*;
 
 #[path = "../../hev-tables/tests/support/scratch_dir.rs"]
@@ -631,13 +631,16 @@ fn time_must_start_at_zero() {
 fn file_errors_are_clear() {
     let scratch = ScratchDir::new("hev-physics-cycles-files");
 
-    let missing = scratch.0.join("missing.csv");
-    let error = Cycle::from_csv_path(&missing).expect_err("missing");
-    assert!(matches!(error, CycleError::NotFound { .. }), "{error:?}");
-    assert!(error.to_string().contains("missing.csv"), "{error}");
-
+    // (crate hev-files tests each way a file fails to be read)
     let error = Cycle::from_csv_path(&scratch.0).expect_err("directory");
-    assert!(matches!(error, CycleError::IsDirectory { .. }), "{error:?}");
+    assert!(
+        matches!(error, CycleError::File(FileError::IsDirectory { .. })),
+        "{error:?}"
+    );
+    assert!(
+        error.to_string().contains("not a cycle CSV file"),
+        "{error}"
+    );
 
     // a binary file and a Latin-1 one: not text, from line 3
     let not_text: [(&str, &[u8]); 2] = [
@@ -667,16 +670,6 @@ fn file_errors_are_clear() {
         .expect_err("negative")
         .to_string();
     assert!(message.contains("bad.csv:3:"), "{message}");
-}
-
-#[cfg(unix)]
-#[test]
-fn device_is_not_a_cycle_file() {
-    let error = Cycle::from_csv_path(Path::new("/dev/null")).expect_err("device");
-    assert!(
-        matches!(error, CycleError::NotRegularFile { .. }),
-        "{error:?}"
-    );
 }
 
 // --- interpolation and resampling ---------------------------------------------------------------

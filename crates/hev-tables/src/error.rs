@@ -92,34 +92,9 @@ pub enum TableProblem {
 /// or the path given to [`TableSet::load`](crate::TableSet::load).
 #[derive(Debug, thiserror::Error)]
 pub enum TableError {
-    /// The path does not exist.
-    #[error("{file}: no such file")]
-    NotFound {
-        /// The path.
-        file: String,
-    },
-    /// The path is a directory.
-    #[error("{file}: is a directory, not a table file")]
-    IsDirectory {
-        /// The path.
-        file: String,
-    },
-    /// The path is a device, socket or pipe.
-    #[error("{file}: not a regular file")]
-    NotRegularFile {
-        /// The path.
-        file: String,
-    },
-    /// The file is too large to be a table file.
-    #[error("{file}: {bytes} bytes is too large for a table file (limit {limit} bytes)")]
-    TooLarge {
-        /// The path.
-        file: String,
-        /// File size, bytes.
-        bytes: u64,
-        /// Limit, bytes.
-        limit: u64,
-    },
+    /// The file could not be read: no such file, a directory, a device, too large or refused.
+    #[error(transparent)]
+    File(#[from] hev_files::FileError),
     /// The file is not UTF-8 text.
     #[error("{file}: not UTF-8 text (first bad byte at offset {offset})")]
     NotText {
@@ -127,15 +102,6 @@ pub enum TableError {
         file: String,
         /// Byte offset of the first invalid byte.
         offset: usize,
-    },
-    /// The operating system refused to read the file.
-    #[error("{file}: cannot read: {io}")]
-    Read {
-        /// The path.
-        file: String,
-        /// The underlying error.
-        #[source]
-        io: std::io::Error,
     },
     /// The operating system refused to write the file.
     #[error("{file}: cannot write: {io}")]

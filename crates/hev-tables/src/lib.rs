@@ -47,6 +47,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 pub use error::{EvalError, TableError, TableProblem};
+pub use hev_files::FileError;
 pub use table::{Axis, MAX_AXES, Table};
 
 /// The `format` tag every table file carries.
@@ -210,30 +211,7 @@ impl TableSet {
     pub fn load(path: impl AsRef<Path>) -> Result<Self, TableError> {
         let path = path.as_ref();
         let file = path.display().to_string();
-        let metadata = std::fs::metadata(path).map_err(|io| match io.kind() {
-            std::io::ErrorKind::NotFound => TableError::NotFound { file: file.clone() },
-            _ => TableError::Read {
-                file: file.clone(),
-                io,
-            },
-        })?;
-        if metadata.is_dir() {
-            return Err(TableError::IsDirectory { file });
-        }
-        if !metadata.is_file() {
-            return Err(TableError::NotRegularFile { file });
-        }
-        if metadata.len() > MAX_FILE_BYTES {
-            return Err(TableError::TooLarge {
-                file,
-                bytes: metadata.len(),
-                limit: MAX_FILE_BYTES,
-            });
-        }
-        let bytes = std::fs::read(path).map_err(|io| TableError::Read {
-            file: file.clone(),
-            io,
-        })?;
+        let bytes = hev_files::read_bounded(path, "table file", MAX_FILE_BYTES)?;
         let text = std::str::from_utf8(&bytes).map_err(|error| TableError::NotText {
             file: file.clone(),
             offset: error.valid_up_to(),

@@ -5,7 +5,8 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use hev_tables::{
-    Axis, FORMAT, FORMAT_VERSION, Provenance, Table, TableError, TableProblem, TableSet, names,
+    Axis, FORMAT, FORMAT_VERSION, FileError, Provenance, Table, TableError, TableProblem, TableSet,
+    names,
 };
 use proptest::prelude::*;
 
@@ -191,13 +192,14 @@ fn save_refuses_an_invalid_set() {
 #[test]
 fn file_errors_name_the_path() {
     let scratch = ScratchDir::new("hev-tables-files");
+    // (crate hev-files tests each way a file fails to be read)
     let missing = scratch.0.join("missing.json");
     let error = TableSet::load(&missing).expect_err("missing");
-    assert!(matches!(error, TableError::NotFound { .. }), "{error:?}");
+    assert!(
+        matches!(error, TableError::File(FileError::NotFound { .. })),
+        "{error:?}"
+    );
     assert!(error.to_string().contains("missing.json"), "{error}");
-
-    let error = TableSet::load(&scratch.0).expect_err("directory");
-    assert!(matches!(error, TableError::IsDirectory { .. }), "{error:?}");
 
     let binary = scratch.0.join("binary.json");
     std::fs::write(&binary, b"{\"format\": \"\xff\xfe\"}").expect("write");
@@ -219,16 +221,6 @@ fn file_errors_name_the_path() {
     assert!(
         message.contains("truncated.json") && message.contains("line 3"),
         "{message}"
-    );
-}
-
-#[cfg(unix)]
-#[test]
-fn a_device_is_not_a_table_file() {
-    let error = TableSet::load("/dev/null").expect_err("device");
-    assert!(
-        matches!(error, TableError::NotRegularFile { .. }),
-        "{error:?}"
     );
 }
 

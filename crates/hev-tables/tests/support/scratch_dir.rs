@@ -1,5 +1,5 @@
-//! A scratch directory for the file tests of hev-tables and hev-physics (their file loaders
-//! are tested alike); included by path (`#[path]`), so it is no test target of its own.
+//! A scratch directory for the file tests of hev-files, hev-tables and hev-physics; included
+//! by path (`#[path]`), so it is no test target of its own.
 
 use std::path::PathBuf;
 
