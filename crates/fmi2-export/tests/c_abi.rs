@@ -246,72 +246,40 @@ fn null_or_foreign_instance_is_an_error_and_no_crash() {
         not_an_instance.as_mut_ptr().cast::<std::ffi::c_void>(),
     ] {
         unsafe {
-            assert_eq!(
+            // Each function, called in turn (the array is built in order).
+            let statuses = [
                 (api.set_debug_logging)(c, fmi2True, 0, std::ptr::null()),
-                ERROR
-            );
-            assert_eq!(
                 (api.setup_experiment)(c, fmi2False, 0.0, 0.0, fmi2False, 0.0),
-                ERROR
-            );
-            assert_eq!((api.enter_initialization_mode)(c), ERROR);
-            assert_eq!((api.exit_initialization_mode)(c), ERROR);
-            assert_eq!((api.terminate)(c), ERROR);
-            assert_eq!((api.reset)(c), ERROR);
-            assert_eq!((api.get_real)(c, &v, 1, &mut real), ERROR);
-            assert_eq!((api.get_integer)(c, &v, 1, &mut int), ERROR);
-            assert_eq!((api.get_boolean)(c, &v, 1, &mut boolean), ERROR);
-            assert_eq!((api.get_string)(c, &v, 1, &mut string), ERROR);
-            assert_eq!((api.set_real)(c, &v, 1, &real), ERROR);
-            assert_eq!((api.set_integer)(c, &v, 1, &int), ERROR);
-            assert_eq!((api.set_boolean)(c, &v, 1, &boolean), ERROR);
-            assert_eq!((api.set_string)(c, &v, 1, &string), ERROR);
-            assert_eq!((api.get_fmu_state)(c, &mut state), ERROR);
-            assert_eq!((api.set_fmu_state)(c, state), ERROR);
-            assert_eq!((api.free_fmu_state)(c, &mut state), ERROR);
-            assert_eq!((api.serialized_fmu_state_size)(c, state, &mut size), ERROR);
-            assert_eq!(
+                (api.enter_initialization_mode)(c),
+                (api.exit_initialization_mode)(c),
+                (api.terminate)(c),
+                (api.reset)(c),
+                (api.get_real)(c, &v, 1, &mut real),
+                (api.get_integer)(c, &v, 1, &mut int),
+                (api.get_boolean)(c, &v, 1, &mut boolean),
+                (api.get_string)(c, &v, 1, &mut string),
+                (api.set_real)(c, &v, 1, &real),
+                (api.set_integer)(c, &v, 1, &int),
+                (api.set_boolean)(c, &v, 1, &boolean),
+                (api.set_string)(c, &v, 1, &string),
+                (api.get_fmu_state)(c, &mut state),
+                (api.set_fmu_state)(c, state),
+                (api.free_fmu_state)(c, &mut state),
+                (api.serialized_fmu_state_size)(c, state, &mut size),
                 (api.serialize_fmu_state)(c, state, std::ptr::null_mut(), 0),
-                ERROR
-            );
-            assert_eq!(
                 (api.deserialize_fmu_state)(c, std::ptr::null(), 0, &mut state),
-                ERROR
-            );
-            assert_eq!(
                 (api.get_directional_derivative)(c, &v, 1, &v, 1, &real, &mut real),
-                ERROR
-            );
-            assert_eq!(
                 (api.set_real_input_derivatives)(c, &v, 1, &int, &real),
-                ERROR
-            );
-            assert_eq!(
                 (api.get_real_output_derivatives)(c, &v, 1, &int, &mut real),
-                ERROR
-            );
-            assert_eq!((api.do_step)(c, 0.0, 0.1, fmi2True), ERROR);
-            assert_eq!((api.cancel_step)(c), ERROR);
-            assert_eq!(
+                (api.do_step)(c, 0.0, 0.1, fmi2True),
+                (api.cancel_step)(c),
                 (api.get_status)(c, fmi2StatusKind::fmi2DoStepStatus, &mut status),
-                ERROR
-            );
-            assert_eq!(
                 (api.get_real_status)(c, fmi2StatusKind::fmi2LastSuccessfulTime, &mut real),
-                ERROR
-            );
-            assert_eq!(
                 (api.get_integer_status)(c, fmi2StatusKind::fmi2DoStepStatus, &mut int),
-                ERROR
-            );
-            assert_eq!(
                 (api.get_boolean_status)(c, fmi2StatusKind::fmi2Terminated, &mut boolean),
-                ERROR
-            );
-            assert_eq!(
                 (api.get_string_status)(c, fmi2StatusKind::fmi2PendingStatus, &mut string),
-                ERROR
-            );
+            ];
+            assert!(statuses.iter().all(|&s| s == ERROR), "{statuses:?}");
             (api.free_instance)(c); // no crash, nothing freed
         }
     }

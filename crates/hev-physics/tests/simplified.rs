@@ -8,6 +8,16 @@ use hev_physics::simplified::{
 };
 
 /// One 1 s step at the steady point `exo` (the next step's the same) from SOC 0.55 and `rrsr`.
+/// The road and driver of one step: speed, m/s; acceleration, m/s2; gear; friction.
+fn road(speed_m_per_s: f64, accel_m_per_s2: f64, gear: u8, mu: f64) -> Exogenous {
+    Exogenous {
+        speed_m_per_s,
+        accel_m_per_s2,
+        gear,
+        mu,
+    }
+}
+
 fn step_at(veh: &Vehicle, exo: &Exogenous, rrsr: f64, input: SplitInput) -> SimplifiedOutput {
     let state = SimplifiedState { soc: 0.55, rrsr };
     simplified_step(veh, &state, &input, exo, exo, 1.0)
@@ -103,12 +113,7 @@ fn slip_is_tiny_on_dry_road_and_grows_as_mu_falls() {
 #[test]
 fn constant_speed_on_dry_road_has_almost_no_slip() {
     let veh = Vehicle::default_vehicle();
-    let exo = Exogenous {
-        speed_m_per_s: 20.0,
-        accel_m_per_s2: 0.0,
-        gear: 5,
-        mu: 0.9,
-    };
+    let exo = road(20.0, 0.0, 5, 0.9);
     let out = step_at(&veh, &exo, 0.5, SplitInput { tsr: 1.0, tsf: 0.6 });
     assert!(out.infeasible.is_none());
     assert!(out.mean_abs_slip < 0.002, "{}", out.mean_abs_slip);
@@ -118,12 +123,7 @@ fn constant_speed_on_dry_road_has_almost_no_slip() {
 #[test]
 fn motor_only_drains_and_charging_fills_the_battery() {
     let veh = Vehicle::default_vehicle();
-    let exo = Exogenous {
-        speed_m_per_s: 12.0,
-        accel_m_per_s2: 0.3,
-        gear: 3,
-        mu: 0.9,
-    };
+    let exo = road(12.0, 0.3, 3, 0.9);
     let ev = step_at(&veh, &exo, 0.5, SplitInput { tsr: 0.0, tsf: 0.6 });
     let chg = step_at(&veh, &exo, 0.5, SplitInput { tsr: 1.6, tsf: 0.6 });
     assert!(
@@ -143,12 +143,7 @@ fn motor_only_drains_and_charging_fills_the_battery() {
 fn braking_regenerates_and_tsf_changes_what_is_recovered() {
     let veh = Vehicle::default_vehicle();
     // Moderate braking on a wet road: all regeneration through one axle hits its adhesion margin.
-    let exo = Exogenous {
-        speed_m_per_s: 15.0,
-        accel_m_per_s2: -2.0,
-        gear: 3,
-        mu: 0.4,
-    };
+    let exo = road(15.0, -2.0, 3, 0.4);
     let soc_gain = |tsf: f64| {
         let o = step_at(&veh, &exo, 0.5, SplitInput { tsr: 0.0, tsf });
         assert!(o.infeasible.is_none(), "{:?}", o.infeasible);
@@ -164,12 +159,7 @@ fn braking_regenerates_and_tsf_changes_what_is_recovered() {
 #[test]
 fn too_hard_acceleration_is_infeasible() {
     let veh = Vehicle::default_vehicle();
-    let exo = Exogenous {
-        speed_m_per_s: 5.0,
-        accel_m_per_s2: 4.0,
-        gear: 1,
-        mu: 0.3,
-    };
+    let exo = road(5.0, 4.0, 1, 0.3);
     let out = step_at(&veh, &exo, 0.5, SplitInput { tsr: 1.0, tsf: 0.5 });
     assert!(matches!(
         out.infeasible,
@@ -182,12 +172,7 @@ fn rrsr_is_a_genuine_state() {
     // Two steps at the same traction point with the same TSF command but different RRSR at the
     // start give different slips and different RRSR at the end: the clutch remembers.
     let veh = Vehicle::default_vehicle();
-    let exo = Exogenous {
-        speed_m_per_s: 8.0,
-        accel_m_per_s2: 1.2,
-        gear: 2,
-        mu: 0.4,
-    };
+    let exo = road(8.0, 1.2, 2, 0.4);
     let input = SplitInput { tsr: 1.0, tsf: 0.5 };
     let (lo, hi) = (
         simplified::rrsr_at_split(&veh, &exo, 0.9),

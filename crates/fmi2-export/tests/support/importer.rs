@@ -146,6 +146,22 @@ pub fn instantiate_with(
     }
 }
 
+/// `set_*` and `get_*` of one element of a numeric type; `get_*` starts from `$unset`, a value
+/// the FMU would not report, so that an unwritten output shows.
+macro_rules! numeric_access {
+    ($set:ident, $get:ident, $t:ty, $unset:expr) => {
+        pub fn $set(&self, vr: u32, value: $t) -> fmi2Status {
+            unsafe { (self.api.$set)(self.c, &vr, 1, &value) }
+        }
+
+        pub fn $get(&self, vr: u32) -> (fmi2Status, $t) {
+            let mut value: $t = $unset;
+            let status = unsafe { (self.api.$get)(self.c, &vr, 1, &mut value) };
+            (status, value)
+        }
+    };
+}
+
 impl Fmu {
     pub fn messages(&self) -> Vec<Record> {
         self.log.take()
@@ -199,15 +215,7 @@ impl Fmu {
         unsafe { (self.api.reset)(self.c) }
     }
 
-    pub fn set_real(&self, vr: u32, value: f64) -> fmi2Status {
-        unsafe { (self.api.set_real)(self.c, &vr, 1, &value) }
-    }
-
-    pub fn get_real(&self, vr: u32) -> (fmi2Status, f64) {
-        let mut value = f64::NAN;
-        let status = unsafe { (self.api.get_real)(self.c, &vr, 1, &mut value) };
-        (status, value)
-    }
+    numeric_access!(set_real, get_real, f64, f64::NAN);
 
     pub fn real(&self, vr: u32) -> f64 {
         let (status, value) = self.get_real(vr);
@@ -220,15 +228,7 @@ impl Fmu {
         value
     }
 
-    pub fn set_integer(&self, vr: u32, value: i32) -> fmi2Status {
-        unsafe { (self.api.set_integer)(self.c, &vr, 1, &value) }
-    }
-
-    pub fn get_integer(&self, vr: u32) -> (fmi2Status, i32) {
-        let mut value = i32::MIN;
-        let status = unsafe { (self.api.get_integer)(self.c, &vr, 1, &mut value) };
-        (status, value)
-    }
+    numeric_access!(set_integer, get_integer, i32, i32::MIN);
 
     pub fn set_boolean(&self, vr: u32, value: bool) -> fmi2Status {
         let v: fmi2Boolean = if value { fmi2True } else { fmi2False };
