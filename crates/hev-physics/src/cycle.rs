@@ -339,30 +339,37 @@ fn normalised_column_name(raw: &str) -> String {
         .collect()
 }
 
-/// Index of the single header column whose normalised name satisfies `matches`.
-fn find_column(
-    header: &[&str],
-    matches: impl Fn(&str) -> bool,
-    column: CycleColumn,
-    file: &str,
+/// A CSV header line and where it stands (for the errors).
+struct Header<'a> {
+    names: &'a [&'a str],
+    file: &'a str,
     line: usize,
-) -> Result<Option<usize>, CycleError> {
-    let mut found: Option<usize> = None;
-    for (index, raw) in header.iter().enumerate() {
-        if matches(&normalised_column_name(raw)) {
-            if let Some(first) = found {
-                return Err(CycleError::DuplicateColumn {
-                    file: file.to_owned(),
-                    line,
-                    column,
-                    first: header[first].trim().to_owned(),
-                    second: raw.trim().to_owned(),
-                });
+}
+
+impl Header<'_> {
+    /// Index of the single column whose normalised name satisfies `matches`.
+    fn find(
+        &self,
+        column: CycleColumn,
+        matches: impl Fn(&str) -> bool,
+    ) -> Result<Option<usize>, CycleError> {
+        let mut found: Option<usize> = None;
+        for (index, raw) in self.names.iter().enumerate() {
+            if matches(&normalised_column_name(raw)) {
+                if let Some(first) = found {
+                    return Err(CycleError::DuplicateColumn {
+                        file: self.file.to_owned(),
+                        line: self.line,
+                        column,
+                        first: self.names[first].trim().to_owned(),
+                        second: raw.trim().to_owned(),
+                    });
+                }
+                found = Some(index);
             }
-            found = Some(index);
         }
+        Ok(found)
     }
-    Ok(found)
 }
 
 fn parse_field(
@@ -535,36 +542,27 @@ impl Cycle {
                 .collect::<Vec<_>>()
                 .join(", "),
         };
-        let time_index = find_column(
-            &header,
-            |name| TIME_NAMES.contains(&name),
-            CycleColumn::Time,
+        let columns = Header {
+            names: &header,
             file,
-            header_line,
-        )?
-        .ok_or_else(|| missing(CycleColumn::Time, &TIME_NAMES))?;
-        let speed_index = find_column(
-            &header,
-            |name| SPEED_NAMES.iter().any(|(alias, _)| *alias == name),
-            CycleColumn::Speed,
-            file,
-            header_line,
-        )?
-        .ok_or_else(|| {
-            let accepted: Vec<&str> = SPEED_NAMES.iter().map(|(alias, _)| *alias).collect();
-            missing(CycleColumn::Speed, &accepted)
-        })?;
+            line: header_line,
+        };
+        let time_index = columns
+            .find(CycleColumn::Time, |name| TIME_NAMES.contains(&name))?
+            .ok_or_else(|| missing(CycleColumn::Time, &TIME_NAMES))?;
+        let speed_index = columns
+            .find(CycleColumn::Speed, |name| {
+                SPEED_NAMES.iter().any(|(alias, _)| *alias == name)
+            })?
+            .ok_or_else(|| {
+                let accepted: Vec<&str> = SPEED_NAMES.iter().map(|(alias, _)| *alias).collect();
+                missing(CycleColumn::Speed, &accepted)
+            })?;
         let speed_factor = SPEED_NAMES
             .iter()
             .find(|(alias, _)| *alias == normalised_column_name(header[speed_index]))
             .map_or(1.0, |(_, factor)| *factor);
-        let mu_index = find_column(
-            &header,
-            |name| MU_NAMES.contains(&name),
-            CycleColumn::Mu,
-            file,
-            header_line,
-        )?;
+        let mu_index = columns.find(CycleColumn::Mu, |name| MU_NAMES.contains(&name))?;
 
         let mut time_s = Vec::new();
         let mut speed_mps = Vec::new();

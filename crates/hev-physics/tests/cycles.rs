@@ -283,10 +283,9 @@ fn load_takes_a_builtin_name_or_a_path() {
         "{error:?}"
     );
     let message = error.to_string();
-    assert!(
-        message.contains("no-such-cycle") && message.contains("ftp75"),
-        "{message}"
-    );
+    for needle in ["no-such-cycle", "ftp75"] {
+        assert!(message.contains(needle), "{message}");
+    }
 }
 
 /// The extra cycles of the shared data set (not shipped) load from their files.
@@ -480,10 +479,9 @@ fn a_missing_column_lists_the_columns_found() {
         }
         let message = error.to_string();
         assert!(message.starts_with(named[0]), "{message}");
-        assert!(
-            message.contains(columns) && message.contains(named[1]),
-            "{message}"
-        );
+        for needle in [columns, named[1]] {
+            assert!(message.contains(needle), "{message}");
+        }
     }
 }
 

@@ -218,10 +218,9 @@ fn file_errors_name_the_path() {
     let message = TableSet::load(&truncated)
         .expect_err("truncated")
         .to_string();
-    assert!(
-        message.contains("truncated.json") && message.contains("line 3"),
-        "{message}"
-    );
+    for needle in ["truncated.json", "line 3"] {
+        assert!(message.contains(needle), "{message}");
+    }
 }
 
 // --- format and version ---------------------------------------------------------------------------
@@ -349,10 +348,9 @@ fn wrong_types_and_bad_json_are_reported_with_line() {
     let mut json = sample_json();
     json["tables"][names::SOC_DESIRED_BY_TORQUE]["values"] = serde_json::json!(["high", 1, 2]);
     let message = parse_err(&json).to_string();
-    assert!(
-        message.contains("invalid type") && message.contains(" line "),
-        "{message}"
-    );
+    for needle in ["invalid type", " line "] {
+        assert!(message.contains(needle), "{message}");
+    }
 
     for text in [
         "",
@@ -375,10 +373,9 @@ fn numbers_beyond_f64_are_rejected() {
     let text = sample_set().to_json_pretty().replace("0.66", "1e999");
     let error = TableSet::from_json_str(&text, "big.json").expect_err("1e999");
     let message = error.to_string();
-    assert!(
-        message.contains("number out of range") && message.contains(" line "),
-        "{message}"
-    );
+    for needle in ["number out of range", " line "] {
+        assert!(message.contains(needle), "{message}");
+    }
 }
 
 // --- table validation -------------------------------------------------------------------------------
