@@ -220,82 +220,59 @@ impl<const NX: usize, const NU: usize> Default for ProblemBuilder<NX, NU> {
     }
 }
 
+/// Builder setters, `name(value)`: `required` ones store `Some(value)` in the field of that
+/// name, `options` ones set the option of that name.
+macro_rules! setters {
+    (
+        required { $($(#[$doc:meta])* $name:ident: $t:ty,)* }
+        options { $($(#[$odoc:meta])* $oname:ident: $ot:ty,)* }
+    ) => {
+        $($(#[$doc])* pub fn $name(mut self, value: $t) -> Self {
+            self.$name = Some(value);
+            self
+        })*
+        $($(#[$odoc])* pub fn $oname(mut self, value: $ot) -> Self {
+            self.options.$oname = value;
+            self
+        })*
+    };
+}
+
 impl<const NX: usize, const NU: usize> ProblemBuilder<NX, NU> {
-    /// State grids, one per state.
-    pub fn state_grids(mut self, grids: [Grid; NX]) -> Self {
-        self.state_grids = Some(grids);
-        self
-    }
-
-    /// Input grids, one per input.
-    pub fn input_grids(mut self, grids: [Grid; NU]) -> Self {
-        self.input_grids = Some(grids);
-        self
-    }
-
-    /// Number of stages `N >= 1`.
-    pub fn stages(mut self, stages: usize) -> Self {
-        self.stages = Some(stages);
-        self
-    }
-
-    /// Initial state (must lie in the grid box).
-    pub fn initial_state(mut self, x0: [f64; NX]) -> Self {
-        self.initial_state = Some(x0);
-        self
-    }
-
-    /// Final-state window per state (must lie in the grid box).
-    pub fn final_window(mut self, window: [Window; NX]) -> Self {
-        self.final_window = Some(window);
-        self
+    setters! {
+        required {
+            /// State grids, one per state.
+            state_grids: [Grid; NX],
+            /// Input grids, one per input.
+            input_grids: [Grid; NU],
+            /// Number of stages `N >= 1`.
+            stages: usize,
+            /// Initial state (must lie in the grid box).
+            initial_state: [f64; NX],
+            /// Final-state window per state (must lie in the grid box).
+            final_window: [Window; NX],
+        }
+        options {
+            /// Boundary method.
+            boundary: BoundaryMethod,
+            /// Infeasibility penalty (dpm's `MyInf`).
+            penalty: f64,
+            /// Forward-pass mode.
+            forward: ForwardMode,
+            /// Boundary-line refinement iterations.
+            line_iterations: usize,
+            /// Progress bar on stderr.
+            progress: bool,
+            /// Keep the optimal-input map.
+            store_input_map: bool,
+            /// Kernel of the backward step and the forward pass.
+            kernel: Kernel,
+        }
     }
 
     /// Replaces all options.
     pub fn options(mut self, options: Options) -> Self {
         self.options = options;
-        self
-    }
-
-    /// Boundary method.
-    pub fn boundary(mut self, method: BoundaryMethod) -> Self {
-        self.options.boundary = method;
-        self
-    }
-
-    /// Infeasibility penalty (dpm's `MyInf`).
-    pub fn penalty(mut self, penalty: f64) -> Self {
-        self.options.penalty = penalty;
-        self
-    }
-
-    /// Forward-pass mode.
-    pub fn forward(mut self, mode: ForwardMode) -> Self {
-        self.options.forward = mode;
-        self
-    }
-
-    /// Boundary-line refinement iterations.
-    pub fn line_iterations(mut self, iterations: usize) -> Self {
-        self.options.line_iterations = iterations;
-        self
-    }
-
-    /// Progress bar on stderr.
-    pub fn progress(mut self, on: bool) -> Self {
-        self.options.progress = on;
-        self
-    }
-
-    /// Keep the optimal-input map.
-    pub fn store_input_map(mut self, on: bool) -> Self {
-        self.options.store_input_map = on;
-        self
-    }
-
-    /// Kernel of the backward step and the forward pass.
-    pub fn kernel(mut self, kernel: Kernel) -> Self {
-        self.options.kernel = kernel;
         self
     }
 
