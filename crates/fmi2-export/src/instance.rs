@@ -434,17 +434,18 @@ impl<M: FmuModel> Instance<M> {
     }
 
     /// A lifecycle function without arguments: its trace line, the model's callback, and on
-    /// success `enter`, which moves the instance into the new phase.
+    /// success `enter`, which moves the glue's state into the new phase and says how (an event).
     fn transition(
         &mut self,
         function: FmiFunction,
         call: impl FnOnce(&mut M, &Context<'_>) -> Result<(), FmuError>,
-        enter: impl FnOnce(&mut Self),
+        enter: impl FnOnce(&mut GlueState) -> String,
     ) -> fmi2Status {
         self.trace(|| format!("{}()", function.name()));
         match self.lifecycle(function, call) {
             Ok(status) => {
-                enter(self);
+                let event = enter(&mut self.current.glue);
+                self.event(&event);
                 status
             }
             Err(status) => status,
@@ -452,38 +453,27 @@ impl<M: FmuModel> Instance<M> {
     }
 
     pub(crate) fn enter_initialization_mode(&mut self) -> fmi2Status {
-        self.transition(
-            FmiFunction::EnterInitializationMode,
-            |m, ctx| m.enter_initialization_mode(ctx),
-            |i| {
-                i.current.glue.phase = Phase::InitializationMode;
-                i.event("entered initialization mode");
-            },
-        )
+        let function = FmiFunction::EnterInitializationMode;
+        self.transition(function, M::enter_initialization_mode, |glue| {
+            glue.phase = Phase::InitializationMode;
+            "entered initialization mode".to_owned()
+        })
     }
 
     pub(crate) fn exit_initialization_mode(&mut self) -> fmi2Status {
-        self.transition(
-            FmiFunction::ExitInitializationMode,
-            |m, ctx| m.exit_initialization_mode(ctx),
-            |i| {
-                let glue = &mut i.current.glue;
-                glue.phase = Phase::StepComplete;
-                glue.last_successful_time = glue.time;
-                i.event(&format!("initialized at t = {}", i.current.glue.time));
-            },
-        )
+        let function = FmiFunction::ExitInitializationMode;
+        self.transition(function, M::exit_initialization_mode, |glue| {
+            glue.phase = Phase::StepComplete;
+            glue.last_successful_time = glue.time;
+            format!("initialized at t = {}", glue.time)
+        })
     }
 
     pub(crate) fn terminate(&mut self) -> fmi2Status {
-        self.transition(
-            FmiFunction::Terminate,
-            |m, ctx| m.terminate(ctx),
-            |i| {
-                i.current.glue.phase = Phase::Terminated;
-                i.event(&format!("terminated at t = {}", i.current.glue.time));
-            },
-        )
+        self.transition(FmiFunction::Terminate, M::terminate, |glue| {
+            glue.phase = Phase::Terminated;
+            format!("terminated at t = {}", glue.time)
+        })
     }
 
     pub(crate) fn reset(&mut self) -> fmi2Status {
