@@ -523,39 +523,8 @@ impl FmuModel for HevController {
         Ok(StepOutcome::Complete)
     }
 
-    fn get_real(&self, vr: u32) -> Result<f64, FmuError> {
-        access::get_real(self, vr).ok_or_else(|| FmuError::unknown_value_reference("Real", vr))
-    }
-
-    fn set_real(&mut self, vr: u32, value: f64) -> Result<(), FmuError> {
-        // (the glue has checked the value against the variable)
-        access::set_real(self, vr, value)
-            .ok_or_else(|| FmuError::unknown_value_reference("Real", vr))?
-    }
-
-    fn get_integer(&self, vr: u32) -> Result<i32, FmuError> {
-        access::get_integer(self, vr)
-            .ok_or_else(|| FmuError::unknown_value_reference("Integer", vr))
-    }
-
-    fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), FmuError> {
-        access::set_integer(self, vr, value)
-            .ok_or_else(|| FmuError::unknown_value_reference("Integer", vr))?
-    }
-
-    fn get_boolean(&self, vr: u32) -> Result<bool, FmuError> {
-        access::get_boolean(self, vr)
-            .ok_or_else(|| FmuError::unknown_value_reference("Boolean", vr))
-    }
-
-    fn get_string(&self, vr: u32) -> Result<String, FmuError> {
-        access::get_string(self, vr).ok_or_else(|| FmuError::unknown_value_reference("String", vr))
-    }
-
-    fn set_string(&mut self, vr: u32, value: &str) -> Result<(), FmuError> {
-        access::set_string(self, vr, value)
-            .ok_or_else(|| FmuError::unknown_value_reference("String", vr))?
-    }
+    fmi2_export::fmu_access_methods!(access: get_real, set_real, get_integer, set_integer);
+    fmi2_export::fmu_access_methods!(access: get_boolean, get_string, set_string);
 }
 
 fmi2_export::export_fmu!(HevController);

@@ -379,25 +379,13 @@ impl FmuModel for HevPlant {
         Ok(())
     }
 
-    fn get_integer(&self, vr: u32) -> Result<i32, FmuError> {
-        access::get_integer(self, vr)
-            .ok_or_else(|| FmuError::unknown_value_reference("Integer", vr))
-    }
-
-    fn get_boolean(&self, vr: u32) -> Result<bool, FmuError> {
-        access::get_boolean(self, vr)
-            .ok_or_else(|| FmuError::unknown_value_reference("Boolean", vr))
-    }
+    fmi2_export::fmu_access_methods!(access: get_integer, get_boolean, get_string);
 
     fn set_boolean(&mut self, vr: u32, value: bool) -> Result<(), FmuError> {
         access::set_boolean(self, vr, value)
             .ok_or_else(|| FmuError::unknown_value_reference("Boolean", vr))??;
         self.refresh_provisional();
         Ok(())
-    }
-
-    fn get_string(&self, vr: u32) -> Result<String, FmuError> {
-        access::get_string(self, vr).ok_or_else(|| FmuError::unknown_value_reference("String", vr))
     }
 
     fn set_string(&mut self, vr: u32, value: &str) -> Result<(), FmuError> {

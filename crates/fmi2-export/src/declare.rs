@@ -112,6 +112,56 @@ macro_rules! fmu_variables {
     };
 }
 
+/// [`FmuModel`](crate::FmuModel) get/set methods that call the `access` module declared by
+/// [`fmu_variables!`] and refuse a value reference it has no accessor for; used inside the
+/// model's `impl FmuModel`, naming the methods to generate (the others the model writes):
+/// `fmi2_export::fmu_access_methods!(access: get_real, set_real, get_integer);`.
+#[macro_export]
+macro_rules! fmu_access_methods {
+    ($access:ident: $($method:ident),+ $(,)?) => {
+        $($crate::__fmu_access_method!($access $method);)+
+    };
+}
+
+/// Helper of [`fmu_access_methods!`]: one method.
+#[doc(hidden)]
+#[macro_export]
+macro_rules! __fmu_access_method {
+    ($access:ident get_real) => { $crate::__fmu_access_method!(@get $access get_real f64, "Real"); };
+    ($access:ident set_real) => { $crate::__fmu_access_method!(@set $access set_real f64, "Real"); };
+    ($access:ident get_integer) => {
+        $crate::__fmu_access_method!(@get $access get_integer i32, "Integer");
+    };
+    ($access:ident set_integer) => {
+        $crate::__fmu_access_method!(@set $access set_integer i32, "Integer");
+    };
+    ($access:ident get_boolean) => {
+        $crate::__fmu_access_method!(@get $access get_boolean bool, "Boolean");
+    };
+    ($access:ident set_boolean) => {
+        $crate::__fmu_access_method!(@set $access set_boolean bool, "Boolean");
+    };
+    ($access:ident get_string) => {
+        $crate::__fmu_access_method!(@get $access get_string String, "String");
+    };
+    ($access:ident set_string) => {
+        $crate::__fmu_access_method!(@set $access set_string &str, "String");
+    };
+    (@get $access:ident $method:ident $value:ty, $type_name:literal) => {
+        fn $method(&self, vr: u32) -> Result<$value, $crate::FmuError> {
+            $access::$method(self, vr)
+                .ok_or_else(|| $crate::FmuError::unknown_value_reference($type_name, vr))
+        }
+    };
+    (@set $access:ident $method:ident $value:ty, $type_name:literal) => {
+        // (the glue has checked the value against the variable before this call)
+        fn $method(&mut self, vr: u32, value: $value) -> Result<(), $crate::FmuError> {
+            $access::$method(self, vr, value)
+                .ok_or_else(|| $crate::FmuError::unknown_value_reference($type_name, vr))?
+        }
+    };
+}
+
 /// Helper of [`fmu_variables!`]: the getter and the setter of one base type, each a chain of
 /// value-reference tests over the entries of that type (`[]`: the entry has no such accessor).
 #[doc(hidden)]

@@ -81,29 +81,29 @@ fn version_and_platform() {
 fn a_normal_run() {
     let fmu = new_fmu();
     // Instantiated: parameters and inputs may be set.
-    assert_eq!(fmu.set_real(vr::K, 3.0), OK);
-    assert_eq!(fmu.set_real(vr::U, 0.5), OK);
+    assert_eq!(fmu.set_real(vr::real::k, 3.0), OK);
+    assert_eq!(fmu.set_real(vr::real::u, 0.5), OK);
     assert_eq!(fmu.setup(0.0, Some(1.0)), OK);
     assert_eq!(fmu.enter(), OK);
-    assert_eq!(fmu.set_real(vr::TAU, 0.25), OK);
-    assert_eq!(fmu.set_string(vr::LABEL, "lag"), OK);
+    assert_eq!(fmu.set_real(vr::real::tau, 0.25), OK);
+    assert_eq!(fmu.set_string(vr::string::label, "lag"), OK);
     assert_eq!(fmu.exit(), OK);
-    assert_eq!(fmu.real(vr::Y), 0.0);
-    assert_eq!(fmu.real(vr::K_DB), 20.0 * 3.0f64.log10());
+    assert_eq!(fmu.real(vr::real::y), 0.0);
+    assert_eq!(fmu.real(vr::real::k_db), 20.0 * 3.0f64.log10());
     let h = 0.1;
     for n in 0..10 {
         assert_eq!(fmu.step(n as f64 * h, h), OK, "{:?}", fmu.lines());
     }
-    assert_eq!(fmu.real(vr::Y), expected_y(3.0, 0.5, 0.25, h, 10));
+    assert_eq!(fmu.real(vr::real::y), expected_y(3.0, 0.5, 0.25, h, 10));
     assert!(
-        (fmu.real(vr::TIME) - 1.0).abs() < 1e-12,
+        (fmu.real(vr::real::time) - 1.0).abs() < 1e-12,
         "time is answered by the glue"
     );
-    assert_eq!(fmu.get_integer(vr::STEPS), (OK, 10));
-    assert_eq!(fmu.get_integer(vr::VERSION), (OK, 1));
-    assert_eq!(fmu.get_boolean(vr::SATURATED), (OK, false));
+    assert_eq!(fmu.get_integer(vr::integer::steps), (OK, 10));
+    assert_eq!(fmu.get_integer(vr::integer::version), (OK, 1));
+    assert_eq!(fmu.get_boolean(vr::boolean::saturated), (OK, false));
     assert_eq!(
-        fmu.get_string(vr::SUMMARY),
+        fmu.get_string(vr::string::summary),
         (OK, "lag: 10 steps".to_owned())
     );
     assert_eq!(
@@ -116,7 +116,7 @@ fn a_normal_run() {
     );
     assert_eq!(fmu.terminate(), OK);
     assert_eq!(
-        fmu.real(vr::Y),
+        fmu.real(vr::real::y),
         expected_y(3.0, 0.5, 0.25, h, 10),
         "readable after terminate"
     );
@@ -137,7 +137,7 @@ fn a_normal_run() {
 #[test]
 fn multi_value_calls_and_zero_length_arrays() {
     let fmu = initialized_fmu();
-    let vrs = [vr::K, vr::TAU, vr::U];
+    let vrs = [vr::real::k, vr::real::tau, vr::real::u];
     let mut values = [0.0; 3];
     assert_eq!(
         unsafe { (fmu.api.get_real)(fmu.c, vrs.as_ptr(), 3, values.as_mut_ptr()) },
@@ -154,19 +154,19 @@ fn multi_value_calls_and_zero_length_arrays() {
         OK
     );
     // A rejected entry rejects the whole call before anything is set.
-    let set_vrs = [vr::U, vr::Y];
+    let set_vrs = [vr::real::u, vr::real::y];
     let set_values = [7.0, 8.0];
     assert_eq!(
         unsafe { (fmu.api.set_real)(fmu.c, set_vrs.as_ptr(), 2, set_values.as_ptr()) },
         ERROR
     );
-    assert_eq!(fmu.real(vr::U), 1.0);
+    assert_eq!(fmu.real(vr::real::u), 1.0);
 }
 
 #[test]
 fn null_pointer_arguments() {
     let fmu = initialized_fmu();
-    let v = vr::Y;
+    let v = vr::real::y;
     let mut out = 0.0;
     assert_eq!(
         unsafe { (fmu.api.get_real)(fmu.c, std::ptr::null(), 1, &mut out) },
@@ -179,12 +179,12 @@ fn null_pointer_arguments() {
     );
     assert_logged(&fmu, ERROR, &["fmi2GetReal", "value[]"]);
     assert_eq!(
-        unsafe { (fmu.api.set_integer)(fmu.c, &vr::FAULT, 1, std::ptr::null()) },
+        unsafe { (fmu.api.set_integer)(fmu.c, &vr::integer::fault, 1, std::ptr::null()) },
         ERROR
     );
     let null_string: fmi2String = std::ptr::null();
     assert_eq!(
-        unsafe { (fmu.api.set_string)(fmu.c, &vr::LABEL, 1, &null_string) },
+        unsafe { (fmu.api.set_string)(fmu.c, &vr::string::label, 1, &null_string) },
         ERROR
     );
     assert_eq!(
@@ -357,7 +357,7 @@ fn fmu_in(phase: Phase, state: &mut fmi2FMUstate) -> Fmu {
     };
     let failing_step = |fmu: &Fmu, code: i32, expected: fmi2Status| {
         let saved = initialize(fmu);
-        assert_eq!(fmu.set_integer(vr::FAULT, code), OK);
+        assert_eq!(fmu.set_integer(vr::integer::fault, code), OK);
         assert_eq!(fmu.step(0.0, 0.1), expected);
         saved
     };
@@ -406,14 +406,16 @@ fn call(fmu: &Fmu, function: FmiFunction, state: fmi2FMUstate) -> fmi2Status {
             FmiFunction::ExitInitializationMode => (api.exit_initialization_mode)(c),
             FmiFunction::Terminate => (api.terminate)(c),
             FmiFunction::Reset => (api.reset)(c),
-            FmiFunction::GetReal => (api.get_real)(c, &vr::K, 1, &mut real),
-            FmiFunction::GetInteger => (api.get_integer)(c, &vr::STEPS, 1, &mut int),
-            FmiFunction::GetBoolean => (api.get_boolean)(c, &vr::SATURATED, 1, &mut boolean),
-            FmiFunction::GetString => (api.get_string)(c, &vr::LABEL, 1, &mut string),
-            FmiFunction::SetReal => (api.set_real)(c, &vr::U, 1, &real),
-            FmiFunction::SetInteger => (api.set_integer)(c, &vr::FAULT, 1, &int),
-            FmiFunction::SetBoolean => (api.set_boolean)(c, &vr::CLAMP, 1, &boolean),
-            FmiFunction::SetString => (api.set_string)(c, &vr::LABEL, 1, &label_ptr),
+            FmiFunction::GetReal => (api.get_real)(c, &vr::real::k, 1, &mut real),
+            FmiFunction::GetInteger => (api.get_integer)(c, &vr::integer::steps, 1, &mut int),
+            FmiFunction::GetBoolean => {
+                (api.get_boolean)(c, &vr::boolean::saturated, 1, &mut boolean)
+            }
+            FmiFunction::GetString => (api.get_string)(c, &vr::string::label, 1, &mut string),
+            FmiFunction::SetReal => (api.set_real)(c, &vr::real::u, 1, &real),
+            FmiFunction::SetInteger => (api.set_integer)(c, &vr::integer::fault, 1, &int),
+            FmiFunction::SetBoolean => (api.set_boolean)(c, &vr::boolean::clamp, 1, &boolean),
+            FmiFunction::SetString => (api.set_string)(c, &vr::string::label, 1, &label_ptr),
             FmiFunction::GetFMUstate => {
                 let mut fresh = std::ptr::null_mut();
                 (api.get_fmu_state)(c, &mut fresh)
@@ -435,14 +437,20 @@ fn call(fmu: &Fmu, function: FmiFunction, state: fmi2FMUstate) -> fmi2Status {
                 let mut out = std::ptr::null_mut();
                 (api.deserialize_fmu_state)(c, bytes.as_ptr().cast(), bytes.len(), &mut out)
             }
-            FmiFunction::GetDirectionalDerivative => {
-                (api.get_directional_derivative)(c, &vr::Y, 1, &vr::U, 1, &1.0, &mut real)
-            }
+            FmiFunction::GetDirectionalDerivative => (api.get_directional_derivative)(
+                c,
+                &vr::real::y,
+                1,
+                &vr::real::u,
+                1,
+                &1.0,
+                &mut real,
+            ),
             FmiFunction::SetRealInputDerivatives => {
-                (api.set_real_input_derivatives)(c, &vr::U, 1, &1, &1.0)
+                (api.set_real_input_derivatives)(c, &vr::real::u, 1, &1, &1.0)
             }
             FmiFunction::GetRealOutputDerivatives => {
-                (api.get_real_output_derivatives)(c, &vr::Y, 1, &1, &mut real)
+                (api.get_real_output_derivatives)(c, &vr::real::y, 1, &1, &mut real)
             }
             FmiFunction::DoStep => (api.do_step)(c, 0.0, 0.1, fmi2True),
             FmiFunction::CancelStep => (api.cancel_step)(c),
@@ -573,16 +581,16 @@ fn set_permissions_follow_causality_variability_and_phase() {
     // Outputs (initial=calculated), constants, calculated parameters, the independent variable:
     // never, in any phase where setters run.
     for stage in 0..3 {
-        rejected(fmu.set_real(vr::Y, 1.0), "'y'");
-        rejected(fmu.set_integer(vr::VERSION, 2), "'version'");
-        rejected(fmu.set_real(vr::K_DB, 1.0), "'k_db'");
-        rejected(fmu.set_real(vr::TIME, 1.0), "'time'");
-        rejected(fmu.set_boolean(vr::SATURATED, true), "'saturated'");
-        rejected(fmu.set_string(vr::SUMMARY, "x"), "'summary'");
+        rejected(fmu.set_real(vr::real::y, 1.0), "'y'");
+        rejected(fmu.set_integer(vr::integer::version, 2), "'version'");
+        rejected(fmu.set_real(vr::real::k_db, 1.0), "'k_db'");
+        rejected(fmu.set_real(vr::real::time, 1.0), "'time'");
+        rejected(fmu.set_boolean(vr::boolean::saturated, true), "'saturated'");
+        rejected(fmu.set_string(vr::string::summary, "x"), "'summary'");
         match stage {
             0 => {
                 assert_eq!(
-                    fmu.set_real(vr::K, 4.0),
+                    fmu.set_real(vr::real::k, 4.0),
                     OK,
                     "fixed parameter before initialization"
                 );
@@ -591,7 +599,7 @@ fn set_permissions_follow_causality_variability_and_phase() {
             }
             1 => {
                 assert_eq!(
-                    fmu.set_real(vr::Y0, 0.0),
+                    fmu.set_real(vr::real::y0, 0.0),
                     OK,
                     "fixed parameter during initialization"
                 );
@@ -601,33 +609,33 @@ fn set_permissions_follow_causality_variability_and_phase() {
         }
     }
     // After initialization: fixed parameters are frozen, tunable ones and inputs are not.
-    rejected(fmu.set_real(vr::K, 5.0), "'k'");
-    rejected(fmu.set_boolean(vr::CLAMP, true), "'clamp'");
-    rejected(fmu.set_string(vr::LABEL, "x"), "'label'");
-    assert_eq!(fmu.real(vr::K), 4.0);
-    assert_eq!(fmu.set_real(vr::TAU, 2.0), OK);
-    assert_eq!(fmu.set_real(vr::U, 2.0), OK);
+    rejected(fmu.set_real(vr::real::k, 5.0), "'k'");
+    rejected(fmu.set_boolean(vr::boolean::clamp, true), "'clamp'");
+    rejected(fmu.set_string(vr::string::label, "x"), "'label'");
+    assert_eq!(fmu.real(vr::real::k), 4.0);
+    assert_eq!(fmu.set_real(vr::real::tau, 2.0), OK);
+    assert_eq!(fmu.set_real(vr::real::u, 2.0), OK);
     assert_eq!(fmu.step(0.0, 0.5), OK);
-    assert_eq!(fmu.real(vr::Y), expected_y(4.0, 2.0, 2.0, 0.5, 1));
+    assert_eq!(fmu.real(vr::real::y), expected_y(4.0, 2.0, 2.0, 0.5, 1));
 }
 
 #[test]
 fn nan_and_infinite_sets_reach_the_model_and_are_rejected_without_harm() {
     let fmu = initialized_fmu();
     for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, -f64::NAN] {
-        assert_eq!(fmu.set_real(vr::U, bad), ERROR);
+        assert_eq!(fmu.set_real(vr::real::u, bad), ERROR);
         assert_logged(&fmu, ERROR, &["fmi2SetReal", "u =", "finite"]);
-        assert_eq!(fmu.set_real(vr::TAU, bad), ERROR);
+        assert_eq!(fmu.set_real(vr::real::tau, bad), ERROR);
         fmu.messages();
     }
     // Out-of-range value (tau has min 1e-3): rejected by the same helper.
-    assert_eq!(fmu.set_real(vr::TAU, 0.0), ERROR);
+    assert_eq!(fmu.set_real(vr::real::tau, 0.0), ERROR);
     assert_logged(&fmu, ERROR, &["tau", "below min"]);
-    assert_eq!(fmu.set_integer(vr::FAULT, 99), ERROR);
+    assert_eq!(fmu.set_integer(vr::integer::fault, 99), ERROR);
     // The instance is unharmed: values are as before, and stepping works.
-    assert_eq!(fmu.real(vr::U), 1.0);
+    assert_eq!(fmu.real(vr::real::u), 1.0);
     assert_eq!(fmu.step(0.0, 0.1), OK);
-    assert_eq!(fmu.real(vr::Y), expected_y(2.0, 1.0, 0.5, 0.1, 1));
+    assert_eq!(fmu.real(vr::real::y), expected_y(2.0, 1.0, 0.5, 0.1, 1));
 }
 
 #[test]
@@ -641,19 +649,19 @@ fn integers_outside_their_declared_range_are_rejected_by_the_glue() {
         (i32::MAX, "above max = 5"),
         (i32::MIN, "below min = 0"),
     ] {
-        assert_eq!(fmu.set_integer(vr::FAULT, bad), ERROR, "{bad}");
+        assert_eq!(fmu.set_integer(vr::integer::fault, bad), ERROR, "{bad}");
         assert_logged(&fmu, ERROR, &["fmi2SetInteger", needle]);
         assert_eq!(
-            fmu.get_integer(vr::FAULT),
+            fmu.get_integer(vr::integer::fault),
             (OK, fault::NONE),
             "{bad} not stored"
         );
     }
     // The bounds themselves are accepted.
-    assert_eq!(fmu.set_integer(vr::FAULT, fault::NONE), OK);
-    assert_eq!(fmu.set_integer(vr::FAULT, fault::WARNING), OK);
-    assert_eq!(fmu.get_integer(vr::FAULT), (OK, fault::WARNING));
-    assert_eq!(fmu.set_integer(vr::FAULT, fault::NONE), OK);
+    assert_eq!(fmu.set_integer(vr::integer::fault, fault::NONE), OK);
+    assert_eq!(fmu.set_integer(vr::integer::fault, fault::WARNING), OK);
+    assert_eq!(fmu.get_integer(vr::integer::fault), (OK, fault::WARNING));
+    assert_eq!(fmu.set_integer(vr::integer::fault, fault::NONE), OK);
     assert_eq!(fmu.step(0.0, 0.1), OK);
 }
 
@@ -676,7 +684,7 @@ fn communication_point_and_step_size_checks() {
     }
     // Within the tolerance (relative 1e-9): accepted; the rejected calls changed nothing.
     assert_eq!(fmu.step(0.1 + 1e-11, 0.1), OK, "{:?}", fmu.lines());
-    assert_eq!(fmu.get_integer(vr::STEPS), (OK, 2));
+    assert_eq!(fmu.get_integer(vr::integer::steps), (OK, 2));
     // A master summing 0.1 ten times drifts from 1.0 by ~1e-16: still accepted.
     let mut t = 0.2 + 1e-11;
     for _ in 0..8 {
@@ -720,14 +728,14 @@ fn setup_experiment_checks_its_arguments() {
 #[test]
 fn panic_in_the_model_is_fatal_and_logged() {
     let fmu = initialized_fmu();
-    assert_eq!(fmu.set_integer(vr::FAULT, fault::PANIC), OK);
+    assert_eq!(fmu.set_integer(vr::integer::fault, fault::PANIC), OK);
     assert_eq!(fmu.step(0.0, 0.1), FATAL);
     assert_logged(
         &fmu,
         FATAL,
         &["fmi2DoStep", "panicked", "injected panic at t = 0"],
     );
-    assert_eq!(fmu.get_real(vr::Y).0, ERROR);
+    assert_eq!(fmu.get_real(vr::real::y).0, ERROR);
     assert_logged(&fmu, ERROR, &["fmi2GetReal", "state fatal"]);
     assert_eq!(fmu.reset(), ERROR, "no recovery from fatal");
 }
@@ -735,20 +743,20 @@ fn panic_in_the_model_is_fatal_and_logged() {
 #[test]
 fn model_error_enters_the_error_state_and_reset_recovers() {
     let fmu = initialized_fmu();
-    assert_eq!(fmu.set_integer(vr::FAULT, fault::ERROR), OK);
+    assert_eq!(fmu.set_integer(vr::integer::fault, fault::ERROR), OK);
     assert_eq!(fmu.step(0.0, 0.1), ERROR);
     assert_logged(&fmu, ERROR, &["fmi2DoStep", "injected error"]);
     assert_eq!(fmu.step(0.0, 0.1), ERROR);
     assert_logged(&fmu, ERROR, &["illegal call sequence", "state error"]);
     assert_eq!(
-        fmu.get_integer(vr::FAULT),
+        fmu.get_integer(vr::integer::fault),
         (OK, fault::ERROR),
         "values stay readable for debugging"
     );
     assert_eq!(fmu.reset(), OK);
     fmu.initialize();
     assert_eq!(
-        fmu.get_integer(vr::FAULT),
+        fmu.get_integer(vr::integer::fault),
         (OK, fault::NONE),
         "reset restores start values"
     );
@@ -760,7 +768,7 @@ fn discard_and_terminate_requests_and_status_queries() {
     // Discard: the step is not made; the master can ask when the last good time was.
     let fmu = initialized_fmu();
     assert_eq!(fmu.step(0.0, 0.1), OK);
-    assert_eq!(fmu.set_integer(vr::FAULT, fault::DISCARD), OK);
+    assert_eq!(fmu.set_integer(vr::integer::fault, fault::DISCARD), OK);
     assert_eq!(fmu.step(0.1, 0.1), DISCARD);
     // Discard messages are for debug mode only (FMI 2.0 section 2.1.3).
     assert!(fmu.messages().is_empty());
@@ -775,14 +783,14 @@ fn discard_and_terminate_requests_and_status_queries() {
     assert_eq!(fmu.reset(), OK);
     fmu.initialize();
     assert_eq!(fmu.set_debug_logging(true, &["logStatusDiscard"]), OK);
-    assert_eq!(fmu.set_integer(vr::FAULT, fault::DISCARD), OK);
+    assert_eq!(fmu.set_integer(vr::integer::fault, fault::DISCARD), OK);
     assert_eq!(fmu.step(0.0, 0.1), DISCARD);
     assert_logged(&fmu, DISCARD, &["fmi2DoStep", "injected discard at t = 0"]);
 
     // Terminate request: the step is made, then the model asks to stop.
     let fmu = initialized_fmu();
     assert_eq!(fmu.set_debug_logging(true, &["logStatusDiscard"]), OK);
-    assert_eq!(fmu.set_integer(vr::FAULT, fault::TERMINATE), OK);
+    assert_eq!(fmu.set_integer(vr::integer::fault, fault::TERMINATE), OK);
     assert_eq!(fmu.step(0.0, 0.25), DISCARD);
     assert_logged(
         &fmu,
@@ -801,7 +809,7 @@ fn discard_and_terminate_requests_and_status_queries() {
         fmu.real_status(fmi2StatusKind::fmi2LastSuccessfulTime),
         (OK, 0.25)
     );
-    assert_eq!(fmu.get_integer(vr::STEPS), (OK, 1));
+    assert_eq!(fmu.get_integer(vr::integer::steps), (OK, 1));
 
     // Kinds that a getter does not answer, and the asynchronous ones: fmi2Discard with a line.
     let mut status = OK;
@@ -838,7 +846,7 @@ fn discard_and_terminate_requests_and_status_queries() {
 #[test]
 fn warnings_are_returned_and_logged() {
     let fmu = initialized_fmu();
-    assert_eq!(fmu.set_integer(vr::FAULT, fault::WARNING), OK);
+    assert_eq!(fmu.set_integer(vr::integer::fault, fault::WARNING), OK);
     assert_eq!(fmu.step(0.0, 0.1), WARNING);
     let records = fmu.messages();
     assert!(
@@ -934,7 +942,7 @@ fn logging_on_at_instantiation_shows_model_messages() {
 #[test]
 fn get_string_pointers_stay_valid_until_the_next_call() {
     let fmu = initialized_fmu();
-    let vrs = [vr::LABEL, vr::SUMMARY];
+    let vrs = [vr::string::label, vr::string::summary];
     let mut values: [fmi2String; 2] = [std::ptr::null(); 2];
     assert_eq!(
         unsafe { (fmu.api.get_string)(fmu.c, vrs.as_ptr(), 2, values.as_mut_ptr()) },
@@ -954,9 +962,9 @@ fn get_string_pointers_stay_valid_until_the_next_call() {
 fn run_steps(fmu: &Fmu, from: usize, to: usize, h: f64) -> Vec<u64> {
     (from..to)
         .map(|n| {
-            assert_eq!(fmu.set_real(vr::U, (n as f64 * 0.37).sin()), OK);
+            assert_eq!(fmu.set_real(vr::real::u, (n as f64 * 0.37).sin()), OK);
             assert_eq!(fmu.step(n as f64 * h, h), OK);
-            fmu.real(vr::Y).to_bits()
+            fmu.real(vr::real::y).to_bits()
         })
         .collect()
 }
@@ -969,7 +977,7 @@ fn fmu_state_get_set_round_trips_exactly() {
     let mut state = fmu.get_state();
     let first = run_steps(&fmu, 20, 60, h);
     assert_eq!(fmu.set_state(state), OK);
-    assert_eq!(fmu.get_integer(vr::STEPS), (OK, 20));
+    assert_eq!(fmu.get_integer(vr::integer::steps), (OK, 20));
     let again = run_steps(&fmu, 20, 60, h);
     assert_eq!(first, again);
     // fmi2GetFMUstate into an existing state reuses it (same pointer, new content).
@@ -977,7 +985,7 @@ fn fmu_state_get_set_round_trips_exactly() {
     assert_eq!(unsafe { (fmu.api.get_fmu_state)(fmu.c, &mut state) }, OK);
     assert_eq!(state, before);
     assert_eq!(fmu.set_state(state), OK);
-    assert_eq!(fmu.get_integer(vr::STEPS), (OK, 60));
+    assert_eq!(fmu.get_integer(vr::integer::steps), (OK, 60));
     assert_eq!(fmu.free_state(&mut state), OK);
     assert!(state.is_null());
     assert_eq!(fmu.free_state(&mut state), OK, "freeing NULL is a no-op");
@@ -1007,7 +1015,7 @@ fn serialized_state_round_trips_exactly_across_instances() {
 
     // Another instance, started differently, continues identically from the blob.
     let b = new_fmu();
-    assert_eq!(b.set_real(vr::K, 9.0), OK);
+    assert_eq!(b.set_real(vr::real::k, 9.0), OK);
     let (status, mut restored) = b.deserialize(&bytes);
     assert_eq!(status, OK, "{:?}", b.lines());
     assert_eq!(
@@ -1016,7 +1024,7 @@ fn serialized_state_round_trips_exactly_across_instances() {
         "re-serialization is byte-identical"
     );
     assert_eq!(b.set_state(restored), OK);
-    assert_eq!(b.real(vr::K), 2.0);
+    assert_eq!(b.real(vr::real::k), 2.0);
     assert_eq!(run_steps(&b, 25, 75, h), expected);
 
     // Deserializing into an existing state reuses it.
@@ -1078,7 +1086,7 @@ fn bad_serialized_states_are_rejected() {
 #[test]
 fn reset_returns_to_start_values() {
     let fmu = new_fmu();
-    assert_eq!(fmu.set_real(vr::K, 7.0), OK);
+    assert_eq!(fmu.set_real(vr::real::k, 7.0), OK);
     assert_eq!(fmu.set_debug_logging(true, &["logCalls"]), OK);
     fmu.initialize();
     run_steps(&fmu, 0, 10, 0.1);
@@ -1089,15 +1097,15 @@ fn reset_returns_to_start_values() {
         fmu.messages().is_empty(),
         "logging settings are back to those of fmi2Instantiate"
     );
-    assert_eq!(fmu.real(vr::K), 2.0);
-    assert_eq!(fmu.real(vr::Y), 0.0);
-    assert_eq!(fmu.get_integer(vr::STEPS), (OK, 0));
+    assert_eq!(fmu.real(vr::real::k), 2.0);
+    assert_eq!(fmu.real(vr::real::y), 0.0);
+    assert_eq!(fmu.get_integer(vr::integer::steps), (OK, 0));
     let fresh = initialized_fmu();
     assert_eq!(run_steps(&fmu, 0, 10, 0.1), run_steps(&fresh, 0, 10, 0.1));
 }
 
 fn scenario(fmu: &Fmu, k: f64) -> Vec<u64> {
-    assert_eq!(fmu.set_real(vr::K, k), OK);
+    assert_eq!(fmu.set_real(vr::real::k, k), OK);
     fmu.initialize();
     let mut trace = run_steps(fmu, 0, 400, 0.005);
     let mut state = fmu.get_state();

@@ -9,28 +9,6 @@ use fmi2_export::{
 };
 use serde::{Deserialize, Serialize};
 
-/// Real value references.
-pub mod vr {
-    pub const TIME: u32 = 0;
-    pub const K: u32 = 1;
-    pub const TAU: u32 = 2;
-    pub const Y0: u32 = 3;
-    pub const U: u32 = 4;
-    pub const Y: u32 = 5;
-    pub const K_DB: u32 = 6;
-    pub const Y_DOT: u32 = 7;
-    // Integer
-    pub const STEPS: u32 = 0;
-    pub const FAULT: u32 = 1;
-    pub const VERSION: u32 = 2;
-    // Boolean
-    pub const SATURATED: u32 = 0;
-    pub const CLAMP: u32 = 1;
-    // String
-    pub const LABEL: u32 = 0;
-    pub const SUMMARY: u32 = 1;
-}
-
 /// Fault codes of the `fault` input.
 pub mod fault {
     pub const NONE: i32 = 0;
@@ -44,74 +22,65 @@ pub mod fault {
 /// Output magnitude above which `saturated` is true (and `y` is clamped when `clamp` is set).
 pub const LIMIT: f64 = 10.0;
 
-pub static VARIABLES: &[Variable] = &[
-    Variable::real("time", vr::TIME)
-        .independent()
-        .unit("s")
-        .describe("simulation time"),
-    Variable::real("k", vr::K)
-        .parameter(Variability::Fixed)
-        .start_real(2.0)
-        .unit("1")
-        .range(-100.0, 100.0)
-        .describe("static gain"),
-    Variable::real("tau", vr::TAU)
-        .parameter(Variability::Tunable)
-        .start_real(0.5)
-        .unit("s")
-        .range(1e-3, 1e3)
-        .describe("time constant"),
-    Variable::real("y0", vr::Y0)
-        .parameter(Variability::Fixed)
-        .start_real(0.0)
-        .unit("m/s")
-        .describe("initial output"),
-    Variable::real("u", vr::U)
-        .input()
-        .start_real(1.0)
-        .unit("m/s")
-        .display_unit("km/h")
-        .describe("input"),
-    Variable::real("y", vr::Y)
-        .output()
-        .unit("m/s")
-        .display_unit("km/h")
-        .describe("lagged, amplified input"),
-    Variable::real("k_db", vr::K_DB)
-        .calculated_parameter(Variability::Fixed)
-        .unit("1")
-        .describe("gain in dB"),
-    Variable::real("y_dot", vr::Y_DOT)
-        .unit("m/s2")
-        .describe("output derivative at the end of the step"),
-    Variable::integer("steps", vr::STEPS)
-        .output()
-        .describe("communication steps taken"),
-    Variable::integer("fault", vr::FAULT)
-        .input()
-        .start_integer(0)
-        .integer_range(0, 5)
-        .describe("fault injected into the next step (test hook)"),
-    Variable::integer("version", vr::VERSION)
-        .output()
-        .variability(Variability::Constant)
-        .start_integer(1)
-        .describe("model version"),
-    Variable::boolean("saturated", vr::SATURATED)
-        .output()
-        .describe("|y| above the limit"),
-    Variable::boolean("clamp", vr::CLAMP)
-        .parameter(Variability::Fixed)
-        .start_bool(false)
-        .describe("clamp y to the limit"),
-    Variable::string("label", vr::LABEL)
-        .parameter(Variability::Fixed)
-        .start_string("first order")
-        .describe("free text"),
-    Variable::string("summary", vr::SUMMARY)
-        .output()
-        .describe("label and step count"),
-];
+fmi2_export::fmu_variables! {
+    /// The variables.
+    pub static VARIABLES;
+    /// Value references, per base type.
+    pub mod vr;
+    /// Get/set of the variables.
+    mod access {
+        real(get m: &FirstOrder, set m: &mut FirstOrder, value);
+        integer(get m: &FirstOrder, set m: &mut FirstOrder, value);
+        boolean(get m: &FirstOrder, set m: &mut FirstOrder, value);
+        string(get m: &FirstOrder, set m: &mut FirstOrder, value);
+    }
+    variables {
+        real time = 0 .independent().unit("s").describe("simulation time");
+        real k = 1
+            .parameter(Variability::Fixed).start_real(2.0).unit("1").range(-100.0, 100.0)
+            .describe("static gain"),
+            get m.k, set m.k = value;
+        real tau = 2
+            .parameter(Variability::Tunable).start_real(0.5).unit("s").range(1e-3, 1e3)
+            .describe("time constant"),
+            get m.tau, set m.tau = value;
+        real y0 = 3
+            .parameter(Variability::Fixed).start_real(0.0).unit("m/s")
+            .describe("initial output"),
+            get m.y0, set m.y0 = value;
+        real u = 4
+            .input().start_real(1.0).unit("m/s").display_unit("km/h").describe("input"),
+            get m.u, set m.u = value;
+        real y = 5
+            .output().unit("m/s").display_unit("km/h").describe("lagged, amplified input"),
+            get m.y;
+        real k_db = 6
+            .calculated_parameter(Variability::Fixed).unit("1").describe("gain in dB"),
+            get 20.0 * m.k.abs().log10();
+        real y_dot = 7
+            .unit("m/s2").describe("output derivative at the end of the step"),
+            get m.y_dot;
+        integer steps = 0 .output().describe("communication steps taken"), get m.steps;
+        integer fault = 1
+            .input().start_integer(0).integer_range(0, 5)
+            .describe("fault injected into the next step (test hook)"),
+            get m.fault, set m.fault = value;
+        integer version = 2
+            .output().variability(Variability::Constant).start_integer(1)
+            .describe("model version"),
+            get 1;
+        boolean saturated = 0 .output().describe("|y| above the limit"), get m.y.abs() > LIMIT;
+        boolean clamp = 1
+            .parameter(Variability::Fixed).start_bool(false).describe("clamp y to the limit"),
+            get m.clamp, set m.clamp = value;
+        string label = 0
+            .parameter(Variability::Fixed).start_string("first order").describe("free text"),
+            get m.label.clone(), set m.label = value.to_owned();
+        string summary = 1
+            .output().describe("label and step count"),
+            get format!("{}: {} steps", m.label, m.steps);
+    }
+}
 
 pub static LOG_CATEGORIES: &[LogCategory] = &[LogCategory {
     name: "logModel",
@@ -216,84 +185,13 @@ impl FmuModel for FirstOrder {
         }
     }
 
-    fn get_real(&self, vr: u32) -> Result<f64, FmuError> {
-        Ok(match vr {
-            vr::K => self.k,
-            vr::TAU => self.tau,
-            vr::Y0 => self.y0,
-            vr::U => self.u,
-            vr::Y => self.y,
-            vr::K_DB => 20.0 * self.k.abs().log10(),
-            vr::Y_DOT => self.y_dot,
-            _ => return Err(FmuError::unknown_value_reference("Real", vr)),
-        })
-    }
-
     fn set_real(&mut self, vr: u32, value: f64) -> Result<(), FmuError> {
+        // The glue has checked the value; checking it again here exercises the public check.
         let value = check_real_value(Self::variable(vr, fmi2_export::BaseType::Real), value)?;
-        match vr {
-            vr::K => self.k = value,
-            vr::TAU => self.tau = value,
-            vr::Y0 => self.y0 = value,
-            vr::U => self.u = value,
-            _ => return Err(FmuError::unknown_value_reference("Real", vr)),
-        }
-        Ok(())
+        access::set_real(self, vr, value)
+            .ok_or_else(|| FmuError::unknown_value_reference("Real", vr))?
     }
 
-    fn get_integer(&self, vr: u32) -> Result<i32, FmuError> {
-        match vr {
-            vr::STEPS => Ok(self.steps),
-            vr::FAULT => Ok(self.fault),
-            vr::VERSION => Ok(1),
-            _ => Err(FmuError::unknown_value_reference("Integer", vr)),
-        }
-    }
-
-    fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), FmuError> {
-        match vr {
-            vr::FAULT => {
-                // (the glue has checked the value against the declared range)
-                self.fault = value;
-                Ok(())
-            }
-            _ => Err(FmuError::unknown_value_reference("Integer", vr)),
-        }
-    }
-
-    fn get_boolean(&self, vr: u32) -> Result<bool, FmuError> {
-        match vr {
-            vr::SATURATED => Ok(self.y.abs() > LIMIT),
-            vr::CLAMP => Ok(self.clamp),
-            _ => Err(FmuError::unknown_value_reference("Boolean", vr)),
-        }
-    }
-
-    fn set_boolean(&mut self, vr: u32, value: bool) -> Result<(), FmuError> {
-        match vr {
-            vr::CLAMP => {
-                self.clamp = value;
-                Ok(())
-            }
-            _ => Err(FmuError::unknown_value_reference("Boolean", vr)),
-        }
-    }
-
-    fn get_string(&self, vr: u32) -> Result<String, FmuError> {
-        match vr {
-            vr::LABEL => Ok(self.label.clone()),
-            vr::SUMMARY => Ok(format!("{}: {} steps", self.label, self.steps)),
-            _ => Err(FmuError::unknown_value_reference("String", vr)),
-        }
-    }
-
-    fn set_string(&mut self, vr: u32, value: &str) -> Result<(), FmuError> {
-        match vr {
-            vr::LABEL => {
-                self.label = value.to_owned();
-                Ok(())
-            }
-            _ => Err(FmuError::unknown_value_reference("String", vr)),
-        }
-    }
+    fmi2_export::fmu_access_methods!(access: get_real, get_integer, set_integer, get_boolean);
+    fmi2_export::fmu_access_methods!(access: set_boolean, get_string, set_string);
 }
