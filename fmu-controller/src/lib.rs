@@ -40,12 +40,7 @@ fmi2_export::fmu_variables! {
     /// Value references, per base type, named as the variables.
     pub mod vr;
     /// Get/set of the variables.
-    mod access {
-        real(get m: &HevController, set m: &mut HevController, value);
-        integer(get m: &HevController, set m: &mut HevController, value);
-        boolean(get m: &HevController, set m: &mut HevController, value);
-        string(get m: &HevController, set m: &mut HevController, value);
-    }
+    mod access for HevController(m, value);
     variables {
         // --- parameters: start values from `ControllerParams::DEFAULT` ---------------------------
         real soc_diff_cr = 0

@@ -14,7 +14,8 @@
 ///   [`FmuModel`](crate::FmuModel) methods call.
 ///
 /// The `access` block names, per base type, the binder and type the getter and setter
-/// expressions see and the name of the value being set. The setter expression may use `?` on a
+/// expressions see and the name of the value being set; `mod access for Model(m, value);` is
+/// short for the same binder `m: &Model` (getters) and `m: &mut Model` (setters) for every type. The setter expression may use `?` on a
 /// `Result<_, FmuError>`; the glue has checked the value against the variable (finite and in
 /// range for Reals, in range for Integers) before the setter runs. The access module imports the
 /// declaring module's items (`use super::*`).
@@ -60,6 +61,25 @@
 /// ```
 #[macro_export]
 macro_rules! fmu_variables {
+    // Shorthand: every base type's getter sees `$m: &$model`, its setter `$m: &mut $model`.
+    (
+        $(#[$table_meta:meta])* $table_vis:vis static $table:ident;
+        $(#[$vr_meta:meta])* $vr_vis:vis mod $vr:ident;
+        $(#[$access_meta:meta])* $access_vis:vis mod $access:ident for $model:ident($m:ident, $v:ident);
+        variables { $($variables:tt)* }
+    ) => {
+        $crate::fmu_variables! {
+            $(#[$table_meta])* $table_vis static $table;
+            $(#[$vr_meta])* $vr_vis mod $vr;
+            $(#[$access_meta])* $access_vis mod $access {
+                real(get $m: &$model, set $m: &mut $model, $v);
+                integer(get $m: &$model, set $m: &mut $model, $v);
+                boolean(get $m: &$model, set $m: &mut $model, $v);
+                string(get $m: &$model, set $m: &mut $model, $v);
+            }
+            variables { $($variables)* }
+        }
+    };
     (
         $(#[$table_meta:meta])* $table_vis:vis static $table:ident;
         $(#[$vr_meta:meta])* $vr_vis:vis mod $vr:ident;

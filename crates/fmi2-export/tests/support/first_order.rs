@@ -28,12 +28,7 @@ fmi2_export::fmu_variables! {
     /// Value references, per base type.
     pub mod vr;
     /// Get/set of the variables.
-    mod access {
-        real(get m: &FirstOrder, set m: &mut FirstOrder, value);
-        integer(get m: &FirstOrder, set m: &mut FirstOrder, value);
-        boolean(get m: &FirstOrder, set m: &mut FirstOrder, value);
-        string(get m: &FirstOrder, set m: &mut FirstOrder, value);
-    }
+    mod access for FirstOrder(m, value);
     variables {
         real time = 0 .independent().unit("s").describe("simulation time");
         real k = 1
