@@ -43,14 +43,8 @@ pub fn canonical_rendering(info: &ModelInfo) -> String {
         );
     }
     for u in info.extra_units {
-        let _ = write!(
-            out,
-            "unit {:?} {:?} {} {}",
-            u.name,
-            u.exponents,
-            bits(Some(u.factor)),
-            bits(Some(u.offset))
-        );
+        let (factor, offset) = (bits(Some(u.factor)), bits(Some(u.offset)));
+        let _ = write!(out, "unit {:?} {:?} {factor} {offset}", u.name, u.exponents);
         for (name, factor, offset) in u.display_units {
             let _ = write!(
                 out,
