@@ -66,24 +66,70 @@ fn random1(stages: usize) -> impl Strategy<Value = Random1> {
         })
 }
 
-/// The one-state problem of the random models: `n` states on [0, 1], `m` inputs on [-1, 1].
-fn random_problem(
+/// A random one-state problem: `n` states on [0, 1], `m` inputs on [-1, 1], a start, a final
+/// window `width_steps` grid steps wide and a model.
+#[derive(Debug, Clone)]
+struct OneState {
     stages: usize,
-    (n, m): (usize, usize),
+    n: usize,
+    m: usize,
     x0: f64,
-    window: Window,
-    (method, forward): (BoundaryMethod, ForwardMode),
-) -> Problem<1, 1> {
-    Problem::<1, 1>::builder()
-        .state_grids([Grid::new(0.0, 1.0, n).unwrap()])
-        .input_grids([Grid::new(-1.0, 1.0, m).unwrap()])
-        .stages(stages)
-        .initial_state([x0])
-        .final_window([window])
-        .boundary(method)
-        .forward(forward)
-        .build()
-        .unwrap()
+    window_lo: f64,
+    width_steps: usize,
+    model: Random1,
+}
+
+prop_compose! {
+    /// One-state problems of up to `max_stages - 1` stages and `max_n - 1` states, their final
+    /// windows at least `min_width` steps wide.
+    fn one_state(max_stages: usize, max_n: usize, min_width: usize)(
+        stages in 1..max_stages,
+        n in 5..max_n,
+        m in 2usize..9,
+        x0 in 0.1f64..0.9,
+        window_lo in 0.2f64..0.7,
+        width_steps in min_width..6,
+        model in random1(max_stages),
+    ) -> OneState {
+        OneState { stages, n, m, x0, window_lo, width_steps, model }
+    }
+}
+
+impl OneState {
+    /// The problem with every boundary method and forward mode.
+    fn problems(&self) -> impl Iterator<Item = Problem<1, 1>> + '_ {
+        let step = 1.0 / (self.n - 1) as f64;
+        let window_hi = (self.window_lo + self.width_steps as f64 * step).min(1.0);
+        let modes = METHODS
+            .into_iter()
+            .flat_map(|method| FORWARDS.map(|forward| (method, forward)));
+        modes.map(move |(method, forward)| {
+            Problem::<1, 1>::builder()
+                .state_grids([Grid::new(0.0, 1.0, self.n).unwrap()])
+                .input_grids([Grid::new(-1.0, 1.0, self.m).unwrap()])
+                .stages(self.stages)
+                .initial_state([self.x0])
+                .final_window([Window::new(self.window_lo, window_hi)])
+                .boundary(method)
+                .forward(forward)
+                .build()
+                .unwrap()
+        })
+    }
+
+    /// Every solution's trace is consistent with the model; infeasible problems say so.
+    fn check_traces(&self) {
+        for problem in self.problems() {
+            match problem.solve(&self.model) {
+                Ok(solution) => check_trace(&problem, &solution, |k, x, u| {
+                    let (next, cost) = self.model.step(k, x[0], u[0]);
+                    ([next], cost)
+                }),
+                Err(DpError::Infeasible { .. }) => {}
+                Err(other) => panic!("{:?}: unexpected error {other}", problem.options().boundary),
+            }
+        }
+    }
 }
 
 /// Checks that hold for every solution.
@@ -136,30 +182,8 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
 
     #[test]
-    fn one_state_traces_are_consistent(
-        stages in 1usize..12,
-        n in 5usize..40,
-        m in 2usize..9,
-        x0 in 0.1f64..0.9,
-        window_lo in 0.2f64..0.7,
-        width_steps in 1usize..6,
-        model in random1(12),
-    ) {
-        let step = 1.0 / (n - 1) as f64;
-        let window = Window::new(window_lo, (window_lo + width_steps as f64 * step).min(1.0));
-        for method in METHODS {
-            for forward in FORWARDS {
-                let problem = random_problem(stages, (n, m), x0, window, (method, forward));
-                match problem.solve(&model) {
-                    Ok(solution) => check_trace(&problem, &solution, |k, x, u| {
-                        let (next, cost) = model.step(k, x[0], u[0]);
-                        ([next], cost)
-                    }),
-                    Err(DpError::Infeasible { .. }) => {}
-                    Err(other) => panic!("{method:?}: unexpected error {other}"),
-                }
-            }
-        }
+    fn one_state_traces_are_consistent(case in one_state(12, 40, 1)) {
+        case.check_traces();
     }
 
     #[test]
@@ -358,23 +382,13 @@ proptest! {
 
     #[test]
     fn fast_and_reference_kernels_agree(
-        stages in 1usize..10,
-        n in 5usize..70,
-        m in 2usize..9,
-        x0 in 0.1f64..0.9,
-        window_lo in 0.2f64..0.7,
-        width_steps in 2usize..6,
-        model in random1(10),
+        case in one_state(10, 70, 2),
         two in (3usize..20, 3usize..9, 0.05f64..0.3, -1.0f64..1.0),
     ) {
-        let step = 1.0 / (n - 1) as f64;
-        let window = Window::new(window_lo, (window_lo + width_steps as f64 * step).min(1.0));
-        for method in METHODS {
-            for forward in FORWARDS {
-                let problem = random_problem(stages, (n, m), x0, window, (method, forward));
-                kernels_agree(&problem, &model)?;
-            }
+        for problem in case.problems() {
+            kernels_agree(&problem, &case.model)?;
         }
+        let (stages, x0, window_lo) = (case.stages, case.x0, case.window_lo);
         let (n0, n1, gain, limit) = two;
         let step0 = 1.0 / (n0 - 1) as f64;
         for method in [BoundaryMethod::None, BoundaryMethod::LevelSet] {
@@ -390,4 +404,69 @@ proptest! {
             kernels_agree(&problem, &Coupled { gain, limit })?;
         }
     }
+}
+
+/// The case proptest found where the level-set rule's least-infeasible input led the
+/// re-evaluating forward pass outside the grid box: it now ends with `Infeasible`.
+#[test]
+fn a_forward_pass_that_would_leave_the_grid_ends_infeasible() {
+    // (the model's data covers 12 stages; the problem uses 8)
+    let stage_data = |values: [f64; 8], rest: f64| {
+        let mut all = values.to_vec();
+        all.resize(12, rest);
+        all
+    };
+    let case = OneState {
+        stages: 8,
+        n: 34,
+        m: 2,
+        x0: 0.3875323412640838,
+        window_lo: 0.21462021737102294,
+        width_steps: 4,
+        model: Random1 {
+            gain: stage_data(
+                [
+                    0.14062669707434242,
+                    0.11393705347280379,
+                    0.1554125906393181,
+                    0.03448007734009798,
+                    0.19904082874599333,
+                    0.1133073312278762,
+                    0.11932348504385351,
+                    0.1262682390376708,
+                ],
+                0.02,
+            ),
+            drift: stage_data(
+                [
+                    0.0,
+                    -0.01814603940690871,
+                    0.01763631734932855,
+                    0.02627098101876367,
+                    0.02848632394480582,
+                    0.0,
+                    0.03829113855640059,
+                    -0.04797963141674466,
+                ],
+                0.0,
+            ),
+            price: stage_data(
+                [
+                    0.0,
+                    1.9532326273732479,
+                    0.0,
+                    1.9202368316030696,
+                    0.0,
+                    0.0,
+                    0.0,
+                    0.0,
+                ],
+                0.0,
+            ),
+            limit: vec![0.0; 12],
+            target: 0.6465177111577689,
+            slope: 0.0,
+        },
+    };
+    case.check_traces();
 }
