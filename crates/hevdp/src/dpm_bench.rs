@@ -8,6 +8,7 @@
 //! on SOC, is evaluated per state.
 
 use std::path::PathBuf;
+use std::sync::OnceLock;
 use std::time::Instant;
 
 use hev_physics::cycle::{Cycle, CycleError};
@@ -53,48 +54,26 @@ const MOTOR_TORQUE_STEP_NM: f64 = 10.0;
 const MOTOR_MAX_TORQUE_NM: [f64; 13] = [
     130.0, 130.0, 130.0, 110.0, 105.0, 95.0, 80.0, 70.0, 59.0, 50.0, 40.0, 32.0, 28.0,
 ];
-/// Motor efficiency (%) by speed row (0:50:600 rad/s) and |torque| column (0:10:160 N m).
-const MOTOR_EFFICIENCY_PERCENT: [[f64; 17]; 13] = [
-    [
-        50., 50., 50., 50., 50., 50., 50., 50., 50., 50., 50., 50., 50., 50., 50., 50., 50.,
-    ],
-    [
-        68., 70., 71., 71., 71., 71., 70., 70., 69., 69., 69., 68., 67., 67., 67., 67., 67.,
-    ],
-    [
-        68., 75., 80., 81., 81., 81., 81., 81., 81., 81., 80., 80., 79., 78., 77., 76., 76.,
-    ],
-    [
-        68., 77., 81., 85., 85., 85., 85., 85., 85., 84., 84., 83., 83., 82., 82., 80., 79.,
-    ],
-    [
-        68., 78., 82., 87., 88., 88., 88., 88., 88., 87., 87., 86., 86., 85., 84., 83., 83.,
-    ],
-    [
-        68., 78., 82., 88., 88., 89., 89., 89., 88., 88., 87., 85., 85., 84., 84., 84., 83.,
-    ],
-    [
-        69., 78., 83., 87., 88., 89., 89., 88., 87., 85., 85., 84., 84., 84., 84., 84., 83.,
-    ],
-    [
-        69., 73., 82., 86., 87., 88., 87., 86., 85., 84., 84., 84., 84., 84., 84., 84., 83.,
-    ],
-    [
-        69., 71., 80., 83., 85., 86., 85., 85., 84., 84., 84., 84., 84., 84., 83., 83., 83.,
-    ],
-    [
-        69., 69., 79., 82., 84., 84., 84., 84., 83., 83., 83., 83., 83., 83., 83., 82., 82.,
-    ],
-    [
-        69., 68., 75., 81., 82., 81., 81., 81., 81., 81., 81., 80., 80., 80., 80., 80., 80.,
-    ],
-    [
-        69., 68., 73., 80., 81., 80., 76., 76., 76., 76., 76., 76., 76., 76., 75., 75., 75.,
-    ],
-    [
-        69., 68., 71., 75., 75., 75., 75., 75., 75., 75., 75., 75., 74., 74., 74., 74., 74.,
-    ],
-];
+/// Motor efficiency (%) by speed row (0:50:600 rad/s) and |torque| column (0:10:160 N m), read
+/// once from `data/dpm_motor_efficiency_percent.csv` (compiled in).
+fn motor_efficiency_percent() -> &'static [[f64; 17]; 13] {
+    static TABLE: OnceLock<[[f64; 17]; 13]> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        let text = include_str!("../data/dpm_motor_efficiency_percent.csv");
+        let rows: Vec<[f64; 17]> = text
+            .lines()
+            .filter(|line| !line.starts_with('#'))
+            .map(|line| {
+                let values: Vec<f64> = line
+                    .split(',')
+                    .map(|v| v.parse().expect("a number"))
+                    .collect();
+                values.try_into().expect("17 torque columns")
+            })
+            .collect();
+        rows.try_into().expect("13 speed rows")
+    })
+}
 /// Battery table SOC step (SOC 0, 0.2, ..., 1).
 const BATTERY_SOC_STEP: f64 = 0.2;
 /// Discharge resistance at the table SOCs, ohm.
@@ -139,8 +118,8 @@ fn uniform_extrap(step: f64, ys: &[f64; 6], x: f64) -> f64 {
 
 /// Motor efficiency by bilinear interpolation; `None` outside the table.
 fn motor_efficiency(speed_rad_s: f64, torque_abs_nm: f64) -> Option<f64> {
-    let rows = MOTOR_EFFICIENCY_PERCENT.len();
-    let cols = MOTOR_EFFICIENCY_PERCENT[0].len();
+    let m = motor_efficiency_percent();
+    let (rows, cols) = (m.len(), m[0].len());
     let s = speed_rad_s / MOTOR_SPEED_STEP_RAD_S;
     let t = torque_abs_nm / MOTOR_TORQUE_STEP_NM;
     if !(s >= 0.0 && s <= (rows - 1) as f64 && t >= 0.0 && t <= (cols - 1) as f64) {
@@ -149,7 +128,6 @@ fn motor_efficiency(speed_rad_s: f64, torque_abs_nm: f64) -> Option<f64> {
     let i = (s as usize).min(rows - 2);
     let j = (t as usize).min(cols - 2);
     let (ws, wt) = (s - i as f64, t - j as f64);
-    let m = &MOTOR_EFFICIENCY_PERCENT;
     let low = m[i][j] + wt * (m[i][j + 1] - m[i][j]);
     let high = m[i + 1][j] + wt * (m[i + 1][j + 1] - m[i + 1][j]);
     Some(0.01 * (low + ws * (high - low)))
