@@ -223,8 +223,8 @@ class RunResult:
 
 
 def strategy_code(value: int | str) -> int:
-    """The controller's ``strategy`` code of a name (baseline, em_only, vsc_only, concurrent, sdp,
-    concurrent_sdp; hyphens and case are ignored) or of a number 0-5."""
+    """The controller's ``strategy`` code of a name in ``STRATEGIES`` (hyphens and case are
+    ignored) or of a number below ``len(STRATEGIES)``."""
     text = str(value).strip().lower().replace("-", "_")
     if text in STRATEGIES:
         return STRATEGIES.index(text)

@@ -80,9 +80,7 @@ struct SystemArgs {
     /// (time_s,speed_mps[,mu]); default: the plant's start value (ftp75).
     #[arg(long)]
     cycle: Option<String>,
-    /// Controller strategy: baseline, em_only, vsc_only, concurrent, sdp, concurrent_sdp or 0-5 (default: the
-    /// controller's start value, 0 baseline).
-    #[arg(long)]
+    #[arg(long, help = strategy_help())]
     strategy: Option<String>,
     /// Plant FMU [default: <workspace>/dist/HevPlant.fmu].
     #[arg(long)]
@@ -186,6 +184,17 @@ fn stderr_progress(label: String) -> impl FnMut(f64, f64) {
 }
 
 /// The co-simulation of the given (or the workspace's) FMUs, cycle and strategy.
+/// The help of `--strategy`, naming the strategies (from the controller's library).
+fn strategy_help() -> String {
+    let names = hevcosim::constants::STRATEGIES;
+    format!(
+        "Controller strategy: {} or 0-{} (default: the controller's start value, 0 {})",
+        names.join(", "),
+        names.len() - 1,
+        names[0]
+    )
+}
+
 fn base_config(system: SystemArgs) -> Result<RunConfig, Error> {
     let root = workspace();
     let mut config = RunConfig::new(
