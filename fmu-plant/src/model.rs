@@ -283,9 +283,9 @@ impl FmuModel for HevPlant {
                 } else {
                     ""
                 },
-                resolved.vehicle.params.name,
+                resolved.vehicle.name,
                 resolved.vehicle_source,
-                resolved.vehicle.mass_kg
+                resolved.vehicle.chassis.mass_kg
             ),
         );
         self.sim = Some(sim);
@@ -468,8 +468,14 @@ mod tests {
             "the comparison covers driving"
         );
         assert_eq!(a.state, b.state);
-        assert_eq!(a.veh.params, b.veh.params);
-        assert_eq!(a.veh.mass_kg.to_bits(), b.veh.mass_kg.to_bits());
+        assert_eq!(
+            hev_physics::VehicleParams::from(a.veh.clone()),
+            hev_physics::VehicleParams::from(b.veh.clone())
+        );
+        assert_eq!(
+            a.veh.chassis.mass_kg.to_bits(),
+            b.veh.chassis.mass_kg.to_bits()
+        );
         assert_eq!(a.cycle, b.cycle);
         assert_eq!(plant.params, restored.params);
     }
@@ -528,7 +534,7 @@ mod tests {
 
     #[test]
     fn a_state_with_an_invalid_vehicle_is_refused() {
-        assert_refused(&blob_with(|run| run.veh.params.final_drive.ratio = -1.0));
-        assert_refused(&blob_with(|run| run.veh.params.format_version = 2));
+        assert_refused(&blob_with(|run| run.veh.final_drive.params.ratio = -1.0));
+        assert_refused(&blob_with(|run| run.veh.format_version = 2));
     }
 }

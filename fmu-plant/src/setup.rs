@@ -159,14 +159,14 @@ pub fn load_vehicle_params(
 ) -> Result<(VehicleParams, String), String> {
     if vehicle_file.trim().is_empty() {
         return Ok((
-            Vehicle::default_vehicle().params,
+            VehicleParams::from(Vehicle::default_vehicle()),
             "the built-in default vehicle".to_owned(),
         ));
     }
     let path =
         resolve_path(vehicle_file.trim(), resources).map_err(|e| format!("vehicle_file {e}"))?;
     let vehicle = Vehicle::from_toml_path(&path).map_err(|e| format!("vehicle_file: {e}"))?;
-    Ok((vehicle.params, path.display().to_string()))
+    Ok((VehicleParams::from(vehicle), path.display().to_string()))
 }
 
 /// A vehicle-validation error, naming the FMU parameter when an override caused it.
@@ -243,7 +243,7 @@ mod tests {
 
     #[test]
     fn overrides_reach_the_fields_and_zero_keeps_the_file_value() {
-        let mut params = Vehicle::default_vehicle().params;
+        let mut params = VehicleParams::from(Vehicle::default_vehicle());
         let original = params.clone();
         let mut overrides = Overrides::NONE;
         assert!(overrides.apply(&mut params).is_empty());
@@ -264,7 +264,7 @@ mod tests {
     #[test]
     fn each_override_names_the_field_its_slot_writes() {
         for o in &VEHICLE_OVERRIDES {
-            let mut params = Vehicle::default_vehicle().params;
+            let mut params = VehicleParams::from(Vehicle::default_vehicle());
             *(o.slot)(&mut params) = -1e9;
             match Vehicle::new(params) {
                 Err(ParamError::Invalid { field, .. }) => assert_eq!(field, o.field),

@@ -212,7 +212,7 @@ fmi2_export::fmu_variables! {
             .calculated_parameter(Variability::Fixed)
             .unit("kg")
             .describe("test mass of the simulated vehicle (vehicle file plus overrides)"),
-            get v.sim().map_or(0.0, |s| s.run.veh.mass_kg);
+            get v.sim().map_or(0.0, |s| s.run.veh.chassis.mass_kg);
         real cycle_duration = 13
             .calculated_parameter(Variability::Fixed)
             .unit("s")
@@ -226,7 +226,7 @@ fmi2_export::fmu_variables! {
                 file), with which fuel_consumption and the masters turn the fuel mass into litres",
             ),
             // the file gives kg/l; 1 kg/l = 1000 kg/m3
-            get v.sim().map_or(0.0, |s| s.run.veh.params.engine.fuel_density_kg_per_l * 1e3);
+            get v.sim().map_or(0.0, |s| s.run.veh.engine.params.fuel_density_kg_per_l * 1e3);
         // --- inputs: the controller's outputs (SPEC 7) --------------------------------------------
         real tsr = 14
             .input()

@@ -51,8 +51,11 @@ fn the_table_validates() {
 fn tsf_starts_at_the_default_vehicles_static_front_share() {
     let veh = Vehicle::default_vehicle();
     let tsf = INFO.variable_by_name("tsf").and_then(|v| v.start());
-    assert_eq!(tsf, Some(StartValue::Real(veh.static_front_share)));
-    assert_eq!(veh.default_tsf, veh.static_front_share);
+    assert_eq!(tsf, Some(StartValue::Real(veh.chassis.static_front_share)));
+    assert_eq!(
+        veh.transfer_case.default_tsf,
+        veh.chassis.static_front_share
+    );
 }
 
 #[test]

@@ -2,6 +2,26 @@
 //! forces come as close as friction brakes allow to the ideal distribution (force proportional
 //! to axle load: both axles at the same utilisation of their adhesion).
 
+use crate::params::{BrakeParams, ParamError, positive};
+
+/// The friction brakes.
+#[derive(Debug, Clone)]
+pub struct Brakes {
+    /// The parameters as loaded.
+    pub params: BrakeParams,
+}
+
+impl Brakes {
+    /// Checks the brakes' parameters.
+    pub fn new(params: BrakeParams) -> Result<Self, ParamError> {
+        positive(
+            "brakes.max_torque_per_axle_nm",
+            params.max_torque_per_axle_nm,
+        )?;
+        Ok(Self { params })
+    }
+}
+
 /// Friction brake forces (each <= 0), N, on the front and rear axle, that together with the
 /// powertrain's axle forces `pt_front_n`, `pt_rear_n` give the total braking force
 /// `total_force_n` (< 0). Brakes only retard: an axle whose powertrain force already exceeds its

@@ -9,7 +9,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::params::Vehicle;
+use crate::params::{
+    FinalDriveParams, GearboxParams, ParamError, TransferCaseParams, Vehicle, non_negative,
+    positive, within,
+};
 
 /// The gearbox's state in the plant (`PlantState::gearbox`).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -45,23 +48,175 @@ pub fn fade_in(x: f64) -> f64 {
     }
 }
 
-/// Gearbox loss torque at the input shaft, N*m, at shaft speed `w` (eq. 2.29; neutral: the
-/// freewheel loss of thesis 2.3.2.5).
-#[inline]
-pub fn gearbox_loss_torque_nm(veh: &Vehicle, gear: u8, shaft_speed_rad_s: f64) -> f64 {
-    let g = &veh.params.gearbox;
-    let t = if gear == 0 {
-        g.neutral_loss_torque_nm
-    } else {
-        g.loss_torque_nm
-    };
-    t * fade_in(shaft_speed_rad_s / LOSS_ONSET_SPEED_RAD_S)
+/// The gearbox: its ratios, losses, inertia and shift schedule.
+#[derive(Debug, Clone)]
+pub struct Gearbox {
+    /// The parameters as loaded.
+    pub params: GearboxParams,
 }
 
-/// Final-drive loss torque of one axle at the wheel side, N*m (eq. 2.30).
-#[inline]
-pub fn final_drive_loss_torque_nm(veh: &Vehicle, axle_speed_rad_s: f64) -> f64 {
-    veh.params.final_drive.loss_torque_nm * fade_in(axle_speed_rad_s / LOSS_ONSET_SPEED_RAD_S)
+impl Gearbox {
+    /// Checks the gearbox's parameters and its shift schedule.
+    pub fn new(params: GearboxParams) -> Result<Self, ParamError> {
+        let g = &params;
+        if g.ratios.is_empty() || g.ratios.len() > 10 {
+            return Err(ParamError::invalid(
+                "gearbox.ratios",
+                "needs 1 to 10 forward gears",
+            ));
+        }
+        for (i, &r) in g.ratios.iter().enumerate() {
+            positive(&format!("gearbox.ratios[{}]", i + 1), r)?;
+        }
+        if g.ratios.windows(2).any(|w| w[1] >= w[0]) {
+            return Err(ParamError::invalid(
+                "gearbox.ratios",
+                "ratios must decrease from first to top gear",
+            ));
+        }
+        non_negative("gearbox.loss_torque_nm", g.loss_torque_nm)?;
+        non_negative("gearbox.neutral_loss_torque_nm", g.neutral_loss_torque_nm)?;
+        positive("gearbox.inertia_kg_m2", g.inertia_kg_m2)?;
+        let shifts = g.ratios.len() - 1;
+        for (field, v) in [
+            ("gearbox.upshift_speed_m_per_s", &g.upshift_speed_m_per_s),
+            (
+                "gearbox.downshift_speed_m_per_s",
+                &g.downshift_speed_m_per_s,
+            ),
+        ] {
+            if v.len() != shifts {
+                return Err(ParamError::invalid(
+                    field,
+                    format!("needs {shifts} entries (one per shift), has {}", v.len()),
+                ));
+            }
+            if v.windows(2).any(|w| w[1] <= w[0]) || v.iter().any(|x| !x.is_finite() || *x <= 0.0) {
+                return Err(ParamError::invalid(
+                    field,
+                    "speeds must be positive and increase",
+                ));
+            }
+        }
+        for i in 0..shifts {
+            if g.downshift_speed_m_per_s[i] >= g.upshift_speed_m_per_s[i] {
+                return Err(ParamError::invalid(
+                    "gearbox.downshift_speed_m_per_s",
+                    format!(
+                        "entry {} must be below the matching upshift speed (hysteresis)",
+                        i + 1
+                    ),
+                ));
+            }
+        }
+        within(
+            "gearbox.standstill_speed_m_per_s",
+            g.standstill_speed_m_per_s,
+            0.0,
+            1.0,
+        )?;
+        Ok(Self { params })
+    }
+
+    /// Number of forward gears.
+    pub fn gear_count(&self) -> u8 {
+        self.params.ratios.len() as u8
+    }
+
+    /// Gearbox ratio of `gear` (1-based); 0 in neutral.
+    pub fn gear_ratio(&self, gear: u8) -> f64 {
+        if gear == 0 {
+            0.0
+        } else {
+            self.params.ratios[(gear as usize - 1).min(self.params.ratios.len() - 1)]
+        }
+    }
+
+    /// Gearbox loss torque at the input shaft, N*m, at shaft speed `w` (eq. 2.29; neutral: the
+    /// freewheel loss of thesis 2.3.2.5).
+    #[inline]
+    pub fn loss_torque_nm(&self, gear: u8, shaft_speed_rad_s: f64) -> f64 {
+        let g = &self.params;
+        let t = if gear == 0 {
+            g.neutral_loss_torque_nm
+        } else {
+            g.loss_torque_nm
+        };
+        t * fade_in(shaft_speed_rad_s / LOSS_ONSET_SPEED_RAD_S)
+    }
+}
+
+/// The front and rear final drives (alike): ratio and loss.
+#[derive(Debug, Clone)]
+pub struct FinalDrive {
+    /// The parameters as loaded.
+    pub params: FinalDriveParams,
+}
+
+impl FinalDrive {
+    /// Checks the final drives' parameters.
+    pub fn new(params: FinalDriveParams) -> Result<Self, ParamError> {
+        positive("final_drive.ratio", params.ratio)?;
+        non_negative("final_drive.loss_torque_nm", params.loss_torque_nm)?;
+        Ok(Self { params })
+    }
+
+    /// Final-drive loss torque of one axle at the wheel side, N*m (eq. 2.30).
+    #[inline]
+    pub fn loss_torque_nm(&self, axle_speed_rad_s: f64) -> f64 {
+        self.params.loss_torque_nm * fade_in(axle_speed_rad_s / LOSS_ONSET_SPEED_RAD_S)
+    }
+}
+
+/// The transfer case's clutch: its response and the front share used when none is commanded.
+#[derive(Debug, Clone)]
+pub struct TransferCase {
+    /// The parameters as loaded.
+    pub params: TransferCaseParams,
+    /// Front share used when no TSF is given (the parameter, or the chassis's static load
+    /// share when that is 0).
+    pub default_tsf: f64,
+}
+
+impl TransferCase {
+    /// Checks the transfer case's parameters; `static_front_share` is the chassis's static front
+    /// axle load share, the default TSF when the parameter is 0.
+    pub fn new(params: TransferCaseParams, static_front_share: f64) -> Result<Self, ParamError> {
+        within(
+            "transfer_case.response_time_s",
+            params.response_time_s,
+            1e-3,
+            10.0,
+        )?;
+        within(
+            "transfer_case.static_front_share",
+            params.static_front_share,
+            0.0,
+            1.0,
+        )?;
+        let default_tsf = if params.static_front_share > 0.0 {
+            params.static_front_share
+        } else {
+            static_front_share
+        };
+        Ok(Self {
+            params,
+            default_tsf,
+        })
+    }
+
+    /// Exact step of the clutch's first-order response over `dt`: returns (split at the end,
+    /// mean split over the step) from the split `from` towards the command `to`.
+    #[inline]
+    pub fn clutch_response(&self, from: f64, to: f64, dt_s: f64) -> (f64, f64) {
+        let tau = self.params.response_time_s;
+        let decay = clutch_decay_over(tau, dt_s);
+        let mean_weight = tau / dt_s * (1.0 - decay);
+        (
+            clutch_response_with_decay(from, to, decay),
+            to + (from - to) * mean_weight,
+        )
+    }
 }
 
 /// Front and rear axle (wheel-side) torques, N*m, that a shaft torque `shaft_torque_nm` (engine +
@@ -76,13 +231,13 @@ pub fn axle_torques_from_shaft_nm(
     shaft_speed_rad_s: f64,
     axle_speeds_rad_s: (f64, f64),
 ) -> (f64, f64) {
-    let fd = veh.params.final_drive.ratio;
-    let transfer_case_in = veh.gear_ratio(gear)
-        * (shaft_torque_nm - gearbox_loss_torque_nm(veh, gear, shaft_speed_rad_s));
+    let fd = veh.final_drive.params.ratio;
+    let transfer_case_in = veh.gearbox.gear_ratio(gear)
+        * (shaft_torque_nm - veh.gearbox.loss_torque_nm(gear, shaft_speed_rad_s));
     (
-        fd * split_front * transfer_case_in - final_drive_loss_torque_nm(veh, axle_speeds_rad_s.0),
+        fd * split_front * transfer_case_in - veh.final_drive.loss_torque_nm(axle_speeds_rad_s.0),
         fd * (1.0 - split_front) * transfer_case_in
-            - final_drive_loss_torque_nm(veh, axle_speeds_rad_s.1),
+            - veh.final_drive.loss_torque_nm(axle_speeds_rad_s.1),
     )
 }
 
@@ -96,10 +251,10 @@ pub fn shaft_torque_for_axles_nm(
     shaft_speed_rad_s: f64,
     axle_speeds_rad_s: (f64, f64),
 ) -> f64 {
-    let fd_loss = final_drive_loss_torque_nm(veh, axle_speeds_rad_s.0)
-        + final_drive_loss_torque_nm(veh, axle_speeds_rad_s.1);
+    let fd_loss = veh.final_drive.loss_torque_nm(axle_speeds_rad_s.0)
+        + veh.final_drive.loss_torque_nm(axle_speeds_rad_s.1);
     (axle_torque_total_nm + fd_loss) / veh.overall_ratio(gear)
-        + gearbox_loss_torque_nm(veh, gear, shaft_speed_rad_s)
+        + veh.gearbox.loss_torque_nm(gear, shaft_speed_rad_s)
 }
 
 /// Transfer-case input speed per axle speeds, rad/s at the final-drive input side divided by
@@ -137,19 +292,6 @@ pub fn rrsr_from_slips(slip_front: f64, slip_rear: f64) -> f64 {
     0.5 + (slip_rear - slip_front) / (1.0 + 0.5 * (slip_front + slip_rear))
 }
 
-/// Exact step of the transfer-case clutch's first-order response over `dt`: returns
-/// (split at the end, mean split over the step) from the split `from` towards the command `to`.
-#[inline]
-pub fn clutch_response(veh: &Vehicle, from: f64, to: f64, dt_s: f64) -> (f64, f64) {
-    let tau = veh.params.transfer_case.response_time_s;
-    let decay = clutch_decay_over(tau, dt_s);
-    let mean_weight = tau / dt_s * (1.0 - decay);
-    (
-        clutch_response_with_decay(from, to, decay),
-        to + (from - to) * mean_weight,
-    )
-}
-
 /// exp(-dt / tau) for a clutch response time `tau` of `response_time_s` (the plant derives it
 /// once per run for its usual internal step: `plant::StepConstants`).
 #[inline]
@@ -157,7 +299,7 @@ pub fn clutch_decay_over(response_time_s: f64, dt_s: f64) -> f64 {
     (-dt_s / response_time_s).exp()
 }
 
-/// The split at the end of a step of [`clutch_response`] with its decay factor given.
+/// The split at the end of a step of [`TransferCase::clutch_response`] with its decay factor given.
 #[inline]
 pub fn clutch_response_with_decay(from: f64, to: f64, decay: f64) -> f64 {
     to + (from - to) * decay
@@ -175,8 +317,10 @@ pub const KICKDOWN_SPEED_SHARE: f64 = 0.9;
 /// Engine full-load torque at the wheels in `gear` at vehicle speed `v`, N*m.
 fn full_load_wheel_torque_nm(veh: &Vehicle, gear: u8, speed_m_per_s: f64) -> f64 {
     let ratio = veh.overall_ratio(gear);
-    let shaft = ratio * speed_m_per_s / veh.params.chassis.wheel_radius_m;
-    crate::engine::max_torque_nm(veh, crate::engine::running_speed_rad_s(veh, shaft)) * ratio
+    let shaft = ratio * speed_m_per_s / veh.chassis.params.wheel_radius_m;
+    veh.engine
+        .max_torque_nm(veh.engine.running_speed_rad_s(shaft))
+        * ratio
 }
 
 /// Gear for the next instant from the current gear, the vehicle speed and the wheel torque
@@ -194,22 +338,22 @@ fn full_load_wheel_torque_nm(veh: &Vehicle, gear: u8, speed_m_per_s: f64) -> f64
 /// assert_eq!(next_gear(&veh, 4, 19.0, 4000.0), 3); // kickdown
 /// ```
 pub fn next_gear(veh: &Vehicle, gear: u8, speed_m_per_s: f64, wheel_torque_demand_nm: f64) -> u8 {
-    let g = &veh.params.gearbox;
+    let g = &veh.gearbox.params;
     if speed_m_per_s < g.standstill_speed_m_per_s {
         return if wheel_torque_demand_nm > 0.0 { 1 } else { 0 };
     }
     let gear = gear.max(1);
-    let top = veh.gear_count();
-    let max_shaft = KICKDOWN_SPEED_SHARE * veh.params.engine.max_speed_rad_s;
+    let top = veh.gearbox.gear_count();
+    let max_shaft = KICKDOWN_SPEED_SHARE * veh.engine.params.max_speed_rad_s;
     let shaft_in =
-        |gr: u8| veh.overall_ratio(gr) * speed_m_per_s / veh.params.chassis.wheel_radius_m;
-    if gear < top && shaft_in(gear) > UPSHIFT_SPEED_SHARE * veh.params.engine.max_speed_rad_s {
+        |gr: u8| veh.overall_ratio(gr) * speed_m_per_s / veh.chassis.params.wheel_radius_m;
+    if gear < top && shaft_in(gear) > UPSHIFT_SPEED_SHARE * veh.engine.params.max_speed_rad_s {
         return gear + 1;
     }
     // The lowest point of the full-load curve bounds every gear's full load from below: a demand
     // under it needs no look-up of the curve (the schedule runs every internal plant step).
     let surely_below = |share: f64, gr: u8| {
-        wheel_torque_demand_nm <= share * veh.engine_min_full_load_torque_nm * veh.overall_ratio(gr)
+        wheel_torque_demand_nm <= share * veh.engine.min_full_load_torque_nm * veh.overall_ratio(gr)
     };
     if gear > 1
         && !surely_below(KICKDOWN_LOAD_SHARE, gear)
@@ -265,14 +409,14 @@ mod tests {
     #[test]
     fn clutch_response_is_exact_first_order() {
         let veh = Vehicle::default_vehicle();
-        let (end, mean) = clutch_response(&veh, 0.0, 1.0, 1.0);
-        let tau = veh.params.transfer_case.response_time_s;
+        let (end, mean) = veh.transfer_case.clutch_response(0.0, 1.0, 1.0);
+        let tau = veh.transfer_case.params.response_time_s;
         assert!((end - (1.0 - (-1.0 / tau).exp())).abs() < 1e-12);
         assert!(mean > 0.0 && mean < end);
         // two half steps = one full step
-        let (h1, _) = clutch_response(&veh, 0.2, 0.9, 0.5);
-        let (h2, _) = clutch_response(&veh, h1, 0.9, 0.5);
-        let (full, _) = clutch_response(&veh, 0.2, 0.9, 1.0);
+        let (h1, _) = veh.transfer_case.clutch_response(0.2, 0.9, 0.5);
+        let (h2, _) = veh.transfer_case.clutch_response(h1, 0.9, 0.5);
+        let (full, _) = veh.transfer_case.clutch_response(0.2, 0.9, 1.0);
         assert!((h2 - full).abs() < 1e-12);
     }
 

@@ -7,7 +7,8 @@
 use serde::{Deserialize, Serialize};
 
 use crate::driveline::GearboxState;
-use crate::params::Vehicle;
+use crate::maps::{Table1, Table2};
+use crate::params::{EngineParams, ParamError, Vehicle, non_negative, positive, within};
 
 /// Time over which the motor supplies an engine start's energy (cranking), s.
 pub const CRANK_TIME_S: f64 = 0.3;
@@ -19,97 +20,248 @@ pub const REV_MATCH_EFFICIENCY: f64 = 0.25;
 /// Reference temperature of the cold-start fuel penalty (the FTP-75 start), K.
 pub const COLD_REFERENCE_TEMPERATURE_K: f64 = 293.15;
 
-/// Full-load (maximum brake) torque at `speed`, N*m; zero above the maximum speed.
-#[inline]
-pub fn max_torque_nm(veh: &Vehicle, speed_rad_s: f64) -> f64 {
-    if speed_rad_s > veh.params.engine.max_speed_rad_s * (1.0 + 1e-9) {
-        0.0
-    } else {
-        veh.engine_max_torque.eval(speed_rad_s)
+/// The engine: its parameters and the full-load and drag curves and fuel map built from them.
+#[derive(Debug, Clone)]
+pub struct Engine {
+    /// The parameters as loaded.
+    pub params: EngineParams,
+    /// Full-load torque over speed.
+    pub max_torque: Table1,
+    /// Lowest value of the full-load curve, N*m.
+    pub min_full_load_torque_nm: f64,
+    /// Motored drag torque over speed.
+    pub drag_torque: Table1,
+    /// Hot-engine fuel rate over (speed, brake torque), g/s.
+    pub fuel_map: Table2,
+}
+
+impl Engine {
+    /// Checks the engine's parameters and builds its full-load and drag curves and fuel map.
+    pub fn new(params: EngineParams) -> Result<Self, ParamError> {
+        let e = &params;
+        positive("engine.mass_kg", e.mass_kg)?;
+        positive("engine.displacement_l", e.displacement_l)?;
+        positive("engine.peak_power_w", e.peak_power_w)?;
+        positive("engine.inertia_kg_m2", e.inertia_kg_m2)?;
+        positive("engine.idle_speed_rad_s", e.idle_speed_rad_s)?;
+        if e.max_speed_rad_s <= e.idle_speed_rad_s || !e.max_speed_rad_s.is_finite() {
+            return Err(ParamError::invalid(
+                "engine.max_speed_rad_s",
+                "must exceed engine.idle_speed_rad_s",
+            ));
+        }
+        within(
+            "engine.fuel_cutoff_speed_rad_s",
+            e.fuel_cutoff_speed_rad_s,
+            e.idle_speed_rad_s,
+            e.max_speed_rad_s,
+        )?;
+        non_negative("engine.idle_fuel_rate_g_per_s", e.idle_fuel_rate_g_per_s)?;
+        within(
+            "engine.fuel_lower_heating_value_j_per_kg",
+            e.fuel_lower_heating_value_j_per_kg,
+            1e7,
+            1.5e8,
+        )?;
+        within(
+            "engine.fuel_density_kg_per_l",
+            e.fuel_density_kg_per_l,
+            0.5,
+            1.0,
+        )?;
+        let engine_max_torque = Table1::new(
+            "engine.max_torque_nm",
+            e.torque_curve_speed_rad_s.clone(),
+            e.max_torque_nm.clone(),
+        )?;
+        if engine_max_torque.ys().iter().any(|&t| t <= 0.0) {
+            return Err(ParamError::invalid(
+                "engine.max_torque_nm",
+                "every value must be > 0",
+            ));
+        }
+        let engine_drag_torque = Table1::new(
+            "engine.drag_curve",
+            e.drag_curve.speed_rad_s.clone(),
+            e.drag_curve.torque_nm.clone(),
+        )?;
+        if engine_drag_torque.ys().iter().any(|&t| t < 0.0) {
+            return Err(ParamError::invalid(
+                "engine.drag_curve.torque_nm",
+                "drag torques are magnitudes, must be >= 0",
+            ));
+        }
+        let fuel_map = Table2::new(
+            "engine.fuel_map.fuel_rate_g_per_s",
+            e.fuel_map.speed_rad_s.clone(),
+            e.fuel_map.torque_nm.clone(),
+            &e.fuel_map.fuel_rate_g_per_s,
+        )?;
+        if fuel_map.value_range().0 < 0.0 {
+            return Err(ParamError::invalid(
+                "engine.fuel_map.fuel_rate_g_per_s",
+                "fuel rates must be >= 0",
+            ));
+        }
+        let th = &e.thermal;
+        positive(
+            "engine.thermal.coolant_heat_capacity_j_per_k",
+            th.coolant_heat_capacity_j_per_k,
+        )?;
+        within(
+            "engine.thermal.loss_share_to_coolant",
+            th.loss_share_to_coolant,
+            0.0,
+            1.0,
+        )?;
+        within(
+            "engine.thermal.thermostat_temperature_k",
+            th.thermostat_temperature_k,
+            300.0,
+            400.0,
+        )?;
+        non_negative(
+            "engine.thermal.radiator_conductance_w_per_k",
+            th.radiator_conductance_w_per_k,
+        )?;
+        non_negative(
+            "engine.thermal.ambient_conductance_w_per_k",
+            th.ambient_conductance_w_per_k,
+        )?;
+        within(
+            "engine.thermal.cold_fuel_penalty",
+            th.cold_fuel_penalty,
+            0.0,
+            2.0,
+        )?;
+        within(
+            "engine.thermal.initial_coolant_temperature_k",
+            th.initial_coolant_temperature_k,
+            230.0,
+            400.0,
+        )?;
+        Ok(Self {
+            min_full_load_torque_nm: engine_max_torque
+                .ys()
+                .iter()
+                .copied()
+                .fold(f64::INFINITY, f64::min),
+            max_torque: engine_max_torque,
+            drag_torque: engine_drag_torque,
+            fuel_map,
+            params,
+        })
     }
-}
 
-/// Drag torque (a magnitude) of the engine dragged at `speed` with fuel cut, N*m.
-#[inline]
-pub fn drag_torque_nm(veh: &Vehicle, speed_rad_s: f64) -> f64 {
-    veh.engine_drag_torque.eval(speed_rad_s)
-}
-
-/// Fuel rate of the hot engine at `speed` and brake torque `torque >= 0`, g/s (the map;
-/// at zero torque and idle speed it is the idle rate).
-#[inline]
-pub fn hot_fuel_rate_g_per_s(veh: &Vehicle, speed_rad_s: f64, torque_nm: f64) -> f64 {
-    veh.fuel_map.eval(speed_rad_s, torque_nm.max(0.0))
-}
-
-/// Fuel rate of the hot engine coupled to the shaft at any brake torque, g/s: the map for
-/// `torque >= 0`; with fuel cut at the full motored drag (`torque <= -drag`); in between, the
-/// throttled engine brakes less than its drag and burns fuel in proportion, falling linearly from
-/// the map's zero-torque rate to nothing at the drag.
-#[inline]
-pub fn coupled_fuel_rate_g_per_s(veh: &Vehicle, speed_rad_s: f64, torque_nm: f64) -> f64 {
-    if torque_nm >= 0.0 {
-        return hot_fuel_rate_g_per_s(veh, speed_rad_s, torque_nm);
+    /// Full-load (maximum brake) torque at `speed`, N*m; zero above the maximum speed.
+    #[inline]
+    pub fn max_torque_nm(&self, speed_rad_s: f64) -> f64 {
+        if speed_rad_s > self.params.max_speed_rad_s * (1.0 + 1e-9) {
+            0.0
+        } else {
+            self.max_torque.eval(speed_rad_s)
+        }
     }
-    let drag = drag_torque_nm(veh, speed_rad_s);
-    if torque_nm <= -drag || drag <= 0.0 {
-        0.0
-    } else {
-        hot_fuel_rate_g_per_s(veh, speed_rad_s, 0.0) * (torque_nm + drag) / drag
+
+    /// Drag torque (a magnitude) of the engine dragged at `speed` with fuel cut, N*m.
+    #[inline]
+    pub fn drag_torque_nm(&self, speed_rad_s: f64) -> f64 {
+        self.drag_torque.eval(speed_rad_s)
     }
-}
 
-/// Constant fuel rate while idling declutched (thesis 2.2.2.2), g/s.
-#[inline]
-pub fn idle_fuel_rate_g_per_s(veh: &Vehicle) -> f64 {
-    veh.params.engine.idle_fuel_rate_g_per_s
-}
+    /// Fuel rate of the hot engine at `speed` and brake torque `torque >= 0`, g/s (the map;
+    /// at zero torque and idle speed it is the idle rate).
+    #[inline]
+    pub fn hot_fuel_rate_g_per_s(&self, speed_rad_s: f64, torque_nm: f64) -> f64 {
+        self.fuel_map.eval(speed_rad_s, torque_nm.max(0.0))
+    }
 
-/// Fuel multiplier of a cold engine (higher friction and enrichment while the coolant is below
-/// the thermostat temperature), linear in the temperature deficit, 1 when warm.
-#[inline]
-pub fn cold_fuel_factor(veh: &Vehicle, coolant_k: f64) -> f64 {
-    let th = &veh.params.engine.thermal;
-    let deficit = (th.thermostat_temperature_k - coolant_k)
-        / (th.thermostat_temperature_k - COLD_REFERENCE_TEMPERATURE_K);
-    1.0 + th.cold_fuel_penalty * deficit.max(0.0)
-}
+    /// Fuel rate of the hot engine coupled to the shaft at any brake torque, g/s: the map for
+    /// `torque >= 0`; with fuel cut at the full motored drag (`torque <= -drag`); in between, the
+    /// throttled engine brakes less than its drag and burns fuel in proportion, falling linearly from
+    /// the map's zero-torque rate to nothing at the drag.
+    #[inline]
+    pub fn coupled_fuel_rate_g_per_s(&self, speed_rad_s: f64, torque_nm: f64) -> f64 {
+        if torque_nm >= 0.0 {
+            return self.hot_fuel_rate_g_per_s(speed_rad_s, torque_nm);
+        }
+        let drag = self.drag_torque_nm(speed_rad_s);
+        if torque_nm <= -drag || drag <= 0.0 {
+            0.0
+        } else {
+            self.hot_fuel_rate_g_per_s(speed_rad_s, 0.0) * (torque_nm + drag) / drag
+        }
+    }
 
-/// Engine speed when it runs and the shaft turns at `shaft_speed`: the clutch between engine and
-/// shaft slips below idle speed (launch), so the engine never runs slower than idle.
-#[inline]
-pub fn running_speed_rad_s(veh: &Vehicle, shaft_speed_rad_s: f64) -> f64 {
-    shaft_speed_rad_s.max(veh.params.engine.idle_speed_rad_s)
-}
+    /// Constant fuel rate while idling declutched (thesis 2.2.2.2), g/s.
+    #[inline]
+    pub fn idle_fuel_rate_g_per_s(&self) -> f64 {
+        self.params.idle_fuel_rate_g_per_s
+    }
 
-/// Whether the engine may stay coupled with fuel cut while braking at this shaft speed.
-#[inline]
-pub fn fuel_cut_possible(veh: &Vehicle, shaft_speed_rad_s: f64) -> bool {
-    shaft_speed_rad_s >= veh.params.engine.fuel_cutoff_speed_rad_s
-}
+    /// Fuel multiplier of a cold engine (higher friction and enrichment while the coolant is below
+    /// the thermostat temperature), linear in the temperature deficit, 1 when warm.
+    #[inline]
+    pub fn cold_fuel_factor(&self, coolant_k: f64) -> f64 {
+        let th = &self.params.thermal;
+        let deficit = (th.thermostat_temperature_k - coolant_k)
+            / (th.thermostat_temperature_k - COLD_REFERENCE_TEMPERATURE_K);
+        1.0 + th.cold_fuel_penalty * deficit.max(0.0)
+    }
 
-/// Fuel chemical power, W, of a fuel rate in g/s.
-#[inline]
-pub fn fuel_power_w(veh: &Vehicle, fuel_rate_g_per_s: f64) -> f64 {
-    fuel_rate_g_per_s * 1e-3 * veh.params.engine.fuel_lower_heating_value_j_per_kg
-}
+    /// Engine speed when it runs and the shaft turns at `shaft_speed`: the clutch between engine and
+    /// shaft slips below idle speed (launch), so the engine never runs slower than idle.
+    #[inline]
+    pub fn running_speed_rad_s(&self, shaft_speed_rad_s: f64) -> f64 {
+        shaft_speed_rad_s.max(self.params.idle_speed_rad_s)
+    }
 
-/// Rate of change of the coolant temperature, K/s, given the fuel power and the brake power:
-/// a share of the engine's heat goes to the coolant; the radiator opens above the thermostat
-/// temperature; the block loses a little heat to ambient air at all times.
-pub fn coolant_temperature_rate_k_per_s(
-    veh: &Vehicle,
-    coolant_k: f64,
-    fuel_power_w: f64,
-    brake_power_w: f64,
-    ambient_k: f64,
-) -> f64 {
-    let th = &veh.params.engine.thermal;
-    let heat_in = th.loss_share_to_coolant * (fuel_power_w - brake_power_w).max(0.0);
-    let radiator =
-        th.radiator_conductance_w_per_k * (coolant_k - th.thermostat_temperature_k).max(0.0);
-    let ambient = th.ambient_conductance_w_per_k * (coolant_k - ambient_k);
-    (heat_in - radiator - ambient) / th.coolant_heat_capacity_j_per_k
+    /// Whether the engine may stay coupled with fuel cut while braking at this shaft speed.
+    #[inline]
+    pub fn fuel_cut_possible(&self, shaft_speed_rad_s: f64) -> bool {
+        shaft_speed_rad_s >= self.params.fuel_cutoff_speed_rad_s
+    }
+
+    /// Fuel chemical power, W, of a fuel rate in g/s.
+    #[inline]
+    pub fn fuel_power_w(&self, fuel_rate_g_per_s: f64) -> f64 {
+        fuel_rate_g_per_s * 1e-3 * self.params.fuel_lower_heating_value_j_per_kg
+    }
+
+    /// Rate of change of the coolant temperature, K/s, given the fuel power and the brake power:
+    /// a share of the engine's heat goes to the coolant; the radiator opens above the thermostat
+    /// temperature; the block loses a little heat to ambient air at all times.
+    pub fn coolant_temperature_rate_k_per_s(
+        &self,
+        coolant_k: f64,
+        fuel_power_w: f64,
+        brake_power_w: f64,
+        ambient_k: f64,
+    ) -> f64 {
+        let th = &self.params.thermal;
+        let heat_in = th.loss_share_to_coolant * (fuel_power_w - brake_power_w).max(0.0);
+        let radiator =
+            th.radiator_conductance_w_per_k * (coolant_k - th.thermostat_temperature_k).max(0.0);
+        let ambient = th.ambient_conductance_w_per_k * (coolant_k - ambient_k);
+        (heat_in - radiator - ambient) / th.coolant_heat_capacity_j_per_k
+    }
+
+    /// Fuel mass to volume, l per kg.
+    pub fn litres_per_kg(&self) -> f64 {
+        1.0 / self.params.fuel_density_kg_per_l
+    }
+
+    /// Kinetic energy of the engine alone, J: its share of the shaft's while coupled, at idle
+    /// speed while idling declutched, none when off.
+    fn kinetic_energy_j(&self, state: EngineState, gear: u8, shaft_rad_s: f64) -> f64 {
+        let je = self.params.inertia_kg_m2;
+        match state {
+            EngineState::Off => 0.0,
+            EngineState::Idling => 0.5 * je * self.params.idle_speed_rad_s.powi(2),
+            EngineState::Coupled if gear > 0 => 0.5 * je * shaft_rad_s * shaft_rad_s,
+            EngineState::Coupled => 0.0,
+        }
+    }
 }
 
 /// Engine state.
@@ -157,12 +309,11 @@ impl EngineStatus {
     #[inline(always)]
     pub fn warm(&mut self, veh: &Vehicle, elapsed_s: f64, fuel_power_w: f64, brake_power_w: f64) {
         self.coolant_temperature_k += elapsed_s
-            * coolant_temperature_rate_k_per_s(
-                veh,
+            * veh.engine.coolant_temperature_rate_k_per_s(
                 self.coolant_temperature_k,
                 fuel_power_w,
                 brake_power_w,
-                veh.params.battery.thermal.ambient_temperature_k,
+                veh.battery.params.thermal.ambient_temperature_k,
             );
     }
 
@@ -173,16 +324,16 @@ impl EngineStatus {
     #[inline(always)]
     pub fn change_state(
         &mut self,
-        veh: &Vehicle,
+        engine: &Engine,
         gear: u8,
         shaft: f64,
         engine_wanted: bool,
         traction: bool,
     ) -> (f64, f64) {
-        let je = veh.params.engine.inertia_kg_m2;
-        let idle = veh.params.engine.idle_speed_rad_s;
+        let je = engine.params.inertia_kg_m2;
+        let idle = engine.params.idle_speed_rad_s;
         let mut rev_match_fuel_j = 0.0;
-        let ke_before_engine = engine_kinetic_energy_j(veh, self.state, gear, shaft);
+        let ke_before_engine = engine.kinetic_energy_j(self.state, gear, shaft);
         let mut crank_added_j = 0.0;
         match (self.state, engine_wanted) {
             (EngineState::Off, true) => {
@@ -209,7 +360,7 @@ impl EngineStatus {
                 let too_slow = if traction {
                     shaft < idle
                 } else {
-                    !fuel_cut_possible(veh, shaft)
+                    !engine.fuel_cut_possible(shaft)
                 };
                 if too_slow || gear == 0 {
                     self.state = EngineState::Idling;
@@ -218,7 +369,7 @@ impl EngineStatus {
             (_, false) => self.state = EngineState::Off,
             _ => {}
         }
-        let ke_after_engine = engine_kinetic_energy_j(veh, self.state, gear, shaft);
+        let ke_after_engine = engine.kinetic_energy_j(self.state, gear, shaft);
         // Starting (crank) and rev-matching put energy into the engine's inertia; stopping and
         // declutching above idle take it out (a loss).
         let event_loss_j = ke_before_engine - ke_after_engine
@@ -267,7 +418,7 @@ impl EngineStatus {
     #[inline(always)]
     pub fn sampled_state_step(
         &mut self,
-        veh: &Vehicle,
+        engine: &Engine,
         gearbox: &GearboxState,
         engine_wanted: bool,
         traction: bool,
@@ -277,14 +428,14 @@ impl EngineStatus {
             return None;
         }
         let (event_loss_j, rev_match_j) = self.change_state(
-            veh,
+            engine,
             gearbox.gear,
             gearbox.shaft_speed_rad_s,
             engine_wanted,
             traction,
         );
         let (rev_match_fuel_j, rev_match_loss_j) = if rev_match_j > 0.0 {
-            self.fuel_mass_kg += rev_match_j / veh.params.engine.fuel_lower_heating_value_j_per_kg;
+            self.fuel_mass_kg += rev_match_j / engine.params.fuel_lower_heating_value_j_per_kg;
             (rev_match_j, rev_match_j * (1.0 - REV_MATCH_EFFICIENCY))
         } else {
             (0.0, 0.0)
@@ -302,28 +453,28 @@ impl EngineStatus {
     #[inline(always)]
     pub fn step_flows(
         &mut self,
-        veh: &Vehicle,
+        engine: &Engine,
         update: bool,
         held_fuel_rate_g_per_s: f64,
         torque_nm: f64,
         shaft_mid: f64,
         dt: f64,
     ) -> EngineFlows {
-        let idle = veh.params.engine.idle_speed_rad_s;
+        let idle = engine.params.idle_speed_rad_s;
         let fuel_rate = if update {
             let hot_fuel = match self.state {
                 EngineState::Off => 0.0,
-                EngineState::Idling if torque_nm <= 0.0 => idle_fuel_rate_g_per_s(veh),
-                EngineState::Idling => hot_fuel_rate_g_per_s(veh, idle, torque_nm),
+                EngineState::Idling if torque_nm <= 0.0 => engine.idle_fuel_rate_g_per_s(),
+                EngineState::Idling => engine.hot_fuel_rate_g_per_s(idle, torque_nm),
                 EngineState::Coupled => {
-                    coupled_fuel_rate_g_per_s(veh, shaft_mid.max(idle), torque_nm)
+                    engine.coupled_fuel_rate_g_per_s(shaft_mid.max(idle), torque_nm)
                 }
             };
-            hot_fuel * cold_fuel_factor(veh, self.coolant_temperature_k)
+            hot_fuel * engine.cold_fuel_factor(self.coolant_temperature_k)
         } else {
             held_fuel_rate_g_per_s
         };
-        let fuel_power = fuel_power_w(veh, fuel_rate);
+        let fuel_power = engine.fuel_power_w(fuel_rate);
         let speed_mid = match self.state {
             EngineState::Off => 0.0,
             EngineState::Idling => idle,
@@ -343,18 +494,6 @@ impl EngineStatus {
     }
 }
 
-/// Kinetic energy of the engine alone, J: its share of the shaft's while coupled, at idle speed
-/// while idling declutched, none when off.
-fn engine_kinetic_energy_j(veh: &Vehicle, engine: EngineState, gear: u8, shaft_rad_s: f64) -> f64 {
-    let je = veh.params.engine.inertia_kg_m2;
-    match engine {
-        EngineState::Off => 0.0,
-        EngineState::Idling => 0.5 * je * veh.params.engine.idle_speed_rad_s.powi(2),
-        EngineState::Coupled if gear > 0 => 0.5 * je * shaft_rad_s * shaft_rad_s,
-        EngineState::Coupled => 0.0,
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -365,14 +504,14 @@ mod tests {
         let peak = (0..=600)
             .map(|i| {
                 let w = 80.0 + i as f64;
-                w * max_torque_nm(&veh, w)
+                w * veh.engine.max_torque_nm(w)
             })
             .fold(0.0, f64::max);
         assert!(
-            (peak - veh.params.engine.peak_power_w).abs() / veh.params.engine.peak_power_w < 0.02,
+            (peak - veh.engine.params.peak_power_w).abs() / veh.engine.params.peak_power_w < 0.02,
             "{peak}"
         );
-        assert_eq!(max_torque_nm(&veh, 800.0), 0.0);
+        assert_eq!(veh.engine.max_torque_nm(800.0), 0.0);
     }
 
     #[test]
@@ -383,23 +522,33 @@ mod tests {
             let w = 90.0 + 5.0 * i as f64;
             for j in 1..40 {
                 let t = 5.0 * j as f64;
-                if t <= max_torque_nm(&veh, w) {
-                    let bsfc = hot_fuel_rate_g_per_s(&veh, w, t) / (w * t) * 3.6e6;
+                if t <= veh.engine.max_torque_nm(w) {
+                    let bsfc = veh.engine.hot_fuel_rate_g_per_s(w, t) / (w * t) * 3.6e6;
                     best = best.min(bsfc);
                 }
             }
         }
         assert!((225.0..=250.0).contains(&best), "{best}");
-        let idle = hot_fuel_rate_g_per_s(&veh, veh.params.engine.idle_speed_rad_s, 0.0);
-        assert!((idle - idle_fuel_rate_g_per_s(&veh)).abs() < 1e-3);
+        let idle = veh
+            .engine
+            .hot_fuel_rate_g_per_s(veh.engine.params.idle_speed_rad_s, 0.0);
+        assert!((idle - veh.engine.idle_fuel_rate_g_per_s()).abs() < 1e-3);
     }
 
     #[test]
     fn cold_engine_burns_more_and_warms_up() {
         let veh = Vehicle::default_vehicle();
-        assert!(cold_fuel_factor(&veh, 293.15) > 1.2);
-        assert_eq!(cold_fuel_factor(&veh, 363.15), 1.0);
-        assert!(coolant_temperature_rate_k_per_s(&veh, 293.15, 40_000.0, 10_000.0, 293.15) > 0.0);
-        assert!(coolant_temperature_rate_k_per_s(&veh, 380.0, 40_000.0, 10_000.0, 293.15) < 0.0);
+        assert!(veh.engine.cold_fuel_factor(293.15) > 1.2);
+        assert_eq!(veh.engine.cold_fuel_factor(363.15), 1.0);
+        assert!(
+            veh.engine
+                .coolant_temperature_rate_k_per_s(293.15, 40_000.0, 10_000.0, 293.15)
+                > 0.0
+        );
+        assert!(
+            veh.engine
+                .coolant_temperature_rate_k_per_s(380.0, 40_000.0, 10_000.0, 293.15)
+                < 0.0
+        );
     }
 }

@@ -19,18 +19,14 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::battery::{self, BatteryState};
+use crate::battery::BatteryState;
 use crate::brakes::friction_brake_forces_n;
-use crate::chassis::{self, Motion};
+use crate::chassis::Motion;
 use crate::cycle::MU_MAX;
-use crate::driveline::{
-    self, GearboxState, TransferCaseState, final_drive_loss_torque_nm, gearbox_loss_torque_nm,
-};
+use crate::driveline::{self, GearboxState, TransferCaseState};
 use crate::driver::{self, DriverState};
-use crate::engine::{
-    self, CRANK_TIME_S, EngineFlows, EngineState, EngineStateChange, EngineStatus,
-};
-use crate::motor::{self, MotorState};
+use crate::engine::{CRANK_TIME_S, EngineFlows, EngineState, EngineStateChange, EngineStatus};
+use crate::motor::MotorState;
 use crate::params::Vehicle;
 use crate::simplified::Mode;
 use crate::tyre::WheelState;
@@ -175,7 +171,7 @@ impl PowertrainHold {
         }
         let largest = |values: &[f64]| values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let engine_limit =
-            largest(veh.engine_max_torque.ys()).max(largest(veh.engine_drag_torque.ys()));
+            largest(veh.engine.max_torque.ys()).max(largest(veh.engine.drag_torque.ys()));
         if self.engine_torque_nm.abs() > engine_limit * (1.0 + 1e-9) {
             return refuse(
                 "engine_torque_nm",
@@ -185,7 +181,7 @@ impl PowertrainHold {
                 ),
             );
         }
-        let motor_limit = veh.params.motor.peak_torque_nm;
+        let motor_limit = veh.motor.params.peak_torque_nm;
         if self.motor_torque_nm.abs() > motor_limit * (1.0 + 1e-9) {
             return refuse(
                 "motor_torque_nm",
@@ -294,9 +290,9 @@ impl PlantInit {
     pub fn from_vehicle(veh: &Vehicle, soc: f64) -> Self {
         Self {
             soc,
-            split_front: veh.default_tsf,
-            coolant_temperature_k: veh.params.engine.thermal.initial_coolant_temperature_k,
-            battery_temperature_k: veh.params.battery.thermal.initial_temperature_k,
+            split_front: veh.transfer_case.default_tsf,
+            coolant_temperature_k: veh.engine.params.thermal.initial_coolant_temperature_k,
+            battery_temperature_k: veh.battery.params.thermal.initial_temperature_k,
         }
     }
 }
@@ -326,14 +322,14 @@ impl PlantState {
             last: PlantOutputs::default(),
             hold: PowertrainHold::default(),
         };
-        s.ledger.battery_stored_start_j = battery::stored_energy_j(veh, s.battery.soc);
+        s.ledger.battery_stored_start_j = veh.battery.stored_energy_j(s.battery.soc);
         s.ledger.kinetic_start_j = kinetic_energy_j(veh, &s);
         s.last.soc = s.battery.soc;
         s.last.rrsr = 0.5;
         s.last.battery_temperature_k = s.battery.temperature_k;
         s.last.coolant_temperature_k = s.engine.coolant_temperature_k;
         s.last.split_front = s.transfer_case.split_front;
-        s.last.battery_voltage_v = battery::open_circuit_voltage_v(veh, s.battery.soc);
+        s.last.battery_voltage_v = veh.battery.open_circuit_voltage_v(s.battery.soc);
         s
     }
 
@@ -376,7 +372,7 @@ fn driveline_kinetic_energy_j(
     gearbox: &GearboxState,
     engine: EngineState,
 ) -> f64 {
-    let ja = veh.axle_inertia_kg_m2();
+    let ja = veh.chassis.axle_inertia_kg_m2();
     let (wf, wr) = wheels.axle_speed_rad_s;
     0.5 * ja * (wf * wf + wr * wr)
         + 0.5
@@ -387,11 +383,11 @@ fn driveline_kinetic_energy_j(
 
 /// Kinetic energy of the vehicle and all rotating parts, J.
 pub fn kinetic_energy_j(veh: &Vehicle, s: &PlantState) -> f64 {
-    let mut e = chassis::kinetic_energy_j(veh, s.motion.speed_m_per_s)
+    let mut e = veh.chassis.kinetic_energy_j(s.motion.speed_m_per_s)
         + driveline_kinetic_energy_j(veh, &s.wheels, &s.gearbox, s.engine.state);
     if s.engine.state == EngineState::Idling {
-        let w = veh.params.engine.idle_speed_rad_s;
-        e += 0.5 * veh.params.engine.inertia_kg_m2 * w * w;
+        let w = veh.engine.params.idle_speed_rad_s;
+        e += 0.5 * veh.engine.params.inertia_kg_m2 * w * w;
     }
     e
 }
@@ -400,7 +396,7 @@ pub fn kinetic_energy_j(veh: &Vehicle, s: &PlantState) -> f64 {
 /// supplied - (road work + losses + kinetic energy change).
 pub fn energy_balance_error_pct(veh: &Vehicle, s: &PlantState) -> f64 {
     let l = &s.ledger;
-    let battery_release = l.battery_stored_start_j - battery::stored_energy_j(veh, s.battery.soc);
+    let battery_release = l.battery_stored_start_j - veh.battery.stored_energy_j(s.battery.soc);
     let supplied = l.fuel_j + battery_release;
     let used = l.engine_loss_j
         + l.clutch_loss_j
@@ -469,8 +465,8 @@ fn solve3(a: [[f64; 3]; 3], b: [f64; 3]) -> [f64; 3] {
 /// Slip of an axle turning at `w` on a vehicle at `v`, with the denominator floored at low speed.
 #[inline]
 fn slip(veh: &Vehicle, w: f64, v: f64) -> (f64, f64, f64) {
-    let r = veh.params.chassis.wheel_radius_m;
-    let floor = veh.params.tyre.slip_speed_floor_m_per_s;
+    let r = veh.chassis.params.wheel_radius_m;
+    let floor = veh.tyre.params.slip_speed_floor_m_per_s;
     let d = v.max(floor);
     let s = (w * r - v) / d;
     // ds/dw and ds/dv
@@ -526,21 +522,24 @@ fn powertrain_torques(
     motor_p_max_w: f64,
     motor_p_charge_w: f64,
 ) -> (f64, f64) {
-    let p = &veh.params;
-    let r = p.chassis.wheel_radius_m;
+    let r = veh.chassis.params.wheel_radius_m;
     let shaft = s.gearbox.shaft_speed_rad_s;
     let applied = command.applied_nm;
     let tsr = command.tsr;
     if s.gearbox.gear == 0 {
         return (0.0, 0.0);
     }
-    let t_mech = motor::mechanical_torque_limit_nm(veh, shaft, s.motor.heat_index);
+    let t_mech = veh
+        .motor
+        .mechanical_torque_limit_nm(shaft, s.motor.heat_index);
     // The electrical limits invert the loss map: evaluate only the one a request can reach.
-    let generating_limit =
-        || motor::generating_torque_limit_nm(veh, shaft, motor_p_charge_w, t_mech);
+    let generating_limit = || {
+        veh.motor
+            .generating_torque_limit_nm(shaft, motor_p_charge_w, t_mech)
+    };
     let engine_speed = match s.engine.state {
         EngineState::Off => 0.0,
-        EngineState::Idling => p.engine.idle_speed_rad_s,
+        EngineState::Idling => veh.engine.params.idle_speed_rad_s,
         EngineState::Coupled => shaft,
     };
     let mut engine_torque = 0.0;
@@ -553,16 +552,14 @@ fn powertrain_torques(
             s.wheels.axle_speed_rad_s,
         );
         if s.engine.state != EngineState::Off {
-            engine_torque = (tsr * shaft_req).clamp(0.0, engine::max_torque_nm(veh, engine_speed));
+            engine_torque = (tsr * shaft_req).clamp(0.0, veh.engine.max_torque_nm(engine_speed));
         }
         let request = (1.0 - tsr) * shaft_req;
         let motor_torque = if request >= 0.0 {
-            request.min(motor::motoring_torque_limit_nm(
-                veh,
-                shaft,
-                motor_p_max_w,
-                t_mech,
-            ))
+            request.min(
+                veh.motor
+                    .motoring_torque_limit_nm(shaft, motor_p_max_w, t_mech),
+            )
         } else {
             request.max(-generating_limit())
         };
@@ -570,7 +567,7 @@ fn powertrain_torques(
     } else {
         // Braking: regeneration up to the motor's and the battery's limits and each axle's
         // regeneration adhesion margin; the coupled engine adds its drag.
-        let lambda = p.tyre.regen_adhesion_fraction * command.mu;
+        let lambda = veh.tyre.params.regen_adhesion_fraction * command.mu;
         let cap_f = if s.transfer_case.split_front > 1e-12 {
             lambda * loads_n.0 * r / s.transfer_case.split_front
         } else {
@@ -591,9 +588,7 @@ fn powertrain_torques(
         );
         if s.engine.state == EngineState::Coupled {
             // drag with fuel cut, or throttled to brake less when less is needed
-            engine_torque = shaft_target
-                .max(-engine::drag_torque_nm(veh, shaft))
-                .min(0.0);
+            engine_torque = shaft_target.max(-veh.engine.drag_torque_nm(shaft)).min(0.0);
         }
         let generating = if command.regen_enabled {
             generating_limit()
@@ -623,7 +618,7 @@ impl StepConstants {
         Self {
             step_s: MAX_STEP_S,
             clutch_decay: driveline::clutch_decay_over(
-                veh.params.transfer_case.response_time_s,
+                veh.transfer_case.params.response_time_s,
                 MAX_STEP_S,
             ),
         }
@@ -635,7 +630,7 @@ impl StepConstants {
         if dt_s == self.step_s {
             self.clutch_decay
         } else {
-            driveline::clutch_decay_over(veh.params.transfer_case.response_time_s, dt_s)
+            driveline::clutch_decay_over(veh.transfer_case.params.response_time_s, dt_s)
         }
     }
 }
@@ -681,7 +676,7 @@ impl Command {
         };
         Self {
             tsr: sane(input.tsr, 0.0, 2.0, 1.0),
-            tsf: sane(input.tsf, 0.0, 1.0, veh.default_tsf),
+            tsf: sane(input.tsf, 0.0, 1.0, veh.transfer_case.default_tsf),
             regen_enabled: input.regen_enabled,
             reduction: sane(input.torque_reduction, 0.0, 1.0, 0.0),
             mu: sane(input.mu, 0.05, MU_MAX, 0.9),
@@ -740,10 +735,10 @@ pub fn advance_in_place(
         gearbox_and_transfer_case_step(veh, consts, s, cmd.tsf, update, applied, dt);
     let engine_change =
         s.engine
-            .sampled_state_step(veh, &s.gearbox, cmd.tsr > 0.0, traction, update);
+            .sampled_state_step(&veh.engine, &s.gearbox, cmd.tsr > 0.0, traction, update);
     let js = shaft_inertia(veh, &s.gearbox, s.engine.state);
     let v = s.motion.speed_m_per_s;
-    let (load_f, load_r) = chassis::axle_loads_n(veh, s.motion.accel_m_per_s2);
+    let (load_f, load_r) = veh.chassis.axle_loads_n(s.motion.accel_m_per_s2);
     let loads = (load_f.max(1.0), load_r.max(1.0));
     // Standing in neutral (the engine, if running, declutched), the driver holding the brakes
     // and nothing turning, no force can move the car (no drive torque, no slip, no road
@@ -751,7 +746,7 @@ pub fn advance_in_place(
     // battery's flows. (The update steps take the full path.)
     let (wf, wr) = s.wheels.axle_speed_rad_s;
     let at_rest = !update && !traction && s.gearbox.gear == 0 && v == 0.0 && wf == 0.0 && wr == 0.0;
-    let voc = battery::open_circuit_voltage_v(veh, s.battery.soc);
+    let voc = veh.battery.open_circuit_voltage_v(s.battery.soc);
     let crank_power = crank_power_w(veh, s.engine.crank_energy_pending_j, dt);
     let torques = powertrain_torques_now(veh, s, &cmd, update, applied, loads, (voc, crank_power));
     let drive = driveline_torques(
@@ -787,7 +782,7 @@ pub fn advance_in_place(
     let mid = MidSpeeds::of(&s.motion, &s.wheels, &s.gearbox, &mechanics, c);
     let road = road_and_driveline_energy(veh, &mechanics, &mid, &drive, brakes, dt);
     let engine = s.engine.step_flows(
-        veh,
+        &veh.engine,
         update,
         s.hold.fuel_rate_g_per_s,
         torques.engine_nm,
@@ -1143,7 +1138,7 @@ fn driveline_event(
             (c.0 * wheels.axle_speed_rad_s.0 + c.1 * wheels.axle_speed_rad_s.1).max(0.0);
     } else {
         // The same gear and engine state (they change elsewhere): the same shaft inertia.
-        let ja = veh.axle_inertia_kg_m2();
+        let ja = veh.chassis.axle_inertia_kg_m2();
         let (axle, shaft) =
             impose_shaft_constraint(ja, js_old, wheels.axle_speed_rad_s, shaft_old, c);
         wheels.axle_speed_rad_s = (axle.0.max(0.0), axle.1.max(0.0));
@@ -1167,8 +1162,8 @@ fn driveline_event(
 /// over [`CRANK_TIME_S`], at least an idle start's rate.
 #[inline(always)]
 fn crank_power_w(veh: &Vehicle, pending_j: f64, dt: f64) -> f64 {
-    let je = veh.params.engine.inertia_kg_m2;
-    let idle = veh.params.engine.idle_speed_rad_s;
+    let je = veh.engine.params.inertia_kg_m2;
+    let idle = veh.engine.params.idle_speed_rad_s;
     if pending_j > 0.0 {
         (0.5 * je * idle * idle / CRANK_TIME_S)
             .max(pending_j / CRANK_TIME_S)
@@ -1212,14 +1207,19 @@ fn sampled_torques(
     loads: (f64, f64),
     (voc, crank_power): (f64, f64),
 ) -> SampledTorques {
-    let p = &veh.params;
-    let aux = p.battery.aux_power_w;
-    let (p_dis_lim, p_chg_lim) = battery::power_limits_w(veh, battery.soc, battery.temperature_k);
-    let r_dis = battery::resistance_ohm(veh, battery.soc, false, battery.temperature_k);
-    let r_chg = battery::resistance_ohm(veh, battery.soc, true, battery.temperature_k);
-    let v_out_est = (voc - r_dis * p.motor.max_current_a * 0.5).max(0.5 * voc);
+    let aux = veh.battery.params.aux_power_w;
+    let (p_dis_lim, p_chg_lim) = veh
+        .battery
+        .power_limits_w(battery.soc, battery.temperature_k);
+    let r_dis = veh
+        .battery
+        .resistance_ohm(battery.soc, false, battery.temperature_k);
+    let r_chg = veh
+        .battery
+        .resistance_ohm(battery.soc, true, battery.temperature_k);
+    let v_out_est = (voc - r_dis * veh.motor.params.max_current_a * 0.5).max(0.5 * voc);
     let motor_p_max = (p_dis_lim - aux - crank_power)
-        .min(p.motor.max_current_a * v_out_est)
+        .min(veh.motor.params.max_current_a * v_out_est)
         .max(0.0);
     let motor_p_charge = (p_chg_lim + aux + crank_power).max(0.0);
     let (engine_nm, motor_nm) = powertrain_torques(
@@ -1266,13 +1266,13 @@ fn driveline_torques(
     let shaft = gearbox.shaft_speed_rad_s;
     let (wf, wr) = wheels.axle_speed_rad_s;
     let gb_loss = if gear > 0 {
-        gearbox_loss_torque_nm(veh, gear, shaft)
+        veh.gearbox.loss_torque_nm(gear, shaft)
     } else {
         0.0
     };
     let shaft_net = engine_torque + motor_torque - gb_loss;
-    let fd_f = final_drive_loss_torque_nm(veh, wf);
-    let fd_r = final_drive_loss_torque_nm(veh, wr);
+    let fd_f = veh.final_drive.loss_torque_nm(wf);
+    let fd_r = veh.final_drive.loss_torque_nm(wr);
     let pt_axle_f = if gear > 0 {
         c.0 * shaft_net - fd_f
     } else {
@@ -1303,8 +1303,7 @@ fn brake_torques(
     if traction {
         return (0.0, 0.0);
     }
-    let p = &veh.params;
-    let r = p.chassis.wheel_radius_m;
+    let r = veh.chassis.params.wheel_radius_m;
     let pt_now = drive.axle.0 + drive.axle.1;
     let (bf, br) = friction_brake_forces_n(
         applied / r,
@@ -1314,8 +1313,8 @@ fn brake_torques(
         loads.1,
     );
     (
-        (-bf * r).min(p.brakes.max_torque_per_axle_nm),
-        (-br * r).min(p.brakes.max_torque_per_axle_nm),
+        (-bf * r).min(veh.brakes.params.max_torque_per_axle_nm),
+        (-br * r).min(veh.brakes.params.max_torque_per_axle_nm),
     )
 }
 
@@ -1333,15 +1332,14 @@ fn wheels_and_tyres_step(
     brakes: (f64, f64),
     dt: f64,
 ) -> LinearisedStep {
-    let p = &veh.params;
-    let r = p.chassis.wheel_radius_m;
-    let ja = veh.axle_inertia_kg_m2();
+    let r = veh.chassis.params.wheel_radius_m;
+    let ja = veh.chassis.axle_inertia_kg_m2();
     let v = motion.speed_m_per_s;
     let (wf, wr) = wheels.axle_speed_rad_s;
     let (sf, dsf_dw, dsf_dv) = slip(veh, wf, v);
     let (sr, dsr_dw, dsr_dv) = slip(veh, wr, v);
-    let (ratio_f, slope_f) = veh.tyre_table.force_ratio_and_slope(sf);
-    let (ratio_r, slope_r) = veh.tyre_table.force_ratio_and_slope(sr);
+    let (ratio_f, slope_f) = veh.tyre.table.force_ratio_and_slope(sf);
+    let (ratio_r, slope_r) = veh.tyre.table.force_ratio_and_slope(sr);
     let (ff, kf) = (mu * loads.0 * ratio_f, mu * loads.0 * slope_f);
     let (fr, kr) = (mu * loads.1 * ratio_r, mu * loads.1 * slope_r);
     let m11 = ja + js * c.0 * c.0;
@@ -1352,10 +1350,11 @@ fn wheels_and_tyres_step(
         [m22 * inv_det, -m12 * inv_det],
         [-m12 * inv_det, m11 * inv_det],
     ];
-    let aero = chassis::aero_force_n(veh, v);
-    let rolling = chassis::rolling_force_n(veh, v);
-    let daero_dv = p.chassis.air_density_kg_per_m3 * p.chassis.drag_area_m2 * v.abs();
-    let mass = veh.mass_kg;
+    let aero = veh.chassis.aero_force_n(v);
+    let rolling = veh.chassis.rolling_force_n(v);
+    let daero_dv =
+        veh.chassis.params.air_density_kg_per_m3 * veh.chassis.params.drag_area_m2 * v.abs();
+    let mass = veh.chassis.mass_kg;
     // brakes act against the rotation; at rest they hold (handled after the step)
     let q_f = drive.axle.0 - brakes.0 - ff * r;
     let q_r = drive.axle.1 - brakes.1 - fr * r;
@@ -1452,7 +1451,7 @@ fn road_and_driveline_energy(
     brakes: (f64, f64),
     dt: f64,
 ) -> RoadAndDrivelineEnergy {
-    let r = veh.params.chassis.wheel_radius_m;
+    let r = veh.chassis.params.wheel_radius_m;
     let (v_mid, wf_mid, wr_mid) = (mid.v, mid.wf, mid.wr);
     let (fd_f, fd_r) = drive.final_drive_loss;
     RoadAndDrivelineEnergy {
@@ -1509,15 +1508,15 @@ fn motor_and_battery_step(
     (r_dis, r_chg): (f64, f64),
     dt: f64,
 ) -> (Electrical, ElectricalEnergy) {
-    let aux = veh.params.battery.aux_power_w;
+    let aux = veh.battery.params.aux_power_w;
     let motor_loss = if gearbox.gear == 0 {
         0.0
     } else if update {
-        motor::loss_w(veh, shaft_mid, motor_torque)
+        veh.motor.loss_w(shaft_mid, motor_torque)
     } else {
         held_motor_loss_w
     };
-    // as `motor::electric_power_w`, with the loss sampled
+    // as `Motor::electric_power_w`, with the loss sampled
     let motor_electric = if gearbox.gear > 0 {
         motor_torque * shaft_mid + motor_loss
     } else {
@@ -1532,7 +1531,8 @@ fn motor_and_battery_step(
     let crank_j = (crank_power * dt).min(engine.crank_energy_pending_j);
     engine.crank_energy_pending_j -= crank_j;
     let terminal_power = motor_electric + aux + crank_j / dt;
-    let (current, r_batt, loss_j) = battery.deliver(veh, terminal_power, voc, (r_dis, r_chg), dt);
+    let (current, r_batt, loss_j) =
+        battery.deliver(&veh.battery, terminal_power, voc, (r_dis, r_chg), dt);
     (
         Electrical {
             motor_loss,
@@ -1567,7 +1567,7 @@ fn commit_mechanics(
     v_mid: f64,
     (dt, dt_s): (f64, f64),
 ) -> f64 {
-    let ja = veh.axle_inertia_kg_m2();
+    let ja = veh.chassis.axle_inertia_kg_m2();
     let v = motion.speed_m_per_s;
     let v_new = m.v_new_raw.max(0.0);
     let mut wf_new = m.wf_new_raw;
@@ -1583,7 +1583,7 @@ fn commit_mechanics(
     let in_gear = gearbox.gear > 0;
     let kinetic = |v: f64, wf: f64, wr: f64| {
         let sh = if in_gear { c.0 * wf + c.1 * wr } else { 0.0 };
-        0.5 * veh.mass_kg * v * v + 0.5 * ja * (wf * wf + wr * wr) + 0.5 * js * sh * sh
+        0.5 * veh.chassis.mass_kg * v * v + 0.5 * ja * (wf * wf + wr * wr) + 0.5 * js * sh * sh
     };
     let held_at_rest_j = if clamped {
         kinetic(m.v_new_raw, m.wf_new_raw, m.wr_new_raw) - kinetic(v_new, wf_new, wr_new)
@@ -1626,8 +1626,8 @@ fn thermal_step(
         flows.fuel_power_w,
         flows.brake_power_w.max(0.0),
     );
-    battery.warm(veh, elapsed, battery_heat);
-    motor.heat(veh, elapsed, shaft_mid, motor_torque);
+    battery.warm(&veh.battery, elapsed, battery_heat);
+    motor.heat(&veh.motor, elapsed, shaft_mid, motor_torque);
 }
 
 /// What the sampled part holds until its next update.
@@ -1695,7 +1695,6 @@ impl RunMetrics {
 impl StepRecord {
     /// The plant's outputs after the step that gave this record, from the state it left.
     pub fn outputs(&self, veh: &Vehicle, s: &PlantState) -> PlantOutputs {
-        let p = &veh.params;
         let v_new = s.motion.speed_m_per_s;
         let (wf_new, wr_new) = s.wheels.axle_speed_rad_s;
         let (slip_f, slip_r) = (slip(veh, wf_new, v_new).0, slip(veh, wr_new, v_new).0);
@@ -1726,7 +1725,7 @@ impl StepRecord {
             slip_rear: slip_r,
             rrsr: driveline::rear_rotational_speed_ratio(wf_new, wr_new),
             fuel_rate_g_per_s: self.fuel_rate_g_per_s
-                + self.rev_match_fuel_j / p.engine.fuel_lower_heating_value_j_per_kg * 1e3
+                + self.rev_match_fuel_j / veh.engine.params.fuel_lower_heating_value_j_per_kg * 1e3
                     / self.dt_s,
             fuel_mass_kg: s.engine.fuel_mass_kg,
             distance_m: s.motion.distance_m,

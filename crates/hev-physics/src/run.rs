@@ -26,7 +26,7 @@ impl SplitCommand {
     pub fn engine_only(veh: &Vehicle) -> Self {
         Self {
             tsr: 1.0,
-            tsf: veh.default_tsf,
+            tsf: veh.transfer_case.default_tsf,
             regen_enabled: false,
             torque_reduction: 0.0,
         }
@@ -372,7 +372,7 @@ impl PlantRun {
     pub fn summary(&self) -> RunSummary {
         let s = &self.state;
         let distance_km = s.motion.distance_m / 1000.0;
-        let fuel_l = s.engine.fuel_mass_kg * self.veh.litres_per_kg();
+        let fuel_l = s.engine.fuel_mass_kg * self.veh.engine.litres_per_kg();
         RunSummary {
             distance_km,
             fuel_kg: s.engine.fuel_mass_kg,
@@ -387,7 +387,7 @@ impl PlantRun {
             mean_slip_pct: s.mean_slip_pct(),
             energy_balance_error_pct: plant::energy_balance_error_pct(&self.veh, s),
             engine_starts: s.engine.starts,
-            battery_energy_change_j: crate::battery::stored_energy_j(&self.veh, s.battery.soc)
+            battery_energy_change_j: self.veh.battery.stored_energy_j(s.battery.soc)
                 - s.ledger.battery_stored_start_j,
             regen_energy_j: s.ledger.regen_j,
             braking_energy_j: s.ledger.braking_energy_j,
@@ -414,7 +414,7 @@ mod tests {
     fn advance(run: &mut PlantRun, seconds: usize) {
         let command = SplitCommand {
             tsr: 0.7,
-            tsf: run.veh.default_tsf,
+            tsf: run.veh.transfer_case.default_tsf,
             regen_enabled: true,
             torque_reduction: 0.0,
         };
@@ -433,7 +433,10 @@ mod tests {
         advance(&mut run, 20);
         advance(&mut restored, 20);
         assert_eq!(restored.state, run.state);
-        assert_eq!(restored.veh.params, run.veh.params);
+        assert_eq!(
+            crate::VehicleParams::from(restored.veh.clone()),
+            crate::VehicleParams::from(run.veh.clone())
+        );
         assert_eq!(restored.cycle, run.cycle);
         assert_eq!(
             serde_json::to_string(&restored).unwrap(),
@@ -486,7 +489,7 @@ mod tests {
     #[test]
     fn a_saved_run_with_an_invalid_vehicle_is_refused_naming_the_field() {
         let mut run = run_on_udds(1);
-        run.veh.params.final_drive.ratio = -1.0;
+        run.veh.final_drive.params.ratio = -1.0;
         let e = serde_json::from_str::<PlantRun>(&serde_json::to_string(&run).unwrap())
             .unwrap_err()
             .to_string();

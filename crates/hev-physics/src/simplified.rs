@@ -23,12 +23,9 @@
 
 use crate::battery;
 use crate::brakes::friction_brake_forces_n;
-use crate::chassis;
 use crate::cycle::Cycle;
 use crate::driveline::{self, axle_torques_from_shaft_nm, shaft_torque_for_axles_nm};
-use crate::engine;
 use crate::maps::solve_monotone;
-use crate::motor;
 use crate::params::Vehicle;
 
 /// Range of the TSR input.
@@ -173,14 +170,16 @@ impl WheelSide {
 
 /// Total axle torque the step needs, N*m: tyre forces plus the axles' own inertia.
 fn axle_torque_need_nm(veh: &Vehicle, exo: &Exogenous) -> f64 {
-    let r = veh.params.chassis.wheel_radius_m;
-    chassis::tyre_force_demand_n(veh, exo.speed_m_per_s, exo.accel_m_per_s2) * r
-        + 2.0 * veh.axle_inertia_kg_m2() * exo.accel_m_per_s2 / r
+    let r = veh.chassis.params.wheel_radius_m;
+    veh.chassis
+        .tyre_force_demand_n(exo.speed_m_per_s, exo.accel_m_per_s2)
+        * r
+        + 2.0 * veh.chassis.axle_inertia_kg_m2() * exo.accel_m_per_s2 / r
 }
 
 /// No-slip shaft speed and the shaft acceleration of a step, rad/s and rad/s^2.
 pub fn shaft_kinematics(veh: &Vehicle, exo: &Exogenous) -> (f64, f64) {
-    let k = veh.overall_ratio(exo.gear) / veh.params.chassis.wheel_radius_m;
+    let k = veh.overall_ratio(exo.gear) / veh.chassis.params.wheel_radius_m;
     (k * exo.speed_m_per_s, k * exo.accel_m_per_s2)
 }
 
@@ -191,7 +190,7 @@ pub fn is_traction(veh: &Vehicle, exo: &Exogenous) -> bool {
         return false;
     }
     let (ws, dws) = shaft_kinematics(veh, exo);
-    let wa = exo.speed_m_per_s / veh.params.chassis.wheel_radius_m;
+    let wa = exo.speed_m_per_s / veh.chassis.params.wheel_radius_m;
     let need = axle_torque_need_nm(veh, exo);
     // Traction when engine and motor must deliver torque: the need exceeds the driveline's drag
     // even after the shaft's own inertia (without the engine's) has given what it releases.
@@ -227,10 +226,10 @@ pub fn wheel_side(
     split_front: f64,
     min_shaft_torque_nm: f64,
 ) -> WheelSide {
-    let c = &veh.params.chassis;
+    let c = &veh.chassis.params;
     let r = c.wheel_radius_m;
     let v = exo.speed_m_per_s;
-    let (load_f, load_r) = chassis::axle_loads_n(veh, exo.accel_m_per_s2);
+    let (load_f, load_r) = veh.chassis.axle_loads_n(exo.accel_m_per_s2);
     let mut out = WheelSide {
         infeasible: None,
         traction: false,
@@ -251,11 +250,14 @@ pub fn wheel_side(
     };
     if exo.gear == 0 || v < STANDSTILL_SPEED_M_PER_S {
         out.standstill = true;
-        out.load_n = chassis::axle_loads_n(veh, 0.0);
+        out.load_n = veh.chassis.axle_loads_n(0.0);
         out.axle_speed_rad_s = (0.0, 0.0);
         return out;
     }
-    if !chassis::acceleration_within_adhesion(veh, exo.accel_m_per_s2, exo.mu) {
+    if !veh
+        .chassis
+        .acceleration_within_adhesion(exo.accel_m_per_s2, exo.mu)
+    {
         out.infeasible = Some(Infeasibility::Acceleration);
     }
     if load_f <= 0.0 || load_r <= 0.0 {
@@ -264,10 +266,10 @@ pub fn wheel_side(
     }
     let (ws0, dws) = shaft_kinematics(veh, exo);
     let wa0 = v / r;
-    let inertia_torque_axle = veh.axle_inertia_kg_m2() * exo.accel_m_per_s2 / r;
+    let inertia_torque_axle = veh.chassis.axle_inertia_kg_m2() * exo.accel_m_per_s2 / r;
     let need = axle_torque_need_nm(veh, exo);
     let drag = axle_torque_from_shaft_total(veh, exo.gear, 0.0, ws0, wa0);
-    out.tyre_force_n = chassis::tyre_force_demand_n(veh, v, exo.accel_m_per_s2);
+    out.tyre_force_n = veh.chassis.tyre_force_demand_n(v, exo.accel_m_per_s2);
     out.shaft_accel_rad_s2 = dws;
     out.reference_shaft_speed_rad_s = ws0;
     let shaft_torque;
@@ -279,7 +281,7 @@ pub fn wheel_side(
         // margin of each axle allow; friction brakes take the rest. The capacity includes the
         // torque the decelerating shaft inertia releases, which may even drive the axles (the
         // brakes then absorb it).
-        let lambda = veh.params.tyre.regen_adhesion_fraction * exo.mu;
+        let lambda = veh.tyre.params.regen_adhesion_fraction * exo.mu;
         let cap_f = if split_front > 1e-12 {
             lambda * load_f * r / split_front
         } else {
@@ -308,8 +310,14 @@ pub fn wheel_side(
     };
     out.brake_force_n = (bf, br);
     out.force_n = (pt_force_f + bf, pt_force_r + br);
-    let slip_f = veh.tyre.slip_for_ratio(out.force_n.0 / (exo.mu * load_f));
-    let slip_r = veh.tyre.slip_for_ratio(out.force_n.1 / (exo.mu * load_r));
+    let slip_f = veh
+        .tyre
+        .curve
+        .slip_for_ratio(out.force_n.0 / (exo.mu * load_f));
+    let slip_r = veh
+        .tyre
+        .curve
+        .slip_for_ratio(out.force_n.1 / (exo.mu * load_r));
     let (Some(sf), Some(sr)) = (slip_f, slip_r) else {
         out.infeasible = Some(Infeasibility::Adhesion);
         return out;
@@ -363,17 +371,19 @@ pub fn braking_min_shaft_torque_nm(
     charge_power_max_w: f64,
 ) -> f64 {
     let (ws, dws) = shaft_kinematics(veh, exo);
-    let engine_coupled = tsr > 0.0 && engine::fuel_cut_possible(veh, ws);
+    let engine_coupled = tsr > 0.0 && veh.engine.fuel_cut_possible(ws);
     let generating = if regen_enabled {
-        let t_mech =
-            motor::mechanical_torque_limit_nm(veh, ws, veh.params.motor.simplified_heat_index);
-        let aux = veh.params.battery.aux_power_w;
-        motor::generating_torque_limit_nm(veh, ws, charge_power_max_w + aux, t_mech)
+        let t_mech = veh
+            .motor
+            .mechanical_torque_limit_nm(ws, veh.motor.params.simplified_heat_index);
+        let aux = veh.battery.params.aux_power_w;
+        veh.motor
+            .generating_torque_limit_nm(ws, charge_power_max_w + aux, t_mech)
     } else {
         0.0
     };
     let drag = if engine_coupled {
-        engine::drag_torque_nm(veh, ws)
+        veh.engine.drag_torque_nm(ws)
     } else {
         0.0
     };
@@ -383,7 +393,7 @@ pub fn braking_min_shaft_torque_nm(
 /// The powertrain side of a step for wheel side `ws` and a TSR (the simplified model's motor runs
 /// at the fixed heat index `motor.simplified_heat_index`).
 pub fn powertrain_side(veh: &Vehicle, ws: &WheelSide, tsr: f64) -> PowertrainSide {
-    let aux = veh.params.battery.aux_power_w;
+    let aux = veh.battery.params.aux_power_w;
     let mut out = PowertrainSide {
         infeasible: None,
         engine_on: tsr > 0.0,
@@ -398,13 +408,13 @@ pub fn powertrain_side(veh: &Vehicle, ws: &WheelSide, tsr: f64) -> PowertrainSid
     };
     if ws.standstill {
         if out.engine_on {
-            out.engine_speed_rad_s = veh.params.engine.idle_speed_rad_s;
-            out.fuel_rate_g_per_s = engine::idle_fuel_rate_g_per_s(veh);
+            out.engine_speed_rad_s = veh.engine.params.idle_speed_rad_s;
+            out.fuel_rate_g_per_s = veh.engine.idle_fuel_rate_g_per_s();
         }
         return out;
     }
     let shaft = ws.shaft_speed_rad_s;
-    let idle = veh.params.engine.idle_speed_rad_s;
+    let idle = veh.engine.params.idle_speed_rad_s;
     if ws.traction {
         let clutch_closed = out.engine_on && shaft >= idle;
         let total =
@@ -415,7 +425,7 @@ pub fn powertrain_side(veh: &Vehicle, ws: &WheelSide, tsr: f64) -> PowertrainSid
         let engine_torque = if total >= 0.0 {
             tsr * total
         } else if clutch_closed {
-            total.max(-engine::drag_torque_nm(veh, shaft))
+            total.max(-veh.engine.drag_torque_nm(shaft))
         } else {
             0.0
         };
@@ -423,35 +433,33 @@ pub fn powertrain_side(veh: &Vehicle, ws: &WheelSide, tsr: f64) -> PowertrainSid
         out.motor_torque_nm = total - engine_torque;
         out.mode = Mode::from_tsr(tsr);
         if out.engine_on {
-            out.engine_speed_rad_s = engine::running_speed_rad_s(veh, shaft);
-            out.fuel_rate_g_per_s =
-                engine::coupled_fuel_rate_g_per_s(veh, out.engine_speed_rad_s, engine_torque);
-            if engine_torque > engine::max_torque_nm(veh, out.engine_speed_rad_s) + 1e-9 {
+            out.engine_speed_rad_s = veh.engine.running_speed_rad_s(shaft);
+            out.fuel_rate_g_per_s = veh
+                .engine
+                .coupled_fuel_rate_g_per_s(out.engine_speed_rad_s, engine_torque);
+            if engine_torque > veh.engine.max_torque_nm(out.engine_speed_rad_s) + 1e-9 {
                 out.infeasible = Some(Infeasibility::EngineTorque);
             }
-            if shaft > veh.params.engine.max_speed_rad_s {
+            if shaft > veh.engine.params.max_speed_rad_s {
                 out.infeasible = Some(Infeasibility::Overspeed);
             }
         }
     } else {
-        let coupled =
-            out.engine_on && engine::fuel_cut_possible(veh, ws.reference_shaft_speed_rad_s);
+        let coupled = out.engine_on && veh.engine.fuel_cut_possible(ws.reference_shaft_speed_rad_s);
         let total = ws.shaft_torque_nm + veh.shaft_inertia_kg_m2(coupled) * ws.shaft_accel_rad_s2;
         if coupled {
             // The coupled engine brakes with its drag (fuel cut); where the step needs less
             // braking than that, it is throttled open to brake less and burns some fuel. The
             // drag is taken at the reference speed, as the braking capacity assumed.
-            let drag = engine::drag_torque_nm(veh, ws.reference_shaft_speed_rad_s);
+            let drag = veh.engine.drag_torque_nm(ws.reference_shaft_speed_rad_s);
             out.engine_speed_rad_s = shaft;
             out.engine_torque_nm = total.max(-drag);
-            out.fuel_rate_g_per_s = engine::coupled_fuel_rate_g_per_s(
-                veh,
-                ws.reference_shaft_speed_rad_s,
-                out.engine_torque_nm,
-            );
+            out.fuel_rate_g_per_s = veh
+                .engine
+                .coupled_fuel_rate_g_per_s(ws.reference_shaft_speed_rad_s, out.engine_torque_nm);
         } else if out.engine_on {
             out.engine_speed_rad_s = idle;
-            out.fuel_rate_g_per_s = engine::idle_fuel_rate_g_per_s(veh);
+            out.fuel_rate_g_per_s = veh.engine.idle_fuel_rate_g_per_s();
         }
         out.motor_torque_nm = total - out.engine_torque_nm;
         out.mode = if out.motor_torque_nm < -1e-9 {
@@ -460,18 +468,19 @@ pub fn powertrain_side(veh: &Vehicle, ws: &WheelSide, tsr: f64) -> PowertrainSid
             Mode::FrictionBraking
         };
     }
-    if shaft > veh.params.motor.max_speed_rad_s {
+    if shaft > veh.motor.params.max_speed_rad_s {
         out.infeasible = Some(Infeasibility::Overspeed);
     }
-    let t_mech =
-        motor::mechanical_torque_limit_nm(veh, shaft, veh.params.motor.simplified_heat_index);
+    let t_mech = veh
+        .motor
+        .mechanical_torque_limit_nm(shaft, veh.motor.params.simplified_heat_index);
     if out.motor_torque_nm.abs() > t_mech + 1e-9 {
         out.infeasible.get_or_insert(Infeasibility::MotorTorque);
     }
-    out.motor_electric_power_w = motor::electric_power_w(veh, shaft, out.motor_torque_nm);
+    out.motor_electric_power_w = veh.motor.electric_power_w(shaft, out.motor_torque_nm);
     out.battery_power_w = out.motor_electric_power_w + aux;
-    if out.battery_power_w > veh.discharge_power_max_w
-        || out.battery_power_w < -veh.params.battery.charge_power_max_w
+    if out.battery_power_w > veh.battery.discharge_power_max_w
+        || out.battery_power_w < -veh.battery.params.charge_power_max_w
     {
         out.infeasible.get_or_insert(Infeasibility::BatteryPower);
     }
@@ -500,14 +509,11 @@ pub fn battery_side(
     motor_electric_power_w: f64,
     dt_s: f64,
 ) -> BatterySide {
-    let b = &veh.params.battery;
-    let voc = battery::open_circuit_voltage_v(veh, soc);
-    let r = battery::resistance_ohm(
-        veh,
-        soc,
-        battery_power_w < 0.0,
-        battery::RESISTANCE_REFERENCE_K,
-    );
+    let b = &veh.battery.params;
+    let voc = veh.battery.open_circuit_voltage_v(soc);
+    let r = veh
+        .battery
+        .resistance_ohm(soc, battery_power_w < 0.0, battery::RESISTANCE_REFERENCE_K);
     let Some(i) = battery::current_for_power_a(voc, r, battery_power_w) else {
         return BatterySide {
             infeasible: Some(Infeasibility::BatteryPower),
@@ -522,14 +528,14 @@ pub fn battery_side(
         infeasible = Some(Infeasibility::Current);
     }
     // Motor DC current limit (eq. 2.26: P_max,mot = i_max V_out).
-    if motor_electric_power_w.abs() > veh.params.motor.max_current_a * voltage {
+    if motor_electric_power_w.abs() > veh.motor.params.max_current_a * voltage {
         infeasible = Some(Infeasibility::Current);
     }
     BatterySide {
         infeasible,
         current_a: i,
         voltage_v: voltage,
-        soc_next: battery::soc_after(veh, soc, i, dt_s),
+        soc_next: veh.battery.soc_after(soc, i, dt_s),
     }
 }
 
@@ -661,13 +667,13 @@ pub fn simplified_step_with_regen(
     let tsf = input.tsf.clamp(TSF_RANGE.0, TSF_RANGE.1);
     let tsr = input.tsr.clamp(TSR_RANGE.0, TSR_RANGE.1);
     let split_start = split_for_rrsr(veh, exo, state.rrsr, tsf);
-    let (split_end, split_mean) = driveline::clutch_response(veh, split_start, tsf, dt_s);
+    let (split_end, split_mean) = veh.transfer_case.clutch_response(split_start, tsf, dt_s);
     let min_shaft = braking_min_shaft_torque_nm(
         veh,
         exo,
         tsr,
         regen_enabled,
-        veh.params.battery.charge_power_max_w,
+        veh.battery.params.charge_power_max_w,
     );
     let wheel = wheel_side(veh, exo, split_mean, min_shaft);
     let powertrain = powertrain_side(veh, &wheel, tsr);
@@ -686,7 +692,7 @@ pub fn simplified_step_with_regen(
             .or(powertrain.infeasible)
             .or(battery.infeasible)
     };
-    let r = veh.params.chassis.wheel_radius_m;
+    let r = veh.chassis.params.wheel_radius_m;
     SimplifiedOutput {
         infeasible,
         next: SimplifiedState {
@@ -696,7 +702,7 @@ pub fn simplified_step_with_regen(
         fuel_g: powertrain.fuel_rate_g_per_s * dt_s,
         mean_abs_slip: wheel.mean_abs_slip(),
         torque_demand_nm: wheel.tyre_force_n * r
-            + 2.0 * veh.axle_inertia_kg_m2() * exo.accel_m_per_s2 / r,
+            + 2.0 * veh.chassis.axle_inertia_kg_m2() * exo.accel_m_per_s2 / r,
         split_start,
         split_mean,
         wheel,

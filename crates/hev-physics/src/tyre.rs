@@ -8,14 +8,53 @@
 
 use serde::{Deserialize, Serialize};
 use std::f64::consts::FRAC_PI_2;
+use std::sync::Arc;
 
-use crate::params::ParamError;
+use crate::params::{ParamError, TyreParams, within};
 
 /// The wheels' state in the plant (`PlantState::wheels`).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct WheelState {
     /// Front and rear axle speeds, rad/s.
     pub axle_speed_rad_s: (f64, f64),
+}
+
+/// The tyres: their parameters, the force curve and its table.
+#[derive(Debug, Clone)]
+pub struct Tyre {
+    /// The parameters as loaded.
+    pub params: TyreParams,
+    /// The force curve.
+    pub curve: MagicFormula,
+    /// The curve tabulated for the plant's internal steps (192 KiB, shared by the clones an
+    /// FMU state makes).
+    pub table: Arc<TyreTable>,
+}
+
+impl Tyre {
+    /// Checks the tyre's parameters and builds its curve and the curve's table.
+    pub fn new(params: TyreParams) -> Result<Self, ParamError> {
+        let t = &params;
+        let curve =
+            MagicFormula::new(t.stiffness_factor_b, t.shape_factor_c, t.curvature_factor_e)?;
+        within(
+            "tyre.regen_adhesion_fraction",
+            t.regen_adhesion_fraction,
+            0.0,
+            1.0,
+        )?;
+        within(
+            "tyre.slip_speed_floor_m_per_s",
+            t.slip_speed_floor_m_per_s,
+            0.01,
+            5.0,
+        )?;
+        Ok(Self {
+            params,
+            curve,
+            table: Arc::new(TyreTable::new(curve)),
+        })
+    }
 }
 
 /// The normalised Magic Formula curve with its peak slip precomputed.

@@ -2,7 +2,6 @@
 
 use hev_physics::Vehicle;
 use hev_physics::cycle::Cycle;
-use hev_physics::engine;
 use hev_physics::plant::PlantInit;
 use hev_physics::run::{PlantRun, SplitCommand};
 
@@ -38,7 +37,7 @@ fn engine_never_exceeds_its_torque_curve_and_motor_its_limit() {
         // reported speed is the last 1 ms step's mean, up to 10 ms of acceleration (about
         // 1 rad/s at full load in a low gear) away: allow that much of the curve's slope (the
         // worst on US06 is 0.32 %).
-        let limit = engine::max_torque_nm(&veh, o.engine_speed_rad_s);
+        let limit = veh.engine.max_torque_nm(o.engine_speed_rad_s);
         assert!(
             o.engine_torque_nm <= limit * 1.006 + 1e-9,
             "{} > {} at {} rad/s",
@@ -46,8 +45,8 @@ fn engine_never_exceeds_its_torque_curve_and_motor_its_limit() {
             limit,
             o.engine_speed_rad_s
         );
-        assert!(o.engine_speed_rad_s <= veh.params.engine.max_speed_rad_s + 1e-6);
-        assert!(o.motor_torque_nm.abs() <= veh.params.motor.peak_torque_nm + 1e-9);
+        assert!(o.engine_speed_rad_s <= veh.engine.params.max_speed_rad_s + 1e-6);
+        assert!(o.motor_torque_nm.abs() <= veh.motor.params.peak_torque_nm + 1e-9);
         if o.engine_torque_nm > 0.98 * limit {
             at_full_load += 1;
         }

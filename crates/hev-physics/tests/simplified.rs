@@ -30,7 +30,7 @@ fn run_constant_split(cycle: &str, tsr: f64, mu: f64) -> Run {
     };
     let input = SplitInput {
         tsr,
-        tsf: veh.static_front_share,
+        tsf: veh.chassis.static_front_share,
     };
     let (mut fuel_g, mut dist_m, mut bad, mut slip_sum, mut slip_n) = (0.0, 0.0, 0, 0.0, 0);
     for k in 0..exo.len() {
@@ -48,7 +48,7 @@ fn run_constant_split(cycle: &str, tsr: f64, mu: f64) -> Run {
         state = out.next;
     }
     Run {
-        fuel_l_per_100km: fuel_g / 1000.0 * veh.litres_per_kg() / (dist_m / 1e5),
+        fuel_l_per_100km: fuel_g / 1000.0 * veh.engine.litres_per_kg() / (dist_m / 1e5),
         soc_end: state.soc,
         infeasible_steps: bad,
         mean_slip: slip_sum / slip_n as f64,

@@ -585,8 +585,8 @@ fn tables(args: &TablesArgs) -> anyhow::Result<()> {
         Some(p) => hev_physics::Vehicle::from_toml_path(p)?,
         None => hev_physics::Vehicle::default_vehicle(),
     }
-    .params
     .chassis
+    .params
     .wheel_radius_m;
     let (set, report) = hevdp::extract::derive_tables(&cases, radius)?;
     if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {

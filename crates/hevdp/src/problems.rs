@@ -254,7 +254,7 @@ fn stability_problem(
 /// Energy management alone: SOC the state, TSR the input, the vehicle's static TSF.
 fn solve_em(cfg: &SolveConfig, grids: &ProblemGrids) -> anyhow::Result<Optimum> {
     let veh = &cfg.vehicle;
-    let tsf_static = veh.default_tsf;
+    let tsf_static = veh.transfer_case.default_tsf;
     let m = SplitModel::new(veh, cfg.exo.clone(), grids.tsr.values(), true, STAGE_S);
     let boundary = cfg.boundary.unwrap_or(BoundaryMethod::Line);
     let problem = problem_1d(
@@ -408,7 +408,7 @@ fn summarize(cfg: &SolveConfig, optimum: &Optimum, trace: &[TraceRow], solve_s: 
         cost: optimum.stage_costs.iter().sum(),
         cost_unit: cost_unit.to_string(),
         fuel_g,
-        fuel_l_per_100km: fuel_g / 1000.0 * veh.litres_per_kg() / (distance_m / 1e5),
+        fuel_l_per_100km: fuel_g / 1000.0 * veh.engine.litres_per_kg() / (distance_m / 1e5),
         mean_slip_pct: 100.0 * mean_of(|r| r.slip),
         mean_rrsr_slip_pct: 100.0 * mean_of(|r| r.rrsr_slip),
         soc_start: trace.first().map(|r| r.soc).unwrap_or(f64::NAN),

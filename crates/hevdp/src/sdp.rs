@@ -33,8 +33,6 @@ use hev_dp::stochastic::{
 };
 use hev_dp::{Grid, InputRef, InputSet, Kernel, Model, Row, RowOut};
 use hev_physics::Vehicle;
-use hev_physics::battery;
-use hev_physics::chassis;
 use hev_physics::cycle::Cycle;
 use hev_physics::driveline;
 use hev_physics::simplified::{
@@ -181,19 +179,19 @@ impl SdpConfig {
 /// Wheel power demand of a step of the simplified model, W: the wheel torque demand (tyre
 /// forces and the axles' inertia) times the wheel speed.
 pub fn wheel_power_demand_w(veh: &Vehicle, exo: &Exogenous) -> f64 {
-    let r = veh.params.chassis.wheel_radius_m;
+    let r = veh.chassis.params.wheel_radius_m;
     let v = exo.speed_m_per_s;
-    let force = chassis::tyre_force_demand_n(veh, v, exo.accel_m_per_s2)
-        + 2.0 * veh.axle_inertia_kg_m2() * exo.accel_m_per_s2 / (r * r);
+    let force = veh.chassis.tyre_force_demand_n(v, exo.accel_m_per_s2)
+        + 2.0 * veh.chassis.axle_inertia_kg_m2() * exo.accel_m_per_s2 / (r * r);
     force * v
 }
 
 /// The acceleration that a wheel power demand gives at speed `v` (> 0), m/s^2: the inverse of
 /// [`wheel_power_demand_w`].
 pub fn acceleration_for_demand(veh: &Vehicle, speed_m_per_s: f64, demand_w: f64) -> f64 {
-    let r = veh.params.chassis.wheel_radius_m;
-    let road = chassis::tyre_force_demand_n(veh, speed_m_per_s, 0.0);
-    let mass = veh.mass_kg + 2.0 * veh.axle_inertia_kg_m2() / (r * r);
+    let r = veh.chassis.params.wheel_radius_m;
+    let road = veh.chassis.tyre_force_demand_n(speed_m_per_s, 0.0);
+    let mass = veh.chassis.mass_kg + 2.0 * veh.chassis.axle_inertia_kg_m2() / (r * r);
     (demand_w / speed_m_per_s - road) / mass
 }
 
@@ -203,8 +201,12 @@ pub fn stationary_gear(veh: &Vehicle, speed_m_per_s: f64, accel: f64, torque_nm:
     if speed_m_per_s < STANDSTILL_SPEED_M_PER_S {
         return 0;
     }
-    let mut gear = if accel >= 0.0 { 1 } else { veh.gear_count() };
-    for _ in 0..2 * veh.gear_count() as usize {
+    let mut gear = if accel >= 0.0 {
+        1
+    } else {
+        veh.gearbox.gear_count()
+    };
+    for _ in 0..2 * veh.gearbox.gear_count() as usize {
         let next = driveline::next_gear(veh, gear, speed_m_per_s, torque_nm.max(1e-9));
         if next == gear {
             break;
@@ -224,7 +226,7 @@ fn step_at(veh: &Vehicle, v: f64, accel: f64, mu: f64) -> Exogenous {
             mu,
         };
     }
-    let r = veh.params.chassis.wheel_radius_m;
+    let r = veh.chassis.params.wheel_radius_m;
     let mut exo = Exogenous {
         speed_m_per_s: v,
         accel_m_per_s2: accel,
@@ -244,7 +246,7 @@ fn deliverable(veh: &Vehicle, exo: &Exogenous, tsr_values: &[f64], socs: &[f64])
     if exo.gear == 0 {
         return true;
     }
-    let x = veh.default_tsf.clamp(0.0, 1.0) * (SPLIT_POINTS - 1) as f64;
+    let x = veh.transfer_case.default_tsf.clamp(0.0, 1.0) * (SPLIT_POINTS - 1) as f64;
     let j = (x.floor() as usize).min(SPLIT_POINTS - 2);
     let w = x - j as f64;
     let splits: &[(f64, f64)] = if w > 1e-12 {
@@ -252,7 +254,7 @@ fn deliverable(veh: &Vehicle, exo: &Exogenous, tsr_values: &[f64], socs: &[f64])
     } else {
         &[(split_value(j), 1.0)]
     };
-    let charge_max = veh.params.battery.charge_power_max_w;
+    let charge_max = veh.battery.params.charge_power_max_w;
     // Per TSR: the interpolated battery and motor powers, or None when a split point fails.
     let powers: Vec<Option<(f64, f64)>> = tsr_values
         .iter()
@@ -656,7 +658,7 @@ pub fn solve(data: SdpData, compare: bool) -> anyhow::Result<SdpResult> {
     let model = SdpModel {
         em: EmModel {
             split: &data.split,
-            tsf: c.vehicle.default_tsf,
+            tsf: c.vehicle.transfer_case.default_tsf,
         },
         penalty: c.penalty,
     };
@@ -866,7 +868,7 @@ pub fn simulate(
 ) -> anyhow::Result<SimSummary> {
     let policy = SdpPolicy::from_set(set)?;
     let exo = simplified::exogenous_from_cycle(veh, cycle, DT_S, mu)?;
-    let tsf = veh.default_tsf;
+    let tsf = veh.transfer_case.default_tsf;
     let candidates = Grid::new(0.0, 2.0, 21)?.values();
     let mut soc = soc0;
     let (mut soc_min, mut soc_max) = (soc0, soc0);
@@ -912,8 +914,8 @@ pub fn simulate(
         soc_max = soc_max.max(soc);
     }
     let distance_km = exo.iter().map(|e| e.speed_m_per_s * DT_S).sum::<f64>() / 1000.0;
-    let d_energy = battery::stored_energy_j(veh, soc) - battery::stored_energy_j(veh, soc0);
-    let per = |g: f64| g / 1000.0 * veh.litres_per_kg() / (distance_km / 100.0);
+    let d_energy = veh.battery.stored_energy_j(soc) - veh.battery.stored_energy_j(soc0);
+    let per = |g: f64| g / 1000.0 * veh.engine.litres_per_kg() / (distance_km / 100.0);
     Ok(SimSummary {
         cycle: cycle.name.clone(),
         distance_km,
@@ -971,8 +973,8 @@ pub fn dp_bound(veh: &Vehicle, cycle: &Cycle, mu: f64, k_kg_per_j: f64) -> anyho
     })?;
     let s = &r.summary;
     let d_energy =
-        battery::stored_energy_j(veh, s.soc_end) - battery::stored_energy_j(veh, s.soc_start);
-    let per = |g: f64| g / 1000.0 * veh.litres_per_kg() / (s.distance_km / 100.0);
+        veh.battery.stored_energy_j(s.soc_end) - veh.battery.stored_energy_j(s.soc_start);
+    let per = |g: f64| g / 1000.0 * veh.engine.litres_per_kg() / (s.distance_km / 100.0);
     Ok(DpBound {
         cycle: cycle.name.clone(),
         distance_km: s.distance_km,
@@ -1028,14 +1030,14 @@ pub fn dp_em_window(
         .build()?;
     let sol = problem.solve(&EmModel {
         split: &split,
-        tsf: veh.default_tsf,
+        tsf: veh.transfer_case.default_tsf,
     })?;
     let soc_end = sol.states.last().map_or(soc0, |x| x[0]);
     Ok(DpPoint {
         window,
         soc_end,
-        battery_energy_change_j: battery::stored_energy_j(veh, soc_end)
-            - battery::stored_energy_j(veh, soc0),
+        battery_energy_change_j: veh.battery.stored_energy_j(soc_end)
+            - veh.battery.stored_energy_j(soc0),
         fuel_g: sol.stage_costs.iter().sum(),
     })
 }
@@ -1060,13 +1062,13 @@ mod tests {
                 &state,
                 &SplitInput {
                     tsr: 1.0,
-                    tsf: veh.default_tsf,
+                    tsf: veh.transfer_case.default_tsf,
                 },
                 &exo,
                 &exo,
                 1.0,
             );
-            let p_model = out.torque_demand_nm * v / veh.params.chassis.wheel_radius_m;
+            let p_model = out.torque_demand_nm * v / veh.chassis.params.wheel_radius_m;
             assert!(
                 (p - p_model).abs() < 1e-6 * p.abs().max(1.0),
                 "{p} vs {p_model}"

@@ -287,7 +287,9 @@ impl SplitModel {
     #[inline]
     pub fn split_response(&self, k: usize, tsf: f64, rrsr: f64) -> (f64, f64) {
         let start = self.split_from_rrsr(k, rrsr, tsf);
-        driveline::clutch_response(&self.veh, start, tsf, self.dt_s)
+        self.veh
+            .transfer_case
+            .clutch_response(start, tsf, self.dt_s)
     }
 
     /// RRSR at the start of stage `k + 1` for the split at the end of stage `k`.
@@ -378,7 +380,7 @@ impl Tabulation<'_> {
             feasible_range: None,
             first_point,
         };
-        let charge_max = veh.params.battery.charge_power_max_w;
+        let charge_max = veh.battery.params.charge_power_max_w;
         // Wheel sides do not depend on TSR on traction steps, and only on whether the engine
         // stays coupled (TSR > 0) when braking.
         let wheel = |split: f64, tsr: f64| {
@@ -617,22 +619,22 @@ impl SocGridBattery {
         let t = battery::RESISTANCE_REFERENCE_K;
         let half = |charging: bool| {
             soc.iter()
-                .map(|&s| 0.5 / battery::resistance_ohm(veh, s, charging, t))
+                .map(|&s| 0.5 / veh.battery.resistance_ohm(s, charging, t))
                 .collect()
         };
         Self {
             half_conductance_s: [half(false), half(true)],
             voc_v: soc
                 .iter()
-                .map(|&s| battery::open_circuit_voltage_v(veh, s))
+                .map(|&s| veh.battery.open_circuit_voltage_v(s))
                 .collect(),
             r_discharge_ohm: soc
                 .iter()
-                .map(|&s| battery::resistance_ohm(veh, s, false, t))
+                .map(|&s| veh.battery.resistance_ohm(s, false, t))
                 .collect(),
             r_charge_ohm: soc
                 .iter()
-                .map(|&s| battery::resistance_ohm(veh, s, true, t))
+                .map(|&s| veh.battery.resistance_ohm(s, true, t))
                 .collect(),
             soc,
         }
@@ -674,9 +676,9 @@ impl Model<2, 2> for ConcurrentModel<'_> {
         let cost = fuel + self.slip_weight_g * slip * self.split.dt_s;
         out.next[1].fill(rrsr_next);
         let veh = &self.split.veh;
-        let b = &veh.params.battery;
+        let b = &veh.battery.params;
         let dt = self.split.dt_s;
-        let q = veh.capacity_c;
+        let q = veh.battery.capacity_c;
         let eta = b.charge_coulombic_efficiency;
         let charging = p_batt < 0.0;
         let g = &self.soc_grid;
@@ -687,7 +689,7 @@ impl Model<2, 2> for ConcurrentModel<'_> {
             } else {
                 (&g.r_discharge_ohm, &g.half_conductance_s[0])
             };
-            let i_max_motor = veh.params.motor.max_current_a;
+            let i_max_motor = veh.motor.params.max_current_a;
             let soc_per_coulomb = dt / q;
             let rows = g
                 .voc_v

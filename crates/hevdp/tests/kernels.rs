@@ -93,7 +93,7 @@ fn thesis_problems_agree_in_cost_to_go() {
     let em = line_problem((soc, tsr), n, problems::SOC_START, problems::SOC_FINAL);
     let em_model = EmModel {
         split: &split,
-        tsf: vehicle.default_tsf,
+        tsf: vehicle.transfer_case.default_tsf,
     };
     both(&em, &em_model, "EM, boundary line");
 

@@ -50,7 +50,7 @@ fn em_cost_to_go_does_not_rise_with_soc() {
     let sol = problem
         .solve(&EmModel {
             split: &split,
-            tsf: veh.default_tsf,
+            tsf: veh.transfer_case.default_tsf,
         })
         .unwrap();
     let j0 = sol.maps.cost_to_go(0);
@@ -260,7 +260,7 @@ fn extracted_tables_load_into_the_controller_and_report_their_axes() {
             concurrent: solve(ProblemKind::Concurrent, soc),
         })
         .collect();
-    let radius = Vehicle::default_vehicle().params.chassis.wheel_radius_m;
+    let radius = Vehicle::default_vehicle().chassis.params.wheel_radius_m;
     let (set, report) = derive_tables(&cases, radius).unwrap();
     assert_eq!(set.version, hev_tables::FORMAT_VERSION);
     let tables = hev_control::ControllerTables::from_set(&set).unwrap();
