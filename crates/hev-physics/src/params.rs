@@ -1,5 +1,7 @@
 //! Vehicle parameters: the TOML file format (unit-suffixed names, so a parameter file documents
-//! itself) and its validation into a [`Vehicle`] that every model function reads.
+//! itself) and its validation into a [`Vehicle`] that every model function reads: its
+//! components, each built by its own constructor in its module (e.g.
+//! [`crate::engine::Engine::new`]), which checks that component's fields.
 //!
 //! The default vehicle (`data/vehicle/default.toml`) is compiled in; [`Vehicle::from_toml_path`]
 //! loads another one. Loading checks every field (finite, positive where it must be, tables
