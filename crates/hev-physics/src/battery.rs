@@ -199,6 +199,7 @@ impl Battery {
     /// Discharge and charge power limits (both >= 0), W, at `soc` and pack temperature: the power
     /// density rating (discharge) or the charge rating, times the temperature factor, tapered to
     /// zero at the hard SOC limits.
+    #[inline]
     pub fn power_limits_w(&self, soc: f64, temp_k: f64) -> (f64, f64) {
         let b = &self.params;
         let factor = self.power_factor.eval(temp_k);

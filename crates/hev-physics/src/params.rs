@@ -602,6 +602,18 @@ mod tests {
     }
 
     #[test]
+    fn components_are_checked_in_the_file_order() {
+        let mut params = VehicleParams::from(Vehicle::default_vehicle());
+        params.battery.capacity_ah = -1.0;
+        params.engine.mass_kg = -1.0;
+        let e = Vehicle::new(params.clone()).unwrap_err().to_string();
+        assert!(e.contains("engine.mass_kg"), "{e}");
+        params.chassis.body_mass_kg = -1.0;
+        let e = Vehicle::new(params).unwrap_err().to_string();
+        assert!(e.contains("chassis.body_mass_kg"), "{e}");
+    }
+
+    #[test]
     fn bad_map_row_is_named() {
         let text = default_text().replacen("  [0.1635,", "  [0.1635, 0.2,", 1);
         let e = Vehicle::from_toml_str(&text, "x.toml").unwrap_err();
