@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::maps::Table1;
-use crate::params::{BatteryParams, ParamError, non_negative, positive, within};
+use crate::params::{BatteryParams, ParamError, check_fields};
 
 /// Reference temperature of the resistance tables, K.
 pub const RESISTANCE_REFERENCE_K: f64 = 298.15;
@@ -47,20 +47,10 @@ impl Battery {
         if b.modules == 0 {
             return Err(ParamError::invalid("battery.modules", "must be >= 1"));
         }
-        positive(
-            "battery.module_nominal_voltage_v",
-            b.module_nominal_voltage_v,
-        )?;
-        positive("battery.capacity_ah", b.capacity_ah)?;
-        positive(
-            "battery.energy_density_wh_per_kg",
-            b.energy_density_wh_per_kg,
-        )?;
-        positive("battery.power_density_w_per_kg", b.power_density_w_per_kg)?;
-        positive(
-            "battery.open_circuit_voltage_min_v",
-            b.open_circuit_voltage_min_v,
-        )?;
+        check_fields!(b in "battery" {
+            positive: module_nominal_voltage_v, capacity_ah, energy_density_wh_per_kg,
+                power_density_w_per_kg, open_circuit_voltage_min_v;
+        });
         if b.open_circuit_voltage_max_v <= b.open_circuit_voltage_min_v
             || !b.open_circuit_voltage_max_v.is_finite()
         {
@@ -69,15 +59,10 @@ impl Battery {
                 "must exceed battery.open_circuit_voltage_min_v",
             ));
         }
-        positive("battery.charge_power_max_w", b.charge_power_max_w)?;
-        positive("battery.discharge_current_max_a", b.discharge_current_max_a)?;
-        positive("battery.charge_current_max_a", b.charge_current_max_a)?;
-        within(
-            "battery.charge_coulombic_efficiency",
-            b.charge_coulombic_efficiency,
-            0.5,
-            1.0,
-        )?;
+        check_fields!(b in "battery" {
+            positive: charge_power_max_w, discharge_current_max_a, charge_current_max_a;
+            within(0.5, 1.0): charge_coulombic_efficiency;
+        });
         let discharge_resistance = Table1::new(
             "battery.discharge_resistance_ohm",
             b.resistance_soc.clone(),
@@ -96,34 +81,19 @@ impl Battery {
                 return Err(ParamError::invalid(field, "resistances must be > 0"));
             }
         }
-        within("battery.soc_hard_min", b.soc_hard_min, 0.0, 0.5)?;
-        within("battery.soc_hard_max", b.soc_hard_max, 0.5, 1.0)?;
-        non_negative("battery.aux_power_w", b.aux_power_w)?;
+        check_fields!(b in "battery" {
+            within(0.0, 0.5): soc_hard_min;
+            within(0.5, 1.0): soc_hard_max;
+            non_negative: aux_power_w;
+        });
         let bt = &b.thermal;
-        positive(
-            "battery.thermal.heat_capacity_j_per_k",
-            bt.heat_capacity_j_per_k,
-        )?;
-        non_negative(
-            "battery.thermal.cooling_conductance_w_per_k",
-            bt.cooling_conductance_w_per_k,
-        )?;
-        within(
-            "battery.thermal.ambient_temperature_k",
-            bt.ambient_temperature_k,
-            230.0,
-            330.0,
-        )?;
-        within(
-            "battery.thermal.initial_temperature_k",
-            bt.initial_temperature_k,
-            230.0,
-            340.0,
-        )?;
-        non_negative(
-            "battery.thermal.resistance_activation_k",
-            bt.resistance_activation_k,
-        )?;
+        check_fields!(bt in "battery.thermal" {
+            positive: heat_capacity_j_per_k;
+            non_negative: cooling_conductance_w_per_k;
+            within(230.0, 330.0): ambient_temperature_k;
+            within(230.0, 340.0): initial_temperature_k;
+            non_negative: resistance_activation_k;
+        });
         let battery_power_factor = Table1::new(
             "battery.thermal.power_limit_factor",
             bt.power_limit_temperature_k.clone(),

@@ -2,7 +2,7 @@
 //! forces come as close as friction brakes allow to the ideal distribution (force proportional
 //! to axle load: both axles at the same utilisation of their adhesion).
 
-use crate::params::{BrakeParams, ParamError, positive};
+use crate::params::{BrakeParams, ParamError, check_fields};
 
 /// The friction brakes.
 #[derive(Debug, Clone)]
@@ -14,10 +14,9 @@ pub struct Brakes {
 impl Brakes {
     /// Checks the brakes' parameters.
     pub fn new(params: BrakeParams) -> Result<Self, ParamError> {
-        positive(
-            "brakes.max_torque_per_axle_nm",
-            params.max_torque_per_axle_nm,
-        )?;
+        check_fields!(params in "brakes" {
+            positive: max_torque_per_axle_nm;
+        });
         Ok(Self { params })
     }
 }

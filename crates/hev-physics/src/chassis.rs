@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::params::{ChassisParams, ParamError, non_negative, positive, within};
+use crate::params::{ChassisParams, ParamError, check_fields};
 
 /// The vehicle's motion in the plant (`PlantState::motion`): the plant's clock and the car's
 /// speed, distance and acceleration.
@@ -42,10 +42,11 @@ impl Chassis {
         motor_mass_kg: f64,
     ) -> Result<Self, ParamError> {
         let c = &params;
-        positive("chassis.body_mass_kg", c.body_mass_kg)?;
-        non_negative("chassis.rest_mass_kg", c.rest_mass_kg)?;
-        non_negative("chassis.driver_mass_kg", c.driver_mass_kg)?;
-        positive("chassis.wheelbase_m", c.wheelbase_m)?;
+        check_fields!(c in "chassis" {
+            positive: body_mass_kg;
+            non_negative: rest_mass_kg, driver_mass_kg;
+            positive: wheelbase_m;
+        });
         if !(c.cg_to_front_axle_m > 0.0 && c.cg_to_front_axle_m < c.wheelbase_m) {
             return Err(ParamError::invalid(
                 "chassis.cg_to_front_axle_m",
@@ -55,18 +56,15 @@ impl Chassis {
                 ),
             ));
         }
-        within("chassis.cg_height_m", c.cg_height_m, 0.05, 2.0)?;
-        non_negative("chassis.drag_area_m2", c.drag_area_m2)?;
-        positive("chassis.air_density_kg_per_m3", c.air_density_kg_per_m3)?;
-        within(
-            "chassis.rolling_resistance_coeff",
-            c.rolling_resistance_coeff,
-            0.0,
-            0.1,
-        )?;
-        within("chassis.wheel_radius_m", c.wheel_radius_m, 0.1, 1.0)?;
-        positive("chassis.wheel_inertia_kg_m2", c.wheel_inertia_kg_m2)?;
-        within("chassis.gravity_m_per_s2", c.gravity_m_per_s2, 9.0, 10.5)?;
+        check_fields!(c in "chassis" {
+            within(0.05, 2.0): cg_height_m;
+            non_negative: drag_area_m2;
+            positive: air_density_kg_per_m3;
+            within(0.0, 0.1): rolling_resistance_coeff;
+            within(0.1, 1.0): wheel_radius_m;
+            positive: wheel_inertia_kg_m2;
+            within(9.0, 10.5): gravity_m_per_s2;
+        });
         let mass_kg = c.body_mass_kg
             + engine_mass_kg
             + battery_mass_kg

@@ -10,8 +10,8 @@
 use serde::{Deserialize, Serialize};
 
 use crate::params::{
-    FinalDriveParams, GearboxParams, ParamError, TransferCaseParams, Vehicle, non_negative,
-    positive, within,
+    FinalDriveParams, GearboxParams, ParamError, TransferCaseParams, Vehicle, check_fields,
+    positive,
 };
 
 /// The gearbox's state in the plant (`PlantState::gearbox`).
@@ -74,9 +74,10 @@ impl Gearbox {
                 "ratios must decrease from first to top gear",
             ));
         }
-        non_negative("gearbox.loss_torque_nm", g.loss_torque_nm)?;
-        non_negative("gearbox.neutral_loss_torque_nm", g.neutral_loss_torque_nm)?;
-        positive("gearbox.inertia_kg_m2", g.inertia_kg_m2)?;
+        check_fields!(g in "gearbox" {
+            non_negative: loss_torque_nm, neutral_loss_torque_nm;
+            positive: inertia_kg_m2;
+        });
         let shifts = g.ratios.len() - 1;
         for (field, v) in [
             ("gearbox.upshift_speed_m_per_s", &g.upshift_speed_m_per_s),
@@ -109,12 +110,9 @@ impl Gearbox {
                 ));
             }
         }
-        within(
-            "gearbox.standstill_speed_m_per_s",
-            g.standstill_speed_m_per_s,
-            0.0,
-            1.0,
-        )?;
+        check_fields!(g in "gearbox" {
+            within(0.0, 1.0): standstill_speed_m_per_s;
+        });
         Ok(Self { params })
     }
 
@@ -156,8 +154,10 @@ pub struct FinalDrive {
 impl FinalDrive {
     /// Checks the final drives' parameters.
     pub fn new(params: FinalDriveParams) -> Result<Self, ParamError> {
-        positive("final_drive.ratio", params.ratio)?;
-        non_negative("final_drive.loss_torque_nm", params.loss_torque_nm)?;
+        check_fields!(params in "final_drive" {
+            positive: ratio;
+            non_negative: loss_torque_nm;
+        });
         Ok(Self { params })
     }
 
@@ -182,18 +182,10 @@ impl TransferCase {
     /// Checks the transfer case's parameters; `static_front_share` is the chassis's static front
     /// axle load share, the default TSF when the parameter is 0.
     pub fn new(params: TransferCaseParams, static_front_share: f64) -> Result<Self, ParamError> {
-        within(
-            "transfer_case.response_time_s",
-            params.response_time_s,
-            1e-3,
-            10.0,
-        )?;
-        within(
-            "transfer_case.static_front_share",
-            params.static_front_share,
-            0.0,
-            1.0,
-        )?;
+        check_fields!(params in "transfer_case" {
+            within(1e-3, 10.0): response_time_s;
+            within(0.0, 1.0): static_front_share;
+        });
         let default_tsf = if params.static_front_share > 0.0 {
             params.static_front_share
         } else {

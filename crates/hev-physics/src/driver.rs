@@ -1,7 +1,7 @@
 //! Driver: a PI speed tracker with feed-forward of the cycle's acceleration and road load,
 //! producing the wheel torque demand (accelerator above zero, brake below).
 
-use crate::params::{DriverParams, ParamError, Vehicle, non_negative};
+use crate::params::{DriverParams, ParamError, Vehicle, check_fields};
 
 /// Reference speed below which the driver holds the vehicle at rest with the brake, m/s.
 pub const HOLD_REFERENCE_SPEED_M_PER_S: f64 = 0.01;
@@ -26,12 +26,9 @@ pub struct Driver {
 impl Driver {
     /// Checks the driver's parameters.
     pub fn new(params: DriverParams) -> Result<Self, ParamError> {
-        non_negative(
-            "driver.proportional_gain_n_per_m_per_s",
-            params.proportional_gain_n_per_m_per_s,
-        )?;
-        non_negative("driver.integral_gain_n_per_m", params.integral_gain_n_per_m)?;
-        non_negative("driver.integral_limit_n", params.integral_limit_n)?;
+        check_fields!(params in "driver" {
+            non_negative: proportional_gain_n_per_m_per_s, integral_gain_n_per_m, integral_limit_n;
+        });
         Ok(Self { params })
     }
 }

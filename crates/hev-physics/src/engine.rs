@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::driveline::GearboxState;
 use crate::maps::{Table1, Table2};
-use crate::params::{EngineParams, ParamError, Vehicle, non_negative, positive, within};
+use crate::params::{EngineParams, ParamError, Vehicle, check_fields};
 
 /// Time over which the motor supplies an engine start's energy (cranking), s.
 pub const CRANK_TIME_S: f64 = 0.3;
@@ -39,36 +39,21 @@ impl Engine {
     /// Checks the engine's parameters and builds its full-load and drag curves and fuel map.
     pub fn new(params: EngineParams) -> Result<Self, ParamError> {
         let e = &params;
-        positive("engine.mass_kg", e.mass_kg)?;
-        positive("engine.displacement_l", e.displacement_l)?;
-        positive("engine.peak_power_w", e.peak_power_w)?;
-        positive("engine.inertia_kg_m2", e.inertia_kg_m2)?;
-        positive("engine.idle_speed_rad_s", e.idle_speed_rad_s)?;
+        check_fields!(e in "engine" {
+            positive: mass_kg, displacement_l, peak_power_w, inertia_kg_m2, idle_speed_rad_s;
+        });
         if e.max_speed_rad_s <= e.idle_speed_rad_s || !e.max_speed_rad_s.is_finite() {
             return Err(ParamError::invalid(
                 "engine.max_speed_rad_s",
                 "must exceed engine.idle_speed_rad_s",
             ));
         }
-        within(
-            "engine.fuel_cutoff_speed_rad_s",
-            e.fuel_cutoff_speed_rad_s,
-            e.idle_speed_rad_s,
-            e.max_speed_rad_s,
-        )?;
-        non_negative("engine.idle_fuel_rate_g_per_s", e.idle_fuel_rate_g_per_s)?;
-        within(
-            "engine.fuel_lower_heating_value_j_per_kg",
-            e.fuel_lower_heating_value_j_per_kg,
-            1e7,
-            1.5e8,
-        )?;
-        within(
-            "engine.fuel_density_kg_per_l",
-            e.fuel_density_kg_per_l,
-            0.5,
-            1.0,
-        )?;
+        check_fields!(e in "engine" {
+            within(e.idle_speed_rad_s, e.max_speed_rad_s): fuel_cutoff_speed_rad_s;
+            non_negative: idle_fuel_rate_g_per_s;
+            within(1e7, 1.5e8): fuel_lower_heating_value_j_per_kg;
+            within(0.5, 1.0): fuel_density_kg_per_l;
+        });
         let engine_max_torque = Table1::new(
             "engine.max_torque_nm",
             e.torque_curve_speed_rad_s.clone(),
@@ -104,42 +89,14 @@ impl Engine {
             ));
         }
         let th = &e.thermal;
-        positive(
-            "engine.thermal.coolant_heat_capacity_j_per_k",
-            th.coolant_heat_capacity_j_per_k,
-        )?;
-        within(
-            "engine.thermal.loss_share_to_coolant",
-            th.loss_share_to_coolant,
-            0.0,
-            1.0,
-        )?;
-        within(
-            "engine.thermal.thermostat_temperature_k",
-            th.thermostat_temperature_k,
-            300.0,
-            400.0,
-        )?;
-        non_negative(
-            "engine.thermal.radiator_conductance_w_per_k",
-            th.radiator_conductance_w_per_k,
-        )?;
-        non_negative(
-            "engine.thermal.ambient_conductance_w_per_k",
-            th.ambient_conductance_w_per_k,
-        )?;
-        within(
-            "engine.thermal.cold_fuel_penalty",
-            th.cold_fuel_penalty,
-            0.0,
-            2.0,
-        )?;
-        within(
-            "engine.thermal.initial_coolant_temperature_k",
-            th.initial_coolant_temperature_k,
-            230.0,
-            400.0,
-        )?;
+        check_fields!(th in "engine.thermal" {
+            positive: coolant_heat_capacity_j_per_k;
+            within(0.0, 1.0): loss_share_to_coolant;
+            within(300.0, 400.0): thermostat_temperature_k;
+            non_negative: radiator_conductance_w_per_k, ambient_conductance_w_per_k;
+            within(0.0, 2.0): cold_fuel_penalty;
+            within(230.0, 400.0): initial_coolant_temperature_k;
+        });
         Ok(Self {
             min_full_load_torque_nm: engine_max_torque
                 .ys()

@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::maps::{Table2, solve_monotone};
-use crate::params::{MotorParams, ParamError, positive, within};
+use crate::params::{MotorParams, ParamError, check_fields};
 
 /// The motor's state in the plant (`PlantState::motor`).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -38,34 +38,13 @@ impl Motor {
     /// Checks the motor's parameters and builds its loss map.
     pub fn new(params: MotorParams) -> Result<Self, ParamError> {
         let m = &params;
-        positive("motor.mass_kg", m.mass_kg)?;
-        positive("motor.peak_power_w", m.peak_power_w)?;
-        positive("motor.peak_torque_nm", m.peak_torque_nm)?;
-        positive("motor.max_current_a", m.max_current_a)?;
-        positive("motor.max_speed_rad_s", m.max_speed_rad_s)?;
-        within(
-            "motor.continuous_power_w",
-            m.continuous_power_w,
-            1.0,
-            m.peak_power_w,
-        )?;
-        within(
-            "motor.continuous_torque_nm",
-            m.continuous_torque_nm,
-            1.0,
-            m.peak_torque_nm,
-        )?;
-        positive("motor.inertia_kg_m2", m.inertia_kg_m2)?;
-        positive(
-            "motor.heat_index_time_constant_s",
-            m.heat_index_time_constant_s,
-        )?;
-        within(
-            "motor.simplified_heat_index",
-            m.simplified_heat_index,
-            0.0,
-            1.0,
-        )?;
+        check_fields!(m in "motor" {
+            positive: mass_kg, peak_power_w, peak_torque_nm, max_current_a, max_speed_rad_s;
+            within(1.0, m.peak_power_w): continuous_power_w;
+            within(1.0, m.peak_torque_nm): continuous_torque_nm;
+            positive: inertia_kg_m2, heat_index_time_constant_s;
+            within(0.0, 1.0): simplified_heat_index;
+        });
         let motor_loss = Table2::new(
             "motor.loss_map.loss_w",
             m.loss_map.speed_rad_s.clone(),

@@ -310,6 +310,25 @@ pub struct Vehicle {
     pub driver: Driver,
 }
 
+/// Checks fields of one parameter group in the order written, each error naming
+/// `<group>.<field>` as the file spells it: one line per rule (`positive`, `non_negative`,
+/// `finite` or `within(lo, hi)`) with the fields it applies to.
+///
+/// `check_fields!(m in "motor" { positive: mass_kg, peak_power_w; within(0.0, 1.0): share; });`
+macro_rules! check_fields {
+    ($group:ident in $prefix:literal {
+        $($rule:ident $(($($bound:expr),+))?: $($field:ident),+;)+
+    }) => {
+        $($crate::params::check_fields!(@rule $group $prefix $rule [$($($bound),+)?] $($field),+);)+
+    };
+    (@rule $group:ident $prefix:literal $rule:ident [$($bound:expr),*] $field:ident $(, $rest:ident)*) => {
+        $crate::params::$rule(concat!($prefix, ".", stringify!($field)), $group.$field $(, $bound)*)?;
+        $crate::params::check_fields!(@rule $group $prefix $rule [$($bound),*] $($rest),*);
+    };
+    (@rule $group:ident $prefix:literal $rule:ident [$($bound:expr),*]) => {};
+}
+pub(crate) use check_fields;
+
 /// `v` if it is finite, else an error naming `field`.
 pub(crate) fn finite(field: &str, v: f64) -> Result<f64, ParamError> {
     if v.is_finite() {

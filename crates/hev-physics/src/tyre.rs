@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::FRAC_PI_2;
 use std::sync::Arc;
 
-use crate::params::{ParamError, TyreParams, within};
+use crate::params::{ParamError, TyreParams, check_fields};
 
 /// The wheels' state in the plant (`PlantState::wheels`).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -37,18 +37,10 @@ impl Tyre {
         let t = &params;
         let curve =
             MagicFormula::new(t.stiffness_factor_b, t.shape_factor_c, t.curvature_factor_e)?;
-        within(
-            "tyre.regen_adhesion_fraction",
-            t.regen_adhesion_fraction,
-            0.0,
-            1.0,
-        )?;
-        within(
-            "tyre.slip_speed_floor_m_per_s",
-            t.slip_speed_floor_m_per_s,
-            0.01,
-            5.0,
-        )?;
+        check_fields!(t in "tyre" {
+            within(0.0, 1.0): regen_adhesion_fraction;
+            within(0.01, 5.0): slip_speed_floor_m_per_s;
+        });
         Ok(Self {
             params,
             curve,
