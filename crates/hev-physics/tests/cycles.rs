@@ -675,14 +675,12 @@ fn file_errors_are_clear() {
 #[test]
 fn speed_at_is_linear_exact_at_samples_and_clamped() {
     let cycle = parse_ok("time_s,speed_mps\n0,1\n2,5\n3,2\n");
-    assert_eq!(cycle.speed_at(0.0), 1.0);
-    assert_eq!(cycle.speed_at(2.0), 5.0);
-    assert_eq!(cycle.speed_at(3.0), 2.0);
-    assert_eq!(cycle.speed_at(1.0), 3.0);
-    assert_eq!(cycle.speed_at(2.5), 3.5);
-    assert_eq!(cycle.speed_at(-1.0), 1.0);
-    assert_eq!(cycle.speed_at(100.0), 2.0);
-    assert_eq!(cycle.speed_at(f64::INFINITY), 2.0);
+    // (time, speed): at the samples, between them, and clamped outside the cycle
+    let expected = [(0.0, 1.0), (2.0, 5.0), (3.0, 2.0), (1.0, 3.0), (2.5, 3.5)];
+    let clamped = [(-1.0, 1.0), (100.0, 2.0), (f64::INFINITY, 2.0)];
+    for (t_s, speed_mps) in expected.into_iter().chain(clamped) {
+        assert_eq!(cycle.speed_at(t_s), speed_mps, "at {t_s} s");
+    }
     assert!(cycle.speed_at(f64::NAN).is_nan());
     assert_eq!(cycle.mu_at(1.0), None);
 }
