@@ -134,15 +134,33 @@ pub fn deserialize_snapshot<M: for<'de> Deserialize<'de>>(
     if Sha256::digest(payload)[..8] != bytes[56..64] {
         return Err("serialized state is corrupted (checksum mismatch)".to_owned());
     }
-    let (snapshot, rest) = postcard::take_from_bytes::<Snapshot<M>>(payload)
-        .map_err(|e| format!("serialized state cannot be decoded: {e}"))?;
+    // The payload is the glue's part, then the model's (postcard writes a struct's fields in
+    // order), decoded one after the other so that a refusal says which part it is in.
+    let (glue, model_bytes) = postcard::take_from_bytes::<GlueState>(payload)
+        .map_err(|e| undecodable(e, "the glue's part", "an impossible state-machine phase"))?;
+    let (model, rest) = postcard::take_from_bytes::<M>(model_bytes).map_err(|e| {
+        let refused = "a value the model refuses (outside its checks, or an unknown code)";
+        undecodable(e, "the model's part", refused)
+    })?;
     if !rest.is_empty() {
         return Err(format!(
             "serialized state has {} undecoded trailing bytes",
             rest.len()
         ));
     }
-    Ok(snapshot)
+    Ok(Snapshot { glue, model })
+}
+
+/// The refusal of a part postcard cannot decode. Its custom error, raised where the type's own
+/// check fails (an enumeration code out of range, a validating conversion), carries no text, so
+/// the message says what it means there: `refused`.
+fn undecodable(error: postcard::Error, part: &str, refused: &str) -> String {
+    match error {
+        postcard::Error::SerdeDeCustom => {
+            format!("serialized state cannot be decoded: {part} holds {refused}")
+        }
+        other => format!("serialized state cannot be decoded: {part}: {other}"),
+    }
 }
 
 #[cfg(test)]
@@ -234,5 +252,33 @@ mod tests {
         let last = corrupt.len() - 1;
         corrupt[last] ^= 0x55;
         check(&corrupt, "checksum");
+    }
+
+    /// A blob with `payload`, its header and checksum made as `serialize_snapshot` makes them.
+    fn resealed(mut bytes: Vec<u8>, edit: impl FnOnce(&mut Vec<u8>)) -> Vec<u8> {
+        let mut payload = bytes.split_off(STATE_HEADER_LEN);
+        edit(&mut payload);
+        bytes[48..56].copy_from_slice(&(payload.len() as u64).to_le_bytes());
+        bytes[56..64].copy_from_slice(&Sha256::digest(&payload)[..8]);
+        bytes.extend_from_slice(&payload);
+        bytes
+    }
+
+    #[test]
+    fn a_well_sealed_but_impossible_payload_names_its_part() {
+        let bytes = serialize_snapshot(&snapshot(), GUID).unwrap();
+        let refusal = |b: &[u8]| deserialize_snapshot::<Model>(b, GUID).unwrap_err();
+        // The payload starts with the phase's code (one byte while it is below 128).
+        let phase_99 = resealed(bytes.clone(), |p| p[0] = 99);
+        let message = refusal(&phase_99);
+        assert!(
+            message.contains("the glue's part holds an impossible state-machine phase"),
+            "{message}"
+        );
+        let cut = resealed(bytes.clone(), |p| p.truncate(p.len() - 1));
+        let message = refusal(&cut);
+        assert!(message.contains("the model's part: "), "{message}");
+        let longer = resealed(bytes, |p| p.push(0));
+        assert!(refusal(&longer).contains("1 undecoded trailing bytes"));
     }
 }
