@@ -6,7 +6,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use crate::html::documentation_html;
+use crate::html::{documentation_html, unit_text};
 use crate::read_back::checked_model_description;
 use fmi2_export::{ModelInfo, StartValue, Variable};
 
@@ -36,15 +36,6 @@ fn start_text(v: &Variable) -> String {
 fn range_text(min: Option<String>, max: Option<String>) -> String {
     match (min, max) {
         (Some(lo), Some(hi)) => format!("[{lo}, {hi}]"),
-        _ => String::new(),
-    }
-}
-
-/// The unit column: `unit`, with its display unit as `with_display` writes the two.
-pub(crate) fn unit_text(v: &Variable, with_display: impl Fn(&str, &str) -> String) -> String {
-    match v.kind.units() {
-        (Some(u), Some(d)) => with_display(u, d),
-        (Some(u), None) => u.to_owned(),
         _ => String::new(),
     }
 }

@@ -1,8 +1,7 @@
 //! `documentation/index.html`: a self-contained page generated from the table.
 
-use crate::doc_tool::unit_text;
 use crate::xml::GENERATION_TOOL;
-use fmi2_export::{ModelInfo, StartValue, VariableType};
+use fmi2_export::{ModelInfo, StartValue, Variable, VariableType};
 use std::fmt::Write as _;
 
 /// Escapes text for HTML element content and attribute values.
@@ -143,6 +142,15 @@ pub fn documentation_html(info: &ModelInfo, extra_html: &str) -> String {
         html_escape(GENERATION_TOOL)
     );
     h
+}
+
+/// The unit column (of this page and of the markdown table): `unit`, with its display unit as `with_display` writes the two.
+pub(crate) fn unit_text(v: &Variable, with_display: impl Fn(&str, &str) -> String) -> String {
+    match v.kind.units() {
+        (Some(u), Some(d)) => with_display(u, d),
+        (Some(u), None) => u.to_owned(),
+        _ => String::new(),
+    }
 }
 
 fn range_text(min: Option<String>, max: Option<String>) -> String {

@@ -15,8 +15,8 @@
 ///
 /// The `access` block names, per base type, the binder and type the getter and setter
 /// expressions see and the name of the value being set; `mod access for Model(m, value);` is
-/// short for the same binder `m: &Model` (getters) and `m: &mut Model` (setters) for every type. The setter expression may use `?` on a
-/// `Result<_, FmuError>`; the glue has checked the value against the variable (finite and in
+/// short for the same binder `m: &Model` (getters) and `m: &mut Model` (setters) for every
+/// type. The setter expression may use `?` on a `Result<_, FmuError>`; the glue has checked the value against the variable (finite and in
 /// range for Reals, in range for Integers) before the setter runs. The access module imports the
 /// declaring module's items (`use super::*`).
 ///
