@@ -129,6 +129,13 @@ pub fn guid_of(info: &ModelInfo) -> String {
     )
 }
 
+impl ModelInfo {
+    /// The GUID derived from the table (see [`guid_of`]).
+    pub fn guid(&self) -> String {
+        guid_of(self)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

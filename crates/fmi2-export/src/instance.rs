@@ -8,10 +8,11 @@ use crate::ffi::{
 };
 use crate::fmu::FmuModel;
 use crate::fmu_state::{GlueState, Snapshot, deserialize_snapshot, serialize_snapshot};
+use crate::index::{IndexEntry, VariableIndex};
 use crate::logging::{
     Context, InstantiateContext, LogSettings, Logger, category_for_status, log_category,
 };
-use crate::model::{BaseType, Causality, IndexEntry, ModelInfo, Variable, VariableIndex};
+use crate::model::{BaseType, Causality, ModelInfo, Variable};
 use crate::permissions::check_set_allowed;
 use crate::state_machine::{FmiFunction, Phase};
 use crate::uri::resource_path_from_uri;

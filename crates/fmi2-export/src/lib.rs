@@ -73,6 +73,7 @@ pub mod ffi;
 mod fmu;
 mod fmu_state;
 mod guid;
+mod index;
 mod instance;
 mod logging;
 mod model;
@@ -87,14 +88,14 @@ pub use fmu_state::{
     serialize_snapshot,
 };
 pub use guid::{canonical_rendering, guid_of};
+pub use index::VariableIndex;
 pub use instance::{TIME_ABSOLUTE_TOLERANCE, TIME_RELATIVE_TOLERANCE, times_match};
 pub use logging::{
     Context, InstantiateContext, STANDARD_LOG_CATEGORIES, category_for_status, log_category,
 };
 pub use model::{
     BaseType, Capabilities, Causality, DefaultExperiment, Exponents, Initial, LogCategory,
-    ModelInfo, NamingConvention, StartValue, UnitDefinition, Variability, Variable, VariableIndex,
-    VariableType,
+    ModelInfo, NamingConvention, StartValue, UnitDefinition, Variability, Variable, VariableType,
 };
 pub use permissions::check_set_allowed;
 pub use state_machine::{FmiFunction, Phase, StateMask};

@@ -9,7 +9,7 @@
 //! - debug logging on with categories: exactly those (`logAll` means all).
 
 use crate::ffi::{fmi2CallbackLogger, fmi2ComponentEnvironment, fmi2Status};
-use crate::model::LogCategory;
+use crate::model::{LogCategory, ModelInfo};
 use std::cell::Cell;
 use std::ffi::{CStr, CString};
 use std::path::Path;
@@ -304,6 +304,15 @@ impl<'a> std::ops::Deref for InstantiateContext<'a> {
     type Target = Context<'a>;
     fn deref(&self) -> &Context<'a> {
         &self.context
+    }
+}
+
+impl ModelInfo {
+    /// Every log category the FMU declares: the glue's standard ones, then the model's.
+    pub fn all_log_categories(&self) -> Vec<LogCategory> {
+        let mut all: Vec<LogCategory> = STANDARD_LOG_CATEGORIES.to_vec();
+        all.extend_from_slice(self.log_categories);
+        all
     }
 }
 
