@@ -21,7 +21,7 @@ use fmi2_export::{
 };
 use hev_control::{
     ControllerInputs, ControllerOutputs, ControllerParams, ControllerState, ControllerTables,
-    EmMode, Plan, RuleSet, SdpPolicy, Strategy, controller_step,
+    EmMode, Plan, RuleSet, SdpPolicy, Strategy, controller_step, ranges,
 };
 use hev_tables::TableSet;
 use serde::{Deserialize, Serialize};
@@ -45,142 +45,142 @@ fmi2_export::fmu_variables! {
         // --- parameters: start values from `ControllerParams::DEFAULT` ---------------------------
         real soc_diff_cr = 0
             .parameter(Variability::Tunable).start_real(DEFAULT.soc_diff_cr)
-            .unit("1").range(0.0, 1.0)
+            .unit("1").bounded(ranges::soc_diff_cr)
             .describe("EM-only threshold on |SOC - SOC_desired| (thesis Table 4.2's role; tuned, rule_set 1 for the thesis's)"),
             get m.params.soc_diff_cr, set m.params_mut().soc_diff_cr = value;
         real soc_diff_cr1 = 1
             .parameter(Variability::Tunable).start_real(DEFAULT.soc_diff_cr1)
-            .unit("1").range(0.0, 1.0)
+            .unit("1").bounded(ranges::soc_diff_cr1)
             .describe("concurrent threshold while the regulated slip is above slip_cr"),
             get m.params.soc_diff_cr1, set m.params_mut().soc_diff_cr1 = value;
         real soc_diff_cr2 = 2
             .parameter(Variability::Tunable).start_real(DEFAULT.soc_diff_cr2)
-            .unit("1").range(0.0, 1.0)
+            .unit("1").bounded(ranges::soc_diff_cr2)
             .describe("concurrent threshold while the regulated slip is at or below slip_cr"),
             get m.params.soc_diff_cr2, set m.params_mut().soc_diff_cr2 = value;
         real slip_cr = 3
             .parameter(Variability::Tunable).start_real(DEFAULT.slip_cr)
-            .unit("1").range(0.0, 1.0)
+            .unit("1").bounded(ranges::slip_cr)
             .describe("critical regulated slip |RRSR - 0.5| (thesis eq. 2.16): above it the VSC reduces traction torque"),
             get m.params.slip_cr, set m.params_mut().slip_cr = value;
         real em_period_s = 4
             .parameter(Variability::Fixed).start_real(DEFAULT.em_period_s)
-            .unit("s").range(1e-3, 3600.0)
+            .unit("s").bounded(ranges::em_period_s)
             .describe("period of the energy-management task (slower than the stability controller)"),
             get m.params.em_period_s, set m.params_mut().em_period_s = value;
         real vsc_kp = 5
             .parameter(Variability::Tunable).start_real(DEFAULT.vsc_kp)
-            .unit("1").range(0.0, 1e4)
+            .unit("1").bounded(ranges::vsc_kp)
             .describe("stability controller: TSF shift per unit regulated-slip error"),
             get m.params.vsc_kp, set m.params_mut().vsc_kp = value;
         real vsc_ki = 6
             .parameter(Variability::Tunable).start_real(DEFAULT.vsc_ki)
-            .unit("1/s").range(0.0, 1e5)
+            .unit("1/s").bounded(ranges::vsc_ki)
             .describe("stability controller: TSF shift per unit regulated-slip error and second"),
             get m.params.vsc_ki, set m.params_mut().vsc_ki = value;
         real vsc_max_shift = 7
             .parameter(Variability::Tunable).start_real(DEFAULT.vsc_max_shift)
-            .unit("1").range(0.0, 1.0)
+            .unit("1").bounded(ranges::vsc_max_shift)
             .describe("largest TSF shift away from the DP's split"),
             get m.params.vsc_max_shift, set m.params_mut().vsc_max_shift = value;
         real torque_reduction_gain = 8
             .parameter(Variability::Tunable).start_real(DEFAULT.torque_reduction_gain)
-            .unit("1").range(0.0, 1e4)
+            .unit("1").bounded(ranges::torque_reduction_gain)
             .describe("traction torque reduction per unit regulated slip above slip_cr"),
             get m.params.torque_reduction_gain, set m.params_mut().torque_reduction_gain = value;
         real torque_reduction_max = 9
             .parameter(Variability::Tunable).start_real(DEFAULT.torque_reduction_max)
-            .unit("1").range(0.0, 1.0)
+            .unit("1").bounded(ranges::torque_reduction_max)
             .describe("largest traction torque reduction (share of the demand)"),
             get m.params.torque_reduction_max, set m.params_mut().torque_reduction_max = value;
         real static_tsf = 10
             .parameter(Variability::Tunable).start_real(DEFAULT.static_tsf)
-            .unit("1").range(0.0, 1.0)
+            .unit("1").bounded(ranges::static_tsf)
             .describe("front share when no stability control acts (static axle load share)"),
             get m.params.static_tsf, set m.params_mut().static_tsf = value;
         real soc_target = 11
             .parameter(Variability::Tunable).start_real(DEFAULT.soc_target)
-            .unit("1").range(0.0, 1.0)
+            .unit("1").bounded(ranges::soc_target)
             .describe("SOC the baseline sustains"),
             get m.params.soc_target, set m.params_mut().soc_target = value;
         real soc_min = 12
             .parameter(Variability::Tunable).start_real(DEFAULT.soc_min)
-            .unit("1").range(0.0, 1.0)
+            .unit("1").bounded(ranges::soc_min)
             .describe("SOC floor: below it the engine runs (every strategy but the SDP)"),
             get m.params.soc_min, set m.params_mut().soc_min = value;
         real regen_soc_max = 13
             .parameter(Variability::Tunable).start_real(DEFAULT.regen_soc_max)
-            .unit("1").range(0.0, 1.0)
+            .unit("1").bounded(ranges::regen_soc_max)
             .describe("SOC above which regeneration stops"),
             get m.params.regen_soc_max, set m.params_mut().regen_soc_max = value;
         real engine_off_power_w = 14
             .parameter(Variability::Tunable).start_real(DEFAULT.engine_off_power_w)
-            .unit("W").range(0.0, 1e6)
+            .unit("W").bounded(ranges::engine_off_power_w)
             .describe("wheel power below which the engine may stop"),
             get m.params.engine_off_power_w, set m.params_mut().engine_off_power_w = value;
         real engine_on_power_w = 15
             .parameter(Variability::Tunable).start_real(DEFAULT.engine_on_power_w)
-            .unit("W").range(0.0, 1e6)
+            .unit("W").bounded(ranges::engine_on_power_w)
             .describe("wheel power above which the engine starts"),
             get m.params.engine_on_power_w, set m.params_mut().engine_on_power_w = value;
         real ev_speed_max_m_per_s = 16
             .parameter(Variability::Tunable).start_real(DEFAULT.ev_speed_max_m_per_s)
-            .unit("m/s").range(0.0, 100.0)
+            .unit("m/s").bounded(ranges::ev_speed_max_m_per_s)
             .describe("speed above which the engine always runs"),
             get m.params.ev_speed_max_m_per_s, set m.params_mut().ev_speed_max_m_per_s = value;
         real engine_min_on_s = 24
             .parameter(Variability::Tunable).start_real(DEFAULT.engine_min_on_s)
-            .unit("s").range(0.0, 600.0)
+            .unit("s").bounded(ranges::engine_min_on_s)
             .describe("shortest time the engine runs once started, unless the car stops or brakes hard"),
             get m.params.engine_min_on_s, set m.params_mut().engine_min_on_s = value;
         real coast_torque_nm = 25
             .parameter(Variability::Tunable).start_real(DEFAULT.coast_torque_nm)
-            .unit("N.m").range(0.0, 1e5)
+            .unit("N.m").bounded(ranges::coast_torque_nm)
             .describe("braking demand below which a running engine stays on (coasting)"),
             get m.params.coast_torque_nm, set m.params_mut().coast_torque_nm = value;
         real sdp_hysteresis = 26
             .parameter(Variability::Tunable).start_real(DEFAULT.sdp_hysteresis)
-            .unit("1").range(0.0, 0.45)
+            .unit("1").bounded(ranges::sdp_hysteresis)
             .describe("stochastic-DP policy: the engine starts where the policy's interpolated engine-on share reaches 0.5 + this and stops at 0.5 - this"),
             get m.params.sdp_hysteresis, set m.params_mut().sdp_hysteresis = value;
         real assist_power_w = 17
             .parameter(Variability::Tunable).start_real(DEFAULT.assist_power_w)
-            .unit("W").range(0.0, 1e6)
+            .unit("W").bounded(ranges::assist_power_w)
             .describe("wheel power above which the motor assists"),
             get m.params.assist_power_w, set m.params_mut().assist_power_w = value;
         real assist_tsr = 18
             .parameter(Variability::Tunable).start_real(DEFAULT.assist_tsr)
-            .unit("1").range(0.0, 1.0)
+            .unit("1").bounded(ranges::assist_tsr)
             .describe("TSR while the motor assists"),
             get m.params.assist_tsr, set m.params_mut().assist_tsr = value;
         real charge_gain = 19
             .parameter(Variability::Tunable).start_real(DEFAULT.charge_gain)
-            .unit("1").range(0.0, 100.0)
+            .unit("1").bounded(ranges::charge_gain)
             .describe("load-point shift: TSR = 1 + gain (soc_target - SOC)"),
             get m.params.charge_gain, set m.params_mut().charge_gain = value;
         real tsr_shift_min = 20
             .parameter(Variability::Tunable).start_real(DEFAULT.tsr_shift_min)
-            .unit("1").range(0.0, 1.0)
+            .unit("1").bounded(ranges::tsr_shift_min)
             .describe("smallest TSR of the load-point shift"),
             get m.params.tsr_shift_min, set m.params_mut().tsr_shift_min = value;
         real tsr_shift_max = 21
             .parameter(Variability::Tunable).start_real(DEFAULT.tsr_shift_max)
-            .unit("1").range(1.0, 2.0)
+            .unit("1").bounded(ranges::tsr_shift_max)
             .describe("largest TSR of the load-point shift"),
             get m.params.tsr_shift_max, set m.params_mut().tsr_shift_max = value;
         real charging_mode_tsr = 22
             .parameter(Variability::Tunable).start_real(DEFAULT.charging_mode_tsr)
-            .unit("1").range(1.0, 2.0)
+            .unit("1").bounded(ranges::charging_mode_tsr)
             .describe("TSR in the energy manager's charging mode"),
             get m.params.charging_mode_tsr, set m.params_mut().charging_mode_tsr = value;
         real discharge_ev_power_w = 23
             .parameter(Variability::Tunable).start_real(DEFAULT.discharge_ev_power_w)
-            .unit("W").range(0.0, 1e6)
+            .unit("W").bounded(ranges::discharge_ev_power_w)
             .describe("wheel power the motor alone covers in the discharging mode"),
             get m.params.discharge_ev_power_w, set m.params_mut().discharge_ev_power_w = value;
         real em_hysteresis = 27
             .parameter(Variability::Tunable).start_real(DEFAULT.em_hysteresis)
-            .unit("1").range(0.0, 0.45)
+            .unit("1").bounded(ranges::em_hysteresis)
             .describe("EM's DP rules: the engine starts where the interpolated engine-on share of the DP's steps reaches 0.5 + this and stops at 0.5 - this"),
             get m.params.em_hysteresis, set m.params_mut().em_hysteresis = value;
         // --- the rules' active times, in `hev_control::RULES` order (index into `rule_active_s`)

@@ -405,6 +405,12 @@ impl Variable {
         self
     }
 
+    /// Sets `min` and `max` from a `(min, max)` pair (Real only), e.g. a range declared by the
+    /// library whose parameter the variable is.
+    pub const fn bounded(self, (min, max): (f64, f64)) -> Self {
+        self.range(min, max)
+    }
+
     /// Sets `min` and `max` (Integer only).
     pub const fn integer_range(mut self, min: i32, max: i32) -> Self {
         match &mut self.kind {

@@ -32,7 +32,7 @@ pub use sdp::{SDP_AXES, SDP_TSR_TABLE, SdpPolicy};
 
 pub use strategy::{
     ControllerInputs, ControllerOutputs, ControllerParams, ControllerState, EmMode, ParamsError,
-    Plan, RULES, RuleSet, Strategy, Thresholds, controller_step, modes,
+    Plan, RULES, RuleSet, Strategy, Thresholds, controller_step, modes, ranges,
 };
 pub use tables::{
     AXIS_SLIP, AXIS_SOC, AXIS_TORQUE_DEMAND, AXIS_VEHICLE_SPEED, AXIS_WHEEL_POWER,

@@ -408,57 +408,10 @@ impl ControllerParams {
 
     /// Checks every parameter, naming the first one out of range.
     pub fn validate(&self) -> Result<(), ParamsError> {
-        let check = |name: &str, v: f64, lo: f64, hi: f64| {
-            if v.is_finite() && v >= lo && v <= hi {
-                Ok(())
-            } else {
-                Err(ParamsError(format!(
-                    "{name} = {v}: must be in [{lo}, {hi}]"
-                )))
-            }
-        };
-        check("soc_diff_cr", self.soc_diff_cr, 0.0, 1.0)?;
-        check("soc_diff_cr1", self.soc_diff_cr1, 0.0, 1.0)?;
-        check("soc_diff_cr2", self.soc_diff_cr2, 0.0, 1.0)?;
-        check("slip_cr", self.slip_cr, 0.0, 1.0)?;
-        check("em_period_s", self.em_period_s, 1e-3, 3600.0)?;
-        check("vsc_kp", self.vsc_kp, 0.0, 1e4)?;
-        check("vsc_ki", self.vsc_ki, 0.0, 1e5)?;
-        check("vsc_max_shift", self.vsc_max_shift, 0.0, 1.0)?;
-        check(
-            "torque_reduction_gain",
-            self.torque_reduction_gain,
-            0.0,
-            1e4,
-        )?;
-        check("torque_reduction_max", self.torque_reduction_max, 0.0, 1.0)?;
-        check("static_tsf", self.static_tsf, 0.0, 1.0)?;
-        check("soc_target", self.soc_target, 0.0, 1.0)?;
-        check("soc_min", self.soc_min, 0.0, 1.0)?;
-        check("regen_soc_max", self.regen_soc_max, 0.0, 1.0)?;
-        check("engine_off_power_w", self.engine_off_power_w, 0.0, 1e6)?;
         // Independent ranges only: an importer sets parameters one at a time, in any order, so a
         // cross-check would refuse a legal sequence half-way. A stop threshold above the start
         // threshold is clipped to it (no hysteresis) where it is used.
-        check("engine_on_power_w", self.engine_on_power_w, 0.0, 1e6)?;
-        check(
-            "ev_speed_max_m_per_s",
-            self.ev_speed_max_m_per_s,
-            0.0,
-            100.0,
-        )?;
-        check("engine_min_on_s", self.engine_min_on_s, 0.0, 600.0)?;
-        check("coast_torque_nm", self.coast_torque_nm, 0.0, 1e5)?;
-        check("sdp_hysteresis", self.sdp_hysteresis, 0.0, 0.45)?;
-        check("em_hysteresis", self.em_hysteresis, 0.0, 0.45)?;
-        check("assist_power_w", self.assist_power_w, 0.0, 1e6)?;
-        check("assist_tsr", self.assist_tsr, 0.0, 1.0)?;
-        check("charge_gain", self.charge_gain, 0.0, 100.0)?;
-        check("tsr_shift_min", self.tsr_shift_min, 0.0, 1.0)?;
-        check("tsr_shift_max", self.tsr_shift_max, 1.0, 2.0)?;
-        check("charging_mode_tsr", self.charging_mode_tsr, 1.0, 2.0)?;
-        check("discharge_ev_power_w", self.discharge_ev_power_w, 0.0, 1e6)?;
-        Ok(())
+        self.check_ranges()
     }
 }
 
@@ -482,6 +435,72 @@ pub struct ControllerInputs {
     /// Rear rotational speed ratio (thesis eq. 2.15; the plant's `rrsr`): the regulated slip
     /// is |RRSR - 0.5| (eq. 2.16).
     pub rrsr: f64,
+}
+
+/// Declares the valid range of each tunable parameter once: [`ranges`] (what the controller
+/// FMU declares as the variables' `min` and `max`) and the check of [`ControllerParams::validate`].
+macro_rules! parameter_ranges {
+    ($($field:ident: $lo:expr, $hi:expr;)+) => {
+        /// The valid range `(min, max)` of each tunable parameter of [`ControllerParams`], named
+        /// as its field.
+        #[allow(non_upper_case_globals)]
+        pub mod ranges {
+            $(
+                #[doc = concat!("Range of `", stringify!($field), "`.")]
+                pub const $field: (f64, f64) = ($lo, $hi);
+            )+
+        }
+
+        impl ControllerParams {
+            /// The first parameter outside its range, in declaration order.
+            fn check_ranges(&self) -> Result<(), ParamsError> {
+                $(check_range(stringify!($field), self.$field, ranges::$field)?;)+
+                Ok(())
+            }
+        }
+    };
+}
+
+parameter_ranges! {
+    soc_diff_cr: 0.0, 1.0;
+    soc_diff_cr1: 0.0, 1.0;
+    soc_diff_cr2: 0.0, 1.0;
+    slip_cr: 0.0, 1.0;
+    em_period_s: 1e-3, 3600.0;
+    vsc_kp: 0.0, 1e4;
+    vsc_ki: 0.0, 1e5;
+    vsc_max_shift: 0.0, 1.0;
+    torque_reduction_gain: 0.0, 1e4;
+    torque_reduction_max: 0.0, 1.0;
+    static_tsf: 0.0, 1.0;
+    soc_target: 0.0, 1.0;
+    soc_min: 0.0, 1.0;
+    regen_soc_max: 0.0, 1.0;
+    engine_off_power_w: 0.0, 1e6;
+    engine_on_power_w: 0.0, 1e6;
+    ev_speed_max_m_per_s: 0.0, 100.0;
+    engine_min_on_s: 0.0, 600.0;
+    coast_torque_nm: 0.0, 1e5;
+    sdp_hysteresis: 0.0, 0.45;
+    em_hysteresis: 0.0, 0.45;
+    assist_power_w: 0.0, 1e6;
+    assist_tsr: 0.0, 1.0;
+    charge_gain: 0.0, 100.0;
+    tsr_shift_min: 0.0, 1.0;
+    tsr_shift_max: 1.0, 2.0;
+    charging_mode_tsr: 1.0, 2.0;
+    discharge_ev_power_w: 0.0, 1e6;
+}
+
+/// `Ok` if `value` is finite and in `[lo, hi]`, else the error naming `name`.
+fn check_range(name: &str, value: f64, (lo, hi): (f64, f64)) -> Result<(), ParamsError> {
+    if value.is_finite() && value >= lo && value <= hi {
+        Ok(())
+    } else {
+        Err(ParamsError(format!(
+            "{name} = {value}: must be in [{lo}, {hi}]"
+        )))
+    }
 }
 
 impl Default for ControllerInputs {

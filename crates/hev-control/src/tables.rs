@@ -16,7 +16,7 @@ pub const AXIS_SLIP: &str = "slip";
 pub const AXIS_WHEEL_POWER: &str = "wheel_power_demand";
 /// Axis name of the vehicle speed, m/s.
 pub const AXIS_VEHICLE_SPEED: &str = "vehicle_speed";
-/// Every axis name a controller table may use, in [`Signals::get`] order.
+/// Every axis name a controller table may use, in the order of `Signals::get`.
 pub const SIGNAL_AXES: [&str; 5] = [
     AXIS_TORQUE_DEMAND,
     AXIS_WHEEL_POWER,
