@@ -401,7 +401,7 @@ mod tests {
     use super::*;
     use fmi2_export::{GlueState, Snapshot, deserialize_snapshot, serialize_snapshot};
     use hev_physics::cycle::Cycle;
-    use hev_physics::params::Vehicle;
+    use hev_physics::vehicle::Vehicle;
 
     fn plant_on_udds() -> HevPlant {
         let veh = Vehicle::default_vehicle();

@@ -4,7 +4,8 @@
 use std::path::{Path, PathBuf};
 
 use hev_physics::cycle::Cycle;
-use hev_physics::params::{ParamError, Vehicle, VehicleParams};
+use hev_physics::params::{ParamError, VehicleParams};
+use hev_physics::vehicle::Vehicle;
 
 use crate::variables::{OVERRIDE_COUNT, VEHICLE_OVERRIDES};
 

@@ -255,7 +255,7 @@ impl BatteryState {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::params::Vehicle;
+    use crate::vehicle::Vehicle;
     use proptest::prelude::*;
 
     proptest! {

@@ -146,7 +146,7 @@ impl Chassis {
 
 #[cfg(test)]
 mod tests {
-    use crate::params::Vehicle;
+    use crate::vehicle::Vehicle;
     use proptest::prelude::*;
 
     proptest! {

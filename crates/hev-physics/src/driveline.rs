@@ -1,17 +1,19 @@
 //! Gearbox, final drives and the integrated transfer case (thesis 2.2.2.1, 2.2.2.5; eqs.
-//! 2.12-2.20, 2.29-2.30), and the shift schedule (thesis 2.3.2.5).
+//! 2.12-2.20, 2.29-2.30), and the shift schedule's load and speed shares (thesis 2.3.2.5).
 //!
 //! Torque path: engine + motor (one shaft, ratio 1) -> gearbox (ratio G, constant loss torque
 //! at its input) -> transfer case (front share K = TSF, rear 1 - K) -> front and rear final
 //! drives (ratio g_f, constant loss torque at the wheel side) -> axles. Loss torques oppose the
 //! rotation, so the same equations hold for traction and for regeneration while the vehicle
-//! moves forward.
+//! moves forward. The torques through the whole path
+//! ([`crate::vehicle::Vehicle::axle_torques_from_shaft_nm`]) and the shift schedule
+//! ([`crate::vehicle::Vehicle::next_gear`]), which read the engine and the chassis too, are
+//! methods of the vehicle.
 
 use serde::{Deserialize, Serialize};
 
 use crate::params::{
-    FinalDriveParams, GearboxParams, ParamError, TransferCaseParams, Vehicle, check_fields,
-    positive,
+    FinalDriveParams, GearboxParams, ParamError, TransferCaseParams, check_fields, positive,
 };
 
 /// The gearbox's state in the plant (`PlantState::gearbox`).
@@ -211,44 +213,6 @@ impl TransferCase {
     }
 }
 
-/// Front and rear axle (wheel-side) torques, N*m, that a shaft torque `shaft_torque_nm` (engine +
-/// motor, after inertia) delivers through gearbox, transfer case (front share `split_front`)
-/// and final drives (eqs. 2.12-2.14, 2.29-2.30), at the given shaft and axle speeds.
-#[inline]
-pub fn axle_torques_from_shaft_nm(
-    veh: &Vehicle,
-    gear: u8,
-    split_front: f64,
-    shaft_torque_nm: f64,
-    shaft_speed_rad_s: f64,
-    axle_speeds_rad_s: (f64, f64),
-) -> (f64, f64) {
-    let fd = veh.final_drive.params.ratio;
-    let transfer_case_in = veh.gearbox.gear_ratio(gear)
-        * (shaft_torque_nm - veh.gearbox.loss_torque_nm(gear, shaft_speed_rad_s));
-    (
-        fd * split_front * transfer_case_in - veh.final_drive.loss_torque_nm(axle_speeds_rad_s.0),
-        fd * (1.0 - split_front) * transfer_case_in
-            - veh.final_drive.loss_torque_nm(axle_speeds_rad_s.1),
-    )
-}
-
-/// Shaft torque, N*m, that delivers a total axle torque `axle_torque_total_nm` (the inverse of
-/// [`axle_torques_from_shaft_nm`] summed over both axles), in gear.
-#[inline]
-pub fn shaft_torque_for_axles_nm(
-    veh: &Vehicle,
-    gear: u8,
-    axle_torque_total_nm: f64,
-    shaft_speed_rad_s: f64,
-    axle_speeds_rad_s: (f64, f64),
-) -> f64 {
-    let fd_loss = veh.final_drive.loss_torque_nm(axle_speeds_rad_s.0)
-        + veh.final_drive.loss_torque_nm(axle_speeds_rad_s.1);
-    (axle_torque_total_nm + fd_loss) / veh.overall_ratio(gear)
-        + veh.gearbox.loss_torque_nm(gear, shaft_speed_rad_s)
-}
-
 /// Transfer-case input speed per axle speeds, rad/s at the final-drive input side divided by
 /// g_f: the torque-weighted mean `K w_f + (1 - K) w_r`.
 ///
@@ -306,86 +270,10 @@ pub const UPSHIFT_SPEED_SHARE: f64 = 0.95;
 /// Share of the engine's maximum speed a kickdown may reach.
 pub const KICKDOWN_SPEED_SHARE: f64 = 0.9;
 
-/// Engine full-load torque at the wheels in `gear` at vehicle speed `v`, N*m.
-fn full_load_wheel_torque_nm(veh: &Vehicle, gear: u8, speed_m_per_s: f64) -> f64 {
-    let ratio = veh.overall_ratio(gear);
-    let shaft = ratio * speed_m_per_s / veh.chassis.params.wheel_radius_m;
-    veh.engine
-        .max_torque_nm(veh.engine.running_speed_rad_s(shaft))
-        * ratio
-}
-
-/// Gear for the next instant from the current gear, the vehicle speed and the wheel torque
-/// demand: neutral at standstill without traction demand, first gear to move off, then speed
-/// thresholds with hysteresis, one gear at a time; a demand near the engine's full load in the
-/// current gear shifts down (kickdown) and holds back an upshift that could not carry it.
-///
-/// ```
-/// let veh = hev_physics::Vehicle::default_vehicle();
-/// use hev_physics::driveline::next_gear;
-/// assert_eq!(next_gear(&veh, 0, 0.0, 0.0), 0);
-/// assert_eq!(next_gear(&veh, 0, 0.0, 100.0), 1);
-/// assert_eq!(next_gear(&veh, 1, 8.0, 100.0), 2);
-/// assert_eq!(next_gear(&veh, 2, 6.0, 100.0), 2); // hysteresis: no downshift yet
-/// assert_eq!(next_gear(&veh, 4, 19.0, 4000.0), 3); // kickdown
-/// ```
-pub fn next_gear(veh: &Vehicle, gear: u8, speed_m_per_s: f64, wheel_torque_demand_nm: f64) -> u8 {
-    let g = &veh.gearbox.params;
-    if speed_m_per_s < g.standstill_speed_m_per_s {
-        return if wheel_torque_demand_nm > 0.0 { 1 } else { 0 };
-    }
-    let gear = gear.max(1);
-    let top = veh.gearbox.gear_count();
-    let max_shaft = KICKDOWN_SPEED_SHARE * veh.engine.params.max_speed_rad_s;
-    let shaft_in =
-        |gr: u8| veh.overall_ratio(gr) * speed_m_per_s / veh.chassis.params.wheel_radius_m;
-    if gear < top && shaft_in(gear) > UPSHIFT_SPEED_SHARE * veh.engine.params.max_speed_rad_s {
-        return gear + 1;
-    }
-    // The lowest point of the full-load curve bounds every gear's full load from below: a demand
-    // under it needs no look-up of the curve (the schedule runs every internal plant step).
-    let surely_below = |share: f64, gr: u8| {
-        wheel_torque_demand_nm <= share * veh.engine.min_full_load_torque_nm * veh.overall_ratio(gr)
-    };
-    if gear > 1
-        && !surely_below(KICKDOWN_LOAD_SHARE, gear)
-        && wheel_torque_demand_nm
-            > KICKDOWN_LOAD_SHARE * full_load_wheel_torque_nm(veh, gear, speed_m_per_s)
-        && shaft_in(gear - 1) < max_shaft
-    {
-        return gear - 1;
-    }
-    if gear < top
-        && speed_m_per_s > g.upshift_speed_m_per_s[gear as usize - 1]
-        && (surely_below(UPSHIFT_HOLD_LOAD_SHARE, gear + 1)
-            || wheel_torque_demand_nm
-                <= UPSHIFT_HOLD_LOAD_SHARE
-                    * full_load_wheel_torque_nm(veh, gear + 1, speed_m_per_s))
-    {
-        gear + 1
-    } else if gear > 1 && speed_m_per_s < g.downshift_speed_m_per_s[gear as usize - 2] {
-        gear - 1
-    } else {
-        gear
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn shaft_and_axle_torques_are_inverse() {
-        let veh = Vehicle::default_vehicle();
-        for gear in 1..=5 {
-            for &t in &[-800.0, -10.0, 0.0, 35.0, 1500.0] {
-                let (ws, wa) = (200.0, (30.0, 30.3));
-                let ts = shaft_torque_for_axles_nm(&veh, gear, t, ws, wa);
-                let (f, r) = axle_torques_from_shaft_nm(&veh, gear, 0.3, ts, ws, wa);
-                assert!((f + r - t).abs() < 1e-9);
-            }
-        }
-    }
+    use crate::vehicle::Vehicle;
 
     #[test]
     fn rrsr_is_half_without_slip_difference() {
@@ -410,25 +298,5 @@ mod tests {
         let (h2, _) = veh.transfer_case.clutch_response(h1, 0.9, 0.5);
         let (full, _) = veh.transfer_case.clutch_response(0.2, 0.9, 1.0);
         assert!((h2 - full).abs() < 1e-12);
-    }
-
-    #[test]
-    fn shift_schedule_walks_up_and_down() {
-        let veh = Vehicle::default_vehicle();
-        let mut gear = 0;
-        let mut ups = vec![];
-        for i in 0..300 {
-            let v = i as f64 * 0.1;
-            let g = next_gear(&veh, gear, v, 50.0);
-            if g != gear {
-                ups.push(g);
-            }
-            gear = g;
-        }
-        assert_eq!(ups, vec![1, 2, 3, 4, 5]);
-        for i in (0..300).rev() {
-            gear = next_gear(&veh, gear, i as f64 * 0.1, -10.0);
-        }
-        assert_eq!(gear, 0);
     }
 }

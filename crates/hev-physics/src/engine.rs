@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::driveline::GearboxState;
 use crate::maps::{Table1, Table2};
-use crate::params::{EngineParams, ParamError, Vehicle, check_fields};
+use crate::params::{EngineParams, ParamError, check_fields};
 
 /// Time over which the motor supplies an engine start's energy (cranking), s.
 pub const CRANK_TIME_S: f64 = 0.3;
@@ -262,15 +262,23 @@ impl Default for EngineStatus {
 
 impl EngineStatus {
     /// Advances the coolant temperature over `elapsed_s` with fuel power `fuel_power_w` in and
-    /// brake power `brake_power_w` (>= 0) out, towards the ambient temperature.
+    /// brake power `brake_power_w` (>= 0) out, towards the ambient temperature
+    /// `ambient_temperature_k`.
     #[inline(always)]
-    pub fn warm(&mut self, veh: &Vehicle, elapsed_s: f64, fuel_power_w: f64, brake_power_w: f64) {
+    pub fn warm(
+        &mut self,
+        engine: &Engine,
+        ambient_temperature_k: f64,
+        elapsed_s: f64,
+        fuel_power_w: f64,
+        brake_power_w: f64,
+    ) {
         self.coolant_temperature_k += elapsed_s
-            * veh.engine.coolant_temperature_rate_k_per_s(
+            * engine.coolant_temperature_rate_k_per_s(
                 self.coolant_temperature_k,
                 fuel_power_w,
                 brake_power_w,
-                veh.battery.params.thermal.ambient_temperature_k,
+                ambient_temperature_k,
             );
     }
 
@@ -453,7 +461,7 @@ impl EngineStatus {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use crate::vehicle::Vehicle;
 
     #[test]
     fn peak_power_matches_the_rating() {

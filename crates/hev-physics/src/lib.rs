@@ -24,5 +24,7 @@ pub mod plant;
 pub mod run;
 pub mod simplified;
 pub mod tyre;
+pub mod vehicle;
 
-pub use params::{ParamError, Vehicle, VehicleParams};
+pub use params::{ParamError, VehicleParams};
+pub use vehicle::Vehicle;

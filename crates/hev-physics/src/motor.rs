@@ -175,7 +175,7 @@ impl Motor {
 
 #[cfg(test)]
 mod tests {
-    use crate::params::Vehicle;
+    use crate::vehicle::Vehicle;
 
     #[test]
     fn torque_curves_match_the_ratings() {

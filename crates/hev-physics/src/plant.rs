@@ -24,12 +24,12 @@ use crate::brakes::friction_brake_forces_n;
 use crate::chassis::Motion;
 use crate::cycle::MU_MAX;
 use crate::driveline::{self, GearboxState, TransferCaseState};
-use crate::driver::{self, DriverState};
+use crate::driver::DriverState;
 use crate::engine::{CRANK_TIME_S, EngineFlows, EngineState, EngineStateChange, EngineStatus};
 use crate::motor::MotorState;
-use crate::params::Vehicle;
 use crate::simplified::Mode;
 use crate::tyre::WheelState;
+use crate::vehicle::Vehicle;
 
 /// Largest internal step the plant accepts, s (wheel dynamics).
 pub const MAX_STEP_S: f64 = 1e-3;
@@ -544,8 +544,7 @@ fn powertrain_torques(
     };
     let mut engine_torque = 0.0;
     if applied > 0.0 {
-        let shaft_req = driveline::shaft_torque_for_axles_nm(
-            veh,
+        let shaft_req = veh.shaft_torque_for_axles_nm(
             s.gearbox.gear,
             applied,
             shaft,
@@ -579,13 +578,8 @@ fn powertrain_torques(
             f64::INFINITY
         };
         let target = applied.max(-cap_f.min(cap_r));
-        let shaft_target = driveline::shaft_torque_for_axles_nm(
-            veh,
-            s.gearbox.gear,
-            target,
-            shaft,
-            s.wheels.axle_speed_rad_s,
-        );
+        let shaft_target =
+            veh.shaft_torque_for_axles_nm(s.gearbox.gear, target, shaft, s.wheels.axle_speed_rad_s);
         if s.engine.state == EngineState::Coupled {
             // drag with fuel cut, or throttled to brake less when less is needed
             engine_torque = shaft_target.max(-veh.engine.drag_torque_nm(shaft)).min(0.0);
@@ -1023,8 +1017,7 @@ fn driver_demand(
     if !update {
         return (hold.demand_nm, hold.applied_nm);
     }
-    let (drv, demand) = driver::driver_step(
-        veh,
+    let (drv, demand) = veh.driver_step(
         driver,
         cmd.v_ref,
         cmd.a_ref,
@@ -1073,7 +1066,7 @@ fn next_shaft_constraint(
     dt: f64,
 ) -> ShaftConstraint {
     let new_gear = if update {
-        driveline::next_gear(veh, gearbox.gear, motion.speed_m_per_s, applied)
+        veh.next_gear(gearbox.gear, motion.speed_m_per_s, applied)
     } else {
         gearbox.gear
     };
@@ -1621,7 +1614,8 @@ fn thermal_step(
     }
     let elapsed = hold.elapsed_s;
     engine.warm(
-        veh,
+        &veh.engine,
+        veh.battery.params.thermal.ambient_temperature_k,
         elapsed,
         flows.fuel_power_w,
         flows.brake_power_w.max(0.0),

@@ -5,8 +5,8 @@
 use serde::{Deserialize, Serialize};
 
 use crate::cycle::{Cycle, MU_MAX};
-use crate::params::Vehicle;
 use crate::plant::{self, MAX_STEP_S, PlantInit, PlantInput, PlantState, StepConstants};
+use crate::vehicle::Vehicle;
 
 /// The controller's command held over a communication step.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -24,9 +24,9 @@
 use crate::battery;
 use crate::brakes::friction_brake_forces_n;
 use crate::cycle::Cycle;
-use crate::driveline::{self, axle_torques_from_shaft_nm, shaft_torque_for_axles_nm};
+use crate::driveline;
 use crate::maps::solve_monotone;
-use crate::params::Vehicle;
+use crate::vehicle::Vehicle;
 
 /// Range of the TSR input.
 pub const TSR_RANGE: (f64, f64) = (0.0, 2.0);
@@ -194,7 +194,7 @@ pub fn is_traction(veh: &Vehicle, exo: &Exogenous) -> bool {
     let need = axle_torque_need_nm(veh, exo);
     // Traction when engine and motor must deliver torque: the need exceeds the driveline's drag
     // even after the shaft's own inertia (without the engine's) has given what it releases.
-    let shaft = shaft_torque_for_axles_nm(veh, exo.gear, need, ws, (wa, wa));
+    let shaft = veh.shaft_torque_for_axles_nm(exo.gear, need, ws, (wa, wa));
     need >= axle_torque_from_shaft_total(veh, exo.gear, 0.0, ws, wa)
         && shaft + veh.shaft_inertia_kg_m2(false) * dws > 0.0
 }
@@ -206,8 +206,7 @@ fn axle_torque_from_shaft_total(
     shaft_speed: f64,
     axle_speed: f64,
 ) -> f64 {
-    let (f, r) = axle_torques_from_shaft_nm(
-        veh,
+    let (f, r) = veh.axle_torques_from_shaft_nm(
         gear,
         0.5,
         shaft_torque_nm,
@@ -275,7 +274,7 @@ pub fn wheel_side(
     let shaft_torque;
     if need >= drag {
         out.traction = true;
-        shaft_torque = shaft_torque_for_axles_nm(veh, exo.gear, need, ws0, (wa0, wa0));
+        shaft_torque = veh.shaft_torque_for_axles_nm(exo.gear, need, ws0, (wa0, wa0));
     } else {
         // Braking: the powertrain brakes as much as its capacity and the regeneration adhesion
         // margin of each axle allow; friction brakes take the rest. The capacity includes the
@@ -295,10 +294,10 @@ pub fn wheel_side(
         let adhesion_limit = cap_f.min(cap_r);
         let capacity = axle_torque_from_shaft_total(veh, exo.gear, min_shaft_torque_nm, ws0, wa0);
         let pt_total = need.max(capacity).max(-adhesion_limit);
-        shaft_torque = shaft_torque_for_axles_nm(veh, exo.gear, pt_total, ws0, (wa0, wa0));
+        shaft_torque = veh.shaft_torque_for_axles_nm(exo.gear, pt_total, ws0, (wa0, wa0));
     }
     let (tf, tr) =
-        axle_torques_from_shaft_nm(veh, exo.gear, split_front, shaft_torque, ws0, (wa0, wa0));
+        veh.axle_torques_from_shaft_nm(exo.gear, split_front, shaft_torque, ws0, (wa0, wa0));
     out.shaft_torque_nm = shaft_torque;
     out.powertrain_axle_torque_nm = tf + tr;
     let pt_force_f = (tf - inertia_torque_axle) / r;
@@ -741,7 +740,7 @@ pub fn exogenous_from_cycle(
         exo.gear = if v < STANDSTILL_SPEED_M_PER_S {
             0
         } else {
-            driveline::next_gear(veh, gear, v, axle_torque_need_nm(veh, &exo).max(1e-9))
+            veh.next_gear(gear, v, axle_torque_need_nm(veh, &exo).max(1e-9))
         };
         gear = exo.gear;
         out.push(exo);

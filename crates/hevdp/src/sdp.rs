@@ -34,7 +34,6 @@ use hev_dp::stochastic::{
 use hev_dp::{Grid, InputRef, InputSet, Kernel, Model, Row, RowOut};
 use hev_physics::Vehicle;
 use hev_physics::cycle::Cycle;
-use hev_physics::driveline;
 use hev_physics::simplified::{
     self, Exogenous, STANDSTILL_SPEED_M_PER_S, SimplifiedState, SplitInput,
 };
@@ -207,7 +206,7 @@ pub fn stationary_gear(veh: &Vehicle, speed_m_per_s: f64, accel: f64, torque_nm:
         veh.gearbox.gear_count()
     };
     for _ in 0..2 * veh.gearbox.gear_count() as usize {
-        let next = driveline::next_gear(veh, gear, speed_m_per_s, torque_nm.max(1e-9));
+        let next = veh.next_gear(gear, speed_m_per_s, torque_nm.max(1e-9));
         if next == gear {
             break;
         }
