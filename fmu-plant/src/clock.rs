@@ -38,7 +38,7 @@ impl TickClock {
     /// The time (s since the cycle's start) a step starts at, for the importer's
     /// `importer_s` (its communication point less the start time): the count's time while
     /// the importer is within half a tick of it; otherwise the clock resynchronises to the
-    /// importer's value (on the grid when that is within [`ON_GRID_TICKS`] of a tick).
+    /// importer's value (on the grid when that is within `ON_GRID_TICKS` of a tick).
     pub fn step_start_s(&mut self, importer_s: f64, tick_s: f64) -> f64 {
         if let Some(n) = self.ticks {
             let counted_s = n as f64 * tick_s;

@@ -702,7 +702,7 @@ pub struct StepRecord {
 /// One step of the plant, as [`plant_step_in_place`], without reporting: the run reports (with
 /// [`StepRecord::outputs`]) only after the last internal step of a communication step, as the
 /// others' outputs would be overwritten unread. The step reads as the components' steps in turn;
-/// each returns what it booked, and [`EnergyLedger::book`] adds it all at the end.
+/// each returns what it booked, and `EnergyLedger::book` adds it all at the end.
 #[inline(always)]
 pub fn advance_in_place(
     veh: &Vehicle,

@@ -646,18 +646,18 @@ pub fn simplified_step(
     exo_next: &Exogenous,
     dt_s: f64,
 ) -> SimplifiedOutput {
-    simplified_step_with_regen(veh, state, input, exo, exo_next, dt_s, true)
+    simplified_step_with_regen(veh, state, input, (exo, exo_next), dt_s, true)
 }
 
 /// [`simplified_step`] of a vehicle that may (`regen_enabled`) or may not regenerate: without,
 /// the motor does not brake and the friction brakes (and a coupled engine's drag) take it all,
-/// as in the non-hybrid vehicle of the VSC-only problem.
+/// as in the non-hybrid vehicle of the VSC-only problem. `road` is the exogenous data of this
+/// step and of the next.
 pub fn simplified_step_with_regen(
     veh: &Vehicle,
     state: &SimplifiedState,
     input: &SplitInput,
-    exo: &Exogenous,
-    exo_next: &Exogenous,
+    (exo, exo_next): (&Exogenous, &Exogenous),
     dt_s: f64,
     regen_enabled: bool,
 ) -> SimplifiedOutput {

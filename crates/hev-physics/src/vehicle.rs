@@ -132,40 +132,23 @@ impl Vehicle {
                 ),
             ));
         }
-        let VehicleParams {
-            format_version,
-            name,
-            chassis,
-            tyre,
-            engine,
-            motor,
-            battery,
-            gearbox,
-            final_drive,
-            transfer_case,
-            brakes,
-            driver,
-        } = params;
         // The test mass includes the pack's, derived from the battery's parameters (which are
         // checked after the chassis's, as the file orders them).
-        let chassis = Chassis::new(
-            chassis,
-            engine.mass_kg,
-            Battery::pack_mass_kg(&battery),
-            motor.mass_kg,
-        )?;
-        let tyre = Tyre::new(tyre)?;
-        let engine = Engine::new(engine)?;
-        let motor = Motor::new(motor)?;
-        let battery = Battery::new(battery)?;
-        let gearbox = Gearbox::new(gearbox)?;
-        let final_drive = FinalDrive::new(final_drive)?;
-        let transfer_case = TransferCase::new(transfer_case, chassis.static_front_share)?;
-        let brakes = Brakes::new(brakes)?;
-        let driver = Driver::new(driver)?;
+        let pack_mass_kg = Battery::pack_mass_kg(&params.battery);
+        let (engine_mass_kg, motor_mass_kg) = (params.engine.mass_kg, params.motor.mass_kg);
+        let chassis = Chassis::new(params.chassis, engine_mass_kg, pack_mass_kg, motor_mass_kg)?;
+        let tyre = Tyre::new(params.tyre)?;
+        let engine = Engine::new(params.engine)?;
+        let motor = Motor::new(params.motor)?;
+        let battery = Battery::new(params.battery)?;
+        let gearbox = Gearbox::new(params.gearbox)?;
+        let final_drive = FinalDrive::new(params.final_drive)?;
+        let transfer_case = TransferCase::new(params.transfer_case, chassis.static_front_share)?;
+        let brakes = Brakes::new(params.brakes)?;
+        let driver = Driver::new(params.driver)?;
         Ok(Self {
-            format_version,
-            name,
+            format_version: params.format_version,
+            name: params.name,
             chassis,
             tyre,
             engine,

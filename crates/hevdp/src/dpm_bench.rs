@@ -4,7 +4,7 @@
 //! One state (battery SOC), one input (motor share of the torque `u` in `[-1, 1]`). The
 //! drive-cycle demand of a stage fixes speed, acceleration and gear, so everything except the
 //! battery depends only on (stage, input) and is computed once per stage in
-//! [`Model::prepare`](hev_dp::Model::prepare) (the "split model"); only the battery, which depends
+//! [`Model::prepare`] (the "split model"); only the battery, which depends
 //! on SOC, is evaluated per state.
 
 use std::path::PathBuf;

@@ -503,8 +503,7 @@ fn build_trace(
                 veh,
                 &SimplifiedState { soc, rrsr },
                 &SplitInput { tsr, tsf },
-                exo,
-                next,
+                (exo, next),
                 split.dt_s,
                 split.regen_enabled,
             );
