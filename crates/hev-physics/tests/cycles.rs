@@ -422,12 +422,8 @@ fn source_file_stem_names_the_cycle() {
 #[test]
 fn empty_text_is_rejected() {
     for text in ["", "\n\n", "# only a comment\n  \n"] {
-        let error = parse_err(text);
-        assert!(
-            matches!(error, CycleError::Empty { .. }),
-            "{text:?}: {error:?}"
-        );
-        assert!(error.to_string().starts_with("test.csv"), "{error}");
+        let message = parse_error_matching!(text, CycleError::Empty { .. }).to_string();
+        assert!(message.starts_with("test.csv"), "{text:?}: {message}");
     }
 }
 
