@@ -24,6 +24,7 @@ that fmpy ships, when lxml and fmpy are importable.
 from __future__ import annotations
 
 import argparse
+import json
 import pathlib
 import sys
 import xml.etree.ElementTree as ET
@@ -33,6 +34,10 @@ from xml.sax.saxutils import quoteattr
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 DIST = ROOT / "dist"
+#: The controller's strategy names by code, generated from the controller library (as cosim.py
+#: reads them).
+STRATEGIES: tuple[str, ...] = tuple(
+    json.loads((ROOT / "data" / "cosim" / "constants.json").read_text())["strategies"])
 
 #: Parameters exposed as connectors with a default value in the system's parameter set.
 PLANT_PARAMETERS = ("cycle", "mu", "soc_init")
@@ -236,15 +241,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--plant", type=pathlib.Path, default=DIST / "HevPlant.fmu")
     p.add_argument("--controller", type=pathlib.Path, default=DIST / "HevController.fmu")
     p.add_argument("--out", type=pathlib.Path, default=DIST / "HevSystem.ssp")
-    p.add_argument("--strategy", default="3", help="default controller strategy (0-4)")
+    p.add_argument("--strategy", default="3", help="default controller strategy: "
+                   + ", ".join(f"{code} {name}" for code, name in enumerate(STRATEGIES)))
     p.add_argument("--cycle", default=None, help="default plant cycle (default: the plant's start value)")
     p.add_argument("--mu", default=None, help="default road friction (default: the plant's start value)")
     p.add_argument("--soc-init", default=None, help="default initial SOC (default: the plant's start value)")
     args = p.parse_args(argv)
 
     plant, controller = Fmu(args.plant), Fmu(args.controller)
-    if args.strategy not in ("0", "1", "2", "3"):
-        p.error(f"--strategy {args.strategy!r}: must be 0, 1, 2 or 3")
+    codes = [str(code) for code in range(len(STRATEGIES))]
+    if args.strategy not in codes:
+        p.error(f"--strategy {args.strategy!r}: must be one of {', '.join(codes)}")
     for option, value in (("--mu", args.mu), ("--soc-init", args.soc_init)):
         if value is not None:
             try:

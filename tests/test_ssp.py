@@ -77,6 +77,23 @@ def test_archive_layout_and_determinism(system_ssp, system_fmus, tmp_path):
     assert again.read_bytes() == system_ssp.read_bytes()
 
 
+def test_every_strategy_can_be_the_systems_default_and_no_other(system_fmus, tmp_path):
+    import subprocess
+
+    plant, controller = system_fmus
+    build = [str(ROOT / ".venv" / "bin" / "python"), str(ROOT / "scripts" / "build-ssp.py"),
+             "--plant", str(plant), "--controller", str(controller)]
+    sdp = subprocess.run(build + ["--out", str(tmp_path / "sdp.ssp"), "--strategy", "5"],
+                         capture_output=True, text=True)
+    assert sdp.returncode == 0, sdp.stderr
+    ssd = read_ssd(str(tmp_path / "sdp.ssp"), validate=True)
+    assert {p.name: p.value for p in component_parameters(ssd)}["controller.strategy"] == "5"
+    unknown = subprocess.run(build + ["--out", str(tmp_path / "x.ssp"), "--strategy", "6"],
+                             capture_output=True, text=True)
+    assert unknown.returncode == 2 and "--strategy '6': must be one of 0, 1, 2, 3, 4, 5" in unknown.stderr
+    assert not (tmp_path / "x.ssp").exists()
+
+
 def test_system_structure_is_valid_and_matches_the_fmus(system_ssp, system_fmus, coupled):
     ssd = read_ssd(str(system_ssp), validate=True)  # against the SSP 1.0 schema fmpy ships
     assert ssd.version == "1.0" and ssd.system.name == "HevSystem"
