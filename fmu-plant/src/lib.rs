@@ -6,12 +6,15 @@
 //!   attributes and how it is read and set), which gives the one variable table
 //!   ([`variables::INFO`]) from which the glue derives the model description, the GUID, the set
 //!   checks and the documentation;
-//! - [`model`] is the model those accessors read, on [`hev_physics::run::PlantRun`]: parameters
-//!   build the vehicle and the drive cycle at `fmi2ExitInitializationMode`, inputs become the
-//!   [`hev_physics::run::SplitCommand`] held over a communication step, outputs read the plant's
-//!   last signals and the run's summary figures;
-//! - [`setup`] resolves the `cycle` and `vehicle_file` parameters against the FMU's resources and
-//!   applies the vehicle overrides;
+//! - [`state`] is the model value those accessors read, on [`hev_physics::run::PlantRun`];
+//! - [`model`] is the FMU's functions on it: parameters build the vehicle and the drive cycle at
+//!   `fmi2ExitInitializationMode`, inputs become the [`hev_physics::run::SplitCommand`] held over
+//!   a communication step, outputs read the plant's last signals and the run's summary figures;
+//! - [`overrides`] declares the vehicle overrides, and [`setup`] resolves the `cycle` and
+//!   `vehicle_file` parameters against the FMU's resources and applies the overrides;
+//!
+//! Bottom to top: `clock`, `overrides`, `setup`, `state`, `variables`, `model`; no module
+//! imports one above it.
 //! - `docs` (feature `docs`, for the doc tool `hevplant-doc` and the tests) writes
 //!   `documentation/index.html` and the variable table of `docs/fmu-interface.md` from the
 //!   table with `fmi2-build`, which the FMU's cdylib does not link.
@@ -25,10 +28,12 @@ pub mod clock;
 #[cfg(feature = "docs")]
 pub mod docs;
 pub mod model;
+pub mod overrides;
 pub mod setup;
+pub mod state;
 pub mod variables;
 
-pub use model::HevPlant;
+pub use state::HevPlant;
 pub use variables::INFO;
 
-fmi2_export::export_fmu!(crate::model::HevPlant);
+fmi2_export::export_fmu!(crate::state::HevPlant);

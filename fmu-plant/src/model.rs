@@ -1,44 +1,21 @@
-//! The mapping of the variables onto [`PlantRun`]: the FMU model value the glue exports (the
-//! variables and their accessors are declared in [`crate::variables`]).
+//! The FMU's functions on [`HevPlant`] (the [`FmuModel`] the glue exports): the start values
+//! from the variable table, the life cycle, the step, and the get/set of the variables declared
+//! in [`crate::variables`].
 
-use std::borrow::Cow;
 use std::cell::OnceCell;
-use std::path::Path;
 
 use fmi2_export::{
     BaseType, Context, FmuError, FmuModel, InstantiateContext, ModelInfo, StepOutcome, times_match,
 };
-use hev_physics::plant::{PlantInit, PlantOutputs};
-use hev_physics::run::{PlantRun, RunSummary, SplitCommand};
-use serde::{Deserialize, Serialize};
+
+use hev_physics::run::SplitCommand;
 
 use crate::clock::TickClock;
-use crate::setup::{self, Overrides};
+use crate::overrides::{self, VEHICLE_OVERRIDES};
+use crate::setup::Overrides;
+use crate::state::{HevPlant, MAX_INTERNAL_STEPS_PER_CALL, Parameters, RealView, Sim, Stage};
 use crate::variables::vr::{real, string};
-use crate::variables::{INFO, LOG_PLANT, TSF_START, VEHICLE_OVERRIDES, access};
-
-/// Distance below which `fuel_consumption` reads 0: over the first metres the litres per
-/// 100 km of a car that idled while standing are millions, which no plot or master wants.
-pub const FUEL_CONSUMPTION_MIN_DISTANCE_M: f64 = 100.0;
-
-/// Most internal steps one `fmi2DoStep` may take (at 1 ms: 10^5 s of simulated time, a few
-/// minutes of computing).
-pub const MAX_INTERNAL_STEPS_PER_CALL: f64 = 1e8;
-
-/// The FMU's parameters as set by the importer (start values until then).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Parameters {
-    /// `cycle`.
-    pub cycle: String,
-    /// `vehicle_file`.
-    pub vehicle_file: String,
-    /// `mu`.
-    pub mu: f64,
-    /// `soc_init`.
-    pub soc_init: f64,
-    /// The vehicle overrides (0 = the vehicle file's value).
-    pub overrides: Overrides,
-}
+use crate::variables::{INFO, LOG_PLANT, TSF_START, access};
 
 impl Parameters {
     /// The start values of the table.
@@ -49,12 +26,19 @@ impl Parameters {
             mu: start_real(real::mu),
             soc_init: start_real(real::soc_init),
             overrides: Overrides {
-                values_si: VEHICLE_OVERRIDES
-                    .each_ref()
-                    .map(|o| start_real(o.value_reference)),
+                values_si: VEHICLE_OVERRIDES.each_ref().map(|o| {
+                    let variable = INFO.variable_by_name(o.name);
+                    start_real(variable.map_or(u32::MAX, |v| v.value_reference))
+                }),
             },
         }
     }
+}
+
+/// Index of the vehicle override with this Real value reference.
+fn override_index(vr: u32) -> Option<usize> {
+    let variable = INFO.variable(BaseType::Real, vr)?;
+    overrides::index_of(variable.name)
 }
 
 /// Start value of a Real variable of the table (0 when it has none).
@@ -76,130 +60,6 @@ fn start_string(value_reference: u32) -> &'static str {
     {
         Some(fmi2_export::StartValue::String(s)) => s,
         _ => "",
-    }
-}
-
-/// A plant run in progress.
-///
-/// Its serde form is [`PlantRun`]'s: the vehicle's parameters (overrides already applied), the
-/// cycle whole and the state, from which deserialization derives the `Vehicle` again and which
-/// it validates ([`PlantRun::validate`]). So a restored state continues bit for bit like the
-/// run it was saved from, without reading any file again, and does not depend on files that may
-/// have changed since.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(transparent)]
-pub struct Sim {
-    /// The run.
-    pub run: PlantRun,
-}
-
-impl Sim {
-    /// A run at rest built from the parameters and the initial inputs.
-    fn build(
-        params: &Parameters,
-        inputs: &SplitCommand,
-        resources: Option<&Path>,
-    ) -> Result<(Self, setup::Resolved), String> {
-        let resolved = setup::resolve(
-            &params.cycle,
-            &params.vehicle_file,
-            &params.overrides,
-            resources,
-        )?;
-        let mut init = PlantInit::from_vehicle(&resolved.vehicle, params.soc_init);
-        // The transfer case starts where the controller commands it at initialization.
-        init.split_front = inputs.tsf;
-        let run = PlantRun::new(
-            resolved.vehicle.clone(),
-            resolved.cycle.clone(),
-            params.mu,
-            init,
-        );
-        Ok((Sim { run }, resolved))
-    }
-}
-
-/// Where the model is in its life cycle, as far as it matters to the model (the glue keeps the
-/// full FMI state machine).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Stage {
-    /// Instantiated: parameters are only stored.
-    Instantiated,
-    /// In initialization mode: a provisional run answers the initial unknowns.
-    Initializing,
-    /// Initialized: the run is the plant.
-    Running,
-}
-
-/// The `HevPlant` model value: parameters, inputs and the run. It is the FMU state.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct HevPlant {
-    /// The FMU's resources folder (UTF-8, checked at instantiation).
-    pub(crate) resources: Option<String>,
-    /// Parameters.
-    pub(crate) params: Parameters,
-    /// Inputs, held over each communication step.
-    pub(crate) inputs: SplitCommand,
-    /// Life-cycle stage.
-    pub(crate) stage: Stage,
-    /// Experiment start time: the drive cycle's t = 0.
-    pub(crate) start_time_s: f64,
-    /// Time since the cycle's start in internal steps (see [`TickClock`]).
-    pub(crate) clock: TickClock,
-    /// The run; `None` before initialization or while the parameters are not usable.
-    pub(crate) sim: Option<Sim>,
-}
-
-impl HevPlant {
-    fn resources(&self) -> Option<&Path> {
-        self.resources.as_deref().map(Path::new)
-    }
-
-    /// In initialization mode the initial unknowns must already reflect the parameters: rebuild
-    /// the provisional run after each change. A failure is kept quiet here (the parameters may be
-    /// half set) and reported by `fmi2ExitInitializationMode`.
-    fn refresh_provisional(&mut self) {
-        if self.stage == Stage::Initializing {
-            self.sim = Sim::build(&self.params, &self.inputs, self.resources())
-                .ok()
-                .map(|(sim, _)| sim);
-        }
-    }
-
-    /// The plant's last signals; at rest with the initial SOC when there is no run.
-    pub(crate) fn outputs(&self) -> Cow<'_, PlantOutputs> {
-        match &self.sim {
-            Some(sim) => Cow::Borrowed(&sim.run.state.last),
-            None => Cow::Owned(PlantOutputs {
-                soc: self.params.soc_init,
-                rrsr: 0.5,
-                split_front: self.inputs.tsf,
-                ..PlantOutputs::default()
-            }),
-        }
-    }
-}
-
-/// What the Real getters of the table read: the plant, its last signals and the running figures,
-/// shared by the value references of one `fmi2GetReal` call.
-pub(crate) struct RealView<'a> {
-    pub(crate) plant: &'a HevPlant,
-    pub(crate) o: &'a PlantOutputs,
-    /// Computed when the first running figure is asked for.
-    summary: &'a OnceCell<Option<RunSummary>>,
-}
-
-impl RealView<'_> {
-    pub(crate) fn sim(&self) -> Option<&Sim> {
-        self.plant.sim.as_ref()
-    }
-
-    /// A figure of the run's summary (0 before there is a run).
-    pub(crate) fn figure(&self, f: fn(&RunSummary) -> f64) -> f64 {
-        self.summary
-            .get_or_init(|| self.sim().map(|s| s.run.summary()))
-            .as_ref()
-            .map_or(0.0, f)
     }
 }
 
@@ -359,7 +219,7 @@ impl FmuModel for HevPlant {
         };
         read_all(&mut |vr| match access::get_real(&view, vr) {
             Some(value) => Ok(value),
-            None => match setup::override_index(vr) {
+            None => match override_index(vr) {
                 Some(i) => Ok(self.params.overrides.values_si[i]),
                 None => Err(FmuError::unknown_value_reference("Real", vr)),
             },
@@ -370,7 +230,7 @@ impl FmuModel for HevPlant {
         // (the glue has checked the value against the variable)
         match access::set_real(self, vr, value) {
             Some(result) => result?,
-            None => match setup::override_index(vr) {
+            None => match override_index(vr) {
                 Some(i) => self.params.overrides.values_si[i] = value,
                 None => return Err(FmuError::unknown_value_reference("Real", vr)),
             },
@@ -401,6 +261,8 @@ mod tests {
     use super::*;
     use fmi2_export::{GlueState, Snapshot, deserialize_snapshot, serialize_snapshot};
     use hev_physics::cycle::Cycle;
+    use hev_physics::plant::PlantInit;
+    use hev_physics::run::PlantRun;
     use hev_physics::vehicle::Vehicle;
 
     fn plant_on_udds() -> HevPlant {

@@ -7,17 +7,10 @@ use hev_physics::cycle::Cycle;
 use hev_physics::params::{ParamError, VehicleParams};
 use hev_physics::vehicle::Vehicle;
 
-use crate::variables::{OVERRIDE_COUNT, VEHICLE_OVERRIDES};
+use crate::overrides::{OVERRIDE_COUNT, VEHICLE_OVERRIDES};
 
 /// Folder of the built-in cycles inside the FMU's resources.
 pub const CYCLES_DIR: &str = "cycles";
-
-/// Index of an override in [`VEHICLE_OVERRIDES`] by value reference.
-pub fn override_index(value_reference: u32) -> Option<usize> {
-    VEHICLE_OVERRIDES
-        .iter()
-        .position(|o| o.value_reference == value_reference)
-}
 
 /// Values of the override parameters (0 = not overridden), SI units as in the table.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -38,18 +31,11 @@ impl Overrides {
         for (o, &value) in VEHICLE_OVERRIDES.iter().zip(&self.values_si) {
             if value != 0.0 {
                 *(o.slot)(params) = value;
-                applied.push(fmu_name(o.value_reference));
+                applied.push(o.name);
             }
         }
         applied
     }
-}
-
-/// FMU variable name of a Real value reference (for messages).
-fn fmu_name(value_reference: u32) -> &'static str {
-    crate::variables::INFO
-        .variable(fmi2_export::BaseType::Real, value_reference)
-        .map_or("?", |v| v.name)
 }
 
 /// Everything the plant needs from the parameters, read and validated.
@@ -180,7 +166,7 @@ fn vehicle_error(e: ParamError, source: &str, overrides: &Overrides) -> String {
     {
         return format!(
             "parameter {} = {value} is not a valid vehicle value: {e}",
-            fmu_name(o.value_reference)
+            o.name
         );
     }
     format!("vehicle from {source}: {e}")
@@ -219,9 +205,8 @@ mod tests {
     #[test]
     fn every_override_parameter_is_in_the_table_with_start_zero() {
         for o in &VEHICLE_OVERRIDES {
-            let v = INFO
-                .variable(BaseType::Real, o.value_reference)
-                .expect("override declared");
+            let v = INFO.variable_by_name(o.name).expect("override declared");
+            assert_eq!(v.base_type(), BaseType::Real, "{}", v.name);
             assert_eq!(v.causality, Causality::Parameter, "{}", v.name);
             assert_eq!(v.start(), Some(StartValue::Real(0.0)), "{}", v.name);
             assert!(
@@ -310,7 +295,7 @@ mod tests {
     #[test]
     fn a_bad_override_names_the_parameter_and_the_field() {
         let mut overrides = Overrides::NONE;
-        let i = override_index(crate::variables::vr::real::coolant_temperature_init).unwrap();
+        let i = crate::overrides::index_of("coolant_temperature_init").unwrap();
         overrides.values_si[i] = 100.0;
         let dir = tempfile::tempdir().unwrap();
         let e = resolve("x.csv", "", &overrides, Some(dir.path())).unwrap_err();

@@ -6,15 +6,14 @@
 //! Each variable is declared once, in [`fmi2_export::fmu_variables!`]: its value reference,
 //! name, attributes and accessors. Value references are unique per base type (FMI allows Real 1
 //! and Integer 1 side by side); [`vr`] names them after the variables. The vehicle overrides
-//! have, besides their entry, one row each in `vehicle_overrides!`: the vehicle-file field they
-//! override and what it is, from which come their description and [`VEHICLE_OVERRIDES`], the
-//! slot [`crate::setup`] writes them into.
+//! have, besides their entry, one row each in [`crate::overrides`]: the vehicle-file field they
+//! override and what it is, from which come their description here and the slot
+//! [`crate::setup`] writes them into.
 
-use fmi2_export::{Exponents, LogCategory, ModelInfo, UnitDefinition, Variability};
-use hev_physics::params::VehicleParams;
-
+use crate::overrides::override_doc;
 #[allow(unused_imports)] // used by the accessors of `access`
-use crate::model::{FUEL_CONSUMPTION_MIN_DISTANCE_M, HevPlant, RealView};
+use crate::state::{FUEL_CONSUMPTION_MIN_DISTANCE_M, HevPlant, RealView};
+use fmi2_export::{Exponents, LogCategory, ModelInfo, UnitDefinition, Variability};
 
 /// Start value of `tsf`: the default vehicle's static front axle load share l2 / l, written as
 /// `hev_physics` computes it from `data/vehicle/default.toml` (wheelbase 2.70 m, CG 1.10 m behind
@@ -37,71 +36,6 @@ pub static EXTRA_UNITS: &[UnitDefinition] = &[UnitDefinition {
     display_units: &[],
 }];
 
-/// One FMU parameter that overrides a field of the vehicle file.
-pub struct VehicleOverride {
-    /// Value reference of the FMU parameter (Real).
-    pub value_reference: u32,
-    /// Dotted path of the parameter-file field, as in `ParamError` messages.
-    pub field: &'static str,
-    /// The field in the parameters.
-    pub slot: fn(&mut VehicleParams) -> &mut f64,
-}
-
-/// Declares the vehicle overrides, one row each: the FMU parameter (declared below, with its
-/// unit and range), the vehicle-file field it overrides, and what the field is. From the rows
-/// come [`VEHICLE_OVERRIDES`] (value reference, field path and slot), [`OVERRIDE_COUNT`] and
-/// `override_doc!(name)`, the parameter's description naming the field.
-macro_rules! vehicle_overrides {
-    ($($name:ident => $($field:ident).+: $what:literal;)+) => {
-        /// Number of vehicle overrides.
-        pub const OVERRIDE_COUNT: usize = [$(stringify!($name)),+].len();
-
-        /// The overrides, in the order of [`crate::setup::Overrides::values_si`]. Each is
-        /// applied when its FMU parameter is not 0 (0 means "the vehicle file's value", the
-        /// convention the parameter file itself uses for `transfer_case.static_front_share`).
-        pub static VEHICLE_OVERRIDES: [VehicleOverride; OVERRIDE_COUNT] = [$(
-            VehicleOverride {
-                value_reference: vr::real::$name,
-                field: stringify!($($field).+),
-                slot: |p| &mut p.$($field).+,
-            },
-        )+];
-
-        /// The description of an override parameter.
-        macro_rules! override_doc {$(
-            ($name) => {
-                concat!(
-                    $what,
-                    "; overrides ",
-                    stringify!($($field).+),
-                    " of the vehicle file; 0 keeps the file's value"
-                )
-            };
-        )+}
-    };
-}
-
-vehicle_overrides! {
-    body_mass => chassis.body_mass_kg:
-        "body mass (test mass = body + engine + pack + motor + rest + driver)";
-    driver_mass => chassis.driver_mass_kg:
-        "driver and payload mass";
-    drag_area => chassis.drag_area_m2:
-        "aerodynamic drag area Cd*A";
-    rolling_resistance => chassis.rolling_resistance_coeff:
-        "rolling resistance coefficient";
-    final_drive_ratio => final_drive.ratio:
-        "final drive ratio, front and rear";
-    transfer_case_response_time => transfer_case.response_time_s:
-        "time constant of the transfer-case clutch following a TSF command";
-    coolant_temperature_init => engine.thermal.initial_coolant_temperature_k:
-        "engine coolant temperature at the start (cold start below the thermostat temperature)";
-    battery_temperature_init => battery.thermal.initial_temperature_k:
-        "battery pack temperature at the start";
-    ambient_temperature => battery.thermal.ambient_temperature_k:
-        "ambient temperature seen by the pack and the engine";
-}
-
 fmi2_export::fmu_variables! {
     /// The variables, in `ModelVariables` order.
     pub static VARIABLES;
@@ -109,7 +43,7 @@ fmi2_export::fmu_variables! {
     pub mod vr;
     /// Get/set of the variables: Reals are read through a [`RealView`] (the outputs and the
     /// running figures shared by the references of one `fmi2GetReal`), the rest from the plant.
-    /// The vehicle overrides have no accessor here: [`VEHICLE_OVERRIDES`] maps them (the model
+    /// The vehicle overrides have no accessor here: [`crate::overrides::VEHICLE_OVERRIDES`] maps them (the model
     /// falls back to it).
     pub(crate) mod access {
         real(get v: &RealView<'_>, set m: &mut HevPlant, value);
