@@ -15,10 +15,11 @@ pub struct VehicleOverride {
     pub slot: fn(&mut VehicleParams) -> &mut f64,
 }
 
-/// Declares the vehicle overrides, one row each: the FMU parameter (declared below, with its
-/// unit and range), the vehicle-file field it overrides, and what the field is. From the rows
-/// come [`VEHICLE_OVERRIDES`] (value reference, field path and slot), [`OVERRIDE_COUNT`] and
-/// `override_doc!(name)`, the parameter's description naming the field.
+/// Declares the vehicle overrides, one row each: the FMU parameter (a Real of the variable
+/// table, which gives its value reference, unit and range), the vehicle-file field it
+/// overrides, and what the field is. From the rows come [`VEHICLE_OVERRIDES`] (parameter name,
+/// field path and slot), [`OVERRIDE_COUNT`] and `override_doc!(name)`, the parameter's
+/// description naming the field.
 macro_rules! vehicle_overrides {
     ($($name:ident => $($field:ident).+: $what:literal;)+) => {
         /// Number of vehicle overrides.
