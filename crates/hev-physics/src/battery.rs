@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::maps::Table1;
+use crate::maps::{Table1, TableValues};
 use crate::params::{BatteryParams, ParamError, check_fields};
 
 /// Reference temperature of the resistance tables, K.
@@ -73,14 +73,19 @@ impl Battery {
             b.resistance_soc.clone(),
             b.charge_resistance_ohm.clone(),
         )?;
-        for (field, tab) in [
-            ("battery.discharge_resistance_ohm", &discharge_resistance),
-            ("battery.charge_resistance_ohm", &charge_resistance),
-        ] {
-            if tab.ys().iter().any(|&r| r <= 0.0) {
-                return Err(ParamError::invalid(field, "resistances must be > 0"));
-            }
-        }
+        // (both tables are built before either is checked, as the file lists them)
+        let resistance_refused = |r: f64| r <= 0.0;
+        let refused = "resistances must be > 0";
+        let discharge_resistance = discharge_resistance.refusing(
+            resistance_refused,
+            "battery.discharge_resistance_ohm",
+            refused,
+        )?;
+        let charge_resistance = charge_resistance.refusing(
+            resistance_refused,
+            "battery.charge_resistance_ohm",
+            refused,
+        )?;
         check_fields!(b in "battery" {
             within(0.0, 0.5): soc_hard_min;
             within(0.5, 1.0): soc_hard_max;

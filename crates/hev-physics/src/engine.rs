@@ -7,7 +7,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::driveline::GearboxState;
-use crate::maps::{Table1, Table2};
+use crate::maps::{Table1, Table2, TableValues};
 use crate::params::{EngineParams, ParamError, check_fields};
 
 /// Time over which the motor supplies an engine start's energy (cranking), s.
@@ -58,36 +58,33 @@ impl Engine {
             "engine.max_torque_nm",
             e.torque_curve_speed_rad_s.clone(),
             e.max_torque_nm.clone(),
+        )?
+        .refusing(
+            |t| t <= 0.0,
+            "engine.max_torque_nm",
+            "every value must be > 0",
         )?;
-        if engine_max_torque.ys().iter().any(|&t| t <= 0.0) {
-            return Err(ParamError::invalid(
-                "engine.max_torque_nm",
-                "every value must be > 0",
-            ));
-        }
         let engine_drag_torque = Table1::new(
             "engine.drag_curve",
             e.drag_curve.speed_rad_s.clone(),
             e.drag_curve.torque_nm.clone(),
+        )?
+        .refusing(
+            |t| t < 0.0,
+            "engine.drag_curve.torque_nm",
+            "drag torques are magnitudes, must be >= 0",
         )?;
-        if engine_drag_torque.ys().iter().any(|&t| t < 0.0) {
-            return Err(ParamError::invalid(
-                "engine.drag_curve.torque_nm",
-                "drag torques are magnitudes, must be >= 0",
-            ));
-        }
         let fuel_map = Table2::new(
             "engine.fuel_map.fuel_rate_g_per_s",
             e.fuel_map.speed_rad_s.clone(),
             e.fuel_map.torque_nm.clone(),
             &e.fuel_map.fuel_rate_g_per_s,
+        )?
+        .refusing(
+            |rate| rate < 0.0,
+            "engine.fuel_map.fuel_rate_g_per_s",
+            "fuel rates must be >= 0",
         )?;
-        if fuel_map.value_range().0 < 0.0 {
-            return Err(ParamError::invalid(
-                "engine.fuel_map.fuel_rate_g_per_s",
-                "fuel rates must be >= 0",
-            ));
-        }
         let th = &e.thermal;
         check_fields!(th in "engine.thermal" {
             positive: coolant_heat_capacity_j_per_k;

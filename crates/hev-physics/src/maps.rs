@@ -188,6 +188,39 @@ impl Table1 {
     }
 }
 
+/// The values of a table, which the meaning of its parameter may restrict.
+pub trait TableValues: Sized {
+    /// Every value of the table.
+    fn values(&self) -> &[f64];
+
+    /// The table, or the error naming `field` with `reason` where a value is `bad` (one the
+    /// quantity excludes, such as a torque <= 0 on a full-load curve).
+    fn refusing(
+        self,
+        bad: impl Fn(f64) -> bool,
+        field: &str,
+        reason: &str,
+    ) -> Result<Self, ParamError> {
+        if self.values().iter().any(|&v| bad(v)) {
+            Err(ParamError::invalid(field, reason))
+        } else {
+            Ok(self)
+        }
+    }
+}
+
+impl TableValues for Table1 {
+    fn values(&self) -> &[f64] {
+        &self.ys
+    }
+}
+
+impl TableValues for Table2 {
+    fn values(&self) -> &[f64] {
+        &self.zs
+    }
+}
+
 impl Table2 {
     /// Builds a table from rows (`rows[i]` holds the values at `xs[i]` over `ys`).
     pub fn new(
@@ -258,15 +291,6 @@ impl Table2 {
     /// Column-axis breakpoints.
     pub fn ys(&self) -> &[f64] {
         &self.ys
-    }
-
-    /// The smallest and largest value of the table.
-    pub fn value_range(&self) -> (f64, f64) {
-        self.zs
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &z| {
-                (lo.min(z), hi.max(z))
-            })
     }
 }
 

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::maps::{Table2, solve_monotone};
+use crate::maps::{Table2, TableValues, solve_monotone};
 use crate::params::{MotorParams, ParamError, check_fields};
 
 /// The motor's state in the plant (`PlantState::motor`).
@@ -50,13 +50,12 @@ impl Motor {
             m.loss_map.speed_rad_s.clone(),
             m.loss_map.torque_nm.clone(),
             &m.loss_map.loss_w,
+        )?
+        .refusing(
+            |loss| loss < 0.0,
+            "motor.loss_map.loss_w",
+            "losses must be >= 0",
         )?;
-        if motor_loss.value_range().0 < 0.0 {
-            return Err(ParamError::invalid(
-                "motor.loss_map.loss_w",
-                "losses must be >= 0",
-            ));
-        }
         if *m.loss_map.torque_nm.first().unwrap_or(&0.0) > -m.peak_torque_nm + 1e-9
             || *m.loss_map.torque_nm.last().unwrap_or(&0.0) < m.peak_torque_nm - 1e-9
         {
