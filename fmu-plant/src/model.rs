@@ -28,7 +28,7 @@ impl Parameters {
             overrides: Overrides {
                 values_si: VEHICLE_OVERRIDES.each_ref().map(|o| {
                     let variable = INFO.variable_by_name(o.name);
-                    start_real(variable.map_or(u32::MAX, |v| v.value_reference))
+                    variable.map_or(0.0, |v| start_real(v.value_reference))
                 }),
             },
         }
