@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="HevPlant" guid="c9d9b045-2c0f-8d9a-87f3-3948352a2711" description="Parallel hybrid electric vehicle with a transfer case to both axles, driven along a drive cycle by a PI driver: dynamic plant of the concurrent energy-management and stability control study (thesis 2.3)" version="0.1.0" license="Apache-2.0" generationTool="fmi2-export 0.1.0 (Rust)" generationDateAndTime="2026-12-18T00:00:00Z" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="HevPlant" guid="f25c61ba-555a-875c-b602-7b536edafa5e" description="Parallel hybrid electric vehicle with a transfer case to both axles, driven along a drive cycle by a PI driver: dynamic plant of the concurrent energy-management and stability control study (thesis 2.3)" version="0.1.0" license="Apache-2.0" generationTool="fmi2-export 0.1.0 (Rust)" generationDateAndTime="2026-12-18T00:00:00Z" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="HevPlant" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -300,7 +300,7 @@
       <Integer min="0" max="10"/>
     </ScalarVariable>
     <!-- index 57 -->
-    <ScalarVariable name="mode" valueReference="1" description="operating mode: 0 standstill, 1 motor only, 2 torque assist, 3 engine only, 4 engine charging, 5 regenerative braking, 6 friction braking (thesis Tables 3.1, 3.2)" causality="output" variability="discrete" initial="calculated">
+    <ScalarVariable name="mode" valueReference="1" description="operating mode: 0 standstill, 1 motor only, 2 torque assist, 3 engine only, 4 charging, 5 regenerative braking, 6 mechanical braking (thesis Tables 3.1, 3.2; mechanical: friction brakes only)" causality="output" variability="discrete" initial="calculated">
       <Integer min="0" max="6"/>
     </ScalarVariable>
     <!-- index 58 -->

@@ -20,8 +20,8 @@ use fmi2_export::{
     Variability,
 };
 use hev_control::{
-    ControllerInputs, ControllerOutputs, ControllerParams, ControllerState, ControllerTables,
-    EmMode, Plan, RuleSet, SdpPolicy, Strategy, controller_step, ranges,
+    ControllerInputs, ControllerOutputs, ControllerParams, ControllerState, ControllerTables, Plan,
+    RuleSet, SdpPolicy, Strategy, controller_step, ranges,
 };
 use hev_tables::TableSet;
 use serde::{Deserialize, Serialize};
@@ -304,7 +304,7 @@ fmi2_export::fmu_variables! {
         integer mode = 1
             .output()
             .describe("0 standstill, 1 motor only, 2 torque assist, 3 engine only, 4 charging, 5 regenerative braking, 6 mechanical braking"),
-            get m.outputs.mode;
+            get m.outputs.mode.code();
         integer em_mode = 2
             .output()
             .describe("energy manager's mode (thesis Table 4.1): 0 normal, 1 charging, 2 discharging"),
@@ -387,6 +387,24 @@ fn load_sdp_policy(path: &Path) -> Result<SdpPolicy, String> {
 }
 
 impl HevController {
+    /// A controller with the default parameters and no tables or policy loaded yet.
+    fn without_tables(resource_dir: Option<PathBuf>) -> Self {
+        let params = ControllerParams::DEFAULT;
+        Self {
+            params,
+            resource_dir,
+            tables_file: DEFAULT_TABLES_FILE.to_string(),
+            sdp_policy_file: DEFAULT_SDP_POLICY_FILE.to_string(),
+            tables: None,
+            sdp_policy: None,
+            tables_error: None,
+            state: ControllerState::new(&params),
+            inputs: ControllerInputs::default(),
+            outputs: ControllerOutputs::at_rest(&params),
+            params_valid: false,
+        }
+    }
+
     /// The parameters, for a change: they must pass `ControllerParams::validate` again.
     fn params_mut(&mut self) -> &mut ControllerParams {
         self.params_valid = false;
@@ -442,30 +460,7 @@ impl FmuModel for HevController {
     }
 
     fn instantiate(ctx: &InstantiateContext<'_>) -> Result<Self, FmuError> {
-        let params = ControllerParams::DEFAULT;
-        let mut model = Self {
-            params,
-            resource_dir: ctx.resource_dir().map(Path::to_path_buf),
-            tables_file: DEFAULT_TABLES_FILE.to_string(),
-            sdp_policy_file: DEFAULT_SDP_POLICY_FILE.to_string(),
-            tables: None,
-            sdp_policy: None,
-            tables_error: None,
-            state: ControllerState::new(&params),
-            inputs: ControllerInputs::default(),
-            outputs: ControllerOutputs {
-                tsr: 0.0,
-                tsf: params.static_tsf,
-                regen_enabled: true,
-                torque_reduction: 0.0,
-                soc_desired: params.soc_target,
-                slip_desired: 0.0,
-                tsf_desired: params.static_tsf,
-                mode: 0,
-                em_mode: EmMode::Normal,
-            },
-            params_valid: false,
-        };
+        let mut model = Self::without_tables(ctx.resource_dir().map(Path::to_path_buf));
         let path = model.tables_path(DEFAULT_TABLES_FILE)?;
         let tables = load_tables(&path)
             .map_err(|e| FmuError::error(format!("cannot load the controller tables: {e}")))?;
@@ -530,29 +525,9 @@ mod tests {
 
     /// A controller without tables: enough for the accessors.
     fn controller() -> HevController {
-        let params = ControllerParams::DEFAULT;
         HevController {
-            params,
-            resource_dir: None,
-            tables_file: DEFAULT_TABLES_FILE.to_string(),
-            sdp_policy_file: DEFAULT_SDP_POLICY_FILE.to_string(),
-            tables: None,
-            sdp_policy: None,
-            tables_error: None,
-            state: ControllerState::new(&params),
-            inputs: ControllerInputs::default(),
-            outputs: ControllerOutputs {
-                tsr: 0.0,
-                tsf: params.static_tsf,
-                regen_enabled: true,
-                torque_reduction: 0.0,
-                soc_desired: params.soc_target,
-                slip_desired: 0.0,
-                tsf_desired: params.static_tsf,
-                mode: 0,
-                em_mode: EmMode::Normal,
-            },
             params_valid: true,
+            ..HevController::without_tables(None)
         }
     }
 

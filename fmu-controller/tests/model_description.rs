@@ -4,6 +4,7 @@
 
 use std::path::PathBuf;
 
+use hev_control::Mode;
 use hev_controller_fmu::INFO;
 
 fn repo() -> PathBuf {
@@ -96,4 +97,11 @@ fn the_documentation_page_links_the_project() {
         env!("CARGO_PKG_REPOSITORY")
     )));
     assert!(!env!("CARGO_PKG_REPOSITORY").is_empty());
+}
+
+#[test]
+fn the_mode_output_lists_the_modes_of_the_physics() {
+    let description = INFO.variable_by_name("mode").and_then(|v| v.description);
+    let description = description.expect("a described mode output");
+    assert!(description.contains(&Mode::code_list()), "{description}");
 }

@@ -410,7 +410,8 @@ fmi2_export::fmu_variables! {
             .integer_range(0, 6)
             .describe(
                 "operating mode: 0 standstill, 1 motor only, 2 torque assist, 3 engine only, \
-                4 engine charging, 5 regenerative braking, 6 friction braking (thesis Tables 3.1, 3.2)",
+                4 charging, 5 regenerative braking, 6 mechanical braking (thesis Tables 3.1, 3.2; \
+                mechanical: friction brakes only)",
             ),
             get i32::from(m.outputs().mode);
         integer engine_starts = 2

@@ -13,6 +13,7 @@ use fmi2_build::{
 use fmi2_export::StartValue;
 use hev_physics::Vehicle;
 use hev_physics::cycle::Cycle;
+use hev_physics::mode::Mode;
 use hev_plant_fmu::INFO;
 use hev_plant_fmu::docs::splice_markdown_table;
 
@@ -67,4 +68,11 @@ fn the_default_experiment_is_the_ftp75() {
     assert_eq!(experiment.step_size, Some(0.01));
     let cycle = INFO.variable_by_name("cycle").and_then(|v| v.start());
     assert_eq!(cycle, Some(StartValue::String("ftp75")));
+}
+
+#[test]
+fn the_mode_output_lists_the_modes_of_the_physics() {
+    let description = INFO.variable_by_name("mode").and_then(|v| v.description);
+    let description = description.expect("a described mode output");
+    assert!(description.contains(&Mode::code_list()), "{description}");
 }

@@ -30,9 +30,12 @@ mod tables;
 
 pub use sdp::{SDP_AXES, SDP_TSR_TABLE, SdpPolicy};
 
+/// The powertrain's operating modes, which the `mode` output reports (the plant's, thesis
+/// Table 3.1 plus rest and braking).
+pub use hev_physics::mode::Mode;
 pub use strategy::{
     ControllerInputs, ControllerOutputs, ControllerParams, ControllerState, EmMode, ParamsError,
-    Plan, RULES, RuleSet, Strategy, Thresholds, controller_step, modes, ranges,
+    Plan, RULES, RuleSet, Strategy, Thresholds, controller_step, ranges,
 };
 pub use tables::{
     AXIS_SLIP, AXIS_SOC, AXIS_TORQUE_DEMAND, AXIS_VEHICLE_SPEED, AXIS_WHEEL_POWER,

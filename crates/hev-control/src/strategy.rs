@@ -1,28 +1,10 @@
 //! The strategies and their common state.
 
+use hev_physics::mode::Mode;
 use serde::{Deserialize, Serialize};
 
 use crate::sdp::{SdpPolicy, engine_runs};
 use crate::tables::{ControllerTables, EmRules, Signals, VscRules};
-
-/// Operating-mode codes of the `mode` output (the powertrain modes of thesis Table 3.1, plus rest
-/// and braking).
-pub mod modes {
-    /// At rest, engine off.
-    pub const STANDSTILL: i32 = 0;
-    /// TSR = 0: electric motor only.
-    pub const MOTOR_ONLY: i32 = 1;
-    /// 0 < TSR < 1: torque assist.
-    pub const TORQUE_ASSIST: i32 = 2;
-    /// TSR = 1: engine only.
-    pub const ENGINE_ONLY: i32 = 3;
-    /// TSR > 1: the engine also charges the battery.
-    pub const CHARGING: i32 = 4;
-    /// Braking with regeneration.
-    pub const REGENERATIVE_BRAKING: i32 = 5;
-    /// Braking with friction brakes only (thesis Table 4.1 "mechanical braking").
-    pub const MECHANICAL_BRAKING: i32 = 6;
-}
 
 /// Which controller runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -531,6 +513,20 @@ pub enum EmMode {
     Discharging = 2,
 }
 
+impl EmMode {
+    /// Every mode, in the order of its code.
+    pub const ALL: [EmMode; 3] = [EmMode::Normal, EmMode::Charging, EmMode::Discharging];
+
+    /// The mode's name, as the co-simulation summaries name the time spent in it.
+    pub const fn name(self) -> &'static str {
+        match self {
+            EmMode::Normal => "normal",
+            EmMode::Charging => "charging",
+            EmMode::Discharging => "discharging",
+        }
+    }
+}
+
 /// What the controller commands.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ControllerOutputs {
@@ -548,8 +544,8 @@ pub struct ControllerOutputs {
     pub slip_desired: f64,
     /// The DP's split from the tables the VSC starts from (`static_tsf` without a VSC).
     pub tsf_desired: f64,
-    /// Operating mode code ([`modes`]).
-    pub mode: i32,
+    /// Operating mode (its code is the `mode` output).
+    pub mode: Mode,
     /// EM mode of thesis Table 4.1.
     pub em_mode: EmMode,
 }
@@ -581,6 +577,24 @@ pub struct ControllerState {
     pub rule_active_s: [f64; RULES.len()],
 }
 
+impl ControllerOutputs {
+    /// The commands before the first call: at rest, the parameters' static split and SOC
+    /// target, regeneration allowed.
+    pub fn at_rest(params: &ControllerParams) -> Self {
+        Self {
+            tsr: 0.0,
+            tsf: params.static_tsf,
+            regen_enabled: true,
+            torque_reduction: 0.0,
+            soc_desired: params.soc_target,
+            slip_desired: 0.0,
+            tsf_desired: params.static_tsf,
+            mode: Mode::Standstill,
+            em_mode: EmMode::Normal,
+        }
+    }
+}
+
 impl ControllerState {
     /// State at the start of a run: the EM task runs at the first call.
     pub fn new(params: &ControllerParams) -> Self {
@@ -601,19 +615,6 @@ impl ControllerState {
 
 /// Speed below which the vehicle counts as at rest (slip is meaningless), m/s.
 const REST_SPEED_M_PER_S: f64 = 1.0;
-
-fn tsr_mode(tsr: f64) -> i32 {
-    const EPS: f64 = 1e-9;
-    if tsr <= EPS {
-        modes::MOTOR_ONLY
-    } else if tsr < 1.0 - EPS {
-        modes::TORQUE_ASSIST
-    } else if tsr <= 1.0 + EPS {
-        modes::ENGINE_ONLY
-    } else {
-        modes::CHARGING
-    }
-}
 
 /// What one call measures and derives from its inputs.
 struct Measured {
@@ -695,14 +696,14 @@ pub fn controller_step(
         if !m.moving && m.signals.torque_demand_nm >= -1e-9
             || m.signals.vehicle_speed_m_per_s < 0.05
         {
-            modes::STANDSTILL
+            Mode::Standstill
         } else if regen_enabled {
-            modes::REGENERATIVE_BRAKING
+            Mode::RegenerativeBraking
         } else {
-            modes::MECHANICAL_BRAKING
+            Mode::FrictionBraking
         }
     } else {
-        tsr_mode(tsr)
+        Mode::from_tsr(tsr)
     };
     let out = ControllerOutputs {
         tsr: tsr.clamp(0.0, 2.0),

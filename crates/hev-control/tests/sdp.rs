@@ -4,8 +4,8 @@ mod common;
 
 use common::policy_set;
 use hev_control::{
-    ControllerInputs, ControllerParams, ControllerState, ControllerTables, Plan, SDP_TSR_TABLE,
-    SdpPolicy, Strategy, controller_step, modes,
+    ControllerInputs, ControllerParams, ControllerState, ControllerTables, Mode, Plan,
+    SDP_TSR_TABLE, SdpPolicy, Strategy, controller_step,
 };
 
 /// Synthetic DP rules and the synthetic policy.
@@ -100,15 +100,15 @@ fn engine_start_and_stop_follow_the_engine_share_with_hysteresis() {
     // Running at a share of 0.5: the TSR is the engine-on points' TSR, not half of it.
     let (s, o) = run(7_500.0, true);
     assert!(s.engine_on && (o.tsr - 1.0).abs() < 1e-12, "{o:?}");
-    assert_eq!(o.mode, modes::ENGINE_ONLY);
+    assert_eq!(o.mode, Mode::EngineOnly);
     let (s, o) = run(6_900.0, true);
-    assert!(!s.engine_on && o.tsr == 0.0 && o.mode == modes::MOTOR_ONLY);
+    assert!(!s.engine_on && o.tsr == 0.0 && o.mode == Mode::MotorOnly);
     // Low SOC between 10 and 20 kW: the policy charges.
     let mut i = at_power(15_000.0, 0.3);
     i.vehicle_speed_m_per_s = 20.0;
     let (_, o) = controller_step(&p, t.plan(&p), &s0, &i, 0.01);
     assert!(
-        (o.tsr - 1.5).abs() < 1e-12 && o.mode == modes::CHARGING,
+        (o.tsr - 1.5).abs() < 1e-12 && o.mode == Mode::Charging,
         "{o:?}"
     );
     // Braking: engine off, regeneration as the baseline.
@@ -223,5 +223,5 @@ fn concurrent_sdp_takes_the_policys_tsr_and_the_concurrent_vscs_split() {
     let o = fresh(&both, &i);
     assert!(o.torque_reduction > 0.0);
     assert_eq!(o.tsr, 0.0);
-    assert_eq!(o.mode, modes::MOTOR_ONLY);
+    assert_eq!(o.mode, Mode::MotorOnly);
 }

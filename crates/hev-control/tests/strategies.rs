@@ -5,7 +5,7 @@ mod common;
 use common::{Rules, table_set, tables};
 use hev_control::{
     AXIS_TORQUE_DEMAND, ControllerInputs, ControllerOutputs, ControllerParams, ControllerState,
-    ControllerTables, EmMode, Plan, RULES, RuleSet, Strategy, Thresholds, controller_step, modes,
+    ControllerTables, EmMode, Mode, Plan, RULES, RuleSet, Strategy, Thresholds, controller_step,
 };
 use hev_tables::{Axis, Table};
 
@@ -70,7 +70,7 @@ fn baseline_drives_electrically_at_low_power_and_charges_when_low() {
     let t = flat_tables(0.55, 0.005);
     let low = step(&p, &t, &inputs(100.0, 0.55, 5.0, 0.5));
     assert_eq!(low.tsr, 0.0);
-    assert_eq!(low.mode, modes::MOTOR_ONLY);
+    assert_eq!(low.mode, Mode::MotorOnly);
     // fast: the engine runs; SOC below target shifts the load point up (TSR > 1)
     let cruise = step(&p, &t, &inputs(300.0, 0.48, 25.0, 0.5));
     assert!(cruise.tsr > 1.0, "{}", cruise.tsr);
@@ -81,7 +81,7 @@ fn baseline_drives_electrically_at_low_power_and_charges_when_low() {
     let brake = step(&p, &t, &inputs(-800.0, 0.55, 15.0, 0.5));
     assert_eq!(brake.tsr, 0.0);
     assert!(brake.regen_enabled);
-    assert_eq!(brake.mode, modes::REGENERATIVE_BRAKING);
+    assert_eq!(brake.mode, Mode::RegenerativeBraking);
     assert_eq!(brake.tsf, p.static_tsf);
 }
 
@@ -172,7 +172,7 @@ fn em_only_follows_table_4_1() {
     assert_eq!(o.tsr, 0.0);
     let o = step(&p, &t_low, &inputs(-500.0, 0.65, 10.0, 0.5));
     assert!(!o.regen_enabled);
-    assert_eq!(o.mode, modes::MECHANICAL_BRAKING);
+    assert_eq!(o.mode, Mode::FrictionBraking);
     // within the threshold: normal
     let o = step(&p, &t, &inputs(300.0, 0.55, 10.0, 0.5));
     assert_eq!(o.em_mode, EmMode::Normal);
@@ -194,10 +194,10 @@ fn em_only_runs_the_engine_where_the_dp_did_at_the_dps_tsr() {
     // 12 kW: the baseline would start the engine (above 10 kW), the DP's rule does not
     let (s, o) = step_from(&p, &t, &ControllerState::new(&p), &at(12_000.0));
     assert_eq!(o.tsr, 0.0);
-    assert_eq!(o.mode, modes::MOTOR_ONLY);
+    assert_eq!(o.mode, Mode::MotorOnly);
     let (s, o) = step_from(&p, &t, &s, &at(20_000.0));
     assert_eq!(o.tsr, 1.3);
-    assert_eq!(o.mode, modes::CHARGING);
+    assert_eq!(o.mode, Mode::Charging);
     // hysteresis: the share at 15 kW is 0.5, within 0.5 +- em_hysteresis: stays on
     let (s, o) = step_from(&p, &t, &s, &at(15_000.0));
     assert_eq!(o.tsr, 1.3);

@@ -18,6 +18,7 @@ pub mod driveline;
 pub mod driver;
 pub mod engine;
 pub mod maps;
+pub mod mode;
 pub mod motor;
 pub mod params;
 pub mod plant;

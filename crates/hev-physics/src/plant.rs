@@ -26,8 +26,8 @@ use crate::cycle::MU_MAX;
 use crate::driveline::{self, GearboxState, TransferCaseState};
 use crate::driver::DriverState;
 use crate::engine::{CRANK_TIME_S, EngineFlows, EngineState, EngineStateChange, EngineStatus};
+use crate::mode::Mode;
 use crate::motor::MotorState;
-use crate::simplified::Mode;
 use crate::tyre::WheelState;
 use crate::vehicle::Vehicle;
 

@@ -26,6 +26,7 @@ use crate::brakes::friction_brake_forces_n;
 use crate::cycle::Cycle;
 use crate::driveline;
 use crate::maps::solve_monotone;
+use crate::mode::Mode;
 use crate::vehicle::Vehicle;
 
 /// Range of the TSR input.
@@ -85,42 +86,6 @@ pub enum Infeasibility {
     BatteryPower,
     /// Battery or motor current above its limit.
     Current,
-}
-
-/// Operating mode of the powertrain (thesis Tables 3.1 and 3.2, plus braking and rest).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[repr(u8)]
-pub enum Mode {
-    /// Vehicle at rest.
-    Standstill = 0,
-    /// TSR = 0: electric motor only.
-    MotorOnly = 1,
-    /// 0 < TSR < 1: torque assist.
-    TorqueAssist = 2,
-    /// TSR = 1: engine only.
-    EngineOnly = 3,
-    /// TSR > 1: the engine also charges the battery.
-    Charging = 4,
-    /// Braking with regeneration.
-    RegenerativeBraking = 5,
-    /// Braking with friction brakes (and engine drag) only.
-    FrictionBraking = 6,
-}
-
-impl Mode {
-    /// The traction mode of a TSR (thesis Table 3.1).
-    pub fn from_tsr(tsr: f64) -> Self {
-        const EPS: f64 = 1e-9;
-        if tsr <= EPS {
-            Mode::MotorOnly
-        } else if tsr < 1.0 - EPS {
-            Mode::TorqueAssist
-        } else if tsr <= 1.0 + EPS {
-            Mode::EngineOnly
-        } else {
-            Mode::Charging
-        }
-    }
 }
 
 /// The wheel side of a step at a realised front share.

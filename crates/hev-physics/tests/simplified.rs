@@ -2,8 +2,9 @@
 
 use hev_physics::Vehicle;
 use hev_physics::cycle::Cycle;
+use hev_physics::mode::Mode;
 use hev_physics::simplified::{
-    self, Exogenous, Infeasibility, Mode, SimplifiedOutput, SimplifiedState, SplitInput,
+    self, Exogenous, Infeasibility, SimplifiedOutput, SimplifiedState, SplitInput,
     exogenous_from_cycle, simplified_step,
 };
 

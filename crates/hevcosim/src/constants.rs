@@ -4,11 +4,14 @@
 //! names, the SOC correction, the summary line's keys ...); it is compiled in here and read by
 //! cosim.py with `json.load`, so each is written once. Its `strategies` entry is generated from
 //! the controller library's [`hev_control::Strategy::NAMES`], the one declaration of the
-//! strategy names (this crate uses those directly); `HEV_BLESS=1 cargo test -p hevcosim`
+//! strategy names (this crate uses those directly), and its mode names from the controller's
+//! [`Mode`] and [`EmMode`]; `HEV_BLESS=1 cargo test -p hevcosim`
 //! rewrites it and the test fails when it is stale. The fuel density is not among them: the
 //! plant reports its vehicle's (its `fuel_density` parameter), which the run reads.
 
 use std::sync::LazyLock;
+
+use hev_control::{EmMode, Mode};
 
 /// The file's text, as compiled in.
 pub const CONSTANTS_JSON: &str = include_str!("../../../data/cosim/constants.json");
@@ -50,9 +53,10 @@ pub struct Constants {
     /// SOC-correction equivalence factor k, kg of fuel per J of net battery energy change (the
     /// J1711-style fit of the baseline on FTP-75; see cosim.py and docs/results.md).
     pub soc_correction_kg_per_j: f64,
-    /// Names of the controller's `mode` codes (for the time-in-mode figures).
+    /// Names of the controller's `mode` codes (for the time-in-mode figures); generated from
+    /// [`hev_control::Mode`].
     pub controller_modes: Vec<String>,
-    /// Names of the controller's `em_mode` codes.
+    /// Names of the controller's `em_mode` codes; generated from [`hev_control::EmMode`].
     pub em_modes: Vec<String>,
     /// The summary's keys that every run has, printed on stdout at the end of a run.
     pub summary_keys: Vec<String>,
@@ -64,10 +68,13 @@ pub static CONSTANTS: LazyLock<Constants> = LazyLock::new(|| {
         .unwrap_or_else(|e| panic!("{CONSTANTS_PATH} as compiled in is invalid: {e}"))
 });
 
-/// The file's text as it should be: its constants with the strategies of [`STRATEGIES`].
+/// The file's text as it should be: its constants with the strategies of [`STRATEGIES`] and the
+/// controller's mode names.
 pub fn regenerated(file: &Constants) -> String {
     let current = Constants {
         strategies: STRATEGIES.iter().map(|s| (*s).to_owned()).collect(),
+        controller_modes: Mode::ALL.iter().map(|m| m.name().to_owned()).collect(),
+        em_modes: EmMode::ALL.iter().map(|m| m.name().to_owned()).collect(),
         ..file.clone()
     };
     crate::json::pretty(&current)

@@ -23,7 +23,7 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 use anyhow::Context as _;
-use hev_physics::simplified::Mode;
+use hev_physics::mode::Mode;
 use plotters::coord::Shift;
 use plotters::element::{Circle, DashedPathElement, EmptyElement, PathElement};
 use plotters::prelude::{

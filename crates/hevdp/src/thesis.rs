@@ -22,7 +22,8 @@ use hev_dp::{InputRef, InputSet, Model, PointModel, Row, RowOut};
 use hev_physics::Vehicle;
 use hev_physics::battery;
 use hev_physics::driveline;
-use hev_physics::simplified::{self, Exogenous, Mode, STANDSTILL_SPEED_M_PER_S};
+use hev_physics::mode::Mode;
+use hev_physics::simplified::{self, Exogenous, STANDSTILL_SPEED_M_PER_S};
 use rayon::prelude::*;
 
 /// Shaft torque the engine-only vehicle of the VSC problem may leave unbalanced, N*m.
