@@ -30,6 +30,7 @@ use std::fmt;
 use std::path::Path;
 
 pub use hev_files::FileError;
+use hev_tables::bracket;
 use serde::{Deserialize, Serialize};
 
 /// m/s per km/h.
@@ -417,29 +418,6 @@ fn builtin_text(name: &str) -> Option<(&'static str, &'static str)> {
         .iter()
         .find(|(builtin, _)| normalised_builtin_name(builtin) == wanted)
         .copied()
-}
-
-/// Index of the last sample at or before `t_s` in a strictly increasing `time_s`, and the
-/// interpolation weight of the sample after it. `None` when `time_s` is empty.
-fn bracket(time_s: &[f64], t_s: f64) -> Option<(usize, f64)> {
-    let last = time_s.len().checked_sub(1)?;
-    if last == 0 || t_s <= time_s[0] {
-        return Some((0, 0.0));
-    }
-    if t_s >= time_s[last] {
-        return Some((last, 0.0));
-    }
-    // First index with time > t_s; it is in 1..=last because time_s[0] < t_s < time_s[last]
-    // (the clamp only matters for hand-built, unsorted times).
-    let upper = time_s.partition_point(|&time| time <= t_s).clamp(1, last);
-    let lower = upper - 1;
-    let span_s = time_s[upper] - time_s[lower];
-    let weight = if span_s > 0.0 {
-        (t_s - time_s[lower]) / span_s
-    } else {
-        0.0
-    };
-    Some((lower, weight))
 }
 
 /// [`bracket`] for times that do not go back from one call to the next: `hint` holds the last

@@ -97,7 +97,7 @@ impl Segment {
         t_s >= self.start_s && t_s < self.end_s
     }
 
-    /// The reference at `t_s` inside the segment: the weight of `cycle::bracket` and the
+    /// The reference at `t_s` inside the segment: the weight of `hev_tables::bracket` and the
     /// interpolation of `cycle::interpolate`, operation for operation.
     fn reference(&self, t_s: f64, default_mu: f64) -> (f64, f64, f64) {
         let weight = if self.span_s > 0.0 {

@@ -48,7 +48,7 @@ use serde::{Deserialize, Serialize};
 
 pub use error::{EvalError, TableError, TableProblem};
 pub use hev_files::FileError;
-pub use table::{Axis, MAX_AXES, Table};
+pub use table::{Axis, MAX_AXES, Table, bracket};
 
 /// The `format` tag every table file carries.
 pub const FORMAT: &str = "hev-tables";

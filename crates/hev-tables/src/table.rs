@@ -63,25 +63,40 @@ impl Axis {
         Ok(())
     }
 
-    /// Where `x` falls on this axis: the lower grid index and the weight of the next one, in
-    /// [0, 1). Outside the range the end point holds (weight 0). `None` for an empty axis.
+    /// Where `x` falls on this axis ([`bracket`] of its breakpoints).
     fn cell(&self, x: f64) -> Option<(usize, f64)> {
-        let points = &self.breakpoints;
-        let last = points.len().checked_sub(1)?;
-        if last == 0 || x <= points[0] {
-            return Some((0, 0.0));
-        }
-        if x >= points[last] {
-            return Some((last, 0.0));
-        }
-        // points[0] < x < points[last], so the first breakpoint above x is in 1..=last (the
-        // clamp only matters for hand-built, unsorted axes).
-        let upper = points.partition_point(|&p| p <= x).clamp(1, last);
-        let lower = upper - 1;
-        let span = points[upper] - points[lower];
-        let weight = (x - points[lower]) / span;
-        Some((lower, if weight > 0.0 { weight } else { 0.0 }))
+        bracket(&self.breakpoints, x)
     }
+}
+
+/// Where `x` falls on strictly increasing `points`: the lower index and the weight of the next
+/// point, in [0, 1). Outside the range the end point holds (weight 0), as does NaN. `None` for
+/// no points. The one bracketing of the tables and of the drive cycles (hev-physics).
+///
+/// ```
+/// use hev_tables::bracket;
+/// let points = [0.0, 1.0, 3.0];
+/// assert_eq!(bracket(&points, 2.0), Some((1, 0.5)));
+/// assert_eq!(bracket(&points, -1.0), Some((0, 0.0)));
+/// assert_eq!(bracket(&points, 5.0), Some((2, 0.0)));
+/// assert_eq!(bracket(&[], 5.0), None);
+/// ```
+#[inline]
+pub fn bracket(points: &[f64], x: f64) -> Option<(usize, f64)> {
+    let last = points.len().checked_sub(1)?;
+    if last == 0 || x <= points[0] {
+        return Some((0, 0.0));
+    }
+    if x >= points[last] {
+        return Some((last, 0.0));
+    }
+    // points[0] < x < points[last], so the first point above x is in 1..=last (the clamp only
+    // matters for hand-built, unsorted points).
+    let upper = points.partition_point(|&p| p <= x).clamp(1, last);
+    let lower = upper - 1;
+    let span = points[upper] - points[lower];
+    let weight = (x - points[lower]) / span;
+    Some((lower, if weight > 0.0 { weight } else { 0.0 }))
 }
 
 /// A lookup table: a quantity tabulated over one or more axes.
