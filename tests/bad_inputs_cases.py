@@ -1539,41 +1539,33 @@ _plant_file_case("cycle-unknown-builtin-name", lambda ctx: "jc08", "Error",
                  _exit + r"cycle 'jc08'.*(udds|ftp75)")
 _plant_file_case("cycle-directory", lambda ctx: str(ctx.scratch), "Error",
                  _exit + r"cycle '\S+': .*is a directory")
-_plant_file_case("cycle-binary-file", _write("bin.csv", bytes(range(256)) * 8), "Error",
-                 _exit + r"cycle '\S+bin\.csv': .*NUL byte")
-_plant_file_case("cycle-non-utf8", _write("latin1.csv", "time_s,speed_mps\n0,0\n1,\xe9\n"
-                                          .encode("latin-1")), "Error",
-                 _exit + r"cycle '\S+latin1\.csv': .*invalid UTF-8")
-_plant_file_case("cycle-one-bad-line", _write("bad.csv", "time_s,speed_mps\n0,0\n1,1\n2,x\n3,3\n"),
-                 "Error", _exit + r"cycle '\S+bad\.csv': \S+bad\.csv:4: speed field \"x\" is not a number")
-_plant_file_case("cycle-empty-file", _write("empty.csv", ""), "Error",
-                 _exit + r"cycle '\S+empty\.csv': .*empty")
-_plant_file_case("cycle-header-only", _write("header.csv", "time_s,speed_mps\n"), "Error",
-                 _exit + r"cycle '\S+header\.csv': \S+: 0 data row\(s\); a cycle needs at least 2")
-_plant_file_case("cycle-one-sample", _write("one.csv", "time_s,speed_mps\n0,0\n"), "Error",
-                 _exit + r"cycle '\S+one\.csv': \S+: 1 data row\(s\); a cycle needs at least 2")
-_plant_file_case("cycle-missing-speed-column", _write("nospeed.csv", "time_s,foo\n0,0\n1,1\n"),
-                 "Error", _exit + r"cycle '\S+nospeed\.csv': .*speed")
-_plant_file_case("cycle-duplicate-time-column",
-                 _write("dup.csv", "time_s,t,speed_mps\n0,0,0\n1,1,1\n"), "Error",
-                 _exit + r"cycle '\S+dup\.csv': .*time")
-_plant_file_case("cycle-nan-speed", _write("nan.csv", "time_s,speed_mps\n0,0\n1,NaN\n"), "Error",
-                 _exit + r"cycle '\S+nan\.csv': \S+:3: speed .*NaN")
-_plant_file_case("cycle-inf-time", _write("inf.csv", "time_s,speed_mps\n0,0\ninf,1\n"), "Error",
-                 _exit + r"cycle '\S+inf\.csv': \S+:3: time .*inf")
-_plant_file_case("cycle-negative-speed", _write("neg.csv", "time_s,speed_mps\n0,0\n1,-1\n"),
-                 "Error", _exit + r"cycle '\S+neg\.csv': \S+:3: .*negative|speed")
-_plant_file_case("cycle-time-not-starting-at-zero",
-                 _write("late.csv", "time_s,speed_mps\n5,0\n6,1\n"), "Error",
-                 _exit + r"cycle '\S+late\.csv': \S+:2: .*")
-_plant_file_case("cycle-time-going-back", _write("back.csv", "time_s,speed_mps\n0,0\n2,1\n1,1\n"),
-                 "Error", _exit + r"cycle '\S+back\.csv': \S+:4: .*")
-_plant_file_case("cycle-repeated-time", _write("rep.csv", "time_s,speed_mps\n0,0\n1,1\n1,1\n"),
-                 "Error", _exit + r"cycle '\S+rep\.csv': \S+:4: .*")
-_plant_file_case("cycle-wrong-field-count", _write("fields.csv", "time_s,speed_mps\n0,0\n1,1,1\n"),
-                 "Error", _exit + r"cycle '\S+fields\.csv': \S+:3: .*")
-_plant_file_case("cycle-mu-out-of-range", _write("mu.csv", "time_s,speed_mps,mu\n0,0,0.9\n1,1,7\n"),
-                 "Error", _exit + r"cycle '\S+mu\.csv': \S+:3: .*mu")
+# Cycle files the plant refuses at initialization: (case, file name, content, what the message
+# says after "cycle '<path of the file>': ").
+_REFUSED_CYCLE_FILES = [
+    ("binary-file", "bin.csv", bytes(range(256)) * 8, r".*NUL byte"),
+    ("non-utf8", "latin1.csv", "time_s,speed_mps\n0,0\n1,\xe9\n".encode("latin-1"),
+     r".*invalid UTF-8"),
+    ("one-bad-line", "bad.csv", "time_s,speed_mps\n0,0\n1,1\n2,x\n3,3\n",
+     r"\S+bad\.csv:4: speed field \"x\" is not a number"),
+    ("empty-file", "empty.csv", "", r".*empty"),
+    ("header-only", "header.csv", "time_s,speed_mps\n",
+     r"\S+: 0 data row\(s\); a cycle needs at least 2"),
+    ("one-sample", "one.csv", "time_s,speed_mps\n0,0\n",
+     r"\S+: 1 data row\(s\); a cycle needs at least 2"),
+    ("missing-speed-column", "nospeed.csv", "time_s,foo\n0,0\n1,1\n", r".*speed"),
+    ("duplicate-time-column", "dup.csv", "time_s,t,speed_mps\n0,0,0\n1,1,1\n", r".*time"),
+    ("nan-speed", "nan.csv", "time_s,speed_mps\n0,0\n1,NaN\n", r"\S+:3: speed .*NaN"),
+    ("inf-time", "inf.csv", "time_s,speed_mps\n0,0\ninf,1\n", r"\S+:3: time .*inf"),
+    ("negative-speed", "neg.csv", "time_s,speed_mps\n0,0\n1,-1\n", r"\S+:3: .*negative|speed"),
+    ("time-not-starting-at-zero", "late.csv", "time_s,speed_mps\n5,0\n6,1\n", r"\S+:2: .*"),
+    ("time-going-back", "back.csv", "time_s,speed_mps\n0,0\n2,1\n1,1\n", r"\S+:4: .*"),
+    ("repeated-time", "rep.csv", "time_s,speed_mps\n0,0\n1,1\n1,1\n", r"\S+:4: .*"),
+    ("wrong-field-count", "fields.csv", "time_s,speed_mps\n0,0\n1,1,1\n", r"\S+:3: .*"),
+    ("mu-out-of-range", "mu.csv", "time_s,speed_mps,mu\n0,0,0.9\n1,1,7\n", r"\S+:3: .*mu"),
+]
+for _label, _name, _content, _message in _REFUSED_CYCLE_FILES:
+    _plant_file_case(f"cycle-{_label}", _write(_name, _content), "Error",
+                     _exit + rf"cycle '\S+{re.escape(_name)}': " + _message)
 _plant_file_case("cycle-huge-speed", _write("fast.csv", "time_s,speed_mps\n0,0\n1,1e300\n"), "OK",
                  None, step=1.0)
 _plant_file_case("cycle-very-long-line", _write("long.csv", "time_s,speed_mps\n0,0" + "0" * 100000
