@@ -70,8 +70,9 @@ impl Axis {
 }
 
 /// Where `x` falls on strictly increasing `points`: the lower index and the weight of the next
-/// point, in [0, 1). Outside the range the end point holds (weight 0), as does NaN. `None` for
-/// no points. The one bracketing of the tables and of the drive cycles (hev-physics).
+/// point, in [0, 1). Outside the range the end point holds (weight 0); NaN gives the first
+/// point. `None` for no points. The one bracketing of the tables and of the drive cycles
+/// (hev-physics).
 ///
 /// ```
 /// use hev_tables::bracket;
@@ -79,6 +80,7 @@ impl Axis {
 /// assert_eq!(bracket(&points, 2.0), Some((1, 0.5)));
 /// assert_eq!(bracket(&points, -1.0), Some((0, 0.0)));
 /// assert_eq!(bracket(&points, 5.0), Some((2, 0.0)));
+/// assert_eq!(bracket(&points, f64::NAN), Some((0, 0.0)));
 /// assert_eq!(bracket(&[], 5.0), None);
 /// ```
 #[inline]
