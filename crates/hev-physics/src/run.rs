@@ -2,6 +2,7 @@
 //! split into internal steps of at most [`MAX_STEP_S`], and the run's summary figures.
 //! The plant FMU and the native runner `hevsim` both drive the plant through this.
 
+use hev_tables::bracket;
 use serde::{Deserialize, Serialize};
 
 use crate::cycle::{Cycle, MU_MAX};
@@ -42,7 +43,9 @@ pub fn reference_at(cycle: &Cycle, default_mu: f64, t_s: f64) -> (f64, f64, f64)
     if t.len() < 2 || t_s < t[0] || t_s >= t[t.len() - 1] {
         return (v, 0.0, mu);
     }
-    let i = t.partition_point(|&x| x <= t_s).clamp(1, t.len() - 1) - 1;
+    let Some((i, _)) = bracket(t, t_s) else {
+        return (v, 0.0, mu);
+    };
     let a = (cycle.speed_mps[i + 1] - cycle.speed_mps[i]) / (t[i + 1] - t[i]);
     (v, a, mu)
 }
