@@ -99,7 +99,7 @@ pub use model::{
 };
 pub use permissions::check_set_allowed;
 pub use state_machine::{FmiFunction, Phase, StateMask};
-pub use uri::{ResourceUriError, resource_path_from_uri};
+pub use uri::{PathStyle, ResourceUriError, resource_path_from_uri, resource_path_in_style};
 
 /// The names of the 34 functions [`export_fmu!`] exports, in the order of the FMI 2.0 headers.
 pub const EXPORTED_FUNCTIONS: [&str; 34] = [
