@@ -143,7 +143,7 @@ impl Battery {
             self.discharge_resistance.eval(soc)
         };
         let act = self.params.thermal.resistance_activation_k;
-        r25 * (act * (1.0 / temp_k - 1.0 / RESISTANCE_REFERENCE_K)).exp()
+        r25 * libm::exp(act * (1.0 / temp_k - 1.0 / RESISTANCE_REFERENCE_K))
     }
 
     /// Current that changes the stored charge, A: the terminal current when discharging, the

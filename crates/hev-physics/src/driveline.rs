@@ -46,7 +46,7 @@ pub fn fade_in(x: f64) -> f64 {
     } else if x.abs() > 20.0 {
         x.signum()
     } else {
-        x.tanh()
+        libm::tanh(x)
     }
 }
 
@@ -252,7 +252,7 @@ pub fn rrsr_from_slips(slip_front: f64, slip_rear: f64) -> f64 {
 /// once per run for its usual internal step: `plant::StepConstants`).
 #[inline]
 pub fn clutch_decay_over(response_time_s: f64, dt_s: f64) -> f64 {
-    (-dt_s / response_time_s).exp()
+    libm::exp(-dt_s / response_time_s)
 }
 
 /// The split at the end of a step of [`TransferCase::clutch_response`] with its decay factor given.
@@ -291,7 +291,7 @@ mod tests {
         let veh = Vehicle::default_vehicle();
         let (end, mean) = veh.transfer_case.clutch_response(0.0, 1.0, 1.0);
         let tau = veh.transfer_case.params.response_time_s;
-        assert!((end - (1.0 - (-1.0 / tau).exp())).abs() < 1e-12);
+        assert!((end - (1.0 - libm::exp(-1.0 / tau))).abs() < 1e-12);
         assert!(mean > 0.0 && mean < end);
         // two half steps = one full step
         let (h1, _) = veh.transfer_case.clutch_response(0.2, 0.9, 0.5);

@@ -89,8 +89,8 @@ impl MagicFormula {
             ));
         }
         // Peak where C atan(phi) = pi/2, phi(s) = (1-E) B s + E atan(B s) is increasing for E <= 1.
-        let phi_peak = (FRAC_PI_2 / c).tan();
-        let phi = |s: f64| (1.0 - e) * b * s + e * (b * s).atan();
+        let phi_peak = libm::tan(FRAC_PI_2 / c);
+        let phi = |s: f64| (1.0 - e) * b * s + e * libm::atan(b * s);
         let (mut lo, mut hi) = (0.0, 1.0);
         while phi(hi) < phi_peak {
             hi *= 2.0;
@@ -121,16 +121,16 @@ impl MagicFormula {
     #[inline]
     pub fn force_ratio(&self, s: f64) -> f64 {
         let bs = self.b * s;
-        (self.c * (bs - self.e * (bs - bs.atan())).atan()).sin()
+        libm::sin(self.c * libm::atan(bs - self.e * (bs - libm::atan(bs))))
     }
 
     /// `df/ds`.
     #[inline]
     pub fn force_ratio_slope(&self, s: f64) -> f64 {
         let bs = self.b * s;
-        let phi = bs - self.e * (bs - bs.atan());
+        let phi = bs - self.e * (bs - libm::atan(bs));
         let dphi = self.b * ((1.0 - self.e) + self.e / (1.0 + bs * bs));
-        (self.c * phi.atan()).cos() * self.c * dphi / (1.0 + phi * phi)
+        libm::cos(self.c * libm::atan(phi)) * self.c * dphi / (1.0 + phi * phi)
     }
 
     /// `f(s)` and `df/ds` together, sharing the transcendental functions (the plant needs both
@@ -138,9 +138,9 @@ impl MagicFormula {
     #[inline]
     pub fn force_ratio_and_slope(&self, s: f64) -> (f64, f64) {
         let bs = self.b * s;
-        let phi = bs - self.e * (bs - bs.atan());
+        let phi = bs - self.e * (bs - libm::atan(bs));
         let dphi = self.b * ((1.0 - self.e) + self.e / (1.0 + bs * bs));
-        let (sin, cos) = (self.c * phi.atan()).sin_cos();
+        let (sin, cos) = libm::sincos(self.c * libm::atan(phi));
         (sin, cos * self.c * dphi / (1.0 + phi * phi))
     }
 
