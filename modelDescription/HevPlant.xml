@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="HevPlant" guid="f25c61ba-555a-875c-b602-7b536edafa5e" description="Parallel hybrid electric vehicle with a transfer case to both axles, driven along a drive cycle by a PI driver: dynamic plant of the concurrent energy-management and stability control study (thesis 2.3)" version="0.1.0" license="Apache-2.0" generationTool="fmi2-export 0.1.0 (Rust)" generationDateAndTime="2026-12-18T00:00:00Z" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="HevPlant" guid="ff546f76-a2dc-87ed-a407-5cf621a4cf5c" description="Parallel hybrid electric vehicle with a transfer case to both axles, driven along a drive cycle by a PI driver: dynamic plant of the concurrent energy-management and stability control study (thesis 2.3)" version="0.1.0" license="Apache-2.0" generationTool="fmi2-export 0.1.0 (Rust)" generationDateAndTime="2026-12-24T00:00:00Z" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="HevPlant" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -132,7 +132,7 @@
       <Real unit="kg"/>
     </ScalarVariable>
     <!-- index 15 -->
-    <ScalarVariable name="cycle_duration" valueReference="13" description="duration of the drive cycle; a step past its end stops the simulation there" causality="calculatedParameter" variability="fixed" initial="calculated">
+    <ScalarVariable name="cycle_duration" valueReference="13" description="duration of the drive cycle; past its end the plant holds the cycle&apos;s last sample and steps on (cycle_complete)" causality="calculatedParameter" variability="fixed" initial="calculated">
       <Real unit="s"/>
     </ScalarVariable>
     <!-- index 16 -->
@@ -311,6 +311,10 @@
     <ScalarVariable name="engine_on" valueReference="1" description="engine running (idling or coupled)" causality="output" variability="discrete" initial="calculated">
       <Boolean/>
     </ScalarVariable>
+    <!-- index 60 -->
+    <ScalarVariable name="cycle_complete" valueReference="2" description="the simulated time has reached the end of the drive cycle (cycle_duration after the start); from then on the plant holds the cycle&apos;s last sample" causality="output" variability="discrete" initial="calculated">
+      <Boolean/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
@@ -353,6 +357,7 @@
       <Unknown index="57"/>
       <Unknown index="58"/>
       <Unknown index="59"/>
+      <Unknown index="60"/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="14"/>
@@ -397,6 +402,7 @@
       <Unknown index="57"/>
       <Unknown index="58"/>
       <Unknown index="59"/>
+      <Unknown index="60"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -7,7 +7,7 @@ The archive holds
                                  FMUs' units), the connections plant -> controller and
                                  controller -> plant, default parameter values bound on each
                                  component (a set named "defaults") and the default experiment
-                                 (the plant's FTP-75 less half a step: 0 to 1873.995 s, step
+                                 (the plant's: 0 to 1874 s, the FTP-75's duration, step
                                  0.01 s in libcosim's annotation); see docs/fmu-interface.md
     resources/HevController.fmu  copied unchanged
     resources/HevPlant.fmu       copied unchanged
@@ -170,10 +170,9 @@ def system_structure(plant: Fmu, controller: Fmu, plant_source: str, controller_
     start = plant.experiment.get("startTime", "0.0")
     step = float(plant.experiment.get("stepSize", "0.01"))
     stop = plant.experiment.get("stopTime")
-    # Half a step before the cycle's end: a master that loops `while t < stop` takes its last
-    # step to the cycle's end whether it sums (t += h, 1.6e-9 s short after FTP-75) or
-    # multiplies its time; with stop = the end, a summing one steps once more, past the end.
-    stop_attr = f' stopTime="{float(stop) - step / 2!r}"' if stop else ""
+    # The cycle's end exactly: a master that sums t += h (1.6e-9 s short after FTP-75) steps
+    # once more, past the end, where the plant holds the cycle's last sample.
+    stop_attr = f' stopTime="{float(stop)!r}"' if stop else ""
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <ssd:SystemStructureDescription xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations" version="1.0" name="HevSystem" generationTool="scripts/build-ssp.py">
   <ssd:System name="HevSystem" description="Parallel hybrid vehicle (HevPlant) under its supervisory controller (HevController): the plant's torque demand, SOC, speeds and slips feed the controller, whose TSR, TSF, regeneration enable and torque reduction drive the plant. Intended master: fixed communication step 0.01 s; the reference co-simulation (scripts/cosim.py) steps the controller, then the plant, at each communication point (Gauss-Seidel).">

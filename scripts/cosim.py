@@ -676,7 +676,7 @@ def _run(config: RunConfig, plant: _Fmu, controller: _Fmu, links: Coupling, plan
         who.failed = True
         detail = ""
         if e.status == 2 and who is plant:
-            detail = " (fmi2Discard: the plant stopped early, e.g. at the end of its cycle)"
+            detail = " (fmi2Discard: the plant stopped early)"
         raise CosimError(f"{who.name}: {e.function} returned status {e.status}{detail} in the "
                          f"step from t = {t:.6g} s (step {k}): {who.last_log()}") from e
     loop_wall = time.perf_counter() - loop_start

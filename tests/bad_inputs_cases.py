@@ -515,13 +515,13 @@ def short_cycle(ctx: Context, seconds=1.0) -> str:
 
 
 def reach(ctx: Context, key: str, state: str) -> Inst:
-    """A new instance brought into `state` through the functions an importer would call (the
-    controller's stepFailed, which no call leads to, from its serialized stepComplete state with
-    the phase changed)."""
+    """A new instance brought into `state` through the functions an importer would call
+    (stepFailed, which no call leads to since the plant steps on past the end of its cycle, from
+    the serialized stepComplete state with the phase changed)."""
     inst = ctx.fmu(key).instantiate()
     assert inst.handle, inst.last_lines
     if key == "plant":
-        # A 1-s cycle, so that stepFailed (the end of the cycle) is one step away.
+        # A 1-s cycle: small serialized states, and its end one step away.
         assert inst.set("cycle", short_cycle(ctx)) == OK
     if state == "instantiated":
         return inst
@@ -543,13 +543,10 @@ def reach(ctx: Context, key: str, state: str) -> Inst:
         assert inst.call("fmi2Terminate") == OK
         return inst
     if state == "stepFailed":
-        if key == "plant":
-            assert inst.step(2.0) == DISCARD, inst.last_lines
-        else:
-            blob = inst.serialize()
-            payload = bytearray(blob[STATE_HEADER:])
-            payload[0] = PHASE_INDEX["stepFailed"]
-            assert inst.restore_blob(with_payload(blob, bytes(payload))) == OK, inst.last_lines
+        blob = inst.serialize()
+        payload = bytearray(blob[STATE_HEADER:])
+        payload[0] = PHASE_INDEX["stepFailed"]
+        assert inst.restore_blob(with_payload(blob, bytes(payload))) == OK, inst.last_lines
         return inst
     raise ValueError(state)
 
@@ -1256,18 +1253,19 @@ def _time_cases(key):
         return status_outcome(status, inst.messages())
 
     if key == "plant":
-        @case(f"{key}.time.step-1e300-ends-the-cycle", "time", "Discard",
-              r"fmi2DoStep: stopped and asks to terminate at t = 10: end of the drive cycle")
+        @case(f"{key}.time.step-1e300-is-refused", "time", "Error",
+              r"fmi2DoStep: a communication step of 10{300} s needs 1e303 internal steps of "
+              r"0\.001 s; split it into steps of at most 100000 s")
         def _huge(ctx):
+            """Past the end of the cycle the plant steps on, so a step of 1e300 s would take
+            the host ages: the guard on the internal steps of one call refuses it (before or
+            past the end alike), and the instance can be reset."""
             inst = ctx.fmu(key).instantiate()
             inst.set("cycle", short_cycle(ctx, 10.0))
             assert inst.initialize() == OK
-            inst.step(1e300)
+            assert inst.step(1e300) == ERROR
             outcome = status_outcome(inst)
-            flag = fmi2Boolean()
-            assert inst.call("fmi2GetBooleanStatus", TERMINATED_KIND, byref(flag)) == OK
-            assert flag.value == 1 and inst.time == 10.0
-            assert _finite_outputs(inst) is None
+            assert inst.phase() == "error" and inst.call("fmi2Reset") == OK
             inst.free()
             return outcome
     else:

@@ -6,8 +6,8 @@ and against fmpy.
 - the coupled run equals cosim.py's on every column of result.csv and every numeric key of
   summary.json (60 s of FTP-75, two strategies), to 1e-9 relative (the numbers are compared, not
   the text: each master writes its numbers its own way);
-- `hevcosim run X.fmu` equals fmpy.simulate_fmu on each of our FMUs, and ends cleanly when the
-  plant terminates at the end of its cycle (fmi2Discard with fmi2Terminated);
+- `hevcosim run X.fmu` equals fmpy.simulate_fmu on each of our FMUs, also past the end of the
+  plant's cycle (where the plant holds the last sample and steps on);
 - bad input exits 2, an FMU error exits 1 with the FMU, the function, the time and its log;
   no temporary folder is left behind."""
 import json
@@ -308,9 +308,10 @@ def test_run_one_fmu_like_fmpy_simulate(which, hevcosim_bin, dist_fmus, tmp_path
           f"({exact} bit for bit)", file=sys.stderr)
 
 
-def test_run_ends_cleanly_when_the_plant_terminates(hevcosim_bin, dist_fmus, tmp_path):
-    """A 6 s cycle and a stop time of 10 s: the plant drives to the cycle's end, returns
-    fmi2Discard with fmi2Terminated; the run stops there, as fmpy does."""
+def test_run_past_the_end_of_the_plants_cycle_steps_on_like_fmpy(hevcosim_bin, dist_fmus,
+                                                                   tmp_path):
+    """A 6 s cycle and a stop time of 10 s: the plant holds the cycle's last sample (3 m/s) from
+    6 s on and every step completes; cycle_complete turns 1 at the end."""
     plant, _ = dist_fmus
     cycle = tmp_path / "short.csv"
     cycle.write_text("time_s,speed_mps\n0,0\n2,0\n4,3\n6,3\n")
@@ -318,11 +319,13 @@ def test_run_ends_cleanly_when_the_plant_terminates(hevcosim_bin, dist_fmus, tmp
     proc = run_hevcosim(hevcosim_bin, ["run", plant, "--stop-time", 10, "--step", 0.1,
                                        "--start-values", f"cycle={cycle}", "--out", out], tmp_path)
     summary = json.loads(proc.stdout)
-    assert summary["stop_time_s"] == pytest.approx(6.0)
-    assert "ended the simulation at t = 6" in proc.stderr, proc.stderr
+    assert summary["stop_time_s"] == 10.0
+    assert "ended the simulation" not in proc.stderr, proc.stderr
     ours = pd.read_csv(out / "result.csv")
-    # 0 .. 6 s every 0.1 s, then the end point again from fmi2LastSuccessfulTime, as fmpy does.
-    assert len(ours) == 62 and ours["time"].iloc[-1] == ours["time"].iloc[-2] == pytest.approx(6.0)
+    assert len(ours) == 101 and ours["time"].iloc[-1] == pytest.approx(10.0)
+    complete = ours["time"] >= 6.0 - 1e-9
+    assert (ours["cycle_complete"] == complete.astype(int)).all()
+    assert (ours.loc[complete, "reference_speed"] == 3.0).all()
     compare_with_fmpy(plant, out / "result.csv", {"cycle": str(cycle)}, 10.0, 0.1)
 
 

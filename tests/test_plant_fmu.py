@@ -63,8 +63,8 @@ def test_archive_layout(plant_fmu):
         names = set(z.namelist())
         page = z.read("documentation/index.html").decode()
     cycles = {f"resources/cycles/{p.name}" for p in (ROOT / "data" / "cycles").glob("*.csv")}
-    assert {"modelDescription.xml", "binaries/linux64/HevPlant.so", "resources/vehicle/default.toml",
-            "documentation/index.html"} | cycles == names
+    assert {"modelDescription.xml", "binaries/linux64/HevPlant.so", "binaries/win64/HevPlant.dll",
+            "resources/vehicle/default.toml", "documentation/index.html"} | cycles == names
     md = read_model_description(str(plant_fmu))
     for v in md.modelVariables:
         assert f"<code>{v.name}</code>" in page, f"{v.name} documented"
@@ -163,16 +163,22 @@ def test_soc_init_and_mu_are_honoured(plant_fmu):
 
 
 def test_builtin_cycle_by_name_and_by_path(plant_fmu):
-    outputs = ["reference_speed", "vehicle_speed", "cycle_duration", "distance"]
+    outputs = ["reference_speed", "vehicle_speed", "cycle_duration", "distance", "cycle_complete"]
     by_name = simulate_fmu(str(plant_fmu), start_values={"cycle": "udds"}, output_interval=1.0, output=outputs)
     by_path = simulate_fmu(str(plant_fmu), start_values={"cycle": "cycles/udds.csv"}, output_interval=1.0,
                            output=outputs)
-    # The default stop time (1874 s) is past the UDDS's end: the FMU drives to 1369 s and asks to stop.
+    # The default stop time (1874 s) is past the UDDS's end (1369 s): the FMU holds the cycle's
+    # last sample, standstill, and steps on to the stop time.
     assert by_name["cycle_duration"][-1] == 1369.0
-    assert by_name["time"][-1] == pytest.approx(1369.0)
-    assert by_name["distance"][-1] == pytest.approx(11.99e3, rel=0.01)
+    assert by_name["time"][-1] == pytest.approx(1874.0)
+    within = by_name["time"] < 1369.0
+    np.testing.assert_array_equal(by_name["cycle_complete"], ~within)
+    assert (by_name["reference_speed"][~within] == 0.0).all()
+    distance_at_end = by_name["distance"][np.searchsorted(by_name["time"], 1369.0)]
+    assert distance_at_end == pytest.approx(11.99e3, rel=0.01)
+    assert by_name["distance"][-1] == pytest.approx(distance_at_end, abs=0.01), "the car stands"
     np.testing.assert_array_equal(by_name["vehicle_speed"], by_path["vehicle_speed"])
-    error_kmh = (by_name["reference_speed"] - by_name["vehicle_speed"]) * KMH_PER_MPS
+    error_kmh = (by_name["reference_speed"] - by_name["vehicle_speed"])[within] * KMH_PER_MPS
     assert math.sqrt(float(np.mean(error_kmh**2))) < 1.0
 
 

@@ -231,12 +231,18 @@ def test_serialized_state_continues_exactly(plant):
     plant.fmu.freeFMUstate(restored)
 
 
-def test_a_step_past_the_cycle_end_stops_there(plant):
+def test_a_step_past_the_cycle_end_completes(plant):
+    """Past the end of its cycle the plant steps on (it holds the last sample): fmi2OK, no
+    request to terminate, and the time goes on to the end of the step."""
     from fmpy.fmi2 import fmi2LastSuccessfulTime, fmi2Terminated
 
     plant.initialize(strings={"cycle": "udds"})
     plant.fmu.doStep(0.0, 1368.5)
-    expect_status(FMI2_DISCARD, plant.fmu.doStep, 1368.5, 1.0)
-    assert plant.fmu.getBooleanStatus(fmi2Terminated)
-    assert plant.fmu.getRealStatus(fmi2LastSuccessfulTime) == pytest.approx(1369.0)
+    assert plant.fmu.getBoolean([plant.vr["cycle_complete"]]) == [False]
+    plant.fmu.doStep(1368.5, 1.0)  # FMU2Slave raises on any status but fmi2OK
+    assert not plant.fmu.getBooleanStatus(fmi2Terminated)
+    assert plant.fmu.getRealStatus(fmi2LastSuccessfulTime) == 1369.5
+    assert plant.fmu.getBoolean([plant.vr["cycle_complete"]]) == [True]
+    plant.fmu.doStep(1369.5, 30.0)
+    assert plant.fmu.getRealStatus(fmi2LastSuccessfulTime) == 1399.5
     plant.fmu.terminate()

@@ -1,11 +1,12 @@
 """HevPlant's time axis (docs/fmu-interface.md, "Time"): the plant counts internal steps, so an
 importer that sums its communication points (`t += h`, fmpy's SSP master, the FMU Compliance
 Checker) and one that multiplies them (`t = i * h`, fmpy's simulate_fmu, libcosim, fmi-sim) get
-the same run; a step that ends a rounding error past the cycle's end completes and holds the last
-sample; a non-zero startTime moves the cycle's start and says so in the log."""
+the same run; `cycle_complete` turns true when the time reaches the cycle's end, and past the end
+the plant holds the last sample and steps on, saying so once in the log; a non-zero startTime
+moves the cycle's start and says so in the log."""
 import pytest
 
-from test_plant_fmu_calls import FMI2_DISCARD, Plant, expect_status
+from test_plant_fmu_calls import FMI2_OK, Plant
 
 STEP_S = 0.01
 FTP75_S = 1874.0
@@ -36,17 +37,34 @@ def test_summed_and_multiplied_time_give_the_same_ftp75_fuel(plant_dir):
     assert distance_summed == pytest.approx(distance_multiplied, rel=1e-12, abs=0)
 
 
-def test_a_step_ending_a_rounding_error_past_the_cycle_end_completes(plant_dir):
+def end_of_cycle_lines(plant) -> list[str]:
+    return [m for s, c, m in plant.messages
+            if s == FMI2_OK and c == "logPlant" and "end of the drive cycle" in m]
+
+
+def test_past_the_cycle_end_the_plant_holds_the_last_sample_and_says_so_once(plant_dir):
     plant = Plant(plant_dir).instantiate()
     plant.initialize(strings={"cycle": "udds"})
     end = plant.real("cycle_duration")
     plant.fmu.doStep(0.0, end - 1.0)
-    # 1e-9 relative past the end: accepted, the reference held at the cycle's last sample
+    assert plant.fmu.getBoolean([plant.vr["cycle_complete"]]) == [False]
+    assert end_of_cycle_lines(plant) == []
+    # to 1e-9 relative past the end: the end is reached (the glue's time tolerance)
     plant.fmu.doStep(end - 1.0, 1.0 + 1e-9 * end)
-    assert plant.real("reference_speed") == 0.0
-    assert not plant.logged(FMI2_DISCARD)
-    # a real step past the end still stops at the end
-    expect_status(FMI2_DISCARD, plant.fmu.doStep, end + 1e-9 * end, 1.0)
+    assert plant.fmu.getBoolean([plant.vr["cycle_complete"]]) == [True]
+    # then well past it: every step completes (fmpy's FMU2Slave raises on any other status),
+    # the car stands at the cycle's last sample, the books keep closing
+    t = end + 1e-9 * end
+    for _ in range(20):
+        plant.fmu.doStep(t, 1.0)
+        t += 1.0
+        assert plant.fmu.getBoolean([plant.vr["cycle_complete"]]) == [True]
+        assert plant.real("reference_speed") == 0.0
+    assert plant.real("vehicle_speed") == pytest.approx(0.0, abs=1e-6)
+    assert abs(plant.real("energy_balance_error")) < 1e-9
+    lines = end_of_cycle_lines(plant)
+    assert len(lines) == 1, lines
+    assert "'udds': complete at 1369 s" in lines[0] and "holds its last sample" in lines[0], lines
     plant.fmu.terminate()
     plant.free()
 

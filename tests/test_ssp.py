@@ -121,8 +121,9 @@ def test_system_structure_is_valid_and_matches_the_fmus(system_ssp, system_fmus,
     for component in ssd.system.elements:
         assert [s.name for b in component.parameterBindings for s in b.parameterValues] == [
             "defaults"]
-    # Half a step before the cycle's end, so that a master summing t += h does not step past it.
-    assert default_experiment(system_ssp) == (0.0, 1874.0 - STEP_S / 2, STEP_S)
+    # The plant's own default experiment: the FTP-75 to its end, exactly (a master summing
+    # t += h steps past it, where the plant holds the last sample: tests/test_importers.py).
+    assert default_experiment(system_ssp) == (0.0, 1874.0, STEP_S)
 
 
 def default_experiment(ssp_path) -> tuple[float, float, float]:

@@ -61,10 +61,13 @@ of a CSV file with columns <code>time_s,speed_mps</code> and an optional <code>m
 relative to the resources folder.</li>
 <li><b>Time</b>: the cycle's t = 0 is the experiment's start time (a non-zero startTime moves the
 cycle, and is logged). The plant counts its time in 1 ms ticks, so a master that sums its
-communication points (t += h) drives exactly the run of one that multiplies them (t = i h). A step
-that ends within 1e-9 (relative) past the cycle's end completes, holding the last sample; one that
-reaches further drives to the end and returns fmi2Discard with the terminate flag set (fmpy
-records the last point and stops there).</li>
+communication points (t += h) drives exactly the run of one that multiplies them (t = i h). The
+output <code>cycle_complete</code> turns true when the time reaches the cycle's end
+(<code>cycle_duration</code> after the start, within 1e-9 relative). Past the end the plant holds
+the cycle's last sample (reference speed and, where the cycle has one, mu: for the built-in cycles
+the car stands still) and steps on with fmi2OK, so a master that steps past the end keeps its run;
+the running figures go on accumulating (idle fuel included). The step that reaches the end logs it
+once (category logPlant).</li>
 <li><b>Vehicle</b>: <code>vehicle_file</code> empty means the built-in default vehicle, whose
 parameter file is shipped as <code>resources/vehicle/default.toml</code> as a template. The
 override parameters replace single values of the file when they are not 0; the result is validated

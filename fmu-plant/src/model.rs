@@ -5,7 +5,7 @@
 use std::cell::OnceCell;
 
 use fmi2_export::{
-    BaseType, Context, FmuError, FmuModel, InstantiateContext, ModelInfo, StepOutcome, times_match,
+    BaseType, Context, FmuError, FmuModel, InstantiateContext, ModelInfo, StepOutcome,
 };
 
 use hev_physics::run::SplitCommand;
@@ -41,6 +41,25 @@ fn override_index(vr: u32) -> Option<usize> {
     overrides::index_of(variable.name)
 }
 
+/// The log line of the step that completes the drive cycle: from then on the plant holds the
+/// cycle's last sample.
+fn cycle_complete_message(sim: &Sim, start_time_s: f64) -> String {
+    let cycle = &sim.run.cycle;
+    let end_s = cycle.duration_s();
+    let mu = cycle
+        .mu
+        .as_ref()
+        .and_then(|mu| mu.last())
+        .map_or(String::new(), |mu| format!(", mu {mu}"));
+    format!(
+        "end of the drive cycle '{}': complete at {end_s} s (simulation time {} s); the plant \
+         now holds its last sample (reference speed {} m/s{mu}) and steps on",
+        cycle.name,
+        start_time_s + end_s,
+        cycle.speed_mps.last().copied().unwrap_or(0.0),
+    )
+}
+
 /// Start value of a Real variable of the table (0 when it has none).
 fn start_real(value_reference: u32) -> f64 {
     match INFO
@@ -63,6 +82,40 @@ fn start_string(value_reference: u32) -> &'static str {
     }
 }
 
+impl HevPlant {
+    /// `fmi2DoStep` from the importer's communication point `t` over `h`, without the logging:
+    /// gives the log line of the step that completes the drive cycle (and no other).
+    pub(crate) fn step(&mut self, t: f64, h: f64) -> Result<Option<String>, FmuError> {
+        let sim = self
+            .sim
+            .as_mut()
+            .ok_or_else(|| FmuError::error("the plant was not initialized"))?;
+        // The host waits for the step: refuse one whose simulated span would take it hours;
+        // FMI 2.0 co-simulation cannot cancel a synchronous step.
+        let internal_steps = (h / sim.run.max_step_s).ceil();
+        if internal_steps > MAX_INTERNAL_STEPS_PER_CALL {
+            return Err(FmuError::error(format!(
+                "a communication step of {h} s needs {internal_steps:e} internal steps of {} s; \
+                 split it into steps of at most {} s",
+                sim.run.max_step_s,
+                MAX_INTERNAL_STEPS_PER_CALL * sim.run.max_step_s
+            )));
+        }
+        // On the tick grid whatever way the importer adds up its time (see `TickClock`).
+        let t_plant = self
+            .clock
+            .step_start_s(t - self.start_time_s, sim.run.max_step_s);
+        sim.run.state.motion.time_s = t_plant;
+        let was_complete = sim.cycle_complete();
+        // Past the end the reference is the cycle's last sample (`reference_at` clamps), so a
+        // step there is an ordinary one: importers that step past the end keep their run.
+        sim.run.advance(h, &self.inputs);
+        self.clock.advance(h, sim.run.max_step_s);
+        Ok((!was_complete && sim.cycle_complete())
+            .then(|| cycle_complete_message(sim, self.start_time_s)))
+    }
+}
+
 impl FmuModel for HevPlant {
     fn model_info() -> &'static ModelInfo {
         &INFO
@@ -82,7 +135,9 @@ impl FmuModel for HevPlant {
             ),
             None => None,
         };
-        ctx.log(LOG_PLANT, &format!("resources at {resources:?}"));
+        // Displayed, not debug-formatted: a Windows path keeps its single backslashes.
+        let shown = resources.as_deref().unwrap_or("(none given)");
+        ctx.log(LOG_PLANT, &format!("resources at {shown}"));
         Ok(HevPlant {
             resources,
             params: Parameters::start(),
@@ -155,51 +210,10 @@ impl FmuModel for HevPlant {
     }
 
     fn do_step(&mut self, ctx: &Context<'_>, t: f64, h: f64) -> Result<StepOutcome, FmuError> {
-        let sim = self
-            .sim
-            .as_mut()
-            .ok_or_else(|| FmuError::error("the plant was not initialized"))?;
-        let run = &mut sim.run;
-        // On the tick grid whatever way the importer adds up its time (see `TickClock`).
-        let t_plant = self
-            .clock
-            .step_start_s(t - self.start_time_s, run.max_step_s);
-        let end = run.cycle.duration_s();
-        let within_cycle = t_plant + h <= end || times_match(t_plant + h, end);
-        // The host waits for the step: refuse one whose simulated span (up to the end of the
-        // cycle) would take it hours; FMI 2.0 co-simulation cannot cancel a synchronous step.
-        let span_s = if within_cycle {
-            h
-        } else {
-            (end - t_plant).max(0.0)
-        };
-        let internal_steps = (span_s / run.max_step_s).ceil();
-        if internal_steps > MAX_INTERNAL_STEPS_PER_CALL {
-            return Err(FmuError::error(format!(
-                "a communication step of {h} s needs {internal_steps:e} internal steps of {} s; \
-                 split it into steps of at most {} s",
-                run.max_step_s,
-                MAX_INTERNAL_STEPS_PER_CALL * run.max_step_s
-            )));
+        if let Some(line) = self.step(t, h)? {
+            ctx.log(LOG_PLANT, &line);
         }
-        run.state.motion.time_s = t_plant;
-        if within_cycle {
-            run.advance(h, &self.inputs);
-            self.clock.advance(h, run.max_step_s);
-            return Ok(StepOutcome::Complete);
-        }
-        // The step reaches past the end of the drive cycle: drive to its end and ask to stop.
-        let remaining = end - t_plant;
-        if remaining > 0.0 && !times_match(t_plant, end) {
-            run.advance(remaining, &self.inputs);
-        }
-        let reached = self.start_time_s + t_plant.max(end);
-        let reason = format!(
-            "end of the drive cycle '{}' at {end} s (simulation time {reached} s)",
-            run.cycle.name
-        );
-        ctx.log(LOG_PLANT, &reason);
-        Ok(StepOutcome::terminate_at(reached, reason))
+        Ok(StepOutcome::Complete)
     }
 
     fn get_real(&self, vr: u32) -> Result<f64, FmuError> {
@@ -259,6 +273,7 @@ impl FmuModel for HevPlant {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::variables::vr;
     use fmi2_export::{GlueState, Snapshot, deserialize_snapshot, serialize_snapshot};
     use hev_physics::cycle::Cycle;
     use hev_physics::plant::PlantInit;
@@ -266,9 +281,12 @@ mod tests {
     use hev_physics::vehicle::Vehicle;
 
     fn plant_on_udds() -> HevPlant {
+        plant_on(Cycle::builtin("udds").expect("built-in udds"))
+    }
+
+    fn plant_on(cycle: Cycle) -> HevPlant {
         let veh = Vehicle::default_vehicle();
         let init = PlantInit::from_vehicle(&veh, 0.55);
-        let cycle = Cycle::builtin("udds").expect("built-in udds");
         HevPlant {
             resources: Some("/nowhere".to_owned()),
             params: Parameters::start(),
@@ -328,6 +346,111 @@ mod tests {
         );
         assert_eq!(a.cycle, b.cycle);
         assert_eq!(plant.params, restored.params);
+    }
+
+    /// A 4-s cycle with a mu column that ends moving (2 m/s, mu 0.3), so that holding its last
+    /// sample shows in speed and friction; `extended` is the same cycle with that sample repeated
+    /// at 10 s, what the plant should drive past the end.
+    const SHORT_CYCLE: &str = "time_s,speed_mps,mu\n0,0,0.9\n2,3,0.6\n4,2,0.3\n";
+    const EXTENDED_CYCLE: &str = "time_s,speed_mps,mu\n0,0,0.9\n2,3,0.6\n4,2,0.3\n10,2,0.3\n";
+
+    fn plant_on_csv(text: &str) -> HevPlant {
+        plant_on(Cycle::from_csv_str(text, "short.csv").expect("cycle"))
+    }
+
+    fn cycle_complete(p: &HevPlant) -> bool {
+        p.get_boolean(vr::boolean::cycle_complete)
+            .expect("cycle_complete")
+    }
+
+    fn run_state(p: &HevPlant) -> &hev_physics::plant::PlantState {
+        &p.sim.as_ref().expect("running").run.state
+    }
+
+    /// Steps of `h_s` from `from` to `to` (indices k, at t = k h), with the log lines they gave.
+    fn steps(p: &mut HevPlant, h_s: f64, from: usize, to: usize) -> Vec<(usize, String)> {
+        (from..to)
+            .filter_map(|k| {
+                let line = p.step(k as f64 * h_s, h_s).expect("every step completes");
+                line.map(|l| (k, l))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn past_the_end_the_plant_holds_the_last_sample_and_says_so_once() {
+        let mut past = plant_on_csv(SHORT_CYCLE);
+        let mut extended = plant_on_csv(EXTENDED_CYCLE);
+        // 0.3 s steps: the one from 3.9 s (k = 13) to 4.2 s reaches the end part-way.
+        let h = 0.3;
+        let mut lines = Vec::new();
+        for k in 0..30 {
+            lines.extend(steps(&mut past, h, k, k + 1));
+            assert!(steps(&mut extended, h, k, k + 1).is_empty());
+            assert_eq!(
+                cycle_complete(&past),
+                k >= 13,
+                "after the step from k = {k}"
+            );
+            // what the plant drives past the end is the cycle extended by its last sample
+            assert_eq!(run_state(&past), run_state(&extended), "k = {k}");
+        }
+        assert!(!cycle_complete(&extended));
+        assert_eq!(past.get_real(real::reference_speed).expect("vr"), 2.0);
+        assert_eq!(lines.len(), 1, "{lines:?}");
+        let (k, line) = &lines[0];
+        assert_eq!(*k, 13);
+        for fragment in [
+            "end of the drive cycle 'short'",
+            "complete at 4 s",
+            "holds its last sample (reference speed 2 m/s, mu 0.3)",
+        ] {
+            assert!(line.contains(fragment), "{line}");
+        }
+        // The running figures go on: the car kept driving at 2 m/s, and the books close.
+        let summary = past.sim.as_ref().expect("running").run.summary();
+        assert!((summary.simulated_s - 9.0).abs() < 1e-9, "{summary:?}");
+        assert!(summary.distance_km > 0.009, "{summary:?}");
+        assert!(summary.energy_balance_error_pct.abs() < 1e-9, "{summary:?}");
+        // The guard on the internal steps holds past the end as before it, on the whole step.
+        let e = past.step(9.0, 2e5).unwrap_err();
+        assert!(format!("{e:?}").contains("2e8 internal steps"), "{e:?}");
+    }
+
+    fn snapshot_round_trip(p: &HevPlant) -> HevPlant {
+        let snapshot = Snapshot {
+            glue: GlueState::instantiated(),
+            model: p.clone(),
+        };
+        let blob = serialize_snapshot(&snapshot, &INFO.guid()).expect("serialize");
+        deserialize_snapshot(&blob, &INFO.guid())
+            .expect("deserialize")
+            .model
+    }
+
+    #[test]
+    fn a_state_saved_before_or_past_the_end_continues_exactly() {
+        let h = 0.5;
+        let mut plant = plant_on_csv(SHORT_CYCLE);
+        assert!(steps(&mut plant, h, 0, 6).is_empty());
+        let before_end = snapshot_round_trip(&plant);
+        let lines = steps(&mut plant, h, 6, 12);
+        assert_eq!(lines.iter().map(|l| l.0).collect::<Vec<_>>(), [7]);
+        let past_end = snapshot_round_trip(&plant);
+        assert!(cycle_complete(&past_end));
+        assert!(steps(&mut plant, h, 12, 20).is_empty());
+        // Restored before the end: the same steps, the same single log line at the same step.
+        let mut again = before_end;
+        assert!(!cycle_complete(&again));
+        assert_eq!(steps(&mut again, h, 6, 12), lines);
+        assert!(steps(&mut again, h, 12, 20).is_empty());
+        assert_eq!(run_state(&again), run_state(&plant));
+        // Restored past the end: complete, silent, and stepping on bit for bit.
+        let mut again = past_end;
+        assert!(steps(&mut again, h, 12, 20).is_empty());
+        assert!(cycle_complete(&again));
+        assert_eq!(run_state(&again), run_state(&plant));
+        assert_eq!(again.clock, plant.clock);
     }
 
     /// The serialized state of the plant after 5 s on UDDS, with `edit` made to its run first.

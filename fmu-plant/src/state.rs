@@ -7,6 +7,7 @@ use std::borrow::Cow;
 use std::cell::OnceCell;
 use std::path::Path;
 
+use fmi2_export::times_match;
 use hev_physics::plant::{PlantInit, PlantOutputs};
 use hev_physics::run::{PlantRun, RunSummary, SplitCommand};
 use serde::{Deserialize, Serialize};
@@ -19,7 +20,7 @@ use crate::setup::{self, Overrides};
 pub const FUEL_CONSUMPTION_MIN_DISTANCE_M: f64 = 100.0;
 
 /// Most internal steps one `fmi2DoStep` may take (at 1 ms: 10^5 s of simulated time, a few
-/// minutes of computing).
+/// minutes of computing), before or past the end of the drive cycle alike.
 pub const MAX_INTERNAL_STEPS_PER_CALL: f64 = 1e8;
 
 /// The FMU's parameters as set by the importer (start values until then).
@@ -74,6 +75,14 @@ impl Sim {
             init,
         );
         Ok((Sim { run }, resolved))
+    }
+
+    /// Whether the run's time has reached the end of the drive cycle (within the glue's time
+    /// tolerance, `times_match`). Derived from the run's time, which the FMU state holds, so
+    /// a restored state answers as the run it was saved from.
+    pub(crate) fn cycle_complete(&self) -> bool {
+        let (time_s, end_s) = (self.run.state.motion.time_s, self.run.cycle.duration_s());
+        time_s >= end_s || times_match(time_s, end_s)
     }
 }
 

@@ -12,7 +12,7 @@
 
 use crate::overrides::override_doc;
 #[allow(unused_imports)] // used by the accessors of `access`
-use crate::state::{FUEL_CONSUMPTION_MIN_DISTANCE_M, HevPlant, RealView};
+use crate::state::{FUEL_CONSUMPTION_MIN_DISTANCE_M, HevPlant, RealView, Sim};
 use fmi2_export::{Exponents, LogCategory, ModelInfo, UnitDefinition, Variability};
 
 /// Start value of `tsf`: the default vehicle's static front axle load share l2 / l, written as
@@ -148,7 +148,10 @@ fmi2_export::fmu_variables! {
         real cycle_duration = 13
             .calculated_parameter(Variability::Fixed)
             .unit("s")
-            .describe("duration of the drive cycle; a step past its end stops the simulation there"),
+            .describe(
+                "duration of the drive cycle; past its end the plant holds the cycle's last sample \
+                and steps on (cycle_complete)",
+            ),
             get v.sim().map_or(0.0, |s| s.run.cycle.duration_s());
         real fuel_density = 17
             .calculated_parameter(Variability::Fixed)
@@ -422,6 +425,13 @@ fmi2_export::fmu_variables! {
             .output()
             .describe("engine running (idling or coupled)"),
             get m.outputs().engine_on;
+        boolean cycle_complete = 2
+            .output()
+            .describe(
+                "the simulated time has reached the end of the drive cycle (cycle_duration after \
+                the start); from then on the plant holds the cycle's last sample",
+            ),
+            get m.sim.as_ref().is_some_and(Sim::cycle_complete);
     }
 }
 
@@ -451,7 +461,7 @@ pub static INFO: ModelInfo = ModelInfo {
     .released(
         env!("CARGO_PKG_VERSION"),
         "Apache-2.0",
-        "2026-12-18T00:00:00Z",
+        "2026-12-24T00:00:00Z",
     )
     .fixed_step_experiment(FTP75_DURATION_S, 0.01)
 };

@@ -215,8 +215,8 @@ thread_local! {
 }
 
 /// Serialized states of the FMU in each state it can be brought into (instantiated,
-/// initializationMode, stepComplete, stepFailed for the plant, terminated, error), made through
-/// its C API; the plant runs a 2-s cycle so that its states stay small.
+/// initializationMode, stepComplete, stepComplete past the end of the plant's cycle, terminated,
+/// error), made through its C API; the plant runs a 2-s cycle so that its states stay small.
 pub fn base_states<M: FmuModel>(api: &'static Api) -> Vec<Vec<u8>> {
     let mut d = Driver::<M>::new(api);
     std::fs::write(
@@ -256,7 +256,8 @@ pub fn base_states<M: FmuModel>(api: &'static Api) -> Vec<Vec<u8>> {
                 }
             }
             if target == 3 {
-                (api.fmi.do_step)(h, 0.5, 10.0, 1); // the plant: past the end of the cycle
+                // the plant: past the end of the cycle, holding its last sample
+                (api.fmi.do_step)(h, 0.5, 10.0, 1);
             }
             if target == 4 {
                 (api.fmi.terminate)(h);

@@ -652,7 +652,7 @@ impl Signals {
 fn step_error(fmu: &mut Fmu, e: CallError, t: f64, k: usize) -> Error {
     fmu.set_failed();
     let detail = if e.status == Status::Discard && fmu.label() == "plant" {
-        " (fmi2Discard: the plant stopped early, e.g. at the end of its cycle)"
+        " (fmi2Discard: the plant stopped early)"
     } else {
         ""
     };
@@ -1020,7 +1020,8 @@ impl CoupledRun<'_> {
     }
 
     /// The plant's step from t over hk with the controller's commands; a discard with
-    /// termination (the end of its cycle) ends the run cleanly, as an importer does.
+    /// termination (a plant that asks to end the simulation) ends the run cleanly, as an
+    /// importer does.
     #[inline]
     fn step_plant(&mut self, t: f64, hk: f64, k: usize) -> Result<StepEnd, Error> {
         let p = &mut *self.plant;
