@@ -53,7 +53,8 @@ infinite and out-of-range values are rejected with fmi2Error and a log line.</p>
 /// committed, like this FMU's).
 const PLANT_MODEL_DESCRIPTION: &str = include_str!("../../modelDescription/HevPlant.xml");
 
-/// The prose of the page: [`PROSE_HTML`] and how to couple the controller with HevPlant.
+/// The prose of the page: [`PROSE_HTML`], how to couple the controller with HevPlant, and the
+/// platforms it carries binaries for.
 pub fn prose_html(info: &fmi2_export::ModelInfo) -> Result<String, String> {
     let wiring = fmi2_build::coupling_table_html(info, PLANT_MODEL_DESCRIPTION)?;
     Ok(format!(
@@ -66,7 +67,9 @@ pub fn prose_html(info: &fmi2_export::ModelInfo) -> Result<String, String> {
          communication point, or both from the previous point's values as SSP masters do. The \
          project ships the coupled system as <code>HevSystem.ssp</code> (SSP 1.0, strategy 3 bound \
          on the controller).</p>\n{wiring}\n<p>Project: <a href=\"{repo}\">{repo}</a> (the \
-         strategies, the tables and the dynamic programming behind them are documented there).</p>",
+         strategies, the tables and the dynamic programming behind them are documented there).</p>\n\
+         {platforms}",
+        platforms = fmi2_build::platforms_html(info.model_identifier),
         step = info
             .default_experiment
             .and_then(|d| d.step_size)

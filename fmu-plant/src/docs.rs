@@ -94,7 +94,8 @@ for a parallel hybrid vehicle using dynamic programming" (2012).</p>"#;
 /// and committed, like this FMU's).
 const CONTROLLER_MODEL_DESCRIPTION: &str = include_str!("../../modelDescription/HevController.xml");
 
-/// The prose of the page: [`PROSE_HTML`] and how to couple the plant with HevController.
+/// The prose of the page: [`PROSE_HTML`], how to couple the plant with HevController, and the
+/// platforms it carries binaries for.
 pub fn prose_html() -> Result<String, String> {
     let wiring = fmi2_build::coupling_table_html(&INFO, CONTROLLER_MODEL_DESCRIPTION)?;
     Ok(format!(
@@ -105,7 +106,8 @@ pub fn prose_html() -> Result<String, String> {
          communication point, or both from the previous point's values as SSP masters do. The \
          project ships the coupled system as <code>HevSystem.ssp</code> (SSP 1.0, parameters bound \
          on each component).</p>\n{wiring}\n<p>Project: <a href=\"{repo}\">{repo}</a> (the model, \
-         its parameters and the controller are documented there).</p>",
+         its parameters and the controller are documented there).</p>\n{platforms}",
+        platforms = fmi2_build::platforms_html(INFO.model_identifier),
         step = INFO
             .default_experiment
             .and_then(|d| d.step_size)

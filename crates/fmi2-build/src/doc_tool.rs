@@ -91,24 +91,34 @@ pub fn markdown_variable_table(info: &ModelInfo) -> String {
 /// `document` with the text between `info`'s marker lines (inclusive) replaced by the current
 /// table, or an error when the markers are missing.
 pub fn splice_markdown_table(info: &ModelInfo, document: &str) -> Result<String, String> {
-    let (begin_marker, end_marker) = (markdown_begin_marker(info), markdown_end_marker(info));
+    splice_block(
+        document,
+        &markdown_begin_marker(info),
+        &markdown_end_marker(info),
+        &markdown_variable_table(info),
+    )
+}
+
+/// `document` with the text from the line `begin_marker` to the line `end_marker` (inclusive)
+/// replaced by `block` (which carries the markers itself), or an error when a marker is missing.
+pub fn splice_block(
+    document: &str,
+    begin_marker: &str,
+    end_marker: &str,
+    block: &str,
+) -> Result<String, String> {
     let begin = document
-        .find(&begin_marker)
+        .find(begin_marker)
         .ok_or_else(|| format!("marker line not found: {begin_marker}"))?;
     let end_start = document[begin..]
-        .find(&end_marker)
+        .find(end_marker)
         .map(|i| begin + i)
         .ok_or_else(|| format!("marker line not found: {end_marker}"))?;
     let mut end = end_start + end_marker.len();
     if document[end..].starts_with('\n') {
         end += 1;
     }
-    Ok(format!(
-        "{}{}{}",
-        &document[..begin],
-        markdown_variable_table(info),
-        &document[end..]
-    ))
+    Ok(format!("{}{block}{}", &document[..begin], &document[end..]))
 }
 
 fn write(path: &Path, text: &str) -> Result<(), String> {

@@ -8,7 +8,9 @@
 //! - [`read_back_check`]: the generated description read back with `fmi-schema` (rust-fmi's
 //!   parser) must be the table; [`checked_model_description`] is validation, generation and
 //!   this check, the one way the doc tools and the sync tests make a description;
-//! - [`documentation_html`] and [`coupling_table_html`]: the FMU's `documentation/index.html`;
+//! - [`documentation_html`] and [`coupling_table_html`]: the FMU's `documentation/index.html`,
+//!   with the table of the [`PLATFORMS`] it carries binaries for (also spliced into
+//!   `docs/fmu-interface.md`: [`markdown_platform_table`]);
 //! - [`doc_tool_main`]: the command line of the FMU crates' doc tools (`hevplant-doc`,
 //!   `hevcontroller-doc`), which `scripts/build-fmus` runs;
 //! - [`check_or_write_model_description`] and [`check_or_write_file`]: the tests that keep the
@@ -30,6 +32,7 @@
 
 mod doc_tool;
 mod html;
+mod platforms;
 mod read_back;
 mod sync_files;
 #[cfg(test)]
@@ -40,9 +43,13 @@ mod xml;
 
 pub use doc_tool::{
     doc_tool_main, markdown_begin_marker, markdown_end_marker, markdown_variable_table,
-    run_doc_tool, splice_markdown_table,
+    run_doc_tool, splice_block, splice_markdown_table,
 };
 pub use html::{coupling_table_html, documentation_html, html_escape};
+pub use platforms::{
+    PLATFORMS, PLATFORMS_BEGIN_MARKER, PLATFORMS_END_MARKER, Platform, markdown_platform_table,
+    platforms_html,
+};
 pub use read_back::{checked_model_description, read_back_check};
 pub use sync_files::{
     BLESS_ENV_VAR, bless_requested, check_or_write_file, check_or_write_model_description,
