@@ -1064,296 +1064,358 @@ static int arity(char **tok, int n, int want, const char *usage) {
     return 0;
 }
 
+/* Each cmd_* checks (pass 1) or executes (pass 2) one command.
+   0 = fine, 1 = run failure, 2 = bad plan. */
+static int cmd_load(char **tok, int n) {
+    Instance *in;
+    int i;
+    if (arity(tok, n, 5, "load NAME LIBRARY GUID RESOURCE_URI") || check_name(tok[1]))
+        return 2;
+    for (i = 0; i < ctx.n_inst; i++) {
+        if (strcmp(ctx.inst[i].name, tok[1]) == 0) {
+            plan_error("instance '%s' is loaded twice", tok[1]);
+            return 2;
+        }
+    }
+    if (ctx.n_inst == MAX_INSTANCES) {
+        plan_error("more than %d instances", MAX_INSTANCES);
+        return 2;
+    }
+    in = &ctx.inst[ctx.n_inst++];
+    memset(in, 0, sizeof *in);
+    strcpy(in->name, tok[1]);
+    in->declared = 1;
+    if (ctx.pass == 1)
+        return 0;
+    if (load_library(in, tok[2]))
+        return 1;
+    {
+        int want = fmi2OK, expected = take_expectation(in->name, &want);
+        in->callbacks.logger = logger;
+        in->callbacks.allocateMemory = allocate_memory;
+        in->callbacks.freeMemory = free_memory;
+        in->callbacks.stepFinished = NULL;
+        in->callbacks.componentEnvironment = in;
+        in->c = in->api.Instantiate(in->name, fmi2CoSimulation, tok[3],
+                                    strcmp(tok[4], "-") == 0 ? NULL : tok[4], &in->callbacks,
+                                    fmi2False, fmi2True);
+        if (in->c == NULL && want == -1) {
+            note("%s:%d: %s: fmi2Instantiate returned NULL, as expected", ctx.plan_path,
+                 ctx.line, in->name);
+            return 0;
+        }
+        if (in->c == NULL) {
+            plan_error("%s: fmi2Instantiate(%s, GUID %s, resources %s) returned NULL",
+                       in->name, in->name, tok[3], tok[4]);
+            return 1;
+        }
+        if (expected && want != fmi2OK) {
+            plan_error("%s: fmi2Instantiate returned an instance, expected %s", in->name,
+                       want == -1 ? "NULL" : status_name(want));
+            return 1;
+        }
+        return 0;
+    }
+}
+
+static int cmd_setup(char **tok, int n) {
+    double start, stop = 0;
+    int idx, has_stop;
+    if (arity(tok, n, 4, "setup NAME START STOP|-") || parse_real(tok[2], &start, "START"))
+        return 2;
+    has_stop = strcmp(tok[3], "-") != 0;
+    if (has_stop && parse_real(tok[3], &stop, "STOP"))
+        return 2;
+    if ((idx = find_instance(tok[1], 0)) < 0)
+        return 2;
+    if (ctx.pass == 1)
+        return 0;
+    return check(&ctx.inst[idx],
+                 ctx.inst[idx].api.SetupExperiment(ctx.inst[idx].c, fmi2False, 0.0, start,
+                                                   has_stop ? fmi2True : fmi2False, stop),
+                 "fmi2SetupExperiment");
+}
+
+/* Shared by enter-init, exit-init and terminate: checks the arguments and, on pass 2, returns
+   the live instance through *in. Returns 0 with *in == NULL on pass 1. */
+static int lifecycle_instance(char **tok, int n, Instance **in) {
+    int idx;
+    *in = NULL;
+    if (arity(tok, n, 2, "NAME"))
+        return 2;
+    if ((idx = find_instance(tok[1], 0)) < 0)
+        return 2;
+    if (ctx.pass == 1)
+        return 0;
+    *in = &ctx.inst[idx];
+    return 0;
+}
+
+static int cmd_enter_init(char **tok, int n) {
+    Instance *in;
+    int result = lifecycle_instance(tok, n, &in);
+    if (result || in == NULL)
+        return result;
+    return check(in, in->api.EnterInitializationMode(in->c), "fmi2EnterInitializationMode");
+}
+
+static int cmd_exit_init(char **tok, int n) {
+    Instance *in;
+    int result = lifecycle_instance(tok, n, &in);
+    if (result || in == NULL)
+        return result;
+    return check(in, in->api.ExitInitializationMode(in->c), "fmi2ExitInitializationMode");
+}
+
+static int cmd_terminate(char **tok, int n) {
+    Instance *in;
+    int result = lifecycle_instance(tok, n, &in);
+    if (result || in == NULL)
+        return result;
+    return check(in, in->api.Terminate(in->c), "fmi2Terminate");
+}
+
+static int cmd_free(char **tok, int n) {
+    int idx;
+    if (arity(tok, n, 2, "free NAME"))
+        return 2;
+    if ((idx = find_instance(tok[1], 1)) < 0)
+        return 2;
+    if (ctx.pass == 2)
+        release(&ctx.inst[idx], 1);
+    return 0;
+}
+
+static int cmd_set(char **tok, int n) {
+    VarType type;
+    fmi2ValueReference vr;
+    int idx;
+    double r = 0;
+    long l = 0;
+    fmi2Boolean b = 0;
+    Instance *in;
+    fmi2Status s;
+    char what[MAX_LINE + 64];
+    if (arity(tok, n, 5, "set NAME real|int|bool|string VR VALUE") ||
+        parse_type(tok[2], 1, &type) || parse_vr(tok[3], &vr))
+        return 2;
+    if ((type == T_REAL && parse_real(tok[4], &r, "value")) ||
+        (type == T_INT && parse_long(tok[4], INT_MIN, INT_MAX, &l, "value")) ||
+        (type == T_BOOL && parse_bool(tok[4], &b)))
+        return 2;
+    if ((idx = find_instance(tok[1], 0)) < 0)
+        return 2;
+    if (ctx.pass == 1)
+        return 0;
+    in = &ctx.inst[idx];
+    if (type == T_REAL) {
+        fmi2Real v = r;
+        s = in->api.SetReal(in->c, &vr, 1, &v);
+    } else if (type == T_INT) {
+        fmi2Integer v = (fmi2Integer)l;
+        s = in->api.SetInteger(in->c, &vr, 1, &v);
+    } else if (type == T_BOOL) {
+        s = in->api.SetBoolean(in->c, &vr, 1, &b);
+    } else {
+        fmi2String v = tok[4];
+        s = in->api.SetString(in->c, &vr, 1, &v);
+    }
+    snprintf(what, sizeof what, "fmi2Set%s(vr %u = %s)",
+             type == T_REAL ? "Real" : type == T_INT ? "Integer" : type == T_BOOL ? "Boolean" : "String",
+             vr, tok[4]);
+    return check(in, s, what);
+}
+
+static int cmd_connect(char **tok, int n) {
+    Connection c;
+    int i;
+    if (arity(tok, n, 6, "connect FROM VR TO VR real|int|bool") || parse_vr(tok[2], &c.from_vr) ||
+        parse_vr(tok[4], &c.to_vr) || parse_type(tok[5], 0, &c.type))
+        return 2;
+    if ((c.from = find_instance(tok[1], 1)) < 0 || (c.to = find_instance(tok[3], 1)) < 0)
+        return 2;
+    if (c.from == c.to) {
+        plan_error("connect: an instance cannot drive itself");
+        return 2;
+    }
+    for (i = 0; i < ctx.n_conn; i++) {
+        if (ctx.conn[i].to == c.to && ctx.conn[i].to_vr == c.to_vr &&
+            ctx.conn[i].type == c.type) {
+            plan_error("connect: %s %s input %u is already connected", tok[3], tok[5], c.to_vr);
+            return 2;
+        }
+    }
+    if (ctx.n_conn == MAX_CONNECTIONS) {
+        plan_error("more than %d connections", MAX_CONNECTIONS);
+        return 2;
+    }
+    ctx.conn[ctx.n_conn++] = c;
+    return 0;
+}
+
+static int cmd_record(char **tok, int n) {
+    Record r;
+    size_t len;
+    int i;
+    if (arity(tok, n, 5, "record NAME real|int|bool VR COLUMN") ||
+        parse_type(tok[2], 0, &r.type) || parse_vr(tok[3], &r.vr))
+        return 2;
+    len = strlen(tok[4]);
+    if (len == 0 || len >= MAX_COLUMN || strpbrk(tok[4], ",\"") != NULL) {
+        plan_error("column '%s' must have 1 to %d characters and no comma or quote", tok[4],
+                   MAX_COLUMN - 1);
+        return 2;
+    }
+    if ((r.inst = find_instance(tok[1], 1)) < 0)
+        return 2;
+    if (ctx.header_written) {
+        plan_error("record after the first run (the CSV header is written)");
+        return 2;
+    }
+    for (i = 0; i < ctx.n_rec; i++) {
+        if (strcmp(ctx.rec[i].column, tok[4]) == 0) {
+            plan_error("column '%s' is recorded twice", tok[4]);
+            return 2;
+        }
+    }
+    if (ctx.n_rec == MAX_RECORDS) {
+        plan_error("more than %d recorded columns", MAX_RECORDS);
+        return 2;
+    }
+    strcpy(r.column, tok[4]);
+    ctx.rec[ctx.n_rec++] = r;
+    return 0;
+}
+
+static int cmd_order(char **tok, int n) {
+    int i, j, idx;
+    if (n < 2) {
+        plan_error("order takes at least one instance name");
+        return 2;
+    }
+    ctx.n_order = 0;
+    for (i = 1; i < n; i++) {
+        if ((idx = find_instance(tok[i], 1)) < 0)
+            return 2;
+        for (j = 0; j < ctx.n_order; j++) {
+            if (ctx.order[j] == idx) {
+                plan_error("order names '%s' twice", tok[i]);
+                return 2;
+            }
+        }
+        ctx.order[ctx.n_order++] = idx;
+    }
+    return 0;
+}
+
+static int cmd_run(char **tok, int n) {
+    double t0, t1, h;
+    long every;
+    if (arity(tok, n, 5, "run T0 T1 H RECORD_EVERY") || parse_real(tok[1], &t0, "T0") ||
+        parse_real(tok[2], &t1, "T1") || parse_real(tok[3], &h, "H") ||
+        parse_long(tok[4], 1, LONG_MAX, &every, "RECORD_EVERY"))
+        return 2;
+    if (!(h > 0) || !(t1 > t0) || (t1 - t0) / h > 1e9) {
+        plan_error("run: need T1 > T0, H > 0 and at most 1e9 steps");
+        return 2;
+    }
+    if (ctx.checkpoint_pending && ctx.pass == 1) {
+        if (!(ctx.cp_save >= t0 && ctx.cp_end <= t1)) {
+            plan_error("run: the checkpoint %.17g .. %.17g is not inside %.17g .. %.17g",
+                       ctx.cp_save, ctx.cp_end, t0, t1);
+            return 2;
+        }
+        ctx.checkpoint_pending = 0;
+    }
+    if (ctx.pass == 1) {
+        ctx.header_written = 1;
+        return 0;
+    }
+    return run(t0, t1, h, every);
+}
+
+static int cmd_checkpoint(char **tok, int n) {
+    if (arity(tok, n, 3, "checkpoint T_SAVE T_END") ||
+        parse_real(tok[1], &ctx.cp_save, "T_SAVE") || parse_real(tok[2], &ctx.cp_end, "T_END"))
+        return 2;
+    if (!(ctx.cp_end > ctx.cp_save)) {
+        plan_error("checkpoint: T_END must be after T_SAVE");
+        return 2;
+    }
+    ctx.checkpoint_pending = 1;
+    return 0;
+}
+
+static int cmd_expect(char **tok, int n) {
+    int i, status;
+    if (arity(tok, n, 3, "expect NAME STATUS") || check_name(tok[1]) ||
+        parse_status(tok[2], &status))
+        return 2;
+    for (i = 0; i < ctx.n_expect; i++) {
+        if (strcmp(ctx.expect[i].name, tok[1]) == 0) {
+            plan_error("expect: '%s' already has an expectation that no call consumed", tok[1]);
+            return 2;
+        }
+    }
+    if (ctx.n_expect == MAX_EXPECT) {
+        plan_error("more than %d pending expectations", MAX_EXPECT);
+        return 2;
+    }
+    if (ctx.pass == 1)
+        return 0; /* consumed by calls only on pass 2 */
+    strcpy(ctx.expect[ctx.n_expect].name, tok[1]);
+    ctx.expect[ctx.n_expect++].status = status;
+    return 0;
+}
+
+static int cmd_step(char **tok, int n) {
+    double t, h;
+    int idx;
+    char what[96];
+    if (arity(tok, n, 4, "step NAME T H") || parse_real(tok[2], &t, "T") ||
+        parse_real(tok[3], &h, "H"))
+        return 2;
+    if ((idx = find_instance(tok[1], 0)) < 0)
+        return 2;
+    if (ctx.pass == 1)
+        return 0;
+    snprintf(what, sizeof what, "fmi2DoStep(%.17g, %.17g)", t, h);
+    return check(&ctx.inst[idx], ctx.inst[idx].api.DoStep(ctx.inst[idx].c, t, h, fmi2True),
+                 what);
+}
+
+typedef struct {
+    const char *name;
+    int (*fn)(char **tok, int n);
+} CommandEntry;
+
+static const CommandEntry COMMANDS[] = {
+    {"load", cmd_load},
+    {"setup", cmd_setup},
+    {"enter-init", cmd_enter_init},
+    {"exit-init", cmd_exit_init},
+    {"set", cmd_set},
+    {"connect", cmd_connect},
+    {"record", cmd_record},
+    {"order", cmd_order},
+    {"run", cmd_run},
+    {"checkpoint", cmd_checkpoint},
+    {"expect", cmd_expect},
+    {"step", cmd_step},
+    {"terminate", cmd_terminate},
+    {"free", cmd_free},
+};
+
 /* Checks (pass 1) or executes (pass 2) one command. 0 = fine, 1 = run failure, 2 = bad plan. */
 static int command(char **tok, int n) {
-    const char *cmd = tok[0];
-    int i;
-    if (strcmp(cmd, "load") == 0) {
-        Instance *in;
-        if (arity(tok, n, 5, "load NAME LIBRARY GUID RESOURCE_URI") || check_name(tok[1]))
-            return 2;
-        for (i = 0; i < ctx.n_inst; i++) {
-            if (strcmp(ctx.inst[i].name, tok[1]) == 0) {
-                plan_error("instance '%s' is loaded twice", tok[1]);
-                return 2;
-            }
-        }
-        if (ctx.n_inst == MAX_INSTANCES) {
-            plan_error("more than %d instances", MAX_INSTANCES);
-            return 2;
-        }
-        in = &ctx.inst[ctx.n_inst++];
-        memset(in, 0, sizeof *in);
-        strcpy(in->name, tok[1]);
-        in->declared = 1;
-        if (ctx.pass == 1)
-            return 0;
-        if (load_library(in, tok[2]))
-            return 1;
-        {
-            int want = fmi2OK, expected = take_expectation(in->name, &want);
-            in->callbacks.logger = logger;
-            in->callbacks.allocateMemory = allocate_memory;
-            in->callbacks.freeMemory = free_memory;
-            in->callbacks.stepFinished = NULL;
-            in->callbacks.componentEnvironment = in;
-            in->c = in->api.Instantiate(in->name, fmi2CoSimulation, tok[3],
-                                        strcmp(tok[4], "-") == 0 ? NULL : tok[4], &in->callbacks,
-                                        fmi2False, fmi2True);
-            if (in->c == NULL && want == -1) {
-                note("%s:%d: %s: fmi2Instantiate returned NULL, as expected", ctx.plan_path,
-                     ctx.line, in->name);
-                return 0;
-            }
-            if (in->c == NULL) {
-                plan_error("%s: fmi2Instantiate(%s, GUID %s, resources %s) returned NULL",
-                           in->name, in->name, tok[3], tok[4]);
-                return 1;
-            }
-            if (expected && want != fmi2OK) {
-                plan_error("%s: fmi2Instantiate returned an instance, expected %s", in->name,
-                           want == -1 ? "NULL" : status_name(want));
-                return 1;
-            }
-            return 0;
-        }
-    }
-    if (strcmp(cmd, "setup") == 0) {
-        double start, stop = 0;
-        int idx, has_stop;
-        if (arity(tok, n, 4, "setup NAME START STOP|-") || parse_real(tok[2], &start, "START"))
-            return 2;
-        has_stop = strcmp(tok[3], "-") != 0;
-        if (has_stop && parse_real(tok[3], &stop, "STOP"))
-            return 2;
-        if ((idx = find_instance(tok[1], 0)) < 0)
-            return 2;
-        if (ctx.pass == 1)
-            return 0;
-        return check(&ctx.inst[idx],
-                     ctx.inst[idx].api.SetupExperiment(ctx.inst[idx].c, fmi2False, 0.0, start,
-                                                       has_stop ? fmi2True : fmi2False, stop),
-                     "fmi2SetupExperiment");
-    }
-    if (strcmp(cmd, "enter-init") == 0 || strcmp(cmd, "exit-init") == 0 ||
-        strcmp(cmd, "terminate") == 0) {
-        int idx;
-        Instance *in;
-        if (arity(tok, n, 2, "NAME"))
-            return 2;
-        if ((idx = find_instance(tok[1], 0)) < 0)
-            return 2;
-        if (ctx.pass == 1)
-            return 0;
-        in = &ctx.inst[idx];
-        if (cmd[1] == 'n')
-            return check(in, in->api.EnterInitializationMode(in->c),
-                         "fmi2EnterInitializationMode");
-        if (cmd[1] == 'x')
-            return check(in, in->api.ExitInitializationMode(in->c), "fmi2ExitInitializationMode");
-        return check(in, in->api.Terminate(in->c), "fmi2Terminate");
-    }
-    if (strcmp(cmd, "free") == 0) {
-        int idx;
-        if (arity(tok, n, 2, "free NAME"))
-            return 2;
-        if ((idx = find_instance(tok[1], 1)) < 0)
-            return 2;
-        if (ctx.pass == 2)
-            release(&ctx.inst[idx], 1);
-        return 0;
-    }
-    if (strcmp(cmd, "set") == 0) {
-        VarType type;
-        fmi2ValueReference vr;
-        int idx;
-        double r = 0;
-        long l = 0;
-        fmi2Boolean b = 0;
-        Instance *in;
-        fmi2Status s;
-        char what[MAX_LINE + 64];
-        if (arity(tok, n, 5, "set NAME real|int|bool|string VR VALUE") ||
-            parse_type(tok[2], 1, &type) || parse_vr(tok[3], &vr))
-            return 2;
-        if ((type == T_REAL && parse_real(tok[4], &r, "value")) ||
-            (type == T_INT && parse_long(tok[4], INT_MIN, INT_MAX, &l, "value")) ||
-            (type == T_BOOL && parse_bool(tok[4], &b)))
-            return 2;
-        if ((idx = find_instance(tok[1], 0)) < 0)
-            return 2;
-        if (ctx.pass == 1)
-            return 0;
-        in = &ctx.inst[idx];
-        if (type == T_REAL) {
-            fmi2Real v = r;
-            s = in->api.SetReal(in->c, &vr, 1, &v);
-        } else if (type == T_INT) {
-            fmi2Integer v = (fmi2Integer)l;
-            s = in->api.SetInteger(in->c, &vr, 1, &v);
-        } else if (type == T_BOOL) {
-            s = in->api.SetBoolean(in->c, &vr, 1, &b);
-        } else {
-            fmi2String v = tok[4];
-            s = in->api.SetString(in->c, &vr, 1, &v);
-        }
-        snprintf(what, sizeof what, "fmi2Set%s(vr %u = %s)",
-                 type == T_REAL ? "Real" : type == T_INT ? "Integer" : type == T_BOOL ? "Boolean" : "String",
-                 vr, tok[4]);
-        return check(in, s, what);
-    }
-    if (strcmp(cmd, "connect") == 0) {
-        Connection c;
-        if (arity(tok, n, 6, "connect FROM VR TO VR real|int|bool") || parse_vr(tok[2], &c.from_vr) ||
-            parse_vr(tok[4], &c.to_vr) || parse_type(tok[5], 0, &c.type))
-            return 2;
-        if ((c.from = find_instance(tok[1], 1)) < 0 || (c.to = find_instance(tok[3], 1)) < 0)
-            return 2;
-        if (c.from == c.to) {
-            plan_error("connect: an instance cannot drive itself");
-            return 2;
-        }
-        for (i = 0; i < ctx.n_conn; i++) {
-            if (ctx.conn[i].to == c.to && ctx.conn[i].to_vr == c.to_vr &&
-                ctx.conn[i].type == c.type) {
-                plan_error("connect: %s %s input %u is already connected", tok[3], tok[5], c.to_vr);
-                return 2;
-            }
-        }
-        if (ctx.n_conn == MAX_CONNECTIONS) {
-            plan_error("more than %d connections", MAX_CONNECTIONS);
-            return 2;
-        }
-        ctx.conn[ctx.n_conn++] = c;
-        return 0;
-    }
-    if (strcmp(cmd, "record") == 0) {
-        Record r;
-        size_t len;
-        if (arity(tok, n, 5, "record NAME real|int|bool VR COLUMN") ||
-            parse_type(tok[2], 0, &r.type) || parse_vr(tok[3], &r.vr))
-            return 2;
-        len = strlen(tok[4]);
-        if (len == 0 || len >= MAX_COLUMN || strpbrk(tok[4], ",\"") != NULL) {
-            plan_error("column '%s' must have 1 to %d characters and no comma or quote", tok[4],
-                       MAX_COLUMN - 1);
-            return 2;
-        }
-        if ((r.inst = find_instance(tok[1], 1)) < 0)
-            return 2;
-        if (ctx.header_written) {
-            plan_error("record after the first run (the CSV header is written)");
-            return 2;
-        }
-        for (i = 0; i < ctx.n_rec; i++) {
-            if (strcmp(ctx.rec[i].column, tok[4]) == 0) {
-                plan_error("column '%s' is recorded twice", tok[4]);
-                return 2;
-            }
-        }
-        if (ctx.n_rec == MAX_RECORDS) {
-            plan_error("more than %d recorded columns", MAX_RECORDS);
-            return 2;
-        }
-        strcpy(r.column, tok[4]);
-        ctx.rec[ctx.n_rec++] = r;
-        return 0;
-    }
-    if (strcmp(cmd, "order") == 0) {
-        int j, idx;
-        if (n < 2) {
-            plan_error("order takes at least one instance name");
-            return 2;
-        }
-        ctx.n_order = 0;
-        for (i = 1; i < n; i++) {
-            if ((idx = find_instance(tok[i], 1)) < 0)
-                return 2;
-            for (j = 0; j < ctx.n_order; j++) {
-                if (ctx.order[j] == idx) {
-                    plan_error("order names '%s' twice", tok[i]);
-                    return 2;
-                }
-            }
-            ctx.order[ctx.n_order++] = idx;
-        }
-        return 0;
-    }
-    if (strcmp(cmd, "run") == 0) {
-        double t0, t1, h;
-        long every;
-        if (arity(tok, n, 5, "run T0 T1 H RECORD_EVERY") || parse_real(tok[1], &t0, "T0") ||
-            parse_real(tok[2], &t1, "T1") || parse_real(tok[3], &h, "H") ||
-            parse_long(tok[4], 1, LONG_MAX, &every, "RECORD_EVERY"))
-            return 2;
-        if (!(h > 0) || !(t1 > t0) || (t1 - t0) / h > 1e9) {
-            plan_error("run: need T1 > T0, H > 0 and at most 1e9 steps");
-            return 2;
-        }
-        if (ctx.checkpoint_pending && ctx.pass == 1) {
-            if (!(ctx.cp_save >= t0 && ctx.cp_end <= t1)) {
-                plan_error("run: the checkpoint %.17g .. %.17g is not inside %.17g .. %.17g",
-                           ctx.cp_save, ctx.cp_end, t0, t1);
-                return 2;
-            }
-            ctx.checkpoint_pending = 0;
-        }
-        if (ctx.pass == 1) {
-            ctx.header_written = 1;
-            return 0;
-        }
-        return run(t0, t1, h, every);
-    }
-    if (strcmp(cmd, "checkpoint") == 0) {
-        if (arity(tok, n, 3, "checkpoint T_SAVE T_END") ||
-            parse_real(tok[1], &ctx.cp_save, "T_SAVE") || parse_real(tok[2], &ctx.cp_end, "T_END"))
-            return 2;
-        if (!(ctx.cp_end > ctx.cp_save)) {
-            plan_error("checkpoint: T_END must be after T_SAVE");
-            return 2;
-        }
-        ctx.checkpoint_pending = 1;
-        return 0;
-    }
-    if (strcmp(cmd, "expect") == 0) {
-        int status;
-        if (arity(tok, n, 3, "expect NAME STATUS") || check_name(tok[1]) ||
-            parse_status(tok[2], &status))
-            return 2;
-        for (i = 0; i < ctx.n_expect; i++) {
-            if (strcmp(ctx.expect[i].name, tok[1]) == 0) {
-                plan_error("expect: '%s' already has an expectation that no call consumed", tok[1]);
-                return 2;
-            }
-        }
-        if (ctx.n_expect == MAX_EXPECT) {
-            plan_error("more than %d pending expectations", MAX_EXPECT);
-            return 2;
-        }
-        if (ctx.pass == 1)
-            return 0; /* consumed by calls only on pass 2 */
-        strcpy(ctx.expect[ctx.n_expect].name, tok[1]);
-        ctx.expect[ctx.n_expect++].status = status;
-        return 0;
-    }
-    if (strcmp(cmd, "step") == 0) {
-        double t, h;
-        int idx;
-        char what[96];
-        if (arity(tok, n, 4, "step NAME T H") || parse_real(tok[2], &t, "T") ||
-            parse_real(tok[3], &h, "H"))
-            return 2;
-        if ((idx = find_instance(tok[1], 0)) < 0)
-            return 2;
-        if (ctx.pass == 1)
-            return 0;
-        snprintf(what, sizeof what, "fmi2DoStep(%.17g, %.17g)", t, h);
-        return check(&ctx.inst[idx], ctx.inst[idx].api.DoStep(ctx.inst[idx].c, t, h, fmi2True),
-                     what);
+    size_t i;
+    for (i = 0; i < sizeof COMMANDS / sizeof COMMANDS[0]; i++) {
+        if (strcmp(tok[0], COMMANDS[i].name) == 0)
+            return COMMANDS[i].fn(tok, n);
     }
     plan_error("unknown command '%s' (load, setup, enter-init, exit-init, set, connect, record, "
                "order, run, checkpoint, expect, step, terminate, free)",
-               cmd);
+               tok[0]);
     return 2;
 }
 
