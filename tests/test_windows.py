@@ -33,8 +33,8 @@ Each comparison prints the number of values that differ at all (bit-wise), the l
 difference and the largest difference relative to the column's scale (its largest magnitude);
 the figures are kept in target/c-importer/windows-report.json with the wall times.
 
-The module is skipped, saying so, only when the dist FMUs carry no binaries/win64; a missing Wine
-or mingw-w64 is a failure that points at ./scripts/setup.
+The FMUs are built for the module (both platforms); a missing Wine or mingw-w64 is a failure
+that points at ./scripts/setup.
 """
 from __future__ import annotations
 
@@ -216,20 +216,15 @@ def tools(tmp_path_factory) -> Tools:
 
 
 @pytest.fixture(scope="module")
-def setup(dist_fmus, tools) -> Setup:
-    """The dist FMUs as they are (scripts/build-fmus runs only when one is missing, as for the
-    other tests comparing masters on the same FMUs), extracted once, with the SSP's coupling and
-    parameter values. Skips when the FMUs carry no win64 binaries."""
-    system_ssp = DIST / "HevSystem.ssp"
-    if not system_ssp.is_file():
-        subprocess.run([str(ROOT / "scripts" / "build-fmus")], cwd=ROOT, check=True)
+def setup(system_fmus, system_ssp, tools) -> Setup:
+    """The current FMUs and SSP (scripts/build-fmus, both platforms), extracted once, with the
+    SSP's coupling and parameter values."""
     fmus = {}
-    for key, path in zip(("plant", "controller"), dist_fmus):
+    for key, path in zip(("plant", "controller"), system_fmus):
         identifier = path.stem
         with zipfile.ZipFile(path) as z:
-            if f"binaries/win64/{identifier}.dll" not in z.namelist():
-                pytest.skip(f"{path} has no binaries/win64/{identifier}.dll (built with "
-                            "scripts/build-fmus --linux-only?): nothing to run under Wine")
+            assert f"binaries/win64/{identifier}.dll" in z.namelist(), \
+                f"scripts/build-fmus wrote {path} without binaries/win64/{identifier}.dll"
             directory = tools.tmp / identifier
             z.extractall(directory)
         (directory / "binaries" / "linux64" / f"{identifier}.so").chmod(0o755)
