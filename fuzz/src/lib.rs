@@ -1040,49 +1040,20 @@ impl<M: FmuModel> Driver<M> {
     ) -> (F, Option<fmi2Status>) {
         let api = self.api;
         let h = self.handle(slot);
-        let info = api.info;
         // SAFETY (all calls below): `h` is a live handle of this FMU; every pointer passed is
         // valid for the count passed with it, or NULL with a count that makes the call an error.
         unsafe {
             match call {
                 Call::Instantiate { .. } | Call::Free { .. } => unreachable!(),
                 Call::SetDebugLogging { on, categories, .. } => {
-                    let names: Vec<CString> = categories
-                        .iter()
-                        .take(8)
-                        .map(|&i| {
-                            let all = info.all_log_categories();
-                            match all.get(usize::from(i)) {
-                                Some(category) => CString::new(category.name).expect("name"),
-                                None => CString::new("logNonsense").expect("name"),
-                            }
-                        })
-                        .collect();
-                    let pointers: Vec<fmi2String> = names.iter().map(|c| c.as_ptr()).collect();
-                    let s = (api.fmi.set_debug_logging)(
-                        h,
-                        fmi2Boolean::from(*on),
-                        pointers.len(),
-                        pointers.as_ptr(),
-                    );
-                    (F::SetDebugLogging, Some(s))
+                    self.set_debug_logging(h, *on, categories)
                 }
                 Call::Setup {
                     tolerance,
                     start,
                     stop,
                     ..
-                } => {
-                    let s = (api.fmi.setup_experiment)(
-                        h,
-                        fmi2Boolean::from(tolerance.is_some()),
-                        tolerance.map_or(0.0, Num::value),
-                        start.value(),
-                        fmi2Boolean::from(stop.is_some()),
-                        stop.map_or(0.0, Num::value),
-                    );
-                    (F::SetupExperiment, Some(s))
-                }
+                } => self.setup_experiment(h, *tolerance, *start, *stop),
                 Call::Enter { .. } => (
                     F::EnterInitializationMode,
                     Some((api.fmi.enter_initialization_mode)(h)),
@@ -1097,19 +1068,7 @@ impl<M: FmuModel> Driver<M> {
                     let vrs: Vec<u32> = vrs.iter().take(64).map(|v| self.vr(*ty, *v)).collect();
                     (F::Get, Some(self.get(h, *ty, &vrs)))
                 }
-                Call::GetAll { .. } => {
-                    let mut worst = fmi2Status::fmi2OK;
-                    for ty in [Ty::Real, Ty::Integer, Ty::Boolean, Ty::String] {
-                        let vrs: Vec<u32> = info
-                            .variables
-                            .iter()
-                            .filter(|v| v.base_type() == ty.base())
-                            .map(|v| v.value_reference)
-                            .collect();
-                        worst = worst.max(self.get(h, ty, &vrs));
-                    }
-                    (F::Get, Some(worst))
-                }
+                Call::GetAll { .. } => self.get_all_variables(h),
                 Call::Set {
                     ty, vrs, values, ..
                 } => {
@@ -1123,286 +1082,510 @@ impl<M: FmuModel> Driver<M> {
                     null_vr,
                     n,
                     ..
-                } => {
-                    let n = usize::from(*n % 4) + 1;
-                    let vrs = vec![0u32; n];
-                    let mut reals = vec![0f64; n];
-                    let mut ints = vec![0i32; n];
-                    let mut strings: Vec<fmi2String> = vec![c"x".as_ptr(); n];
-                    let vp = if *null_vr { ptr::null() } else { vrs.as_ptr() };
-                    let (rp, ip, sp) = if *null_vr {
-                        (reals.as_mut_ptr(), ints.as_mut_ptr(), strings.as_mut_ptr())
-                    } else {
-                        (ptr::null_mut(), ptr::null_mut(), ptr::null_mut())
-                    };
-                    let s = match (ty, set) {
-                        (Ty::Real, false) => (api.fmi.get_real)(h, vp, n, rp),
-                        (Ty::Integer, false) => (api.fmi.get_integer)(h, vp, n, ip),
-                        (Ty::Boolean, false) => (api.fmi.get_boolean)(h, vp, n, ip),
-                        (Ty::String, false) => (api.fmi.get_string)(h, vp, n, sp),
-                        (Ty::Real, true) => (api.fmi.set_real)(h, vp, n, rp),
-                        (Ty::Integer, true) => (api.fmi.set_integer)(h, vp, n, ip),
-                        (Ty::Boolean, true) => (api.fmi.set_boolean)(h, vp, n, ip),
-                        (Ty::String, true) => (api.fmi.set_string)(h, vp, n, sp),
-                    };
-                    let f = if *set { F::Set } else { F::Get };
-                    if f.allowed(snapshot.map_or(Phase::Fatal, |g| g.phase)) {
-                        assert_eq!(s, fmi2Status::fmi2Error, "NULL array accepted");
-                    }
-                    (f, Some(s))
-                }
-                Call::GetState { state, .. } => {
-                    let i = usize::from(*state) % STATE_SLOTS;
-                    let mut slot_value: fmi2FMUstate = match self.states[i] {
-                        Some((owner, s)) if owner == slot => s,
-                        _ => ptr::null_mut(),
-                    };
-                    let reused = !slot_value.is_null();
-                    if self.states[i].is_some() && !reused {
-                        return (F::FmuState, None); // another instance's state: leave it
-                    }
-                    let previous = slot_value;
-                    let s = (api.fmi.get_fmu_state)(h, &mut slot_value);
-                    if s == fmi2Status::fmi2OK {
-                        assert!(!reused || slot_value == previous, "state slot not reused");
-                        self.states[i] = Some((slot, slot_value));
-                        if let Some(bytes) = self.serialize_state(h, slot_value)
-                            && self.blobs.len() < 8
-                        {
-                            self.blobs.push(bytes);
-                        }
-                    }
-                    (F::FmuState, Some(s))
-                }
-                Call::SetState { state, .. } => {
-                    let i = usize::from(*state) % STATE_SLOTS;
-                    // Any of this FMU's states, also one made by another instance.
-                    let (owner, st) = match self.states[i] {
-                        Some(x) => x,
-                        None => (slot, ptr::null_mut()),
-                    };
-                    let s = (api.fmi.set_fmu_state)(h, st);
-                    if st.is_null() {
-                        assert_eq!(s, fmi2Status::fmi2Error, "NULL FMU state accepted");
-                    } else if s == fmi2Status::fmi2OK {
-                        // The restored state is the saved one, byte for byte.
-                        let saved = self.serialize_state(self.handle(owner), st);
-                        let now = self.snapshot(slot).map(|(b, _)| b);
-                        assert!(saved == now, "restored state differs from the saved one");
-                    }
-                    (F::FmuState, Some(s))
-                }
-                Call::FreeState { state, .. } => {
-                    let i = usize::from(*state) % STATE_SLOTS;
-                    match self.states[i] {
-                        Some((owner, mut st)) if owner == slot => {
-                            let s = (api.fmi.free_fmu_state)(h, &mut st);
-                            if s == fmi2Status::fmi2OK {
-                                assert!(st.is_null(), "*FMUstate not cleared");
-                                self.states[i] = None;
-                            }
-                            (F::FmuState, Some(s))
-                        }
-                        Some(_) => (F::FmuState, None),
-                        None => {
-                            let mut null: fmi2FMUstate = ptr::null_mut();
-                            (F::FmuState, Some((api.fmi.free_fmu_state)(h, &mut null)))
-                        }
-                    }
-                }
+                } => self.get_or_set_with_null_array(h, *ty, *set, *null_vr, *n, snapshot),
+                Call::GetState { state, .. } => self.get_fmu_state(slot, h, *state),
+                Call::SetState { state, .. } => self.set_fmu_state(slot, h, *state),
+                Call::FreeState { state, .. } => self.free_fmu_state(slot, h, *state),
                 Call::Serialize {
                     state, size_delta, ..
-                } => {
-                    let i = usize::from(*state) % STATE_SLOTS;
-                    let Some((_, st)) = self.states[i] else {
-                        let mut size = 0usize;
-                        let s = (api.fmi.serialized_fmu_state_size)(h, ptr::null_mut(), &mut size);
-                        return (F::FmuState, Some(s));
-                    };
-                    let mut size = 0usize;
-                    let s = (api.fmi.serialized_fmu_state_size)(h, st, &mut size);
-                    if s != fmi2Status::fmi2OK {
-                        return (F::FmuState, Some(s));
-                    }
-                    let asked = size.saturating_add_signed(isize::from(*size_delta % 4));
-                    let mut buf = vec![0u8; asked.max(size)];
-                    let s = (api.fmi.serialize_fmu_state)(h, st, buf.as_mut_ptr().cast(), asked);
-                    if asked != size {
-                        assert_eq!(s, fmi2Status::fmi2Error, "a wrong size was accepted");
-                    }
-                    (F::FmuState, Some(s))
-                }
+                } => self.serialize_with_size_delta(h, *state, *size_delta),
                 Call::Deserialize {
                     blob,
                     flip,
                     truncate,
                     state,
                     ..
-                } => {
-                    if self.blobs.is_empty() {
-                        return (F::FmuState, None);
+                } => self.deserialize_blob(slot, h, *blob, *flip, *truncate, *state, snapshot),
+                Call::DoStep { point, h: step, .. } => self.do_step(h, *point, *step, snapshot),
+                Call::Steps { count, h: k, .. } => self.steps_in_a_row(h, *count, *k, snapshot),
+                Call::Status {
+                    which, kind, null, ..
+                } => self.status_inquiry(h, *which, *kind, *null),
+                Call::Unsupported { which, .. } => self.unsupported_function(h, *which),
+                Call::CancelStep { .. } => (F::CancelStep, Some((api.fmi.cancel_step)(h))),
+            }
+        }
+    }
+
+    /// fmi2SetDebugLogging with up to 8 categories, each one of the model's or a nonsense name.
+    ///
+    /// # Safety
+    /// `h` is live.
+    unsafe fn set_debug_logging(
+        &self,
+        h: fmi2Component,
+        on: bool,
+        categories: &[u8],
+    ) -> (F, Option<fmi2Status>) {
+        let api = self.api;
+        let info = api.info;
+        // SAFETY: per the contract; `pointers.len()` C strings that outlive the call.
+        unsafe {
+            let names: Vec<CString> = categories
+                .iter()
+                .take(8)
+                .map(|&i| {
+                    let all = info.all_log_categories();
+                    match all.get(usize::from(i)) {
+                        Some(category) => CString::new(category.name).expect("name"),
+                        None => CString::new("logNonsense").expect("name"),
                     }
-                    let mut bytes = self.blobs[usize::from(*blob) % self.blobs.len()].clone();
-                    let mut changed = false;
-                    if let Some((at, xor)) = flip
-                        && *xor != 0
-                    {
-                        let at = *at as usize % bytes.len();
-                        bytes[at] ^= xor;
-                        changed = true;
-                    }
-                    if let Some(keep) = truncate {
-                        let keep = usize::from(*keep) % bytes.len();
-                        bytes.truncate(keep);
-                        changed = true;
-                    }
-                    let i = usize::from(*state) % STATE_SLOTS;
-                    let mut st: fmi2FMUstate = match self.states[i] {
-                        Some((owner, s)) if owner == slot => s,
-                        Some(_) => return (F::FmuState, None),
-                        None => ptr::null_mut(),
-                    };
-                    let s = (api.fmi.deserialize_fmu_state)(
-                        h,
-                        bytes.as_ptr().cast(),
-                        bytes.len(),
-                        &mut st,
-                    );
-                    if changed {
-                        assert_eq!(s, fmi2Status::fmi2Error, "a corrupted blob was accepted");
-                    } else if F::FmuState.allowed(snapshot.map_or(Phase::Fatal, |g| g.phase)) {
-                        assert_eq!(s, fmi2Status::fmi2OK, "an intact blob was refused");
-                    }
+                })
+                .collect();
+            let pointers: Vec<fmi2String> = names.iter().map(|c| c.as_ptr()).collect();
+            let s = (api.fmi.set_debug_logging)(
+                h,
+                fmi2Boolean::from(on),
+                pointers.len(),
+                pointers.as_ptr(),
+            );
+            (F::SetDebugLogging, Some(s))
+        }
+    }
+
+    /// fmi2SetupExperiment, the tolerance and the stop time each given or not.
+    ///
+    /// # Safety
+    /// `h` is live.
+    unsafe fn setup_experiment(
+        &self,
+        h: fmi2Component,
+        tolerance: Option<Num>,
+        start: Num,
+        stop: Option<Num>,
+    ) -> (F, Option<fmi2Status>) {
+        let api = self.api;
+        // SAFETY: per the contract.
+        unsafe {
+            let s = (api.fmi.setup_experiment)(
+                h,
+                fmi2Boolean::from(tolerance.is_some()),
+                tolerance.map_or(0.0, Num::value),
+                start.value(),
+                fmi2Boolean::from(stop.is_some()),
+                stop.map_or(0.0, Num::value),
+            );
+            (F::SetupExperiment, Some(s))
+        }
+    }
+
+    /// Reads every declared variable, one fmi2Get call per type; returns the worst status.
+    ///
+    /// # Safety
+    /// `h` is live.
+    unsafe fn get_all_variables(&self, h: fmi2Component) -> (F, Option<fmi2Status>) {
+        let info = self.api.info;
+        // SAFETY: per the contract.
+        unsafe {
+            let mut worst = fmi2Status::fmi2OK;
+            for ty in [Ty::Real, Ty::Integer, Ty::Boolean, Ty::String] {
+                let vrs: Vec<u32> = info
+                    .variables
+                    .iter()
+                    .filter(|v| v.base_type() == ty.base())
+                    .map(|v| v.value_reference)
+                    .collect();
+                worst = worst.max(self.get(h, ty, &vrs));
+            }
+            (F::Get, Some(worst))
+        }
+    }
+
+    /// An fmi2Get or fmi2Set call with a NULL value-reference array or NULL value array (the
+    /// other valid), which must be refused where the call is allowed.
+    ///
+    /// # Safety
+    /// `h` is live.
+    unsafe fn get_or_set_with_null_array(
+        &self,
+        h: fmi2Component,
+        ty: Ty,
+        set: bool,
+        null_vr: bool,
+        n: u8,
+        snapshot: Option<&GlueState>,
+    ) -> (F, Option<fmi2Status>) {
+        let api = self.api;
+        // SAFETY: per the contract: the non-NULL arrays hold n elements.
+        unsafe {
+            let n = usize::from(n % 4) + 1;
+            let vrs = vec![0u32; n];
+            let mut reals = vec![0f64; n];
+            let mut ints = vec![0i32; n];
+            let mut strings: Vec<fmi2String> = vec![c"x".as_ptr(); n];
+            let vp = if null_vr { ptr::null() } else { vrs.as_ptr() };
+            let (rp, ip, sp) = if null_vr {
+                (reals.as_mut_ptr(), ints.as_mut_ptr(), strings.as_mut_ptr())
+            } else {
+                (ptr::null_mut(), ptr::null_mut(), ptr::null_mut())
+            };
+            let s = match (ty, set) {
+                (Ty::Real, false) => (api.fmi.get_real)(h, vp, n, rp),
+                (Ty::Integer, false) => (api.fmi.get_integer)(h, vp, n, ip),
+                (Ty::Boolean, false) => (api.fmi.get_boolean)(h, vp, n, ip),
+                (Ty::String, false) => (api.fmi.get_string)(h, vp, n, sp),
+                (Ty::Real, true) => (api.fmi.set_real)(h, vp, n, rp),
+                (Ty::Integer, true) => (api.fmi.set_integer)(h, vp, n, ip),
+                (Ty::Boolean, true) => (api.fmi.set_boolean)(h, vp, n, ip),
+                (Ty::String, true) => (api.fmi.set_string)(h, vp, n, sp),
+            };
+            let f = if set { F::Set } else { F::Get };
+            if f.allowed(snapshot.map_or(Phase::Fatal, |g| g.phase)) {
+                assert_eq!(s, fmi2Status::fmi2Error, "NULL array accepted");
+            }
+            (f, Some(s))
+        }
+    }
+
+    /// fmi2GetFMUstate into a state slot: a new state, or the slot's state of this instance
+    /// updated in place; a new state's serialization is kept as a blob for later calls.
+    ///
+    /// # Safety
+    /// `h` is the live handle of `slot`.
+    unsafe fn get_fmu_state(
+        &mut self,
+        slot: usize,
+        h: fmi2Component,
+        state: u8,
+    ) -> (F, Option<fmi2Status>) {
+        let api = self.api;
+        // SAFETY: per the contract.
+        unsafe {
+            let i = usize::from(state) % STATE_SLOTS;
+            let mut slot_value: fmi2FMUstate = match self.states[i] {
+                Some((owner, s)) if owner == slot => s,
+                _ => ptr::null_mut(),
+            };
+            let reused = !slot_value.is_null();
+            if self.states[i].is_some() && !reused {
+                return (F::FmuState, None); // another instance's state: leave it
+            }
+            let previous = slot_value;
+            let s = (api.fmi.get_fmu_state)(h, &mut slot_value);
+            if s == fmi2Status::fmi2OK {
+                assert!(!reused || slot_value == previous, "state slot not reused");
+                self.states[i] = Some((slot, slot_value));
+                if let Some(bytes) = self.serialize_state(h, slot_value)
+                    && self.blobs.len() < 8
+                {
+                    self.blobs.push(bytes);
+                }
+            }
+            (F::FmuState, Some(s))
+        }
+    }
+
+    /// fmi2SetFMUstate from a state slot (a state of any instance of this FMU, or NULL).
+    ///
+    /// # Safety
+    /// `h` is the live handle of `slot`.
+    unsafe fn set_fmu_state(
+        &self,
+        slot: usize,
+        h: fmi2Component,
+        state: u8,
+    ) -> (F, Option<fmi2Status>) {
+        let api = self.api;
+        // SAFETY: per the contract; a stored state's owner is live (freeing it frees its states).
+        unsafe {
+            let i = usize::from(state) % STATE_SLOTS;
+            // Any of this FMU's states, also one made by another instance.
+            let (owner, st) = match self.states[i] {
+                Some(x) => x,
+                None => (slot, ptr::null_mut()),
+            };
+            let s = (api.fmi.set_fmu_state)(h, st);
+            if st.is_null() {
+                assert_eq!(s, fmi2Status::fmi2Error, "NULL FMU state accepted");
+            } else if s == fmi2Status::fmi2OK {
+                // The restored state is the saved one, byte for byte.
+                let saved = self.serialize_state(self.handle(owner), st);
+                let now = self.snapshot(slot).map(|(b, _)| b);
+                assert!(saved == now, "restored state differs from the saved one");
+            }
+            (F::FmuState, Some(s))
+        }
+    }
+
+    /// fmi2FreeFMUstate of a state slot: this instance's state, or NULL for an empty slot.
+    ///
+    /// # Safety
+    /// `h` is the live handle of `slot`.
+    unsafe fn free_fmu_state(
+        &mut self,
+        slot: usize,
+        h: fmi2Component,
+        state: u8,
+    ) -> (F, Option<fmi2Status>) {
+        let api = self.api;
+        // SAFETY: per the contract.
+        unsafe {
+            let i = usize::from(state) % STATE_SLOTS;
+            match self.states[i] {
+                Some((owner, mut st)) if owner == slot => {
+                    let s = (api.fmi.free_fmu_state)(h, &mut st);
                     if s == fmi2Status::fmi2OK {
-                        self.states[i] = Some((slot, st));
+                        assert!(st.is_null(), "*FMUstate not cleared");
+                        self.states[i] = None;
                     }
                     (F::FmuState, Some(s))
                 }
-                Call::DoStep { point, h: step, .. } => {
-                    let snap = snapshot.expect("a live instance");
-                    let t = match point {
-                        PointSel::Current => snap.time,
-                        PointSel::Offset(d) => snap.time + d.value(),
-                        PointSel::Absolute(x) => x.value(),
-                    };
-                    let step = step.value();
-                    if !self.affordable(snap, step) {
-                        return (F::DoStep, None);
-                    }
-                    let s = (api.fmi.do_step)(h, t, step, 1);
-                    if matches!(s, fmi2Status::fmi2OK | fmi2Status::fmi2Discard) {
-                        self.check_outputs(h);
-                    }
-                    (F::DoStep, Some(s))
+                Some(_) => (F::FmuState, None),
+                None => {
+                    let mut null: fmi2FMUstate = ptr::null_mut();
+                    (F::FmuState, Some((api.fmi.free_fmu_state)(h, &mut null)))
                 }
-                Call::Steps { count, h: k, .. } => {
-                    // Several good steps in a row (the way a master drives it).
-                    let step = f64::from(k % 50 + 1) * 0.01;
-                    let mut worst = fmi2Status::fmi2OK;
-                    let mut snap_time = snapshot.map(|g| g.time).unwrap_or(0.0);
-                    let start_phase = snapshot.map(|g| g.phase);
-                    if start_phase != Some(Phase::StepComplete) {
-                        return (F::DoStep, Some((api.fmi.do_step)(h, snap_time, step, 1)));
+            }
+        }
+    }
+
+    /// fmi2SerializedFMUstateSize, then fmi2SerializeFMUstate with that size off by up to 3
+    /// (a buffer as large as both): a wrong size must be refused.
+    ///
+    /// # Safety
+    /// `h` is live.
+    unsafe fn serialize_with_size_delta(
+        &self,
+        h: fmi2Component,
+        state: u8,
+        size_delta: i8,
+    ) -> (F, Option<fmi2Status>) {
+        let api = self.api;
+        // SAFETY: per the contract: the buffer holds at least the size passed.
+        unsafe {
+            let i = usize::from(state) % STATE_SLOTS;
+            let Some((_, st)) = self.states[i] else {
+                let mut size = 0usize;
+                let s = (api.fmi.serialized_fmu_state_size)(h, ptr::null_mut(), &mut size);
+                return (F::FmuState, Some(s));
+            };
+            let mut size = 0usize;
+            let s = (api.fmi.serialized_fmu_state_size)(h, st, &mut size);
+            if s != fmi2Status::fmi2OK {
+                return (F::FmuState, Some(s));
+            }
+            let asked = size.saturating_add_signed(isize::from(size_delta % 4));
+            let mut buf = vec![0u8; asked.max(size)];
+            let s = (api.fmi.serialize_fmu_state)(h, st, buf.as_mut_ptr().cast(), asked);
+            if asked != size {
+                assert_eq!(s, fmi2Status::fmi2Error, "a wrong size was accepted");
+            }
+            (F::FmuState, Some(s))
+        }
+    }
+
+    /// fmi2DeSerializeFMUstate of a kept blob, maybe with a flipped byte or truncated, into a
+    /// state slot: a corrupted blob must be refused, an intact one accepted where allowed.
+    ///
+    /// # Safety
+    /// `h` is the live handle of `slot`.
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn deserialize_blob(
+        &mut self,
+        slot: usize,
+        h: fmi2Component,
+        blob: u8,
+        flip: Option<(u32, u8)>,
+        truncate: Option<u16>,
+        state: u8,
+        snapshot: Option<&GlueState>,
+    ) -> (F, Option<fmi2Status>) {
+        let api = self.api;
+        // SAFETY: per the contract: the blob's pointer and length are its own.
+        unsafe {
+            if self.blobs.is_empty() {
+                return (F::FmuState, None);
+            }
+            let mut bytes = self.blobs[usize::from(blob) % self.blobs.len()].clone();
+            let mut changed = false;
+            if let Some((at, xor)) = flip
+                && xor != 0
+            {
+                let at = at as usize % bytes.len();
+                bytes[at] ^= xor;
+                changed = true;
+            }
+            if let Some(keep) = truncate {
+                let keep = usize::from(keep) % bytes.len();
+                bytes.truncate(keep);
+                changed = true;
+            }
+            let i = usize::from(state) % STATE_SLOTS;
+            let mut st: fmi2FMUstate = match self.states[i] {
+                Some((owner, s)) if owner == slot => s,
+                Some(_) => return (F::FmuState, None),
+                None => ptr::null_mut(),
+            };
+            let s = (api.fmi.deserialize_fmu_state)(h, bytes.as_ptr().cast(), bytes.len(), &mut st);
+            if changed {
+                assert_eq!(s, fmi2Status::fmi2Error, "a corrupted blob was accepted");
+            } else if F::FmuState.allowed(snapshot.map_or(Phase::Fatal, |g| g.phase)) {
+                assert_eq!(s, fmi2Status::fmi2OK, "an intact blob was refused");
+            }
+            if s == fmi2Status::fmi2OK {
+                self.states[i] = Some((slot, st));
+            }
+            (F::FmuState, Some(s))
+        }
+    }
+
+    /// One fmi2DoStep from the current time, an offset of it or any time (within the budget).
+    ///
+    /// # Safety
+    /// `h` is live.
+    unsafe fn do_step(
+        &mut self,
+        h: fmi2Component,
+        point: PointSel,
+        step: Num,
+        snapshot: Option<&GlueState>,
+    ) -> (F, Option<fmi2Status>) {
+        let api = self.api;
+        // SAFETY: per the contract.
+        unsafe {
+            let snap = snapshot.expect("a live instance");
+            let t = match point {
+                PointSel::Current => snap.time,
+                PointSel::Offset(d) => snap.time + d.value(),
+                PointSel::Absolute(x) => x.value(),
+            };
+            let step = step.value();
+            if !self.affordable(snap, step) {
+                return (F::DoStep, None);
+            }
+            let s = (api.fmi.do_step)(h, t, step, 1);
+            if matches!(s, fmi2Status::fmi2OK | fmi2Status::fmi2Discard) {
+                self.check_outputs(h);
+            }
+            (F::DoStep, Some(s))
+        }
+    }
+
+    /// Several good steps in a row (the way a master drives it); returns the worst status.
+    ///
+    /// # Safety
+    /// `h` is live.
+    unsafe fn steps_in_a_row(
+        &mut self,
+        h: fmi2Component,
+        count: u8,
+        k: u8,
+        snapshot: Option<&GlueState>,
+    ) -> (F, Option<fmi2Status>) {
+        let api = self.api;
+        // SAFETY: per the contract.
+        unsafe {
+            let step = f64::from(k % 50 + 1) * 0.01;
+            let mut worst = fmi2Status::fmi2OK;
+            let mut snap_time = snapshot.map(|g| g.time).unwrap_or(0.0);
+            let start_phase = snapshot.map(|g| g.phase);
+            if start_phase != Some(Phase::StepComplete) {
+                return (F::DoStep, Some((api.fmi.do_step)(h, snap_time, step, 1)));
+            }
+            for _ in 0..(count % 32) {
+                if self.api.step_cost_grows_with_h {
+                    if self.budget_s < step {
+                        break;
                     }
-                    for _ in 0..(count % 32) {
-                        if self.api.step_cost_grows_with_h {
-                            if self.budget_s < step {
-                                break;
-                            }
-                            self.budget_s -= step;
-                        }
-                        let s = (api.fmi.do_step)(h, snap_time, step, 1);
-                        worst = worst.max(s);
-                        if s != fmi2Status::fmi2OK {
-                            break;
-                        }
-                        snap_time += step;
-                    }
-                    if worst <= fmi2Status::fmi2Discard {
-                        self.check_outputs(h);
-                    }
-                    (F::DoStep, Some(worst))
+                    self.budget_s -= step;
                 }
-                Call::Status {
-                    which, kind, null, ..
-                } => {
-                    let kind = fmi2StatusKind(c_int::from(*kind));
-                    let mut st = fmi2Status::fmi2OK;
-                    let mut r = 0.0f64;
-                    let mut i = 0i32;
-                    let mut b = 0i32;
-                    let mut s: fmi2String = ptr::null();
-                    let n = *null;
-                    let status = match which % 5 {
-                        0 => {
-                            (api.fmi.get_status)(h, kind, if n { ptr::null_mut() } else { &mut st })
-                        }
-                        1 => (api.fmi.get_real_status)(
-                            h,
-                            kind,
-                            if n { ptr::null_mut() } else { &mut r },
-                        ),
-                        2 => (api.fmi.get_integer_status)(
-                            h,
-                            kind,
-                            if n { ptr::null_mut() } else { &mut i },
-                        ),
-                        3 => (api.fmi.get_boolean_status)(
-                            h,
-                            kind,
-                            if n { ptr::null_mut() } else { &mut b },
-                        ),
-                        _ => (api.fmi.get_string_status)(
-                            h,
-                            kind,
-                            if n { ptr::null_mut() } else { &mut s },
-                        ),
-                    };
-                    if status == fmi2Status::fmi2OK && which % 5 == 1 {
-                        assert!(r.is_finite(), "fmi2LastSuccessfulTime = {r}");
-                    }
-                    (F::Status, Some(status))
+                let s = (api.fmi.do_step)(h, snap_time, step, 1);
+                worst = worst.max(s);
+                if s != fmi2Status::fmi2OK {
+                    break;
                 }
-                Call::Unsupported { which, .. } => {
-                    let vr = [0u32];
-                    let order = [1i32];
-                    let mut value = [0f64];
-                    match which % 3 {
-                        0 => (
-                            F::GetDirectionalDerivative,
-                            Some((api.fmi.get_directional_derivative)(
-                                h,
-                                vr.as_ptr(),
-                                1,
-                                vr.as_ptr(),
-                                1,
-                                value.as_ptr(),
-                                value.as_mut_ptr(),
-                            )),
-                        ),
-                        1 => (
-                            F::SetRealInputDerivatives,
-                            Some((api.fmi.set_real_input_derivatives)(
-                                h,
-                                vr.as_ptr(),
-                                1,
-                                order.as_ptr(),
-                                value.as_ptr(),
-                            )),
-                        ),
-                        _ => (
-                            F::GetRealOutputDerivatives,
-                            Some((api.fmi.get_real_output_derivatives)(
-                                h,
-                                vr.as_ptr(),
-                                1,
-                                order.as_ptr(),
-                                value.as_mut_ptr(),
-                            )),
-                        ),
-                    }
+                snap_time += step;
+            }
+            if worst <= fmi2Status::fmi2Discard {
+                self.check_outputs(h);
+            }
+            (F::DoStep, Some(worst))
+        }
+    }
+
+    /// One of the five fmi2Get*Status functions, of any status kind, maybe with a NULL value.
+    ///
+    /// # Safety
+    /// `h` is live.
+    unsafe fn status_inquiry(
+        &self,
+        h: fmi2Component,
+        which: u8,
+        kind: i8,
+        null: bool,
+    ) -> (F, Option<fmi2Status>) {
+        let api = self.api;
+        // SAFETY: per the contract: the value pointer is a local or NULL.
+        unsafe {
+            let kind = fmi2StatusKind(c_int::from(kind));
+            let mut st = fmi2Status::fmi2OK;
+            let mut r = 0.0f64;
+            let mut i = 0i32;
+            let mut b = 0i32;
+            let mut s: fmi2String = ptr::null();
+            let n = null;
+            let status = match which % 5 {
+                0 => (api.fmi.get_status)(h, kind, if n { ptr::null_mut() } else { &mut st }),
+                1 => (api.fmi.get_real_status)(h, kind, if n { ptr::null_mut() } else { &mut r }),
+                2 => {
+                    (api.fmi.get_integer_status)(h, kind, if n { ptr::null_mut() } else { &mut i })
                 }
-                Call::CancelStep { .. } => (F::CancelStep, Some((api.fmi.cancel_step)(h))),
+                3 => {
+                    (api.fmi.get_boolean_status)(h, kind, if n { ptr::null_mut() } else { &mut b })
+                }
+                _ => (api.fmi.get_string_status)(h, kind, if n { ptr::null_mut() } else { &mut s }),
+            };
+            if status == fmi2Status::fmi2OK && which % 5 == 1 {
+                assert!(r.is_finite(), "fmi2LastSuccessfulTime = {r}");
+            }
+            (F::Status, Some(status))
+        }
+    }
+
+    /// One of the derivative functions, which the FMUs do not support (capability flags off).
+    ///
+    /// # Safety
+    /// `h` is live.
+    unsafe fn unsupported_function(&self, h: fmi2Component, which: u8) -> (F, Option<fmi2Status>) {
+        let api = self.api;
+        // SAFETY: per the contract: arrays of one element.
+        unsafe {
+            let vr = [0u32];
+            let order = [1i32];
+            let mut value = [0f64];
+            match which % 3 {
+                0 => (
+                    F::GetDirectionalDerivative,
+                    Some((api.fmi.get_directional_derivative)(
+                        h,
+                        vr.as_ptr(),
+                        1,
+                        vr.as_ptr(),
+                        1,
+                        value.as_ptr(),
+                        value.as_mut_ptr(),
+                    )),
+                ),
+                1 => (
+                    F::SetRealInputDerivatives,
+                    Some((api.fmi.set_real_input_derivatives)(
+                        h,
+                        vr.as_ptr(),
+                        1,
+                        order.as_ptr(),
+                        value.as_ptr(),
+                    )),
+                ),
+                _ => (
+                    F::GetRealOutputDerivatives,
+                    Some((api.fmi.get_real_output_derivatives)(
+                        h,
+                        vr.as_ptr(),
+                        1,
+                        order.as_ptr(),
+                        value.as_mut_ptr(),
+                    )),
+                ),
             }
         }
     }
