@@ -731,15 +731,8 @@ pub fn advance_in_place(
         s.engine
             .sampled_state_step(&veh.engine, &s.gearbox, cmd.tsr > 0.0, traction, update);
     let js = shaft_inertia(veh, &s.gearbox, s.engine.state);
-    let v = s.motion.speed_m_per_s;
     let (load_f, load_r) = veh.chassis.axle_loads_n(s.motion.accel_m_per_s2);
     let loads = (load_f.max(1.0), load_r.max(1.0));
-    // Standing in neutral (the engine, if running, declutched), the driver holding the brakes
-    // and nothing turning, no force can move the car (no drive torque, no slip, no road
-    // load): the mechanical states stay at zero and the step books only the engine's and the
-    // battery's flows. (The update steps take the full path.)
-    let (wf, wr) = s.wheels.axle_speed_rad_s;
-    let at_rest = !update && !traction && s.gearbox.gear == 0 && v == 0.0 && wf == 0.0 && wr == 0.0;
     let voc = veh.battery.open_circuit_voltage_v(s.battery.soc);
     let crank_power = crank_power_w(veh, s.engine.crank_energy_pending_j, dt);
     let torques = powertrain_torques_now(veh, s, &cmd, update, applied, loads, (voc, crank_power));
@@ -759,20 +752,16 @@ pub fn advance_in_place(
         &drive,
         loads,
     );
-    let mechanics = if at_rest {
-        LinearisedStep::default()
-    } else {
-        wheels_and_tyres_step(
-            veh,
-            &s.motion,
-            &s.wheels,
-            (c, js),
-            (cmd.mu, loads),
-            &drive,
-            brakes,
-            dt,
-        )
-    };
+    let mechanics = mechanics_unless_at_rest(
+        veh,
+        (&s.motion, &s.wheels, &s.gearbox),
+        (update, traction),
+        (c, js),
+        (cmd.mu, loads),
+        &drive,
+        brakes,
+        dt,
+    );
     let mid = MidSpeeds::of(&s.motion, &s.wheels, &s.gearbox, &mechanics, c);
     let road = road_and_driveline_energy(veh, &mechanics, &mid, &drive, brakes, dt);
     let engine = s.engine.step_flows(
@@ -854,6 +843,33 @@ pub fn advance_in_place(
         shaft_mid: mid.shaft,
         electrical,
         brakes_nm: brakes,
+    }
+}
+
+/// The wheels' and tyres' step ([`wheels_and_tyres_step`]), or none standing at rest.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn mechanics_unless_at_rest(
+    veh: &Vehicle,
+    (motion, wheels, gearbox): (&Motion, &WheelState, &GearboxState),
+    (update, traction): (bool, bool),
+    (c, js): ((f64, f64), f64),
+    (mu, loads): (f64, (f64, f64)),
+    drive: &DriveTorques,
+    brakes: (f64, f64),
+    dt: f64,
+) -> LinearisedStep {
+    let v = motion.speed_m_per_s;
+    // Standing in neutral (the engine, if running, declutched), the driver holding the brakes
+    // and nothing turning, no force can move the car (no drive torque, no slip, no road
+    // load): the mechanical states stay at zero and the step books only the engine's and the
+    // battery's flows. (The update steps take the full path.)
+    let (wf, wr) = wheels.axle_speed_rad_s;
+    let at_rest = !update && !traction && gearbox.gear == 0 && v == 0.0 && wf == 0.0 && wr == 0.0;
+    if at_rest {
+        LinearisedStep::default()
+    } else {
+        wheels_and_tyres_step(veh, motion, wheels, (c, js), (mu, loads), drive, brakes, dt)
     }
 }
 
