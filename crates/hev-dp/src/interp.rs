@@ -618,6 +618,17 @@ impl<const NX: usize> LevelSource<'_, NX> {
 mod tests {
     use super::*;
 
+    #[test]
+    fn split_position_is_floor_and_fraction() {
+        for s in [
+            0.0, 0.25, 0.5, 0.999, 1.0, 1.5, 2.0, 2.5, 3.0, 59.0, 60.0, 60.75, 62.25,
+        ] {
+            let (entry, weight) = split_position(s);
+            assert_eq!(f64::from(entry), s.floor(), "s = {s}");
+            assert!((weight - (s - s.floor())).abs() < 1e-15, "s = {s}");
+        }
+    }
+
     /// The corners and weights reproduce the interpolation of the cell layout.
     #[test]
     fn corners_reproduce_cell_value() {
