@@ -34,8 +34,8 @@ from xml.sax.saxutils import quoteattr
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 DIST = ROOT / "dist"
-#: The controller's strategy names by code, generated from the controller library (as cosim.py
-#: reads them).
+#: The controller's strategy names by code, generated from the controller library (as
+#: hevtools/cosim.py reads them).
 STRATEGIES: tuple[str, ...] = tuple(
     json.loads((ROOT / "data" / "cosim" / "constants.json").read_text())["strategies"])
 
@@ -84,7 +84,7 @@ class Fmu:
 
 def driven_inputs(fmu: Fmu, driver: Fmu) -> list[str]:
     """The inputs of `fmu`, in its model description's order, each driven by the output of the
-    same name and type of `driver`: the system's one coupling rule (scripts/cosim.py and
+    same name and type of `driver`: the system's one coupling rule (scripts/hevtools/cosim.py and
     hevcosim apply the same)."""
     names = []
     for name, (causality, kind, _unit, _start) in fmu.variables.items():

@@ -2,7 +2,7 @@
 """Compares the controller strategies on one or more drive cycles (thesis Table 4.3).
 
 For every cycle, runs baseline, EM only, VSC only and concurrent through the coupled
-co-simulation of ``cosim.py`` (in this process, or in ``--jobs`` worker processes) and writes
+co-simulation of ``hevtools.cosim`` (in this process, or in ``--jobs`` worker processes) and writes
 
     OUT/compare.json                  {"cycles": {CYCLE: {STRATEGY: summary, ...}, ...}}
     OUT/compare.md                    the comparison table (also printed)
@@ -15,7 +15,8 @@ co-simulation of ``cosim.py`` (in this process, or in ``--jobs`` worker processe
 CYCLE is the plant's ``cycle`` value for a built-in cycle, the file's stem for a CSV path.
 ``--soc-fit SOC ...`` adds, for every cycle and strategy, runs from those initial SOCs and the
 SAE J1711-style linear fit of fuel mass against net battery energy change (keys ``j1711_*`` in
-the summaries): the reference for the SOC correction's equivalence factor (see cosim.py).
+the summaries, ``hevtools.summaries.j1711_fit``): the reference for the SOC correction's
+equivalence factor (see hevtools/cosim.py).
 
     scripts/compare.py --cycle ftp75 --out out/
     scripts/compare.py --cycle udds --cycle /work/shared/cycles/india_hwy.csv --out out/ --jobs 2
@@ -36,8 +37,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-import cosim  # noqa: E402  (the sibling module)
+from hevtools import cosim, summaries
 
 STRATEGY_LABELS = {
     "baseline": "baseline",
@@ -93,26 +93,6 @@ def run_one(cycle: str, strategy: str, options: Mapping, out_dir: str | None,
     return result.summary
 
 
-def j1711_fit(points: Sequence[tuple[float, float, float]], distance_km: float,
-              fuel_density_kg_per_l: float) -> dict:
-    """SAE J1711-style fit of fuel mass (kg) against net battery energy change (J) over runs from
-    several initial SOCs: ``points`` are (soc_init, dE_J, fuel_kg). Returns the slope (kg/J), the
-    fuel at dE = 0 and its l/100 km over ``distance_km``, and the fit's largest residual."""
-    d_e = np.array([p[1] for p in points])
-    fuel = np.array([p[2] for p in points])
-    slope, intercept = np.polyfit(d_e, fuel, 1)
-    residual = fuel - (slope * d_e + intercept)
-    return {
-        "j1711_soc_init": [p[0] for p in points],
-        "j1711_battery_energy_change_j": d_e.tolist(),
-        "j1711_fuel_kg": fuel.tolist(),
-        "j1711_slope_kg_per_j": float(slope),
-        "j1711_fuel_kg_at_zero": float(intercept),
-        "j1711_max_residual_kg": float(np.abs(residual).max()),
-        "fuel_l_per_100km_j1711": float(intercept / fuel_density_kg_per_l / (distance_km / 100.0)),
-    }
-
-
 def change_pct(value: float, reference: float) -> float:
     """Relative change of ``value`` against ``reference`` in percent (negative: lower)."""
     return 100.0 * (value - reference) / reference if reference else math.nan
@@ -124,13 +104,13 @@ def markdown_table(cycles: Mapping[str, Mapping[str, dict]]) -> str:
         "# Strategy comparison",
         "",
         "Coupled co-simulation of HevPlant.fmu and HevController.fmu (scripts/cosim.py). Fuel in "
-        "l/100 km, SOC-corrected with one equivalence factor for all runs (see cosim.py and "
-        "docs/results.md), raw beside it; regulated slip = time average over v > 1 m/s of "
-        "|RRSR - 0.5| x 100 (thesis eq. 2.16, the slip the stability controller regulates), "
-        "mean tyre slip = the same average of (|s_front| + |s_rear|)/2 x 100 (SPEC 9), slip "
-        "loss = the tyres' slip power loss. Changes are relative, in percent (negative: less "
-        "fuel or less slip); as in thesis Table 4.3, the concurrent controller's fuel is "
-        "compared with EM only and its slip with VSC only.",
+        "l/100 km, SOC-corrected with one equivalence factor for all runs (see "
+        "scripts/hevtools/cosim.py and docs/results.md), raw beside it; regulated slip = time "
+        "average over v > 1 m/s of |RRSR - 0.5| x 100 (thesis eq. 2.16, the slip the stability "
+        "controller regulates), mean tyre slip = the same average of (|s_front| + |s_rear|)/2 x "
+        "100 (SPEC 9), slip loss = the tyres' slip power loss. Changes are relative, in percent "
+        "(negative: less fuel or less slip); as in thesis Table 4.3, the concurrent controller's "
+        "fuel is compared with EM only and its slip with VSC only.",
         "",
     ]
     for cycle, runs in cycles.items():
@@ -419,7 +399,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 points += [(soc, results[(name, strategy, soc)]["battery_energy_change_j"],
                             results[(name, strategy, soc)]["fuel_kg"]) for soc in fit_socs]
                 points.sort()
-                summary.update(j1711_fit(points, summary["distance_km"],
+                summary.update(summaries.j1711_fit(points, summary["distance_km"],
                                          summary["fuel_density_kg_per_l"]))
             cycles_out[name][strategy] = summary
     args.out.mkdir(parents=True, exist_ok=True)

@@ -28,9 +28,8 @@ import json
 import pathlib
 import sys
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-import cosim  # noqa: E402  (the fuel density and the summary's conventions)
-import sweep  # noqa: E402
+import sweep  # scripts/sweep.py: the case runner and the Dask client
+from hevtools import cosim, summaries
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 SHARED = ROOT.parent / "shared" / "cycles"
@@ -131,7 +130,7 @@ def j1711_fuel_l_per_100km(runs: list[dict]) -> float:
     slope = sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sxx if sxx > 0 else 0.0
     fuel0 = my - slope * mx
     km = sum(r["distance_km"] for r in runs) / n
-    return fuel0 / cosim.fuel_density_of(runs) * 100.0 / km
+    return fuel0 / summaries.fuel_density_of(runs) * 100.0 / km
 
 
 def metrics(cases: list[dict]) -> dict:

@@ -28,10 +28,8 @@ import pathlib
 import subprocess
 import sys
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-import cosim  # noqa: E402  (the sibling modules)
-import docblock  # noqa: E402
-import evaluate  # noqa: E402
+import evaluate  # scripts/evaluate.py
+from hevtools import cosim, docblock
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 RELEASE = pathlib.Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target")) / "release"

@@ -17,7 +17,7 @@ highway and Indian urban CSVs of ../shared/cycles, passed by path):
 3. ``hevdp sdp --policy ... --evaluate``: the same DP again (cross-checked against step 2), the
    DP's fuel for final SOCs 0.45-0.65 (for comparisons at equal battery energy change), and the
    policy run on the DP's own simplified model with the DP ending where the policy ended;
-4. the coupled co-simulation (``cosim.py``, HevPlant.fmu + HevController.fmu) of baseline (0),
+4. the coupled co-simulation (``hevtools.cosim``, HevPlant.fmu + HevController.fmu) of baseline (0),
    EM only (1), concurrent (3) and the SDP policy (4), started warm (coolant at the thermostat
    temperature, as the DP's hot-engine fuel map) and, with ``--cold``, also from the plant's
    default cold start.
@@ -29,7 +29,7 @@ highway and Indian urban CSVs of ../shared/cycles, passed by path):
 
 Fuel is compared two ways:
 
-- **SOC-corrected** with cosim.py's equivalence factor (``cosim.SOC_CORRECTION_KG_PER_J``), the
+- **SOC-corrected** with hevtools.cosim's equivalence factor (``SOC_CORRECTION_KG_PER_J``), the
   DP bound corrected by the same factor (its end SOC hardly differs from the start);
 - **at equal battery energy change**: the run's fuel against the DP's fuel for the same net
   battery energy change, interpolated linearly in the DP's fuel-against-final-SOC curve. This
@@ -56,10 +56,10 @@ import time
 
 import numpy as np
 
+from hevtools import cosim, summaries
+
 HERE = pathlib.Path(__file__).resolve().parent
 ROOT = HERE.parent
-sys.path.insert(0, str(HERE))
-import cosim  # noqa: E402  (the sibling module)
 
 SHARED = ROOT.parent / "shared" / "cycles"
 TRAIN = ["ftp75", "hwfet", "us06"]
@@ -241,7 +241,7 @@ def main(argv: list[str] | None = None) -> int:
                 nominal = next(s for soc, s in pts if abs(soc - 0.55) < 1e-9)
                 fits.append({
                     "cycle": name_of(c), "strategy": label, "slope_g_per_mj": slope * 1e9,
-                    "fuel_l_per_100km_at_zero_energy": intercept / cosim.fuel_density_of([s for _, s in pts]) / (km / 100),
+                    "fuel_l_per_100km_at_zero_energy": intercept / summaries.fuel_density_of([s for _, s in pts]) / (km / 100),
                     "fuel_l_per_100km_corrected_from_055": nominal["fuel_l_per_100km"],
                     "points": [{"soc_init": soc, "soc_end": s["soc_end"],
                                 "battery_energy_change_j": s["battery_energy_change_j"],

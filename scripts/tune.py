@@ -35,8 +35,7 @@ import pathlib
 import sys
 import time
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-import sweep  # noqa: E402  (the case runner and the Dask client)
+import sweep  # the case runner and the Dask client (scripts/sweep.py)
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 FROZEN = ROOT / "data" / "controller" / "tuned.json"

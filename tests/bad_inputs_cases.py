@@ -31,7 +31,6 @@ import pathlib
 import re
 import shutil
 import struct
-import sys
 from ctypes import POINTER, Structure, byref, c_double, c_size_t
 from typing import Callable
 
@@ -40,10 +39,6 @@ from fmi2_ctypes import (DISCARD, DO_STEP_STATUS, ERROR, FATAL, INSTANCE_FUNCTIO
                          WARNING, fmi2Boolean, fmi2Byte, fmi2CallbackFunctions, fmi2CallbackLogger,
                          fmi2FMUstate, fmi2Integer, fmi2Real, fmi2Status, fmi2String,
                          fmi2ValueReference, load_library)
-
-# The process's one FMI logger (scripts/fmi_logger.py), also when this runs outside pytest.
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent / "scripts"))
-import fmi_logger  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
@@ -171,15 +166,22 @@ MODELS = {key: read_variables(ident) for key, ident in FMU_KEYS.items()}
 class Recorder:
     """Receives the log lines of the instances made with its callback tables and files each under
     the componentEnvironment the instance was created with. The logger is the process's one
-    (scripts/fmi_logger.py): fmpy's proxy forwards every message to a single callback."""
+    (scripts/hevtools/fmi_logger.py): fmpy's proxy forwards every message to a single callback.
+    It is imported at the first table, in the process that runs the cases: under pytest
+    (pythonpath = scripts) or in a child of test_bad_inputs.py (scripts/ on its PYTHONPATH), so
+    that `python tests/test_bad_inputs.py` itself needs no path to it."""
 
     def __init__(self):
         self.lines: list[tuple[int | None, int, str, str]] = []
-        self.callback = ctypes.cast(fmi_logger.LOGGER, fmi2CallbackLogger)
+        self.callback = None
 
     def callbacks(self, logger=True) -> fmi2CallbackFunctions:
         from fmpy.logging import addLoggerProxy
 
+        from hevtools import fmi_logger
+
+        if self.callback is None:
+            self.callback = ctypes.cast(fmi_logger.LOGGER, fmi2CallbackLogger)
         cb = fmi2CallbackFunctions()
         env = fmi_logger.add_sink(
             lambda _instance, status, category, message: self.lines.append(

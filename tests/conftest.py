@@ -2,7 +2,6 @@
 import os
 import pathlib
 import subprocess
-import sys
 
 import pytest
 
@@ -69,10 +68,8 @@ def plant_dir(plant_fmu, tmp_path_factory) -> pathlib.Path:
 
 
 # --- the coupled system: both FMUs, the SSP, the co-simulation scripts ---------------------------
-SCRIPTS = ROOT / "scripts"
-# The scripts' modules (cosim, fmi_logger, ...) import by name in the tests.
-if str(SCRIPTS) not in sys.path:
-    sys.path.insert(0, str(SCRIPTS))
+# scripts/ is on sys.path (pytest.ini's pythonpath): the shared package hevtools (cosim,
+# fmi_logger, summaries, docblock) and the scripts' own modules (compare, sweep, ...) import by name.
 
 
 @pytest.fixture(scope="session")
@@ -124,8 +121,8 @@ BAD_COSIM_ARGS = [
 
 @pytest.fixture(scope="session")
 def cosim():
-    """scripts/cosim.py as a module."""
-    return _import_script("cosim")
+    """The co-simulation master as a module: hevtools.cosim (scripts/hevtools/cosim.py)."""
+    return _import_script("hevtools.cosim")
 
 
 @pytest.fixture(scope="session")

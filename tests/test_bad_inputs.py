@@ -88,6 +88,9 @@ def _child_env():
     # machine level (see the module docstring).
     env["GLIBC_TUNABLES"] = "glibc.malloc.trim_threshold=68719476736"
     env["PYTHONHASHSEED"] = "0"
+    # The cases import the shared FMI logger (scripts/hevtools/fmi_logger.py).
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "scripts")]
+                                        + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
     return env
 
 

@@ -4,6 +4,8 @@ import json
 
 import pytest
 
+from hevtools import summaries
+
 STRATEGIES = ["baseline", "em_only", "vsc_only", "concurrent", "sdp", "concurrent_sdp"]
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -65,8 +67,8 @@ def test_soc_fit_adds_the_j1711_figures(compare, system_fmus, tmp_path, capsys):
     assert "SAE J1711" in (out / "compare.md").read_text()
 
 
-def test_j1711_fit_recovers_a_line(compare):
-    fit = compare.j1711_fit([(0.5, -1e6, 0.60), (0.55, 0.0, 0.65), (0.6, 1e6, 0.70)], 10.0, 0.745)
+def test_j1711_fit_recovers_a_line():
+    fit = summaries.j1711_fit([(0.5, -1e6, 0.60), (0.55, 0.0, 0.65), (0.6, 1e6, 0.70)], 10.0, 0.745)
     assert fit["j1711_slope_kg_per_j"] == pytest.approx(5e-8)
     assert fit["j1711_fuel_kg_at_zero"] == pytest.approx(0.65)
     assert fit["fuel_l_per_100km_j1711"] == pytest.approx(0.65 / 0.745 / 0.1)

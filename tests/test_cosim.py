@@ -1,4 +1,5 @@
-"""scripts/cosim.py: the coupled co-simulation of HevPlant.fmu and HevController.fmu.
+"""scripts/cosim.py and hevtools.cosim (scripts/hevtools/cosim.py): the coupled co-simulation of
+HevPlant.fmu and HevController.fmu.
 
 Short horizons (60 s of FTP-75: the 20 s idle, the first hill with a 1-2 shift) for every
 strategy; the command line and its error messages; an FMU error during the run; one full FTP-75
@@ -7,6 +8,7 @@ import csv
 import functools
 import json
 import math
+import os
 import pathlib
 import subprocess
 import sys
@@ -312,11 +314,11 @@ def test_coupling_follows_the_names_and_refuses_an_undriven_input(cosim):
         cosim.coupling("P", plant, "C", wrong_type)
 
 
-# Run in a fresh process: the failure it guards against is a crash, which would take pytest down.
+# Run in a fresh process (scripts/ on its PYTHONPATH): the failure it guards against is a crash,
+# which would take pytest down.
 AFTER_A_RUN = """
-import gc, sys
-sys.path.insert(0, {scripts!r})
-import cosim
+import gc
+from hevtools import cosim
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
@@ -337,10 +339,12 @@ later.freeInstance()
 def test_an_fmu_loaded_after_a_run_can_still_log(system_fmus):
     """After cosim.run returns, another FMU in the same process, made with fmpy's default
     callbacks, logs an error: fmpy routes every message through the logger registered last, which
-    must not be one the run has freed (scripts/fmi_logger.py)."""
-    code = AFTER_A_RUN.format(scripts=str(ROOT / "scripts"), plant=str(system_fmus[0]))
-    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
-                          timeout=300)
+    must not be one the run has freed (scripts/hevtools/fmi_logger.py)."""
+    code = AFTER_A_RUN.format(plant=str(system_fmus[0]))
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [str(ROOT / "scripts")] + ([os.environ["PYTHONPATH"]] if os.environ.get("PYTHONPATH") else []))}
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True,
+                          text=True, timeout=300)
     assert done.returncode == 0, f"the process died ({done.returncode}): {done.stderr[-2000:]}"
     assert "unknown Real value reference 999999" in done.stdout
     assert done.stdout.split()[-1] == "3", "fmi2Error, and the process lives on"
@@ -348,10 +352,13 @@ def test_an_fmu_loaded_after_a_run_can_still_log(system_fmus):
 
 def test_fits_over_runs_take_the_density_their_summaries_report(cosim):
     """compare.py's, evaluate.py's and sdp_eval.py's fits turn fuel mass into litres with the
-    density the runs' plant reported; runs without it, or of different fuels, are refused."""
+    density the runs' plant reported (hevtools.summaries.fuel_density_of); runs without it, or of
+    different fuels, are refused."""
+    from hevtools import summaries
+
     runs = [{"cycle": "udds", "strategy": "baseline", "fuel_density_kg_per_l": 0.82}] * 3
-    assert cosim.fuel_density_of(runs) == 0.82
+    assert summaries.fuel_density_of(runs) == 0.82
     with pytest.raises(cosim.UsageError, match="udds baseline has no fuel_density_kg_per_l"):
-        cosim.fuel_density_of(runs + [{"cycle": "udds", "strategy": "baseline"}])
+        summaries.fuel_density_of(runs + [{"cycle": "udds", "strategy": "baseline"}])
     with pytest.raises(cosim.UsageError, match=r"different fuel densities: \[0.745, 0.82\]"):
-        cosim.fuel_density_of(runs + [{"fuel_density_kg_per_l": 0.745}])
+        summaries.fuel_density_of(runs + [{"fuel_density_kg_per_l": 0.745}])

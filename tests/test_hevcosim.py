@@ -64,7 +64,7 @@ flatten = _import_script("sweep").flatten
 
 
 def test_both_masters_read_the_one_constants_file(hevcosim_bin, cosim, dist_fmus, tmp_path):
-    """data/cosim/constants.json is the constants' one source: cosim.py loads it, hevcosim has it
+    """data/cosim/constants.json is the constants' one source: hevtools/cosim.py loads it, hevcosim has it
     compiled in (its unit test keeps the generated strategy names current). A short run of each
     shows the file's entries in what it writes: the summary line's keys, the mode names, the SOC
     correction, the regulated slip, the strategy's name; and both divide by the plant's fuel

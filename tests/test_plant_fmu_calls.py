@@ -6,7 +6,8 @@ from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
-import fmi_logger
+from hevtools import fmi_logger
+
 from fmi2_ctypes import fmi2Real, fmi2ValueReference, load_library
 
 FMI2_OK, FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL = range(5)

@@ -1,11 +1,11 @@
-//! The constants of the coupled run, shared with `scripts/cosim.py` through one file.
+//! The constants of the coupled run, shared with `scripts/hevtools/cosim.py` through one file.
 //!
 //! `data/cosim/constants.json` holds the master's constants (the sampled signals, the mode
 //! names, the SOC correction, the summary line's keys ...); it is compiled in here and read by
-//! cosim.py with `json.load`, so each is written once. Its `strategies` entry is generated from
-//! the controller library's [`hev_control::Strategy::NAMES`], the one declaration of the
-//! strategy names (this crate uses those directly), and its mode names from the controller's
-//! [`Mode`] and [`EmMode`]; `HEV_BLESS=1 cargo test -p hevcosim`
+//! scripts/hevtools/cosim.py with `json.load`, so each is written once. Its `strategies` entry is
+//! generated from the controller library's [`hev_control::Strategy::NAMES`], the one
+//! declaration of the strategy names (this crate uses those directly), and its mode names from
+//! the controller's [`Mode`] and [`EmMode`]; `HEV_BLESS=1 cargo test -p hevcosim`
 //! rewrites it and the test fails when it is stale. The fuel density is not among them: the
 //! plant reports its vehicle's (its `fuel_density` parameter), which the run reads.
 
@@ -27,7 +27,7 @@ pub const STRATEGIES: [&str; 6] = hev_control::Strategy::NAMES;
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Constants {
-    /// Generated from [`STRATEGIES`] (for cosim.py).
+    /// Generated from [`STRATEGIES`] (for scripts/hevtools/cosim.py).
     pub strategies: Vec<String>,
     /// Plant outputs sampled at every communication point besides the coupled ones (for the
     /// summary's slips, speed error and SOC), in this order after the coupled outputs (a name
@@ -51,7 +51,8 @@ pub struct Constants {
     /// would be SPEC 9's mean tyre slip `mean_slip_pct`).
     pub regulated_slip: String,
     /// SOC-correction equivalence factor k, kg of fuel per J of net battery energy change (the
-    /// J1711-style fit of the baseline on FTP-75; see cosim.py and docs/results.md).
+    /// J1711-style fit of the baseline on FTP-75; see scripts/hevtools/cosim.py and
+    /// docs/results.md).
     pub soc_correction_kg_per_j: f64,
     /// Names of the controller's `mode` codes (for the time-in-mode figures); generated from
     /// [`hev_control::Mode`].

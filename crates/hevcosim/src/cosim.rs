@@ -1,5 +1,5 @@
 //! The coupled run of HevPlant.fmu and HevController.fmu: the coupling, the recorded table and
-//! the summary of `scripts/cosim.py`, natively.
+//! the summary of `scripts/cosim.py` (`scripts/hevtools/cosim.py`), natively.
 //!
 //! Gauss-Seidel at every communication point t (step h)::
 //!
@@ -30,7 +30,7 @@ use crate::json::Ordered;
 use crate::table::{Column, Table};
 use crate::values::{self, Value, Values, quoted};
 
-/// What to simulate (cosim.py's `RunConfig`).
+/// What to simulate (hevtools/cosim.py's `RunConfig`).
 #[derive(Clone, Debug)]
 pub struct RunConfig {
     pub plant: PathBuf,
@@ -54,7 +54,7 @@ pub struct RunConfig {
 }
 
 impl RunConfig {
-    /// The defaults of cosim.py with the given FMUs.
+    /// The defaults of hevtools/cosim.py's `RunConfig` with the given FMUs.
     pub fn new(plant: impl Into<PathBuf>, controller: impl Into<PathBuf>) -> RunConfig {
         RunConfig {
             plant: plant.into(),
@@ -129,7 +129,7 @@ pub fn resolve_cycle(cycle: &str) -> Result<String, Error> {
     Ok(absolute.to_string_lossy().into_owned())
 }
 
-/// summary.json: the figures of a run (cosim.py's `summarize`), keys in this order.
+/// summary.json: the figures of a run (hevtools/cosim.py's `summarize`), keys in this order.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Summary {
     pub cycle: String,
@@ -210,8 +210,8 @@ impl Sum {
     }
 }
 
-/// The summary's figures, accumulated over the communication points (cosim.py's `summarize`
-/// on the per-step samples).
+/// The summary's figures, accumulated over the communication points (hevtools/cosim.py's
+/// `summarize` on the per-step samples).
 #[derive(Debug)]
 struct Stats {
     slip_moving: Sum,
@@ -1164,8 +1164,8 @@ impl CoupledRun<'_> {
         })
     }
 
-    /// The summary (cosim.py's `summarize`) from the statistics and the plant's outputs at the
-    /// end; the timings are filled in by the caller.
+    /// The summary (hevtools/cosim.py's `summarize`) from the statistics and the plant's outputs
+    /// at the end; the timings are filled in by the caller.
     fn summarize(
         &mut self,
         soc_start: f64,
@@ -1278,8 +1278,8 @@ pub fn write_outputs(result: &RunResult, out_dir: &Path) -> Result<(), Error> {
     Ok(())
 }
 
-/// The summary's keys of the constants' `summary_keys`, as one JSON line (what cosim.py prints
-/// on stdout).
+/// The summary's keys of the constants' `summary_keys`, as one JSON line (what scripts/cosim.py
+/// prints on stdout).
 pub fn summary_line(summary: &Summary) -> String {
     let all = serde_json::to_value(summary).unwrap_or_default();
     let line: Ordered<serde_json::Value> = CONSTANTS

@@ -1,7 +1,7 @@
 //! Which output drives which input, read from the two model descriptions.
 //!
 //! The system's one coupling rule (docs/fmu-interface.md, "HevSystem.ssp"): every input of one FMU is driven
-//! by the output of the same name and type of the other. `scripts/cosim.py` and
+//! by the output of the same name and type of the other. `scripts/hevtools/cosim.py` and
 //! `scripts/build-ssp.py` apply the same rule, so no list of connections is written anywhere.
 
 use crate::Error;

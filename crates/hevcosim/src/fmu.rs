@@ -60,7 +60,7 @@ pub struct Variable {
 }
 
 impl Variable {
-    /// A start value may be given (cosim.py: causality parameter or input).
+    /// A start value may be given (hevtools/cosim.py's `_settable`: causality parameter or input).
     pub fn settable(&self) -> bool {
         matches!(self.causality, Causality::Parameter | Causality::Input)
     }

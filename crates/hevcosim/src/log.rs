@@ -17,7 +17,7 @@
 use std::collections::{HashMap, VecDeque};
 use std::sync::{Arc, Mutex, OnceLock, PoisonError};
 
-/// Lines kept per instance (the latest ones), as cosim.py keeps 20.
+/// Lines kept per instance (the latest ones), as hevtools/cosim.py keeps 20.
 pub const KEEP_LINES: usize = 20;
 
 type Lines = Arc<Mutex<VecDeque<String>>>;
@@ -120,7 +120,7 @@ impl LogSink {
             .collect()
     }
 
-    /// The kept lines joined with "; ", or "(no log message)" (cosim.py's `last_log`).
+    /// The kept lines joined with "; ", or "(no log message)" (hevtools/cosim.py's `last_log`).
     pub fn last_log(&self) -> String {
         let lines = self.lines();
         if lines.is_empty() {

@@ -1,5 +1,6 @@
 //! Start values: typed from the model description and routed to the FMU that has the variable,
-//! with the rules and messages of `scripts/cosim.py` (`_parse_value`, `route_start_values`).
+//! with the rules and messages of `scripts/hevtools/cosim.py` (`_parse_value`,
+//! `route_start_values`).
 
 use crate::Error;
 use crate::constants::STRATEGIES;
@@ -119,8 +120,8 @@ pub fn strategy_code(value: &str) -> Result<i32, Error> {
     )))
 }
 
-/// cosim.py's test for a strategy given as a number: `str(v).strip().lstrip("+-")
-/// .replace(".", "", 1).isdigit()`.
+/// hevtools/cosim.py's test (in `run`) for a strategy given as a number:
+/// `str(v).strip().lstrip("+-").replace(".", "", 1).isdigit()`.
 pub fn looks_numeric(text: &str) -> bool {
     let t = text.trim().trim_start_matches(['+', '-']);
     let t = t.replacen('.', "", 1);
