@@ -4,7 +4,7 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use hev_dp::BoundaryMethod;
+use dp_solver::BoundaryMethod;
 use hevdp::dpm_bench::{self, BenchConfig, DpmHev};
 
 fn bench(c: &mut Criterion) {

@@ -1,5 +1,5 @@
 //! The dpm example HEV (Sundström & Guzzella 2009), as restated in
-//! `shared/bench/dpm-hev-benchmark.md`, solved through the generic [`hev_dp`] API.
+//! `shared/bench/dpm-hev-benchmark.md`, solved through the generic [`dp_solver`] API.
 //!
 //! One state (battery SOC), one input (motor share of the torque `u` in `[-1, 1]`). The
 //! drive-cycle demand of a stage fixes speed, acceleration and gear, so everything except the
@@ -13,7 +13,7 @@ use std::time::Instant;
 
 use hev_physics::cycle::{Cycle, CycleError};
 
-use hev_dp::{
+use dp_solver::{
     BoundaryMethod, DpError, ForwardMode, Grid, InputRef, InputSet, Isa, Kernel, Model, Problem,
     Row, RowOut, Window,
 };

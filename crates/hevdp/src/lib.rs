@@ -1,4 +1,4 @@
-//! The thesis DP problems on the generic [`hev_dp`] solver, the dpm benchmark, rule extraction
+//! The thesis DP problems on the generic [`dp_solver`] solver, the dpm benchmark, rule extraction
 //! to controller tables, the stochastic DP policy ([`sdp`], with the driver's Markov model in
 //! [`markov`]), and the pieces of the `hevdp` command line.
 

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 
 use anyhow::Context as _;
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use hev_dp::{BoundaryMethod, ForwardMode, Kernel};
+use dp_solver::{BoundaryMethod, ForwardMode, Kernel};
 use hevdp::dpm_bench;
 use hevdp::problems::{self, GridSizes, SolveConfig};
 use hevdp::sdp;
@@ -52,18 +52,22 @@ struct BenchKernelArgs {
 
 fn bench_kernel(args: &BenchKernelArgs) -> anyhow::Result<()> {
     anyhow::ensure!(args.rows > 0, "--rows must be positive");
-    let detected = hev_dp::Isa::detect();
-    let isas: Vec<hev_dp::Isa> = [hev_dp::Isa::Avx512, hev_dp::Isa::Avx2, hev_dp::Isa::Scalar]
-        .into_iter()
-        .filter(|&isa| match detected {
-            hev_dp::Isa::Avx512 => true,
-            hev_dp::Isa::Avx2 => isa != hev_dp::Isa::Avx512,
-            hev_dp::Isa::Scalar => isa == hev_dp::Isa::Scalar,
-        })
-        .collect();
+    let detected = dp_solver::Isa::detect();
+    let isas: Vec<dp_solver::Isa> = [
+        dp_solver::Isa::Avx512,
+        dp_solver::Isa::Avx2,
+        dp_solver::Isa::Scalar,
+    ]
+    .into_iter()
+    .filter(|&isa| match detected {
+        dp_solver::Isa::Avx512 => true,
+        dp_solver::Isa::Avx2 => isa != dp_solver::Isa::Avx512,
+        dp_solver::Isa::Scalar => isa == dp_solver::Isa::Scalar,
+    })
+    .collect();
     let rooflines: Vec<_> = isas
         .iter()
-        .map(|&isa| hev_dp::roofline::measure(isa, args.rows))
+        .map(|&isa| dp_solver::roofline::measure(isa, args.rows))
         .collect();
     println!(
         "{}",
@@ -475,7 +479,7 @@ fn compare(args: &CompareArgs) -> anyhow::Result<()> {
             .model
             .boundary
             .map(Into::into)
-            .unwrap_or(hev_dp::BoundaryMethod::LevelSet),
+            .unwrap_or(dp_solver::BoundaryMethod::LevelSet),
     );
     let em_same = problems::solve(&em_same)?;
     // The concurrent problem once more with fuel alone: what the free split is worth for fuel.

@@ -24,7 +24,7 @@
 //! The speed transition is not estimated: it follows from the demand through the road load (see
 //! `crate::sdp`), so the chain cannot contradict the vehicle's equation of motion.
 
-use hev_dp::Grid;
+use dp_solver::Grid;
 use serde::{Deserialize, Serialize};
 
 /// One training transition: speed and demand of a step and the demand of the next step.

@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use hev_dp::{BoundaryMethod, Grid, Isa, Kernel, Problem, Window};
+use dp_solver::{BoundaryMethod, Grid, Isa, Kernel, Problem, Window};
 use hev_physics::simplified::{self, Exogenous, SimplifiedState, SplitInput};
 use hev_physics::{Vehicle, driveline};
 use serde::{Deserialize, Serialize};

@@ -27,11 +27,11 @@
 use std::time::Instant;
 
 use anyhow::Context as _;
-use hev_dp::stochastic::{
+use dp_solver::stochastic::{
     Algorithm, Evaluation, MarkovChain, NO_INPUT, OutsideBox, StochasticProblem,
     StochasticSolution, StochasticStats,
 };
-use hev_dp::{Grid, InputRef, InputSet, Kernel, Model, Row, RowOut};
+use dp_solver::{Grid, InputRef, InputSet, Kernel, Model, Row, RowOut};
 use hev_physics::Vehicle;
 use hev_physics::cycle::Cycle;
 use hev_physics::simplified::{
@@ -1009,7 +1009,7 @@ pub fn dp_em_window(
     soc0: f64,
     window: (f64, f64),
 ) -> anyhow::Result<DpPoint> {
-    use hev_dp::{BoundaryMethod, Problem, Window};
+    use dp_solver::{BoundaryMethod, Problem, Window};
     let exo = simplified::exogenous_from_cycle(veh, cycle, DT_S, mu)?;
     let g = GridSizes::default();
     let tsr = Grid::new(simplified::TSR_RANGE.0, simplified::TSR_RANGE.1, g.tsr)?;

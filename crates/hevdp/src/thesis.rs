@@ -18,7 +18,7 @@
 //! at the start of the step from the RRSR state, moves it with the clutch response, interpolates
 //! the tables at the mean split, and runs the battery for the SOC.
 
-use hev_dp::{InputRef, InputSet, Model, PointModel, Row, RowOut};
+use dp_solver::{InputRef, InputSet, Model, PointModel, Row, RowOut};
 use hev_physics::Vehicle;
 use hev_physics::battery;
 use hev_physics::driveline;
@@ -753,7 +753,7 @@ mod tests {
     fn grid_point_finds_what_the_binary_search_finds() {
         let search = |grid: &[f64], x: f64| grid.binary_search_by(|v| v.total_cmp(&x)).ok();
         for n in 1..=61 {
-            let grid = hev_dp::Grid::new(0.3, 0.7, n.max(2)).unwrap().values();
+            let grid = dp_solver::Grid::new(0.3, 0.7, n.max(2)).unwrap().values();
             let grid = &grid[..n];
             let mut probes: Vec<f64> = grid.to_vec();
             // Off the grid by one unit in the last place, between points, outside, NaN.

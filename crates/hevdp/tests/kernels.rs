@@ -2,7 +2,7 @@
 //! cost-to-go of every stage and optimal cost within 1e-4 relative, fuel of the optimal traces
 //! within 0.01 %.
 
-use hev_dp::{BoundaryMethod, ForwardMode, Grid, Kernel, Model, Problem, Solution, Window};
+use dp_solver::{BoundaryMethod, ForwardMode, Grid, Kernel, Model, Problem, Solution, Window};
 use hev_physics::Vehicle;
 use hev_physics::cycle::Cycle;
 use hev_physics::simplified::{self, exogenous_from_cycle};

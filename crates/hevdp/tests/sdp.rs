@@ -1,7 +1,7 @@
 //! The stochastic DP policy (thesis 5.2.2): the chain, the solve, the exported table, and the
 //! committed `fmu-controller/resources/sdp_policy.json`.
 
-use hev_dp::stochastic::NO_INPUT;
+use dp_solver::stochastic::NO_INPUT;
 use hev_physics::Vehicle;
 use hev_physics::cycle::Cycle;
 use hevdp::sdp::{self, AXES, SdpConfig, TSR_TABLE};

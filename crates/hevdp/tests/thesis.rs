@@ -1,6 +1,6 @@
 //! Invariants of the thesis problems on the simplified model (SPEC 5, issue tests).
 
-use hev_dp::{BoundaryMethod, Grid, Problem, Window};
+use dp_solver::{BoundaryMethod, Grid, Problem, Window};
 use hev_physics::Vehicle;
 use hev_physics::cycle::Cycle;
 use hev_physics::simplified::{SimplifiedState, SplitInput, exogenous_from_cycle, simplified_step};

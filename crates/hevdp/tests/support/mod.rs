@@ -1,6 +1,6 @@
 //! What the tests of the thesis problems share.
 
-use hev_dp::Kernel;
+use dp_solver::Kernel;
 use hev_physics::Vehicle;
 use hev_physics::cycle::Cycle;
 use hev_physics::simplified::Exogenous;

@@ -26,7 +26,7 @@ use crate::input::{InputRef, InputSet};
 /// early exits (`&` rather than `&&` in feasibility tests, selects rather than `match`).
 ///
 /// ```
-/// use hev_dp::{InputRef, InputSet, Model, Row, RowOut};
+/// use dp_solver::{InputRef, InputSet, Model, Row, RowOut};
 ///
 /// /// x_{k+1} = x_k + u, cost u^2: a random walk steered at a quadratic price.
 /// struct Walk;
@@ -93,7 +93,7 @@ pub trait Model<const NX: usize, const NU: usize>: Sync {
 /// input or the other dimensions implements [`Model`] itself and hoists that work out of the loop.
 ///
 /// ```
-/// use hev_dp::{Grid, InputRef, PointModel, Problem, Window};
+/// use dp_solver::{Grid, InputRef, PointModel, Problem, Window};
 ///
 /// /// x' = x + u with cost |u| + 0.1.
 /// struct Integrator;
@@ -111,7 +111,7 @@ pub trait Model<const NX: usize, const NU: usize>: Sync {
 ///     .final_window([Window::new(4.0, 5.0)])
 ///     .build()?;
 /// assert!((problem.solve(&Integrator)?.cost - 2.5).abs() < 1e-12);
-/// # Ok::<(), hev_dp::DpError>(())
+/// # Ok::<(), dp_solver::DpError>(())
 /// ```
 pub trait PointModel<const NX: usize, const NU: usize>: Sync {
     /// Next state and stage cost of state `x` (every dimension) under input `u` at stage `k`.

@@ -27,7 +27,7 @@
 //! same grids, interpolation and [`Model`] trait.
 //!
 //! ```
-//! use hev_dp::{BoundaryMethod, Grid, InputRef, InputSet, Model, Problem, Row, RowOut, Window};
+//! use dp_solver::{BoundaryMethod, Grid, InputRef, InputSet, Model, Problem, Row, RowOut, Window};
 //!
 //! /// Integrator x' = x + u with cost |u| + 0.1: reach [4, 5] from 2 in 5 steps.
 //! struct Integrator;
@@ -54,7 +54,7 @@
 //! assert!((solution.cost - 2.5).abs() < 1e-12); // two unit steps + 5 x 0.1
 //! assert_eq!(solution.states.len(), 6);
 //! assert!(solution.final_state_in_window);
-//! # Ok::<(), hev_dp::DpError>(())
+//! # Ok::<(), dp_solver::DpError>(())
 //! ```
 
 #![warn(missing_docs)]

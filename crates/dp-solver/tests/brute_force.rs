@@ -1,7 +1,9 @@
 //! Small problems whose dynamics land on grid points, so interpolation is exact and the DP
 //! optimum must equal the best of all input sequences found by exhaustive search.
 
-use hev_dp::{BoundaryMethod, DpError, ForwardMode, Grid, InputRef, PointModel, Problem, Window};
+use dp_solver::{
+    BoundaryMethod, DpError, ForwardMode, Grid, InputRef, PointModel, Problem, Window,
+};
 
 /// One state on 0..=10 (step 1), input u in {-1, 0, 1}, x' = x + u.
 /// The cost depends on stage, state and input; some pairs are infeasible.

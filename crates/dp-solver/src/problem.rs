@@ -119,7 +119,7 @@ impl Window {
 /// A validated finite-horizon deterministic DP problem with `NX` states and `NU` inputs.
 ///
 /// ```
-/// use hev_dp::{BoundaryMethod, Grid, Problem, Window};
+/// use dp_solver::{BoundaryMethod, Grid, Problem, Window};
 /// let problem = Problem::<1, 1>::builder()
 ///     .state_grids([Grid::new(0.0, 10.0, 11).unwrap()])
 ///     .input_grids([Grid::new(-1.0, 1.0, 3).unwrap()])

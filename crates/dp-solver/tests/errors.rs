@@ -1,6 +1,6 @@
 //! Builder validation, infeasible problems and NaN from a model: typed errors, never NaN results.
 
-use hev_dp::{
+use dp_solver::{
     BoundaryMethod, DpError, ForwardMode, Grid, InputRef, InputSet, Options, PointModel, Problem,
     Window,
 };
@@ -42,7 +42,7 @@ fn grid(lo: f64, hi: f64, n: usize) -> Grid {
     Grid::new(lo, hi, n).unwrap()
 }
 
-fn builder() -> hev_dp::ProblemBuilder<1, 1> {
+fn builder() -> dp_solver::ProblemBuilder<1, 1> {
     Problem::<1, 1>::builder()
         .state_grids([grid(0.0, 10.0, 11)])
         .input_grids([grid(-1.0, 1.0, 3)])

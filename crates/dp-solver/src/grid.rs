@@ -5,7 +5,7 @@ use crate::error::DpError;
 /// A uniform grid of `n >= 2` points from `lo` to `hi` (both included).
 ///
 /// ```
-/// use hev_dp::Grid;
+/// use dp_solver::Grid;
 /// let soc = Grid::new(0.4, 0.7, 61).unwrap();
 /// assert_eq!(soc.len(), 61);
 /// assert!((soc.step() - 0.005).abs() < 1e-15);

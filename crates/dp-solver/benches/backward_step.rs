@@ -8,7 +8,7 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use hev_dp::{BoundaryMethod, Grid, InputRef, InputSet, Model, Problem, Row, RowOut, Window};
+use dp_solver::{BoundaryMethod, Grid, InputRef, InputSet, Model, Problem, Row, RowOut, Window};
 
 const STAGES: usize = 10;
 

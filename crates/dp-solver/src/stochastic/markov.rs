@@ -8,7 +8,7 @@ pub const ROW_SUM_TOLERANCE: f64 = 1e-9;
 /// A finite Markov chain: a row-stochastic sparse matrix `P(j | i)` (compressed rows).
 ///
 /// ```
-/// use hev_dp::stochastic::MarkovChain;
+/// use dp_solver::stochastic::MarkovChain;
 /// let chain = MarkovChain::from_rows(vec![vec![(0, 0.25), (1, 0.75)], vec![(1, 1.0)]]).unwrap();
 /// assert_eq!(chain.len(), 2);
 /// assert_eq!(chain.row(0).1, &[0.25, 0.75]);

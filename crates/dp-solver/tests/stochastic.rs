@@ -1,9 +1,9 @@
 //! The stochastic solver against a naive value iteration written out here, and its errors.
 
-use hev_dp::stochastic::{
+use dp_solver::stochastic::{
     Algorithm, Evaluation, MarkovChain, NO_INPUT, OutsideBox, StochasticError, StochasticProblem,
 };
-use hev_dp::{DpError, Grid, InputRef, PointModel};
+use dp_solver::{DpError, Grid, InputRef, PointModel};
 
 /// A small pseudo-random problem: exogenous state z in 0..NZ, one controlled state x on a grid
 /// of [0, 1], inputs u in a grid of [-1, 1]. x' = x + 0.13 u + drift(z) (off-grid), cost from a
@@ -225,7 +225,8 @@ fn inexact_aggregated_policy_iteration_spends_fewer_operator_applications() {
             assert!(sol.stats.converged, "{gamma} {}", sol.stats.algorithm);
             assert_eq!(sol.policy, exact.policy, "{gamma} {}", sol.stats.algorithm);
         }
-        let sweeps = |s: &hev_dp::stochastic::StochasticSolution<1, 1>| s.stats.evaluation_sweeps;
+        let sweeps =
+            |s: &dp_solver::stochastic::StochasticSolution<1, 1>| s.stats.evaluation_sweeps;
         // Measured: 111 / 83 / 47 at 0.98, 119 / 87 / 51 at 0.995.
         let counts = [sweeps(&exact), sweeps(&preconditioned), sweeps(&inexact)];
         assert!(counts[1] < counts[0], "gamma {gamma}: {counts:?}");

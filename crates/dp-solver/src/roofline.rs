@@ -170,7 +170,7 @@ fn rate(rows: usize, job: impl Fn(usize) -> f64 + Sync) -> (f64, f64) {
 /// inputs x 61 states per timed run (about 0.1 s per run at 1e9 evaluations/s for 7000 rows).
 ///
 /// ```
-/// let r = hev_dp::roofline::measure(hev_dp::Isa::detect(), 50);
+/// let r = dp_solver::roofline::measure(dp_solver::Isa::detect(), 50);
 /// assert!(r.update_per_s > 0.0 && r.evaluation_per_s < r.model_per_s);
 /// ```
 pub fn measure(isa: Isa, rows: usize) -> Roofline {

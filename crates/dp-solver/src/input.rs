@@ -12,7 +12,7 @@ use crate::grid::Grid;
 /// assume grid positions.
 ///
 /// ```
-/// use hev_dp::{Grid, InputSet};
+/// use dp_solver::{Grid, InputSet};
 /// let set = InputSet::from_grids(&[Grid::new(-1.0, 1.0, 3).unwrap(), Grid::new(0.0, 1.0, 2).unwrap()]);
 /// assert_eq!(set.len(), 6);
 /// let u = set.get(4); // index (1, 1)

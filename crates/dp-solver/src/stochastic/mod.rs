@@ -43,8 +43,8 @@
 //! sup norm when the chain mixes, because the slowest mode of `gamma P`, the constant, drops out.
 //!
 //! ```
-//! use hev_dp::stochastic::{Algorithm, Evaluation, MarkovChain, StochasticProblem};
-//! use hev_dp::{Grid, InputRef, InputSet, Model, Row, RowOut};
+//! use dp_solver::stochastic::{Algorithm, Evaluation, MarkovChain, StochasticProblem};
+//! use dp_solver::{Grid, InputRef, InputSet, Model, Row, RowOut};
 //!
 //! /// A store: stock x in [0, 4], demand z in {0, 1} (a Markov chain), order u in {0, 1, 2}.
 //! struct Store;

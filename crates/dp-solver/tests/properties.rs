@@ -2,7 +2,7 @@
 //! with the model, its cost is the sum of its stage costs (and equals the backward cost-to-go
 //! when the dynamics land on grid points), and monotone problems have monotone cost-to-go.
 
-use hev_dp::{
+use dp_solver::{
     BoundaryMethod, DpError, ForwardMode, Grid, InputRef, Kernel, Model, PointModel, Problem,
     Solution, Window,
 };
