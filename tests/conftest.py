@@ -175,3 +175,29 @@ def dist_fmus() -> tuple[pathlib.Path, pathlib.Path]:
             subprocess.run([str(ROOT / "scripts" / "build-fmus"), ident], cwd=ROOT, check=True)
         paths.append(fmu)
     return paths[0], paths[1]
+
+
+# --- Wine: the win64 binaries' tests (tests/test_windows.py, tests/test_hevcosim_win64.py) -------
+WINE = pathlib.Path("/usr/lib/wine/wine64")
+
+
+def windows_path(path) -> str:
+    """The path as a Windows program under Wine sees it: Z: is the Unix root."""
+    return "Z:" + str(path).replace("/", "\\")
+
+
+def wine_env(prefix: pathlib.Path) -> dict:
+    """The environment of a run under Wine in `prefix`: quiet, the test-only ProcessPrng stand-in
+    of tests/wine/ taken over any builtin, and no offer to install Mono or Gecko."""
+    return dict(os.environ, WINEPREFIX=str(prefix), WINEDEBUG="-all",
+                WINEDLLOVERRIDES="bcryptprimitives=n,b;mscoree,mshtml=")
+
+
+@pytest.fixture(scope="session")
+def wine_prefix() -> pathlib.Path:
+    """The Wine prefix of tests/wine/prefix (made once); Wine is required (./scripts/setup)."""
+    if not WINE.is_file():
+        pytest.fail(f"{WINE} not found: run ./scripts/setup (it installs Debian's wine64)")
+    done = subprocess.run([str(ROOT / "tests" / "wine" / "prefix")], check=True,
+                          capture_output=True, text=True)
+    return pathlib.Path(done.stdout.strip())

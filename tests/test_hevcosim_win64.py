@@ -12,29 +12,18 @@ import subprocess
 
 import pytest
 
-from conftest import ROOT, binary
+from conftest import ROOT, WINE, binary, windows_path, wine_env
 
-WINE = "/usr/lib/wine/wine64"
 WIN64_RELEASE = ROOT / "target" / "win64" / "x86_64-pc-windows-gnu" / "release"
 #: Summary keys that measure the machine, not the run.
 TIMING_KEYS = {"wall_s", "realtime_factor", "loop_wall_s"}
 STRATEGIES = json.loads((ROOT / "data" / "cosim" / "constants.json").read_text())["strategies"]
 
 
-def windows_path(path) -> str:
-    """`path` as a Windows program under wine sees it (wine maps Z: to /)."""
-    return "Z:" + str(path).replace("/", "\\")
-
-
 @pytest.fixture(scope="module")
-def wine_env() -> dict:
-    """The environment of a wine run: the test prefix of tests/wine/prefix."""
-    if not os.access(WINE, os.X_OK):
-        pytest.fail(f"{WINE} is missing: run ./scripts/setup (Debian's wine64)")
-    prefix = subprocess.run([str(ROOT / "tests" / "wine" / "prefix")], cwd=ROOT, check=True,
-                            capture_output=True, text=True).stdout.strip()
-    return {**os.environ, "WINEPREFIX": prefix, "WINEDEBUG": "-all",
-            "WINEDLLOVERRIDES": "bcryptprimitives=n,b"}
+def wine(wine_prefix) -> dict:
+    """The environment of a run under Wine in the test prefix."""
+    return wine_env(wine_prefix)
 
 
 @pytest.fixture(scope="module")
@@ -55,17 +44,17 @@ def read_run(folder) -> tuple[dict, str]:
 
 
 @pytest.mark.parametrize("strategy", STRATEGIES)
-def test_win64_runs_record_the_same_bits_as_linux64(strategy, system_fmus, hevcosim_exe, wine_env,
+def test_win64_runs_record_the_same_bits_as_linux64(strategy, system_fmus, hevcosim_exe, wine,
                                                     tmp_path):
     plant, controller = system_fmus
     linux_out, wine_out = tmp_path / "linux64", tmp_path / "win64"
     subprocess.run([str(binary("hevcosim")), "--strategy", strategy, "--plant", str(plant),
                     "--controller", str(controller), "--out", str(linux_out), "--quiet"],
                    cwd=ROOT, check=True, capture_output=True, timeout=300)
-    done = subprocess.run([WINE, str(hevcosim_exe), "--strategy", strategy,
+    done = subprocess.run([str(WINE), str(hevcosim_exe), "--strategy", strategy,
                            "--plant", windows_path(plant), "--controller", windows_path(controller),
                            "--out", windows_path(wine_out), "--quiet"],
-                          cwd=ROOT, env=wine_env, capture_output=True, text=True, timeout=300)
+                          cwd=ROOT, env=wine, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, f"hevcosim.exe under wine failed: {done.stderr[-3000:]}"
     linux_summary, linux_rows = read_run(linux_out)
     wine_summary, wine_rows = read_run(wine_out)
@@ -81,15 +70,15 @@ def test_win64_runs_record_the_same_bits_as_linux64(strategy, system_fmus, hevco
                     f"on linux64, {wine_rows.splitlines()[first]!r} on win64")
 
 
-def test_win64_master_reports_a_bad_fmu_path_as_linux_does(hevcosim_exe, wine_env, tmp_path):
+def test_win64_master_reports_a_bad_fmu_path_as_linux_does(hevcosim_exe, wine, tmp_path):
     missing = tmp_path / "no such folder" / "HevPlant.fmu"
     linux = subprocess.run([str(binary("hevcosim")), "--plant", str(missing), "--quiet",
                             "--out", str(tmp_path / "l")], cwd=ROOT, capture_output=True,
                            text=True, timeout=120)
-    wine = subprocess.run([WINE, str(hevcosim_exe), "--plant", windows_path(missing), "--quiet",
-                           "--out", windows_path(tmp_path / "w")], cwd=ROOT, env=wine_env,
-                          capture_output=True, text=True, timeout=120)
-    assert linux.returncode == wine.returncode == 2, (linux.stderr, wine.stderr)
+    windows = subprocess.run([str(WINE), str(hevcosim_exe), "--plant", windows_path(missing),
+                              "--quiet", "--out", windows_path(tmp_path / "w")], cwd=ROOT, env=wine,
+                             capture_output=True, text=True, timeout=120)
+    assert linux.returncode == windows.returncode == 2, (linux.stderr, windows.stderr)
     normalise = lambda text, path: text.replace(path, "<plant>").strip()
-    assert normalise(wine.stderr, windows_path(missing)) == \
-        normalise(linux.stderr, str(missing)), (linux.stderr, wine.stderr)
+    assert normalise(windows.stderr, windows_path(missing)) == \
+        normalise(linux.stderr, str(missing)), (linux.stderr, windows.stderr)

@@ -56,9 +56,8 @@ import zipfile
 
 import pytest
 
-from conftest import DIST, ROOT
+from conftest import DIST, ROOT, WINE, windows_path, wine_env
 
-WINE = pathlib.Path("/usr/lib/wine/wine64")
 MINGW_GCC = "x86_64-w64-mingw32-gcc"
 IMPORTER_SOURCE = ROOT / "tests" / "c-importer" / "hev_import.c"
 BUILD_DIR = ROOT / "target" / "c-importer"
@@ -122,11 +121,6 @@ def read_fmu(identifier: str, directory: pathlib.Path) -> Fmu:
     stop = experiment.get("stopTime") if experiment is not None else None
     return Fmu(identifier, directory, root.get("guid"), variables,
                float(stop) if stop is not None else None)
-
-
-def windows_path(path: pathlib.Path) -> str:
-    """The path as a Windows program under Wine sees it: Z: is the Unix root."""
-    return "Z:" + str(path).replace("/", "\\")
 
 
 def resource_uri(directory: pathlib.Path, platform: str) -> str:
@@ -201,18 +195,14 @@ def build_importers() -> tuple[pathlib.Path, pathlib.Path]:
 
 
 @pytest.fixture(scope="module")
-def tools(tmp_path_factory) -> Tools:
-    """Both builds of the C importer (target/c-importer/) and the Wine prefix; Wine and mingw-w64
-    are required (./scripts/setup installs them)."""
-    missing = [what for what, ok in ((str(WINE), WINE.is_file()),
-                                      (MINGW_GCC, shutil.which(MINGW_GCC) is not None)) if not ok]
-    if missing:
-        pytest.fail(f"{' and '.join(missing)} not found: run ./scripts/setup (it installs Debian's "
-                    "wine64 and gcc-mingw-w64-x86-64)")
+def tools(tmp_path_factory, wine_prefix) -> Tools:
+    """Both builds of the C importer (target/c-importer/) and the Wine prefix; mingw-w64 is
+    required (./scripts/setup installs it)."""
+    if shutil.which(MINGW_GCC) is None:
+        pytest.fail(f"{MINGW_GCC} not found: run ./scripts/setup (it installs Debian's "
+                    "gcc-mingw-w64-x86-64)")
     linux, windows = build_importers()
-    prefix = subprocess.run([str(ROOT / "tests" / "wine" / "prefix")], check=True,
-                            capture_output=True, text=True).stdout.strip()
-    return Tools(tmp_path_factory.mktemp("windows"), linux, windows, pathlib.Path(prefix))
+    return Tools(tmp_path_factory.mktemp("windows"), linux, windows, wine_prefix)
 
 
 @pytest.fixture(scope="module")
@@ -233,11 +223,6 @@ def setup(system_fmus, system_ssp, tools) -> Setup:
 
 
 # --- plans and runs -------------------------------------------------------------------------------
-def wine_env(prefix: pathlib.Path) -> dict:
-    return dict(os.environ, WINEPREFIX=str(prefix), WINEDEBUG="-all",
-                WINEDLLOVERRIDES="bcryptprimitives=n,b;mscoree,mshtml=")
-
-
 @dataclasses.dataclass
 class Result:
     platform: str
@@ -584,11 +569,11 @@ def normalized(lines: list[str], paths: dict[str, str]) -> list[str]:
     for line in lines:
         for path, label in sorted(paths.items(), key=lambda p: -len(p[0])):
             windows = windows_path(pathlib.Path(path))
-            # as written, with / for \, and Rust-Debug-escaped (\\), in both letter cases of Z:
-            for form in (windows.replace("\\", "\\\\"), windows, windows.replace("\\", "/")):
+            # as written and with / for \, in both letter cases of Z:
+            for form in (windows, windows.replace("\\", "/")):
                 line = line.replace(form, label).replace("z" + form[1:], label)
             line = line.replace(path, label)
-        out.append(line.replace("\\\\", "/").replace("\\", "/"))
+        out.append(line.replace("\\", "/"))
     return out
 
 
